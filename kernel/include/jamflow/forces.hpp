@@ -1,0 +1,132 @@
+// Force evaluation: the one generic loop over contacts (mobile pairs and mobile-plate pairs).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "jamflow/contact_law.hpp"
+#include "jamflow/neighbor_list.hpp"
+#include "jamflow/state.hpp"
+#include "jamflow/units.hpp"
+
+namespace jamflow {
+
+// What one force evaluation measured on the plates, summed over both of them.
+struct PlateTally {
+  double top_fx = 0, top_fz = 0;        // force of the top plate on the mobile disks
+  double bottom_fx = 0, bottom_fz = 0;  // force of the bottom plate on the mobile disks
+  double max_overlap_fraction = 0;      // largest (d_ij - r_ij) / d_ij over all contacts
+};
+
+// An observer sees every contact with the force on disk i (the pair force is +F on i and -F
+// on j, or on the plate disk). NoObserver compiles to nothing.
+struct NoObserver {
+  static constexpr bool k_active = false;
+  void pair(std::uint32_t, std::uint32_t, double, double, double, double) {}
+  void plate(std::uint32_t, long, bool, double, double, double, double) {}
+};
+
+// Visits every contact: calls visit_pair(i, j, dx, dz, r, d_ij) for listed pairs that overlap
+// and visit_plate(i, n, top, dx, dz, r, d_ij) for each plate disk n (at x = n, z = +-H/2) that
+// disk i overlaps. dx, dz point from j (or the plate disk) to i. This is the only place that
+// decides what touches what.
+template <class PairVisit, class PlateVisit>
+void for_each_contact(const State& state, const VerletList& list, PairVisit&& visit_pair,
+                      PlateVisit&& visit_plate) {
+  const Channel& channel = state.channel;
+  const auto& row_start = list.row_start();
+  const auto& neighbors = list.neighbors();
+  const std::size_t n = state.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double xi = state.x[i];
+    const double zi = state.z[i];
+    const double ri = state.radius[i];
+    for (std::uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
+      const std::uint32_t j = neighbors[k];
+      const double dx = channel.minimum_image_x(xi - state.x[j]);
+      const double dz = zi - state.z[j];
+      const double rsq = dx * dx + dz * dz;
+      const double contact = ri + state.radius[j];
+      if (rsq < contact * contact && rsq > 0.0) {
+        visit_pair(static_cast<std::uint32_t>(i), j, dx, dz, std::sqrt(rsq), contact);
+      }
+    }
+  }
+  // Plate disks sit at integer x, so the ones disk i can touch are found from the lattice
+  // itself; the list only narrows the disks that are near a plate at all.
+  const double half_height = channel.half_height();
+  for (const std::uint32_t i : list.near_plates()) {
+    const double xi = state.x[i];
+    const double contact = state.radius[i] + 0.5 * k_plate_diameter;
+    const bool top = state.z[i] > 0.0;
+    const double dz = top ? state.z[i] - half_height : state.z[i] + half_height;
+    if (std::abs(dz) >= contact) continue;
+    const long first = static_cast<long>(std::ceil(xi - contact));
+    const long last = static_cast<long>(std::floor(xi + contact));
+    for (long plate = first; plate <= last; ++plate) {
+      const double dx = xi - static_cast<double>(plate);
+      const double rsq = dx * dx + dz * dz;
+      if (rsq < contact * contact && rsq > 0.0) visit_plate(i, plate, top, dx, dz, std::sqrt(rsq), contact);
+    }
+  }
+}
+
+// Evaluates all forces: contacts by `law` with the velocities currently in `state` (the
+// integrator calls this with the half-step velocities v(n+1/2), as LAMMPS's velocity Verlet
+// does), plus the body force m_i f along +x. Overwrites state.fx, state.fz.
+template <class Observer = NoObserver>
+PlateTally compute_forces(State& state, const VerletList& list, const LinearSpringDashpot& law,
+                          double body_force, Observer&& observer = Observer{}) {
+  const std::size_t n = state.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    state.fx[i] = state.mass[i] * body_force;
+    state.fz[i] = 0.0;
+  }
+  PlateTally tally;
+  double max_overlap_fraction = 0.0;
+  for_each_contact(
+      state, list,
+      [&](std::uint32_t i, std::uint32_t j, double dx, double dz, double r, double contact) {
+        const double inv_r = 1.0 / r;
+        const double nx = dx * inv_r;
+        const double nz = dz * inv_r;
+        const double normal_velocity = (state.vx[i] - state.vx[j]) * nx + (state.vz[i] - state.vz[j]) * nz;
+        const double magnitude = law.normal_force(r - contact, normal_velocity);
+        const double force_x = magnitude * nx;
+        const double force_z = magnitude * nz;
+        state.fx[i] += force_x;
+        state.fz[i] += force_z;
+        state.fx[j] -= force_x;
+        state.fz[j] -= force_z;
+        max_overlap_fraction = std::max(max_overlap_fraction, (contact - r) / contact);
+        if constexpr (std::decay_t<Observer>::k_active) observer.pair(i, j, dx, dz, force_x, force_z);
+      },
+      [&](std::uint32_t i, long plate, bool top, double dx, double dz, double r, double contact) {
+        const double inv_r = 1.0 / r;
+        const double nx = dx * inv_r;
+        const double nz = dz * inv_r;
+        const double normal_velocity = state.vx[i] * nx + state.vz[i] * nz;  // plates never move
+        const double magnitude = law.normal_force(r - contact, normal_velocity);
+        const double force_x = magnitude * nx;
+        const double force_z = magnitude * nz;
+        state.fx[i] += force_x;
+        state.fz[i] += force_z;
+        if (top) {
+          tally.top_fx += force_x;
+          tally.top_fz += force_z;
+        } else {
+          tally.bottom_fx += force_x;
+          tally.bottom_fz += force_z;
+        }
+        max_overlap_fraction = std::max(max_overlap_fraction, (contact - r) / contact);
+        if constexpr (std::decay_t<Observer>::k_active) observer.plate(i, plate, top, dx, dz, force_x, force_z);
+      });
+  tally.max_overlap_fraction = max_overlap_fraction;
+  return tally;
+}
+
+// Elastic energy of all contacts, sum of k u^2 / 2.
+double elastic_energy(const State& state, const VerletList& list, const LinearSpringDashpot& law);
+
+}  // namespace jamflow

@@ -1,0 +1,48 @@
+// Verlet neighbour list with a skin, built from a cell list, plus the static list of disks
+// near the plates.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "jamflow/state.hpp"
+
+namespace jamflow {
+
+// A half list (each pair once, j listed under i) of all pairs closer than d_ij + skin at the
+// last build, in compressed rows. It is rebuilt only when some disk has moved more than half
+// the skin since the build (HOOMD's criterion), which keeps every pair that can touch listed.
+//
+// The list is a pure function of the reference positions and the particle order, so a state
+// restored from a checkpoint rebuilds exactly the list the uninterrupted run had.
+class VerletList {
+ public:
+  explicit VerletList(double skin = 0.3) : m_skin(skin) {}
+
+  // Wraps x into [0, L), records the reference positions and builds the list from them.
+  void rebuild(State& state);
+  // Builds from the reference positions already stored (used after a checkpoint restore).
+  void build_from_reference(const State& state);
+  // True when some disk has moved more than skin/2 since the last build.
+  bool needs_rebuild(const State& state) const;
+
+  double skin() const { return m_skin; }
+  std::int64_t builds() const { return m_builds; }
+  const std::vector<std::uint32_t>& row_start() const { return m_row_start; }
+  const std::vector<std::uint32_t>& neighbors() const { return m_neighbors; }
+  // Disks that were within reach of a plate (z beyond H/2 - r_i - 1/2 - skin) at the build.
+  const std::vector<std::uint32_t>& near_plates() const { return m_near_plates; }
+
+  std::vector<double> x_reference, z_reference;
+
+ private:
+  double m_skin;
+  std::int64_t m_builds = 0;
+  std::vector<std::uint32_t> m_row_start;
+  std::vector<std::uint32_t> m_neighbors;
+  std::vector<std::uint32_t> m_near_plates;
+  // Scratch for the cell list, kept to avoid reallocating at every build.
+  std::vector<std::uint32_t> m_cell_of, m_cell_start, m_cell_members;
+};
+
+}  // namespace jamflow

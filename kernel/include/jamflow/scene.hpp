@@ -1,0 +1,85 @@
+// The scene: every input that defines one simulation, validated once where it enters.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace jamflow {
+
+// A scene field that is missing, of the wrong type, or out of range. `field()` names it
+// (dotted for nested keys, e.g. "stop.rel_tol"); `what()` says what is allowed.
+class SceneError : public std::invalid_argument {
+ public:
+  SceneError(std::string field, const std::string& message)
+      : std::invalid_argument(message), m_field(std::move(field)) {}
+  const std::string& field() const { return m_field; }
+
+ private:
+  std::string m_field;
+};
+
+enum class StopRuleKind { steady, fixed };
+
+struct StopRule {
+  StopRuleKind rule = StopRuleKind::steady;
+  double rel_tol = 0.02;  // steady: relative standard error of <Q> to reach
+  double time = 0.0;      // fixed: production time to run
+};
+
+// Limits the validator enforces, exposed so error messages, schema and docs agree.
+struct SceneLimits {
+  static constexpr double phi0_max = 0.95;
+  static constexpr double H_min = 5.0;
+  static constexpr double H_max = 5000.0;
+  static constexpr int L_min = 3;  // two large disks (2 x 1.4) must fit in the period
+  static constexpr int L_max = 100000;
+  static constexpr double size_ratio_min = 1.0;
+  static constexpr double size_ratio_max = 3.0;
+  static constexpr double eta_max = 100.0;
+  static constexpr double f_max = 10.0;
+  // Velocity Verlet on the stiffest pair (two small disks, m_eff = 1/2, omega0 = sqrt(2)) is
+  // stable for dt < 2/omega0 = 1.41; dense packings have faster collective modes, and the
+  // measured limit is in docs/accuracy.md. 0.2 keeps a factor of safety over it.
+  static constexpr double dt_max = 0.2;
+  static constexpr double time_max = 1e9;
+  static constexpr int threads_max = 256;
+  static constexpr std::int64_t max_particles = 20'000'000;
+};
+
+struct Scene {
+  double phi0 = 0.0;
+  double H = 0.0;
+  double f = 0.0;
+  int L = 200;
+  double size_ratio = 1.4;
+  double eta = 1.0;
+  double dt = 0.05;
+  std::uint64_t seed = 1;
+  double prep_force = 0.0;  // default 0.05 / H, filled in by parse_scene
+  double prep_time = 0.0;   // default 10 H, filled in by parse_scene
+  StopRule stop;
+  double max_time = 1e5;  // cap on the production time (after the switch to f)
+  int threads = 1;        // does not change results, so not part of the scene's identity
+};
+
+// Parses and validates a scene document; fills defaults. Throws SceneError naming the field.
+Scene parse_scene(const nlohmann::json& doc);
+// Parses text first; malformed JSON is a SceneError with field "".
+Scene parse_scene_text(const std::string& text);
+
+// The canonical form: every field present, keys sorted, numbers in one form (shortest
+// round-trip). `threads` is left out: it never changes a result.
+nlohmann::json canonical_json(const Scene& scene);
+std::string canonical_text(const Scene& scene);
+// Identity of a scene: 128-bit hash of canonical_text, as 32 hex digits.
+std::string scene_hash(const Scene& scene);
+
+// N from phi0 = pi N (1 + s^2) / (8 L H) (paper, section Setup), rounded to an even number.
+std::int64_t particle_count(const Scene& scene);
+// The packing fraction that N actually realises.
+double realised_phi0(const Scene& scene, std::int64_t n);
+
+}  // namespace jamflow

@@ -1,0 +1,130 @@
+// One scene from placement to result: relaxation, preparation flow, production at f.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "jamflow/fire.hpp"
+#include "jamflow/neighbor_list.hpp"
+#include "jamflow/observables.hpp"
+#include "jamflow/scene.hpp"
+#include "jamflow/state.hpp"
+
+namespace jamflow {
+
+// The protocol of the paper, section Setup: seeded random placement, FIRE relaxation at f = 0,
+// flow at prep_force for prep_time (skipped when prep_time = 0), then the switch to f and
+// production until the stop rule, the jammed rule or max_time.
+enum class Phase : std::int32_t { relax = 0, prepare = 1, produce = 2, done = 3 };
+const char* phase_name(Phase phase);
+
+enum class StopReason : std::int32_t { none = 0, steady, fixed_time, jammed, max_time, unstable };
+const char* stop_reason_name(StopReason reason);
+
+// Why a run was declared numerically unstable: what was measured, where and when.
+struct Instability {
+  std::int64_t step = 0;
+  std::string quantity;
+  double value = 0.0;
+  double limit = 0.0;
+  std::string phase;
+};
+
+// A snapshot for progress lines and heartbeats.
+struct Progress {
+  Phase phase = Phase::relax;
+  double phase_time = 0.0;       // simulated time in this phase
+  double production_time = 0.0;  // simulated time since the switch to f
+  double max_time = 0.0;
+  std::int64_t steps = 0;           // MD steps, all phases
+  std::int64_t particle_steps = 0;  // mobile disks x (FIRE iterations + MD steps)
+  double Q = 0.0;                   // latest sample
+  double Q_estimate = 0.0;          // mean over the current averaging window
+  double particle_steps_per_s = 0.0;
+};
+
+// Called after every sample (about once per unit of simulated time; every 100 FIRE
+// iterations while relaxing). Return false to pause: run() then returns with the state
+// consistent, ready to checkpoint or continue.
+using ProgressHook = std::function<bool(const Progress&)>;
+
+// Numerical-safety limits: a run crossing one stops at once and is reported unstable.
+struct StabilityLimits {
+  static constexpr double max_overlap_fraction = 0.5;  // (d_ij - r_ij) / d_ij
+  static constexpr double max_step_displacement = 0.25;  // |v| dt, in d0
+  static constexpr double max_plate_escape = 1.0;        // |z| - H/2, in d0
+};
+
+class Simulation {
+ public:
+  explicit Simulation(const Scene& scene);
+
+  // Advances until the run ends or the hook asks to pause. Returns true when done.
+  bool run(const ProgressHook& hook = {});
+  bool done() const { return m_phase == Phase::done; }
+
+  // The result document (schema/result.schema.json); only meaningful when done().
+  nlohmann::json result() const;
+  Progress progress() const;
+  const State& state() const { return m_state; }
+  const Scene& scene() const { return m_scene; }
+
+  // Checkpoint: the complete state in a versioned, checksummed binary; restoring it gives a
+  // bit-identical continuation. `restore` throws CheckpointError on a damaged file or one
+  // written for another scene.
+  std::vector<unsigned char> checkpoint() const;
+  static Simulation restore(const Scene& scene, const std::vector<unsigned char>& bytes);
+
+ private:
+  struct Sample {
+    double flux, plate_pressure, plate_force_x, virial_pressure;
+  };
+  void start_phase(Phase phase);
+  bool advance_relax(const ProgressHook& hook);
+  bool advance_dynamics(const ProgressHook& hook);
+  void take_sample(double virial);
+  void check_stability(double max_overlap_fraction);
+  void finish(StopReason reason);
+  void fail(const std::string& quantity, double value, double limit);
+  std::size_t window_begin() const;
+  double body_force() const;
+  template <class Io> void visit_fields(Io& io);
+
+  Scene m_scene;
+  LinearSpringDashpot m_law;
+  State m_state;
+  VerletList m_list;
+  ProfileBinning m_binning;
+  std::int64_t m_sample_every = 20;
+
+  Phase m_phase = Phase::relax;
+  FireState m_fire;
+  std::int64_t m_steps = 0;
+  std::int64_t m_phase_steps = 0;
+  std::int64_t m_particle_steps = 0;
+  std::int64_t m_production_particle_steps = 0;
+  std::int64_t m_production_steps = 0;
+  double m_relaxed_plate_pressure = 0.0, m_relaxed_virial_pressure = 0.0;
+
+  // Plate forces summed over the steps since the last sample.
+  PlateTally m_plate_sum;
+  std::int64_t m_plate_sum_steps = 0;
+  double m_max_overlap_since_sample = 0.0;
+
+  // Production averages: per-sample scalars, and z-profiles summed in chunks (see window_begin).
+  std::vector<Sample> m_samples;
+  std::vector<ProfileSums> m_chunks;
+  ProfileSums m_current_chunk;
+  std::int64_t m_chunk_length = 16;
+
+  StopReason m_stop_reason = StopReason::none;
+  Instability m_instability;
+  double m_production_wall_seconds = 0.0;
+  double m_total_wall_seconds = 0.0;
+};
+
+}  // namespace jamflow

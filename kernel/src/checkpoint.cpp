@@ -1,0 +1,140 @@
+// Checkpoint framing and atomic file writes.
+#include "jamflow/checkpoint.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <filesystem>
+#include <cstring>
+#include <fstream>
+#include <utility>
+
+#include "jamflow/hash.hpp"
+
+namespace jamflow {
+
+namespace {
+constexpr char k_magic[8] = {'J', 'F', 'C', 'K', 'P', 'T', '0', '1'};
+constexpr std::size_t k_header = sizeof(k_magic) + sizeof(std::uint32_t) + sizeof(std::uint64_t);
+constexpr std::size_t k_trailer = sizeof(std::uint64_t);
+
+template <class T>
+void append(std::vector<unsigned char>& out, const T& value) {
+  const auto* bytes = reinterpret_cast<const unsigned char*>(&value);
+  out.insert(out.end(), bytes, bytes + sizeof(T));
+}
+template <class T>
+T load(const std::vector<unsigned char>& bytes, std::size_t offset) {
+  T value;
+  std::memcpy(&value, bytes.data() + offset, sizeof(T));
+  return value;
+}
+
+// Owns a file descriptor.
+class FileDescriptor {
+ public:
+  explicit FileDescriptor(int fd) : m_fd(fd) {}
+  ~FileDescriptor() {
+    if (m_fd >= 0) ::close(m_fd);
+  }
+  FileDescriptor(const FileDescriptor&) = delete;
+  FileDescriptor& operator=(const FileDescriptor&) = delete;
+  int get() const { return m_fd; }
+  int release() { return std::exchange(m_fd, -1); }
+
+ private:
+  int m_fd;
+};
+
+[[noreturn]] void io_failure(const std::string& what, const std::string& path) {
+  throw CheckpointError(what + " '" + path + "': " + std::strerror(errno));
+}
+}  // namespace
+
+std::vector<unsigned char> CheckpointWriter::finish() const {
+  std::vector<unsigned char> out;
+  out.reserve(k_header + m_payload.size() + k_trailer);
+  out.insert(out.end(), std::begin(k_magic), std::end(k_magic));
+  append(out, k_checkpoint_version);
+  append(out, static_cast<std::uint64_t>(m_payload.size()));
+  out.insert(out.end(), m_payload.begin(), m_payload.end());
+  append(out, fnv1a64(m_payload.data(), m_payload.size()));
+  return out;
+}
+
+CheckpointReader::CheckpointReader(const std::vector<unsigned char>& framed) : m_bytes(framed) {
+  if (framed.size() < k_header + k_trailer || std::memcmp(framed.data(), k_magic, sizeof(k_magic)) != 0) {
+    throw CheckpointError("not a jamflow checkpoint (bad magic or too short)");
+  }
+  const auto version = load<std::uint32_t>(framed, sizeof(k_magic));
+  if (version != k_checkpoint_version) {
+    throw CheckpointError("checkpoint format version " + std::to_string(version) + " is not supported (this build reads version " +
+                          std::to_string(k_checkpoint_version) + ")");
+  }
+  const auto size = load<std::uint64_t>(framed, sizeof(k_magic) + sizeof(std::uint32_t));
+  if (size != framed.size() - k_header - k_trailer) {
+    throw CheckpointError("checkpoint is truncated or padded: payload says " + std::to_string(size) + " bytes, file holds " +
+                          std::to_string(framed.size() - k_header - k_trailer));
+  }
+  const auto stored = load<std::uint64_t>(framed, k_header + size);
+  if (stored != fnv1a64(framed.data() + k_header, size)) {
+    throw CheckpointError("checkpoint checksum mismatch: the file is damaged");
+  }
+  m_offset = k_header;
+  m_payload_end = k_header + size;
+}
+
+std::size_t CheckpointReader::length(std::size_t element_size) {
+  std::uint64_t count = 0;
+  take(&count, sizeof(count));
+  if (element_size == 0 || count > (m_payload_end - m_offset) / element_size) {
+    throw CheckpointError("checkpoint field length runs past the end of the payload");
+  }
+  return static_cast<std::size_t>(count);
+}
+
+void CheckpointReader::take(void* out, std::size_t size) {
+  if (size > m_payload_end - m_offset) throw CheckpointError("checkpoint payload ends early");
+  if (size > 0) std::memcpy(out, m_bytes.data() + m_offset, size);
+  m_offset += size;
+}
+
+void write_file_atomically(const std::string& path, const std::vector<unsigned char>& bytes) {
+  const std::filesystem::path target(path);
+  const std::filesystem::path folder = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
+  const std::string temporary = path + ".tmp." + std::to_string(::getpid());
+  {
+    FileDescriptor fd(::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
+    if (fd.get() < 0) io_failure("cannot create", temporary);
+    std::size_t written = 0;
+    while (written < bytes.size()) {
+      const ssize_t n = ::write(fd.get(), bytes.data() + written, bytes.size() - written);
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) {
+        ::unlink(temporary.c_str());
+        io_failure("cannot write", temporary);
+      }
+      written += static_cast<std::size_t>(n);
+    }
+    if (::fsync(fd.get()) != 0) {
+      ::unlink(temporary.c_str());
+      io_failure("cannot fsync", temporary);
+    }
+    if (::close(fd.release()) != 0) io_failure("cannot close", temporary);
+  }
+  if (::rename(temporary.c_str(), path.c_str()) != 0) {
+    ::unlink(temporary.c_str());
+    io_failure("cannot rename onto", path);
+  }
+  FileDescriptor dir(::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+  if (dir.get() >= 0) ::fsync(dir.get());
+}
+
+std::vector<unsigned char> read_file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw CheckpointError("cannot open '" + path + "'");
+  return std::vector<unsigned char>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+}  // namespace jamflow

@@ -1,0 +1,114 @@
+// Observables and profile binning.
+#include "jamflow/observables.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace jamflow {
+
+double mass_flux(const State& state) {
+  double momentum = 0.0;
+  for (std::size_t i = 0; i < state.size(); ++i) momentum += state.mass[i] * state.vx[i];
+  return momentum / state.channel.L;
+}
+
+double kinetic_energy(const State& state) {
+  double energy = 0.0;
+  for (std::size_t i = 0; i < state.size(); ++i) {
+    energy += state.mass[i] * (state.vx[i] * state.vx[i] + state.vz[i] * state.vz[i]);
+  }
+  return 0.5 * energy;
+}
+
+double max_speed(const State& state) {
+  double max_sq = 0.0;
+  for (std::size_t i = 0; i < state.size(); ++i) {
+    const double sq = state.vx[i] * state.vx[i] + state.vz[i] * state.vz[i];
+    max_sq = (sq > max_sq || std::isnan(sq)) ? sq : max_sq;
+  }
+  return std::sqrt(max_sq);
+}
+
+double plate_pressure(const PlateTally& tally, double L) {
+  // The force on a plate is minus the force of that plate on the mobile disks.
+  return (-tally.top_fz + tally.bottom_fz) / (2.0 * L);
+}
+
+void ProfileSums::resize(std::size_t bins) {
+  for (auto* column : {&mass, &momentum_x, &area, &kinetic_xz, &kinetic_zz, &contact_xz, &contact_zz}) {
+    column->assign(bins, 0.0);
+  }
+  samples = 0;
+}
+
+void ProfileSums::add(const ProfileSums& other) {
+  auto add_column = [](std::vector<double>& to, const std::vector<double>& from) {
+    for (std::size_t b = 0; b < to.size(); ++b) to[b] += from[b];
+  };
+  add_column(mass, other.mass);
+  add_column(momentum_x, other.momentum_x);
+  add_column(area, other.area);
+  add_column(kinetic_xz, other.kinetic_xz);
+  add_column(kinetic_zz, other.kinetic_zz);
+  add_column(contact_xz, other.contact_xz);
+  add_column(contact_zz, other.contact_zz);
+  samples += other.samples;
+}
+
+std::size_t ProfileBinning::bin_of(double z) const {
+  const double position = (z - m_low) / m_width;
+  if (!(position > 0.0)) return 0;
+  return std::min(m_bins - 1, static_cast<std::size_t>(position));
+}
+
+namespace {
+// Area of a disk of radius r centred at 0 below height t: integral of 2 sqrt(r^2 - s^2) ds.
+double disk_area_below(double t, double r) {
+  if (t <= -r) return 0.0;
+  if (t >= r) return std::acos(-1.0) * r * r;
+  return t * std::sqrt(r * r - t * t) + r * r * std::asin(t / r) + 0.5 * std::acos(-1.0) * r * r;
+}
+}  // namespace
+
+void ProfileBinning::add_particles(const State& state, ProfileSums& sums) const {
+  for (std::size_t i = 0; i < state.size(); ++i) {
+    const std::size_t bin = bin_of(state.z[i]);
+    sums.mass[bin] += state.mass[i];
+    sums.momentum_x[bin] += state.mass[i] * state.vx[i];
+    sums.kinetic_xz[bin] += state.mass[i] * state.vx[i] * state.vz[i];
+    sums.kinetic_zz[bin] += state.mass[i] * state.vz[i] * state.vz[i];
+    const double r = state.radius[i];
+    const std::size_t first = bin_of(state.z[i] - r);
+    const std::size_t last = bin_of(state.z[i] + r);
+    for (std::size_t b = first; b <= last; ++b) {
+      const double lo = m_low + static_cast<double>(b) * m_width - state.z[i];
+      sums.area[b] += disk_area_below(lo + m_width, r) - disk_area_below(lo, r);
+    }
+  }
+}
+
+void ProfileBinning::add_contact(double z_from, double z_to, double pi_xz, double pi_zz, ProfileSums& sums) const {
+  const double lo = std::min(z_from, z_to);
+  const double hi = std::max(z_from, z_to);
+  const double span = hi - lo;
+  const std::size_t first = bin_of(lo);
+  const std::size_t last = bin_of(hi);
+  if (first == last || span <= 0.0) {
+    sums.contact_xz[first] += pi_xz;
+    sums.contact_zz[first] += pi_zz;
+    return;
+  }
+  for (std::size_t b = first; b <= last; ++b) {
+    const double bin_lo = m_low + static_cast<double>(b) * m_width;
+    const double inside = std::min(hi, bin_lo + m_width) - std::max(lo, bin_lo);
+    const double share = (b == 0 || b == m_bins - 1) ? std::max(0.0, inside) : inside;
+    // Parts of the segment beyond the outermost bins are folded into them.
+    double weight = share / span;
+    if (b == first && lo < m_low) weight += (m_low - lo) / span;
+    if (b == last && hi > m_low + m_bins * m_width) weight += (hi - (m_low + m_bins * m_width)) / span;
+    sums.contact_xz[b] += weight * pi_xz;
+    sums.contact_zz[b] += weight * pi_zz;
+  }
+}
+
+}  // namespace jamflow

@@ -1,0 +1,208 @@
+// Scene validation, defaults, canonical form and identity.
+#include "jamflow/scene.hpp"
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <set>
+#include <sstream>
+#include <string>
+
+#include "jamflow/hash.hpp"
+
+namespace jamflow {
+
+namespace {
+
+using nlohmann::json;
+
+// The shortest decimal that reads back to the same double.
+std::string format_number(double value) {
+  for (int precision = 1; precision < 17; ++precision) {
+    std::ostringstream out;
+    out.precision(precision);
+    out << value;
+    if (std::stod(out.str()) == value) return out.str();
+  }
+  std::ostringstream out;
+  out.precision(17);
+  out << value;
+  return out.str();
+}
+
+[[noreturn]] void refuse(const std::string& field, const std::string& message) {
+  throw SceneError(field, message);
+}
+
+double read_number(const json& doc, const std::string& key, const std::string& field) {
+  const json& value = doc.at(key);
+  if (!value.is_number()) refuse(field, field + " must be a number, got " + std::string(value.type_name()));
+  const double x = value.get<double>();
+  if (!std::isfinite(x)) refuse(field, field + " must be finite");
+  return x;
+}
+
+// Reads a number that must lie in [lo, hi] (or (lo, hi] when lo_open).
+double read_in_range(const json& doc, const std::string& key, const std::string& field, double lo,
+                     double hi, bool lo_open) {
+  const double x = read_number(doc, key, field);
+  const bool below = lo_open ? !(x > lo) : !(x >= lo);
+  if (below || !(x <= hi)) {
+    refuse(field, field + " must be in " + (lo_open ? "(" : "[") + format_number(lo) + ", " +
+                      format_number(hi) + "], got " + format_number(x));
+  }
+  return x;
+}
+
+std::int64_t read_integer(const json& doc, const std::string& key, const std::string& field,
+                          std::int64_t lo, std::int64_t hi) {
+  const json& value = doc.at(key);
+  if (!value.is_number()) refuse(field, field + " must be an integer, got " + std::string(value.type_name()));
+  if (value.is_number_float()) {
+    const double x = value.get<double>();
+    if (!std::isfinite(x) || x != std::floor(x) || std::abs(x) > 9.0e15) {
+      refuse(field, field + " must be an integer in [" + std::to_string(lo) + ", " +
+                        std::to_string(hi) + "], got " + format_number(x));
+    }
+  }
+  if (value.is_number_unsigned() && value.get<std::uint64_t>() > static_cast<std::uint64_t>(hi)) {
+    refuse(field, field + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  }
+  const auto n = value.is_number_float() ? static_cast<std::int64_t>(value.get<double>())
+                                         : value.get<std::int64_t>();
+  if (n < lo || n > hi) {
+    refuse(field, field + " must be an integer in [" + std::to_string(lo) + ", " +
+                      std::to_string(hi) + "], got " + std::to_string(n));
+  }
+  return n;
+}
+
+void refuse_unknown_keys(const json& doc, const std::set<std::string>& allowed, const std::string& prefix) {
+  for (const auto& item : doc.items()) {
+    if (!allowed.contains(item.key())) {
+      std::string list;
+      for (const auto& key : allowed) list += (list.empty() ? "" : ", ") + key;
+      refuse(prefix + item.key(), "unknown field '" + prefix + item.key() + "' (allowed: " + list + ")");
+    }
+  }
+}
+
+StopRule parse_stop(const json& doc) {
+  if (!doc.is_object()) refuse("stop", "stop must be an object like {\"rule\": \"steady\", \"rel_tol\": 0.02}");
+  if (!doc.contains("rule")) refuse("stop.rule", "stop.rule is required: \"steady\" or \"fixed\"");
+  const json& rule = doc.at("rule");
+  if (!rule.is_string()) refuse("stop.rule", "stop.rule must be \"steady\" or \"fixed\"");
+  StopRule stop;
+  if (rule.get<std::string>() == "steady") {
+    refuse_unknown_keys(doc, {"rule", "rel_tol"}, "stop.");
+    stop.rule = StopRuleKind::steady;
+    if (doc.contains("rel_tol")) stop.rel_tol = read_in_range(doc, "rel_tol", "stop.rel_tol", 1e-4, 0.5, false);
+  } else if (rule.get<std::string>() == "fixed") {
+    refuse_unknown_keys(doc, {"rule", "time"}, "stop.");
+    stop.rule = StopRuleKind::fixed;
+    if (!doc.contains("time")) refuse("stop.time", "stop.time is required for the fixed rule, in (0, 1e9]");
+    stop.time = read_in_range(doc, "time", "stop.time", 0.0, SceneLimits::time_max, true);
+  } else {
+    refuse("stop.rule", "stop.rule must be \"steady\" or \"fixed\", got \"" + rule.get<std::string>() + "\"");
+  }
+  return stop;
+}
+
+}  // namespace
+
+Scene parse_scene(const json& doc) {
+  if (!doc.is_object()) refuse("", "a scene must be a JSON object");
+  refuse_unknown_keys(doc, {"phi0", "H", "f", "L", "size_ratio", "eta", "dt", "seed", "prep_force",
+                            "prep_time", "stop", "max_time", "threads"},
+                      "");
+  for (const char* required : {"phi0", "H", "f"}) {
+    if (!doc.contains(required)) refuse(required, std::string(required) + " is required");
+  }
+  Scene scene;
+  scene.phi0 = read_in_range(doc, "phi0", "phi0", 0.0, SceneLimits::phi0_max, true);
+  scene.H = read_in_range(doc, "H", "H", SceneLimits::H_min, SceneLimits::H_max, false);
+  scene.f = read_in_range(doc, "f", "f", 0.0, SceneLimits::f_max, false);
+  if (doc.contains("L")) scene.L = static_cast<int>(read_integer(doc, "L", "L", SceneLimits::L_min, SceneLimits::L_max));
+  if (doc.contains("size_ratio")) {
+    scene.size_ratio = read_in_range(doc, "size_ratio", "size_ratio", SceneLimits::size_ratio_min,
+                                     SceneLimits::size_ratio_max, false);
+  }
+  if (2.0 * scene.size_ratio > scene.L) {
+    refuse("L", "L must be at least two large diameters (2 x size_ratio = " +
+                    format_number(2.0 * scene.size_ratio) + "), got " + std::to_string(scene.L));
+  }
+  if (doc.contains("eta")) scene.eta = read_in_range(doc, "eta", "eta", 0.0, SceneLimits::eta_max, false);
+  if (doc.contains("dt")) scene.dt = read_in_range(doc, "dt", "dt", 0.0, SceneLimits::dt_max, true);
+  if (doc.contains("seed")) {
+    scene.seed = static_cast<std::uint64_t>(read_integer(doc, "seed", "seed", 0, (std::int64_t{1} << 53)));
+  }
+  scene.prep_force = 0.05 / scene.H;
+  if (doc.contains("prep_force")) scene.prep_force = read_in_range(doc, "prep_force", "prep_force", 0.0, SceneLimits::f_max, false);
+  scene.prep_time = 10.0 * scene.H;
+  if (doc.contains("prep_time")) scene.prep_time = read_in_range(doc, "prep_time", "prep_time", 0.0, SceneLimits::time_max, false);
+  if (doc.contains("stop")) scene.stop = parse_stop(doc.at("stop"));
+  if (doc.contains("max_time")) scene.max_time = read_in_range(doc, "max_time", "max_time", 0.0, SceneLimits::time_max, true);
+  if (doc.contains("threads")) scene.threads = static_cast<int>(read_integer(doc, "threads", "threads", 1, SceneLimits::threads_max));
+
+  const std::int64_t n = particle_count(scene);
+  if (n < 2) {
+    refuse("phi0", "phi0 = " + format_number(scene.phi0) + " gives fewer than 2 disks in L x H = " +
+                       std::to_string(scene.L) + " x " + format_number(scene.H) + "; raise phi0, L or H");
+  }
+  if (n > SceneLimits::max_particles) {
+    refuse("L", "the scene has " + std::to_string(n) + " disks, more than the limit of " +
+                    std::to_string(SceneLimits::max_particles) + "; lower L or H");
+  }
+  return scene;
+}
+
+Scene parse_scene_text(const std::string& text) {
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::parse_error& error) {
+    throw SceneError("", std::string("the scene is not valid JSON: ") + error.what());
+  }
+  return parse_scene(doc);
+}
+
+json canonical_json(const Scene& scene) {
+  // nlohmann::json's default object is a std::map: keys come out sorted; doubles are written
+  // in the shortest form that reads back to the same value.
+  json stop = {{"rule", scene.stop.rule == StopRuleKind::steady ? "steady" : "fixed"}};
+  if (scene.stop.rule == StopRuleKind::steady) {
+    stop["rel_tol"] = scene.stop.rel_tol;
+  } else {
+    stop["time"] = scene.stop.time;
+  }
+  return json{{"phi0", scene.phi0},
+              {"H", scene.H},
+              {"f", scene.f},
+              {"L", scene.L},
+              {"size_ratio", scene.size_ratio},
+              {"eta", scene.eta},
+              {"dt", scene.dt},
+              {"seed", scene.seed},
+              {"prep_force", scene.prep_force},
+              {"prep_time", scene.prep_time},
+              {"stop", stop},
+              {"max_time", scene.max_time}};
+}
+
+std::string canonical_text(const Scene& scene) { return canonical_json(scene).dump(); }
+
+std::string scene_hash(const Scene& scene) { return hash128_hex(canonical_text(scene)); }
+
+std::int64_t particle_count(const Scene& scene) {
+  const double s = scene.size_ratio;
+  const double exact = 8.0 * scene.L * scene.H * scene.phi0 / (std::numbers::pi * (1.0 + s * s));
+  if (!(exact < 4.0e18)) return std::numeric_limits<std::int64_t>::max();
+  return 2 * static_cast<std::int64_t>(std::llround(exact / 2.0));
+}
+
+double realised_phi0(const Scene& scene, std::int64_t n) {
+  const double s = scene.size_ratio;
+  return std::numbers::pi * static_cast<double>(n) * (1.0 + s * s) / (8.0 * scene.L * scene.H);
+}
+
+}  // namespace jamflow

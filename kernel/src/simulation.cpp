@@ -1,0 +1,508 @@
+// The run protocol, sampling, stop decisions, result assembly and checkpoint contents.
+#include "jamflow/simulation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "jamflow/checkpoint.hpp"
+#include "jamflow/integrator.hpp"
+#include "jamflow/provenance.hpp"
+#include "jamflow/stop_rules.hpp"
+#include "jamflow/units.hpp"
+
+namespace jamflow {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+constexpr std::int64_t k_fire_iterations_per_hook = 100;
+constexpr std::int64_t k_fire_max_iterations = 200000;
+constexpr std::size_t k_max_chunks = 64;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+std::size_t profile_bins(double H) { return static_cast<std::size_t>(std::max(4.0, std::round(H))); }
+
+nlohmann::json finite_or_null(double value) { return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr); }
+}  // namespace
+
+const char* phase_name(Phase phase) {
+  switch (phase) {
+    case Phase::relax: return "relax";
+    case Phase::prepare: return "prepare";
+    case Phase::produce: return "produce";
+    case Phase::done: return "done";
+  }
+  return "unknown";
+}
+
+const char* stop_reason_name(StopReason reason) {
+  switch (reason) {
+    case StopReason::none: return "none";
+    case StopReason::steady: return "steady";
+    case StopReason::fixed_time: return "fixed_time";
+    case StopReason::jammed: return "jammed";
+    case StopReason::max_time: return "max_time";
+    case StopReason::unstable: return "unstable";
+  }
+  return "unknown";
+}
+
+Simulation::Simulation(const Scene& scene)
+    : m_scene(scene),
+      m_law{1.0, scene.eta},
+      m_state(random_placement(scene)),
+      m_binning(scene.H, profile_bins(scene.H)),
+      m_sample_every(std::max<std::int64_t>(1, std::llround(1.0 / scene.dt))) {
+  m_current_chunk.resize(m_binning.bins());
+  m_fire.dt = scene.dt;
+  m_fire.alpha = FireParameters{}.alpha_start;
+  m_list.rebuild(m_state);
+  compute_forces(m_state, m_list, LinearSpringDashpot{1.0, 0.0}, 0.0);
+}
+
+double Simulation::body_force() const {
+  return m_phase == Phase::prepare ? m_scene.prep_force : m_scene.f;
+}
+
+void Simulation::start_phase(Phase phase) {
+  m_phase = phase;
+  m_phase_steps = 0;
+  m_plate_sum = PlateTally{};
+  m_plate_sum_steps = 0;
+  m_max_overlap_since_sample = 0.0;
+  if (phase == Phase::prepare || phase == Phase::produce) {
+    // The new body force acts from the first step of the phase: forces are re-evaluated with
+    // the velocities in hand (as LAMMPS's setup does at the start of a run).
+    compute_forces(m_state, m_list, m_law, body_force());
+  }
+}
+
+bool Simulation::run(const ProgressHook& hook) {
+  const auto start = Clock::now();
+  bool keep_going = true;
+  while (keep_going && m_phase != Phase::done) {
+    keep_going = m_phase == Phase::relax ? advance_relax(hook) : advance_dynamics(hook);
+  }
+  m_total_wall_seconds += seconds_since(start);
+  return m_phase == Phase::done;
+}
+
+bool Simulation::advance_relax(const ProgressHook& hook) {
+  const FireParameters parameters{.dt_start = m_scene.dt, .dt_max = 5.0 * m_scene.dt};
+  const LinearSpringDashpot elastic{1.0, 0.0};
+  while (!m_fire.converged && m_fire.iterations < k_fire_max_iterations) {
+    const std::int64_t before = m_fire.iterations;
+    fire_relax(m_state, m_list, elastic, parameters, m_fire,
+               std::min(k_fire_iterations_per_hook, k_fire_max_iterations - m_fire.iterations));
+    m_particle_steps += (m_fire.iterations - before) * static_cast<std::int64_t>(m_state.size());
+    if (!std::isfinite(m_fire.max_force)) {
+      fail("relaxation_force", m_fire.max_force, 0.0);
+      return true;
+    }
+    if (!m_fire.converged && hook && !hook(progress())) return false;
+  }
+  std::fill(m_state.vx.begin(), m_state.vx.end(), 0.0);
+  std::fill(m_state.vz.begin(), m_state.vz.end(), 0.0);
+  // Pressure of the statically relaxed packing (O'Hern's Pi(phi) protocol).
+  ProfileSums scratch;
+  scratch.resize(m_binning.bins());
+  StressObserver observer{&m_state, &m_binning, &scratch};
+  const PlateTally tally = compute_forces(m_state, m_list, elastic, 0.0, observer);
+  m_relaxed_plate_pressure = plate_pressure(tally, m_state.channel.L);
+  m_relaxed_virial_pressure = virial_pressure(observer.virial, m_state.channel.L, m_state.channel.H);
+  const double half_height = m_state.channel.half_height();
+  for (std::size_t i = 0; i < m_state.size(); ++i) {
+    const double escape = std::abs(m_state.z[i]) - half_height;
+    if (!(escape < StabilityLimits::max_plate_escape)) {
+      fail("plate_escape", escape, StabilityLimits::max_plate_escape);
+      return true;
+    }
+  }
+  start_phase(m_scene.prep_time > 0.0 ? Phase::prepare : Phase::produce);
+  return true;
+}
+
+bool Simulation::advance_dynamics(const ProgressHook& hook) {
+  const double dt = m_scene.dt;
+  const auto n = static_cast<std::int64_t>(m_state.size());
+  const std::int64_t prepare_steps = std::llround(m_scene.prep_time / dt);
+  auto wall_mark = Clock::now();
+  while (m_phase == Phase::prepare || m_phase == Phase::produce) {
+    if (m_phase == Phase::prepare && m_phase_steps >= prepare_steps) {
+      start_phase(Phase::produce);
+      continue;
+    }
+    const bool sample_step = (m_phase_steps + 1) % m_sample_every == 0;
+    PlateTally tally;
+    double virial = 0.0;
+    if (sample_step && m_phase == Phase::produce) {
+      StressObserver observer{&m_state, &m_binning, &m_current_chunk};
+      tally = velocity_verlet_step(m_state, m_list, m_law, body_force(), dt, observer);
+      virial = observer.virial;
+    } else {
+      tally = velocity_verlet_step(m_state, m_list, m_law, body_force(), dt);
+    }
+    ++m_steps;
+    ++m_phase_steps;
+    m_particle_steps += n;
+    if (m_phase == Phase::produce) {
+      m_production_particle_steps += n;
+      ++m_production_steps;
+    }
+    m_plate_sum.top_fx += tally.top_fx;
+    m_plate_sum.top_fz += tally.top_fz;
+    m_plate_sum.bottom_fx += tally.bottom_fx;
+    m_plate_sum.bottom_fz += tally.bottom_fz;
+    ++m_plate_sum_steps;
+    m_max_overlap_since_sample = std::max(m_max_overlap_since_sample, tally.max_overlap_fraction);
+    if (std::isnan(tally.max_overlap_fraction)) m_max_overlap_since_sample = tally.max_overlap_fraction;
+    if (!sample_step) continue;
+
+    if (m_phase == Phase::produce) m_production_wall_seconds += seconds_since(wall_mark);
+    wall_mark = Clock::now();
+    check_stability(m_max_overlap_since_sample);
+    if (m_phase == Phase::done) return true;
+    if (m_phase == Phase::produce) take_sample(virial);
+    m_plate_sum = PlateTally{};
+    m_plate_sum_steps = 0;
+    m_max_overlap_since_sample = 0.0;
+    if (m_phase == Phase::done) return true;
+    if (hook && !hook(progress())) return false;
+  }
+  return true;
+}
+
+void Simulation::check_stability(double max_overlap_fraction) {
+  if (!(max_overlap_fraction <= StabilityLimits::max_overlap_fraction)) {
+    fail("overlap_fraction", max_overlap_fraction, StabilityLimits::max_overlap_fraction);
+    return;
+  }
+  const double displacement = max_speed(m_state) * m_scene.dt;
+  if (!(displacement <= StabilityLimits::max_step_displacement)) {
+    fail("step_displacement", displacement, StabilityLimits::max_step_displacement);
+    return;
+  }
+  const double half_height = m_state.channel.half_height();
+  double worst_escape = -half_height;
+  for (std::size_t i = 0; i < m_state.size(); ++i) {
+    const double escape = std::abs(m_state.z[i]) - half_height;
+    if (!(escape <= worst_escape)) worst_escape = escape;
+  }
+  if (!(worst_escape < StabilityLimits::max_plate_escape)) {
+    fail("plate_escape", worst_escape, StabilityLimits::max_plate_escape);
+  }
+}
+
+void Simulation::take_sample(double virial) {
+  const double L = m_state.channel.L;
+  const double steps = static_cast<double>(m_plate_sum_steps);
+  PlateTally mean;
+  mean.top_fz = m_plate_sum.top_fz / steps;
+  mean.bottom_fz = m_plate_sum.bottom_fz / steps;
+  const Sample sample{mass_flux(m_state), plate_pressure(mean, L),
+                      (m_plate_sum.top_fx + m_plate_sum.bottom_fx) / steps,
+                      virial_pressure(virial, L, m_state.channel.H)};
+  if (!std::isfinite(sample.flux)) {
+    fail("mass_flux", sample.flux, 0.0);
+    return;
+  }
+  m_samples.push_back(sample);
+  m_binning.add_particles(m_state, m_current_chunk);
+  ++m_current_chunk.samples;
+
+  const double production_time = static_cast<double>(m_phase_steps) * m_scene.dt;
+  const double kinetic_per_disk = kinetic_energy(m_state) / static_cast<double>(m_state.size());
+  if (production_time >= 10.0 && is_jammed(kinetic_per_disk, sample.flux, m_scene.H)) {
+    finish(StopReason::jammed);
+    return;
+  }
+  if (m_current_chunk.samples == m_chunk_length) {
+    m_chunks.push_back(m_current_chunk);
+    m_current_chunk.resize(m_binning.bins());
+    if (m_chunks.size() == k_max_chunks) {  // merge pairs: chunks stay equal in length
+      std::vector<ProfileSums> merged;
+      for (std::size_t c = 0; c + 1 < m_chunks.size(); c += 2) {
+        merged.push_back(m_chunks[c]);
+        merged.back().add(m_chunks[c + 1]);
+      }
+      m_chunks = std::move(merged);
+      m_chunk_length *= 2;
+    }
+    if (m_scene.stop.rule == StopRuleKind::steady) {
+      std::vector<double> flux(m_samples.size());
+      std::transform(m_samples.begin(), m_samples.end(), flux.begin(), [](const Sample& s) { return s.flux; });
+      if (is_steady(block_statistics(flux, window_begin(), flux.size()), m_scene.stop.rel_tol)) {
+        finish(StopReason::steady);
+        return;
+      }
+    }
+  }
+  if (m_scene.stop.rule == StopRuleKind::fixed && production_time >= m_scene.stop.time - 0.5 * m_scene.dt) {
+    finish(StopReason::fixed_time);
+  } else if (production_time >= m_scene.max_time - 0.5 * m_scene.dt) {
+    finish(StopReason::max_time);
+  }
+}
+
+// The averaging window is the second half of production, aligned to profile chunks: with C
+// complete chunks of equal length, the last ceil(C/2) of them plus the chunk in progress.
+std::size_t Simulation::window_begin() const {
+  const std::size_t complete = m_chunks.size();
+  return (complete / 2) * static_cast<std::size_t>(m_chunk_length);
+}
+
+void Simulation::fail(const std::string& quantity, double value, double limit) {
+  m_instability = Instability{m_steps, quantity, value, limit, phase_name(m_phase)};
+  finish(StopReason::unstable);
+}
+
+void Simulation::finish(StopReason reason) {
+  m_stop_reason = reason;
+  m_phase = Phase::done;
+}
+
+Progress Simulation::progress() const {
+  Progress p;
+  p.phase = m_phase;
+  p.phase_time = static_cast<double>(m_phase_steps) * m_scene.dt;
+  p.production_time = m_phase == Phase::produce ? p.phase_time : 0.0;
+  p.max_time = m_scene.max_time;
+  p.steps = m_steps;
+  p.particle_steps = m_particle_steps;
+  if (!m_samples.empty()) {
+    p.Q = m_samples.back().flux;
+    const std::size_t begin = std::min(window_begin(), m_samples.size() - 1);
+    double sum = 0.0;
+    for (std::size_t s = begin; s < m_samples.size(); ++s) sum += m_samples[s].flux;
+    p.Q_estimate = sum / static_cast<double>(m_samples.size() - begin);
+  }
+  p.particle_steps_per_s = m_total_wall_seconds > 0 ? static_cast<double>(m_particle_steps) / m_total_wall_seconds : 0.0;
+  return p;
+}
+
+nlohmann::json Simulation::result() const {
+  using nlohmann::json;
+  const double L = m_state.channel.L;
+  const double H = m_state.channel.H;
+  const auto n = static_cast<std::int64_t>(m_state.size());
+  json out;
+  json relaxed = {{"plate_pressure", finite_or_null(m_relaxed_plate_pressure)},
+                  {"virial_pressure", finite_or_null(m_relaxed_virial_pressure)},
+                  {"converged", m_fire.converged},
+                  {"max_force", finite_or_null(m_fire.max_force)},
+                  {"iterations", m_fire.iterations}};
+  const std::size_t begin = m_samples.empty() ? 0 : std::min(window_begin(), m_samples.size() - 1);
+  std::vector<double> flux, pressure, plate_fx, virial;
+  for (std::size_t s = begin; s < m_samples.size(); ++s) {
+    flux.push_back(m_samples[s].flux);
+    pressure.push_back(m_samples[s].plate_pressure);
+    plate_fx.push_back(m_samples[s].plate_force_x);
+    virial.push_back(m_samples[s].virial_pressure);
+  }
+  auto mean_of = [](const std::vector<double>& v) {
+    double sum = 0.0;
+    for (double x : v) sum += x;
+    return v.empty() ? std::nan("") : sum / static_cast<double>(v.size());
+  };
+  const SeriesStatistics flux_statistics = block_statistics(flux, 0, flux.size());
+  const SeriesStatistics pressure_statistics = block_statistics(pressure, 0, pressure.size());
+  const double Q = mean_of(flux);
+  const double total_mass = m_state.total_mass();
+  const double force_balance = m_scene.f > 0.0
+      ? std::abs(mean_of(plate_fx) + total_mass * m_scene.f) / (total_mass * m_scene.f)
+      : std::nan("");
+
+  std::string status;
+  if (m_stop_reason == StopReason::unstable) {
+    status = "unstable";
+  } else if (m_stop_reason == StopReason::jammed || !(std::abs(Q) > flux_threshold(H))) {
+    status = "jammed";
+  } else {
+    status = "flowing";
+  }
+  out["status"] = status;
+  out["stop_reason"] = stop_reason_name(m_stop_reason);
+  out["N"] = n;
+  out["phi0"] = realised_phi0(m_scene, n);
+  out["phi0_requested"] = m_scene.phi0;
+  out["Q"] = finite_or_null(Q);
+  out["Q_err"] = finite_or_null(flux_statistics.standard_error);
+  out["Q_threshold"] = flux_threshold(H);
+  out["plate_pressure"] = finite_or_null(mean_of(pressure));
+  out["plate_pressure_err"] = finite_or_null(pressure_statistics.standard_error);
+  out["virial_pressure"] = finite_or_null(mean_of(virial));
+  out["force_balance"] = finite_or_null(force_balance);
+  out["relaxed"] = relaxed;
+
+  // z-profiles over the same window (the profile chunks of the window plus the one in progress).
+  ProfileSums window;
+  window.resize(m_binning.bins());
+  for (std::size_t c = m_chunks.size() / 2; c < m_chunks.size(); ++c) window.add(m_chunks[c]);
+  window.add(m_current_chunk);
+  const double samples = static_cast<double>(std::max<std::int64_t>(1, window.samples));
+  const double bin_area = L * m_binning.width();
+  json z, u, phi, sxz, sxz_contact, sxz_kinetic, szz, szz_contact, szz_kinetic;
+  for (std::size_t b = 0; b < m_binning.bins(); ++b) {
+    z.push_back(m_binning.centre(b));
+    u.push_back(window.mass[b] > 0 ? window.momentum_x[b] / window.mass[b] : 0.0);
+    phi.push_back(window.area[b] / (samples * bin_area));
+    const double contact_xz = -window.contact_xz[b] / (samples * bin_area);
+    const double kinetic_xz = -window.kinetic_xz[b] / (samples * bin_area);
+    const double contact_zz = window.contact_zz[b] / (samples * bin_area);
+    const double kinetic_zz = window.kinetic_zz[b] / (samples * bin_area);
+    sxz.push_back(contact_xz + kinetic_xz);
+    sxz_contact.push_back(contact_xz);
+    sxz_kinetic.push_back(kinetic_xz);
+    szz.push_back(contact_zz + kinetic_zz);
+    szz_contact.push_back(contact_zz);
+    szz_kinetic.push_back(kinetic_zz);
+  }
+  out["velocity_profile"] = {{"z", z}, {"u", u}};
+  out["packing_profile"] = {{"z", z}, {"phi", phi}};
+  out["stress_profile"] = {{"z", z},
+                           {"sigma_xz", sxz},
+                           {"sigma_xz_contact", sxz_contact},
+                           {"sigma_xz_kinetic", sxz_kinetic},
+                           {"sigma_zz", szz},
+                           {"sigma_zz_contact", szz_contact},
+                           {"sigma_zz_kinetic", szz_kinetic}};
+
+  const double production_time = static_cast<double>(m_production_steps) * m_scene.dt;
+  out["steps"] = m_steps;
+  out["sim_time"] = static_cast<double>(m_steps) * m_scene.dt;
+  out["production_time"] = production_time;
+  out["window"] = {{"start_time", static_cast<double>(begin * m_sample_every) * m_scene.dt},
+                   {"end_time", production_time},
+                   {"samples", flux.size()}};
+  out["particle_steps"] = m_particle_steps;
+  out["wall_seconds"] = m_total_wall_seconds;
+  out["particle_steps_per_s"] = m_production_wall_seconds > 0
+                                    ? static_cast<double>(m_production_particle_steps) / m_production_wall_seconds
+                                    : 0.0;
+  if (m_stop_reason == StopReason::unstable) {
+    out["unstable"] = {{"step", m_instability.step},
+                       {"phase", m_instability.phase},
+                       {"quantity", m_instability.quantity},
+                       {"value", finite_or_null(m_instability.value)},
+                       {"value_text", std::to_string(m_instability.value)},
+                       {"limit", m_instability.limit}};
+    out["reason"] = m_instability.quantity + " = " + std::to_string(m_instability.value) + " beyond the limit " +
+                    std::to_string(m_instability.limit) + " at step " + std::to_string(m_instability.step) + " (" +
+                    m_instability.phase + ")";
+  }
+  out["scene"] = canonical_json(m_scene);
+  out["provenance"] = provenance_json(m_scene);
+  return out;
+}
+
+// Every field that determines the continuation, in one order for writing and reading.
+template <class Io>
+void Simulation::visit_fields(Io& io) {
+  io.field(m_state.x);
+  io.field(m_state.z);
+  io.field(m_state.vx);
+  io.field(m_state.vz);
+  io.field(m_state.fx);
+  io.field(m_state.fz);
+  io.field(m_state.radius);
+  io.field(m_state.mass);
+  io.field(m_state.inv_mass);
+  io.field(m_list.x_reference);
+  io.field(m_list.z_reference);
+  io.field(m_phase);
+  io.field(m_fire.dt);
+  io.field(m_fire.alpha);
+  io.field(m_fire.positive_steps);
+  io.field(m_fire.iterations);
+  io.field(m_fire.max_force);
+  io.field(m_fire.converged);
+  io.field(m_steps);
+  io.field(m_phase_steps);
+  io.field(m_particle_steps);
+  io.field(m_production_particle_steps);
+  io.field(m_production_steps);
+  io.field(m_relaxed_plate_pressure);
+  io.field(m_relaxed_virial_pressure);
+  io.field(m_plate_sum.top_fx);
+  io.field(m_plate_sum.top_fz);
+  io.field(m_plate_sum.bottom_fx);
+  io.field(m_plate_sum.bottom_fz);
+  io.field(m_plate_sum_steps);
+  io.field(m_max_overlap_since_sample);
+  std::uint64_t sample_count = m_samples.size();
+  io.field(sample_count);
+  m_samples.resize(sample_count);
+  for (Sample& s : m_samples) {
+    io.field(s.flux);
+    io.field(s.plate_pressure);
+    io.field(s.plate_force_x);
+    io.field(s.virial_pressure);
+  }
+  std::uint64_t chunk_count = m_chunks.size();
+  io.field(chunk_count);
+  m_chunks.resize(chunk_count);
+  auto profile = [&io](ProfileSums& sums) {
+    io.field(sums.mass);
+    io.field(sums.momentum_x);
+    io.field(sums.area);
+    io.field(sums.kinetic_xz);
+    io.field(sums.kinetic_zz);
+    io.field(sums.contact_xz);
+    io.field(sums.contact_zz);
+    io.field(sums.samples);
+  };
+  for (ProfileSums& chunk : m_chunks) profile(chunk);
+  profile(m_current_chunk);
+  io.field(m_chunk_length);
+  io.field(m_stop_reason);
+  io.field(m_instability.step);
+  io.field(m_instability.quantity);
+  io.field(m_instability.value);
+  io.field(m_instability.limit);
+  io.field(m_instability.phase);
+  io.field(m_production_wall_seconds);
+  io.field(m_total_wall_seconds);
+}
+
+std::vector<unsigned char> Simulation::checkpoint() const {
+  CheckpointWriter writer;
+  std::string scene_text = canonical_text(m_scene);
+  writer.field(scene_text);
+  const_cast<Simulation*>(this)->visit_fields(writer);  // the writer only reads the fields
+  return writer.finish();
+}
+
+Simulation Simulation::restore(const Scene& scene, const std::vector<unsigned char>& bytes) {
+  CheckpointReader reader(bytes);
+  std::string scene_text;
+  reader.field(scene_text);
+  if (scene_text != canonical_text(scene)) {
+    throw CheckpointError("the checkpoint was written for another scene: " + scene_text);
+  }
+  Simulation simulation(scene);
+  simulation.visit_fields(reader);
+  if (!reader.at_end()) throw CheckpointError("checkpoint has trailing data after its fields");
+  const std::size_t n = simulation.m_state.size();
+  for (const auto* column : {&simulation.m_state.z, &simulation.m_state.vx, &simulation.m_state.vz, &simulation.m_state.fx,
+                             &simulation.m_state.fz, &simulation.m_state.radius, &simulation.m_state.mass,
+                             &simulation.m_state.inv_mass, &simulation.m_list.x_reference, &simulation.m_list.z_reference}) {
+    if (column->size() != n) throw CheckpointError("checkpoint columns disagree in length");
+  }
+  if (n != static_cast<std::size_t>(particle_count(scene)) ||
+      simulation.m_current_chunk.bins() != simulation.m_binning.bins()) {
+    throw CheckpointError("checkpoint does not match the scene's disk count or profile bins");
+  }
+  for (const auto& chunk : simulation.m_chunks) {
+    if (chunk.bins() != simulation.m_binning.bins()) throw CheckpointError("checkpoint profile chunk has the wrong size");
+  }
+  if (static_cast<std::int32_t>(simulation.m_phase) < 0 || static_cast<std::int32_t>(simulation.m_phase) > 3) {
+    throw CheckpointError("checkpoint phase is out of range");
+  }
+  simulation.m_list.build_from_reference(simulation.m_state);
+  return simulation;
+}
+
+}  // namespace jamflow

@@ -1,0 +1,158 @@
+// The standalone run and the state export.
+#include "run_command.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+
+#include "jamflow/checkpoint.hpp"
+#include "jamflow/export.hpp"
+#include "jamflow/simulation.hpp"
+#include "progress_line.hpp"
+#include "shutdown_signal.hpp"
+#include "worker_cli.hpp"
+
+namespace jamflow::worker {
+
+std::string read_text_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read '" + path + "'");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+namespace {
+
+void write_text_atomically(const std::string& path, const std::string& text) {
+  write_file_atomically(path, std::vector<unsigned char>(text.begin(), text.end()));
+}
+
+// Loads and validates the scene, printing the refusal; nullopt on an invalid scene.
+std::optional<Scene> load_scene(const std::string& path) {
+  try {
+    return parse_scene_text(read_text_file(path));
+  } catch (const SceneError& error) {
+    std::fprintf(stderr, "error: invalid scene%s%s: %s\n", error.field().empty() ? "" : ", field ",
+                 error.field().c_str(), error.what());
+  } catch (const std::runtime_error& error) {
+    std::fprintf(stderr, "error: %s\n", error.what());
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+int run_scene_command(const RunOptions& options) {
+  const std::optional<Scene> scene = load_scene(options.scene_path);
+  if (!scene) return k_exit_invalid;
+  install_shutdown_handlers();
+
+  std::optional<Simulation> simulation;
+  if (!options.checkpoint_path.empty() && std::filesystem::exists(options.checkpoint_path)) {
+    try {
+      simulation.emplace(Simulation::restore(*scene, read_file_bytes(options.checkpoint_path)));
+      std::fprintf(stderr, "resumed from checkpoint '%s' at step %lld\n", options.checkpoint_path.c_str(),
+                   static_cast<long long>(simulation->progress().steps));
+    } catch (const CheckpointError& error) {
+      std::fprintf(stderr, "error: refusing checkpoint '%s': %s (delete it to start over)\n",
+                   options.checkpoint_path.c_str(), error.what());
+      return k_exit_checkpoint;
+    }
+  } else {
+    simulation.emplace(*scene);
+  }
+
+  ProgressLine progress_line(stderr);
+  auto last_checkpoint = std::chrono::steady_clock::now();
+  auto save_checkpoint = [&]() {
+    if (options.checkpoint_path.empty()) return;
+    write_file_atomically(options.checkpoint_path, simulation->checkpoint());
+    last_checkpoint = std::chrono::steady_clock::now();
+  };
+  try {
+    const bool finished = simulation->run([&](const Progress& progress) {
+      progress_line.update(progress);
+      if (shutdown_requested()) return false;
+      const double since = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint).count();
+      if (!options.checkpoint_path.empty() && since >= options.checkpoint_every_s) save_checkpoint();
+      return true;
+    });
+    progress_line.finish();
+    if (!finished) {
+      save_checkpoint();
+      std::fprintf(stderr, "interrupted by signal %d%s\n", shutdown_signal(),
+                   options.checkpoint_path.empty() ? " (no --checkpoint given: progress is lost)"
+                                                   : ", checkpoint written; run again to resume");
+      return k_exit_interrupted;
+    }
+    const nlohmann::json result = simulation->result();
+    const std::string text = result.dump(2) + "\n";
+    if (options.out_path.empty()) {
+      std::fwrite(text.data(), 1, text.size(), stdout);
+    } else {
+      write_text_atomically(options.out_path, text);
+    }
+    if (!options.snapshot_path.empty()) {
+      std::ostringstream xyz;
+      write_extended_xyz(simulation->state(), xyz, result.value("sim_time", 0.0));
+      write_text_atomically(options.snapshot_path, xyz.str());
+    }
+    if (result.at("status") == "unstable") {
+      std::fprintf(stderr, "unstable: %s\n", result.value("reason", std::string()).c_str());
+      return k_exit_unstable;
+    }
+    return k_exit_ok;
+  } catch (const std::exception& error) {
+    progress_line.finish();
+    std::fprintf(stderr, "error: %s\n", error.what());
+    return k_exit_failure;
+  }
+}
+
+int export_command(const ExportOptions& options) {
+  const std::optional<Scene> scene = load_scene(options.scene_path);
+  if (!scene) return k_exit_invalid;
+  if (options.xyz_path.empty() && options.lammps_data_path.empty()) {
+    std::fprintf(stderr, "error: give --xyz FILE and/or --lammps-data FILE\n");
+    return k_exit_invalid;
+  }
+  try {
+    std::optional<Simulation> simulation;
+    if (!options.checkpoint_path.empty()) {
+      simulation.emplace(Simulation::restore(*scene, read_file_bytes(options.checkpoint_path)));
+    } else {
+      simulation.emplace(*scene);
+      if (options.stage != "placed") {
+        const Phase stop_before = options.stage == "relaxed" ? Phase::prepare : Phase::produce;
+        simulation->run([&](const Progress& progress) {
+          return static_cast<int>(progress.phase) < static_cast<int>(stop_before);
+        });
+      }
+    }
+    if (!options.xyz_path.empty()) {
+      std::ostringstream xyz;
+      write_extended_xyz(simulation->state(), xyz, simulation->progress().phase_time);
+      write_text_atomically(options.xyz_path, xyz.str());
+    }
+    if (!options.lammps_data_path.empty()) {
+      std::ostringstream data;
+      write_lammps_data(simulation->state(), data);
+      write_text_atomically(options.lammps_data_path, data.str());
+    }
+    return k_exit_ok;
+  } catch (const CheckpointError& error) {
+    std::fprintf(stderr, "error: refusing checkpoint '%s': %s\n", options.checkpoint_path.c_str(), error.what());
+    return k_exit_checkpoint;
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "error: %s\n", error.what());
+    return k_exit_failure;
+  }
+}
+
+}  // namespace jamflow::worker

@@ -1,0 +1,61 @@
+// Scene validation: every refusal names its field and the allowed range.
+#include "jamflow/scene.hpp"
+
+#include <gtest/gtest.h>
+
+namespace jamflow {
+namespace {
+
+std::string refused_field(const std::string& text) {
+  try {
+    parse_scene_text(text);
+  } catch (const SceneError& error) {
+    return error.field() + ": " + error.what();
+  }
+  return "accepted";
+}
+
+TEST(Scene, FillsDefaultsAndCountsDisks) {
+  const Scene scene = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4})");
+  EXPECT_EQ(scene.L, 200);
+  EXPECT_DOUBLE_EQ(scene.size_ratio, 1.4);
+  EXPECT_DOUBLE_EQ(scene.dt, 0.05);
+  EXPECT_DOUBLE_EQ(scene.prep_force, 0.05 / 20);
+  // phi0 = pi N (1 + s^2) / (8 L H)  =>  N = 8 * 200 * 20 * 0.85 / (pi * 2.96) = 2925.02, to even 2926.
+  EXPECT_EQ(particle_count(scene), 2926);
+  EXPECT_NEAR(realised_phi0(scene, 2926), 0.85, 1e-3);
+}
+
+TEST(Scene, RefusesWithTheFieldNamed) {
+  EXPECT_EQ(refused_field(R"({"phi0": 1.2, "H": 20, "f": 0})"), "phi0: phi0 must be in (0, 0.95], got 1.2");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 4, "f": 0})").substr(0, 3), "H: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": -1})").substr(0, 3), "f: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20})").substr(0, 3), "f: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "colour": 1})").substr(0, 8), "colour: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "L": 2})").substr(0, 3), "L: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "L": 20.5})").substr(0, 3), "L: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "dt": 0})").substr(0, 4), "dt: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "dt": 0.5})").substr(0, 4), "dt: ");
+  EXPECT_EQ(refused_field(R"({"phi0": "0.85", "H": 20, "f": 0})").substr(0, 6), "phi0: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "soon"}})").substr(0, 11), "stop.rule: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "steady", "rel_tol": 0}})").substr(0, 14),
+            "stop.rel_tol: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "fixed"}})").substr(0, 11), "stop.time: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "threads": 0})").substr(0, 9), "threads: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "seed": -3})").substr(0, 6), "seed: ");
+  EXPECT_EQ(refused_field(R"([1, 2])").substr(0, 2), ": ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85,)").substr(0, 2), ": ");
+}
+
+TEST(Scene, IdentityIgnoresKeyOrderAndThreadsButNotPhysics) {
+  const Scene a = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4, "threads": 2})");
+  const Scene b = parse_scene_text(R"({"f": 0.0001, "H": 20.0, "phi0": 0.85, "L": 200})");
+  const Scene c = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 2e-4})");
+  EXPECT_EQ(scene_hash(a), scene_hash(b));
+  EXPECT_NE(scene_hash(a), scene_hash(c));
+  EXPECT_EQ(scene_hash(a).size(), 32u);
+  EXPECT_EQ(canonical_text(parse_scene(canonical_json(a))), canonical_text(a));
+}
+
+}  // namespace
+}  // namespace jamflow
