@@ -193,6 +193,16 @@ std::string canonical_text(const Scene& scene) { return canonical_json(scene).du
 
 std::string scene_hash(const Scene& scene) { return hash128_hex(canonical_text(scene)); }
 
+std::string family_text(const Scene& scene) {
+  nlohmann::json family = canonical_json(scene);
+  family.erase("f");
+  family.erase("stop");
+  family.erase("max_time");
+  return family.dump();
+}
+
+std::string family_hash(const Scene& scene) { return hash128_hex(family_text(scene)); }
+
 std::int64_t particle_count(const Scene& scene) {
   const double s = scene.size_ratio;
   const double exact = 8.0 * scene.L * scene.H * scene.phi0 / (std::numbers::pi * (1.0 + s * s));

@@ -121,7 +121,9 @@ bool Simulation::advance_relax(const ProgressHook& hook) {
       return true;
     }
   }
-  start_phase(m_scene.prep_time > 0.0 ? Phase::prepare : Phase::produce);
+  // With no preparation flow the prepare phase is empty: it ends at once, at the same point
+  // where a prepared checkpoint is taken.
+  start_phase(Phase::prepare);
   return true;
 }
 
@@ -132,6 +134,7 @@ bool Simulation::advance_dynamics(const ProgressHook& hook) {
   auto wall_mark = Clock::now();
   while (m_phase == Phase::prepare || m_phase == Phase::produce) {
     if (m_phase == Phase::prepare && m_phase_steps >= prepare_steps) {
+      if (m_stop_when_prepared) return false;
       start_phase(Phase::produce);
       continue;
     }
@@ -467,19 +470,46 @@ void Simulation::visit_fields(Io& io) {
   io.field(m_total_wall_seconds);
 }
 
+bool Simulation::prepared() const {
+  return m_phase == Phase::prepare && m_phase_steps >= std::llround(m_scene.prep_time / m_scene.dt);
+}
+
+bool Simulation::run_until_prepared(const ProgressHook& hook) {
+  m_stop_when_prepared = true;
+  run(hook);
+  m_stop_when_prepared = false;
+  return prepared();
+}
+
+Simulation Simulation::from_prepared(const Scene& scene, const std::vector<unsigned char>& prepared_checkpoint) {
+  Simulation simulation = restore_checked(scene, prepared_checkpoint, true);
+  if (!simulation.prepared()) throw CheckpointError("the checkpoint is not a prepared state (taken before the switch to f)");
+  return simulation;
+}
+
+Simulation Simulation::restore(const Scene& scene, const std::vector<unsigned char>& bytes) {
+  return restore_checked(scene, bytes, false);
+}
+
 std::vector<unsigned char> Simulation::checkpoint() const {
   CheckpointWriter writer;
   std::string scene_text = canonical_text(m_scene);
+  std::string family = family_text(m_scene);
+  writer.field(family);
   writer.field(scene_text);
   const_cast<Simulation*>(this)->visit_fields(writer);  // the writer only reads the fields
   return writer.finish();
 }
 
-Simulation Simulation::restore(const Scene& scene, const std::vector<unsigned char>& bytes) {
+Simulation Simulation::restore_checked(const Scene& scene, const std::vector<unsigned char>& bytes, bool family_only) {
   CheckpointReader reader(bytes);
-  std::string scene_text;
+  std::string family, scene_text;
+  reader.field(family);
   reader.field(scene_text);
-  if (scene_text != canonical_text(scene)) {
+  if (family != family_text(scene)) {
+    throw CheckpointError("the checkpoint was written for another scene family: " + family);
+  }
+  if (!family_only && scene_text != canonical_text(scene)) {
     throw CheckpointError("the checkpoint was written for another scene: " + scene_text);
   }
   Simulation simulation(scene);

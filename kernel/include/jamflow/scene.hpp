@@ -77,6 +77,12 @@ std::string canonical_text(const Scene& scene);
 // Identity of a scene: 128-bit hash of canonical_text, as 32 hex digits.
 std::string scene_hash(const Scene& scene);
 
+// A family is the scenes that differ only in f, the stop rule and max_time: they share
+// placement, relaxation and preparation flow. family_text is the canonical text without
+// those fields; family_hash its identity.
+std::string family_text(const Scene& scene);
+std::string family_hash(const Scene& scene);
+
 // N from phi0 = pi N (1 + s^2) / (8 L H) (paper, section Setup), rounded to an even number.
 std::int64_t particle_count(const Scene& scene);
 // The packing fraction that N actually realises.

@@ -79,6 +79,16 @@ class Simulation {
   std::vector<unsigned char> checkpoint() const;
   static Simulation restore(const Scene& scene, const std::vector<unsigned char>& bytes);
 
+  // Shared preparation. run_until_prepared() advances through relaxation and the preparation
+  // flow and stops just before the switch to f (returns false when paused by the hook or
+  // when the run ended, e.g. unstable, before that point). prepared() is true there. The
+  // checkpoint taken at that point restores, through from_prepared, into any scene of the
+  // same family (same family_hash), and that run is bit-identical to running the scene
+  // from scratch.
+  bool run_until_prepared(const ProgressHook& hook = {});
+  bool prepared() const;
+  static Simulation from_prepared(const Scene& scene, const std::vector<unsigned char>& prepared_checkpoint);
+
  private:
   struct Sample {
     double flux, plate_pressure, plate_force_x, virial_pressure;
@@ -86,6 +96,8 @@ class Simulation {
   void start_phase(Phase phase);
   bool advance_relax(const ProgressHook& hook);
   bool advance_dynamics(const ProgressHook& hook);
+  static Simulation restore_checked(const Scene& scene, const std::vector<unsigned char>& bytes, bool family_only);
+  bool m_stop_when_prepared = false;
   void take_sample(double virial);
   void check_stability(double max_overlap_fraction);
   void finish(StopReason reason);
