@@ -1,0 +1,82 @@
+// Step logic of the adaptive f_c search: bracket from the continuum estimate, then bisect in log f.
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "jamflow/analysis/analysis.hpp"
+
+namespace jamflow::analysis {
+
+double continuum_fc(double mu_s, double Pi, double phi0, double H) {
+  if (!(phi0 > 0.0) || !(H > 0.0)) throw std::invalid_argument("phi0 and H must be > 0");
+  return 2.0 * mu_s * Pi / (k_rho_s * phi0 * H);
+}
+
+void validate(const FcSearchOptions& o) {
+  auto refuse = [](const std::string& message) { throw std::invalid_argument(message); };
+  if (!(o.rel_tol >= 1e-4 && o.rel_tol <= 1.0)) refuse("fc_search.rel_tol must be in [0.0001, 1], got " + std::to_string(o.rel_tol));
+  if (!(o.bracket_factor > 1.0 && o.bracket_factor <= 100.0)) {
+    refuse("fc_search.bracket_factor must be in (1, 100], got " + std::to_string(o.bracket_factor));
+  }
+  if (!(o.f_min > 0.0)) refuse("fc_search.f_min must be > 0, got " + std::to_string(o.f_min));
+  if (!(o.f_max > o.f_min && o.f_max <= 10.0)) refuse("fc_search.f_max must be in (f_min, 10], got " + std::to_string(o.f_max));
+  if (!(o.max_jobs >= 2 && o.max_jobs <= 1000)) refuse("fc_search.max_jobs must be in [2, 1000], got " + std::to_string(o.max_jobs));
+}
+
+FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_estimate,
+                            const std::vector<FluxPoint>& points) {
+  validate(options);
+  std::vector<FluxPoint> forced;
+  for (const auto& p : points) {
+    if (p.f > 0.0) forced.push_back(p);
+  }
+  FcSearchStep step;
+  const Crossing crossing = critical_force(H, forced);
+  step.f_low = crossing.below;
+  step.f_high = crossing.above;
+  auto clamp = [&](double f) { return std::clamp(f, options.f_min, options.f_max); };
+  auto fail = [&](std::string reason) {
+    step.state = "failed";
+    step.next_f.clear();
+    step.reason = std::move(reason);
+    return step;
+  };
+
+  if (crossing.state == "bracketed") {
+    const double lo = *crossing.below, hi = *crossing.above;
+    step.f_c = hi;
+    if ((hi - lo) / hi < options.rel_tol) {
+      step.state = "converged";
+      step.reason = "(f_high - f_low)/f_c = " + std::to_string((hi - lo) / hi) + " < rel_tol";
+      return step;
+    }
+    step.next_f = {std::sqrt(lo * hi)};
+  } else if (crossing.state == "empty") {
+    if (!(f_estimate > 0.0) || !std::isfinite(f_estimate)) return fail("no positive continuum estimate of f_c");
+    const double lo = clamp(f_estimate / options.bracket_factor), hi = clamp(f_estimate * options.bracket_factor);
+    step.next_f = lo < hi ? std::vector<double>{lo, hi} : std::vector<double>{lo};
+  } else if (crossing.state == "all_below") {
+    const double top = *crossing.below;  // the largest force tried, still jammed
+    if (top >= options.f_max) return fail("still jammed at f_max = " + std::to_string(options.f_max));
+    step.next_f = {clamp(top * options.bracket_factor)};
+  } else {  // all_above
+    const double bottom = *crossing.above;  // the smallest force tried, already flowing
+    step.f_c = bottom;
+    if (bottom <= options.f_min) return fail("still flowing at f_min = " + std::to_string(options.f_min));
+    step.next_f = {clamp(bottom / options.bracket_factor)};
+  }
+  if (static_cast<int>(forced.size() + step.next_f.size()) > options.max_jobs) {
+    return fail("max_jobs = " + std::to_string(options.max_jobs) + " reached before the bracket met rel_tol");
+  }
+  step.state = "run";
+  return step;
+}
+
+std::int64_t uniform_grid_jobs(const FcSearchOptions& options) {
+  validate(options);
+  const double span = 2.0 * std::log(options.bracket_factor);
+  return static_cast<std::int64_t>(std::ceil(span / std::log1p(options.rel_tol))) + 1;
+}
+
+}  // namespace jamflow::analysis

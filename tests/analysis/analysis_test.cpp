@@ -1,0 +1,238 @@
+// Unit tests of the analysis on synthetic data whose phi_c, B, f_c and collapse are known.
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "jamflow/analysis/analysis.hpp"
+
+namespace ja = jamflow::analysis;
+
+namespace {
+
+// The paper's model with round numbers: Pi = B (phi0 - phi_c), f_c = 2 mu_s Pi/(rho_s phi0 H),
+// and Q = H^2 sqrt(dphi) alpha (beta x - 1)^2 above f_c with x = f H/dphi, beta = 1/x_c.
+constexpr double k_B = 0.4, k_phi_c = 0.843, k_mu_s = 0.1;
+
+double model_fc(double phi0, double H) { return ja::continuum_fc(k_mu_s, k_B * (phi0 - k_phi_c), phi0, H); }
+
+double model_Q(double phi0, double H, double f) {
+  const double dphi = phi0 - k_phi_c;
+  const double fc = model_fc(phi0, H);
+  if (f <= fc) return 0.0;
+  const double xc = fc * H / dphi;
+  const double beta = 1.0 / xc, alpha = 0.05;
+  const double x = f * H / dphi;
+  return H * H * std::sqrt(dphi) * alpha * (beta * x - 1.0) * (beta * x - 1.0);
+}
+
+}  // namespace
+
+TEST(Threshold, FluxThresholdIsOneE4HSquared) {
+  EXPECT_DOUBLE_EQ(ja::flux_threshold(400.0), 16.0);
+  EXPECT_THROW(ja::flux_threshold(0.0), std::invalid_argument);
+}
+
+TEST(Threshold, CriticalForceBracketsTheCrossing) {
+  const double H = 300.0;  // Q_th = 9
+  std::vector<ja::FluxPoint> points{{3e-6, 20.0, 1.0}, {1e-6, 0.0, 0.0}, {2e-6, 8.9, 0.5}, {2.5e-6, 9.5, 0.5}};
+  const auto c = ja::critical_force(H, points);
+  EXPECT_EQ(c.state, "bracketed");
+  EXPECT_DOUBLE_EQ(*c.crossing, 2.5e-6);
+  EXPECT_DOUBLE_EQ(*c.below, 2e-6);
+  EXPECT_DOUBLE_EQ(*c.above, 2.5e-6);
+  EXPECT_DOUBLE_EQ(c.threshold, 9.0);
+}
+
+TEST(Threshold, CriticalForceStates) {
+  EXPECT_EQ(ja::critical_force(100.0, {}).state, "empty");
+  const auto below = ja::critical_force(100.0, {{1e-6, 0.0, 0.0}, {2e-6, 0.5, 0.0}});
+  EXPECT_EQ(below.state, "all_below");
+  EXPECT_FALSE(below.crossing);
+  EXPECT_DOUBLE_EQ(*below.below, 2e-6);
+  const auto above = ja::critical_force(100.0, {{1e-6, 5.0, 0.0}, {2e-6, 9.0, 0.0}});
+  EXPECT_EQ(above.state, "all_above");
+  EXPECT_DOUBLE_EQ(*above.crossing, 1e-6);
+  EXPECT_FALSE(above.below);
+}
+
+TEST(Threshold, SameForceFromAnotherSeedDoesNotBracket) {
+  const auto c = ja::critical_force(100.0, {{1e-6, 0.0, 0.0}, {2e-6, 0.1, 0.0}, {2e-6, 5.0, 0.0}});
+  EXPECT_EQ(c.state, "bracketed");
+  EXPECT_DOUBLE_EQ(*c.crossing, 2e-6);
+  EXPECT_DOUBLE_EQ(*c.below, 1e-6);
+}
+
+TEST(Pressure, FitRecoversBAndPhiC) {
+  std::vector<ja::PressurePoint> points;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 2e-5);
+  for (double phi0 = 0.830; phi0 <= 0.8701; phi0 += 0.0025) {
+    const double P = phi0 > k_phi_c ? k_B * (phi0 - k_phi_c) + noise(rng) : 1e-7;
+    points.push_back({phi0, P, 0.0});
+  }
+  const auto fit = ja::fit_pressure(points);
+  ASSERT_TRUE(fit.ok) << fit.reason;
+  EXPECT_NEAR(fit.B, k_B, 4 * fit.B_err + 1e-3);
+  EXPECT_NEAR(fit.phi_c, k_phi_c, 4 * fit.phi_c_err + 1e-4);
+  EXPECT_GT(fit.B_err, 0.0);
+  EXPECT_GT(fit.phi_c_err, 0.0);
+  EXPECT_LT(fit.phi_c_err, 1e-3);
+  EXPECT_GT(fit.range_min, k_phi_c);  // only the jammed side enters
+  EXPECT_NEAR(fit.range_max, 0.87, 1e-9);
+
+  const auto rule = ja::threshold_phi_c(points);
+  EXPECT_EQ(rule.state, "bracketed");
+  EXPECT_NEAR(*rule.crossing, 0.845, 1e-9);  // first grid point above phi_c
+  EXPECT_NEAR(*rule.below, 0.8425, 1e-9);
+}
+
+TEST(Pressure, ExactLineAndFitRange) {
+  std::vector<ja::PressurePoint> points{{0.85, 0.4 * 0.007, 0}, {0.86, 0.4 * 0.017, 0}, {0.90, 0.1, 0}};
+  ja::PressureFitOptions options;
+  options.fit_max = 0.87;
+  const auto fit = ja::fit_pressure(points, options);
+  ASSERT_TRUE(fit.ok);
+  EXPECT_EQ(fit.points_used, 2);
+  EXPECT_NEAR(fit.B, 0.4, 1e-9);
+  EXPECT_NEAR(fit.phi_c, 0.843, 1e-9);
+  EXPECT_EQ(fit.B_err, 0.0);
+}
+
+TEST(Pressure, TooFewPointsIsNotOk) {
+  const auto fit = ja::fit_pressure({{0.85, 0.003, 0}, {0.80, 0.0, 0}});
+  EXPECT_FALSE(fit.ok);
+  EXPECT_NE(fit.reason.find("at least 2"), std::string::npos);
+}
+
+TEST(Collapse, QualityIsZeroForPerfectPowerLawsAndGrowsWithScatter) {
+  std::vector<ja::Series> good, bad;
+  for (int s = 0; s < 3; ++s) {
+    ja::Series g, b;
+    for (int i = 0; i < 10; ++i) {
+      const double x = std::pow(10.0, 0.1 * i + 0.05 * s);
+      g.points.push_back({x, 3.0 * x * x});
+      b.points.push_back({x, 3.0 * x * x * (1.0 + 0.2 * s)});
+    }
+    good.push_back(g);
+    bad.push_back(b);
+  }
+  const auto q_good = ja::collapse_quality(good);
+  ASSERT_TRUE(q_good.rms_log_scatter);
+  EXPECT_NEAR(*q_good.rms_log_scatter, 0.0, 1e-12);
+  EXPECT_GT(q_good.comparisons, 10);
+  const auto q_bad = ja::collapse_quality(bad);
+  EXPECT_GT(*q_bad.rms_log_scatter, 0.1);
+  EXPECT_FALSE(ja::collapse_quality({good[0]}).rms_log_scatter);
+}
+
+TEST(Collapse, FcCollapseRecoversSlopeAndMuS) {
+  std::vector<ja::FcInput> inputs;
+  for (double H : {200.0, 300.0, 400.0}) {
+    for (double phi0 : {0.845, 0.85, 0.86, 0.87}) {
+      inputs.push_back({phi0, H, model_fc(phi0, H), k_B * (phi0 - k_phi_c)});
+    }
+  }
+  const auto c = ja::fc_collapse(inputs, k_phi_c, k_B);
+  ASSERT_EQ(c.rows.size(), 12u);
+  EXPECT_DOUBLE_EQ(c.rows.front().H, 200.0);
+  // f_c H = 2 mu_s B dphi/(rho_s phi0): the slope is 2 mu_s B/(rho_s phi0) to within phi0's spread.
+  const double slope = 2.0 * k_mu_s * k_B / (ja::k_rho_s * 0.855);
+  EXPECT_NEAR(*c.slope, slope, 0.02 * slope);
+  EXPECT_LT(*c.slope_rms_log, 0.02);
+  ASSERT_TRUE(c.quality.rms_log_scatter);
+  EXPECT_LT(*c.quality.rms_log_scatter, 1e-9);  // f_c H does not depend on H at all
+  EXPECT_NEAR(*c.mu_s_mean, k_mu_s, 1e-12);
+  EXPECT_NEAR(*c.mu_s_std, 0.0, 1e-12);
+  // F uses phi_c where the data have phi0: mu_s from the slope is off by O(dphi/phi_c).
+  EXPECT_NEAR(*c.mu_s_from_slope, k_mu_s, 0.05 * k_mu_s);
+}
+
+TEST(Collapse, FluxCollapseRecoversAlphaBeta) {
+  std::vector<ja::FluxSeriesInput> inputs;
+  for (double H : {300.0, 400.0}) {
+    for (double phi0 : {0.85, 0.86}) {
+      ja::FluxSeriesInput in{phi0, H, {}, model_fc(phi0, H)};
+      for (double ratio = 0.8; ratio <= 2.01; ratio += 0.1) {
+        const double f = ratio * *in.f_c;
+        in.points.push_back({f, model_Q(phi0, H, f), 0.0});
+      }
+      inputs.push_back(in);
+    }
+  }
+  const auto c = ja::flux_collapse(inputs, k_phi_c, 1.0);
+  EXPECT_FALSE(c.rows.empty());
+  ASSERT_TRUE(c.onset.ok) << c.onset.reason;
+  // x_c = f_c H/dphi = 2 mu_s B/(rho_s phi0) differs slightly between phi0: beta ~ 1/x_c.
+  const double beta = ja::k_rho_s * 0.855 / (2.0 * k_mu_s * k_B);
+  EXPECT_NEAR(c.onset.beta, beta, 0.03 * beta);
+  EXPECT_NEAR(c.onset.alpha, 0.05, 0.01);
+  // Same phi0, different H collapse exactly; different phi0 only to within 1/phi0.
+  ASSERT_TRUE(c.quality.rms_log_scatter);
+  EXPECT_LT(*c.quality.rms_log_scatter, 0.2);
+  EXPECT_GT(c.quality.comparisons, 0);
+}
+
+TEST(Collapse, FluxCollapseSkipsUnjammableSeries) {
+  const auto c = ja::flux_collapse({{0.84, 300.0, {{1e-5, 100.0, 0.0}}, std::nullopt}}, k_phi_c);
+  EXPECT_TRUE(c.rows.empty());
+  EXPECT_FALSE(c.onset.ok);
+}
+
+TEST(FcSearch, ConvergesOnSyntheticModel) {
+  const double phi0 = 0.85, H = 400.0;
+  const double true_fc = model_fc(phi0, H);
+  ja::FcSearchOptions options;
+  options.rel_tol = 0.02;
+  // A continuum estimate off by 30 %.
+  const double estimate = 1.3 * true_fc;
+  std::vector<ja::FluxPoint> points;
+  ja::FcSearchStep step;
+  for (int round = 0; round < 50; ++round) {
+    step = ja::fc_search_step(options, H, estimate, points);
+    if (step.state != "run") break;
+    for (double f : step.next_f) points.push_back({f, model_Q(phi0, H, f) > ja::flux_threshold(H) ? model_Q(phi0, H, f) : 0.0, 0.0});
+  }
+  ASSERT_EQ(step.state, "converged") << step.reason;
+  EXPECT_LT((*step.f_high - *step.f_low) / *step.f_c, options.rel_tol);
+  // The paper's rule finds where Q crosses Q_th, which in this model is above the onset at
+  // true_fc: Q = Q_th at eps = sqrt(Q_th/(H^2 sqrt(dphi) alpha)).
+  const double eps_th = std::sqrt(ja::flux_threshold(H) / (H * H * std::sqrt(phi0 - k_phi_c) * 0.05));
+  const double f_th = true_fc * (1.0 + eps_th);
+  EXPECT_LT(*step.f_low, f_th);
+  EXPECT_GE(*step.f_high, f_th);
+  EXPECT_LT(static_cast<std::int64_t>(points.size()), ja::uniform_grid_jobs(options));
+}
+
+TEST(FcSearch, ExpandsWhenTheEstimateIsFarOff) {
+  ja::FcSearchOptions options;
+  const auto first = ja::fc_search_step(options, 100.0, 1e-4, {});
+  ASSERT_EQ(first.state, "run");
+  ASSERT_EQ(first.next_f.size(), 2u);
+  EXPECT_DOUBLE_EQ(first.next_f[0], 5e-5);
+  EXPECT_DOUBLE_EQ(first.next_f[1], 2e-4);
+  // Both jammed: go up by the factor from the largest.
+  const auto up = ja::fc_search_step(options, 100.0, 1e-4, {{5e-5, 0.0, 0.0}, {2e-4, 0.0, 0.0}});
+  ASSERT_EQ(up.state, "run");
+  EXPECT_DOUBLE_EQ(up.next_f.at(0), 4e-4);
+  // Both flowing: go down from the smallest.
+  const auto down = ja::fc_search_step(options, 100.0, 1e-4, {{5e-5, 10.0, 0.0}, {2e-4, 50.0, 0.0}});
+  EXPECT_DOUBLE_EQ(down.next_f.at(0), 2.5e-5);
+  // f = 0 pressure points are ignored.
+  const auto with_zero = ja::fc_search_step(options, 100.0, 1e-4, {{0.0, 0.0, 0.0}});
+  EXPECT_EQ(with_zero.next_f.size(), 2u);
+}
+
+TEST(FcSearch, FailsOutsideRangeAndPastMaxJobs) {
+  ja::FcSearchOptions options;
+  options.f_max = 1e-3;
+  EXPECT_EQ(ja::fc_search_step(options, 100.0, 1e-4, {{1e-3, 0.0, 0.0}}).state, "failed");
+  options.max_jobs = 2;
+  const auto step = ja::fc_search_step(options, 100.0, 1e-4, {{5e-5, 0.0, 0.0}, {2e-4, 10.0, 0.0}});
+  EXPECT_EQ(step.state, "failed");
+  EXPECT_NE(step.reason.find("max_jobs"), std::string::npos);
+  ja::FcSearchOptions bad;
+  bad.rel_tol = 0.0;
+  EXPECT_THROW(ja::validate(bad), std::invalid_argument);
+  EXPECT_EQ(ja::uniform_grid_jobs(ja::FcSearchOptions{}), 30);  // ceil(ln 4/ln 1.05) + 1
+}
