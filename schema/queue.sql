@@ -1,0 +1,97 @@
+-- The job store's schema (jamflow_store embeds this file and applies it at open).
+--
+-- Migrations are numbered blocks, each starting with a line "-- migration N". At open, every
+-- block with N greater than PRAGMA user_version runs in one transaction, which then sets
+-- user_version = N. Never edit a released block: append a new one.
+--
+-- Times are Unix epoch seconds (REAL). JSON columns hold compact JSON text.
+
+-- migration 1
+CREATE TABLE workers (
+  id          INTEGER PRIMARY KEY,
+  host        TEXT    NOT NULL,
+  pid         INTEGER NOT NULL,
+  started_at  REAL    NOT NULL,
+  last_seen   REAL    NOT NULL,
+  stopped_at  REAL
+);
+
+CREATE TABLE sweeps (
+  id            INTEGER PRIMARY KEY,
+  name          TEXT    NOT NULL,
+  request_json  TEXT    NOT NULL,
+  priority      INTEGER NOT NULL DEFAULT 0,
+  created_at    REAL    NOT NULL,
+  cancelled_at  REAL
+);
+
+-- Scenes that differ only in f, the stop rule and max_time share one preparation.
+-- relaxed_plate_pressure is the family's Pi(phi0): the plate pressure of the FIRE-relaxed
+-- state at f = 0 (result field relaxed.plate_pressure).
+CREATE TABLE families (
+  family_hash                 TEXT PRIMARY KEY,
+  family_text                 TEXT NOT NULL,
+  phi0                        REAL NOT NULL,
+  H                           REAL NOT NULL,
+  prepared_path               TEXT,
+  preparing_worker            INTEGER REFERENCES workers(id),
+  preparing_until             REAL,
+  relaxed_plate_pressure      REAL,
+  preparation_particle_steps  INTEGER,
+  created_at                  REAL NOT NULL
+);
+
+-- One row per distinct canonical scene (hash = jamflow::scene_hash).
+CREATE TABLE jobs (
+  id                INTEGER PRIMARY KEY,
+  hash              TEXT    NOT NULL UNIQUE,
+  family_hash       TEXT    NOT NULL,
+  scene_json        TEXT    NOT NULL,
+  state             TEXT    NOT NULL DEFAULT 'queued'
+                    CHECK (state IN ('queued', 'running', 'done', 'failed', 'cancelled')),
+  priority          INTEGER NOT NULL DEFAULT 0,
+  attempts          INTEGER NOT NULL DEFAULT 0,
+  max_attempts      INTEGER NOT NULL DEFAULT 3,
+  owner             INTEGER REFERENCES workers(id),
+  lease_token       TEXT,
+  lease_expires_at  REAL,
+  stop_requested    INTEGER NOT NULL DEFAULT 0,
+  progress_json     TEXT    NOT NULL DEFAULT '{}',
+  last_error        TEXT    NOT NULL DEFAULT '',
+  particle_steps    INTEGER,
+  created_at        REAL    NOT NULL,
+  updated_at        REAL    NOT NULL,
+  CHECK ((state = 'running') = (lease_token IS NOT NULL))
+);
+CREATE INDEX jobs_by_claim_order ON jobs (state, priority DESC, id);
+CREATE INDEX jobs_by_lease_expiry ON jobs (state, lease_expires_at);
+CREATE INDEX jobs_by_family ON jobs (family_hash);
+
+CREATE TABLE sweep_jobs (
+  sweep_id  INTEGER NOT NULL REFERENCES sweeps(id),
+  job_id    INTEGER NOT NULL REFERENCES jobs(id),
+  position  INTEGER NOT NULL,  -- index of the scene's first occurrence in the request
+  PRIMARY KEY (sweep_id, job_id)
+);
+CREATE INDEX sweep_jobs_by_job ON sweep_jobs (job_id);
+
+-- kind 'scene': a job's result document (schema/result.schema.json). status is its "status".
+CREATE TABLE results (
+  job_id       INTEGER PRIMARY KEY REFERENCES jobs(id),
+  kind         TEXT NOT NULL DEFAULT 'scene',
+  status       TEXT NOT NULL,
+  result_json  TEXT NOT NULL,
+  created_at   REAL NOT NULL
+);
+
+-- Every state change (from_state -> to_state) and every note, with time, reason and worker.
+CREATE TABLE job_events (
+  id          INTEGER PRIMARY KEY,
+  job_id      INTEGER NOT NULL REFERENCES jobs(id),
+  at          REAL    NOT NULL,
+  from_state  TEXT,
+  to_state    TEXT,
+  reason      TEXT    NOT NULL,
+  worker_id   INTEGER REFERENCES workers(id)
+);
+CREATE INDEX job_events_by_job ON job_events (job_id, id);

@@ -1,0 +1,271 @@
+// The job store: sweeps, jobs, leases, results and workers in one SQLite file (schema/queue.sql).
+//
+// One library used by the HTTP server (submit, list, cancel, metrics) and by the workers (claim,
+// heartbeat, complete, fail, release). Every process opens its own JobStore on the same file;
+// SQLite's WAL and BEGIN IMMEDIATE transactions make the queue operations atomic across
+// processes. The file must live on a local disk: WAL does not work over network file systems.
+//
+// Times are wall-clock seconds since the Unix epoch (double). JSON values travel as text
+// (compact dumps); the store parses only what it needs (scenes, and a result's "status",
+// "reason", "particle_steps" and "relaxed.plate_pressure").
+//
+// Thread safety: a JobStore is one SQLite connection guarded by an internal mutex, so one
+// object may be shared by threads (calls are serialised); for parallelism open one per thread.
+//
+// Failures:
+// - an invalid scene at submit: jamflow::SceneError, field named as "scenes[i].<field>";
+//   other invalid arguments (negative priority and the like): std::invalid_argument;
+// - the database cannot be opened, is damaged, has a newer schema, or stays busy beyond the
+//   busy timeout: StoreError (busy() tells the last case apart; the HTTP edge maps it to 503,
+//   a worker retries);
+// - expected outcomes of queue operations (no job to claim, lease lost, unknown id) are
+//   return values, never exceptions.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace jamflow::store {
+
+class StoreError : public std::runtime_error {
+ public:
+  StoreError(const std::string& message, bool busy = false) : std::runtime_error(message), m_busy(busy) {}
+  bool busy() const { return m_busy; }
+
+ private:
+  bool m_busy;
+};
+
+// queued -> running -> done | failed | cancelled. A running job goes back to queued when its
+// lease expires or its worker releases it (SIGTERM).
+enum class JobState { queued, running, done, failed, cancelled };
+const char* job_state_name(JobState state);
+// "queued", "running", ...; nullopt for anything else.
+std::optional<JobState> parse_job_state(std::string_view name);
+
+struct StateCounts {
+  std::int64_t queued = 0, running = 0, done = 0, failed = 0, cancelled = 0;
+  std::int64_t total() const { return queued + running + done + failed + cancelled; }
+};
+
+// ---- submitting and reading sweeps ----
+
+struct SweepSubmission {
+  std::string name;
+  std::string request_json = "{}";  // the request as the client sent it, kept verbatim
+  int priority = 0;                 // higher is claimed first; 0..1000
+  int max_attempts = 3;             // for jobs this sweep creates; 1..100
+  // Scenes as JSON text (canonical or not: the store canonicalises them with
+  // jamflow::parse_scene + canonical_text and identifies each by jamflow::scene_hash).
+  std::vector<std::string> scenes;
+};
+
+struct SubmitResult {
+  std::int64_t sweep_id = 0;
+  std::vector<std::int64_t> job_ids;  // job_ids[i] runs scenes[i] (equal scenes share an id)
+  std::int64_t jobs = 0;              // distinct jobs in the sweep
+  // Distinct jobs that already existed (queued, running, done, or failed as unstable) and were
+  // linked instead of created. A linked job that is done answers from its stored result; an
+  // existing cancelled or retryably failed job is queued again with fresh attempts (and counts
+  // here too, since its row, checkpoint and history are reused).
+  std::int64_t reused = 0;
+};
+
+struct SweepInfo {
+  std::int64_t id = 0;
+  std::string name;
+  std::string request_json;
+  int priority = 0;
+  double created_at = 0.0;
+  std::optional<double> cancelled_at;  // set once cancel_sweep ran
+  StateCounts counts;                  // its jobs by state
+  std::int64_t particle_steps_done = 0;  // sum of result particle_steps over its done jobs
+};
+
+struct JobInfo {
+  std::int64_t id = 0;
+  std::string hash;         // jamflow::scene_hash of the canonical scene
+  std::string family_hash;  // jamflow::family_hash (jobs sharing a preparation)
+  std::string scene_json;   // canonical scene text
+  JobState state = JobState::queued;
+  int priority = 0;  // the highest priority of the sweeps that need it
+  int attempts = 0;  // claims that counted (a release does not count)
+  int max_attempts = 3;
+  std::string owner;                    // worker id text of the lease holder; empty when none
+  std::optional<double> lease_expires_at;
+  bool stop_requested = false;          // cancelled while running: the next heartbeat stops it
+  std::string progress_json;            // last heartbeat's progress ("{}" before any)
+  std::string result_json;              // empty until done (or failed with a result: unstable)
+  std::string last_error;
+  double created_at = 0.0;
+  double updated_at = 0.0;
+};
+
+struct JobEvent {
+  std::int64_t id = 0;
+  double at = 0.0;
+  std::string from_state;  // empty for the creation event and notes
+  std::string to_state;    // empty for notes that change nothing
+  std::string reason;
+  std::string worker;  // worker id text; empty for events made by the server
+};
+
+struct JobDetail {
+  JobInfo job;
+  std::vector<JobEvent> events;  // oldest first
+  std::vector<std::int64_t> sweep_ids;
+};
+
+struct CancelResult {
+  std::int64_t cancelled = 0;  // queued jobs no other live sweep needs, now cancelled
+  std::int64_t stopping = 0;   // running jobs marked: their next heartbeat says stop
+  std::int64_t kept = 0;       // jobs still needed by another live sweep, or already finished
+};
+
+// ---- the worker's side ----
+
+// What a claim hands the worker. Every later write for this job is fenced on `token`.
+struct Lease {
+  std::int64_t job_id = 0;
+  std::string token;  // random, unique per claim
+  double expires_at = 0.0;
+  std::string hash;
+  std::string family_hash;
+  std::string scene_json;
+  int attempt = 0;             // 1 for the first counted claim
+  std::string progress_json;   // progress of the previous attempt ("{}" when none)
+};
+
+enum class HeartbeatVerdict {
+  proceed,    // keep going; the lease was extended
+  lease_lost, // the token no longer holds the job (expired and taken, or finished): stop, write nothing
+  cancelled,  // the job was cancelled: stop; the job is now cancelled and the lease dropped
+};
+
+// Outcome of complete / fail / release: applied, or refused because the lease was lost.
+enum class WriteOutcome { applied, lease_lost };
+
+// A family's shared preparation (same scene except f, stop rule and max_time).
+struct FamilyInfo {
+  std::string family_hash;
+  std::string family_text;
+  double phi0 = 0.0;  // requested phi0 and H, from the scene, for Pi(phi0) tables
+  double H = 0.0;
+  std::string prepared_path;  // empty until a worker stored the prepared checkpoint
+  std::string preparing_worker;  // who holds the preparation lock now; empty when none
+  std::optional<double> preparing_until;
+  // Pi(phi0): plate pressure of the FIRE-relaxed state at f = 0 (result field
+  // relaxed.plate_pressure), recorded from the first result of the family.
+  std::optional<double> relaxed_plate_pressure;
+  std::optional<std::int64_t> preparation_particle_steps;  // particle-steps the preparation took
+};
+
+enum class PreparationClaim {
+  ready,  // the prepared checkpoint exists (FamilyInfo::prepared_path); use it
+  yours,  // you hold the lock: prepare, then finish_preparation (or abandon_preparation)
+  busy,   // another worker prepares it now; wait and ask again (or prepare from scratch)
+};
+
+struct WorkerInfo {
+  std::int64_t id = 0;
+  std::string host;
+  std::int64_t pid = 0;
+  double started_at = 0.0;
+  double last_seen = 0.0;
+  std::optional<double> stopped_at;
+};
+
+struct Metrics {
+  StateCounts jobs;
+  std::int64_t sweeps = 0;
+  std::int64_t workers_alive = 0;  // not stopped and seen within the window
+  std::int64_t families_prepared = 0;
+};
+
+class JobStore {
+ public:
+  // Opens (creating if needed) the database, applies pending migrations (PRAGMA user_version),
+  // and sets WAL, busy_timeout and foreign_keys. Throws StoreError.
+  static JobStore open(const std::string& path, int busy_timeout_ms = 10000);
+  ~JobStore();
+  JobStore(JobStore&&) noexcept;
+  JobStore& operator=(JobStore&&) noexcept;
+  JobStore(const JobStore&) = delete;
+  JobStore& operator=(const JobStore&) = delete;
+
+  // The schema version this build writes (PRAGMA user_version after open).
+  static int schema_version();
+  // "ok" or SQLite's list of defects (PRAGMA integrity_check).
+  std::string integrity_check();
+
+  // ---- server side ----
+  // One transaction: creates the sweep, creates or links one job per distinct scene.
+  SubmitResult submit_sweep(const SweepSubmission& submission);
+  std::vector<SweepInfo> list_sweeps();  // newest first
+  std::optional<SweepInfo> get_sweep(std::int64_t sweep_id);
+  std::vector<JobInfo> sweep_jobs(std::int64_t sweep_id);  // by job id; empty for an unknown sweep
+  std::optional<JobDetail> get_job(std::int64_t job_id);
+  std::optional<JobInfo> find_job_by_hash(const std::string& hash);
+  // Marks the sweep cancelled; cancels its queued jobs that no other live (not cancelled)
+  // sweep links; marks such running jobs stop_requested. nullopt for an unknown sweep.
+  // Cancelling twice is harmless (the second call finds nothing left to cancel).
+  std::optional<CancelResult> cancel_sweep(std::int64_t sweep_id);
+  Metrics metrics(double alive_within_s = 60.0);
+  std::vector<WorkerInfo> list_workers();
+  std::optional<FamilyInfo> get_family(const std::string& family_hash);
+  std::vector<FamilyInfo> list_families();
+
+  // ---- worker side ----
+  std::int64_t register_worker(const std::string& host, std::int64_t pid);
+  void worker_heartbeat(std::int64_t worker_id);
+  void worker_stopped(std::int64_t worker_id);
+
+  // Returns expired leases to the queue (an attempt was spent: past max_attempts the job
+  // fails with "lease expired" as its error). Returns how many jobs it touched. claim() runs it
+  // first, so workers need not call it.
+  std::int64_t requeue_expired();
+  // Atomically takes the queued job with the highest priority (then oldest), sets owner, a new
+  // lease token and expiry, counts an attempt. nullopt when nothing is queued.
+  std::optional<Lease> claim(std::int64_t worker_id, double lease_seconds);
+  // Stores progress and extends the lease by lease_seconds from now, if `token` still holds it.
+  HeartbeatVerdict heartbeat(std::int64_t job_id, const std::string& token, const std::string& progress_json,
+                             double lease_seconds);
+  // Stores the result. A result whose "status" is "unstable" fails the job at once (no retry)
+  // with the result's "reason" as its error; any other result makes it done. Either way the
+  // result's relaxed.plate_pressure, when present, is recorded as the family's Pi(phi0).
+  WriteOutcome complete(std::int64_t job_id, const std::string& token, const std::string& result_json);
+  // An attempt failed. retryable: back to queued unless attempts reached max_attempts (then
+  // failed); not retryable: failed at once.
+  WriteOutcome fail(std::int64_t job_id, const std::string& token, const std::string& error, bool retryable);
+  // Back to queued without counting the attempt (shutdown); progress is kept.
+  WriteOutcome release(std::int64_t job_id, const std::string& token, const std::string& reason);
+  // Appends an event to the job's history that changes no state (e.g. "damaged checkpoint,
+  // restarting from scratch"); fenced like every worker write.
+  WriteOutcome note(std::int64_t job_id, const std::string& token, const std::string& reason);
+
+  // Shared preparation lock for a family (created on first ask from the scene text). The lock
+  // lasts lock_seconds; renew it by asking again while holding it (returns yours).
+  PreparationClaim claim_preparation(const std::string& family_hash, const std::string& scene_json,
+                                     std::int64_t worker_id, double lock_seconds);
+  // Records the prepared checkpoint's path and what preparing cost; releases the lock.
+  void finish_preparation(const std::string& family_hash, std::int64_t worker_id, const std::string& prepared_path,
+                          std::int64_t preparation_particle_steps);
+  // Releases the lock without a checkpoint (preparation failed or was interrupted).
+  void abandon_preparation(const std::string& family_hash, std::int64_t worker_id);
+  // Forgets a prepared checkpoint found damaged, so the next asker prepares again.
+  void forget_prepared(const std::string& family_hash);
+  // Records Pi(phi0) for the family if not yet known (first write wins; all agree anyway).
+  void record_family_pressure(const std::string& family_hash, double relaxed_plate_pressure);
+
+ private:
+  struct Impl;
+  explicit JobStore(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> m_impl;
+};
+
+}  // namespace jamflow::store
