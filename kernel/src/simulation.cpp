@@ -57,10 +57,7 @@ Simulation::Simulation(const Scene& scene)
       m_binning(scene.H, profile_bins(scene.H)),
       m_sample_every(std::max<std::int64_t>(1, std::llround(1.0 / scene.dt))) {
   m_current_chunk.resize(m_binning.bins());
-  m_fire.dt = scene.dt;
-  m_fire.alpha = FireParameters{}.alpha_start;
-  m_list.rebuild(m_state);
-  compute_forces(m_state, m_list, LinearSpringDashpot{1.0, 0.0}, 0.0);
+  apply_growth_stage();
 }
 
 double Simulation::body_force() const {
@@ -90,19 +87,51 @@ bool Simulation::run(const ProgressHook& hook) {
   return m_phase == Phase::done;
 }
 
+// Relaxation grows the disks from 60% of their diameters in five stages, relaxing with FIRE
+// after each: starting from full size, a uniform random placement at phi0 ~ 0.85 has overlaps
+// so deep that FIRE can push disks through the plates. Intermediate stages only need the
+// deep overlaps gone (max |F| < 1e-5); the last one converges to max |F| < 1e-9.
+namespace {
+constexpr std::int32_t k_growth_stages = 5;
+double growth_scale(std::int32_t stage) { return 0.6 + 0.1 * stage; }
+}  // namespace
+
+void Simulation::apply_growth_stage() {
+  const double scale = growth_scale(m_growth_stage);
+  for (std::size_t i = 0; i < m_state.size(); ++i) {
+    // The mass (d^2) is never scaled, so it gives back the true diameter.
+    m_state.radius[i] = scale * 0.5 * std::sqrt(m_state.mass[i]);
+  }
+  m_list.rebuild(m_state);
+  compute_forces(m_state, m_list, LinearSpringDashpot{1.0, 0.0}, 0.0);
+  m_fire = FireState{};
+  m_fire.dt = m_scene.dt;
+  m_fire.alpha = FireParameters{}.alpha_start;
+}
+
 bool Simulation::advance_relax(const ProgressHook& hook) {
-  const FireParameters parameters{.dt_start = m_scene.dt, .dt_max = 5.0 * m_scene.dt};
   const LinearSpringDashpot elastic{1.0, 0.0};
-  while (!m_fire.converged && m_fire.iterations < k_fire_max_iterations) {
-    const std::int64_t before = m_fire.iterations;
-    fire_relax(m_state, m_list, elastic, parameters, m_fire,
-               std::min(k_fire_iterations_per_hook, k_fire_max_iterations - m_fire.iterations));
-    m_particle_steps += (m_fire.iterations - before) * static_cast<std::int64_t>(m_state.size());
-    if (!std::isfinite(m_fire.max_force)) {
-      fail("relaxation_force", m_fire.max_force, 0.0);
-      return true;
+  while (true) {
+    const bool last_stage = m_growth_stage == k_growth_stages - 1;
+    const FireParameters parameters{.dt_start = m_scene.dt,
+                                    .dt_max = 5.0 * m_scene.dt,
+                                    .force_tolerance = last_stage ? 1e-9 : 1e-5};
+    const std::int64_t cap = last_stage ? k_fire_max_iterations : k_fire_max_iterations / 10;
+    while (!m_fire.converged && m_fire.iterations < cap) {
+      const std::int64_t before = m_fire.iterations;
+      fire_relax(m_state, m_list, elastic, parameters, m_fire,
+                 std::min(k_fire_iterations_per_hook, cap - m_fire.iterations));
+      m_relax_iterations += m_fire.iterations - before;
+      m_particle_steps += (m_fire.iterations - before) * static_cast<std::int64_t>(m_state.size());
+      if (!std::isfinite(m_fire.max_force)) {
+        fail("relaxation_force", m_fire.max_force, 0.0);
+        return true;
+      }
+      if (!m_fire.converged && hook && !hook(progress())) return false;
     }
-    if (!m_fire.converged && hook && !hook(progress())) return false;
+    if (last_stage) break;
+    ++m_growth_stage;
+    apply_growth_stage();
   }
   std::fill(m_state.vx.begin(), m_state.vx.end(), 0.0);
   std::fill(m_state.vz.begin(), m_state.vz.end(), 0.0);
@@ -234,7 +263,9 @@ void Simulation::take_sample(double virial) {
       m_chunks = std::move(merged);
       m_chunk_length *= 2;
     }
-    if (m_scene.stop.rule == StopRuleKind::steady) {
+    // At f = 0 any flow is a transient that dies out (slowly: a loose packing loses momentum
+    // only to the plates), so only the jammed rule or max_time ends such a run.
+    if (m_scene.stop.rule == StopRuleKind::steady && m_scene.f > 0.0) {
       std::vector<double> flux(m_samples.size());
       std::transform(m_samples.begin(), m_samples.end(), flux.begin(), [](const Sample& s) { return s.flux; });
       if (is_steady(block_statistics(flux, window_begin(), flux.size()), m_scene.stop.rel_tol)) {
@@ -296,7 +327,7 @@ nlohmann::json Simulation::result() const {
                   {"virial_pressure", finite_or_null(m_relaxed_virial_pressure)},
                   {"converged", m_fire.converged},
                   {"max_force", finite_or_null(m_fire.max_force)},
-                  {"iterations", m_fire.iterations}};
+                  {"iterations", m_relax_iterations}};
   const std::size_t begin = m_samples.empty() ? 0 : std::min(window_begin(), m_samples.size() - 1);
   std::vector<double> flux, pressure, plate_fx, virial;
   for (std::size_t s = begin; s < m_samples.size(); ++s) {
@@ -422,6 +453,8 @@ void Simulation::visit_fields(Io& io) {
   io.field(m_fire.iterations);
   io.field(m_fire.max_force);
   io.field(m_fire.converged);
+  io.field(m_growth_stage);
+  io.field(m_relax_iterations);
   io.field(m_steps);
   io.field(m_phase_steps);
   io.field(m_particle_steps);

@@ -7,3 +7,8 @@ function(jamflow_kernel_test name label)
 endfunction()
 
 jamflow_kernel_test(scene_test unit)
+jamflow_kernel_test(contact_test physics)
+jamflow_kernel_test(forces_test unit)
+jamflow_kernel_test(energy_test physics)
+jamflow_kernel_test(simulation_test physics)
+jamflow_kernel_test(checkpoint_test unit)

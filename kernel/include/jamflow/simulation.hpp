@@ -94,6 +94,7 @@ class Simulation {
     double flux, plate_pressure, plate_force_x, virial_pressure;
   };
   void start_phase(Phase phase);
+  void apply_growth_stage();
   bool advance_relax(const ProgressHook& hook);
   bool advance_dynamics(const ProgressHook& hook);
   static Simulation restore_checked(const Scene& scene, const std::vector<unsigned char>& bytes, bool family_only);
@@ -115,6 +116,8 @@ class Simulation {
 
   Phase m_phase = Phase::relax;
   FireState m_fire;
+  std::int32_t m_growth_stage = 0;
+  std::int64_t m_relax_iterations = 0;
   std::int64_t m_steps = 0;
   std::int64_t m_phase_steps = 0;
   std::int64_t m_particle_steps = 0;

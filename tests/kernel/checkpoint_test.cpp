@@ -1,0 +1,135 @@
+// Determinism, checkpoint/resume bit-identity, refusal of damaged checkpoints, and shared
+// preparation giving the same result as a run from scratch.
+#include <unistd.h>
+
+#include <filesystem>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "jamflow/checkpoint.hpp"
+#include "jamflow/simulation.hpp"
+#include "test_scenes.hpp"
+
+namespace jamflow {
+namespace {
+
+constexpr const char* k_scene = R"({"phi0": 0.85, "H": 10, "L": 10, "f": 2e-3, "seed": 9, "prep_time": 50,
+                                    "stop": {"rule": "fixed", "time": 300}})";
+
+// The result without the wall-clock fields, which are the only ones allowed to differ.
+nlohmann::json physics_of(nlohmann::json result) {
+  result.erase("wall_seconds");
+  result.erase("particle_steps_per_s");
+  return result;
+}
+
+nlohmann::json run_uninterrupted(const Scene& scene) {
+  Simulation simulation(scene);
+  EXPECT_TRUE(simulation.run());
+  return physics_of(simulation.result());
+}
+
+// Runs, pausing after `pause_after` hook calls, checkpoints, restores into a fresh object
+// and finishes there.
+nlohmann::json run_with_checkpoint(const Scene& scene, int pause_after, Phase* paused_in) {
+  Simulation first(scene);
+  int calls = 0;
+  EXPECT_FALSE(first.run([&](const Progress&) { return ++calls < pause_after; }));
+  *paused_in = first.progress().phase;
+  const std::vector<unsigned char> bytes = first.checkpoint();
+  Simulation resumed = Simulation::restore(scene, bytes);
+  EXPECT_TRUE(resumed.run());
+  return physics_of(resumed.result());
+}
+
+TEST(Checkpoint, SameSceneGivesBitIdenticalResult) {
+  const Scene scene = testing::scene_from(k_scene);
+  EXPECT_EQ(run_uninterrupted(scene).dump(), run_uninterrupted(scene).dump());
+}
+
+TEST(Checkpoint, ResumeIsBitIdenticalInEveryPhase) {
+  const Scene scene = testing::scene_from(k_scene);
+  const std::string reference = run_uninterrupted(scene).dump();
+  std::set<Phase> phases_seen;
+  // Hook calls: every 100 FIRE iterations while relaxing, then one per unit of time.
+  for (int pause_after : {3, 25, 60, 120, 290}) {
+    Phase paused_in = Phase::done;
+    EXPECT_EQ(run_with_checkpoint(scene, pause_after, &paused_in).dump(), reference) << "paused after " << pause_after;
+    phases_seen.insert(paused_in);
+  }
+  EXPECT_TRUE(phases_seen.contains(Phase::relax));
+  EXPECT_TRUE(phases_seen.contains(Phase::prepare));
+  EXPECT_TRUE(phases_seen.contains(Phase::produce));
+}
+
+TEST(Checkpoint, ThreadCountDoesNotChangeTheResult) {
+  Scene scene = testing::scene_from(k_scene);
+  const std::string one = run_uninterrupted(scene).dump();
+  scene.threads = 2;
+  EXPECT_EQ(run_uninterrupted(scene).dump(), one);
+}
+
+TEST(Checkpoint, DamagedOrForeignCheckpointIsRefused) {
+  const Scene scene = testing::scene_from(k_scene);
+  Simulation simulation(scene);
+  int calls = 0;
+  simulation.run([&](const Progress&) { return ++calls < 30; });
+  const std::vector<unsigned char> good = simulation.checkpoint();
+  EXPECT_NO_THROW(Simulation::restore(scene, good));
+
+  std::vector<unsigned char> flipped = good;
+  flipped[flipped.size() / 2] ^= 0x10;
+  EXPECT_THROW(Simulation::restore(scene, flipped), CheckpointError);
+  std::vector<unsigned char> truncated(good.begin(), good.end() - 100);
+  EXPECT_THROW(Simulation::restore(scene, truncated), CheckpointError);
+  std::vector<unsigned char> not_ours(200, 'x');
+  EXPECT_THROW(Simulation::restore(scene, not_ours), CheckpointError);
+  EXPECT_THROW(Simulation::restore(scene, {}), CheckpointError);
+  Scene other = scene;
+  other.seed = 10;
+  EXPECT_THROW(Simulation::restore(other, good), CheckpointError);
+  other = scene;
+  other.f = 1e-3;  // same family, different scene: not a plain restore
+  EXPECT_THROW(Simulation::restore(other, good), CheckpointError);
+  try {
+    Simulation::restore(scene, flipped);
+  } catch (const CheckpointError& error) {
+    EXPECT_NE(std::string(error.what()).find("checksum"), std::string::npos) << error.what();
+  }
+}
+
+TEST(Checkpoint, FileRoundTripIsAtomic) {
+  const auto folder = std::filesystem::temp_directory_path() / ("jamflow-ckpt-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(folder);
+  const std::string path = (folder / "state.ckpt").string();
+  const std::vector<unsigned char> bytes = {1, 2, 3, 4, 5};
+  write_file_atomically(path, bytes);
+  EXPECT_EQ(read_file_bytes(path), bytes);
+  for (const auto& entry : std::filesystem::directory_iterator(folder)) {
+    EXPECT_EQ(entry.path().filename(), "state.ckpt") << "no temporary left behind";
+  }
+  std::filesystem::remove_all(folder);
+}
+
+TEST(SharedPreparation, PreparedStateGivesTheSameResultAsFromScratch) {
+  const Scene first = testing::scene_from(k_scene);
+  Simulation preparer(first);
+  ASSERT_TRUE(preparer.run_until_prepared());
+  EXPECT_TRUE(preparer.prepared());
+  const std::vector<unsigned char> prepared = preparer.checkpoint();
+  for (double f : {2e-3, 5e-4, 0.0}) {
+    Scene scene = first;
+    scene.f = f;
+    ASSERT_EQ(family_hash(scene), family_hash(first));
+    Simulation from_prepared = Simulation::from_prepared(scene, prepared);
+    ASSERT_TRUE(from_prepared.run());
+    EXPECT_EQ(physics_of(from_prepared.result()).dump(), run_uninterrupted(scene).dump()) << "f = " << f;
+  }
+  Scene other_family = first;
+  other_family.phi0 = 0.86;
+  EXPECT_THROW(Simulation::from_prepared(other_family, prepared), CheckpointError);
+}
+
+}  // namespace
+}  // namespace jamflow

@@ -1,0 +1,161 @@
+// Forces: the neighbour list against an O(N^2) brute force, Newton's third law, and the
+// LAMMPS reference forces of ../shared/reference at round-off.
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "jamflow/integrator.hpp"
+#include "test_scenes.hpp"
+
+namespace jamflow {
+namespace {
+
+// Every pair and every plate disk, with the minimum image along x: no list, no cells.
+void brute_force(const State& state, const LinearSpringDashpot& law, double f, std::vector<double>& fx,
+                 std::vector<double>& fz) {
+  const std::size_t n = state.size();
+  fx.assign(n, 0.0);
+  fz.assign(n, 0.0);
+  auto add = [&](std::size_t i, double dx, double dz, double d, double dvx, double dvz) {
+    const double r = std::sqrt(dx * dx + dz * dz);
+    if (r >= d) return std::pair{0.0, 0.0};
+    const double nx = dx / r, nz = dz / r;
+    const double magnitude = -(law.k * (r - d) + law.eta * (dvx * nx + dvz * nz));
+    fx[i] += magnitude * nx;
+    fz[i] += magnitude * nz;
+    return std::pair{magnitude * nx, magnitude * nz};
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    fx[i] += state.mass[i] * f;
+    for (std::size_t j = i + 1; j < n; ++j) {
+      double dx = state.x[i] - state.x[j];
+      dx -= state.channel.L * std::round(dx / state.channel.L);
+      const auto [px, pz] = add(i, dx, state.z[i] - state.z[j], state.radius[i] + state.radius[j],
+                                state.vx[i] - state.vx[j], state.vz[i] - state.vz[j]);
+      fx[j] -= px;
+      fz[j] -= pz;
+    }
+    for (int plate = 0; plate < static_cast<int>(state.channel.L); ++plate) {
+      for (double zp : {-state.channel.half_height(), state.channel.half_height()}) {
+        double dx = state.x[i] - plate;
+        dx -= state.channel.L * std::round(dx / state.channel.L);
+        add(i, dx, state.z[i] - zp, state.radius[i] + 0.5, state.vx[i], state.vz[i]);
+      }
+    }
+  }
+}
+
+State random_dense_state(std::uint64_t seed, double L, double H, std::size_t n) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  State state = testing::empty_state(n, L, H);
+  for (std::size_t i = 0; i < n; ++i) {
+    testing::set_disk(state, i, i % 2 ? 1.4 : 1.0, unit(rng) * L, (unit(rng) - 0.5) * (H - 1.0),
+                      unit(rng) - 0.5, unit(rng) - 0.5);
+  }
+  return state;
+}
+
+TEST(Forces, NeighbourListEqualsBruteForceWithWrapAndPlates) {
+  for (std::uint64_t seed : {1, 2, 3}) {
+    for (double L : {4.0, 9.0, 17.0}) {
+      State state = random_dense_state(seed, L, 8.0, static_cast<std::size_t>(0.5 * L * 8.0));
+      VerletList list(0.3);
+      list.rebuild(state);
+      const LinearSpringDashpot law{1.0, 0.7};
+      // Move every disk by less than half the skin without rebuilding, some across x = 0 / L.
+      std::mt19937_64 rng(seed + 100);
+      std::uniform_real_distribution<double> shift(-0.1, 0.1);
+      for (std::size_t i = 0; i < state.size(); ++i) {
+        state.x[i] += shift(rng);
+        state.z[i] += shift(rng);
+      }
+      ASSERT_FALSE(list.needs_rebuild(state));
+      const PlateTally tally = compute_forces(state, list, law, 1e-3);
+      std::vector<double> fx, fz;
+      brute_force(state, law, 1e-3, fx, fz);
+      double scale = 0.0;
+      for (std::size_t i = 0; i < state.size(); ++i) scale = std::max(scale, std::hypot(fx[i], fz[i]));
+      ASSERT_GT(scale, 0.1);  // the configuration really is dense
+      for (std::size_t i = 0; i < state.size(); ++i) {
+        EXPECT_NEAR(state.fx[i], fx[i], 1e-12 * scale) << "disk " << i << " seed " << seed << " L " << L;
+        EXPECT_NEAR(state.fz[i], fz[i], 1e-12 * scale) << "disk " << i << " seed " << seed << " L " << L;
+      }
+      // Newton's third law: pair forces cancel, so the total force is the body force plus
+      // the plates' forces.
+      double total_x = 0.0, total_z = 0.0;
+      for (std::size_t i = 0; i < state.size(); ++i) {
+        total_x += state.fx[i] - state.mass[i] * 1e-3;
+        total_z += state.fz[i];
+      }
+      EXPECT_NEAR(total_x, tally.top_fx + tally.bottom_fx, 1e-12 * scale * state.size());
+      EXPECT_NEAR(total_z, tally.top_fz + tally.bottom_fz, 1e-12 * scale * state.size());
+    }
+  }
+}
+
+// Records the force each plate disk receives, by lattice index.
+struct PlateForceObserver {
+  static constexpr bool k_active = true;
+  std::map<std::pair<long, bool>, std::pair<double, double>> forces;
+  void pair(std::uint32_t, std::uint32_t, double, double, double, double) {}
+  void plate(std::uint32_t, long plate, bool top, double, double, double force_x, double force_z) {
+    auto& f = forces[{plate, top}];
+    f.first -= force_x;
+    f.second -= force_z;
+  }
+};
+
+TEST(Forces, AgreeWithLammpsReferenceAtRoundOff) {
+  const std::string path = std::string(JAMFLOW_REFERENCE_DIR) + "/lammps-forces-50x50.dump";
+  std::ifstream in(path);
+  if (!in) GTEST_SKIP() << "reference dump not found at " << path;
+  std::string line;
+  for (int skip = 0; skip < 9; ++skip) std::getline(in, line);  // header through "ITEM: ATOMS ..."
+  struct Row {
+    int type;
+    double radius, mass, x, y, vx, vy, fx, fy;
+  };
+  std::vector<Row> mobile, plates;
+  while (std::getline(in, line)) {
+    std::istringstream fields(line);
+    int id;
+    Row row;
+    fields >> id >> row.type >> row.radius >> row.mass >> row.x >> row.y >> row.vx >> row.vy >> row.fx >> row.fy;
+    (row.type == 3 ? plates : mobile).push_back(row);
+  }
+  ASSERT_EQ(mobile.size(), 1828u);
+  ASSERT_EQ(plates.size(), 100u);
+  State state = testing::empty_state(mobile.size(), 50.0, 50.0);
+  for (std::size_t i = 0; i < mobile.size(); ++i) {
+    const Row& row = mobile[i];
+    testing::set_disk(state, i, 2.0 * row.radius, row.x, row.y, row.vx, row.vy);
+    ASSERT_DOUBLE_EQ(state.mass[i], row.mass);
+  }
+  VerletList list(0.3);
+  list.rebuild(state);
+  PlateForceObserver observer;
+  compute_forces(state, list, LinearSpringDashpot{1.0, 1.0}, 1e-4, observer);
+  double worst_relative = 0.0, worst_absolute = 0.0;
+  for (std::size_t i = 0; i < mobile.size(); ++i) {
+    const double difference = std::hypot(state.fx[i] - mobile[i].fx, state.fz[i] - mobile[i].fy);
+    worst_absolute = std::max(worst_absolute, difference);
+    worst_relative = std::max(worst_relative, difference / std::max(std::hypot(mobile[i].fx, mobile[i].fy), 1e-3));
+  }
+  for (const Row& row : plates) {
+    const auto it = observer.forces.find({std::lround(row.x), row.y > 0});
+    const std::pair<double, double> ours = it == observer.forces.end() ? std::pair{0.0, 0.0} : it->second;
+    worst_absolute = std::max(worst_absolute, std::hypot(ours.first - row.fx, ours.second - row.fy));
+  }
+  std::cout << "largest force difference vs LAMMPS: " << worst_absolute << " absolute, " << worst_relative
+            << " relative\n";
+  EXPECT_LT(worst_absolute, 1e-13);
+  EXPECT_LT(worst_relative, 1e-11);
+}
+
+}  // namespace
+}  // namespace jamflow

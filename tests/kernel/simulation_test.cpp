@@ -1,0 +1,147 @@
+// The protocol end to end on small scenes: a steady flow obeys the paper's momentum balance,
+// a jammed packing at f = 0 has consistent pressures, and a blow-up is reported as unstable.
+#include <cmath>
+#include <iostream>
+#include <numeric>
+
+#include <gtest/gtest.h>
+
+#include "jamflow/simulation.hpp"
+#include "jamflow/units.hpp"
+#include "test_scenes.hpp"
+
+namespace jamflow {
+namespace {
+
+std::vector<double> column(const nlohmann::json& result, const char* profile, const char* name) {
+  return result.at(profile).at(name).get<std::vector<double>>();
+}
+
+nlohmann::json run_to_end(const std::string& scene_text) {
+  Simulation simulation(testing::scene_from(scene_text));
+  EXPECT_TRUE(simulation.run());
+  return simulation.result();
+}
+
+class SteadyFlow : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    s_result = run_to_end(R"({"phi0": 0.85, "H": 20, "L": 20, "f": 1e-3, "seed": 3,
+                               "stop": {"rule": "fixed", "time": 4000}})");
+  }
+  static inline nlohmann::json s_result;
+};
+
+TEST_F(SteadyFlow, FlowsWithMomentumBalance) {
+  const nlohmann::json& r = s_result;
+  EXPECT_EQ(r.at("status"), "flowing");
+  EXPECT_EQ(r.at("stop_reason"), "fixed_time");
+  EXPECT_GT(r.at("Q").get<double>(), r.at("Q_threshold").get<double>());
+  EXPECT_LT(r.at("Q_err").get<double>(), 0.05 * r.at("Q").get<double>());
+  EXPECT_LT(r.at("force_balance").get<double>(), 1e-2);
+  EXPECT_NEAR(r.at("phi0").get<double>(), 0.85, 0.005);
+}
+
+// Paper Eq:x, d sigma/dz = -rho_s phi(z) f, integrated from the middle: with the IK
+// stress, the shear stress at bin centre z_b is sigma(0) - f rho_s * integral_0^{z_b} phi.
+TEST_F(SteadyFlow, ShearStressFollowsLocalMomentumBalance) {
+  const auto z = column(s_result, "stress_profile", "z");
+  const auto sigma = column(s_result, "stress_profile", "sigma_xz");
+  const auto phi = column(s_result, "packing_profile", "phi");
+  const double f = 1e-3;
+  const std::size_t bins = z.size();
+  ASSERT_EQ(bins % 2, 0u);
+  const double dz = z[1] - z[0];
+  // Cumulative mass density from the lower plate to each bin centre.
+  std::vector<double> predicted(bins);
+  double integral = 0.0;
+  for (std::size_t b = 0; b < bins; ++b) {
+    integral += 0.5 * phi[b] * dz;
+    predicted[b] = -f * k_rho_s * integral;
+    integral += 0.5 * phi[b] * dz;
+  }
+  // The constant of integration is fixed by the mean (the profile is antisymmetric only
+  // within its statistical error).
+  const double offset = std::accumulate(sigma.begin(), sigma.end(), 0.0) / bins -
+                        std::accumulate(predicted.begin(), predicted.end(), 0.0) / bins;
+  const double scale = f * k_rho_s * integral / 2.0;  // |sigma| at the plates
+  double worst = 0.0;
+  for (std::size_t b = 0; b < bins; ++b) worst = std::max(worst, std::abs(sigma[b] - predicted[b] - offset));
+  std::cout << "shear stress: largest deviation from Eq:x " << worst / scale << " of |sigma| at the plates\n";
+  EXPECT_LT(worst, 0.05 * scale);
+  // Antisymmetry sigma(z) = -sigma(-z) (Eq:tausym), within error.
+  for (std::size_t b = 0; b < bins / 2; ++b) EXPECT_NEAR(sigma[b], -sigma[bins - 1 - b], 0.1 * scale) << "bin " << b;
+}
+
+// Paper Eq:z: the normal stress is uniform in z, and equals the plate pressure.
+TEST_F(SteadyFlow, NormalStressIsUniformAndMatchesPlates) {
+  const auto sigma_zz = column(s_result, "stress_profile", "sigma_zz");
+  const double plate = s_result.at("plate_pressure").get<double>();
+  for (std::size_t b = 0; b < sigma_zz.size(); ++b) EXPECT_NEAR(sigma_zz[b], plate, 0.02 * plate) << "bin " << b;
+}
+
+TEST_F(SteadyFlow, ProfilesAreSymmetricAboutTheMidplane) {
+  const auto u = column(s_result, "velocity_profile", "u");
+  const auto phi = column(s_result, "packing_profile", "phi");
+  const double u_max = *std::max_element(u.begin(), u.end());
+  ASSERT_GT(u_max, 0.0);
+  for (std::size_t b = 0; b < u.size() / 2; ++b) {
+    const std::size_t mirror = u.size() - 1 - b;
+    EXPECT_NEAR(u[b], u[mirror], 0.05 * u_max) << "bin " << b;
+    EXPECT_NEAR(phi[b], phi[mirror], 0.03) << "bin " << b;
+  }
+  // A plug in the middle, slower layers at the plates (the plug may slip on the plates).
+  EXPECT_LT(u.front(), u[u.size() / 2]);
+  EXPECT_LT(u.back(), u[u.size() / 2]);
+}
+
+TEST(JammedPacking, PressuresAgreeAndVanishBelowJamming) {
+  // Statically relaxed packings at f = 0 (no preparation flow): the zz part of the virial is
+  // the plate pressure exactly; the isotropic virial (Appendix A) differs from it by the
+  // stress anisotropy of a finite packing, a few percent with ~1000 disks, so it is compared
+  // as a mean over seeds.
+  double ratio_sum = 0.0;
+  for (int seed : {1, 2, 3}) {
+    const nlohmann::json r = run_to_end(R"({"phi0": 0.86, "H": 30, "L": 40, "f": 0, "prep_time": 0, "seed": )" +
+                                        std::to_string(seed) + "}");
+    EXPECT_EQ(r.at("status"), "jammed");
+    const double plate = r.at("plate_pressure").get<double>();
+    const double virial = r.at("virial_pressure").get<double>();
+    EXPECT_GT(plate, 1e-3);
+    const auto sigma_zz = column(r, "stress_profile", "sigma_zz_contact");
+    const double mean_zz = std::accumulate(sigma_zz.begin(), sigma_zz.end(), 0.0) / sigma_zz.size();
+    EXPECT_NEAR(mean_zz, plate, 1e-6 * plate);  // exact but for the residual forces of 1e-9
+    EXPECT_NEAR(virial, plate, 0.05 * plate);
+    ratio_sum += virial / plate;
+    EXPECT_NEAR(r.at("relaxed").at("plate_pressure").get<double>(), plate, 1e-6);
+  }
+  EXPECT_NEAR(ratio_sum / 3.0, 1.0, 0.02);
+
+  const nlohmann::json loose = run_to_end(R"({"phi0": 0.70, "H": 20, "L": 20, "f": 0, "prep_time": 0, "seed": 1})");
+  EXPECT_EQ(loose.at("status"), "jammed");
+  EXPECT_LT(loose.at("plate_pressure").get<double>(), 1e-5);
+  EXPECT_LT(loose.at("relaxed").at("plate_pressure").get<double>(), 1e-5);
+}
+
+TEST(JammedPacking, FlowedThenStoppedBelowCriticalForceJams) {
+  const nlohmann::json r = run_to_end(R"({"phi0": 0.88, "H": 10, "L": 20, "f": 1e-5, "seed": 2})");
+  EXPECT_EQ(r.at("status"), "jammed");
+  EXPECT_EQ(r.at("stop_reason"), "jammed");
+  EXPECT_LT(std::abs(r.at("Q").get<double>()), r.at("Q_threshold").get<double>());
+  EXPECT_GT(r.at("plate_pressure").get<double>(), 1e-3);
+}
+
+TEST(Instability, BlowUpIsReportedNotReturnedAsPhysics) {
+  Simulation simulation(testing::scene_from(R"({"phi0": 0.9, "H": 6, "L": 6, "f": 10, "dt": 0.2, "prep_time": 0})"));
+  EXPECT_TRUE(simulation.run());
+  const nlohmann::json r = simulation.result();
+  EXPECT_EQ(r.at("status"), "unstable");
+  EXPECT_EQ(r.at("stop_reason"), "unstable");
+  ASSERT_TRUE(r.contains("unstable"));
+  EXPECT_FALSE(r.at("unstable").at("quantity").get<std::string>().empty());
+  EXPECT_GT(r.at("unstable").at("step").get<std::int64_t>(), 0);
+  EXPECT_FALSE(r.at("reason").get<std::string>().empty());
+}
+
+}  // namespace
+}  // namespace jamflow
