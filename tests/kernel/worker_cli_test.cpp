@@ -1,0 +1,133 @@
+// jamflow-worker run/export as a user drives them: exit codes, messages, SIGTERM and resume.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+class WorkerCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    m_dir = fs::temp_directory_path() / ("jamflow-cli-" + std::to_string(::getpid()) + "-" +
+                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(m_dir);
+  }
+  void TearDown() override { fs::remove_all(m_dir); }
+
+  std::string file(const std::string& name, const std::string& text) {
+    const std::string path = (m_dir / name).string();
+    std::ofstream(path) << text;
+    return path;
+  }
+  std::string path(const std::string& name) const { return (m_dir / name).string(); }
+  static std::string slurp(const std::string& path) {
+    std::ifstream in(path);
+    std::ostringstream text;
+    text << in.rdbuf();
+    return text.str();
+  }
+  // Runs the worker with stdout and stderr to files; returns the exit status.
+  int worker(const std::string& arguments) {
+    const std::string command = std::string(JAMFLOW_WORKER) + " " + arguments + " >" + path("stdout") + " 2>" + path("stderr");
+    const int status = std::system(command.c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  std::string err() const { return slurp(path("stderr")); }
+  std::string out() const { return slurp(path("stdout")); }
+
+  fs::path m_dir;
+};
+
+constexpr const char* k_small = R"({"phi0": 0.85, "H": 10, "L": 10, "f": 2e-3, "seed": 4, "prep_time": 50, "stop": {"rule": "fixed", "time": 400}})";
+
+nlohmann::json without_wall_clock(nlohmann::json result) {
+  result.erase("wall_seconds");
+  result.erase("particle_steps_per_s");
+  return result;
+}
+
+TEST_F(WorkerCli, RunsASceneAndPrintsItsResult) {
+  EXPECT_EQ(worker("run " + file("scene.json", k_small)), 0) << err();
+  const auto result = nlohmann::json::parse(out());
+  EXPECT_EQ(result.at("status"), "flowing");
+  EXPECT_EQ(result.at("N").get<int>() % 2, 0);
+  EXPECT_EQ(worker("run " + file("scene.json", k_small) + " --out " + path("result.json") + " --snapshot " + path("final.xyz")), 0);
+  EXPECT_EQ(without_wall_clock(nlohmann::json::parse(slurp(path("result.json")))), without_wall_clock(result));
+  std::istringstream xyz(slurp(path("final.xyz")));
+  int atoms = 0;
+  xyz >> atoms;
+  EXPECT_EQ(atoms, result.at("N").get<int>() + 2 * 10) << "mobile disks plus two plates of L disks";
+}
+
+TEST_F(WorkerCli, InvalidSceneExitsTwoNamingTheField) {
+  EXPECT_EQ(worker("run " + file("bad.json", R"({"phi0": 1.3, "H": 10, "f": 0})")), 2);
+  EXPECT_NE(err().find("phi0"), std::string::npos) << err();
+  EXPECT_NE(err().find("(0, 0.95]"), std::string::npos) << err();
+  EXPECT_EQ(worker("run " + file("bad.json", R"({"phi0": 0.8, "H": 10, "f": 0, "tempreature": 3})")), 2);
+  EXPECT_NE(err().find("tempreature"), std::string::npos) << err();
+  EXPECT_EQ(worker("run " + path("missing.json")), 2);
+  EXPECT_EQ(worker("run"), 2);
+}
+
+TEST_F(WorkerCli, UnstableRunExitsThreeWithItsReason) {
+  EXPECT_EQ(worker("run " + file("wild.json", R"({"phi0": 0.9, "H": 6, "L": 6, "f": 10, "dt": 0.2, "prep_time": 0})")), 3);
+  const auto result = nlohmann::json::parse(out());
+  EXPECT_EQ(result.at("status"), "unstable");
+  EXPECT_NE(err().find("unstable"), std::string::npos);
+}
+
+TEST_F(WorkerCli, SigtermCheckpointsAndTheResumedRunIsBitIdentical) {
+  const std::string scene = file("scene.json", R"({"phi0": 0.85, "H": 20, "L": 40, "f": 1e-3, "seed": 4,
+                                                  "stop": {"rule": "fixed", "time": 3000}})");
+  ASSERT_EQ(worker("run " + scene + " --out " + path("reference.json")), 0) << err();
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::execl(JAMFLOW_WORKER, JAMFLOW_WORKER, "run", scene.c_str(), "--checkpoint", path("run.ckpt").c_str(), "--out",
+            path("resumed.json").c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  ::kill(child, SIGTERM);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  if (WEXITSTATUS(status) == 0) GTEST_SKIP() << "the run finished before the signal; machine too fast for this test";
+  EXPECT_EQ(WEXITSTATUS(status), 5);
+  ASSERT_TRUE(fs::exists(path("run.ckpt")));
+  EXPECT_EQ(worker("run " + scene + " --checkpoint " + path("run.ckpt") + " --out " + path("resumed.json")), 0) << err();
+  EXPECT_NE(err().find("resumed from checkpoint"), std::string::npos) << err();
+  EXPECT_EQ(without_wall_clock(nlohmann::json::parse(slurp(path("resumed.json")))),
+            without_wall_clock(nlohmann::json::parse(slurp(path("reference.json")))));
+}
+
+TEST_F(WorkerCli, DamagedCheckpointIsRefused) {
+  const std::string scene = file("scene.json", k_small);
+  std::string bytes = "JFCKPT01 this is not a checkpoint at all, only text that starts like one";
+  file("bad.ckpt", bytes);
+  EXPECT_EQ(worker("run " + scene + " --checkpoint " + path("bad.ckpt")), 4);
+  EXPECT_NE(err().find("refusing checkpoint"), std::string::npos) << err();
+}
+
+TEST_F(WorkerCli, ExportsXyzAndLammpsData) {
+  const std::string scene = file("scene.json", k_small);
+  EXPECT_EQ(worker("export " + scene + " --stage relaxed --xyz " + path("s.xyz") + " --lammps-data " + path("s.data")), 0) << err();
+  const std::string data = slurp(path("s.data"));
+  EXPECT_NE(data.find("3 atom types"), std::string::npos);
+  EXPECT_NE(data.find("Atoms # sphere"), std::string::npos);
+  EXPECT_NE(data.find("Velocities"), std::string::npos);
+  EXPECT_NE(slurp(path("s.xyz")).find("Properties=species:S:1:pos:R:3"), std::string::npos);
+}
+
+}  // namespace
