@@ -1,0 +1,268 @@
+// The job store on real SQLite files: migrations, dedupe, leases and fencing, cancellation.
+#include "jamflow/store/job_store.hpp"
+
+#include <gtest/gtest.h>
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <thread>
+
+#include "jamflow/scene.hpp"
+#include "store_test_support.hpp"
+
+namespace jamflow::store {
+namespace {
+
+using testing::TempDir;
+using testing::tiny_scene;
+
+int count_events(const JobDetail& detail, const std::string& to_state) {
+  int count = 0;
+  for (const JobEvent& event : detail.events) count += event.to_state == to_state ? 1 : 0;
+  return count;
+}
+
+std::string fake_result(const std::string& status, double relaxed_pressure = 0.05) {
+  nlohmann::json result = {{"status", status},
+                           {"particle_steps", 1000},
+                           {"Q", 0.5},
+                           {"relaxed", {{"plate_pressure", relaxed_pressure}}}};
+  if (status == "unstable") result["reason"] = "step_displacement = 0.5 beyond the limit 0.25 at step 120 (produce)";
+  return result.dump();
+}
+
+TEST(JobStore, OpenAppliesMigrationsOnceAndReopens) {
+  TempDir dir;
+  const std::string path = dir.file("queue.db");
+  {
+    JobStore store = JobStore::open(path);
+    EXPECT_EQ(store.integrity_check(), "ok");
+    store.submit_sweep({"first", "{}", 0, 3, {tiny_scene(0.01)}});
+  }
+  JobStore store = JobStore::open(path);  // migrations already applied: nothing to redo
+  EXPECT_EQ(store.list_sweeps().size(), 1u);
+  EXPECT_GE(JobStore::schema_version(), 1);
+}
+
+TEST(JobStore, RefusesANewerSchema) {
+  TempDir dir;
+  const std::string path = dir.file("queue.db");
+  { JobStore::open(path); }
+  {  // what a newer build would leave behind
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(raw, "PRAGMA user_version = 999", nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(raw);
+  }
+  try {
+    JobStore::open(path);
+    FAIL() << "opened a database with a newer schema";
+  } catch (const StoreError& error) {
+    EXPECT_NE(std::string(error.what()).find("newer"), std::string::npos) << error.what();
+  }
+}
+
+TEST(JobStore, SubmitValidatesScenesAndNamesTheField) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  try {
+    store.submit_sweep({"bad", "{}", 0, 3, {tiny_scene(0.01), R"({"phi0": 1.2, "H": 6, "f": 0.01})"}});
+    FAIL() << "accepted phi0 = 1.2";
+  } catch (const SceneError& error) {
+    EXPECT_EQ(error.field(), "scenes[1].phi0");
+  }
+  EXPECT_THROW(store.submit_sweep({"bad", "{}", -1, 3, {tiny_scene(0.01)}}), std::invalid_argument);
+  EXPECT_THROW(store.submit_sweep({"empty", "{}", 0, 3, {}}), std::invalid_argument);
+  EXPECT_TRUE(store.list_sweeps().empty());  // nothing half-written
+}
+
+TEST(JobStore, DedupesByCanonicalSceneHash) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  // The same scene written twice, once with a default spelled out and keys reordered.
+  const std::string a = tiny_scene(0.01);
+  nlohmann::json same = nlohmann::json::parse(a);
+  same["eta"] = 1.0;
+  const SubmitResult first = store.submit_sweep({"one", "{}", 0, 3, {a, same.dump(), tiny_scene(0.02)}});
+  EXPECT_EQ(first.jobs, 2);
+  EXPECT_EQ(first.reused, 0);
+  ASSERT_EQ(first.job_ids.size(), 3u);
+  EXPECT_EQ(first.job_ids[0], first.job_ids[1]);
+  const SubmitResult second = store.submit_sweep({"two", "{}", 5, 3, {a, tiny_scene(0.03)}});
+  EXPECT_EQ(second.jobs, 2);
+  EXPECT_EQ(second.reused, 1);
+  EXPECT_EQ(second.job_ids[0], first.job_ids[0]);
+  EXPECT_EQ(store.find_job_by_hash(scene_hash(parse_scene_text(a)))->id, first.job_ids[0]);
+  EXPECT_EQ(store.get_job(first.job_ids[0])->job.priority, 5);  // raised by the second sweep
+  EXPECT_EQ(store.get_job(first.job_ids[0])->sweep_ids.size(), 2u);
+  EXPECT_EQ(store.metrics().jobs.queued, 3);
+}
+
+TEST(JobStore, ClaimHeartbeatCompleteAndFamilyPressure) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  const SubmitResult sweep = store.submit_sweep({"s", "{}", 0, 3, {tiny_scene(0.01)}});
+  const std::int64_t worker = store.register_worker("host", 42);
+  std::optional<Lease> lease = store.claim(worker, 30.0);
+  ASSERT_TRUE(lease);
+  EXPECT_EQ(lease->job_id, sweep.job_ids[0]);
+  EXPECT_EQ(lease->attempt, 1);
+  EXPECT_FALSE(store.claim(worker, 30.0));  // nothing else queued
+  EXPECT_EQ(store.heartbeat(lease->job_id, lease->token, R"({"steps":10})", 30.0), HeartbeatVerdict::proceed);
+  EXPECT_EQ(store.get_job(lease->job_id)->job.progress_json, R"({"steps":10})");
+  EXPECT_EQ(store.complete(lease->job_id, lease->token, fake_result("flowing", 0.0512)), WriteOutcome::applied);
+  const JobDetail done = *store.get_job(lease->job_id);
+  EXPECT_EQ(done.job.state, JobState::done);
+  EXPECT_FALSE(done.job.result_json.empty());
+  EXPECT_EQ(store.get_sweep(sweep.sweep_id)->particle_steps_done, 1000);
+  const std::optional<FamilyInfo> family = store.get_family(lease->family_hash);
+  ASSERT_TRUE(family);
+  EXPECT_DOUBLE_EQ(family->relaxed_plate_pressure.value_or(0.0), 0.0512);
+  EXPECT_DOUBLE_EQ(family->phi0, 0.8);
+  // Completing twice is fenced: the lease ended.
+  EXPECT_EQ(store.complete(lease->job_id, lease->token, fake_result("flowing")), WriteOutcome::lease_lost);
+  EXPECT_EQ(store.metrics().workers_alive, 1);
+}
+
+// Issue test 5: a worker whose lease expired and was taken over cannot write anything.
+TEST(JobStore, StaleWorkerCannotWriteAfterTakeover) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  store.submit_sweep({"s", "{}", 0, 3, {tiny_scene(0.01)}});
+  const std::int64_t stale_worker = store.register_worker("host", 1);
+  const std::int64_t fresh_worker = store.register_worker("host", 2);
+  const Lease stale = *store.claim(stale_worker, 0.2);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::optional<Lease> fresh = store.claim(fresh_worker, 30.0);
+  ASSERT_TRUE(fresh);
+  EXPECT_EQ(fresh->job_id, stale.job_id);
+  EXPECT_EQ(fresh->attempt, 2);
+  EXPECT_NE(fresh->token, stale.token);
+
+  EXPECT_EQ(store.heartbeat(stale.job_id, stale.token, "{}", 30.0), HeartbeatVerdict::lease_lost);
+  EXPECT_EQ(store.complete(stale.job_id, stale.token, fake_result("flowing", 9.0)), WriteOutcome::lease_lost);
+  EXPECT_EQ(store.fail(stale.job_id, stale.token, "stale", true), WriteOutcome::lease_lost);
+  EXPECT_EQ(store.release(stale.job_id, stale.token, "stale"), WriteOutcome::lease_lost);
+  EXPECT_EQ(store.note(stale.job_id, stale.token, "stale"), WriteOutcome::lease_lost);
+  EXPECT_EQ(store.get_job(stale.job_id)->job.owner, std::to_string(fresh_worker));
+
+  EXPECT_EQ(store.complete(fresh->job_id, fresh->token, fake_result("flowing", 0.05)), WriteOutcome::applied);
+  const JobDetail detail = *store.get_job(stale.job_id);
+  EXPECT_EQ(detail.job.state, JobState::done);
+  EXPECT_EQ(nlohmann::json::parse(detail.job.result_json)["relaxed"]["plate_pressure"], 0.05);
+  EXPECT_EQ(count_events(detail, "done"), 1);
+  EXPECT_EQ(count_events(detail, "queued"), 2);  // created, then the expired lease
+}
+
+TEST(JobStore, ReleaseDoesNotCountAnAttemptAndFailuresDo) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  store.submit_sweep({"s", "{}", 0, 2, {tiny_scene(0.01)}});
+  const std::int64_t worker = store.register_worker("host", 1);
+  Lease lease = *store.claim(worker, 30.0);
+  EXPECT_EQ(store.release(lease.job_id, lease.token, "SIGTERM"), WriteOutcome::applied);
+  EXPECT_EQ(store.get_job(lease.job_id)->job.attempts, 0);
+  EXPECT_EQ(store.get_job(lease.job_id)->job.state, JobState::queued);
+
+  lease = *store.claim(worker, 30.0);
+  EXPECT_EQ(lease.attempt, 1);
+  EXPECT_EQ(store.fail(lease.job_id, lease.token, "disk full", true), WriteOutcome::applied);
+  EXPECT_EQ(store.get_job(lease.job_id)->job.state, JobState::queued);
+  lease = *store.claim(worker, 30.0);
+  EXPECT_EQ(lease.attempt, 2);
+  EXPECT_EQ(store.fail(lease.job_id, lease.token, "disk full again", true), WriteOutcome::applied);
+  const JobInfo job = store.get_job(lease.job_id)->job;
+  EXPECT_EQ(job.state, JobState::failed);  // max_attempts = 2 reached
+  EXPECT_EQ(job.last_error, "disk full again");
+  EXPECT_FALSE(store.claim(worker, 30.0));
+}
+
+TEST(JobStore, UnstableResultFailsAtOnceAndResubmitDoesNotRerunIt) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  store.submit_sweep({"s", "{}", 0, 3, {tiny_scene(0.01)}});
+  const std::int64_t worker = store.register_worker("host", 1);
+  const Lease lease = *store.claim(worker, 30.0);
+  EXPECT_EQ(store.complete(lease.job_id, lease.token, fake_result("unstable")), WriteOutcome::applied);
+  const JobInfo job = store.get_job(lease.job_id)->job;
+  EXPECT_EQ(job.state, JobState::failed);
+  EXPECT_EQ(job.attempts, 1);
+  EXPECT_NE(job.last_error.find("step_displacement"), std::string::npos) << job.last_error;
+  const SubmitResult again = store.submit_sweep({"again", "{}", 0, 3, {tiny_scene(0.01)}});
+  EXPECT_EQ(again.reused, 1);
+  EXPECT_EQ(store.get_job(lease.job_id)->job.state, JobState::failed);  // deterministic: not queued again
+}
+
+TEST(JobStore, CancelKeepsJobsOtherSweepsNeedAndStopsRunningOnes) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  const SubmitResult a = store.submit_sweep({"a", "{}", 0, 3, {tiny_scene(0.01), tiny_scene(0.02), tiny_scene(0.03)}});
+  const SubmitResult b = store.submit_sweep({"b", "{}", 0, 3, {tiny_scene(0.02)}});
+  const std::int64_t worker = store.register_worker("host", 1);
+  const Lease running = *store.claim(worker, 30.0);  // job of f = 0.01
+  ASSERT_EQ(running.job_id, a.job_ids[0]);
+  const CancelResult cancel = *store.cancel_sweep(a.sweep_id);
+  EXPECT_EQ(cancel.cancelled, 1);  // f = 0.03
+  EXPECT_EQ(cancel.stopping, 1);   // f = 0.01, running
+  EXPECT_EQ(cancel.kept, 1);       // f = 0.02, needed by b
+  EXPECT_EQ(store.get_job(b.job_ids[0])->job.state, JobState::queued);
+  EXPECT_EQ(store.heartbeat(running.job_id, running.token, "{}", 30.0), HeartbeatVerdict::cancelled);
+  EXPECT_EQ(store.get_job(running.job_id)->job.state, JobState::cancelled);
+  EXPECT_TRUE(store.get_sweep(a.sweep_id)->cancelled_at.has_value());
+  EXPECT_FALSE(store.cancel_sweep(999).has_value());
+  // Resubmitting a cancelled scene queues it again.
+  const SubmitResult again = store.submit_sweep({"c", "{}", 0, 3, {tiny_scene(0.03)}});
+  EXPECT_EQ(again.reused, 1);
+  EXPECT_EQ(store.get_job(again.job_ids[0])->job.state, JobState::queued);
+}
+
+TEST(JobStore, PreparationLockIsExclusiveUntilItExpires) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  const std::string scene = tiny_scene(0.01);
+  const std::string family = family_hash(parse_scene_text(scene));
+  const std::int64_t one = store.register_worker("host", 1);
+  const std::int64_t two = store.register_worker("host", 2);
+  EXPECT_EQ(store.claim_preparation(family, scene, one, 0.2), PreparationClaim::yours);
+  EXPECT_EQ(store.claim_preparation(family, scene, two, 0.2), PreparationClaim::busy);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(store.claim_preparation(family, scene, two, 30.0), PreparationClaim::yours);
+  store.finish_preparation(family, two, "/data/prepared.ckpt", 12345);
+  EXPECT_EQ(store.claim_preparation(family, scene, one, 30.0), PreparationClaim::ready);
+  EXPECT_EQ(store.get_family(family)->preparation_particle_steps.value_or(0), 12345);
+  store.forget_prepared(family);
+  EXPECT_EQ(store.claim_preparation(family, scene, one, 30.0), PreparationClaim::yours);
+}
+
+TEST(JobStore, ConcurrentClaimsFromManyConnectionsNeverShareAJob) {
+  TempDir dir;
+  const std::string path = dir.file("queue.db");
+  std::vector<std::string> scenes;
+  for (int i = 0; i < 100; ++i) scenes.push_back(tiny_scene(0.001 * (i + 1)));
+  JobStore::open(path).submit_sweep({"many", "{}", 0, 3, scenes});
+  std::vector<std::vector<std::int64_t>> claimed(4);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      JobStore store = JobStore::open(path);
+      const std::int64_t worker = store.register_worker("host", t);
+      while (std::optional<Lease> lease = store.claim(worker, 30.0)) {
+        claimed[t].push_back(lease->job_id);
+        store.complete(lease->job_id, lease->token, fake_result("flowing"));
+      }
+    });
+  }
+  for (std::thread& thread : threads) thread.join();
+  std::vector<std::int64_t> all;
+  for (const auto& ids : claimed) all.insert(all.end(), ids.begin(), ids.end());
+  std::sort(all.begin(), all.end());
+  EXPECT_EQ(all.size(), 100u);
+  EXPECT_EQ(std::adjacent_find(all.begin(), all.end()), all.end());
+  JobStore store = JobStore::open(path);
+  EXPECT_EQ(store.metrics().jobs.done, 100);
+  EXPECT_EQ(store.integrity_check(), "ok");
+}
+
+}  // namespace
+}  // namespace jamflow::store
