@@ -1,0 +1,69 @@
+// jamflow-server: the HTTP API (docs/api.md) over the job store and the analysis.
+//
+// One ApiServer owns one JobStore connection (shared by the request threads; the store
+// serialises calls), the cpp-httplib server and the fc_search driver thread. Errors inside a
+// request become JSON bodies {error, field} with the status docs/api.md lists; nothing escapes.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "jamflow/store/job_store.hpp"
+
+namespace jamflow::http {
+
+struct ServerOptions {
+  std::string db_path;
+  std::string data_dir;
+  std::string bind = "127.0.0.1";
+  int port = 8080;
+  std::optional<std::string> token;  // when set, POST and DELETE need "Authorization: Bearer <token>"
+  std::int64_t max_jobs_per_sweep = 10000;
+  std::size_t max_body_bytes = 1 << 20;
+  // How often the fc_search driver looks at live searches; zero disables the thread (call
+  // ApiServer::search_pass() instead).
+  std::chrono::milliseconds search_poll{1000};
+  int threads = 16;  // request threads
+};
+
+class ApiServer {
+ public:
+  // Opens the store (creating the database and the data folder). Throws StoreError or
+  // std::runtime_error when either cannot be opened.
+  explicit ApiServer(ServerOptions options);
+  ~ApiServer();
+  ApiServer(const ApiServer&) = delete;
+  ApiServer& operator=(const ApiServer&) = delete;
+
+  // Binds options.bind on a free port and returns it (-1 on failure).
+  int bind_to_any_port();
+  // Binds options.bind:options.port; false on failure.
+  bool bind_to_port();
+  // Serves until stop(); requests in flight finish before it returns.
+  bool listen_after_bind();
+  // Safe from any thread (not from a signal handler).
+  void stop();
+  bool is_running() const;
+
+  // One pass of the fc_search driver now; returns how many jobs it submitted.
+  std::int64_t search_pass();
+  store::JobStore& job_store();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> m_impl;
+};
+
+// Compares two secrets in time that depends only on their lengths.
+bool constant_time_equal(std::string_view a, std::string_view b);
+
+// The command line: jamflow-server --db FILE --data DIR [--bind ADDR] [--port N]
+// [--token-file F] [--max-jobs-per-sweep N] [--search-poll-ms N]. Returns the exit status.
+int run(int argc, char** argv);
+
+}  // namespace jamflow::http

@@ -1,0 +1,45 @@
+// The sweep request of POST /v1/sweeps (schema/sweep.schema.json): validation and expansion
+// into canonical scenes. Pure: no store, no I/O.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "jamflow/analysis/analysis.hpp"
+
+namespace jamflow::http {
+
+struct FcSearchRequest {
+  analysis::FcSearchOptions options;
+  double mu_s = 0.1;
+};
+
+struct SweepPlan {
+  std::string name = "sweep";
+  int priority = 0;
+  int max_attempts = 3;
+  nlohmann::json defaults = nlohmann::json::object();  // the other scene fields
+  std::vector<std::uint64_t> seeds{1};
+  std::optional<FcSearchRequest> fc_search;
+  // Canonical scene texts to submit: the product phi0 x H x f x seeds for a grid; one f = 0
+  // scene per (phi0, H) for an fc_search.
+  std::vector<std::string> scenes;
+};
+
+// Validates the request and expands it. Throws RequestError(400) naming the field (dotted and
+// indexed: "phi0[2]", "defaults.dt", "f_range.count") for any malformed, unknown or
+// out-of-range value, and when the sweep would expand to more than max_jobs jobs.
+SweepPlan parse_sweep_request(const nlohmann::json& request, std::int64_t max_jobs);
+
+// The canonical text of the scene defaults + {phi0, H, f, seed}; throws jamflow::SceneError.
+std::string make_scene(const nlohmann::json& defaults, const nlohmann::json& phi0, const nlohmann::json& H,
+                       const nlohmann::json& f, const nlohmann::json& seed);
+
+// The forces of an f_range: count values from min to max inclusive, log or lin spaced.
+std::vector<double> expand_f_range(double min, double max, std::int64_t count, bool log_spacing);
+
+}  // namespace jamflow::http

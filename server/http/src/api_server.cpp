@@ -1,0 +1,371 @@
+// The routes of the HTTP API, the auth and method checks, the body cap, and the one place that
+// turns exceptions into JSON error bodies.
+#include "jamflow/http/server.hpp"
+
+#include <httplib.h>
+
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <regex>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "fc_search.hpp"
+#include "jamflow/http/request_error.hpp"
+#include "jamflow/http/sweep_request.hpp"
+#include "jamflow/scene.hpp"
+#include "job_points.hpp"
+#include "views.hpp"
+
+namespace jamflow::http {
+
+namespace {
+
+using nlohmann::json;
+
+constexpr int k_max_json_depth = 64;
+
+double now_seconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+void write_json(httplib::Response& res, int status, const json& body) {
+  res.status = status;
+  res.set_content(body.dump(), "application/json");
+}
+
+void write_error_body(httplib::Response& res, int status, const std::optional<std::string>& field,
+                      const std::string& message) {
+  res.headers.erase("Content-Length");
+  write_json(res, status, {{"error", message}, {"field", field ? json(*field) : json(nullptr)}});
+}
+
+// The one exception handler: every error a handler raises becomes a status and a JSON body.
+void write_error(httplib::Response& res, const std::exception_ptr& error) {
+  try {
+    std::rethrow_exception(error);
+  } catch (const RequestError& e) {
+    write_error_body(res, e.status(), e.field(), e.what());
+  } catch (const SceneError& e) {
+    write_error_body(res, 400, e.field(), e.what());
+  } catch (const store::StoreError& e) {
+    write_error_body(res, e.busy() ? 503 : 500, std::nullopt,
+                     e.busy() ? std::string("the database is busy, retry: ") + e.what()
+                              : std::string("store error: ") + e.what());
+  } catch (const std::invalid_argument& e) {
+    write_error_body(res, 400, std::nullopt, e.what());
+  } catch (const std::exception& e) {
+    write_error_body(res, 500, std::nullopt, std::string("internal error: ") + e.what());
+  } catch (...) {
+    write_error_body(res, 500, std::nullopt, "internal error of an unknown kind");
+  }
+}
+
+template <class Handler>
+auto guarded(Handler handler) {
+  return [handler](const httplib::Request& req, httplib::Response& res) {
+    try {
+      handler(req, res);
+    } catch (...) {
+      write_error(res, std::current_exception());
+    }
+  };
+}
+
+// Nesting depth of a JSON text, counted outside strings; guards the parser and the destructor
+// against deeply nested input.
+int json_depth(const std::string& text) {
+  int depth = 0, max_depth = 0;
+  bool in_string = false, escaped = false;
+  for (char c : text) {
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (c == '\\') escaped = true;
+      else if (c == '"') in_string = false;
+      continue;
+    }
+    if (c == '"') in_string = true;
+    else if (c == '[' || c == '{') max_depth = std::max(max_depth, ++depth);
+    else if (c == ']' || c == '}') --depth;
+  }
+  return max_depth;
+}
+
+std::int64_t parse_id(const std::string& text) {
+  std::int64_t id = 0;
+  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
+  if (ec != std::errc() || ptr != text.data() + text.size() || id < 1) {
+    throw RequestError(404, "id", "no such id: " + text);
+  }
+  return id;
+}
+
+std::optional<double> query_number(const httplib::Request& req, const std::string& key, double lo, double hi) {
+  if (!req.has_param(key.c_str())) return std::nullopt;
+  const std::string text = req.get_param_value(key.c_str());
+  char* end = nullptr;
+  const double x = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(x) || !(x > lo) || !(x <= hi)) {
+    throw RequestError(400, key, key + " must be a number in (" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  }
+  return x;
+}
+
+struct Route {
+  std::regex pattern;
+  std::vector<std::string> methods;
+  std::string allow;
+};
+
+std::vector<Route> make_routes() {
+  const std::vector<std::pair<std::string, std::vector<std::string>>> table{
+      {R"(/v1/sweeps)", {"GET", "POST"}},
+      {R"(/v1/sweeps/[^/]+)", {"GET", "DELETE"}},
+      {R"(/v1/sweeps/[^/]+/(flux|fc|pressure|collapse))", {"GET"}},
+      {R"(/v1/jobs/[^/]+)", {"GET"}},
+      {R"(/healthz)", {"GET"}},
+      {R"(/metrics)", {"GET"}},
+  };
+  std::vector<Route> routes;
+  for (const auto& [pattern, methods] : table) {
+    std::string allow;
+    for (const auto& m : methods) allow += (allow.empty() ? "" : ", ") + m;
+    routes.push_back({std::regex(pattern), methods, allow});
+  }
+  return routes;
+}
+
+}  // namespace
+
+bool constant_time_equal(std::string_view a, std::string_view b) {
+  const std::size_t n = std::max(a.size(), b.size());
+  unsigned diff = a.size() == b.size() ? 0U : 1U;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto x = static_cast<unsigned char>(i < a.size() ? a[i] : 0);
+    const auto y = static_cast<unsigned char>(i < b.size() ? b[i] : 0);
+    diff |= static_cast<unsigned>(x ^ y);
+  }
+  return diff == 0;
+}
+
+struct ApiServer::Impl {
+  ServerOptions options;
+  store::JobStore store;
+  FcSearchDriver driver;
+  httplib::Server server;
+  std::vector<Route> routes = make_routes();
+
+  explicit Impl(ServerOptions opts)
+      : options(std::move(opts)), store(store::JobStore::open(options.db_path)), driver(store, options.search_poll) {
+    install();
+  }
+
+  // Method, path and auth checks, before any body is read.
+  httplib::Server::HandlerResponse pre_route(const httplib::Request& req, httplib::Response& res) {
+    const Route* route = nullptr;
+    for (const auto& r : routes) {
+      if (std::regex_match(req.path, r.pattern)) {
+        route = &r;
+        break;
+      }
+    }
+    if (!route) {
+      write_error_body(res, 404, std::nullopt, "no such endpoint: " + req.path + " (see docs/api.md)");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    const bool head_ok = req.method == "HEAD" && std::find(route->methods.begin(), route->methods.end(), "GET") != route->methods.end();
+    if (!head_ok && std::find(route->methods.begin(), route->methods.end(), req.method) == route->methods.end()) {
+      res.set_header("Allow", route->allow);
+      write_error_body(res, 405, std::nullopt,
+                       "method " + req.method + " is not allowed on " + req.path + " (allowed: " + route->allow + ")");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (options.token && (req.method == "POST" || req.method == "DELETE")) {
+      const std::string header = req.get_header_value("Authorization");
+      const std::string prefix = "Bearer ";
+      const bool ok = header.size() > prefix.size() && header.compare(0, prefix.size(), prefix) == 0 &&
+                      constant_time_equal(std::string_view(header).substr(prefix.size()), *options.token);
+      if (!ok) {
+        res.set_header("WWW-Authenticate", "Bearer");
+        write_error_body(res, 401, "Authorization", "this request needs the header Authorization: Bearer <token>");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  }
+
+  SweepGroup group_or_404(const std::string& id_text) {
+    const std::int64_t id = parse_id(id_text);
+    auto group = load_group(store, id);
+    if (!group) throw RequestError(404, "id", "no sweep with id " + std::to_string(id));
+    return std::move(*group);
+  }
+
+  void submit(const httplib::Request&, httplib::Response& res, const httplib::ContentReader& reader) {
+    std::string body;
+    bool too_big = false;
+    const bool read = reader([&](const char* data, std::size_t length) {
+      if (body.size() + length > options.max_body_bytes) {
+        too_big = true;
+        return false;
+      }
+      body.append(data, length);
+      return true;
+    });
+    if (too_big || res.status == 413) {
+      throw RequestError(413, std::nullopt,
+                         "the request body exceeds " + std::to_string(options.max_body_bytes) + " bytes");
+    }
+    if (!read) throw RequestError(400, std::nullopt, "the request body could not be read");
+    if (json_depth(body) > k_max_json_depth) {
+      throw RequestError(400, std::nullopt, "the request nests deeper than " + std::to_string(k_max_json_depth) + " levels");
+    }
+    json doc;
+    try {
+      doc = json::parse(body);
+    } catch (const json::parse_error& e) {
+      throw RequestError(400, std::nullopt, std::string("malformed JSON: ") + e.what());
+    }
+    const SweepPlan plan = parse_sweep_request(doc, options.max_jobs_per_sweep);
+    store::SweepSubmission submission;
+    submission.name = plan.name;
+    submission.request_json = doc.dump();
+    submission.priority = plan.priority;
+    submission.max_attempts = plan.max_attempts;
+    submission.scenes = plan.scenes;
+    const auto result = store.submit_sweep(submission);
+    write_json(res, 201, {{"id", result.sweep_id}, {"jobs", result.jobs}, {"reused", result.reused},
+                          {"kind", plan.fc_search ? "fc_search" : "grid"}});
+  }
+
+  void install() {
+    server.new_task_queue = [threads = options.threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
+    server.set_payload_max_length(options.max_body_bytes);
+    server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+      try {
+        return pre_route(req, res);
+      } catch (...) {
+        write_error(res, std::current_exception());
+        return httplib::Server::HandlerResponse::Handled;
+      }
+    });
+    server.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr error) {
+      write_error(res, error);
+    });
+    // Responses httplib makes itself (a body over the cap with Content-Length, a bad request
+    // line) get the same JSON shape.
+    server.set_error_handler([this](const httplib::Request&, httplib::Response& res) {
+      if (!res.body.empty()) return;
+      if (res.status == 413) {
+        write_error_body(res, 413, std::nullopt, "the request body exceeds " + std::to_string(options.max_body_bytes) + " bytes");
+      } else {
+        write_error_body(res, res.status, std::nullopt, "request refused with status " + std::to_string(res.status));
+      }
+    });
+
+    server.Post("/v1/sweeps", [this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
+      try {
+        submit(req, res, reader);
+      } catch (...) {
+        write_error(res, std::current_exception());
+      }
+    });
+    server.Get("/v1/sweeps", guarded([this](const httplib::Request&, httplib::Response& res) {
+      json sweeps = json::array();
+      const double now = now_seconds();
+      for (const auto& sweep : store.list_sweeps()) {
+        if (parent_of(sweep)) continue;
+        if (auto group = load_group(store, sweep.id)) sweeps.push_back(sweep_json(*group, now));
+      }
+      write_json(res, 200, {{"sweeps", sweeps}});
+    }));
+    server.Get(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      write_json(res, 200, sweep_json(group_or_404(req.matches[1]), now_seconds()));
+    }));
+    server.Delete(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      const SweepGroup group = group_or_404(req.matches[1]);
+      store::CancelResult total;
+      // Children first, so that jobs they share with the parent are cancelled, not kept.
+      std::vector<std::int64_t> order;
+      for (const auto& child : group.children) order.push_back(child.id);
+      order.push_back(group.root.id);
+      driver.exclusive([&] {
+        for (std::int64_t id : order) {
+          if (auto r = store.cancel_sweep(id)) {
+            total.cancelled += r->cancelled;
+            total.stopping += r->stopping;
+            if (id == group.root.id) total.kept += r->kept;
+          }
+        }
+      });
+      write_json(res, 200, {{"id", group.root.id}, {"cancelled", total.cancelled}, {"stopping", total.stopping},
+                            {"kept", total.kept}});
+    }));
+    server.Get(R"(/v1/sweeps/([^/]+)/flux)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      const auto group = group_or_404(req.matches[1]);
+      write_json(res, 200, flux_json(group.root.id, load_points(store, group)));
+    }));
+    server.Get(R"(/v1/sweeps/([^/]+)/fc)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      const auto group = group_or_404(req.matches[1]);
+      const auto points = load_points(store, group);
+      json search = nullptr;
+      if (auto request = search_request(group.request)) {
+        search = search_json(evaluate_search(*request, points, group.root.cancelled_at.has_value()));
+      }
+      write_json(res, 200, fc_json(group.root.id, points, std::move(search)));
+    }));
+    server.Get(R"(/v1/sweeps/([^/]+)/pressure)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      const auto group = group_or_404(req.matches[1]);
+      const auto fit_min = query_number(req, "fit_min", 0.0, 1.0);
+      const auto fit_max = query_number(req, "fit_max", 0.0, 1.0);
+      write_json(res, 200, pressure_json(group.root.id, load_points(store, group), fit_min, fit_max));
+    }));
+    server.Get(R"(/v1/sweeps/([^/]+)/collapse)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      const auto group = group_or_404(req.matches[1]);
+      const auto phi_c = query_number(req, "phi_c", 0.0, SceneLimits::phi0_max);
+      const double eps_max = query_number(req, "eps_max", 0.0, 100.0).value_or(1.0);
+      write_json(res, 200, collapse_json(group.root.id, load_points(store, group), phi_c, eps_max));
+    }));
+    server.Get(R"(/v1/jobs/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      const std::int64_t id = parse_id(req.matches[1]);
+      const auto detail = store.get_job(id);
+      if (!detail) throw RequestError(404, "id", "no job with id " + std::to_string(id));
+      write_json(res, 200, job_json(*detail));
+    }));
+    server.Get("/healthz", guarded([this](const httplib::Request&, httplib::Response& res) {
+      store.metrics();  // proves the database answers
+      write_json(res, 200, {{"status", "ok"}, {"schema_version", store::JobStore::schema_version()},
+                            {"data_dir", options.data_dir}});
+    }));
+    server.Get("/metrics", guarded([this](const httplib::Request&, httplib::Response& res) {
+      res.set_content(metrics_text(store), "text/plain; version=0.0.4");
+    }));
+  }
+};
+
+ApiServer::ApiServer(ServerOptions options) {
+  if (!options.data_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(options.data_dir, ec);
+    if (ec) throw std::runtime_error("cannot create the data folder " + options.data_dir + ": " + ec.message());
+  }
+  m_impl = std::make_unique<Impl>(std::move(options));
+}
+
+ApiServer::~ApiServer() {
+  stop();
+  m_impl->driver.stop();
+}
+
+int ApiServer::bind_to_any_port() { return m_impl->server.bind_to_any_port(m_impl->options.bind); }
+bool ApiServer::bind_to_port() { return m_impl->server.bind_to_port(m_impl->options.bind, m_impl->options.port); }
+bool ApiServer::listen_after_bind() { return m_impl->server.listen_after_bind(); }
+void ApiServer::stop() { m_impl->server.stop(); }
+bool ApiServer::is_running() const { return m_impl->server.is_running(); }
+std::int64_t ApiServer::search_pass() { return m_impl->driver.pass(); }
+store::JobStore& ApiServer::job_store() { return m_impl->store; }
+
+}  // namespace jamflow::http

@@ -1,0 +1,206 @@
+// The adaptive f_c search: state from the store, and the driver thread.
+#include "fc_search.hpp"
+
+#include <cmath>
+#include <map>
+#include <utility>
+
+namespace jamflow::http {
+
+namespace {
+
+nlohmann::json opt(const std::optional<double>& value) {
+  return value ? nlohmann::json(*value) : nlohmann::json(nullptr);
+}
+
+}  // namespace
+
+std::optional<FcSearchRequest> search_request(const nlohmann::json& request) {
+  if (!request.is_object() || !request.contains("fc_search")) return std::nullopt;
+  // The request was validated at submit; parse it again for its options only.
+  nlohmann::json minimal = {{"phi0", {0.9}}, {"H", {10}}, {"fc_search", request.at("fc_search")}};
+  try {
+    return parse_sweep_request(minimal, 1 << 30).fc_search;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+SearchState evaluate_search(const FcSearchRequest& request, const std::vector<JobPoint>& points, bool cancelled) {
+  SearchState out;
+  out.request = request;
+  std::map<std::pair<double, double>, std::vector<const JobPoint*>> by_series;
+  for (const auto& p : points) {
+    by_series[{p.phi0, p.H}].push_back(&p);
+    ++out.jobs_used;
+    out.particle_steps_used += p.particle_steps;
+  }
+  bool any_running = false, any_failed = false;
+  for (const auto& [key, jobs] : by_series) {
+    SeriesSearch s;
+    s.phi0 = key.first;
+    s.H = key.second;
+    std::vector<analysis::FluxPoint> flux;
+    bool pending = false;
+    std::string failure;
+    for (const auto* p : jobs) {
+      if (p->pending()) pending = true;
+      if (p->f == 0.0) {
+        if (p->state == store::JobState::done && p->Pi) s.Pi = p->Pi;
+        if (p->state == store::JobState::failed || p->state == store::JobState::cancelled) {
+          failure = "the f = 0 job " + std::to_string(p->id) + " that measures Pi(phi0) did not finish: " +
+                    (p->last_error.empty() ? store::job_state_name(p->state) : p->last_error);
+        }
+        continue;
+      }
+      ++s.jobs;
+      if (p->state == store::JobState::done && p->has_result && p->status != "unstable") {
+        flux.push_back({p->f, p->Q, p->Q_err});
+        ++out.forced_done;
+        out.forced_particle_steps += p->particle_steps;
+      } else if (!p->pending()) {
+        failure = "the job " + std::to_string(p->id) + " at f = " + std::to_string(p->f) + " did not finish: " +
+                  (p->last_error.empty() ? store::job_state_name(p->state) : p->last_error);
+      }
+    }
+    if (s.Pi) s.f_estimate = analysis::continuum_fc(request.mu_s, *s.Pi, s.phi0, s.H);
+    if (cancelled) {
+      s.state = "cancelled";
+      s.reason = "the sweep was cancelled";
+    } else if (!failure.empty()) {
+      s.state = "failed";
+      s.reason = failure;
+    } else if (pending) {
+      s.state = "waiting";
+      s.reason = "jobs of this series are queued or running";
+    } else if (!s.Pi) {
+      s.state = "failed";
+      s.reason = "the f = 0 result has no relaxed.plate_pressure";
+    } else if (!(*s.Pi > 0.0)) {
+      s.state = "failed";
+      s.reason = "Pi(phi0) = " + std::to_string(*s.Pi) + " is not positive: phi0 is below jamming, so f_c = 0";
+    } else {
+      s.step = analysis::fc_search_step(request.options, s.H, *s.f_estimate, flux);
+      s.state = s.step.state;
+      s.reason = s.step.reason;
+    }
+    if (s.state == "waiting" || s.state == "run") any_running = true;
+    if (s.state == "failed") any_failed = true;
+    if (s.state != "run" && s.state != "converged") {
+      // Report the bracket so far even while waiting or after a failure.
+      std::vector<analysis::FluxPoint> done = flux;
+      const auto crossing = analysis::critical_force(s.H, done);
+      if (s.step.state.empty()) {
+        s.step.f_low = crossing.below;
+        s.step.f_high = crossing.above;
+        s.step.f_c = crossing.above;
+      }
+    }
+    out.series.push_back(std::move(s));
+  }
+  if (cancelled) {
+    out.state = "cancelled";
+  } else if (any_running) {
+    out.state = "running";
+  } else {
+    out.state = any_failed ? "failed" : "converged";
+  }
+  return out;
+}
+
+nlohmann::json search_json(const SearchState& state) {
+  nlohmann::json series = nlohmann::json::array();
+  for (const auto& s : state.series) {
+    series.push_back({{"phi0", s.phi0}, {"H", s.H}, {"state", s.state}, {"f_estimate", opt(s.f_estimate)},
+                      {"Pi", opt(s.Pi)}, {"f_low", opt(s.step.f_low)}, {"f_high", opt(s.step.f_high)},
+                      {"f_c", s.state == "converged" ? opt(s.step.f_c) : opt(s.step.f_high)}, {"jobs", s.jobs},
+                      {"reason", s.reason}});
+  }
+  const std::int64_t grid_jobs =
+      analysis::uniform_grid_jobs(state.request.options) * static_cast<std::int64_t>(state.series.size());
+  nlohmann::json grid_steps = nullptr;
+  if (state.forced_done > 0) {
+    grid_steps = static_cast<double>(grid_jobs) * static_cast<double>(state.forced_particle_steps) /
+                 static_cast<double>(state.forced_done);
+  }
+  return {{"state", state.state},
+          {"rel_tol", state.request.options.rel_tol},
+          {"mu_s", state.request.mu_s},
+          {"series", series},
+          {"jobs_used", state.jobs_used},
+          {"particle_steps_used", state.particle_steps_used},
+          {"uniform_grid_jobs", grid_jobs},
+          {"uniform_grid_particle_steps", grid_steps}};
+}
+
+FcSearchDriver::FcSearchDriver(store::JobStore& store, std::chrono::milliseconds poll) : m_store(store), m_poll(poll) {
+  if (m_poll.count() > 0) m_thread = std::thread([this] { loop(); });
+}
+
+FcSearchDriver::~FcSearchDriver() { stop(); }
+
+void FcSearchDriver::stop() {
+  {
+    std::lock_guard lock(m_wake_mutex);
+    m_stopping = true;
+  }
+  m_wake.notify_all();
+  if (m_thread.joinable()) m_thread.join();
+}
+
+void FcSearchDriver::loop() {
+  std::unique_lock lock(m_wake_mutex);
+  while (!m_stopping) {
+    lock.unlock();
+    try {
+      pass();
+    } catch (const std::exception&) {
+      // A busy database or a damaged row: try again on the next pass.
+    }
+    lock.lock();
+    m_wake.wait_for(lock, m_poll, [this] { return m_stopping; });
+  }
+}
+
+std::int64_t FcSearchDriver::pass() {
+  std::lock_guard guard(m_pass_mutex);
+  std::int64_t submitted = 0;
+  for (const auto& sweep : m_store.list_sweeps()) {
+    if (m_finished.contains(sweep.id) || parent_of(sweep)) continue;
+    const auto request_doc = nlohmann::json::parse(sweep.request_json, nullptr, false);
+    const auto request = search_request(request_doc);
+    if (!request) {
+      m_finished.insert(sweep.id);  // not a search
+      continue;
+    }
+    const auto group = load_group(m_store, sweep.id);
+    if (!group) continue;
+    const SearchState state = evaluate_search(*request, load_points(m_store, *group), sweep.cancelled_at.has_value());
+    if (state.state != "running") {
+      m_finished.insert(sweep.id);
+      continue;
+    }
+    store::SweepSubmission next;
+    next.name = sweep.name + "/fc_search";
+    next.priority = sweep.priority;
+    if (request_doc.contains("max_attempts")) next.max_attempts = request_doc.at("max_attempts").get<int>();
+    nlohmann::json forces = nlohmann::json::array();
+    const nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
+    const nlohmann::json seed = request_doc.contains("seeds") ? request_doc.at("seeds").at(0) : nlohmann::json(1);
+    for (const auto& s : state.series) {
+      if (s.state != "run") continue;
+      for (double f : s.step.next_f) {
+        next.scenes.push_back(make_scene(defaults, s.phi0, s.H, f, seed));
+        forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}});
+      }
+    }
+    if (next.scenes.empty()) continue;
+    next.request_json = nlohmann::json{{"fc_search_parent", sweep.id}, {"forces", forces}}.dump();
+    const auto result = m_store.submit_sweep(next);
+    submitted += static_cast<std::int64_t>(next.scenes.size());
+    (void)result;
+  }
+  return submitted;
+}
+
+}  // namespace jamflow::http

@@ -1,0 +1,81 @@
+// The adaptive f_c search run by the server: its state recomputed from the store, and the
+// background driver that submits each next force as results arrive (docs/api.md).
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "jamflow/analysis/analysis.hpp"
+#include "jamflow/http/sweep_request.hpp"
+#include "job_points.hpp"
+
+namespace jamflow::http {
+
+struct SeriesSearch {
+  double phi0 = 0.0, H = 0.0;
+  std::string state;  // waiting, run, converged, failed, cancelled
+  std::optional<double> Pi, f_estimate;
+  analysis::FcSearchStep step;
+  int jobs = 0;  // forced jobs (f > 0)
+  std::string reason;
+};
+
+struct SearchState {
+  std::string state;  // running, converged, failed, cancelled
+  FcSearchRequest request;
+  std::vector<SeriesSearch> series;
+  std::int64_t jobs_used = 0;
+  std::int64_t particle_steps_used = 0;
+  std::int64_t forced_done = 0;
+  std::int64_t forced_particle_steps = 0;
+};
+
+// The fc_search options stored in a sweep's request; nullopt when it is not an fc_search.
+std::optional<FcSearchRequest> search_request(const nlohmann::json& request);
+// Pure: the state of every (phi0, H) series of a search from its jobs.
+SearchState evaluate_search(const FcSearchRequest& request, const std::vector<JobPoint>& points, bool cancelled);
+nlohmann::json search_json(const SearchState& state);
+
+// One thread that, every poll interval, advances every live fc_search sweep by one step.
+class FcSearchDriver {
+ public:
+  // poll of zero: no thread; call pass() yourself.
+  FcSearchDriver(store::JobStore& store, std::chrono::milliseconds poll);
+  ~FcSearchDriver();
+  FcSearchDriver(const FcSearchDriver&) = delete;
+  FcSearchDriver& operator=(const FcSearchDriver&) = delete;
+
+  // Looks at every live search once and submits the next forces; returns how many jobs it
+  // submitted. Safe to call from any thread (passes are serialised).
+  std::int64_t pass();
+  void stop();
+  // Runs f while no pass runs (so a cancel cannot race a submission).
+  template <class F>
+  void exclusive(F&& f) {
+    std::lock_guard guard(m_pass_mutex);
+    f();
+  }
+
+ private:
+  void loop();
+  store::JobStore& m_store;
+  std::chrono::milliseconds m_poll;
+  std::mutex m_pass_mutex;
+  std::set<std::int64_t> m_finished;  // searches no longer running; guarded by m_pass_mutex
+  std::mutex m_wake_mutex;
+  std::condition_variable m_wake;
+  bool m_stopping = false;
+  std::thread m_thread;
+};
+
+}  // namespace jamflow::http

@@ -1,0 +1,84 @@
+// Loading a sweep group's jobs and reading the result fields the analysis needs.
+#include "job_points.hpp"
+
+#include <set>
+
+namespace jamflow::http {
+
+namespace {
+
+double number_or(const nlohmann::json& doc, const char* key, double fallback) {
+  if (doc.is_object() && doc.contains(key) && doc.at(key).is_number()) return doc.at(key).get<double>();
+  return fallback;
+}
+
+}  // namespace
+
+std::optional<std::int64_t> parent_of(const store::SweepInfo& sweep) {
+  const auto request = nlohmann::json::parse(sweep.request_json, nullptr, false);
+  if (request.is_object() && request.contains("fc_search_parent") && request.at("fc_search_parent").is_number_integer()) {
+    return request.at("fc_search_parent").get<std::int64_t>();
+  }
+  return std::nullopt;
+}
+
+std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_id) {
+  auto root = store.get_sweep(sweep_id);
+  if (!root) return std::nullopt;
+  SweepGroup group;
+  group.root = *root;
+  group.request = nlohmann::json::parse(root->request_json, nullptr, false);
+  group.parent = parent_of(*root);
+  if (group.fc_search()) {
+    for (auto& sweep : store.list_sweeps()) {
+      if (parent_of(sweep) == sweep_id) group.children.push_back(std::move(sweep));
+    }
+  }
+  return group;
+}
+
+JobPoint to_point(const store::JobInfo& job) {
+  JobPoint p;
+  p.id = job.id;
+  p.state = job.state;
+  p.last_error = job.last_error;
+  const auto scene = nlohmann::json::parse(job.scene_json, nullptr, false);
+  p.phi0 = number_or(scene, "phi0", 0.0);
+  p.H = number_or(scene, "H", 0.0);
+  p.f = number_or(scene, "f", 0.0);
+  if (scene.is_object() && scene.contains("seed") && scene.at("seed").is_number_unsigned()) {
+    p.seed = scene.at("seed").get<std::uint64_t>();
+  }
+  if (job.result_json.empty()) return p;
+  const auto result = nlohmann::json::parse(job.result_json, nullptr, false);
+  if (!result.is_object()) return p;
+  p.has_result = true;
+  if (result.contains("status") && result.at("status").is_string()) p.status = result.at("status").get<std::string>();
+  p.Q = number_or(result, "Q", 0.0);
+  p.Q_err = number_or(result, "Q_err", 0.0);
+  p.P = number_or(result, "plate_pressure", 0.0);
+  p.P_err = number_or(result, "plate_pressure_err", 0.0);
+  p.particle_steps = static_cast<std::int64_t>(number_or(result, "particle_steps", 0.0));
+  if (result.contains("relaxed") && result.at("relaxed").is_object()) {
+    const auto& relaxed = result.at("relaxed");
+    if (relaxed.contains("plate_pressure") && relaxed.at("plate_pressure").is_number()) {
+      p.Pi = relaxed.at("plate_pressure").get<double>();
+    }
+  }
+  return p;
+}
+
+std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group) {
+  std::vector<JobPoint> points;
+  std::set<std::int64_t> seen;
+  auto add = [&](std::int64_t sweep_id) {
+    for (const auto& job : store.sweep_jobs(sweep_id)) {
+      if (seen.insert(job.id).second) points.push_back(to_point(job));
+    }
+  };
+  add(group.root.id);
+  for (const auto& child : group.children) add(child.id);
+  return points;
+}
+
+}  // namespace jamflow::http

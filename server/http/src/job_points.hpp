@@ -1,0 +1,48 @@
+// The jobs of a sweep (and of the sweeps an fc_search made for it) as analysis-ready points.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "jamflow/store/job_store.hpp"
+
+namespace jamflow::http {
+
+// One job: its scene coordinates, state, and the result fields the analysis reads.
+struct JobPoint {
+  std::int64_t id = 0;
+  store::JobState state = store::JobState::queued;
+  double phi0 = 0.0, H = 0.0, f = 0.0;
+  std::uint64_t seed = 0;
+  bool has_result = false;
+  std::string status;  // the result's: flowing, jammed, unstable
+  double Q = 0.0, Q_err = 0.0;
+  double P = 0.0, P_err = 0.0;  // plate_pressure of the production run
+  std::optional<double> Pi;     // relaxed.plate_pressure: Pi(phi0) of the family
+  std::int64_t particle_steps = 0;
+  std::string last_error;
+  bool pending() const { return state == store::JobState::queued || state == store::JobState::running; }
+};
+
+// A sweep as the client sees it: the sweep itself and, for an fc_search, its child sweeps.
+struct SweepGroup {
+  store::SweepInfo root;
+  nlohmann::json request;  // the root's request document
+  std::vector<store::SweepInfo> children;
+  std::optional<std::int64_t> parent;  // set when root is itself a child of an fc_search
+  bool fc_search() const { return request.is_object() && request.contains("fc_search"); }
+};
+
+// The parent id an fc_search child sweep records in its request; nullopt for client sweeps.
+std::optional<std::int64_t> parent_of(const store::SweepInfo& sweep);
+// nullopt for an unknown id.
+std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_id);
+// Every job of the group, each once, with its point.
+std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group);
+JobPoint to_point(const store::JobInfo& job);
+
+}  // namespace jamflow::http

@@ -1,0 +1,235 @@
+// Validation and expansion of sweep requests.
+#include "jamflow/http/sweep_request.hpp"
+
+#include <cmath>
+#include <limits>
+#include <set>
+#include <sstream>
+
+#include "jamflow/http/request_error.hpp"
+#include "jamflow/scene.hpp"
+
+namespace jamflow::http {
+
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void refuse(const std::string& field, const std::string& message) {
+  throw RequestError(400, field, message);
+}
+
+std::string number_text(double x) {
+  std::ostringstream out;
+  out.precision(12);
+  out << x;
+  return out.str();
+}
+
+void refuse_unknown_keys(const json& doc, const std::set<std::string>& allowed, const std::string& prefix) {
+  for (const auto& item : doc.items()) {
+    if (allowed.contains(item.key())) continue;
+    std::string list;
+    for (const auto& key : allowed) list += (list.empty() ? "" : ", ") + key;
+    refuse(prefix + item.key(), "unknown field '" + prefix + item.key() + "' (allowed: " + list + ")");
+  }
+}
+
+const json& require_array(const json& request, const std::string& key, std::size_t max_items) {
+  if (!request.contains(key)) refuse(key, key + " is required: a list of 1 to " + std::to_string(max_items) + " numbers");
+  const json& value = request.at(key);
+  if (!value.is_array() || value.empty() || value.size() > max_items) {
+    refuse(key, key + " must be a list of 1 to " + std::to_string(max_items) + " values");
+  }
+  return value;
+}
+
+double read_number(const json& doc, const std::string& key, const std::string& field, double lo, double hi,
+                   bool lo_open) {
+  const json& value = doc.at(key);
+  if (!value.is_number()) refuse(field, field + " must be a number, got " + std::string(value.type_name()));
+  const double x = value.get<double>();
+  const bool below = lo_open ? !(x > lo) : !(x >= lo);
+  if (!std::isfinite(x) || below || !(x <= hi)) {
+    refuse(field, field + " must be in " + (lo_open ? "(" : "[") + number_text(lo) + ", " + number_text(hi) +
+                      "], got " + number_text(x));
+  }
+  return x;
+}
+
+std::int64_t read_integer(const json& doc, const std::string& key, const std::string& field, std::int64_t lo,
+                          std::int64_t hi) {
+  const json& value = doc.at(key);
+  const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  if (!value.is_number_integer()) refuse(field, field + " must be an integer in " + range);
+  if (value.is_number_unsigned() && value.get<std::uint64_t>() > static_cast<std::uint64_t>(hi)) {
+    refuse(field, field + " must be an integer in " + range);
+  }
+  const auto n = value.get<std::int64_t>();
+  if (n < lo || n > hi) refuse(field, field + " must be an integer in " + range + ", got " + std::to_string(n));
+  return n;
+}
+
+FcSearchRequest parse_fc_search(const json& doc) {
+  if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"rel_tol\": 0.05}");
+  refuse_unknown_keys(doc, {"rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs"}, "fc_search.");
+  FcSearchRequest out;
+  auto& o = out.options;
+  if (doc.contains("rel_tol")) o.rel_tol = read_number(doc, "rel_tol", "fc_search.rel_tol", 1e-4, 1.0, false);
+  if (doc.contains("mu_s")) out.mu_s = read_number(doc, "mu_s", "fc_search.mu_s", 0.0, 10.0, true);
+  if (doc.contains("bracket_factor")) {
+    o.bracket_factor = read_number(doc, "bracket_factor", "fc_search.bracket_factor", 1.0, 100.0, true);
+  }
+  if (doc.contains("f_min")) o.f_min = read_number(doc, "f_min", "fc_search.f_min", 0.0, SceneLimits::f_max, true);
+  if (doc.contains("f_max")) o.f_max = read_number(doc, "f_max", "fc_search.f_max", 0.0, SceneLimits::f_max, true);
+  if (!(o.f_max > o.f_min)) {
+    refuse("fc_search.f_max", "fc_search.f_max must exceed fc_search.f_min (" + number_text(o.f_min) + "), got " +
+                                  number_text(o.f_max));
+  }
+  if (doc.contains("max_jobs")) o.max_jobs = static_cast<int>(read_integer(doc, "max_jobs", "fc_search.max_jobs", 2, 1000));
+  return out;
+}
+
+std::vector<json> parse_forces(const json& request) {
+  std::vector<json> forces;
+  if (request.contains("f")) {
+    for (const auto& f : require_array(request, "f", 10000)) forces.push_back(f);
+    return forces;
+  }
+  const json& range = request.at("f_range");
+  if (!range.is_object()) refuse("f_range", "f_range must be an object {min, max, count, spacing}");
+  refuse_unknown_keys(range, {"min", "max", "count", "spacing"}, "f_range.");
+  for (const char* key : {"min", "max", "count"}) {
+    if (!range.contains(key)) refuse(std::string("f_range.") + key, std::string("f_range.") + key + " is required");
+  }
+  const double lo = read_number(range, "min", "f_range.min", 0.0, SceneLimits::f_max, false);
+  const double hi = read_number(range, "max", "f_range.max", 0.0, SceneLimits::f_max, false);
+  if (hi < lo) refuse("f_range.max", "f_range.max must be >= f_range.min (" + number_text(lo) + "), got " + number_text(hi));
+  const std::int64_t count = read_integer(range, "count", "f_range.count", 1, 10000);
+  bool log_spacing = true;
+  if (range.contains("spacing")) {
+    const json& spacing = range.at("spacing");
+    if (!spacing.is_string() || (spacing != "log" && spacing != "lin")) {
+      refuse("f_range.spacing", "f_range.spacing must be \"log\" or \"lin\"");
+    }
+    log_spacing = spacing == "log";
+  }
+  if (log_spacing && !(lo > 0.0)) refuse("f_range.min", "f_range.min must be > 0 for log spacing, got " + number_text(lo));
+  for (double f : expand_f_range(lo, hi, count, log_spacing)) forces.emplace_back(f);
+  return forces;
+}
+
+// Maps a scene field the kernel refused to the request field that supplied it.
+std::string request_field(const std::string& scene_field, std::size_t i_phi0, std::size_t i_H, std::size_t i_f,
+                          std::size_t i_seed, bool range_forces) {
+  if (scene_field == "phi0") return "phi0[" + std::to_string(i_phi0) + "]";
+  if (scene_field == "H") return "H[" + std::to_string(i_H) + "]";
+  if (scene_field == "f") return range_forces ? "f_range" : "f[" + std::to_string(i_f) + "]";
+  if (scene_field == "seed") return "seeds[" + std::to_string(i_seed) + "]";
+  if (scene_field.empty()) return "defaults";
+  return "defaults." + scene_field;
+}
+
+}  // namespace
+
+std::vector<double> expand_f_range(double min, double max, std::int64_t count, bool log_spacing) {
+  std::vector<double> out;
+  if (count == 1) return {min};
+  for (std::int64_t i = 0; i < count; ++i) {
+    const double t = static_cast<double>(i) / static_cast<double>(count - 1);
+    double f = log_spacing ? std::exp(std::log(min) + t * (std::log(max) - std::log(min))) : min + t * (max - min);
+    if (i == 0) f = min;
+    if (i == count - 1) f = max;
+    out.push_back(f);
+  }
+  return out;
+}
+
+std::string make_scene(const json& defaults, const json& phi0, const json& H, const json& f, const json& seed) {
+  json doc = defaults;
+  doc["phi0"] = phi0;
+  doc["H"] = H;
+  doc["f"] = f;
+  doc["seed"] = seed;
+  return canonical_text(parse_scene(doc));
+}
+
+SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
+  if (!request.is_object()) refuse("", "a sweep request must be a JSON object");
+  refuse_unknown_keys(request, {"name", "phi0", "H", "f", "f_range", "fc_search", "defaults", "seeds", "priority",
+                                "max_attempts"},
+                      "");
+  SweepPlan plan;
+  if (request.contains("name")) {
+    const json& name = request.at("name");
+    if (!name.is_string() || name.get<std::string>().empty() || name.get<std::string>().size() > 200) {
+      refuse("name", "name must be a string of 1 to 200 characters");
+    }
+    plan.name = name.get<std::string>();
+  }
+  const json& phi0s = require_array(request, "phi0", 1000);
+  const json& Hs = require_array(request, "H", 1000);
+  const int force_keys = static_cast<int>(request.contains("f")) + static_cast<int>(request.contains("f_range")) +
+                         static_cast<int>(request.contains("fc_search"));
+  if (force_keys != 1) refuse("f", "give exactly one of f, f_range or fc_search");
+  if (request.contains("priority")) plan.priority = static_cast<int>(read_integer(request, "priority", "priority", 0, 1000));
+  if (request.contains("max_attempts")) {
+    plan.max_attempts = static_cast<int>(read_integer(request, "max_attempts", "max_attempts", 1, 100));
+  }
+  if (request.contains("defaults")) {
+    const json& defaults = request.at("defaults");
+    if (!defaults.is_object()) refuse("defaults", "defaults must be an object of scene fields");
+    refuse_unknown_keys(defaults, {"L", "size_ratio", "eta", "dt", "prep_force", "prep_time", "stop", "max_time",
+                                   "threads"},
+                        "defaults.");
+    plan.defaults = defaults;
+  }
+  json seeds = json::array({1});
+  if (request.contains("seeds")) seeds = require_array(request, "seeds", 100);
+  if (request.contains("fc_search")) {
+    plan.fc_search = parse_fc_search(request.at("fc_search"));
+    if (seeds.size() != 1) refuse("seeds", "an fc_search takes exactly one seed, got " + std::to_string(seeds.size()));
+  }
+
+  const bool range_forces = request.contains("f_range");
+  const std::vector<json> forces = plan.fc_search ? std::vector<json>{json(0.0)} : parse_forces(request);
+  const auto series = static_cast<std::int64_t>(phi0s.size() * Hs.size());
+  const std::int64_t jobs = series * static_cast<std::int64_t>(forces.size() * seeds.size());
+  if (jobs > max_jobs) {
+    throw RequestError(400, std::nullopt,
+                       "the sweep expands to " + std::to_string(jobs) + " jobs (phi0 x H x f x seeds), more than the " +
+                           "server's maximum of " + std::to_string(max_jobs) + " per sweep");
+  }
+  if (plan.fc_search && series * (plan.fc_search->options.max_jobs + 1) > max_jobs) {
+    throw RequestError(400, "fc_search.max_jobs",
+                       "the fc_search may run up to " + std::to_string(series) + " x (fc_search.max_jobs + 1) = " +
+                           std::to_string(series * (plan.fc_search->options.max_jobs + 1)) +
+                           " jobs, more than the server's maximum of " + std::to_string(max_jobs) + " per sweep");
+  }
+
+  plan.seeds.clear();
+  for (std::size_t l = 0; l < seeds.size(); ++l) {
+    const json& seed = seeds[l];
+    if (!seed.is_number_integer() || (seed.is_number_integer() && !seed.is_number_unsigned() && seed.get<std::int64_t>() < 0)) {
+      refuse("seeds[" + std::to_string(l) + "]", "seeds[" + std::to_string(l) + "] must be an integer in [0, 2^53]");
+    }
+    plan.seeds.push_back(seed.get<std::uint64_t>());
+  }
+  plan.scenes.reserve(static_cast<std::size_t>(jobs));
+  for (std::size_t i = 0; i < phi0s.size(); ++i) {
+    for (std::size_t j = 0; j < Hs.size(); ++j) {
+      for (std::size_t k = 0; k < forces.size(); ++k) {
+        for (std::size_t l = 0; l < seeds.size(); ++l) {
+          try {
+            plan.scenes.push_back(make_scene(plan.defaults, phi0s[i], Hs[j], forces[k], seeds[l]));
+          } catch (const SceneError& e) {
+            refuse(request_field(e.field(), i, j, k, l, range_forces), e.what());
+          }
+        }
+      }
+    }
+  }
+  return plan;
+}
+
+}  // namespace jamflow::http

@@ -1,0 +1,332 @@
+// Response bodies: the sweep summaries, the paper's analysis tables, jobs and metrics.
+#include "views.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+#include <sstream>
+#include <tuple>
+
+#include "jamflow/analysis/analysis.hpp"
+#include "jamflow/http/request_error.hpp"
+
+namespace jamflow::http {
+
+namespace {
+
+using nlohmann::json;
+namespace ja = jamflow::analysis;
+
+json opt(const std::optional<double>& value) { return value ? json(*value) : json(nullptr); }
+
+json parse_or(const std::string& text, json fallback) {
+  if (text.empty()) return fallback;
+  auto doc = json::parse(text, nullptr, false);
+  return doc.is_discarded() ? fallback : doc;
+}
+
+const char* k_quality_definition =
+    "curves: one per H (f_c table) or per (phi0, H) with Q > 1e-4 H^2 (flux table); in (ln x, ln y) every point of "
+    "curve i inside the ln x range of curve j != i is compared with j's piecewise-linear interpolation; "
+    "rms_log_scatter is the root mean square of the differences in ln y";
+
+json quality_json(const ja::CollapseQuality& q) {
+  return {{"rms_log_scatter", opt(q.rms_log_scatter)}, {"comparisons", q.comparisons},
+          {"definition", k_quality_definition}};
+}
+
+// Finished forced points with a usable result, by (phi0, H).
+std::map<std::pair<double, double>, std::vector<const JobPoint*>> flux_series(const std::vector<JobPoint>& points,
+                                                                              bool include_unstable) {
+  std::map<std::pair<double, double>, std::vector<const JobPoint*>> out;
+  for (const auto& p : points) {
+    if (p.f <= 0.0 || !p.has_result) continue;
+    if (!include_unstable && (p.status == "unstable" || p.state != store::JobState::done)) continue;
+    out[{p.phi0, p.H}].push_back(&p);
+  }
+  for (auto& [key, series] : out) {
+    std::sort(series.begin(), series.end(), [](const JobPoint* a, const JobPoint* b) {
+      return std::pair(a->f, a->seed) < std::pair(b->f, b->seed);
+    });
+  }
+  return out;
+}
+
+std::vector<ja::FluxPoint> to_flux(const std::vector<const JobPoint*>& series) {
+  std::vector<ja::FluxPoint> out;
+  for (const auto* p : series) out.push_back({p->f, p->Q, p->Q_err});
+  return out;
+}
+
+std::vector<const JobPoint*> pressure_points(const std::vector<JobPoint>& points) {
+  std::vector<const JobPoint*> out;
+  for (const auto& p : points) {
+    if (p.f == 0.0 && p.has_result && p.state == store::JobState::done && p.status != "unstable") out.push_back(&p);
+  }
+  std::sort(out.begin(), out.end(), [](const JobPoint* a, const JobPoint* b) {
+    return std::tuple(a->H, a->phi0, a->seed) < std::tuple(b->H, b->phi0, b->seed);
+  });
+  return out;
+}
+
+json fit_json(const ja::PressureFit& fit) {
+  if (!fit.ok) {
+    return {{"ok", false}, {"reason", fit.reason}, {"B", nullptr}, {"B_err", nullptr}, {"phi_c", nullptr},
+            {"phi_c_err", nullptr}, {"residual_rms", nullptr}, {"points_used", fit.points_used}, {"range", nullptr}};
+  }
+  return {{"ok", true}, {"reason", ""}, {"B", fit.B}, {"B_err", fit.B_err}, {"phi_c", fit.phi_c},
+          {"phi_c_err", fit.phi_c_err}, {"residual_rms", fit.residual_rms}, {"points_used", fit.points_used},
+          {"range", {{"min", fit.range_min}, {"max", fit.range_max}}}};
+}
+
+json threshold_json(const ja::Crossing& c) {
+  return {{"state", c.state}, {"phi_c", opt(c.crossing)}, {"phi0_below", opt(c.below)}, {"phi0_above", opt(c.above)}};
+}
+
+ja::PressureFit combined_fit(const std::vector<JobPoint>& points, std::optional<double> fit_min,
+                             std::optional<double> fit_max) {
+  std::vector<ja::PressurePoint> all;
+  for (const auto* p : pressure_points(points)) all.push_back({p->phi0, p->P, p->P_err});
+  return ja::fit_pressure(all, {fit_min, fit_max});
+}
+
+}  // namespace
+
+json sweep_json(const SweepGroup& group, double now) {
+  store::StateCounts counts = group.root.counts;
+  std::int64_t steps_done = group.root.particle_steps_done;
+  json children = json::array();
+  for (const auto& child : group.children) {
+    counts.queued += child.counts.queued;
+    counts.running += child.counts.running;
+    counts.done += child.counts.done;
+    counts.failed += child.counts.failed;
+    counts.cancelled += child.counts.cancelled;
+    steps_done += child.particle_steps_done;
+    children.push_back(child.id);
+  }
+  const std::int64_t total = counts.total();
+  const std::int64_t finished = counts.done + counts.failed + counts.cancelled;
+  json remaining = nullptr, eta = nullptr;
+  if (counts.done > 0) {
+    const double mean = static_cast<double>(steps_done) / static_cast<double>(counts.done);
+    const double left = mean * static_cast<double>(counts.queued + counts.running);
+    remaining = left;
+    const double elapsed = now - group.root.created_at;
+    if (elapsed > 0.0 && steps_done > 0) eta = left / (static_cast<double>(steps_done) / elapsed);
+  }
+  return {{"id", group.root.id},
+          {"name", group.root.name},
+          {"kind", group.fc_search() ? "fc_search" : "grid"},
+          {"parent", group.parent ? json(*group.parent) : json(nullptr)},
+          {"priority", group.root.priority},
+          {"created_at", group.root.created_at},
+          {"cancelled_at", opt(group.root.cancelled_at)},
+          {"request", group.request.is_discarded() ? json::object() : group.request},
+          {"counts",
+           {{"queued", counts.queued},
+            {"running", counts.running},
+            {"done", counts.done},
+            {"failed", counts.failed},
+            {"cancelled", counts.cancelled},
+            {"total", total}}},
+          {"progress", total > 0 ? static_cast<double>(finished) / static_cast<double>(total) : 1.0},
+          {"particle_steps_done", steps_done},
+          {"particle_steps_remaining_estimate", remaining},
+          {"eta_s", eta},
+          {"children", children}};
+}
+
+json flux_json(std::int64_t sweep_id, const std::vector<JobPoint>& points) {
+  json series = json::array();
+  for (const auto& [key, list] : flux_series(points, true)) {
+    json rows = json::array();
+    for (const auto* p : list) {
+      rows.push_back({{"f", p->f}, {"Q", p->Q}, {"Q_err", p->Q_err}, {"status", p->status}, {"seed", p->seed},
+                      {"job_id", p->id}});
+    }
+    series.push_back({{"phi0", key.first}, {"H", key.second}, {"Q_threshold", ja::flux_threshold(key.second)},
+                      {"points", rows}});
+  }
+  return {{"sweep_id", sweep_id}, {"series", series}};
+}
+
+json fc_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, json search) {
+  json series = json::array();
+  for (const auto& [key, list] : flux_series(points, false)) {
+    const auto c = ja::critical_force(key.second, to_flux(list));
+    series.push_back({{"phi0", key.first}, {"H", key.second}, {"Q_threshold", c.threshold}, {"state", c.state},
+                      {"f_c", opt(c.crossing)}, {"f_low", opt(c.below)}, {"f_high", opt(c.above)},
+                      {"points", list.size()}});
+  }
+  return {{"sweep_id", sweep_id},
+          {"rule", "f_c is the smallest f at which Q > Q_th = 1e-4 (H/d0)^2 Q0; f_low is the largest f below f_c "
+                   "with Q <= Q_th and f_high = f_c; unstable points are left out"},
+          {"series", series},
+          {"search", std::move(search)}};
+}
+
+json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, std::optional<double> fit_min,
+                   std::optional<double> fit_max) {
+  std::map<double, std::vector<const JobPoint*>> by_H;
+  for (const auto* p : pressure_points(points)) by_H[p->H].push_back(p);
+  json series = json::array();
+  for (const auto& [H, list] : by_H) {
+    json rows = json::array();
+    std::vector<ja::PressurePoint> data;
+    for (const auto* p : list) {
+      rows.push_back({{"phi0", p->phi0}, {"P", p->P}, {"P_err", p->P_err}, {"seed", p->seed}, {"job_id", p->id}});
+      data.push_back({p->phi0, p->P, p->P_err});
+    }
+    series.push_back({{"H", H},
+                      {"points", rows},
+                      {"fit", fit_json(ja::fit_pressure(data, {fit_min, fit_max}))},
+                      {"threshold", threshold_json(ja::threshold_phi_c(data))}});
+  }
+  std::vector<ja::PressurePoint> all;
+  for (const auto* p : pressure_points(points)) all.push_back({p->phi0, p->P, p->P_err});
+  return {{"sweep_id", sweep_id},
+          {"P_threshold", ja::k_pressure_threshold},
+          {"rule_fit", "least squares of P = B (phi0 - phi_c) over f = 0 points with P > 1e-5 in [fit_min, fit_max]"},
+          {"rule_threshold", "phi_c is the smallest phi0 with P > P_th = 1e-5"},
+          {"series", series},
+          {"combined",
+           {{"fit", fit_json(ja::fit_pressure(all, {fit_min, fit_max}))},
+            {"threshold", threshold_json(ja::threshold_phi_c(all))}}}};
+}
+
+json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, std::optional<double> phi_c_query,
+                   double eps_max) {
+  const auto fit = combined_fit(points, std::nullopt, std::nullopt);
+  std::optional<double> B;
+  if (fit.ok) B = fit.B;
+  double phi_c = 0.0;
+  std::string source;
+  if (phi_c_query) {
+    phi_c = *phi_c_query;
+    source = "query";
+  } else if (fit.ok) {
+    phi_c = fit.phi_c;
+    source = "pressure_fit";
+  } else {
+    throw RequestError(409, "phi_c",
+                       "phi_c is unknown: pass ?phi_c= or give the sweep f = 0 points with P > 1e-5 at 2 or more "
+                       "phi0 values (pressure fit: " + fit.reason + ")");
+  }
+
+  std::vector<ja::FcInput> fc_inputs;
+  std::vector<ja::FluxSeriesInput> flux_inputs;
+  // Pi(phi0) of a family: the relaxed plate pressure any of its results recorded.
+  std::map<std::pair<double, double>, double> Pi;
+  for (const auto& p : points) {
+    if (p.Pi) Pi[{p.phi0, p.H}] = *p.Pi;
+  }
+  for (const auto& [key, list] : flux_series(points, false)) {
+    const auto flux = to_flux(list);
+    const auto c = ja::critical_force(key.second, flux);
+    std::optional<double> f_c;
+    if (c.state == "bracketed") {
+      f_c = c.crossing;
+      std::optional<double> pi;
+      if (auto it = Pi.find(key); it != Pi.end()) pi = it->second;
+      fc_inputs.push_back({key.first, key.second, *c.crossing, pi});
+    }
+    flux_inputs.push_back({key.first, key.second, flux, f_c});
+  }
+  const auto fc = ja::fc_collapse(fc_inputs, phi_c, B);
+  const auto fl = ja::flux_collapse(flux_inputs, phi_c, eps_max);
+
+  json fc_rows = json::array();
+  for (const auto& r : fc.rows) {
+    fc_rows.push_back({{"phi0", r.phi0}, {"H", r.H}, {"phi0_minus_phi_c", r.dphi}, {"fc_H", r.fcH}, {"mu_s", opt(r.mu_s)}});
+  }
+  json flux_rows = json::array();
+  for (const auto& r : fl.rows) {
+    flux_rows.push_back({{"phi0", r.phi0}, {"H", r.H}, {"f", r.f}, {"Q", r.Q}, {"x", r.x}, {"y", r.y}});
+  }
+  const auto& on = fl.onset;
+  json onset = {{"ok", on.ok}, {"reason", on.reason}, {"alpha", on.ok ? json(on.alpha) : json(nullptr)},
+                {"alpha_err", on.ok ? json(on.alpha_err) : json(nullptr)},
+                {"beta", on.ok ? json(on.beta) : json(nullptr)}, {"beta_err", on.ok ? json(on.beta_err) : json(nullptr)},
+                {"points_used", on.points_used}, {"eps_max", on.eps_max}};
+  return {{"sweep_id", sweep_id},
+          {"phi_c", phi_c},
+          {"phi_c_source", source},
+          {"B", opt(B)},
+          {"rho_s", ja::k_rho_s},
+          {"fc_scaling",
+           {{"equation", "Eq:scaling_fc"},
+            {"rows", fc_rows},
+            {"F_slope", opt(fc.slope)},
+            {"F_slope_err", opt(fc.slope_err)},
+            {"F_slope_rms_log", opt(fc.slope_rms_log)},
+            {"F_slope_points", fc.slope_points},
+            {"quality", quality_json(fc.quality)},
+            {"mu_s", {{"mean", opt(fc.mu_s_mean)}, {"std", opt(fc.mu_s_std)}, {"from_slope", opt(fc.mu_s_from_slope)}}}}},
+          {"flux_scaling",
+           {{"equation", "Eq:scaling"}, {"rows", flux_rows}, {"quality", quality_json(fl.quality)}, {"onset_fit", onset}}}};
+}
+
+json job_json(const store::JobDetail& detail) {
+  const auto& job = detail.job;
+  json events = json::array();
+  for (const auto& e : detail.events) {
+    events.push_back({{"at", e.at}, {"from", e.from_state}, {"to", e.to_state}, {"reason", e.reason}, {"worker", e.worker}});
+  }
+  return {{"id", job.id},
+          {"hash", job.hash},
+          {"family_hash", job.family_hash},
+          {"scene", parse_or(job.scene_json, json::object())},
+          {"state", store::job_state_name(job.state)},
+          {"priority", job.priority},
+          {"attempts", job.attempts},
+          {"max_attempts", job.max_attempts},
+          {"owner", job.owner},
+          {"lease_expires_at", opt(job.lease_expires_at)},
+          {"stop_requested", job.stop_requested},
+          {"progress", parse_or(job.progress_json, json::object())},
+          {"result", parse_or(job.result_json, json(nullptr))},
+          {"last_error", job.last_error},
+          {"created_at", job.created_at},
+          {"updated_at", job.updated_at},
+          {"sweeps", detail.sweep_ids},
+          {"events", events}};
+}
+
+std::string metrics_text(store::JobStore& store) {
+  const auto m = store.metrics();
+  // Particle-steps per second: the last heartbeat rate of every running job, each counted once.
+  double rate = 0.0;
+  if (m.jobs.running > 0) {
+    std::set<std::int64_t> seen;
+    for (const auto& sweep : store.list_sweeps()) {
+      if (sweep.counts.running == 0) continue;
+      for (const auto& job : store.sweep_jobs(sweep.id)) {
+        if (job.state != store::JobState::running || !seen.insert(job.id).second) continue;
+        const auto progress = parse_or(job.progress_json, json::object());
+        if (progress.is_object() && progress.contains("particle_steps_per_s") && progress.at("particle_steps_per_s").is_number()) {
+          rate += progress.at("particle_steps_per_s").get<double>();
+        }
+      }
+    }
+  }
+  std::ostringstream out;
+  out.precision(17);
+  out << "# HELP jamflow_jobs Jobs in the store by state.\n# TYPE jamflow_jobs gauge\n";
+  out << "jamflow_jobs{state=\"queued\"} " << m.jobs.queued << "\n";
+  out << "jamflow_jobs{state=\"running\"} " << m.jobs.running << "\n";
+  out << "jamflow_jobs{state=\"done\"} " << m.jobs.done << "\n";
+  out << "jamflow_jobs{state=\"failed\"} " << m.jobs.failed << "\n";
+  out << "jamflow_jobs{state=\"cancelled\"} " << m.jobs.cancelled << "\n";
+  out << "# HELP jamflow_sweeps Sweeps in the store.\n# TYPE jamflow_sweeps gauge\njamflow_sweeps " << m.sweeps << "\n";
+  out << "# HELP jamflow_workers_alive Workers seen within the last 60 s and not stopped.\n"
+         "# TYPE jamflow_workers_alive gauge\njamflow_workers_alive " << m.workers_alive << "\n";
+  out << "# HELP jamflow_families_prepared Scene families with a prepared checkpoint.\n"
+         "# TYPE jamflow_families_prepared gauge\njamflow_families_prepared " << m.families_prepared << "\n";
+  out << "# HELP jamflow_particle_steps_per_second Sum of the running jobs' last reported rates.\n"
+         "# TYPE jamflow_particle_steps_per_second gauge\njamflow_particle_steps_per_second " << rate << "\n";
+  return out.str();
+}
+
+}  // namespace jamflow::http
