@@ -1,0 +1,563 @@
+// The `jamflow` verbs (CLI11): argument parsing, one request or poll loop per verb, output.
+#include "cli.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <set>
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+
+#include "api_client.hpp"
+#include "plots.hpp"
+#include "progress.hpp"
+#include "report.hpp"
+#include "svg_plot.hpp"
+#include "sweep_request.hpp"
+#include "watch.hpp"
+
+namespace jamflow::client {
+namespace {
+
+enum class Format { table, json, csv };
+
+struct GlobalOptions {
+  std::string server = "http://127.0.0.1:8080";
+  std::string token_file;
+  int timeout_s = 30;
+};
+
+ApiClient make_api(const GlobalOptions& options) {
+  ServerConfig config;
+  config.url = options.server;
+  config.timeout_s = options.timeout_s;
+  if (!options.token_file.empty()) config.token = read_token_file(options.token_file);
+  return ApiClient(config);
+}
+
+// Ids are positive integers (docs/api.md); refusing others here gives a clearer line than a 404.
+std::string checked_id(const std::string& id) {
+  const bool digits = !id.empty() && id.size() <= 18 &&
+                      std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; });
+  if (!digits || std::stoll(id) <= 0) {
+    throw CliError(k_exit_usage, "sweep id must be a positive integer, got '" + id + "'");
+  }
+  return id;
+}
+
+std::string with_query(std::string path, const std::vector<std::pair<std::string, std::string>>& query) {
+  char separator = '?';
+  for (const auto& [key, value] : query) {
+    if (value.empty()) continue;
+    path += separator + key + "=" + url_encode(value);
+    separator = '&';
+  }
+  return path;
+}
+
+std::string number_text(std::optional<double> value) {
+  if (!value) return "";
+  std::ostringstream s;
+  s.precision(17);
+  s << *value;
+  return s.str();
+}
+
+void write_file(const std::string& path, const std::string& content) {
+  std::ofstream file(path, std::ios::binary | std::ios::trunc);
+  if (!file) throw CliError(k_exit_usage, "cannot write '" + path + "'");
+  file << content;
+  file.close();
+  if (!file) throw CliError(k_exit_usage, "cannot write '" + path + "'");
+}
+
+void add_format_flags(CLI::App* verb, Format& format) {
+  verb->add_flag_callback("--json", [&format] { format = Format::json; }, "print the server's JSON answer");
+  verb->add_flag_callback("--csv", [&format] { format = Format::csv; }, "print CSV (one table; --table picks it)");
+}
+
+// Keeps the tables whose title contains `name` (all when empty); refuses a name that matches none.
+Report select_tables(Report report, const std::string& name) {
+  if (name.empty()) return report;
+  std::vector<Table> kept;
+  for (auto& table : report.tables) {
+    if (table.title.find(name) != std::string::npos) kept.push_back(std::move(table));
+  }
+  if (kept.empty()) {
+    std::string titles;
+    for (const auto& table : report.tables) titles += (titles.empty() ? "" : ", ") + table.title;
+    throw CliError(k_exit_usage, "no table named '" + name + "' (tables: " + (titles.empty() ? "none" : titles) + ")");
+  }
+  report.tables = std::move(kept);
+  return report;
+}
+
+void print_answer(std::ostream& out, const nlohmann::json& answer, Format format, const Report& report) {
+  switch (format) {
+    case Format::json: out << answer.dump(2) << "\n"; break;
+    case Format::csv: out << render_report_csv(report); break;
+    case Format::table: out << render_report(report); break;
+  }
+}
+
+// ---- pressure: points per H, one fit line per H, and the combined fit ----
+
+Report pressure_report(const nlohmann::json& answer) {
+  Report report;
+  std::vector<Record> points;
+  std::vector<Record> fits;
+  auto add_group = [&](const nlohmann::json& group, const nlohmann::json& H) {
+    if (group.contains("points") && group["points"].is_array()) {
+      for (const auto& record : flatten_records(group["points"])) {
+        Record with_h = {{"H", H}};
+        with_h.insert(with_h.end(), record.begin(), record.end());
+        points.push_back(std::move(with_h));
+      }
+    }
+    Record fit = {{"H", H}};
+    for (const char* part : {"fit", "threshold"}) {
+      if (!group.contains(part) || !group[part].is_object()) continue;
+      nlohmann::json wrapped = nlohmann::json::array({nlohmann::json{{part, group[part]}}});
+      for (const auto& record : flatten_records(wrapped)) fit.insert(fit.end(), record.begin(), record.end());
+    }
+    if (fit.size() > 1) fits.push_back(std::move(fit));
+  };
+  // Groups per H are the arrays of objects that carry an H; "combined" is one more fit line.
+  for (const auto& [key, value] : answer.items()) {
+    if (value.is_array()) {
+      for (const auto& group : value) {
+        if (group.is_object() && group.contains("H")) add_group(group, group["H"]);
+      }
+    } else if (value.is_primitive()) {
+      report.notes.emplace_back(key, cell_text(value));
+    }
+  }
+  if (answer.contains("combined") && answer["combined"].is_object()) {
+    add_group(nlohmann::json{{"fit", answer["combined"].value("fit", nlohmann::json())},
+                             {"threshold", answer["combined"].value("threshold", nlohmann::json())}},
+              "all");
+  }
+  const std::vector<std::string> fit_columns = {"H", "fit.ok", "fit.B", "fit.B_err", "fit.phi_c", "fit.phi_c_err",
+                                                "fit.points_used", "fit.range.min", "fit.range.max",
+                                                "fit.residual_rms", "threshold.state", "threshold.phi_c"};
+  Table fit_table = records_table(fits, fit_columns);
+  fit_table.title = "pressure fit P = B (phi0 - phi_c), points with P > 1e-5; threshold rule phi_c: smallest phi0 with P > 1e-5";
+  Table point_table = records_table(points, {"H", "phi0", "P", "P_err", "seed", "job_id"});
+  point_table.title = "plate pressure P at f = 0";
+  report.tables.push_back(std::move(fit_table));
+  report.tables.push_back(std::move(point_table));
+  return report;
+}
+
+// ---- verbs ----
+
+struct Verbs {
+  GlobalOptions global;
+  Format format = Format::table;
+  std::string id;
+  std::string table_name;
+  std::optional<double> phi_c;
+  std::optional<double> eps_max;
+  std::optional<double> fit_min;
+  std::optional<double> fit_max;
+  // submit
+  std::string sweep_file;
+  SweepFlags sweep_flags;
+  std::string f_text;
+  std::optional<std::string> name_text;
+  std::optional<std::string> seeds_text;
+  bool dry_run = false;
+  // watch
+  WatchOptions watch;
+  bool no_tty = false;
+  // plot
+  std::string plot_kind;
+  std::string plot_out;
+  std::optional<double> plot_phi0;
+  std::optional<double> plot_H;
+  int plot_max_jobs = 12;
+};
+
+int submit(Verbs& v, std::ostream& out, std::ostream& err) {
+  nlohmann::json request;
+  const bool has_flags = !v.sweep_flags.phi0.empty() || !v.sweep_flags.H.empty() || !v.f_text.empty() ||
+                         v.sweep_flags.fc_search;
+  if (!v.sweep_file.empty()) {
+    if (has_flags) throw CliError(k_exit_usage, "give either a sweep file or --phi0/--H/--f flags, not both");
+    request = sweep_request_from_file(v.sweep_file);
+  } else {
+    if (!v.f_text.empty()) v.sweep_flags.f = v.f_text;
+    v.sweep_flags.name = v.name_text;
+    v.sweep_flags.seeds = v.seeds_text;
+    request = sweep_request_from_flags(v.sweep_flags);
+  }
+  if (v.dry_run) {
+    out << request.dump(2) << "\n";
+    return k_exit_ok;
+  }
+  const auto answer = make_api(v.global).post("/v1/sweeps", request);
+  if (v.format == Format::json) {
+    out << answer.dump(2) << "\n";
+    return k_exit_ok;
+  }
+  if (!answer.is_object() || !answer.contains("id")) throw CliError(k_exit_server, "the server's answer has no sweep id");
+  out << cell_text(answer["id"]) << "\n";
+  err << "submitted sweep " << cell_text(answer["id"]) << ": " << cell_text(answer.value("jobs", nlohmann::json()))
+      << " jobs, " << cell_text(answer.value("reused", nlohmann::json())) << " already known\n";
+  return k_exit_ok;
+}
+
+int status(Verbs& v, std::ostream& out) {
+  const ApiClient api = make_api(v.global);
+  if (v.id.empty()) {
+    const auto answer = api.get("/v1/sweeps");
+    // One line per sweep: the request and the raw counts are too wide for a table.
+    std::vector<Record> records;
+    if (answer.contains("sweeps") && answer["sweeps"].is_array()) {
+      for (const auto& sweep : answer["sweeps"]) {
+        Record r;
+        for (const char* key : {"id", "name", "kind", "priority"}) r.emplace_back(key, sweep.value(key, nlohmann::json()));
+        if (sweep.contains("counts") && sweep["counts"].is_object()) {
+          for (const char* state : {"total", "queued", "running", "done", "failed", "cancelled"}) {
+            r.emplace_back(state, sweep["counts"].value(state, nlohmann::json()));
+          }
+        }
+        r.emplace_back("progress", sweep.value("progress", nlohmann::json()));
+        r.emplace_back("eta", format_duration(sweep.contains("eta_s") && sweep["eta_s"].is_number()
+                                                  ? std::optional<double>(sweep["eta_s"].get<double>())
+                                                  : std::nullopt));
+        records.push_back(std::move(r));
+      }
+    }
+    Report report;
+    report.tables.push_back(records_table(records, {}));
+    if (v.format == Format::json) {
+      out << answer.dump(2) << "\n";
+    } else if (v.format == Format::csv) {
+      out << render_report_csv(report);
+    } else if (records.empty()) {
+      out << "no sweeps yet\n";
+    } else {
+      out << render_aligned(report.tables.front());
+    }
+    return k_exit_ok;
+  }
+  const auto answer = api.get("/v1/sweeps/" + checked_id(v.id));
+  nlohmann::json shown = answer;
+  if (shown.is_object()) shown.erase("request");  // shown with --json; too nested for a table
+  Report report = make_report(shown, preferred_columns());
+  if (v.format == Format::table) {
+    const auto p = parse_sweep_progress(answer);
+    report.notes.emplace_back("summary", format_progress_line(p, std::nullopt));
+  }
+  print_answer(out, answer, v.format, report);
+  return k_exit_ok;
+}
+
+void collect_job_ids(const nlohmann::json& doc, std::set<std::int64_t>& ids) {
+  if (doc.is_object()) {
+    for (const auto& [key, value] : doc.items()) {
+      if (key == "job_id" && value.is_number_integer()) ids.insert(value.get<std::int64_t>());
+      collect_job_ids(value, ids);
+    }
+  } else if (doc.is_array()) {
+    for (const auto& value : doc) collect_job_ids(value, ids);
+  }
+}
+
+// The job ids a sweep's answers mention: flux points (f > 0) and pressure points (f = 0).
+// The API lists no queued or running jobs per sweep, so these are the finished ones.
+std::vector<std::int64_t> finished_job_ids(const ApiClient& api, const std::string& id) {
+  std::set<std::int64_t> ids;
+  collect_job_ids(api.get("/v1/sweeps/" + id + "/flux"), ids);
+  collect_job_ids(api.get("/v1/sweeps/" + id + "/pressure"), ids);
+  return {ids.begin(), ids.end()};
+}
+
+int jobs(Verbs& v, std::ostream& out, std::ostream& err) {
+  const ApiClient api = make_api(v.global);
+  const std::string id = checked_id(v.id);
+  const auto sweep = api.get("/v1/sweeps/" + id);
+  std::vector<nlohmann::json> details;
+  for (const auto job_id : finished_job_ids(api, id)) details.push_back(api.get("/v1/jobs/" + std::to_string(job_id)));
+  if (v.format == Format::json) {
+    out << nlohmann::json(details).dump(2) << "\n";
+    return k_exit_ok;
+  }
+  std::vector<Record> records;
+  for (const auto& job : details) {
+    Record r;
+    r.emplace_back("id", job.value("id", nlohmann::json()));
+    const auto scene = job.value("scene", nlohmann::json::object());
+    for (const char* key : {"phi0", "H", "f", "seed"}) r.emplace_back(key, scene.value(key, nlohmann::json()));
+    r.emplace_back("state", job.value("state", nlohmann::json()));
+    r.emplace_back("attempts", job.value("attempts", nlohmann::json()));
+    const auto result = job.value("result", nlohmann::json::object());
+    const auto pick = [&](const char* key) { return result.is_object() ? result.value(key, nlohmann::json()) : nlohmann::json(); };
+    r.emplace_back("status", pick("status"));
+    r.emplace_back("Q", pick("Q"));
+    r.emplace_back("Q_err", pick("Q_err"));
+    r.emplace_back("P", pick("plate_pressure"));
+    r.emplace_back("particle_steps", pick("particle_steps"));
+    r.emplace_back("wall_s", pick("wall_seconds"));
+    records.push_back(std::move(r));
+  }
+  Report report;
+  report.tables.push_back(records_table(records, {}));
+  if (v.format == Format::csv) {
+    out << render_report_csv(report);
+  } else {
+    out << (records.empty() ? std::string("no finished jobs yet\n") : render_aligned(report.tables.front()));
+  }
+  // Jobs still queued or running have no result to list yet; say how many there are.
+  const auto p = parse_sweep_progress(sweep);
+  const auto pending = p.total - static_cast<std::int64_t>(details.size());
+  if (pending > 0) err << pending << " more job(s) not finished yet (or failed): " << format_progress_line(p, std::nullopt) << "\n";
+  return k_exit_ok;
+}
+
+int watch(Verbs& v, std::ostream& out) {
+  WatchOptions options = v.watch;
+  options.terminal = !v.no_tty && &out == &std::cout && ::isatty(STDOUT_FILENO) == 1;
+  const ApiClient api = make_api(v.global);
+  checked_id(v.id);
+  return watch_sweep(api, v.id, options, out);
+}
+
+int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
+  const ApiClient api = make_api(v.global);
+  std::string path = "/v1/sweeps/" + checked_id(v.id) + "/" + endpoint;
+  if (endpoint == "collapse") path = with_query(path, {{"phi_c", number_text(v.phi_c)}, {"eps_max", number_text(v.eps_max)}});
+  if (endpoint == "pressure") path = with_query(path, {{"fit_min", number_text(v.fit_min)}, {"fit_max", number_text(v.fit_max)}});
+  const auto answer = api.get(path);
+  Report report;
+  if (endpoint == "pressure") {
+    report = pressure_report(answer);
+  } else if (endpoint == "fc") {
+    report = make_report(answer, {"phi0", "H", "state", "f_c", "f_low", "f_high", "Q_threshold"},
+                         {"series", "search.series"});
+    // The points behind each f_c are what `jamflow flux` shows; keep the f_c table readable.
+    for (auto& table : report.tables) {
+      if (table.title != "series") continue;
+      std::vector<Record> records;
+      for (const auto& s : answer.value("series", nlohmann::json::array())) {
+        Record r;
+        for (const char* key : {"phi0", "H", "state", "f_c", "f_low", "f_high", "Q_threshold"}) {
+          r.emplace_back(key, s.value(key, nlohmann::json()));
+        }
+        records.push_back(std::move(r));
+      }
+      table = records_table(records, {});
+      table.title = "f_c per (phi0, H)";
+    }
+  } else if (endpoint == "collapse") {
+    report = make_report(answer, {"phi0", "H", "f", "Q", "phi0_minus_phi_c", "fc_H", "mu_s", "x", "y"},
+                         {"fc_scaling.rows", "flux_scaling.rows"});
+    for (auto& table : report.tables) {
+      if (table.title == "fc_scaling.rows") table.title = "f_c scaling (Eq:scaling_fc): f_c H = F(phi0 - phi_c)";
+      if (table.title == "flux_scaling.rows") {
+        table.title = "flux scaling (Eq:scaling): y = Q/(H^2 sqrt(phi0 - phi_c)) against x = f H/(phi0 - phi_c)";
+      }
+    }
+    // The quality definitions are long sentences; they belong to --json and the docs.
+    std::erase_if(report.notes, [](const auto& note) { return note.first.ends_with("definition"); });
+  } else {
+    report = make_report(answer, preferred_columns());
+  }
+  report = select_tables(std::move(report), v.table_name);
+  print_answer(out, answer, v.format, report);
+  return k_exit_ok;
+}
+
+int plot(Verbs& v, std::ostream& err) {
+  const ApiClient api = make_api(v.global);
+  const std::string base = "/v1/sweeps/" + checked_id(v.id);
+  Plot figure;
+  if (v.plot_kind == "flux") {
+    figure = flux_plot(api.get(base + "/flux"));
+  } else if (v.plot_kind == "fc") {
+    figure = fc_plot(api.get(base + "/fc"));
+  } else if (v.plot_kind == "pressure") {
+    figure = pressure_plot(api.get(base + "/pressure"), v.phi_c);
+  } else if (v.plot_kind == "collapse" || v.plot_kind == "fc-collapse") {
+    const auto answer = api.get(with_query(base + "/collapse", {{"phi_c", number_text(v.phi_c)}}));
+    figure = v.plot_kind == "collapse" ? flux_collapse_plot(answer) : fc_collapse_plot(answer);
+  } else {
+    std::vector<nlohmann::json> chosen;
+    for (const auto job_id : finished_job_ids(api, v.id)) {
+      auto job = api.get("/v1/jobs/" + std::to_string(job_id));
+      const auto scene = job.value("scene", nlohmann::json::object());
+      const double f = scene.value("f", 0.0);
+      if (f <= 0) continue;  // pressure jobs do not flow
+      if (v.plot_phi0 && std::abs(scene.value("phi0", 0.0) - *v.plot_phi0) > 1e-9) continue;
+      if (v.plot_H && std::abs(scene.value("H", 0.0) - *v.plot_H) > 1e-9) continue;
+      chosen.push_back(std::move(job));
+      if (static_cast<int>(chosen.size()) >= v.plot_max_jobs) break;
+    }
+    figure = profile_plot(chosen);
+  }
+  write_file(v.plot_out, render_svg(figure));
+  std::size_t points = 0;
+  for (const auto& s : figure.series) points += s.points.size();
+  err << "wrote " << v.plot_out << " (" << figure.series.size() << " series, " << points << " points)\n";
+  return k_exit_ok;
+}
+
+int cancel(Verbs& v, std::ostream& out) {
+  const auto answer = make_api(v.global).del("/v1/sweeps/" + checked_id(v.id));
+  if (v.format == Format::json) {
+    out << answer.dump(2) << "\n";
+    return k_exit_ok;
+  }
+  out << "sweep " << v.id << ": " << cell_text(answer.value("cancelled", nlohmann::json())) << " queued job(s) cancelled, "
+      << cell_text(answer.value("stopping", nlohmann::json())) << " running job(s) stopping, "
+      << cell_text(answer.value("kept", nlohmann::json())) << " kept for other sweeps\n";
+  return k_exit_ok;
+}
+
+std::string one_line(std::string text) {
+  for (char& c : text) {
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  if (!text.empty()) text[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(text[0])));
+  return text;
+}
+
+}  // namespace
+
+int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
+  Verbs v;
+  CLI::App app{"jamflow: submit granular-flow sweeps to a jamflow-server and read back Q(f), f_c, phi_c "
+               "and the scaling collapses"};
+  app.require_subcommand(1);
+  app.fallthrough();
+  app.set_version_flag("--version", "jamflow 0.1.0");
+  app.add_option("--server", v.global.server, "server address, http://HOST:PORT")
+      ->envname("JAMFLOW_SERVER")
+      ->capture_default_str();
+  app.add_option("--token-file", v.global.token_file, "file holding the bearer token for POST and DELETE")
+      ->envname("JAMFLOW_TOKEN_FILE");
+  app.add_option("--timeout", v.global.timeout_s, "seconds to wait for the server")
+      ->check(CLI::Range(1, 3600))
+      ->capture_default_str();
+
+  CLI::App* submit_verb = app.add_subcommand("submit", "submit a sweep (a JSON file or flags); prints its id");
+  submit_verb->add_option("sweep", v.sweep_file, "sweep request JSON (schema/sweep.schema.json)")
+      ->check(CLI::ExistingFile);
+  submit_verb->add_option("--phi0", v.sweep_flags.phi0, "packing fractions: 0.85,0.86 or 0.84:0.88:5lin");
+  submit_verb->add_option("--H", v.sweep_flags.H, "plate distances: 20,40");
+  submit_verb->add_option("--f", v.f_text, "forces: 0,1e-4 or 1e-5:1e-3:12log (both ends included)");
+  submit_verb->add_flag("--fc-search", v.sweep_flags.fc_search, "search f_c adaptively instead of a force grid");
+  submit_verb->add_option("--rel-tol", v.sweep_flags.rel_tol, "relative bracket width the f_c search stops at")
+      ->check(CLI::PositiveNumber);
+  submit_verb->add_option("--set", v.sweep_flags.settings, "scene default FIELD=VALUE, repeatable: --set L=20");
+  submit_verb->add_option("--name", v.name_text, "sweep name");
+  submit_verb->add_option("--seeds", v.seeds_text, "seeds: 1,2,3");
+  submit_verb->add_option("--priority", v.sweep_flags.priority, "0..1000, higher runs first");
+  submit_verb->add_flag("--dry-run", v.dry_run, "print the request instead of sending it");
+  submit_verb->add_flag_callback("--json", [&v] { v.format = Format::json; }, "print the server's JSON answer");
+
+  CLI::App* status_verb = app.add_subcommand("status", "all sweeps, or one sweep's counts, progress and eta");
+  status_verb->add_option("id", v.id, "sweep id");
+  add_format_flags(status_verb, v.format);
+
+  CLI::App* jobs_verb = app.add_subcommand("jobs", "the finished jobs of a sweep with their results");
+  jobs_verb->add_option("id", v.id, "sweep id")->required();
+  add_format_flags(jobs_verb, v.format);
+
+  CLI::App* watch_verb = app.add_subcommand("watch", "follow a sweep until it ends (progress bar on a terminal)");
+  watch_verb->add_option("id", v.id, "sweep id")->required();
+  watch_verb->add_option("--interval", v.watch.interval_s, "seconds between polls")
+      ->check(CLI::Range(0.05, 3600.0))
+      ->capture_default_str();
+  watch_verb->add_option("--log-every", v.watch.log_every_s, "without a terminal: seconds between lines")
+      ->check(CLI::Range(0.0, 86400.0))
+      ->capture_default_str();
+  watch_verb->add_flag("--no-tty", v.no_tty, "plain lines even on a terminal");
+
+  struct AnalysisVerb {
+    const char* name;
+    const char* help;
+  };
+  std::vector<std::pair<CLI::App*, std::string>> analysis_verbs;
+  for (const AnalysisVerb& a : {AnalysisVerb{"flux", "Q(f) points per (phi0, H)"},
+                                AnalysisVerb{"fc", "f_c per (phi0, H) by the paper's rule Q > 1e-4 H^2"},
+                                AnalysisVerb{"pressure", "P(phi0) at f = 0 and the fit P = B (phi0 - phi_c)"},
+                                AnalysisVerb{"collapse", "both scaling tables (Eq:scaling_fc and Eq:scaling)"}}) {
+    CLI::App* verb = app.add_subcommand(a.name, a.help);
+    verb->add_option("id", v.id, "sweep id")->required();
+    add_format_flags(verb, v.format);
+    verb->add_option("--table", v.table_name, "only the table whose title contains this text");
+    if (std::string(a.name) == "collapse") {
+      verb->add_option("--phi-c", v.phi_c, "phi_c to scale with (default: the sweep's pressure fit)");
+      verb->add_option("--eps-max", v.eps_max, "onset window of the alpha, beta fit: (f - f_c)/f_c <= eps_max");
+    }
+    if (std::string(a.name) == "pressure") {
+      verb->add_option("--fit-min", v.fit_min, "fit only phi0 >= this");
+      verb->add_option("--fit-max", v.fit_max, "fit only phi0 <= this");
+    }
+    analysis_verbs.emplace_back(verb, a.name);
+  }
+
+  CLI::App* plot_verb = app.add_subcommand("plot", "write an SVG plot of a sweep");
+  plot_verb->add_option("id", v.id, "sweep id")->required();
+  plot_verb->add_option("kind", v.plot_kind, "flux | fc | pressure | collapse | fc-collapse | profile")
+      ->required()
+      ->check(CLI::IsMember({"flux", "fc", "pressure", "collapse", "fc-collapse", "profile"}));
+  plot_verb->add_option("-o,--out", v.plot_out, "SVG file to write")->required();
+  plot_verb->add_option("--phi-c", v.phi_c, "phi_c for collapse and pressure plots");
+  plot_verb->add_option("--phi0", v.plot_phi0, "profile: only this phi0");
+  plot_verb->add_option("--H", v.plot_H, "profile: only this H");
+  plot_verb->add_option("--max-jobs", v.plot_max_jobs, "profile: at most this many jobs")->check(CLI::Range(1, 100));
+
+  CLI::App* cancel_verb = app.add_subcommand("cancel", "cancel a sweep's queued jobs and stop its running ones");
+  cancel_verb->add_option("id", v.id, "sweep id")->required();
+  cancel_verb->add_flag_callback("--json", [&v] { v.format = Format::json; }, "print the server's JSON answer");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    out << app.help();
+    return k_exit_ok;
+  } catch (const CLI::CallForAllHelp&) {
+    out << app.help("", CLI::AppFormatMode::All);
+    return k_exit_ok;
+  } catch (const CLI::CallForVersion&) {
+    out << "jamflow 0.1.0\n";
+    return k_exit_ok;
+  } catch (const CLI::ParseError& error) {
+    err << "jamflow: " << one_line(error.what()) << " (see jamflow --help)\n";
+    return k_exit_usage;
+  }
+  // A subcommand's --help is parsed inside the subcommand; CLI11 reports it the same way.
+  try {
+    if (submit_verb->parsed()) return submit(v, out, err);
+    if (status_verb->parsed()) return status(v, out);
+    if (jobs_verb->parsed()) return jobs(v, out, err);
+    if (watch_verb->parsed()) return watch(v, out);
+    for (const auto& [verb, name] : analysis_verbs) {
+      if (verb->parsed()) return analysis_verb(v, name, out);
+    }
+    if (plot_verb->parsed()) return plot(v, err);
+    if (cancel_verb->parsed()) return cancel(v, out);
+    err << "jamflow: no verb given (see jamflow --help)\n";
+    return k_exit_usage;
+  } catch (const CliError& error) {
+    err << "jamflow: " << one_line(error.what()) << "\n";
+    return error.code();
+  } catch (const std::exception& error) {
+    err << "jamflow: unexpected error: " << one_line(error.what()) << "\n";
+    return k_exit_failed;
+  } catch (...) {
+    err << "jamflow: unexpected error\n";
+    return k_exit_failed;
+  }
+}
+
+int run(int argc, char** argv) { return run(argc, argv, std::cout, std::cerr); }
+
+}  // namespace jamflow::client
