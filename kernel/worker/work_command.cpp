@@ -66,6 +66,8 @@ struct WorkOptions {
 
 WorkOptions g_options;
 CLI::App* g_verb = nullptr;
+// When the supervisor started: --max-hours counts from here, also in restarted worker processes.
+std::chrono::steady_clock::time_point g_started;
 
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
@@ -363,9 +365,8 @@ int worker_process(const WorkOptions& options, int slot) {
   const std::int64_t worker_id = store.register_worker(host_name(), ::getpid());
   log_line("[worker %lld] started: process %d of %d, pid %d", static_cast<long long>(worker_id), slot + 1,
            options.procs, static_cast<int>(::getpid()));
-  const auto start = Clock::now();
   while (!shutdown_requested()) {
-    if (options.max_hours > 0.0 && seconds_since(start) >= options.max_hours * 3600.0) {
+    if (options.max_hours > 0.0 && seconds_since(g_started) >= options.max_hours * 3600.0) {
       log_line("[worker %lld] walltime of %g h reached: taking no new jobs", static_cast<long long>(worker_id),
                options.max_hours);
       break;
@@ -428,6 +429,7 @@ pid_t spawn_worker(const WorkOptions& options, int slot) {
 }
 
 int supervise(WorkOptions options) {
+  g_started = Clock::now();
   if (options.procs <= 0) options.procs = std::max(1u, std::thread::hardware_concurrency());
   std::filesystem::create_directories(options.data_dir);
   {  // Fail fast on a bad path and migrate once, before any fork (no connection crosses a fork).

@@ -317,5 +317,15 @@ TEST_F(WorkerTest, CancelStopsARunningJobAtItsNextHeartbeat) {
   EXPECT_TRUE(detail.job.result_json.empty());
 }
 
+// --max-hours: past the walltime a worker takes no new job and exits cleanly.
+TEST_F(WorkerTest, MaxHoursStopsTakingNewJobs) {
+  JobStore store = JobStore::open(db());
+  const SubmitResult sweep = store.submit_sweep({"walltime", "{}", 0, 3, {tiny_scene(0.01)}});
+  std::unique_ptr<Process> worker = start_worker(2, {"--max-hours", "0.0000001"});
+  ASSERT_TRUE(worker->exited_cleanly(10.0)) << log_text();
+  EXPECT_EQ(store.get_job(sweep.job_ids[0])->job.state, JobState::queued);
+  EXPECT_NE(log_text().find("walltime"), std::string::npos) << log_text();
+}
+
 }  // namespace
 }  // namespace jamflow::store
