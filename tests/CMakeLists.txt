@@ -5,7 +5,8 @@ file(GLOB _jamflow_test_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*
 list(SORT _jamflow_test_dirs)
 foreach(dir ${_jamflow_test_dirs})
   get_filename_component(_name ${dir} NAME)
-  if(JAMFLOW_KERNEL_ONLY AND NOT _name STREQUAL "kernel")
+  # The stress tests use only the kernel, so they are built in a kernel-only build too.
+  if(JAMFLOW_KERNEL_ONLY AND NOT _name STREQUAL "kernel" AND NOT _name STREQUAL "stress")
     continue()
   endif()
   if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)

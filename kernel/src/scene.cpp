@@ -2,6 +2,7 @@
 #include "jamflow/scene.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <numbers>
 #include <set>
@@ -22,12 +23,30 @@ std::string format_number(double value) {
     std::ostringstream out;
     out.precision(precision);
     out << value;
-    if (std::stod(out.str()) == value) return out.str();
+    // strtod, not std::stod: stod throws on a subnormal such as 4.9e-324 (ERANGE).
+    if (std::strtod(out.str().c_str(), nullptr) == value) return out.str();
   }
   std::ostringstream out;
   out.precision(17);
   out << value;
   return out.str();
+}
+
+// Bytes outside ASCII written as \xNN, so the text is valid UTF-8 whatever it quotes.
+std::string ascii_only(const std::string& text) {
+  static constexpr char k_hex[] = "0123456789abcdef";
+  std::string out;
+  for (const char c : text) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte < 0x80) {
+      out += c;
+    } else {
+      out += "\\x";
+      out += k_hex[byte >> 4];
+      out += k_hex[byte & 0xf];
+    }
+  }
+  return out;
 }
 
 [[noreturn]] void refuse(const std::string& field, const std::string& message) {
@@ -132,7 +151,21 @@ Scene parse_scene(const json& doc) {
                     format_number(2.0 * scene.size_ratio) + "), got " + std::to_string(scene.L));
   }
   if (doc.contains("eta")) scene.eta = read_in_range(doc, "eta", "eta", 0.0, SceneLimits::eta_max, false);
-  if (doc.contains("dt")) scene.dt = read_in_range(doc, "dt", "dt", 0.0, SceneLimits::dt_max, true);
+  if (doc.contains("dt")) {
+    const double dt = read_number(doc, "dt", "dt");
+    if (!(dt > 0.0 && dt <= SceneLimits::dt_max)) {
+      refuse("dt", "dt must be in (0, " + format_number(SceneLimits::dt_max) + "], got " + format_number(dt) +
+                       ": beyond it the restitution and the flow near f_c are wrong, and dense packings blow up "
+                       "from dt = 0.5 (docs/accuracy.md)");
+    }
+    scene.dt = dt;
+  }
+  if (!(scene.dt * scene.eta <= SceneLimits::dt_eta_max)) {
+    refuse("dt", "dt must be at most " + format_number(SceneLimits::dt_eta_max) + " / eta = " +
+                     format_number(SceneLimits::dt_eta_max / scene.eta) + " for eta = " + format_number(scene.eta) +
+                     ", got " + format_number(scene.dt) +
+                     ": the explicit dashpot step amplifies pair velocities when dt eta >= 1 (docs/accuracy.md)");
+  }
   if (doc.contains("seed")) {
     scene.seed = static_cast<std::uint64_t>(read_integer(doc, "seed", "seed", 0, (std::int64_t{1} << 53)));
   }
@@ -160,8 +193,11 @@ Scene parse_scene_text(const std::string& text) {
   json doc;
   try {
     doc = json::parse(text);
-  } catch (const json::parse_error& error) {
-    throw SceneError("", std::string("the scene is not valid JSON: ") + error.what());
+  } catch (const json::exception& error) {
+    // Not only parse_error: a number too large for a double ("1e400") is an out_of_range.
+    // The parser quotes the bytes it last read, which may be invalid UTF-8; the message is
+    // made ASCII so that it can itself be sent as JSON.
+    throw SceneError("", "the scene is not valid JSON: " + ascii_only(error.what()));
   }
   return parse_scene(doc);
 }

@@ -54,6 +54,7 @@ Simulation::Simulation(const Scene& scene)
     : m_scene(scene),
       m_law{1.0, scene.eta},
       m_state(random_placement(scene)),
+      m_list(scene.neighbor_skin),
       m_binning(scene.H, profile_bins(scene.H)),
       m_sample_every(std::max<std::int64_t>(1, std::llround(1.0 / scene.dt))) {
   m_current_chunk.resize(m_binning.bins());

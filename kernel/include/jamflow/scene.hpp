@@ -41,9 +41,15 @@ struct SceneLimits {
   static constexpr double eta_max = 100.0;
   static constexpr double f_max = 10.0;
   // Velocity Verlet on the stiffest pair (two small disks, m_eff = 1/2, omega0 = sqrt(2)) is
-  // stable for dt < 2/omega0 = 1.41; dense packings have faster collective modes, and the
-  // measured limit is in docs/accuracy.md. 0.2 keeps a factor of safety over it.
+  // stable for dt < 2/omega0 = 1.41; dense packings have faster collective modes and blow up
+  // (reported unstable) from dt = 0.5-0.6 on (measured, docs/accuracy.md). Long before that the
+  // physics is wrong: at dt = 0.2 the two-disk restitution is already 60% low, beyond it flows
+  // near f_c jam that flow at small dt. 0.2 is the bound, a factor 2.5 below the blow-up.
   static constexpr double dt_max = 0.2;
+  // The dashpot, stepped explicitly, amplifies the relative velocity of a pair unless
+  // dt eta / m_eff < 2, i.e. dt eta < 1 for two small disks (m_eff = 1/2); measured: eta = 20
+  // at dt = 0.05 blows up. Half of that is allowed.
+  static constexpr double dt_eta_max = 0.5;
   static constexpr double time_max = 1e9;
   static constexpr int threads_max = 256;
   static constexpr std::int64_t max_particles = 20'000'000;
@@ -63,6 +69,11 @@ struct Scene {
   StopRule stop;
   double max_time = 1e5;  // cap on the production time (after the switch to f)
   int threads = 1;        // does not change results, so not part of the scene's identity
+  // Verlet-list skin, in d0. Not a scene field: parse_scene always leaves 0.3, and it is not
+  // part of the identity. Any skin > 0 lists every touching pair (the list is rebuilt when a
+  // disk has moved skin/2), so it changes only the cost and the round-off; bench/accuracy
+  // sets it on the struct to measure that cost.
+  double neighbor_skin = 0.3;
 };
 
 // Parses and validates a scene document; fills defaults. Throws SceneError naming the field.
