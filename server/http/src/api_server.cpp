@@ -205,12 +205,19 @@ struct ApiServer::Impl {
   }
 
   void submit(const httplib::Request&, httplib::Response& res, const httplib::ContentReader& reader) {
+    // Bytes are counted as they arrive (cpp-httplib 0.11 does not cap chunked bodies itself).
+    // Past the cap nothing more is kept; up to 4 times the cap is still read and dropped, so a
+    // client that sends a little too much reads its 413 instead of a reset; beyond that the
+    // connection is cut.
     std::string body;
+    std::size_t received = 0;
     bool too_big = false;
     const bool read = reader([&](const char* data, std::size_t length) {
-      if (body.size() + length > options.max_body_bytes) {
+      received += length;
+      if (received > options.max_body_bytes) {
         too_big = true;
-        return false;
+        body.clear();
+        return received <= 4 * options.max_body_bytes;
       }
       body.append(data, length);
       return true;

@@ -1,0 +1,677 @@
+// Integration tests of jamflow-server: every endpoint and error class, concurrent submissions,
+// and the fc_search on a synthetic Q(f) model, against a real SQLite store.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <httplib.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <set>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "jamflow/analysis/analysis.hpp"
+#include "jamflow/http/server.hpp"
+#include "jamflow/store/job_store.hpp"
+
+namespace {
+
+using nlohmann::json;
+namespace ja = jamflow::analysis;
+namespace fs = std::filesystem;
+
+// The synthetic material: Pi = B (phi0 - phi_c), f_c from Eq:fc with mu_s, and
+// Q = alpha H^2 sqrt(dphi) (f/f_c - 1)^2 above f_c (the paper's scaling form).
+constexpr double k_B = 0.4, k_phi_c = 0.843, k_mu_s = 0.1, k_alpha = 0.05;
+
+double model_Pi(double phi0) { return phi0 > k_phi_c ? k_B * (phi0 - k_phi_c) : 0.0; }
+double model_fc(double phi0, double H) { return ja::continuum_fc(k_mu_s, model_Pi(phi0), phi0, H); }
+double model_Q(double phi0, double H, double f) {
+  if (phi0 <= k_phi_c) return 1e4 * f * H * H;  // no jamming below phi_c: flows at any force
+  const double fc = model_fc(phi0, H);
+  if (f <= fc) return 0.0;
+  return k_alpha * H * H * std::sqrt(phi0 - k_phi_c) * (f / fc - 1.0) * (f / fc - 1.0);
+}
+
+json synthetic_result(const json& scene) {
+  const double phi0 = scene.at("phi0"), H = scene.at("H"), f = scene.at("f");
+  const double Q = f > 0.0 ? model_Q(phi0, H, f) : 0.0;
+  const double Pi = model_Pi(phi0);
+  return {{"status", Q > 0.0 ? "flowing" : "jammed"}, {"N", 1000}, {"phi0", phi0}, {"Q", Q}, {"Q_err", 0.01 * Q},
+          {"Q_threshold", ja::flux_threshold(H)}, {"plate_pressure", Pi + 1e-7}, {"plate_pressure_err", 1e-6},
+          {"virial_pressure", Pi}, {"relaxed", {{"plate_pressure", Pi}, {"virial_pressure", Pi}, {"converged", true}}},
+          {"steps", 100}, {"sim_time", 5.0}, {"particle_steps", 1000}, {"wall_seconds", 0.01},
+          {"stop_reason", "steady"}};
+}
+
+class ServerFixture : public ::testing::Test {
+ protected:
+  void start(std::optional<std::string> token = std::nullopt, std::int64_t max_jobs = 10000,
+             std::chrono::milliseconds poll = std::chrono::milliseconds(0)) {
+    static std::atomic<int> counter{0};
+    m_dir = fs::temp_directory_path() / ("jamflow_server_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    fs::remove_all(m_dir);
+    fs::create_directories(m_dir);
+    jamflow::http::ServerOptions options;
+    options.db_path = (m_dir / "jobs.sqlite").string();
+    options.data_dir = (m_dir / "data").string();
+    options.token = std::move(token);
+    options.max_jobs_per_sweep = max_jobs;
+    options.search_poll = poll;
+    m_server = std::make_unique<jamflow::http::ApiServer>(options);
+    m_port = m_server->bind_to_any_port();
+    ASSERT_GT(m_port, 0);
+    m_thread = std::thread([this] { m_server->listen_after_bind(); });
+    for (int i = 0; i < 500 && !m_server->is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    ASSERT_TRUE(m_server->is_running());
+  }
+  void TearDown() override {
+    if (m_server) {
+      m_server->stop();
+      if (m_thread.joinable()) m_thread.join();
+      m_server.reset();
+    }
+    std::error_code ec;
+    fs::remove_all(m_dir, ec);
+  }
+  httplib::Client client() const {
+    httplib::Client c("127.0.0.1", m_port);
+    c.set_read_timeout(30, 0);
+    return c;
+  }
+  jamflow::store::JobStore& store() { return m_server->job_store(); }
+
+  // Completes every queued job with the synthetic model; returns how many.
+  int work_all() {
+    auto& s = store();
+    if (m_worker == 0) m_worker = s.register_worker("test", ::getpid());
+    int n = 0;
+    while (auto lease = s.claim(m_worker, 60.0)) {
+      const json result = synthetic_result(json::parse(lease->scene_json));
+      EXPECT_EQ(s.complete(lease->job_id, lease->token, result.dump()), jamflow::store::WriteOutcome::applied);
+      ++n;
+    }
+    return n;
+  }
+
+  // How much is in the database, to check that refused requests change nothing.
+  std::pair<std::size_t, std::int64_t> footprint() {
+    return {store().list_sweeps().size(), store().metrics().jobs.total()};
+  }
+
+  std::int64_t post_sweep(const json& body, int expected_status = 201) {
+    auto res = client().Post("/v1/sweeps", body.dump(), "application/json");
+    EXPECT_TRUE(res);
+    if (!res) return 0;
+    EXPECT_EQ(res->status, expected_status) << res->body;
+    const auto doc = json::parse(res->body);
+    return doc.contains("id") ? doc.at("id").get<std::int64_t>() : 0;
+  }
+
+  json get_json(const std::string& path, int expected_status = 200) {
+    auto res = client().Get(path.c_str());
+    EXPECT_TRUE(res);
+    if (!res) return json();
+    EXPECT_EQ(res->status, expected_status) << path << ": " << res->body;
+    return json::parse(res->body);
+  }
+
+  fs::path m_dir;
+  std::unique_ptr<jamflow::http::ApiServer> m_server;
+  std::thread m_thread;
+  int m_port = 0;
+  std::int64_t m_worker = 0;
+};
+
+json grid_request() {
+  return {{"name", "grid"}, {"phi0", {0.85, 0.86}}, {"H", {100, 200}}, {"f", {0, 1e-5, 2e-5}}, {"defaults", {{"L", 20}}}};
+}
+
+}  // namespace
+
+TEST(ConstantTime, Equality) {
+  EXPECT_TRUE(jamflow::http::constant_time_equal("secret", "secret"));
+  EXPECT_FALSE(jamflow::http::constant_time_equal("secret", "secreT"));
+  EXPECT_FALSE(jamflow::http::constant_time_equal("secret", "secret2"));
+  EXPECT_FALSE(jamflow::http::constant_time_equal("", "x"));
+}
+
+TEST_F(ServerFixture, HealthAndMetrics) {
+  start();
+  const auto health = get_json("/healthz");
+  EXPECT_EQ(health.at("status"), "ok");
+  EXPECT_GE(health.at("schema_version").get<int>(), 1);
+  post_sweep(grid_request());
+  auto res = client().Get("/metrics");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_NE(res->get_header_value("Content-Type").find("text/plain"), std::string::npos);
+  EXPECT_NE(res->body.find("jamflow_jobs{state=\"queued\"} 12\n"), std::string::npos) << res->body;
+  EXPECT_NE(res->body.find("jamflow_sweeps 1\n"), std::string::npos);
+  EXPECT_NE(res->body.find("jamflow_workers_alive "), std::string::npos);
+  EXPECT_NE(res->body.find("jamflow_particle_steps_per_second "), std::string::npos);
+}
+
+TEST_F(ServerFixture, SubmitGridDedupesAndReportsProgress) {
+  start();
+  auto res = client().Post("/v1/sweeps", grid_request().dump(), "application/json");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 201);
+  auto body = json::parse(res->body);
+  EXPECT_EQ(body.at("jobs"), 12);
+  EXPECT_EQ(body.at("reused"), 0);
+  EXPECT_EQ(body.at("kind"), "grid");
+  const std::int64_t id = body.at("id");
+
+  // The same scenes again: every job reused, none created.
+  res = client().Post("/v1/sweeps", grid_request().dump(), "application/json");
+  body = json::parse(res->body);
+  EXPECT_EQ(body.at("jobs"), 12);
+  EXPECT_EQ(body.at("reused"), 12);
+  EXPECT_EQ(store().metrics().jobs.total(), 12);
+
+  auto sweep = get_json("/v1/sweeps/" + std::to_string(id));
+  EXPECT_EQ(sweep.at("counts").at("queued"), 12);
+  EXPECT_EQ(sweep.at("progress"), 0.0);
+  EXPECT_TRUE(sweep.at("eta_s").is_null());
+  EXPECT_EQ(sweep.at("request").at("name"), "grid");
+  work_all();
+  sweep = get_json("/v1/sweeps/" + std::to_string(id));
+  EXPECT_EQ(sweep.at("counts").at("done"), 12);
+  EXPECT_EQ(sweep.at("progress"), 1.0);
+  EXPECT_EQ(sweep.at("particle_steps_done"), 12000);
+  EXPECT_EQ(sweep.at("particle_steps_remaining_estimate"), 0.0);
+
+  const auto list = get_json("/v1/sweeps");
+  ASSERT_EQ(list.at("sweeps").size(), 2u);
+  EXPECT_GT(list.at("sweeps")[0].at("id").get<int>(), list.at("sweeps")[1].at("id").get<int>());  // newest first
+}
+
+TEST_F(ServerFixture, FRangeExpands) {
+  start();
+  json log_request = {{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-6}, {"max", 1e-4}, {"count", 3}}}};
+  const auto id = post_sweep(log_request);
+  const auto jobs = store().sweep_jobs(id);
+  ASSERT_EQ(jobs.size(), 3u);
+  std::set<double> forces;
+  for (const auto& job : jobs) forces.insert(json::parse(job.scene_json).at("f").get<double>());
+  ASSERT_EQ(forces.size(), 3u);
+  EXPECT_EQ(*forces.begin(), 1e-6);  // the ends exactly, the middle to rounding
+  EXPECT_NEAR(*std::next(forces.begin()), 1e-5, 1e-18);
+  EXPECT_EQ(*forces.rbegin(), 1e-4);
+  json lin_request = {{"phi0", {0.85}}, {"H", {100}},
+                      {"f_range", {{"min", 0.0}, {"max", 2e-4}, {"count", 3}, {"spacing", "lin"}}}};
+  const auto lin = post_sweep(lin_request);
+  forces.clear();
+  for (const auto& job : store().sweep_jobs(lin)) forces.insert(json::parse(job.scene_json).at("f").get<double>());
+  EXPECT_EQ(forces, (std::set<double>{0.0, 1e-4, 2e-4}));
+}
+
+TEST_F(ServerFixture, BadRequestsAre400WithFieldAndChangeNothing) {
+  start(std::nullopt, 50);
+  post_sweep(grid_request());
+  const auto before = footprint();
+  struct Case {
+    std::string body;
+    json field;
+  };
+  auto with = [](const char* key, json value) {
+    json r = grid_request();
+    r[key] = std::move(value);
+    return r.dump();
+  };
+  json both = grid_request();
+  both["f_range"] = {{"min", 1e-6}, {"max", 1e-5}, {"count", 2}};
+  json no_force = grid_request();
+  no_force.erase("f");
+  const std::vector<Case> cases{
+      {"{\"phi0\": [0.85", nullptr},
+      {"[1, 2]", ""},
+      {std::string(100, '[') + std::string(100, ']'), nullptr},
+      {with("phi0", {0.85, 1.2}), "phi0[1]"},
+      {with("phi0", {0.0}), "phi0[0]"},
+      {with("phi0", "0.85"), "phi0"},
+      {with("phi0", json::array()), "phi0"},
+      {with("H", {100, 4}), "H[1]"},
+      {with("f", {1e-5, -1e-6}), "f[1]"},
+      {with("f", {"x"}), "f[0]"},
+      {with("defaults", {{"dt", 0.5}}), "defaults.dt"},
+      {with("defaults", {{"dt", 0.0}}), "defaults.dt"},
+      {with("defaults", {{"phi0", 0.8}}), "defaults.phi0"},
+      {with("defaults", {{"stop", {{"rule", "never"}}}}), "defaults.stop.rule"},
+      {with("bogus", 1), "bogus"},
+      {with("priority", 5000), "priority"},
+      {with("priority", 1.5), "priority"},
+      {with("seeds", {-1}), "seeds[0]"},
+      {with("name", ""), "name"},
+      {with("f_range", {{"min", 0.0}, {"max", 1e-5}, {"count", 3}}), "f"},
+      {both.dump(), "f"},
+      {no_force.dump(), "f"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 0.0}, {"max", 1e-5}, {"count", 3}}}}).dump(), "f_range.min"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-5}, {"max", 1e-6}, {"count", 3}}}}).dump(), "f_range.max"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-6}, {"max", 1e-5}, {"count", 0}}}}).dump(), "f_range.count"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"rel_tol", 0.0}}}}).dump(), "fc_search.rel_tol"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"speed", 1}}}}).dump(), "fc_search.speed"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", json::object()}, {"seeds", {1, 2}}}).dump(), "seeds"},
+      // Too many jobs: 51 > the configured 50.
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-6}, {"max", 1e-5}, {"count", 51}}}}).dump(), nullptr},
+  };
+  for (const auto& c : cases) {
+    auto res = client().Post("/v1/sweeps", c.body, "application/json");
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 400) << c.body << " -> " << res->body;
+    const auto doc = json::parse(res->body);
+    ASSERT_TRUE(doc.contains("error") && doc.contains("field")) << res->body;
+    EXPECT_EQ(doc.at("field"), c.field) << c.body << " -> " << res->body;
+    const std::string message = doc.at("error");
+    ASSERT_FALSE(message.empty());
+    // Lower-case, unless it starts with a field's own name (H, L).
+    EXPECT_TRUE(std::islower(static_cast<unsigned char>(message[0])) || message.rfind("H ", 0) == 0) << message;
+  }
+  // The range is named in the message.
+  auto res = client().Post("/v1/sweeps", with("phi0", {1.2}), "application/json");
+  EXPECT_NE(json::parse(res->body).at("error").get<std::string>().find("(0, 0.95]"), std::string::npos);
+  EXPECT_EQ(footprint(), before);
+}
+
+TEST_F(ServerFixture, BodiesOverOneMebibyteAre413ChunkedOrNot) {
+  start();
+  const auto before = footprint();
+  // A valid-looking JSON document padded past the cap.
+  const std::string big = "{\"name\": \"" + std::string((1 << 20) + 10, 'x') + "\", \"phi0\": [0.85], \"H\": [100], \"f\": [0]}";
+  auto res = client().Post("/v1/sweeps", big, "application/json");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 413);
+  EXPECT_EQ(json::parse(res->body).at("field"), nullptr);
+
+  std::size_t sent = 0;
+  res = client().Post(
+      "/v1/sweeps",
+      [&](std::size_t, httplib::DataSink& sink) {
+        const std::string chunk(64 * 1024, ' ');
+        if (sent < 3 * (1u << 20)) {
+          sent += chunk.size();
+          return sink.write(chunk.data(), chunk.size());
+        }
+        sink.done();
+        return true;
+      },
+      "application/json");
+  ASSERT_TRUE(res) << "no response to the chunked body";
+  EXPECT_EQ(res->status, 413) << res->body;
+  EXPECT_EQ(footprint(), before);
+
+  // Just under the cap is read (and then judged on its content).
+  const std::string padded = "{\"phi0\": [0.85], \"H\": [100], \"f\": [0]}" + std::string((1 << 20) - 100, ' ');
+  res = client().Post("/v1/sweeps", padded, "application/json");
+  EXPECT_EQ(res->status, 201) << res->body;
+}
+
+TEST_F(ServerFixture, UnknownIdsAre404AndWrongMethodsAre405) {
+  start();
+  for (const char* path : {"/v1/sweeps/999", "/v1/sweeps/999/flux", "/v1/sweeps/999/fc", "/v1/sweeps/999/pressure",
+                           "/v1/sweeps/999/collapse", "/v1/jobs/999", "/v1/sweeps/abc", "/v1/jobs/-1"}) {
+    const auto doc = get_json(path, 404);
+    EXPECT_EQ(doc.at("field"), "id") << path;
+  }
+  EXPECT_EQ(get_json("/v1/nothing", 404).at("field"), nullptr);
+  auto res = client().Delete("/v1/sweeps/999");
+  EXPECT_EQ(res->status, 404);
+
+  res = client().Put("/v1/sweeps", "{}", "application/json");
+  EXPECT_EQ(res->status, 405);
+  EXPECT_EQ(res->get_header_value("Allow"), "GET, POST");
+  EXPECT_TRUE(json::parse(res->body).contains("error"));
+  res = client().Post("/v1/sweeps/1/flux", "{}", "application/json");
+  EXPECT_EQ(res->status, 405);
+  EXPECT_EQ(res->get_header_value("Allow"), "GET");
+  res = client().Delete("/healthz");
+  EXPECT_EQ(res->status, 405);
+  res = client().Post("/v1/jobs/1", "{}", "application/json");
+  EXPECT_EQ(res->status, 405);
+  EXPECT_EQ(footprint(), (std::pair<std::size_t, std::int64_t>{0, 0}));
+}
+
+TEST_F(ServerFixture, TokenGuardsMutatingRequests) {
+  start(std::string("s3cret-token"));
+  auto c = client();
+  auto res = c.Post("/v1/sweeps", grid_request().dump(), "application/json");
+  EXPECT_EQ(res->status, 401);
+  EXPECT_EQ(json::parse(res->body).at("field"), "Authorization");
+  res = c.Post("/v1/sweeps", {{"Authorization", "Bearer wrong"}}, grid_request().dump(), "application/json");
+  EXPECT_EQ(res->status, 401);
+  res = c.Post("/v1/sweeps", {{"Authorization", "Bearer s3cret-token2"}}, grid_request().dump(), "application/json");
+  EXPECT_EQ(res->status, 401);
+  EXPECT_EQ(footprint(), (std::pair<std::size_t, std::int64_t>{0, 0}));
+  res = c.Post("/v1/sweeps", {{"Authorization", "Bearer s3cret-token"}}, grid_request().dump(), "application/json");
+  ASSERT_EQ(res->status, 201) << res->body;
+  const auto id = json::parse(res->body).at("id").get<std::int64_t>();
+  EXPECT_EQ(get_json("/v1/sweeps/" + std::to_string(id)).at("id"), id);  // reads need no token
+  res = c.Delete(("/v1/sweeps/" + std::to_string(id)).c_str());
+  EXPECT_EQ(res->status, 401);
+  EXPECT_EQ(store().metrics().jobs.queued, 12);
+  res = c.Delete(("/v1/sweeps/" + std::to_string(id)).c_str(), {{"Authorization", "Bearer s3cret-token"}});
+  EXPECT_EQ(res->status, 200);
+}
+
+TEST_F(ServerFixture, JobEndpointShowsSceneEventsAndResult) {
+  start();
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {1e-5}}});
+  const auto job_id = store().sweep_jobs(id).at(0).id;
+  auto job = get_json("/v1/jobs/" + std::to_string(job_id));
+  EXPECT_EQ(job.at("state"), "queued");
+  EXPECT_EQ(job.at("scene").at("phi0"), 0.85);
+  EXPECT_EQ(job.at("scene").at("L"), 200);  // defaults filled in: canonical scene
+  EXPECT_TRUE(job.at("result").is_null());
+  EXPECT_EQ(job.at("sweeps"), json::array({id}));
+  EXPECT_GE(job.at("events").size(), 1u);
+  work_all();
+  job = get_json("/v1/jobs/" + std::to_string(job_id));
+  EXPECT_EQ(job.at("state"), "done");
+  EXPECT_EQ(job.at("attempts"), 1);
+  EXPECT_EQ(job.at("result").at("status"), "flowing");  // f = 1e-5 is about twice f_c
+  EXPECT_GE(job.at("events").size(), 3u);
+}
+
+TEST_F(ServerFixture, AnalysisEndpointsReproduceTheSyntheticMaterial) {
+  start();
+  json request = {{"name", "paper"}, {"phi0", {0.835, 0.84, 0.845, 0.85, 0.86, 0.87}}, {"H", {100, 200}}, {"f", {0}}};
+  // Forces around f_c of every (phi0, H): the union of relative grids.
+  std::vector<double> forces{0.0};
+  for (double phi0 : {0.845, 0.85, 0.86, 0.87}) {
+    for (double H : {100.0, 200.0}) {
+      for (double r = 0.7; r < 2.05; r += 0.1) forces.push_back(r * model_fc(phi0, H));
+    }
+  }
+  request["f"] = forces;
+  const auto id = post_sweep(request);
+  ASSERT_GT(id, 0);
+  work_all();
+
+  const auto flux = get_json("/v1/sweeps/" + std::to_string(id) + "/flux");
+  ASSERT_EQ(flux.at("series").size(), 12u);
+  for (const auto& s : flux.at("series")) {
+    double last = -1.0;
+    for (const auto& p : s.at("points")) {
+      EXPECT_GT(p.at("f").get<double>(), last);  // sorted by f, f = 0 left out
+      last = p.at("f");
+    }
+  }
+
+  const auto fc = get_json("/v1/sweeps/" + std::to_string(id) + "/fc");
+  EXPECT_TRUE(fc.at("search").is_null());
+  int bracketed = 0;
+  for (const auto& s : fc.at("series")) {
+    const double phi0 = s.at("phi0"), H = s.at("H");
+    if (phi0 <= k_phi_c) {
+      EXPECT_EQ(s.at("state"), "all_above") << phi0;  // flows at every force: no f_c
+      continue;
+    }
+    ASSERT_EQ(s.at("state"), "bracketed") << s.dump();
+    ++bracketed;
+    EXPECT_EQ(s.at("Q_threshold"), 1e-4 * H * H);
+    // Q crosses Q_th between f_low and f_high.
+    EXPECT_LE(model_Q(phi0, H, s.at("f_low")), 1e-4 * H * H);
+    EXPECT_GT(model_Q(phi0, H, s.at("f_high")), 1e-4 * H * H);
+    EXPECT_EQ(s.at("f_c"), s.at("f_high"));
+  }
+  EXPECT_EQ(bracketed, 8);
+
+  const auto pressure = get_json("/v1/sweeps/" + std::to_string(id) + "/pressure");
+  ASSERT_EQ(pressure.at("series").size(), 2u);
+  const auto& fit = pressure.at("combined").at("fit");
+  ASSERT_TRUE(fit.at("ok").get<bool>()) << fit.dump();
+  EXPECT_NEAR(fit.at("B").get<double>(), k_B, 1e-3);
+  EXPECT_NEAR(fit.at("phi_c").get<double>(), k_phi_c, 1e-3);
+  EXPECT_EQ(fit.at("points_used"), 8);  // phi0 = 0.835 and 0.84 have P below 1e-5
+  EXPECT_NEAR(fit.at("range").at("min").get<double>(), 0.845, 1e-12);
+  EXPECT_EQ(pressure.at("combined").at("threshold").at("state"), "bracketed");
+  EXPECT_NEAR(pressure.at("combined").at("threshold").at("phi_c").get<double>(), 0.845, 1e-12);
+  const auto narrowed = get_json("/v1/sweeps/" + std::to_string(id) + "/pressure?fit_max=0.855");
+  EXPECT_EQ(narrowed.at("combined").at("fit").at("points_used"), 4);
+  get_json("/v1/sweeps/" + std::to_string(id) + "/pressure?fit_max=abc", 400);
+
+  const auto collapse = get_json("/v1/sweeps/" + std::to_string(id) + "/collapse");
+  EXPECT_EQ(collapse.at("phi_c_source"), "pressure_fit");
+  EXPECT_NEAR(collapse.at("phi_c").get<double>(), k_phi_c, 1e-3);
+  const auto& fct = collapse.at("fc_scaling");
+  EXPECT_EQ(fct.at("equation"), "Eq:scaling_fc");
+  ASSERT_EQ(fct.at("rows").size(), 8u);
+  for (const auto& row : fct.at("rows")) {
+    // The rule finds where Q crosses Q_th, at eps_th above the onset, to within one grid step.
+    const double phi0 = row.at("phi0"), H = row.at("H");
+    const double eps_th = std::sqrt(1e-4 / (k_alpha * std::sqrt(phi0 - k_phi_c)));
+    const double fc = model_fc(phi0, H);
+    EXPECT_GE(row.at("fc_H").get<double>(), H * fc * (1.0 + eps_th) * (1 - 1e-9));
+    EXPECT_LE(row.at("fc_H").get<double>(), H * fc * (1.0 + eps_th + 0.1) * (1 + 1e-9));
+  }
+  // f_c H does not depend on H in the model: the f_c collapse is good to the force grid's 10 %.
+  ASSERT_FALSE(fct.at("quality").at("rms_log_scatter").is_null());
+  EXPECT_LT(fct.at("quality").at("rms_log_scatter").get<double>(), 0.1);
+  EXPECT_GT(fct.at("F_slope").get<double>(), 0.0);
+  // mu_s from the rows: f_c by the threshold rule lies above the onset, so a little above mu_s.
+  EXPECT_NEAR(fct.at("mu_s").at("mean").get<double>(), k_mu_s * 1.15, 0.05);
+  const auto& flt = collapse.at("flux_scaling");
+  EXPECT_EQ(flt.at("equation"), "Eq:scaling");
+  EXPECT_FALSE(flt.at("rows").empty());
+  ASSERT_FALSE(flt.at("quality").at("rms_log_scatter").is_null());
+  EXPECT_LT(flt.at("quality").at("rms_log_scatter").get<double>(), 0.3);
+  ASSERT_TRUE(flt.at("onset_fit").at("ok").get<bool>()) << flt.at("onset_fit").dump();
+  EXPECT_GT(flt.at("onset_fit").at("alpha").get<double>(), 0.0);
+  EXPECT_GT(flt.at("onset_fit").at("beta").get<double>(), 0.0);
+
+  const auto given = get_json("/v1/sweeps/" + std::to_string(id) + "/collapse?phi_c=0.843&eps_max=0.5");
+  EXPECT_EQ(given.at("phi_c_source"), "query");
+  EXPECT_EQ(given.at("phi_c"), 0.843);
+  EXPECT_EQ(given.at("flux_scaling").at("onset_fit").at("eps_max"), 0.5);
+  EXPECT_EQ(get_json("/v1/sweeps/" + std::to_string(id) + "/collapse?phi_c=2", 400).at("field"), "phi_c");
+}
+
+TEST_F(ServerFixture, CollapseWithoutPhiCIs409) {
+  start();
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {1e-5, 2e-5}}});
+  work_all();
+  const auto doc = get_json("/v1/sweeps/" + std::to_string(id) + "/collapse", 409);
+  EXPECT_EQ(doc.at("field"), "phi_c");
+  EXPECT_NE(doc.at("error").get<std::string>().find("phi_c"), std::string::npos);
+}
+
+TEST_F(ServerFixture, CancelKeepsJobsSharedWithLiveSweeps) {
+  start();
+  const auto a = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {1e-5, 2e-5}}});
+  const auto b = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {2e-5, 3e-5}}});
+  auto res = client().Delete(("/v1/sweeps/" + std::to_string(a)).c_str());
+  ASSERT_EQ(res->status, 200);
+  auto doc = json::parse(res->body);
+  EXPECT_EQ(doc.at("cancelled"), 1);
+  EXPECT_EQ(doc.at("kept"), 1);
+  res = client().Delete(("/v1/sweeps/" + std::to_string(a)).c_str());
+  EXPECT_EQ(res->status, 200);
+  EXPECT_EQ(json::parse(res->body).at("cancelled"), 0);
+  const auto sweep_b = get_json("/v1/sweeps/" + std::to_string(b));
+  EXPECT_EQ(sweep_b.at("counts").at("queued"), 2);
+  EXPECT_FALSE(get_json("/v1/sweeps/" + std::to_string(a)).at("cancelled_at").is_null());
+}
+
+TEST_F(ServerFixture, ConcurrentOverlappingSubmissionsLoseAndDuplicateNothing) {
+  start();
+  constexpr int k_threads = 8, k_sweeps = 50;
+  // Each sweep takes 3 forces from a pool of 20 (so sweeps overlap heavily) at 2 phi0.
+  auto forces_of = [](int t, int i) {
+    std::vector<double> f;
+    for (int k = 0; k < 3; ++k) f.push_back(1e-6 * (1 + (t * 7 + i * 3 + k * 5) % 20));
+    return f;
+  };
+  std::vector<std::thread> threads;
+  std::vector<std::vector<std::pair<std::int64_t, std::int64_t>>> submitted(k_threads);  // (sweep id, jobs)
+  std::atomic<int> failures{0};
+  for (int t = 0; t < k_threads; ++t) {
+    threads.emplace_back([&, t] {
+      httplib::Client c("127.0.0.1", m_port);
+      c.set_read_timeout(30, 0);
+      for (int i = 0; i < k_sweeps; ++i) {
+        const json body = {{"name", "t" + std::to_string(t)}, {"phi0", {0.85, 0.86}}, {"H", {100}},
+                           {"f", forces_of(t, i)}};
+        auto res = c.Post("/v1/sweeps", body.dump(), "application/json");
+        if (!res || res->status != 201) {
+          ++failures;
+          continue;
+        }
+        const auto doc = json::parse(res->body);
+        submitted[t].emplace_back(doc.at("id").get<std::int64_t>(), doc.at("jobs").get<std::int64_t>());
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(failures.load(), 0);
+
+  std::set<std::string> expected_scenes;
+  for (int t = 0; t < k_threads; ++t) {
+    for (int i = 0; i < k_sweeps; ++i) {
+      for (double f : forces_of(t, i)) {
+        for (double phi0 : {0.85, 0.86}) expected_scenes.insert(std::to_string(phi0) + "/" + std::to_string(f));
+      }
+    }
+  }
+  std::set<std::int64_t> all_jobs;
+  std::set<std::string> hashes;
+  std::size_t sweeps = 0;
+  for (const auto& per_thread : submitted) {
+    for (const auto& [id, jobs] : per_thread) {
+      ++sweeps;
+      const auto linked = store().sweep_jobs(id);
+      EXPECT_EQ(static_cast<std::int64_t>(linked.size()), jobs);
+      std::set<double> distinct;
+      for (const auto& job : linked) {
+        all_jobs.insert(job.id);
+        hashes.insert(job.hash);
+      }
+    }
+  }
+  EXPECT_EQ(sweeps, static_cast<std::size_t>(k_threads * k_sweeps));
+  EXPECT_EQ(all_jobs.size(), expected_scenes.size());  // every scene once
+  EXPECT_EQ(hashes.size(), all_jobs.size());           // no two jobs for one scene
+  EXPECT_EQ(store().metrics().jobs.total(), static_cast<std::int64_t>(expected_scenes.size()));
+  EXPECT_EQ(get_json("/v1/sweeps").at("sweeps").size(), static_cast<std::size_t>(k_threads * k_sweeps));
+}
+
+TEST_F(ServerFixture, FcSearchConvergesOnSyntheticModel) {
+  start(std::nullopt, 10000, std::chrono::milliseconds(20));
+  const json request = {{"name", "search"}, {"phi0", {0.85, 0.86}}, {"H", {100, 200}},
+                        {"fc_search", {{"rel_tol", 0.03}, {"mu_s", 0.15}}}, {"defaults", {{"L", 20}}}};
+  auto res = client().Post("/v1/sweeps", request.dump(), "application/json");
+  ASSERT_EQ(res->status, 201) << res->body;
+  const auto body = json::parse(res->body);
+  EXPECT_EQ(body.at("kind"), "fc_search");
+  EXPECT_EQ(body.at("jobs"), 4);  // the f = 0 pressure jobs
+  const std::string id = std::to_string(body.at("id").get<std::int64_t>());
+
+  json search;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (std::chrono::steady_clock::now() < deadline) {
+    work_all();
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    search = get_json("/v1/sweeps/" + id + "/fc").at("search");
+    if (search.at("state") != "running") break;
+  }
+  ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
+  ASSERT_EQ(search.at("series").size(), 4u);
+  for (const auto& s : search.at("series")) {
+    const double phi0 = s.at("phi0"), H = s.at("H");
+    const double lo = s.at("f_low"), hi = s.at("f_high");
+    EXPECT_LT((hi - lo) / hi, 0.03);
+    EXPECT_LE(model_Q(phi0, H, lo), 1e-4 * H * H);
+    EXPECT_GT(model_Q(phi0, H, hi), 1e-4 * H * H);
+    EXPECT_NEAR(s.at("Pi").get<double>(), model_Pi(phi0), 1e-12);
+    EXPECT_EQ(s.at("f_c"), hi);
+  }
+  EXPECT_LT(search.at("jobs_used").get<int>(), search.at("uniform_grid_jobs").get<int>());
+  EXPECT_GT(search.at("particle_steps_used").get<int>(), 0);
+  // The parent sweep counts its children's jobs; the list shows the parent only.
+  const auto sweep = get_json("/v1/sweeps/" + id);
+  EXPECT_EQ(sweep.at("kind"), "fc_search");
+  EXPECT_FALSE(sweep.at("children").empty());
+  EXPECT_EQ(sweep.at("counts").at("total"), search.at("jobs_used"));
+  EXPECT_EQ(get_json("/v1/sweeps").at("sweeps").size(), 1u);
+  // The plain fc table agrees with the search.
+  const auto fc = get_json("/v1/sweeps/" + id + "/fc");
+  for (const auto& s : fc.at("series")) EXPECT_EQ(s.at("state"), "bracketed");
+  // Nothing more to submit.
+  EXPECT_EQ(m_server->search_pass(), 0);
+}
+
+TEST_F(ServerFixture, FcSearchStopsWhenCancelledAndFailsBelowJamming) {
+  start();  // no driver thread: passes by hand
+  const json request = {{"phi0", {0.83, 0.85}}, {"H", {100}}, {"fc_search", json::object()}};
+  const auto id = post_sweep(request);
+  EXPECT_EQ(m_server->search_pass(), 0);  // the f = 0 jobs are pending
+  work_all();
+  EXPECT_EQ(m_server->search_pass(), 2);  // the first bracket of phi0 = 0.85 only
+  auto search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+  EXPECT_EQ(search.at("state"), "running");
+  for (const auto& s : search.at("series")) {
+    if (s.at("phi0") == 0.83) {
+      EXPECT_EQ(s.at("state"), "failed");
+      EXPECT_NE(s.at("reason").get<std::string>().find("below jamming"), std::string::npos);
+    }
+  }
+  auto res = client().Delete(("/v1/sweeps/" + std::to_string(id)).c_str());
+  ASSERT_EQ(res->status, 200);
+  EXPECT_EQ(json::parse(res->body).at("cancelled"), 2);  // the child's two queued jobs
+  EXPECT_EQ(m_server->search_pass(), 0);
+  search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+  EXPECT_EQ(search.at("state"), "cancelled");
+}
+
+TEST(ServerProcess, SigtermStopsCleanly) {
+  const fs::path dir = fs::temp_directory_path() / ("jamflow_server_proc_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  { std::ofstream(dir / "token") << "tok\n"; }
+  int out[2];
+  ASSERT_EQ(::pipe(out), 0);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::dup2(out[1], 1);
+    ::close(out[0]);
+    const std::string db = (dir / "db.sqlite").string(), data = (dir / "data").string(), token = (dir / "token").string();
+    ::execl(JAMFLOW_SERVER_EXE, JAMFLOW_SERVER_EXE, "--db", db.c_str(), "--data", data.c_str(), "--port", "0",
+            "--token-file", token.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::close(out[1]);
+  FILE* stream = ::fdopen(out[0], "r");
+  char line[256] = {0};
+  ASSERT_NE(std::fgets(line, sizeof line, stream), nullptr);
+  const std::string text(line);
+  const auto colon = text.rfind(':');
+  ASSERT_NE(colon, std::string::npos) << text;
+  const int port = std::stoi(text.substr(colon + 1));
+  httplib::Client c("127.0.0.1", port);
+  auto res = c.Get("/healthz");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  res = c.Post("/v1/sweeps", {{"Authorization", "Bearer tok"}}, grid_request().dump(), "application/json");
+  EXPECT_EQ(res->status, 201);
+  ::kill(pid, SIGTERM);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  EXPECT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  std::fclose(stream);
+  // The database is intact and holds the sweep.
+  auto store = jamflow::store::JobStore::open((dir / "db.sqlite").string());
+  EXPECT_EQ(store.integrity_check(), "ok");
+  EXPECT_EQ(store.list_sweeps().size(), 1u);
+  fs::remove_all(dir);
+}
