@@ -41,15 +41,26 @@ KNOBS = {
     "prep_time": [0.0, 50.0, 100.0, 200.0, 400.0],
 }
 QUICK_KNOBS = {"dt": [0.05, 0.1], "skin": [0.3], "rel_tol": [0.02], "prep_time": [200.0]}
-# Settings offered as named presets (kernel/src/scene.cpp, docs/accuracy.md), measured as a whole.
-PRESETS = {"fast": {"dt": 0.1, "skin": 0.3, "rel_tol": 0.02, "prep_time": 100.0}}
+# Named presets (scene field "accuracy", kernel/include/jamflow/scene.hpp), run through the scene
+# document itself so the kernel's own resolution of the preset is what is measured.
+PRESETS = {"fast": {"dt": 0.1, "skin": 0.3, "rel_tol": 0.02, "prep_time": 200.0}}
+# A flow far above f_c (f = 4 f_c, Q ~ 8), with a fixed production of 2000: its run-to-run
+# scatter is small, so it resolves the systematic dt error that the noise near f_c hides.
+FAR = {"phi0": 0.85, "H": 20, "L": 20, "f": 1e-3, "prep_time": 200, "stop": {"rule": "fixed", "time": 2000}}
+FAR_DTS = [0.0125, 0.025, 0.05, 0.1, 0.15, 0.2]
 
 
-def run_driver(driver, scene, setting):
+def run_driver(driver, scene, setting, preset=None):
     document = dict(scene)
-    document["prep_time"] = setting["prep_time"]
-    document["stop"] = {"rule": "steady", "rel_tol": setting["rel_tol"]}
-    command = [driver, "run", json.dumps(document), "--dt", repr(setting["dt"]), "--skin", repr(setting["skin"])]
+    if preset is not None:
+        document["accuracy"] = preset
+        command = [driver, "run", json.dumps(document)]
+    elif setting is None:
+        command = [driver, "run", json.dumps(document)]
+    else:
+        document["prep_time"] = setting["prep_time"]
+        document["stop"] = {"rule": "steady", "rel_tol": setting["rel_tol"]}
+        command = [driver, "run", json.dumps(document), "--dt", repr(setting["dt"]), "--skin", repr(setting["skin"])]
     out = subprocess.run(command, check=True, capture_output=True, text=True).stdout
     return json.loads(out)
 
@@ -258,13 +269,18 @@ def main():
     with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
         # The references are the longest runs: start them first.
         for label, setting in [("reference", REFERENCE)] + [(l, s) for l, _, s in settings]:
+            preset = label[len("preset "):] if label.startswith("preset ") else None
             for scene_name, scene in (("flowing", FLOWING), ("jammed", JAMMED)):
                 for seed in seeds:
                     jobs[(label, scene_name, seed)] = pool.submit(run_driver, args.driver, dict(scene, seed=seed),
-                                                                  setting)
-        dts = sorted({s["dt"] for _, _, s in settings})
+                                                                  setting, preset)
+        far_jobs = {} if args.quick else {
+            (dt, seed): pool.submit(run_driver, args.driver, dict(FAR, seed=seed, dt=dt), None)
+            for dt in FAR_DTS for seed in seeds}
+        dts = sorted({s["dt"] for _, _, s in settings} | set(FAR_DTS))
         restitution_jobs = {dt: pool.submit(restitution, args.driver, dt) for dt in dts}
         results = {key: job.result() for key, job in jobs.items()}
+        far = {key: job.result() for key, job in far_jobs.items()}
         restitutions = {dt: job.result() for dt, job in restitution_jobs.items()}
 
     rows = build_rows(settings, results, seeds, restitutions)
@@ -295,6 +311,39 @@ def main():
     widths = [max(len(line[c]) for line in table) for c in range(len(header))]
     for line in table:
         print("  ".join(cell.ljust(widths[c]) for c, cell in enumerate(line)))
+
+    if far:
+        print(f"\nfar from f_c ({json.dumps(FAR)}), seeds 1..{len(seeds)}, against dt = {FAR_DTS[0]} seed by seed:")
+        far_rows = []
+        base_steps = sum(far[(0.05, seed)]["particle_steps"] for seed in seeds)
+        for dt in FAR_DTS:
+            mine = [far[(dt, seed)] for seed in seeds]
+            ref = [far[(FAR_DTS[0], seed)] for seed in seeds]
+            row = {"dt": dt, "status": "/".join(sorted({m["status"] for m in mine})),
+                   "Q": mean([m["Q"] for m in mine]), "P": mean([m["plate_pressure"] for m in mine]),
+                   "force_balance": mean([m["force_balance"] for m in mine]),
+                   "cost": sum(m["particle_steps"] for m in mine) / base_steps,
+                   "restitution_error": restitutions[dt]["relative_error"] if dt in restitutions else None}
+            for quantity, key in (("Q", "Q"), ("P", "plate_pressure")):
+                diff, se, ref_mean = paired([m[key] for m in mine], [r[key] for r in ref])
+                row[f"d{quantity}"] = diff / ref_mean if diff is not None and ref_mean else None
+                row[f"d{quantity}_sigma"] = se / abs(ref_mean) if se is not None and ref_mean else None
+            far_rows.append(row)
+        far_table = [["dt", "status", "<Q>", "dQ/Q", "+-2sig", "<P>", "dP/P", "+-2sig", "F-bal", "cost", "e err"]]
+        for r in far_rows:
+            def twice(x):
+                return None if x is None else 2 * x
+            far_table.append([fmt(r["dt"]), r["status"], fmt(r["Q"], 4), fmt(r["dQ"]), fmt(twice(r["dQ_sigma"])),
+                              fmt(r["P"], 4), fmt(r["dP"]), fmt(twice(r["dP_sigma"])), fmt(r["force_balance"]),
+                              fmt(r["cost"]), fmt(r["restitution_error"])])
+        far_widths = [max(len(line[c]) for line in far_table) for c in range(len(far_table[0]))]
+        for line in far_table:
+            print("  ".join(cell.ljust(far_widths[c]) for c, cell in enumerate(line)))
+        with open(os.path.join(args.out, "accuracy_far.csv"), "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(far_rows[0].keys()))
+            writer.writeheader()
+            for r in far_rows:
+                writer.writerow(r)
 
     fields = list(rows[0].keys())
     with open(os.path.join(args.out, "accuracy.csv"), "w", newline="") as handle:

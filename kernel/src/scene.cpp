@@ -132,12 +132,26 @@ StopRule parse_stop(const json& doc) {
 Scene parse_scene(const json& doc) {
   if (!doc.is_object()) refuse("", "a scene must be a JSON object");
   refuse_unknown_keys(doc, {"phi0", "H", "f", "L", "size_ratio", "eta", "dt", "seed", "prep_force",
-                            "prep_time", "stop", "max_time", "threads"},
+                            "prep_time", "stop", "max_time", "threads", "accuracy"},
                       "");
   for (const char* required : {"phi0", "H", "f"}) {
     if (!doc.contains(required)) refuse(required, std::string(required) + " is required");
   }
   Scene scene;
+  if (doc.contains("accuracy")) {
+    const json& value = doc.at("accuracy");
+    const AccuracyPreset* preset = nullptr;
+    if (value.is_string()) {
+      for (const AccuracyPreset& candidate : k_accuracy_presets) {
+        if (value.get<std::string>() == candidate.name) preset = &candidate;
+      }
+    }
+    if (preset == nullptr) {
+      refuse("accuracy", "accuracy must be \"paper\" or \"fast\", got " +
+                             ascii_only(value.dump(-1, ' ', true, json::error_handler_t::replace)));
+    }
+    scene.dt = preset->dt;
+  }
   scene.phi0 = read_in_range(doc, "phi0", "phi0", 0.0, SceneLimits::phi0_max, true);
   scene.H = read_in_range(doc, "H", "H", SceneLimits::H_min, SceneLimits::H_max, false);
   scene.f = read_in_range(doc, "f", "f", 0.0, SceneLimits::f_max, false);

@@ -1,7 +1,8 @@
-// A long run: 1e6 steps on a small flowing scene (N = 46). The plates keep balancing the body
-// force over the whole run (checked on the averaging window at each quarter), no mass is lost
-// or created, no disk leaves the channel, and a checkpoint taken in the middle restores into
-// a run whose result is bit-identical to the uninterrupted one.
+// A long run: 1e6 steps on a small scene (N = 46) in a disordered flow (Q = 0.13, fluctuating;
+// a faster flow of this scene is an ordered plug). The plates keep balancing the body force
+// over the whole run (checked on the averaging window at each quarter), no mass is lost or
+// created, no disk leaves the channel, and a checkpoint taken in the middle restores into a
+// run whose result is bit-identical to the uninterrupted one.
 #include <cmath>
 #include <iostream>
 #include <optional>
@@ -17,7 +18,7 @@ namespace jamflow {
 namespace {
 
 // prep_time 50 is 1000 steps and production 49950 is 999000 more: 1e6 steps in all at dt = 0.05.
-constexpr const char* k_scene = R"({"phi0": 0.85, "H": 8, "L": 8, "f": 5e-3, "seed": 11, "prep_time": 50,
+constexpr const char* k_scene = R"({"phi0": 0.85, "H": 8, "L": 8, "f": 1e-3, "seed": 11, "prep_time": 50,
                                     "stop": {"rule": "fixed", "time": 49950}})";
 constexpr double k_production = 49950.0;
 

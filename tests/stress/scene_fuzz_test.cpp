@@ -106,7 +106,7 @@ class Fuzzer {
         if (below(3) == 0) {
           fields.push_back({"stop", R"({"rule": "steady", "rel_tol": 0.01, "colour": "red"})"});
         } else if (below(2)) {
-          fields.push_back({pick(std::vector<std::string>{"colour", "PHI0", "phi0 ", "", "stop.rel_tol", "\\u00e9t\\u00e9"}),
+          fields.push_back({pick(std::vector<std::string>{"colour", "PHI0", "phi0 ", "", "stop.rel_tol", "accuracy", "\\u00e9t\\u00e9"}),
                             bad_value()});
         } else {
           fields.push_back(pick_field(fields));
@@ -248,6 +248,34 @@ TEST(SceneFuzz, ThousandDocumentsAreRefusedWithAMessageOrAccepted) {
   EXPECT_EQ(accepted + refused, 1000);
   EXPECT_GE(accepted, 20);
   EXPECT_GE(ran, 3);
+}
+
+}  // namespace
+}  // namespace jamflow
+
+namespace jamflow {
+namespace {
+
+TEST(AccuracyPreset, FastHalvesTheStepAndAnExplicitDtWins) {
+  const std::string base = R"({"phi0": 0.85, "H": 6, "L": 6, "f": 1e-2)";
+  EXPECT_DOUBLE_EQ(parse_scene_text(base + "}").dt, 0.05);
+  EXPECT_DOUBLE_EQ(parse_scene_text(base + R"(, "accuracy": "paper"})").dt, 0.05);
+  const Scene fast = parse_scene_text(base + R"(, "accuracy": "fast"})");
+  EXPECT_DOUBLE_EQ(fast.dt, 0.1);
+  EXPECT_DOUBLE_EQ(parse_scene_text(base + R"(, "accuracy": "fast", "dt": 0.02})").dt, 0.02);
+  // The preset is a shorthand: its identity is that of the resolved fields.
+  EXPECT_EQ(scene_hash(fast), scene_hash(parse_scene_text(base + R"(, "dt": 0.1})")));
+  for (const char* bad : {R"("FAST")", R"("")", "1", "null", R"(["fast"])"}) {
+    try {
+      parse_scene_text(base + R"(, "accuracy": )" + bad + "}");
+      ADD_FAILURE() << "accepted accuracy " << bad;
+    } catch (const SceneError& error) {
+      EXPECT_EQ(error.field(), "accuracy");
+      EXPECT_EQ(std::string(error.what()).rfind("accuracy must be \"paper\" or \"fast\", got ", 0), 0u) << error.what();
+    }
+  }
+  // With strong damping the preset's step is refused like an explicit one.
+  EXPECT_THROW(parse_scene_text(base + R"(, "accuracy": "fast", "eta": 6})"), SceneError);
 }
 
 }  // namespace

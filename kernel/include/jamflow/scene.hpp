@@ -55,6 +55,18 @@ struct SceneLimits {
   static constexpr std::int64_t max_particles = 20'000'000;
 };
 
+// Named accuracy presets: the field "accuracy" only changes the defaults of the fields below
+// (a field given explicitly wins), so a scene's identity is its resolved fields and a preset
+// never appears in the canonical form. Measured cost and error: docs/accuracy.md.
+//   "paper" (default): dt = 0.05, the paper's step.
+//   "fast": dt = 0.1, half the steps; Q and plate pressure agree with the reference within
+//           the run-to-run scatter, the two-disk restitution is 30% low (17% at "paper").
+struct AccuracyPreset {
+  const char* name;
+  double dt;
+};
+inline constexpr AccuracyPreset k_accuracy_presets[] = {{"paper", 0.05}, {"fast", 0.1}};
+
 struct Scene {
   double phi0 = 0.0;
   double H = 0.0;
