@@ -141,9 +141,17 @@ Report pressure_report(const nlohmann::json& answer) {
                              {"threshold", answer["combined"].value("threshold", nlohmann::json())}},
               "all");
   }
-  const std::vector<std::string> fit_columns = {"H", "fit.ok", "fit.B", "fit.B_err", "fit.phi_c", "fit.phi_c_err",
-                                                "fit.points_used", "fit.range.min", "fit.range.max",
-                                                "fit.residual_rms", "threshold.state", "threshold.phi_c"};
+  // Short column names: "fit.B" is "B", "threshold.phi_c" is "threshold_phi_c".
+  for (auto& fit : fits) {
+    for (auto& [name, value] : fit) {
+      if (name.rfind("fit.", 0) == 0) name = name.substr(4);
+      std::replace(name.begin(), name.end(), '.', '_');
+    }
+  }
+  const std::vector<std::string> fit_columns = {"H", "ok", "B", "B_err", "phi_c", "phi_c_err", "points_used",
+                                                "range_min", "range_max", "residual_rms", "threshold_state",
+                                                "threshold_phi_c", "threshold_phi0_below", "threshold_phi0_above",
+                                                "reason"};
   Table fit_table = records_table(fits, fit_columns);
   fit_table.title = "pressure fit P = B (phi0 - phi_c), points with P > 1e-5; threshold rule phi_c: smallest phi0 with P > 1e-5";
   Table point_table = records_table(points, {"H", "phi0", "P", "P_err", "seed", "job_id"});
@@ -247,14 +255,54 @@ int status(Verbs& v, std::ostream& out) {
     return k_exit_ok;
   }
   const auto answer = api.get("/v1/sweeps/" + checked_id(v.id));
-  nlohmann::json shown = answer;
-  if (shown.is_object()) shown.erase("request");  // shown with --json; too nested for a table
-  Report report = make_report(shown, preferred_columns());
-  if (v.format == Format::table) {
-    const auto p = parse_sweep_progress(answer);
-    report.notes.emplace_back("summary", format_progress_line(p, std::nullopt));
+  const auto p = parse_sweep_progress(answer);
+  if (v.format == Format::json) {
+    out << answer.dump(2) << "\n";
+    return k_exit_ok;
   }
-  print_answer(out, answer, v.format, report);
+  auto count = [&](const char* state) {
+    const auto it = p.counts.find(state);
+    return it == p.counts.end() ? std::int64_t{0} : it->second;
+  };
+  const auto number = [&](const char* key) {
+    return answer.contains(key) && answer[key].is_number() ? std::optional<double>(answer[key].get<double>())
+                                                           : std::nullopt;
+  };
+  Record r = {{"id", answer.value("id", nlohmann::json())},
+              {"name", answer.value("name", nlohmann::json())},
+              {"kind", answer.value("kind", nlohmann::json())},
+              {"priority", answer.value("priority", nlohmann::json())},
+              {"total", p.total},
+              {"queued", count("queued")},
+              {"running", count("running")},
+              {"done", count("done")},
+              {"failed", count("failed")},
+              {"cancelled", count("cancelled")},
+              {"progress", answer.value("progress", nlohmann::json())},
+              {"particle_steps_done", answer.value("particle_steps_done", nlohmann::json())},
+              {"particle_steps_remaining_estimate", answer.value("particle_steps_remaining_estimate", nlohmann::json())},
+              {"eta_s", answer.value("eta_s", nlohmann::json())}};
+  if (v.format == Format::csv) {
+    out << render_csv(records_table({r}, {}));
+    return k_exit_ok;
+  }
+  std::string children;
+  for (const auto& child : answer.value("children", nlohmann::json::array())) {
+    children += (children.empty() ? "" : ", ") + cell_text(child);
+  }
+  out << "sweep " << p.id << " \"" << p.name << "\" (" << p.kind << ", priority "
+      << cell_text(answer.value("priority", nlohmann::json())) << ")"
+      << (answer.contains("cancelled_at") && !answer["cancelled_at"].is_null() ? ", cancelled" : "") << "\n"
+      << "  jobs:          " << count("done") << " done, " << count("running") << " running, " << count("queued")
+      << " queued, " << count("failed") << " failed, " << count("cancelled") << " cancelled, of " << p.total << "\n"
+      << "  progress:      " << format_number(100.0 * answer.value("progress", 0.0), 3) << " %\n"
+      << "  particle-steps " << format_number(number("particle_steps_done").value_or(0.0), 3) << " done, "
+      << (number("particle_steps_remaining_estimate")
+              ? format_number(*number("particle_steps_remaining_estimate"), 3)
+              : std::string("unknown"))
+      << " remaining (estimate)\n"
+      << "  eta:           " << format_duration(number("eta_s")) << "\n";
+  if (!children.empty()) out << "  child sweeps:  " << children << "\n";
   return k_exit_ok;
 }
 

@@ -163,8 +163,17 @@ Plot fc_plot(const nlohmann::json& fc) {
 }
 
 Plot pressure_plot(const nlohmann::json& pressure, std::optional<double> phi_c) {
-  if (!phi_c) phi_c = find_number(pressure, "phi_c");
-  const auto B = find_number(pressure, "B");
+  // The combined fit over all H when it worked, else the combined threshold rule.
+  std::optional<double> B;
+  if (pressure.contains("combined") && pressure["combined"].is_object()) {
+    const auto& combined = pressure["combined"];
+    const auto fit = combined.value("fit", nlohmann::json::object());
+    if (fit.is_object() && fit.value("ok", false)) {
+      B = find_number(fit, "B");
+      if (!phi_c) phi_c = find_number(fit, "phi_c");
+    }
+    if (!phi_c) phi_c = find_number(combined.value("threshold", nlohmann::json::object()), "phi_c");
+  }
   Plot plot{"plate pressure P at f = 0 against φ0 − φc", "φ0 − φc", "P  [k/d0]", true, true, {}};
   if (phi_c) plot.title += " (φc = " + format_number(*phi_c, 5) + ")";
   Grouper groups;
@@ -203,8 +212,10 @@ Plot flux_collapse_plot(const nlohmann::json& collapse) {
     if (phi0 && H && x && y) groups.add(pair_label(*phi0, *H), *x, *y);
   }
   plot.series = groups.sorted(false);
-  const auto alpha = find_number(*section, "alpha");
-  const auto beta = find_number(*section, "beta");
+  const auto onset = section->value("onset_fit", nlohmann::json::object());
+  const bool onset_ok = onset.is_object() && onset.value("ok", false);
+  const auto alpha = onset_ok ? find_number(onset, "alpha") : std::nullopt;
+  const auto beta = onset_ok ? find_number(onset, "beta") : std::nullopt;
   if (alpha && beta && *beta > 0) {
     const auto [lo, hi] = x_extent(plot.series);
     std::vector<std::pair<double, double>> curve;
@@ -238,7 +249,7 @@ Plot fc_collapse_plot(const nlohmann::json& collapse) {
     if (H && dphi && fcH) groups.add(h_label(*H), *dphi, *fcH);
   }
   plot.series = groups.sorted(false);
-  if (const auto slope = find_number(*section, "slope")) {
+  if (const auto slope = find_number(*section, "F_slope")) {
     const auto [lo, hi] = x_extent(plot.series);
     std::vector<std::pair<double, double>> line;
     for (const double x : log_space(lo, hi, 20)) line.emplace_back(x, *slope * x);

@@ -26,50 +26,29 @@ std::string string_at(const nlohmann::json& doc, const char* key) {
 }  // namespace
 
 SweepProgress parse_sweep_progress(const nlohmann::json& sweep) {
+  if (!sweep.is_object() || !sweep.contains("counts") || !sweep["counts"].is_object()) {
+    throw CliError(k_exit_server, "the server's sweep answer has no job counts");
+  }
   SweepProgress p;
   p.id = string_at(sweep, "id");
   p.name = string_at(sweep, "name");
-  p.state = string_at(sweep, "state");
-  const nlohmann::json* counts = nullptr;
-  for (const char* key : {"counts", "jobs_by_state", "states"}) {
-    if (sweep.contains(key) && sweep[key].is_object()) {
-      counts = &sweep[key];
-      break;
-    }
+  p.kind = string_at(sweep, "kind");
+  const auto& counts = sweep["counts"];
+  for (const auto& [state, n] : counts.items()) {
+    if (state != "total" && n.is_number_integer()) p.counts[state] = n.get<std::int64_t>();
   }
-  if (counts == nullptr && sweep.contains("jobs") && sweep["jobs"].is_object()) counts = &sweep["jobs"];
-  if (counts == nullptr) throw CliError(k_exit_server, "the server's sweep answer has no job counts");
-  std::int64_t sum = 0;
-  for (const auto& [state, n] : counts->items()) {
-    if (!n.is_number_integer()) continue;
-    if (state == "total") continue;
-    p.counts[state] = n.get<std::int64_t>();
-    sum += n.get<std::int64_t>();
-  }
-  p.total = sum;
-  if (const auto total = number_at(*counts, {"total"})) p.total = static_cast<std::int64_t>(*total);
-  if (const auto total = number_at(sweep, {"total", "jobs_total"})) p.total = static_cast<std::int64_t>(*total);
-  if (sweep.contains("jobs") && sweep["jobs"].is_number_integer()) p.total = sweep["jobs"].get<std::int64_t>();
   auto count = [&](const char* state) {
     const auto it = p.counts.find(state);
     return it == p.counts.end() ? std::int64_t{0} : it->second;
   };
-  p.finished = count("done") + count("failed") + count("canceled") + count("cancelled");
-  const nlohmann::json& steps = sweep.contains("particle_steps") && sweep["particle_steps"].is_object()
-                                    ? sweep["particle_steps"]
-                                    : sweep;
-  p.particle_steps_done = number_at(steps, {"particle_steps_done", "done"});
-  p.particle_steps_remaining = number_at(steps, {"particle_steps_remaining", "remaining", "remaining_estimate"});
-  p.particle_steps_per_s = number_at(steps, {"particle_steps_per_s", "per_s", "rate"});
-  p.eta_s = number_at(sweep, {"eta_s", "eta_seconds", "eta"});
-  const bool state_says_ended = p.state == "done" || p.state == "finished" || p.state == "canceled" ||
-                                p.state == "cancelled" || p.state == "failed" || p.state == "complete";
-  const bool state_says_running = p.state == "running" || p.state == "queued" || p.state == "searching";
-  if (!p.state.empty() && (state_says_ended || state_says_running)) {
-    p.ended = state_says_ended;
-  } else {
-    p.ended = count("queued") + count("running") + count("leased") == 0 && p.total > 0;
-  }
+  std::int64_t sum = 0;
+  for (const auto& [state, n] : p.counts) sum += n;
+  p.total = counts.contains("total") && counts["total"].is_number_integer() ? counts["total"].get<std::int64_t>() : sum;
+  p.finished = count("done") + count("failed") + count("cancelled");
+  p.particle_steps_done = number_at(sweep, {"particle_steps_done"});
+  p.particle_steps_remaining = number_at(sweep, {"particle_steps_remaining_estimate"});
+  p.eta_s = number_at(sweep, {"eta_s"});
+  p.ended = count("queued") + count("running") == 0;
   return p;
 }
 

@@ -13,15 +13,14 @@ namespace jamflow::client {
 struct SweepProgress {
   std::string id;
   std::string name;
-  std::string state;                        // the server's word for the sweep ("running", "done", ...)
+  std::string kind;                         // "grid" or "fc_search"
   std::map<std::string, std::int64_t> counts;  // jobs by state
   std::int64_t total = 0;
-  std::int64_t finished = 0;                // done + failed + canceled
+  std::int64_t finished = 0;                // done + failed + cancelled
   std::optional<double> particle_steps_done;
   std::optional<double> particle_steps_remaining;
-  std::optional<double> particle_steps_per_s;  // the server's figure, when it gives one
   std::optional<double> eta_s;
-  bool ended = false;  // nothing queued or running any more
+  bool ended = false;  // nothing queued or running any more (an fc_search may still add jobs)
 };
 
 // From a GET /v1/sweeps/{id} answer. Throws CliError (k_exit_server) when it lacks the job

@@ -2,12 +2,41 @@
 #include "watch.hpp"
 
 #include <chrono>
+#include <cstdlib>
 #include <ostream>
+#include <sstream>
 #include <thread>
 
 #include "progress.hpp"
 
 namespace jamflow::client {
+
+std::optional<double> metrics_rate(const std::string& metrics) {
+  std::istringstream lines(metrics);
+  std::string line;
+  const std::string name = "jamflow_particle_steps_per_second";
+  while (std::getline(lines, line)) {
+    if (line.compare(0, name.size(), name) != 0 || line.size() <= name.size()) continue;
+    if (line[name.size()] != ' ' && line[name.size()] != '{') continue;
+    const auto space = line.rfind(' ');
+    char* end = nullptr;
+    const double value = std::strtod(line.c_str() + space + 1, &end);
+    if (end != line.c_str() + space + 1) return value;
+  }
+  return std::nullopt;
+}
+
+namespace {
+
+// An fc_search can have nothing queued or running between two of its steps; it has ended
+// when its search says so.
+bool search_still_running(const ApiClient& api, const std::string& id) {
+  const auto fc = api.get("/v1/sweeps/" + url_encode(id) + "/fc");
+  return fc.is_object() && fc.contains("search") && fc["search"].is_object() &&
+         fc["search"].value("state", std::string()) == "running";
+}
+
+}  // namespace
 
 int watch_sweep(const ApiClient& api, const std::string& id, const WatchOptions& options, std::ostream& out) {
   using Clock = std::chrono::steady_clock;
@@ -21,8 +50,34 @@ int watch_sweep(const ApiClient& api, const std::string& id, const WatchOptions&
   int unreachable = 0;
   SweepProgress progress;
   while (true) {
+    bool ended = false;
     try {
       progress = parse_sweep_progress(api.get(path));
+      ended = progress.ended && !(progress.kind == "fc_search" && search_still_running(api, id));
+      // The server's live rate (sum over running jobs' heartbeats); when it has none yet (short
+      // jobs finish between heartbeats), the change in particle-steps done between polls, smoothed.
+      std::optional<double> live;
+      if (!ended) {
+        try {
+          live = metrics_rate(api.get_text("/metrics"));
+        } catch (const CliError&) {
+          live.reset();
+        }
+      }
+      const auto now = Clock::now();
+      if (live && *live > 0) {
+        rate = live;
+      } else if (progress.particle_steps_done) {
+        if (last_steps) {
+          const double dt = std::chrono::duration<double>(now - last_steps_time).count();
+          if (dt > 0 && *progress.particle_steps_done > *last_steps) {
+            const double sample = (*progress.particle_steps_done - *last_steps) / dt;
+            rate = rate ? 0.7 * *rate + 0.3 * sample : sample;
+          }
+        }
+        last_steps = progress.particle_steps_done;
+        last_steps_time = now;
+      }
       unreachable = 0;
     } catch (const CliError& error) {
       if (error.code() != k_exit_unreachable || ++unreachable >= options.max_unreachable) {
@@ -34,30 +89,15 @@ int watch_sweep(const ApiClient& api, const std::string& id, const WatchOptions&
     }
     if (progress.id.empty()) progress.id = id;
     const auto now = Clock::now();
-    // Rate: the server's own figure when it has one, else the change in particle-steps done
-    // between polls, smoothed so the bar does not flicker.
-    if (progress.particle_steps_per_s) {
-      rate = progress.particle_steps_per_s;
-    } else if (progress.particle_steps_done) {
-      if (last_steps) {
-        const double dt = std::chrono::duration<double>(now - last_steps_time).count();
-        if (dt > 0 && *progress.particle_steps_done >= *last_steps) {
-          const double sample = (*progress.particle_steps_done - *last_steps) / dt;
-          rate = rate ? 0.7 * *rate + 0.3 * sample : sample;
-        }
-      }
-      last_steps = progress.particle_steps_done;
-      last_steps_time = now;
-    }
     if (options.terminal) {
       out << "\r" << format_progress_bar(progress, rate) << "\x1b[K" << std::flush;
-    } else if (progress.finished != last_finished ||
-               std::chrono::duration<double>(now - last_line).count() >= options.log_every_s || progress.ended) {
+    } else if (progress.finished != last_finished || ended ||
+               std::chrono::duration<double>(now - last_line).count() >= options.log_every_s) {
       out << format_progress_line(progress, rate) << "\n" << std::flush;
       last_line = now;
     }
     last_finished = progress.finished;
-    if (progress.ended) break;
+    if (ended) break;
     std::this_thread::sleep_for(std::chrono::duration<double>(options.interval_s));
   }
   if (options.terminal) out << "\n";
@@ -66,12 +106,12 @@ int watch_sweep(const ApiClient& api, const std::string& id, const WatchOptions&
     return it == progress.counts.end() ? std::int64_t{0} : it->second;
   };
   const auto failed = count("failed");
-  const auto canceled = count("canceled") + count("cancelled");
+  const auto cancelled = count("cancelled");
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-  out << "sweep " << progress.id << " ended: " << count("done") << " done, " << failed << " failed, " << canceled
-      << " canceled (watched for " << format_duration(elapsed) << ")\n"
+  out << "sweep " << progress.id << " ended: " << count("done") << " done, " << failed << " failed, " << cancelled
+      << " cancelled (watched for " << format_duration(elapsed) << ")\n"
       << std::flush;
-  return failed + canceled > 0 ? k_exit_failed : k_exit_ok;
+  return failed + cancelled > 0 ? k_exit_failed : k_exit_ok;
 }
 
 }  // namespace jamflow::client

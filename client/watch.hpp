@@ -2,6 +2,7 @@
 #pragma once
 
 #include <iosfwd>
+#include <optional>
 #include <string>
 
 #include "api_client.hpp"
@@ -16,9 +17,13 @@ struct WatchOptions {
 };
 
 // Polls GET /v1/sweeps/{id} until nothing is queued or running. Ends with a summary line
-// ("sweep 7 ended: 20 done, 0 failed, 0 canceled in 3m12s"). Returns k_exit_ok when every job
-// is done, k_exit_failed when some failed or were canceled; throws CliError for request failures
+// ("sweep 7 ended: 20 done, 0 failed, 0 cancelled (watched for 3m12s)"); an fc_search sweep
+// ends when its search does. Returns k_exit_ok when every job is done, k_exit_failed when some
+// failed or were cancelled; throws CliError for request failures
 // (an unreachable server only after max_unreachable polls in a row).
 int watch_sweep(const ApiClient& api, const std::string& id, const WatchOptions& options, std::ostream& out);
+
+// The value of jamflow_particle_steps_per_second in a Prometheus text answer of /metrics.
+std::optional<double> metrics_rate(const std::string& metrics);
 
 }  // namespace jamflow::client
