@@ -4,7 +4,7 @@ if(TARGET jamflow_server_lib)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
   add_executable(server_test server_test.cpp)
-  target_link_libraries(server_test PRIVATE jamflow_server_lib PkgConfig::HTTPLIB GTest::gtest_main)
+  target_link_libraries(server_test PRIVATE jamflow_server_lib jamflow_kernel PkgConfig::HTTPLIB GTest::gtest_main)
   target_compile_definitions(server_test PRIVATE JAMFLOW_SERVER_EXE="$<TARGET_FILE:jamflow-server>")
   add_dependencies(server_test jamflow-server)
   gtest_discover_tests(server_test TEST_PREFIX "Server." PROPERTIES LABELS integration TIMEOUT 60

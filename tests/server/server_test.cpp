@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <random>
 #include <set>
 #include <thread>
@@ -21,6 +22,8 @@
 
 #include "jamflow/analysis/analysis.hpp"
 #include "jamflow/http/server.hpp"
+#include "jamflow/scene.hpp"
+#include "jamflow/simulation.hpp"
 #include "jamflow/store/job_store.hpp"
 
 namespace {
@@ -98,6 +101,20 @@ class ServerFixture : public ::testing::Test {
     while (auto lease = s.claim(m_worker, 60.0)) {
       const json result = synthetic_result(json::parse(lease->scene_json));
       EXPECT_EQ(s.complete(lease->job_id, lease->token, result.dump()), jamflow::store::WriteOutcome::applied);
+      ++n;
+    }
+    return n;
+  }
+
+  // Runs every queued job through the real kernel, in this process; returns how many.
+  int simulate_all() {
+    auto& s = store();
+    if (m_worker == 0) m_worker = s.register_worker("test", ::getpid());
+    int n = 0;
+    while (auto lease = s.claim(m_worker, 600.0)) {
+      jamflow::Simulation simulation(jamflow::parse_scene_text(lease->scene_json));
+      simulation.run();
+      EXPECT_EQ(s.complete(lease->job_id, lease->token, simulation.result().dump()), jamflow::store::WriteOutcome::applied);
       ++n;
     }
     return n;
@@ -607,6 +624,32 @@ TEST_F(ServerFixture, FcSearchConvergesOnSyntheticModel) {
   for (const auto& s : fc.at("series")) EXPECT_EQ(s.at("state"), "bracketed");
   // Nothing more to submit.
   EXPECT_EQ(m_server->search_pass(), 0);
+}
+
+TEST_F(ServerFixture, FcSearchConvergesOnARealSmallScene) {
+  // 74 disks between plates 10 apart: each run takes a fraction of a second. Its f_c lies
+  // between 2.5e-4 and 5e-4 (measured once by hand with jamflow-worker run).
+  start(std::nullopt, 10000, std::chrono::milliseconds(20));
+  const json request = {{"name", "real"}, {"phi0", {0.87}}, {"H", {10}}, {"fc_search", {{"rel_tol", 0.1}}},
+                        {"defaults", {{"L", 10}, {"prep_time", 50}, {"max_time", 300}}}};
+  const auto id = std::to_string(post_sweep(request));
+  json search;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(40);
+  while (std::chrono::steady_clock::now() < deadline) {
+    simulate_all();
+    std::this_thread::sleep_for(std::chrono::milliseconds(40));
+    search = get_json("/v1/sweeps/" + id + "/fc").at("search");
+    if (search.at("state") != "running") break;
+  }
+  ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
+  const auto& s = search.at("series").at(0);
+  std::cout << "real-scene search: " << search.dump() << std::endl;
+  EXPECT_GT(s.at("Pi").get<double>(), 0.0);
+  const double lo = s.at("f_low"), hi = s.at("f_high");
+  EXPECT_LT((hi - lo) / hi, 0.1);
+  EXPECT_GT(hi, 1e-4);
+  EXPECT_LT(hi, 1e-3);
+  EXPECT_LT(search.at("jobs_used").get<int>(), search.at("uniform_grid_jobs").get<int>());
 }
 
 TEST_F(ServerFixture, FcSearchStopsWhenCancelledAndFailsBelowJamming) {
