@@ -8,9 +8,81 @@
 
 namespace jamflow {
 
+namespace {
+
+// The cell grid of a build: cells at least `reach` wide along x (one cell when fewer than
+// three fit, every disk then being a candidate along x) and along z over the plates' span
+// plus a margin; cells numbered row by row along x, rows up in z.
+struct CellGrid {
+  int cells_x = 1, cells_z = 1;
+  double inv_width_x = 0, inv_width_z = 0, z_low = 0;
+
+  CellGrid(const Channel& channel, double reach) {
+    cells_x = static_cast<int>(std::floor(channel.L / reach));
+    if (cells_x < 3) cells_x = 1;
+    z_low = -channel.half_height() - reach;
+    const double z_span = channel.H + 2.0 * reach;
+    cells_z = std::max(1, static_cast<int>(std::floor(z_span / reach)));
+    inv_width_x = cells_x / channel.L;
+    inv_width_z = cells_z / z_span;
+  }
+  std::size_t count() const { return static_cast<std::size_t>(cells_x) * static_cast<std::size_t>(cells_z); }
+  std::uint32_t cell_of(double x, double z) const {
+    const int cx = std::clamp(static_cast<int>(x * inv_width_x), 0, cells_x - 1);
+    const int cz = std::clamp(static_cast<int>((z - z_low) * inv_width_z), 0, cells_z - 1);
+    return static_cast<std::uint32_t>(cz * cells_x + cx);
+  }
+};
+
+template <class T>
+void permute(std::vector<T>& column, const std::vector<std::uint32_t>& order, std::vector<T>& scratch) {
+  scratch.resize(column.size());
+  for (std::size_t i = 0; i < column.size(); ++i) scratch[i] = column[order[i]];
+  column.swap(scratch);
+}
+
+}  // namespace
+
 void VerletList::rebuild(State& state) {
   const std::size_t n = state.size();
   for (std::size_t i = 0; i < n; ++i) state.x[i] = state.channel.wrap_x(state.x[i]);
+  // Disks are re-sorted by cell (stable, so the order is a function of the positions and the
+  // previous order only): neighbours then sit close in memory, and a cell's members are a
+  // contiguous index range. The first build of a list keeps the caller's order.
+  if (x_reference.size() != n) {
+    m_order.clear();
+    x_reference = state.x;
+    z_reference = state.z;
+    build_from_reference(state);
+    return;
+  }
+  const CellGrid grid(state.channel, 2.0 * state.max_radius() + m_skin);
+  m_cell_of.resize(n);
+  m_cell_start.assign(grid.count() + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    m_cell_of[i] = grid.cell_of(state.x[i], state.z[i]);
+    ++m_cell_start[m_cell_of[i] + 1];
+  }
+  for (std::size_t c = 0; c < grid.count(); ++c) m_cell_start[c + 1] += m_cell_start[c];
+  m_order.resize(n);
+  bool sorted = true;
+  {
+    std::vector<std::uint32_t> fill(m_cell_start.begin(), m_cell_start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t to = fill[m_cell_of[i]]++;
+      m_order[to] = static_cast<std::uint32_t>(i);
+      sorted = sorted && to == i;
+    }
+  }
+  if (sorted) {
+    m_order.clear();
+  } else {
+    std::vector<double> scratch;
+    for (auto* column : {&state.x, &state.z, &state.vx, &state.vz, &state.fx, &state.fz, &state.radius, &state.mass,
+                         &state.inv_mass}) {
+      permute(*column, m_order, scratch);
+    }
+  }
   x_reference = state.x;
   z_reference = state.z;
   build_from_reference(state);

@@ -19,7 +19,10 @@ class VerletList {
  public:
   explicit VerletList(double skin = 0.3) : m_skin(skin) {}
 
-  // Wraps x into [0, L), records the reference positions and builds the list from them.
+  // Wraps x into [0, L), re-sorts the disks by cell (every per-disk column of the state is
+  // permuted alike; see order()), records the reference positions and builds the list. The
+  // first build of a list (no reference positions yet, or another disk count) keeps the order,
+  // so indices a caller set up stay valid until the list first rebuilds during a run.
   void rebuild(State& state);
   // Builds from the reference positions already stored (used after a checkpoint restore).
   void build_from_reference(const State& state);
@@ -27,6 +30,12 @@ class VerletList {
   bool needs_rebuild(const State& state) const;
 
   double skin() const { return m_skin; }
+  // Threads for the loops over the list (rebuild, forces, integration). Never changes results.
+  void set_threads(int threads) { m_threads = threads < 1 ? 1 : threads; }
+  int threads() const { return m_threads; }
+  // The reordering done by the last rebuild: the disk now at index i was at order()[i]. Empty
+  // when the last rebuild kept the order.
+  const std::vector<std::uint32_t>& order() const { return m_order; }
   std::int64_t builds() const { return m_builds; }
   const std::vector<std::uint32_t>& row_start() const { return m_row_start; }
   const std::vector<std::uint32_t>& neighbors() const { return m_neighbors; }
@@ -37,6 +46,8 @@ class VerletList {
 
  private:
   double m_skin;
+  int m_threads = 1;
+  std::vector<std::uint32_t> m_order;
   std::int64_t m_builds = 0;
   std::vector<std::uint32_t> m_row_start;
   std::vector<std::uint32_t> m_neighbors;
