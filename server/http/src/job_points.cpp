@@ -44,6 +44,7 @@ JobPoint to_point(const store::JobInfo& job) {
   p.last_error = job.last_error;
   const auto scene = nlohmann::json::parse(job.scene_json, nullptr, false);
   p.phi0 = number_or(scene, "phi0", 0.0);
+  p.phi0_realised = p.phi0;
   p.H = number_or(scene, "H", 0.0);
   p.f = number_or(scene, "f", 0.0);
   if (scene.is_object() && scene.contains("seed") && scene.at("seed").is_number_unsigned()) {
@@ -54,6 +55,7 @@ JobPoint to_point(const store::JobInfo& job) {
   if (!result.is_object()) return p;
   p.has_result = true;
   if (result.contains("status") && result.at("status").is_string()) p.status = result.at("status").get<std::string>();
+  p.phi0_realised = number_or(result, "phi0", p.phi0);
   p.Q = number_or(result, "Q", 0.0);
   p.Q_err = number_or(result, "Q_err", 0.0);
   p.P = number_or(result, "plate_pressure", 0.0);

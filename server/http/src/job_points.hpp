@@ -16,7 +16,10 @@ namespace jamflow::http {
 struct JobPoint {
   std::int64_t id = 0;
   store::JobState state = store::JobState::queued;
-  double phi0 = 0.0, H = 0.0, f = 0.0;
+  double phi0 = 0.0, H = 0.0, f = 0.0;  // as requested (the scene)
+  // The packing fraction N realises, pi N (1 + s^2)/(8 L H): the result's phi0 (the paper's
+  // definition); the scene's phi0 until a result exists.
+  double phi0_realised = 0.0;
   std::uint64_t seed = 0;
   bool has_result = false;
   std::string status;  // the result's: flowing, jammed, unstable

@@ -87,7 +87,7 @@ json threshold_json(const ja::Crossing& c) {
 ja::PressureFit combined_fit(const std::vector<JobPoint>& points, std::optional<double> fit_min,
                              std::optional<double> fit_max) {
   std::vector<ja::PressurePoint> all;
-  for (const auto* p : pressure_points(points)) all.push_back({p->phi0, p->P, p->P_err});
+  for (const auto* p : pressure_points(points)) all.push_back({p->phi0_realised, p->P, p->P_err});
   return ja::fit_pressure(all, {fit_min, fit_max});
 }
 
@@ -176,8 +176,9 @@ json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, s
     json rows = json::array();
     std::vector<ja::PressurePoint> data;
     for (const auto* p : list) {
-      rows.push_back({{"phi0", p->phi0}, {"P", p->P}, {"P_err", p->P_err}, {"seed", p->seed}, {"job_id", p->id}});
-      data.push_back({p->phi0, p->P, p->P_err});
+      rows.push_back({{"phi0", p->phi0_realised}, {"phi0_requested", p->phi0}, {"P", p->P}, {"P_err", p->P_err},
+                      {"seed", p->seed}, {"job_id", p->id}});
+      data.push_back({p->phi0_realised, p->P, p->P_err});
     }
     series.push_back({{"H", H},
                       {"points", rows},
@@ -185,7 +186,7 @@ json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, s
                       {"threshold", threshold_json(ja::threshold_phi_c(data))}});
   }
   std::vector<ja::PressurePoint> all;
-  for (const auto* p : pressure_points(points)) all.push_back({p->phi0, p->P, p->P_err});
+  for (const auto* p : pressure_points(points)) all.push_back({p->phi0_realised, p->P, p->P_err});
   return {{"sweep_id", sweep_id},
           {"P_threshold", ja::k_pressure_threshold},
           {"rule_fit", "least squares of P = B (phi0 - phi_c) over f = 0 points with P > 1e-5 in [fit_min, fit_max]"},
@@ -222,28 +223,37 @@ json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, s
   for (const auto& p : points) {
     if (p.Pi) Pi[{p.phi0, p.H}] = *p.Pi;
   }
+  // The tables use the realised phi0 of each series (equal for all its jobs: N depends on phi0,
+  // L, H and size_ratio only) and name the requested one too.
+  std::map<std::pair<double, double>, double> requested;
   for (const auto& [key, list] : flux_series(points, false)) {
     const auto flux = to_flux(list);
     const auto c = ja::critical_force(key.second, flux);
+    const double phi0 = list.front()->phi0_realised;
+    requested[{phi0, key.second}] = key.first;
     std::optional<double> f_c;
     if (c.state == "bracketed") {
       f_c = c.crossing;
       std::optional<double> pi;
       if (auto it = Pi.find(key); it != Pi.end()) pi = it->second;
-      fc_inputs.push_back({key.first, key.second, *c.crossing, pi});
+      fc_inputs.push_back({phi0, key.second, *c.crossing, pi});
     }
-    flux_inputs.push_back({key.first, key.second, flux, f_c});
+    flux_inputs.push_back({phi0, key.second, flux, f_c});
   }
+  auto requested_of = [&](double phi0, double H) {
+    auto it = requested.find({phi0, H});
+    return it == requested.end() ? phi0 : it->second;
+  };
   const auto fc = ja::fc_collapse(fc_inputs, phi_c, B);
   const auto fl = ja::flux_collapse(flux_inputs, phi_c, eps_max);
 
   json fc_rows = json::array();
   for (const auto& r : fc.rows) {
-    fc_rows.push_back({{"phi0", r.phi0}, {"H", r.H}, {"phi0_minus_phi_c", r.dphi}, {"fc_H", r.fcH}, {"mu_s", opt(r.mu_s)}});
+    fc_rows.push_back({{"phi0", r.phi0}, {"phi0_requested", requested_of(r.phi0, r.H)}, {"H", r.H}, {"phi0_minus_phi_c", r.dphi}, {"fc_H", r.fcH}, {"mu_s", opt(r.mu_s)}});
   }
   json flux_rows = json::array();
   for (const auto& r : fl.rows) {
-    flux_rows.push_back({{"phi0", r.phi0}, {"H", r.H}, {"f", r.f}, {"Q", r.Q}, {"x", r.x}, {"y", r.y}});
+    flux_rows.push_back({{"phi0", r.phi0}, {"phi0_requested", requested_of(r.phi0, r.H)}, {"H", r.H}, {"f", r.f}, {"Q", r.Q}, {"x", r.x}, {"y", r.y}});
   }
   const auto& on = fl.onset;
   json onset = {{"ok", on.ok}, {"reason", on.reason}, {"alpha", on.ok ? json(on.alpha) : json(nullptr)},
