@@ -1,8 +1,10 @@
-// Cell-list construction of the Verlet list.
+// Cell-list construction of the full Verlet list, with the re-sorting of disks by cell.
 #include "jamflow/neighbor_list.hpp"
 
 #include <algorithm>
 #include <cmath>
+
+#include <omp.h>
 
 #include "jamflow/units.hpp"
 
@@ -92,42 +94,35 @@ bool VerletList::needs_rebuild(const State& state) const {
   const std::size_t n = state.size();
   if (x_reference.size() != n) return true;
   const double limit = 0.25 * m_skin * m_skin;  // (skin/2)^2
-  double max_sq = 0.0;
+  const double* x = state.x.data();
+  const double* z = state.z.data();
+  const double* x0 = x_reference.data();
+  const double* z0 = z_reference.data();
+  // A NaN displacement also counts as too far (and is then caught as unstable).
+  int too_far = 0;
+#pragma omp parallel for num_threads(m_threads) if (m_threads > 1) schedule(static) reduction(| : too_far)
   for (std::size_t i = 0; i < n; ++i) {
-    const double dx = state.x[i] - x_reference[i];
-    const double dz = state.z[i] - z_reference[i];
-    max_sq = std::max(max_sq, dx * dx + dz * dz);
+    const double dx = x[i] - x0[i];
+    const double dz = z[i] - z0[i];
+    too_far |= static_cast<int>(!(dx * dx + dz * dz <= limit));
   }
-  // A NaN displacement must also force a rebuild attempt (and then be caught as unstable).
-  return !(max_sq <= limit);
+  return too_far != 0;
 }
 
 void VerletList::build_from_reference(const State& state) {
   ++m_builds;
   const std::size_t n = state.size();
   const Channel& channel = state.channel;
-  const double max_diameter = 2.0 * state.max_radius();
-  const double reach = max_diameter + m_skin;
-
-  // Cells at least `reach` wide; with fewer than three along x every disk is a candidate
-  // along x (the minimum image is then taken per pair).
-  int cells_x = static_cast<int>(std::floor(channel.L / reach));
-  if (cells_x < 3) cells_x = 1;
-  const double z_low = -channel.half_height() - reach;
-  const double z_span = channel.H + 2.0 * reach;
-  int cells_z = std::max(1, static_cast<int>(std::floor(z_span / reach)));
-  const double inv_width_x = cells_x / channel.L;
-  const double inv_width_z = cells_z / z_span;
-  const auto cell_count = static_cast<std::size_t>(cells_x) * static_cast<std::size_t>(cells_z);
+  const CellGrid grid(channel, 2.0 * state.max_radius() + m_skin);
+  const std::size_t cell_count = grid.count();
+  const double* xr = x_reference.data();
+  const double* zr = z_reference.data();
+  const double* radius = state.radius.data();
 
   m_cell_of.resize(n);
   m_cell_start.assign(cell_count + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    int cx = static_cast<int>(x_reference[i] * inv_width_x);
-    int cz = static_cast<int>((z_reference[i] - z_low) * inv_width_z);
-    cx = std::clamp(cx, 0, cells_x - 1);
-    cz = std::clamp(cz, 0, cells_z - 1);
-    m_cell_of[i] = static_cast<std::uint32_t>(cz * cells_x + cx);
+    m_cell_of[i] = grid.cell_of(xr[i], zr[i]);
     ++m_cell_start[m_cell_of[i] + 1];
   }
   for (std::size_t c = 0; c < cell_count; ++c) m_cell_start[c + 1] += m_cell_start[c];
@@ -137,40 +132,110 @@ void VerletList::build_from_reference(const State& state) {
     for (std::size_t i = 0; i < n; ++i) m_cell_members[fill[m_cell_of[i]]++] = static_cast<std::uint32_t>(i);
   }
 
+  // Rows are built in contiguous blocks of disks, one per thread, each into its own buffer,
+  // then joined in block order: the list does not depend on the number of threads.
+  const int blocks = m_threads;
+  m_block_rows.resize(static_cast<std::size_t>(blocks));
+  m_block_counts.assign(static_cast<std::size_t>(blocks), 0);
+  m_block_offsets.assign(static_cast<std::size_t>(blocks), 0);
   m_row_start.assign(n + 1, 0);
-  m_neighbors.clear();
-  m_neighbors.reserve(4 * n);
-  const int dx_span = cells_x == 1 ? 0 : 1;
-  for (std::size_t i = 0; i < n; ++i) {
-    const int cx = static_cast<int>(m_cell_of[i] % static_cast<std::uint32_t>(cells_x));
-    const int cz = static_cast<int>(m_cell_of[i] / static_cast<std::uint32_t>(cells_x));
-    const double xi = x_reference[i];
-    const double zi = z_reference[i];
-    const double ri = state.radius[i];
-    for (int oz = -1; oz <= 1; ++oz) {
-      const int nz = cz + oz;
-      if (nz < 0 || nz >= cells_z) continue;
-      for (int ox = -dx_span; ox <= dx_span; ++ox) {
-        const int nx = (cx + ox + cells_x) % cells_x;
-        const std::size_t cell = static_cast<std::size_t>(nz) * cells_x + nx;
-        for (std::uint32_t k = m_cell_start[cell]; k < m_cell_start[cell + 1]; ++k) {
-          const std::uint32_t j = m_cell_members[k];
-          if (j <= i) continue;
-          const double dx = channel.minimum_image_x(xi - x_reference[j]);
-          const double dz = zi - z_reference[j];
-          const double cut = ri + state.radius[j] + m_skin;
-          if (dx * dx + dz * dz < cut * cut) m_neighbors.push_back(j);
+  const double half_L = 0.5 * channel.L;
+  const double L = channel.L;
+  const double skin = m_skin;
+  const int cells_x = grid.cells_x;
+  const int cells_z = grid.cells_z;
+  const std::uint32_t* cell_start = m_cell_start.data();
+  const std::uint32_t* members = m_cell_members.data();
+  const std::uint32_t* cell_of = m_cell_of.data();
+  std::uint32_t* row_start = m_row_start.data();
+#pragma omp parallel num_threads(blocks) if (blocks > 1)
+  {
+    const int block = blocks > 1 ? omp_get_thread_num() : 0;
+    const std::size_t begin = n * static_cast<std::size_t>(block) / static_cast<std::size_t>(blocks);
+    const std::size_t end = n * static_cast<std::size_t>(block + 1) / static_cast<std::size_t>(blocks);
+    std::vector<std::uint32_t>& rows = m_block_rows[static_cast<std::size_t>(block)];
+    rows.resize(std::max<std::size_t>(rows.size(), 64));
+    std::size_t count = 0;
+    for (std::size_t i = begin; i < end; ++i) {
+      const int cx = static_cast<int>(cell_of[i] % static_cast<std::uint32_t>(cells_x));
+      const int cz = static_cast<int>(cell_of[i] / static_cast<std::uint32_t>(cells_x));
+      const double xi = xr[i];
+      const double zi = zr[i];
+      const double reach_i = radius[i] + skin;
+      // The three cells of a row around cx, as at most two ranges of members (cells are
+      // numbered along x, so adjacent cells are adjacent ranges; a row of three or fewer
+      // cells is taken whole).
+      for (int oz = -1; oz <= 1; ++oz) {
+        const int nz = cz + oz;
+        if (nz < 0 || nz >= cells_z) continue;
+        const std::size_t row = static_cast<std::size_t>(nz) * static_cast<std::size_t>(cells_x);
+        std::size_t ranges[2][2];
+        int range_count = 1;
+        if (cells_x <= 3) {
+          ranges[0][0] = row;
+          ranges[0][1] = row + static_cast<std::size_t>(cells_x);
+        } else if (cx == 0) {
+          ranges[0][0] = row + static_cast<std::size_t>(cells_x) - 1;
+          ranges[0][1] = row + static_cast<std::size_t>(cells_x);
+          ranges[1][0] = row;
+          ranges[1][1] = row + 2;
+          range_count = 2;
+        } else if (cx == cells_x - 1) {
+          ranges[0][0] = row + static_cast<std::size_t>(cx) - 1;
+          ranges[0][1] = row + static_cast<std::size_t>(cx) + 1;
+          ranges[1][0] = row;
+          ranges[1][1] = row + 1;
+          range_count = 2;
+        } else {
+          ranges[0][0] = row + static_cast<std::size_t>(cx) - 1;
+          ranges[0][1] = row + static_cast<std::size_t>(cx) + 2;
+        }
+        for (int r = 0; r < range_count; ++r) {
+          const std::uint32_t first = cell_start[ranges[r][0]];
+          const std::uint32_t last = cell_start[ranges[r][1]];
+          if (rows.size() < count + (last - first)) rows.resize(2 * (count + (last - first)));
+          std::uint32_t* out = rows.data();
+          // Branch-free append: every candidate is written, the count advances when it is in
+          // reach (and is not i itself).
+          for (std::uint32_t k = first; k < last; ++k) {
+            const std::uint32_t j = members[k];
+            double dx = xi - xr[j];
+            dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
+            const double dz = zi - zr[j];
+            const double cut = reach_i + radius[j];
+            out[count] = j;
+            count += static_cast<std::size_t>((dx * dx + dz * dz < cut * cut) & (j != i));
+          }
         }
       }
+      row_start[i + 1] = static_cast<std::uint32_t>(count);  // block-local until joined below
     }
-    m_row_start[i + 1] = static_cast<std::uint32_t>(m_neighbors.size());
+    m_block_counts[static_cast<std::size_t>(block)] = count;
+#pragma omp barrier
+#pragma omp single
+    {
+      std::size_t total = 0;
+      for (int b = 0; b < blocks; ++b) {
+        m_block_offsets[static_cast<std::size_t>(b)] = total;
+        total += m_block_counts[static_cast<std::size_t>(b)];
+      }
+      m_neighbors.resize(total);
+      m_owner.resize(total);
+    }
+    const std::size_t offset = m_block_offsets[static_cast<std::size_t>(block)];
+    std::copy(rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>(count), m_neighbors.begin() + static_cast<std::ptrdiff_t>(offset));
+    for (std::size_t i = begin; i < end; ++i) {
+      row_start[i + 1] += static_cast<std::uint32_t>(offset);
+      const std::uint32_t row_begin = i == begin ? static_cast<std::uint32_t>(offset) : row_start[i];
+      for (std::uint32_t k = row_begin; k < row_start[i + 1]; ++k) m_owner[k] = static_cast<std::uint32_t>(i);
+    }
   }
 
   m_near_plates.clear();
   const double half_height = channel.half_height();
   for (std::size_t i = 0; i < n; ++i) {
-    const double reach_plate = state.radius[i] + 0.5 * k_plate_diameter + m_skin;
-    if (std::abs(z_reference[i]) > half_height - reach_plate) m_near_plates.push_back(static_cast<std::uint32_t>(i));
+    const double reach_plate = radius[i] + 0.5 * k_plate_diameter + m_skin;
+    if (std::abs(zr[i]) > half_height - reach_plate) m_near_plates.push_back(static_cast<std::uint32_t>(i));
   }
 }
 

@@ -58,6 +58,7 @@ Simulation::Simulation(const Scene& scene)
       m_binning(scene.H, profile_bins(scene.H)),
       m_sample_every(std::max<std::int64_t>(1, std::llround(1.0 / scene.dt))) {
   m_current_chunk.resize(m_binning.bins());
+  m_list.set_threads(scene.threads);  // the kernel's loops; results do not depend on it
   apply_growth_stage();
 }
 

@@ -44,6 +44,7 @@ void for_each_contact(const State& state, const VerletList& list, PairVisit&& vi
     const double ri = state.radius[i];
     for (std::uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
       const std::uint32_t j = neighbors[k];
+      if (j < i) continue;  // the full list holds each pair twice; visit it once
       const double dx = channel.minimum_image_x(xi - state.x[j]);
       const double dz = zi - state.z[j];
       const double rsq = dx * dx + dz * dz;
@@ -74,55 +75,34 @@ void for_each_contact(const State& state, const VerletList& list, PairVisit&& vi
 
 // Evaluates all forces: contacts by `law` with the velocities currently in `state` (the
 // integrator calls this with the half-step velocities v(n+1/2), as LAMMPS's velocity Verlet
-// does), plus the body force m_i f along +x. Overwrites state.fx, state.fz.
+// does), plus the body force m_i f along +x. Overwrites state.fx, state.fz. Runs on
+// list.threads() threads; each disk sums the body force, then its row of the full list in
+// order, then its plate contacts, so the result does not depend on the thread count.
+PlateTally compute_contact_forces(State& state, const VerletList& list, const LinearSpringDashpot& law,
+                                  double body_force);
+
+// The same, and shows every contact once to `observer` (on one thread, after the forces).
 template <class Observer = NoObserver>
 PlateTally compute_forces(State& state, const VerletList& list, const LinearSpringDashpot& law,
                           double body_force, Observer&& observer = Observer{}) {
-  const std::size_t n = state.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    state.fx[i] = state.mass[i] * body_force;
-    state.fz[i] = 0.0;
+  const PlateTally tally = compute_contact_forces(state, list, law, body_force);
+  if constexpr (std::decay_t<Observer>::k_active) {
+    for_each_contact(
+        state, list,
+        [&](std::uint32_t i, std::uint32_t j, double dx, double dz, double r, double contact) {
+          const double nx = dx / r;
+          const double nz = dz / r;
+          const double normal_velocity = (state.vx[i] - state.vx[j]) * nx + (state.vz[i] - state.vz[j]) * nz;
+          const double magnitude = law.normal_force(r - contact, normal_velocity);
+          observer.pair(i, j, dx, dz, magnitude * nx, magnitude * nz);
+        },
+        [&](std::uint32_t i, long plate, bool top, double dx, double dz, double r, double contact) {
+          const double nx = dx / r;
+          const double nz = dz / r;
+          const double magnitude = law.normal_force(r - contact, state.vx[i] * nx + state.vz[i] * nz);
+          observer.plate(i, plate, top, dx, dz, magnitude * nx, magnitude * nz);
+        });
   }
-  PlateTally tally;
-  double max_overlap_fraction = 0.0;
-  for_each_contact(
-      state, list,
-      [&](std::uint32_t i, std::uint32_t j, double dx, double dz, double r, double contact) {
-        const double inv_r = 1.0 / r;
-        const double nx = dx * inv_r;
-        const double nz = dz * inv_r;
-        const double normal_velocity = (state.vx[i] - state.vx[j]) * nx + (state.vz[i] - state.vz[j]) * nz;
-        const double magnitude = law.normal_force(r - contact, normal_velocity);
-        const double force_x = magnitude * nx;
-        const double force_z = magnitude * nz;
-        state.fx[i] += force_x;
-        state.fz[i] += force_z;
-        state.fx[j] -= force_x;
-        state.fz[j] -= force_z;
-        max_overlap_fraction = std::max(max_overlap_fraction, (contact - r) / contact);
-        if constexpr (std::decay_t<Observer>::k_active) observer.pair(i, j, dx, dz, force_x, force_z);
-      },
-      [&](std::uint32_t i, long plate, bool top, double dx, double dz, double r, double contact) {
-        const double inv_r = 1.0 / r;
-        const double nx = dx * inv_r;
-        const double nz = dz * inv_r;
-        const double normal_velocity = state.vx[i] * nx + state.vz[i] * nz;  // plates never move
-        const double magnitude = law.normal_force(r - contact, normal_velocity);
-        const double force_x = magnitude * nx;
-        const double force_z = magnitude * nz;
-        state.fx[i] += force_x;
-        state.fz[i] += force_z;
-        if (top) {
-          tally.top_fx += force_x;
-          tally.top_fz += force_z;
-        } else {
-          tally.bottom_fx += force_x;
-          tally.bottom_fz += force_z;
-        }
-        max_overlap_fraction = std::max(max_overlap_fraction, (contact - r) / contact);
-        if constexpr (std::decay_t<Observer>::k_active) observer.plate(i, plate, top, dx, dz, force_x, force_z);
-      });
-  tally.max_overlap_fraction = max_overlap_fraction;
   return tally;
 }
 

@@ -6,21 +6,21 @@
 namespace jamflow {
 
 // First half: v(n+1/2) = v(n) + dt F(n) / 2m, then x(n+1) = x(n) + dt v(n+1/2).
-void integrate_step_one(State& state, double dt);
+void integrate_step_one(State& state, double dt, int threads = 1);
 // Second half: v(n+1) = v(n+1/2) + dt F(n+1) / 2m.
-void integrate_step_two(State& state, double dt);
+void integrate_step_two(State& state, double dt, int threads = 1);
 
 // One full step. The forces F(n+1) are evaluated between the halves, so the dashpot sees the
 // half-step velocities v(n+1/2): this is what LAMMPS's fix nve does, and what makes our forces
 // agree with LAMMPS's at round-off. The list is rebuilt first when a disk moved more than
-// half the skin.
+// half the skin. Runs on list.threads() threads, with the same result on any number.
 template <class Observer = NoObserver>
 PlateTally velocity_verlet_step(State& state, VerletList& list, const LinearSpringDashpot& law,
                                 double body_force, double dt, Observer&& observer = Observer{}) {
-  integrate_step_one(state, dt);
+  integrate_step_one(state, dt, list.threads());
   if (list.needs_rebuild(state)) list.rebuild(state);
   const PlateTally tally = compute_forces(state, list, law, body_force, observer);
-  integrate_step_two(state, dt);
+  integrate_step_two(state, dt, list.threads());
   return tally;
 }
 

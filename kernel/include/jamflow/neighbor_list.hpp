@@ -9,9 +9,12 @@
 
 namespace jamflow {
 
-// A half list (each pair once, j listed under i) of all pairs closer than d_ij + skin at the
-// last build, in compressed rows. It is rebuilt only when some disk has moved more than half
-// the skin since the build (HOOMD's criterion), which keeps every pair that can touch listed.
+// A full list (each pair twice: j under i and i under j) of all pairs closer than
+// d_ij + skin at the last build, in compressed rows, each row in a fixed order (by cell, then
+// by index). Each disk sums the forces of its own row, so the force loop needs no scatter and
+// runs on any number of threads with the same result. It is rebuilt only when some disk has
+// moved more than half the skin since the build (HOOMD's criterion), which keeps every pair
+// that can touch listed.
 //
 // The list is a pure function of the reference positions and the particle order, so a state
 // restored from a checkpoint rebuilds exactly the list the uninterrupted run had.
@@ -39,6 +42,8 @@ class VerletList {
   std::int64_t builds() const { return m_builds; }
   const std::vector<std::uint32_t>& row_start() const { return m_row_start; }
   const std::vector<std::uint32_t>& neighbors() const { return m_neighbors; }
+  // The row (disk i) of each entry of neighbors().
+  const std::vector<std::uint32_t>& owners() const { return m_owner; }
   // Disks that were within reach of a plate (z beyond H/2 - r_i - 1/2 - skin) at the build.
   const std::vector<std::uint32_t>& near_plates() const { return m_near_plates; }
 
@@ -54,6 +59,9 @@ class VerletList {
   std::vector<std::uint32_t> m_near_plates;
   // Scratch for the cell list, kept to avoid reallocating at every build.
   std::vector<std::uint32_t> m_cell_of, m_cell_start, m_cell_members;
+  std::vector<std::uint32_t> m_owner;
+  std::vector<std::vector<std::uint32_t>> m_block_rows;
+  std::vector<std::size_t> m_block_counts, m_block_offsets;
 };
 
 }  // namespace jamflow
