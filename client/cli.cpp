@@ -154,7 +154,7 @@ Report pressure_report(const nlohmann::json& answer) {
                                                 "reason"};
   Table fit_table = records_table(fits, fit_columns);
   fit_table.title = "pressure fit P = B (phi0 - phi_c), points with P > 1e-5; threshold rule phi_c: smallest phi0 with P > 1e-5";
-  Table point_table = records_table(points, {"H", "phi0", "P", "P_err", "seed", "job_id"});
+  Table point_table = records_table(points, {"H", "phi0", "phi0_requested", "P", "P_err", "seed", "job_id"});
   point_table.title = "plate pressure P at f = 0";
   report.tables.push_back(std::move(fit_table));
   report.tables.push_back(std::move(point_table));
@@ -386,7 +386,7 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
   if (endpoint == "pressure") {
     report = pressure_report(answer);
   } else if (endpoint == "fc") {
-    report = make_report(answer, {"phi0", "H", "state", "f_c", "f_low", "f_high", "Q_threshold"},
+    report = make_report(answer, {"phi0", "phi0_requested", "H", "state", "f_c", "f_low", "f_high", "Q_threshold"},
                          {"series", "search.series"});
     // The points behind each f_c are what `jamflow flux` shows; keep the f_c table readable.
     for (auto& table : report.tables) {
@@ -394,8 +394,8 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
       std::vector<Record> records;
       for (const auto& s : answer.value("series", nlohmann::json::array())) {
         Record r;
-        for (const char* key : {"phi0", "H", "state", "f_c", "f_low", "f_high", "Q_threshold"}) {
-          r.emplace_back(key, s.value(key, nlohmann::json()));
+        for (const char* key : {"phi0", "phi0_requested", "H", "state", "f_c", "f_low", "f_high", "Q_threshold"}) {
+          if (s.contains(key)) r.emplace_back(key, s[key]);
         }
         records.push_back(std::move(r));
       }
@@ -403,7 +403,7 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
       table.title = "f_c per (phi0, H)";
     }
   } else if (endpoint == "collapse") {
-    report = make_report(answer, {"phi0", "H", "f", "Q", "phi0_minus_phi_c", "fc_H", "mu_s", "x", "y"},
+    report = make_report(answer, {"phi0", "phi0_requested", "H", "f", "Q", "phi0_minus_phi_c", "fc_H", "mu_s", "x", "y"},
                          {"fc_scaling.rows", "flux_scaling.rows"});
     for (auto& table : report.tables) {
       if (table.title == "fc_scaling.rows") table.title = "f_c scaling (Eq:scaling_fc): f_c H = F(phi0 - phi_c)";

@@ -139,7 +139,7 @@ Plot flux_plot(const nlohmann::json& flux) {
   Plot plot{"mass flux Q against the force f", "f  [k d0/m0]", "Q  [sqrt(m0 k)]", true, true, {}};
   Grouper groups;
   for (const auto& record : records_of(flux, {"series", "curves", "groups"})) {
-    const auto phi0 = field(record, {"phi0"});
+    const auto phi0 = field(record, {"phi0_requested", "phi0"});
     const auto H = field(record, {"H"});
     const auto f = field(record, {"f"});
     const auto Q = field(record, {"Q"});
@@ -205,7 +205,7 @@ Plot flux_collapse_plot(const nlohmann::json& collapse) {
   }
   Grouper groups;
   for (const auto& record : records_of(*section, {"rows", "points"})) {
-    const auto phi0 = field(record, {"phi0"});
+    const auto phi0 = field(record, {"phi0_requested", "phi0"});
     const auto H = field(record, {"H"});
     const auto x = field(record, {"x"});
     const auto y = field(record, {"y"});

@@ -72,11 +72,11 @@ std::string format_rate(std::optional<double> per_second) {
   char buffer[48];
   const double r = *per_second;
   if (r >= 1e9) {
-    std::snprintf(buffer, sizeof buffer, "%.1f G", r / 1e9);
+    std::snprintf(buffer, sizeof buffer, "%.1f G ", r / 1e9);
   } else if (r >= 1e6) {
-    std::snprintf(buffer, sizeof buffer, "%.1f M", r / 1e6);
+    std::snprintf(buffer, sizeof buffer, "%.1f M ", r / 1e6);
   } else if (r >= 1e3) {
-    std::snprintf(buffer, sizeof buffer, "%.1f k", r / 1e3);
+    std::snprintf(buffer, sizeof buffer, "%.1f k ", r / 1e3);
   } else {
     std::snprintf(buffer, sizeof buffer, "%.0f ", r);
   }

@@ -171,7 +171,7 @@ std::string render_report_csv(const Report& report) {
 
 const std::vector<std::string>& preferred_columns() {
   static const std::vector<std::string> columns = {
-      "id", "name", "state", "phi0", "H", "f", "Q", "Q_err", "status", "f_c", "f_low", "f_high",
+      "id", "name", "state", "phi0", "phi0_requested", "H", "f", "Q", "Q_err", "status", "f_c", "f_low", "f_high",
       "below", "above", "bracket.below", "bracket.above", "P", "P_err", "dphi", "phi0_minus_phi_c",
       "fcH", "fc_H", "x", "y", "mu_s"};
   return columns;

@@ -1,0 +1,236 @@
+// The CLI end to end: a real jamflow-server on a free port, real jamflow-worker processes on a
+// real SQLite file, a tiny sweep submitted, watched and read back through `jamflow` verbs.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "api_client.hpp"
+#include "cli.hpp"
+
+namespace jamflow::client {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Outcome {
+  int code = 0;
+  std::string out;
+  std::string err;
+};
+
+Outcome run_cli(const std::string& server, std::vector<std::string> args) {
+  args.insert(args.begin(), {"jamflow", "--server", server});
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  std::ostringstream out;
+  std::ostringstream err;
+  const int code = run(static_cast<int>(argv.size()), argv.data(), out, err);
+  return {code, out.str(), err.str()};
+}
+
+// Starts `argv` with stdout and stderr into `log`; returns the pid.
+pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) {
+      ::dup2(fd, STDOUT_FILENO);
+      ::dup2(fd, STDERR_FILENO);
+      ::close(fd);
+    }
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+// Waits up to `timeout_s` for the process to exit; kills it after that. Returns its exit status.
+int reap(pid_t pid, int signal_first, double timeout_s) {
+  if (pid <= 0) return -1;
+  if (signal_first != 0) ::kill(pid, signal_first);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  int status = 0;
+  while (::waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      return -1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string read_file(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string check_svg(const fs::path& path) {
+  const std::string command = std::string(JAMFLOW_PYTHON3) + " " + JAMFLOW_CHECK_SVG + " " + path.string();
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(::popen(command.c_str(), "r"), ::pclose);
+  std::string output;
+  std::array<char, 512> buffer{};
+  while (pipe && std::fgets(buffer.data(), buffer.size(), pipe.get()) != nullptr) output += buffer.data();
+  return output;
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+class EndToEnd : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (std::string(JAMFLOW_SERVER_BIN).empty() || std::string(JAMFLOW_WORKER_BIN).empty()) {
+      GTEST_SKIP() << "jamflow-server or jamflow-worker is not part of this build";
+    }
+    m_dir = fs::temp_directory_path() / ("jamflow_cli_e2e_" + std::to_string(::getpid()));
+    fs::remove_all(m_dir);
+    fs::create_directories(m_dir);
+    m_server_pid = spawn({JAMFLOW_SERVER_BIN, "--db", (m_dir / "jobs.db").string(), "--data", (m_dir / "data").string(),
+                          "--port", "0"},
+                         m_dir / "server.log");
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    const std::string marker = "listening on ";
+    while (std::chrono::steady_clock::now() < deadline) {
+      const std::string log = read_file(m_dir / "server.log");
+      const auto at = log.find(marker);
+      if (at != std::string::npos && log.find('\n', at) != std::string::npos) {
+        m_url = log.substr(at + marker.size(), log.find('\n', at) - at - marker.size());
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    ASSERT_FALSE(m_url.empty()) << "the server did not start: " << read_file(m_dir / "server.log");
+  }
+
+  void TearDown() override {
+    reap(m_worker_pid, SIGTERM, 30);
+    if (m_server_pid > 0) EXPECT_EQ(reap(m_server_pid, SIGTERM, 30), 0) << read_file(m_dir / "server.log");
+    if (!m_dir.empty() && !HasFailure()) fs::remove_all(m_dir);
+  }
+
+  void start_workers() {
+    m_worker_pid = spawn({JAMFLOW_WORKER_BIN, "work", "--db", (m_dir / "jobs.db").string(), "--data",
+                          (m_dir / "data").string(), "--procs", "2", "--idle-exit"},
+                         m_dir / "worker.log");
+  }
+
+  fs::path m_dir;
+  std::string m_url;
+  pid_t m_server_pid = -1;
+  pid_t m_worker_pid = -1;
+};
+
+TEST_F(EndToEnd, TinySweepFromSubmitToPlots) {
+  const std::vector<std::string> sweep = {"submit", "--name", "e2e", "--phi0", "0.85,0.87", "--H", "10",
+                                          "--f", "0,1e-4,3e-3", "--set", "L=20", "--set", "prep_time=50",
+                                          "--set", "max_time=2000"};
+  const auto submitted = run_cli(m_url, sweep);
+  ASSERT_EQ(submitted.code, 0) << submitted.err;
+  const std::string id = submitted.out.substr(0, submitted.out.find('\n'));
+  ASSERT_FALSE(id.empty());
+  EXPECT_NE(submitted.err.find("6 jobs"), std::string::npos) << submitted.err;
+
+  start_workers();
+  const auto watched = run_cli(m_url, {"watch", id, "--interval", "0.2"});
+  EXPECT_EQ(watched.code, 0) << watched.out << watched.err << read_file(m_dir / "worker.log");
+  EXPECT_EQ(watched.out.find('\x1b'), std::string::npos) << "control codes in a non-terminal";
+  EXPECT_EQ(watched.out.find('\r'), std::string::npos);
+  EXPECT_NE(watched.out.find("sweep " + id + " ended: 6 done, 0 failed, 0 cancelled"), std::string::npos)
+      << watched.out;
+
+  // The flux as CSV: a header and one line per f > 0 point, 2 phi0 x 2 forces.
+  const auto flux = run_cli(m_url, {"flux", id, "--csv"});
+  ASSERT_EQ(flux.code, 0) << flux.err;
+  const auto flux_lines = lines_of(flux.out);
+  ASSERT_EQ(flux_lines.size(), 5U) << flux.out;
+  EXPECT_EQ(flux_lines[0].rfind("phi0,H,f,Q,Q_err,status", 0), 0U) << flux_lines[0];
+  EXPECT_EQ(flux_lines[1].rfind("0.85,10,0.0001,", 0), 0U) << flux_lines[1];
+  EXPECT_EQ(flux_lines[4].rfind("0.87,10,0.003,", 0), 0U) << flux_lines[4];
+
+  // f_c per (phi0, H) as an aligned table: title, header, rule, two rows.
+  const auto fc = run_cli(m_url, {"fc", id, "--table", "f_c per"});
+  ASSERT_EQ(fc.code, 0) << fc.err;
+  EXPECT_NE(fc.out.find("phi0   H  state"), std::string::npos) << fc.out;
+  EXPECT_NE(fc.out.find("\n0.85  10  "), std::string::npos) << fc.out;
+  EXPECT_NE(fc.out.find("\n0.87  10  "), std::string::npos) << fc.out;
+
+  const auto pressure = run_cli(m_url, {"pressure", id, "--csv", "--table", "plate pressure"});
+  ASSERT_EQ(pressure.code, 0) << pressure.err;
+  const auto pressure_lines = lines_of(pressure.out);
+  ASSERT_EQ(pressure_lines.size(), 3U) << pressure.out;
+  EXPECT_EQ(pressure_lines[0].rfind("H,phi0,", 0), 0U) << pressure_lines[0];
+  EXPECT_NE(pressure_lines[0].find(",P,P_err,"), std::string::npos) << pressure_lines[0];
+
+  const auto collapse = run_cli(m_url, {"collapse", id, "--phi-c", "0.8", "--csv"});
+  ASSERT_EQ(collapse.code, 0) << collapse.err;
+  EXPECT_NE(collapse.out.find("# f_c scaling (Eq:scaling_fc)"), std::string::npos) << collapse.out;
+  EXPECT_NE(collapse.out.find("# flux scaling (Eq:scaling)"), std::string::npos) << collapse.out;
+  EXPECT_NE(collapse.out.find("\nphi0,"), std::string::npos) << collapse.out;
+  EXPECT_NE(collapse.out.find(",x,y"), std::string::npos) << collapse.out;
+
+  const auto jobs = run_cli(m_url, {"jobs", id, "--csv"});
+  ASSERT_EQ(jobs.code, 0) << jobs.err;
+  EXPECT_EQ(lines_of(jobs.out).size(), 7U) << jobs.out;
+
+  const fs::path svg = m_dir / "flux.svg";
+  const auto plotted = run_cli(m_url, {"plot", id, "flux", "-o", svg.string()});
+  ASSERT_EQ(plotted.code, 0) << plotted.err;
+  EXPECT_EQ(check_svg(svg).rfind("series=2 legend=2 ", 0), 0U) << check_svg(svg);
+  const fs::path profile = m_dir / "profile.svg";
+  ASSERT_EQ(run_cli(m_url, {"plot", id, "profile", "-o", profile.string()}).code, 0);
+  EXPECT_EQ(check_svg(profile).rfind("series=4 legend=4 ", 0), 0U) << check_svg(profile);
+
+  // The same sweep again is answered from the store: every job reused, nothing to run.
+  std::vector<std::string> again = sweep;
+  again.push_back("--json");
+  const auto resubmitted = run_cli(m_url, again);
+  ASSERT_EQ(resubmitted.code, 0) << resubmitted.err;
+  const auto answer = nlohmann::json::parse(resubmitted.out);
+  EXPECT_EQ(answer["jobs"], 6);
+  EXPECT_EQ(answer["reused"], 6);
+  const auto status = run_cli(m_url, {"status", answer["id"].dump(), "--csv"});
+  ASSERT_EQ(status.code, 0) << status.err;
+  EXPECT_NE(status.out.find(",6,0,0,6,0,0,1,"), std::string::npos) << status.out;
+
+  // Errors from the real server: one line and the refused exit status.
+  const auto missing = run_cli(m_url, {"flux", "999"});
+  EXPECT_EQ(missing.code, k_exit_refused);
+  EXPECT_EQ(missing.out, "");
+  EXPECT_EQ(lines_of(missing.err).size(), 1U) << missing.err;
+  const auto bad = run_cli(m_url, {"submit", "--phi0", "1.2", "--H", "10", "--f", "0"});
+  EXPECT_EQ(bad.code, k_exit_refused);
+  EXPECT_NE(bad.err.find("phi0"), std::string::npos) << bad.err;
+  EXPECT_EQ(lines_of(bad.err).size(), 1U) << bad.err;
+
+  const auto cancelled = run_cli(m_url, {"cancel", id});
+  EXPECT_EQ(cancelled.code, 0) << cancelled.err;
+  EXPECT_EQ(cancelled.out.rfind("sweep " + id + ": 0 queued job(s) cancelled", 0), 0U) << cancelled.out;
+}
+
+}  // namespace
+}  // namespace jamflow::client
