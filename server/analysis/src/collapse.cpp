@@ -7,7 +7,7 @@
 
 #include <Eigen/Dense>
 
-#include "jamflow/analysis/analysis.hpp"
+#include "jamflow/analysis/collapse.hpp"
 
 namespace jamflow::analysis {
 

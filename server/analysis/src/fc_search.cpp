@@ -4,7 +4,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "jamflow/analysis/analysis.hpp"
+#include "jamflow/analysis/fc_search.hpp"
 
 namespace jamflow::analysis {
 

@@ -3,7 +3,7 @@
 
 #include <Eigen/Dense>
 
-#include "jamflow/analysis/analysis.hpp"
+#include "jamflow/analysis/pressure_fit.hpp"
 
 namespace jamflow::analysis {
 
@@ -58,6 +58,13 @@ PressureFit fit_pressure(const std::vector<PressurePoint>& points, const Pressur
   const Eigen::Vector2d grad(-1.0 / b, a / (b * b));
   fit.phi_c_err = std::sqrt(std::max(0.0, grad.dot(cov * grad)));
   return fit;
+}
+
+Crossing threshold_phi_c(const std::vector<PressurePoint>& points) {
+  std::vector<CurvePoint> curve;
+  curve.reserve(points.size());
+  for (const auto& p : points) curve.push_back({p.phi0, p.P});
+  return threshold_crossing(std::move(curve), k_pressure_threshold);
 }
 
 }  // namespace jamflow::analysis

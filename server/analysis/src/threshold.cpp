@@ -2,7 +2,7 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "jamflow/analysis/analysis.hpp"
+#include "jamflow/analysis/threshold.hpp"
 
 namespace jamflow::analysis {
 
@@ -42,13 +42,6 @@ Crossing critical_force(double H, const std::vector<FluxPoint>& points) {
   curve.reserve(points.size());
   for (const auto& p : points) curve.push_back({p.f, p.Q});
   return threshold_crossing(std::move(curve), flux_threshold(H));
-}
-
-Crossing threshold_phi_c(const std::vector<PressurePoint>& points) {
-  std::vector<CurvePoint> curve;
-  curve.reserve(points.size());
-  for (const auto& p : points) curve.push_back({p.phi0, p.P});
-  return threshold_crossing(std::move(curve), k_pressure_threshold);
 }
 
 }  // namespace jamflow::analysis

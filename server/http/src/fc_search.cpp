@@ -17,10 +17,8 @@ nlohmann::json opt(const std::optional<double>& value) {
 
 std::optional<FcSearchRequest> search_request(const nlohmann::json& request) {
   if (!request.is_object() || !request.contains("fc_search")) return std::nullopt;
-  // The request was validated at submit; parse it again for its options only.
-  nlohmann::json minimal = {{"phi0", {0.9}}, {"H", {10}}, {"fc_search", request.at("fc_search")}};
   try {
-    return parse_sweep_request(minimal, 1 << 30).fc_search;
+    return parse_fc_search(request.at("fc_search"));  // validated at submit; read again
   } catch (const std::exception&) {
     return std::nullopt;
   }

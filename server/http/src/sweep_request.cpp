@@ -70,26 +70,6 @@ std::int64_t read_integer(const json& doc, const std::string& key, const std::st
   return n;
 }
 
-FcSearchRequest parse_fc_search(const json& doc) {
-  if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"rel_tol\": 0.05}");
-  refuse_unknown_keys(doc, {"rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs"}, "fc_search.");
-  FcSearchRequest out;
-  auto& o = out.options;
-  if (doc.contains("rel_tol")) o.rel_tol = read_number(doc, "rel_tol", "fc_search.rel_tol", 1e-4, 1.0, false);
-  if (doc.contains("mu_s")) out.mu_s = read_number(doc, "mu_s", "fc_search.mu_s", 0.0, 10.0, true);
-  if (doc.contains("bracket_factor")) {
-    o.bracket_factor = read_number(doc, "bracket_factor", "fc_search.bracket_factor", 1.0, 100.0, true);
-  }
-  if (doc.contains("f_min")) o.f_min = read_number(doc, "f_min", "fc_search.f_min", 0.0, SceneLimits::f_max, true);
-  if (doc.contains("f_max")) o.f_max = read_number(doc, "f_max", "fc_search.f_max", 0.0, SceneLimits::f_max, true);
-  if (!(o.f_max > o.f_min)) {
-    refuse("fc_search.f_max", "fc_search.f_max must exceed fc_search.f_min (" + number_text(o.f_min) + "), got " +
-                                  number_text(o.f_max));
-  }
-  if (doc.contains("max_jobs")) o.max_jobs = static_cast<int>(read_integer(doc, "max_jobs", "fc_search.max_jobs", 2, 1000));
-  return out;
-}
-
 std::vector<json> parse_forces(const json& request) {
   std::vector<json> forces;
   if (request.contains("f")) {
@@ -131,6 +111,26 @@ std::string request_field(const std::string& scene_field, std::size_t i_phi0, st
 }
 
 }  // namespace
+
+FcSearchRequest parse_fc_search(const json& doc) {
+  if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"rel_tol\": 0.05}");
+  refuse_unknown_keys(doc, {"rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs"}, "fc_search.");
+  FcSearchRequest out;
+  auto& o = out.options;
+  if (doc.contains("rel_tol")) o.rel_tol = read_number(doc, "rel_tol", "fc_search.rel_tol", 1e-4, 1.0, false);
+  if (doc.contains("mu_s")) out.mu_s = read_number(doc, "mu_s", "fc_search.mu_s", 0.0, 10.0, true);
+  if (doc.contains("bracket_factor")) {
+    o.bracket_factor = read_number(doc, "bracket_factor", "fc_search.bracket_factor", 1.0, 100.0, true);
+  }
+  if (doc.contains("f_min")) o.f_min = read_number(doc, "f_min", "fc_search.f_min", 0.0, SceneLimits::f_max, true);
+  if (doc.contains("f_max")) o.f_max = read_number(doc, "f_max", "fc_search.f_max", 0.0, SceneLimits::f_max, true);
+  if (!(o.f_max > o.f_min)) {
+    refuse("fc_search.f_max", "fc_search.f_max must exceed fc_search.f_min (" + number_text(o.f_min) + "), got " +
+                                  number_text(o.f_max));
+  }
+  if (doc.contains("max_jobs")) o.max_jobs = static_cast<int>(read_integer(doc, "max_jobs", "fc_search.max_jobs", 2, 1000));
+  return out;
+}
 
 std::vector<double> expand_f_range(double min, double max, std::int64_t count, bool log_spacing) {
   std::vector<double> out;

@@ -35,6 +35,9 @@ struct SweepPlan {
 // out-of-range value, and when the sweep would expand to more than max_jobs jobs.
 SweepPlan parse_sweep_request(const nlohmann::json& request, std::int64_t max_jobs);
 
+// The fc_search object of a request; throws RequestError(400) naming "fc_search.<key>".
+FcSearchRequest parse_fc_search(const nlohmann::json& fc_search);
+
 // The canonical text of the scene defaults + {phi0, H, f, seed}; throws jamflow::SceneError.
 std::string make_scene(const nlohmann::json& defaults, const nlohmann::json& phi0, const nlohmann::json& H,
                        const nlohmann::json& f, const nlohmann::json& seed);

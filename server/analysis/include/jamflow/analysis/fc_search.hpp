@@ -1,0 +1,48 @@
+// Step logic of the adaptive f_c search: bracket from the continuum estimate, bisect in log f.
+// Part of jamflow_analysis (see analysis.hpp for units and the paper's equations).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "jamflow/analysis/threshold.hpp"
+
+namespace jamflow::analysis {
+
+// ---- the adaptive f_c search ----
+
+// f_c = 2 mu_s Pi/(rho_s phi0 H) (Eq. Eq:fc).
+double continuum_fc(double mu_s, double Pi, double phi0, double H);
+
+struct FcSearchOptions {
+  double rel_tol = 0.05;          // stop when (f_high - f_low)/f_c < rel_tol
+  double bracket_factor = 2.0;    // first bracket [f_est/factor, f_est*factor]; expansion step
+  double f_min = 1e-9;            // the search never goes outside [f_min, f_max]
+  double f_max = 10.0;
+  int max_jobs = 40;              // per (phi0, H), the f = 0 pressure job not counted
+};
+// Throws std::invalid_argument naming the field when an option is out of range.
+void validate(const FcSearchOptions& options);
+
+// What to do next for one (phi0, H), given the flux points measured so far (finished jobs
+// only; the caller waits while any job of the series is still pending).
+// state: "run" (submit next_f), "converged" (f_c, f_low, f_high final), "failed" (reason says
+// why: the bracket left [f_min, f_max] or max_jobs was reached).
+struct FcSearchStep {
+  std::string state;
+  std::vector<double> next_f;
+  std::optional<double> f_low;   // largest jammed force below f_high
+  std::optional<double> f_high;  // smallest flowing force (f_c by the paper's rule)
+  std::optional<double> f_c;
+  std::string reason;
+};
+FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_estimate,
+                            const std::vector<FluxPoint>& points);
+
+// Points a uniform grid in log f would need to reach the same resolution over the first
+// bracket: ceil(ln(factor^2)/ln(1 + rel_tol)) + 1.
+std::int64_t uniform_grid_jobs(const FcSearchOptions& options);
+
+}  // namespace jamflow::analysis
