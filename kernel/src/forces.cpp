@@ -1,4 +1,5 @@
-// The force loop over the full list (parallel, vectorised), and energies over the contacts.
+// The force loop: pair forces over the half list (parallel, vectorised), summed per disk over
+// the full list; and energies over the contacts.
 #include "jamflow/forces.hpp"
 
 #include <algorithm>
@@ -6,18 +7,6 @@
 #include <omp.h>
 
 namespace jamflow {
-
-namespace {
-
-// Disks per chunk of the pair loop: the chunk's pair forces stay in the L1 cache between
-// the vectorised evaluation and the per-disk sums.
-constexpr std::size_t k_chunk = 256;
-
-struct ChunkScratch {
-  std::vector<double> fx, fz;
-};
-
-}  // namespace
 
 PlateTally compute_contact_forces(State& state, const VerletList& list, const LinearSpringDashpot& law,
                                   double body_force) {
@@ -31,68 +20,66 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
   double* fx = state.fx.data();
   double* fz = state.fz.data();
   const std::uint32_t* row_start = list.row_start().data();
-  const std::uint32_t* neighbors = list.neighbors().data();
-  const std::uint32_t* owners = list.owners().data();
+  const std::uint32_t* pair_of = list.pair_of().data();
+  const std::uint32_t* first = list.half_first().data();
+  const std::uint32_t* second = list.half_second().data();
+  const std::size_t pairs = list.half_first().size();
   const double L = state.channel.L;
   const double half_L = 0.5 * L;
   const double k = law.k;
   const double eta = law.eta;
   const int threads = list.threads();
-  const std::size_t chunks = (n + k_chunk - 1) / k_chunk;
+  // The force of each listed pair on its first disk. Owned by the calling thread, so that
+  // simulations on different threads never share it.
+  static thread_local std::vector<double> scratch_x, scratch_z;
+  if (scratch_x.size() < pairs) {
+    scratch_x.resize(pairs + pairs / 4);
+    scratch_z.resize(pairs + pairs / 4);
+  }
+  double* pair_fx = scratch_x.data();
+  double* pair_fz = scratch_z.data();
   double max_overlap_fraction = 0.0;
 
-#pragma omp parallel num_threads(threads) if (threads > 1) reduction(max : max_overlap_fraction)
+#pragma omp parallel num_threads(threads) if (threads > 1)
   {
-    static thread_local ChunkScratch scratch;
+    // Each pair once (the half list), vectorised: no dependence between pairs, and pairs that
+    // do not touch give exactly 0 through selects, not branches.
+#pragma omp for simd schedule(simd : static) reduction(max : max_overlap_fraction)
+    for (std::size_t p = 0; p < pairs; ++p) {
+      const std::uint32_t i = first[p];
+      const std::uint32_t j = second[p];
+      double dx = x[i] - x[j];
+      dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
+      const double dz = z[i] - z[j];
+      const double rsq = dx * dx + dz * dz;
+      const double contact = radius[i] + radius[j];
+      const bool touching = rsq < contact * contact && rsq > 0.0;
+      const double r = std::sqrt(touching ? rsq : contact * contact);
+      const double inv_r = 1.0 / r;
+      const double nx = dx * inv_r;
+      const double nz = dz * inv_r;
+      const double normal_velocity = (vx[i] - vx[j]) * nx + (vz[i] - vz[j]) * nz;
+      const double magnitude = -(k * (r - contact) + eta * normal_velocity);
+      pair_fx[p] = touching ? magnitude * nx : 0.0;
+      pair_fz[p] = touching ? magnitude * nz : 0.0;
+      const double fraction = touching ? (contact - r) / contact : 0.0;
+      max_overlap_fraction = max_overlap_fraction > fraction ? max_overlap_fraction : fraction;
+    }
+    // Each disk sums the body force and then its row of the full list, in list order (the
+    // (j, i) entry of a pair is minus its force on i, exactly), so no thread writes another's
+    // disks and the sums do not depend on the thread count.
 #pragma omp for schedule(static)
-    for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
-      const std::size_t begin = chunk * k_chunk;
-      const std::size_t end = std::min(n, begin + k_chunk);
-      const std::uint32_t first = row_start[begin];
-      const std::uint32_t last = row_start[end];
-      const std::size_t entries = last - first;
-      if (scratch.fx.size() < entries) {
-        scratch.fx.resize(2 * entries);
-        scratch.fz.resize(2 * entries);
+    for (std::size_t i = 0; i < n; ++i) {
+      double sum_x = mass[i] * body_force;
+      double sum_z = 0.0;
+      for (std::uint32_t e = row_start[i]; e < row_start[i + 1]; ++e) {
+        const std::uint32_t pair = pair_of[e] & ~VerletList::k_mirror;
+        const bool mirrored = (pair_of[e] & VerletList::k_mirror) != 0;
+        sum_x += mirrored ? -pair_fx[pair] : pair_fx[pair];
+        sum_z += mirrored ? -pair_fz[pair] : pair_fz[pair];
       }
-      double* pair_fx = scratch.fx.data();
-      double* pair_fz = scratch.fz.data();
-      // Pair forces on the row's disk, one per list entry: no dependence between entries, so
-      // the compiler vectorises it; non-touching entries give exactly 0 (selects, no branch).
-      double chunk_max = 0.0;
-#pragma omp simd reduction(max : chunk_max)
-      for (std::size_t e = 0; e < entries; ++e) {
-        const std::uint32_t i = owners[first + e];
-        const std::uint32_t j = neighbors[first + e];
-        double dx = x[i] - x[j];
-        dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
-        const double dz = z[i] - z[j];
-        const double rsq = dx * dx + dz * dz;
-        const double contact = radius[i] + radius[j];
-        const bool touching = rsq < contact * contact && rsq > 0.0;
-        const double r = std::sqrt(touching ? rsq : contact * contact);
-        const double inv_r = 1.0 / r;
-        const double nx = dx * inv_r;
-        const double nz = dz * inv_r;
-        const double normal_velocity = (vx[i] - vx[j]) * nx + (vz[i] - vz[j]) * nz;
-        const double magnitude = -(k * (r - contact) + eta * normal_velocity);
-        pair_fx[e] = touching ? magnitude * nx : 0.0;
-        pair_fz[e] = touching ? magnitude * nz : 0.0;
-        const double fraction = touching ? (contact - r) / contact : 0.0;
-        chunk_max = chunk_max > fraction ? chunk_max : fraction;
-      }
-      max_overlap_fraction = std::max(max_overlap_fraction, chunk_max);
-      // Each disk's sum, in list order.
-      for (std::size_t i = begin; i < end; ++i) {
-        double sum_x = mass[i] * body_force;
-        double sum_z = 0.0;
-        for (std::uint32_t e = row_start[i] - first; e < row_start[i + 1] - first; ++e) {
-          sum_x += pair_fx[e];
-          sum_z += pair_fz[e];
-        }
-        fx[i] = sum_x;
-        fz[i] = sum_z;
-      }
+      fx[i] = sum_x;
+      fz[i] = sum_z;
     }
   }
 

@@ -161,7 +161,7 @@ void VerletList::build_from_reference(const State& state) {
       const int cz = static_cast<int>(cell_of[i] / static_cast<std::uint32_t>(cells_x));
       const double xi = xr[i];
       const double zi = zr[i];
-      const double reach_i = radius[i] + skin;
+      const double ri = radius[i];
       // The three cells of a row around cx, as at most two ranges of members (cells are
       // numbered along x, so adjacent cells are adjacent ranges; a row of three or fewer
       // cells is taken whole).
@@ -202,7 +202,7 @@ void VerletList::build_from_reference(const State& state) {
             double dx = xi - xr[j];
             dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
             const double dz = zi - zr[j];
-            const double cut = reach_i + radius[j];
+            const double cut = (ri + radius[j]) + skin;  // symmetric in i and j, bit for bit
             out[count] = j;
             count += static_cast<std::size_t>((dx * dx + dz * dz < cut * cut) & (j != i));
           }
@@ -220,14 +220,50 @@ void VerletList::build_from_reference(const State& state) {
         total += m_block_counts[static_cast<std::size_t>(b)];
       }
       m_neighbors.resize(total);
-      m_owner.resize(total);
+      m_pair_of.resize(total);
     }
     const std::size_t offset = m_block_offsets[static_cast<std::size_t>(block)];
     std::copy(rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>(count), m_neighbors.begin() + static_cast<std::ptrdiff_t>(offset));
+    for (std::size_t i = begin; i < end; ++i) row_start[i + 1] += static_cast<std::uint32_t>(offset);
+    const std::uint32_t* neighbors = m_neighbors.data();
+    // The half list: the entries with j > i, in list order; every entry of the full list
+    // names its pair there (with k_mirror set when it is the (j, i) entry of the pair).
+    std::size_t upper = 0;
     for (std::size_t i = begin; i < end; ++i) {
-      row_start[i + 1] += static_cast<std::uint32_t>(offset);
       const std::uint32_t row_begin = i == begin ? static_cast<std::uint32_t>(offset) : row_start[i];
-      for (std::uint32_t k = row_begin; k < row_start[i + 1]; ++k) m_owner[k] = static_cast<std::uint32_t>(i);
+      for (std::uint32_t e = row_begin; e < row_start[i + 1]; ++e) upper += neighbors[e] > i;
+    }
+    m_block_counts[static_cast<std::size_t>(block)] = upper;
+#pragma omp barrier
+#pragma omp single
+    {
+      std::size_t total = 0;
+      for (int b = 0; b < blocks; ++b) {
+        m_block_offsets[static_cast<std::size_t>(b)] = total;
+        total += m_block_counts[static_cast<std::size_t>(b)];
+      }
+      m_half_first.resize(total);
+      m_half_second.resize(total);
+    }
+    std::uint32_t h = static_cast<std::uint32_t>(m_block_offsets[static_cast<std::size_t>(block)]);
+    for (std::size_t i = begin; i < end; ++i) {
+      for (std::uint32_t e = row_start[i]; e < row_start[i + 1]; ++e) {
+        if (neighbors[e] < i) continue;
+        m_half_first[h] = static_cast<std::uint32_t>(i);
+        m_half_second[h] = neighbors[e];
+        m_pair_of[e] = h++;
+      }
+    }
+#pragma omp barrier
+    for (std::size_t i = begin; i < end; ++i) {
+      for (std::uint32_t e = row_start[i]; e < row_start[i + 1]; ++e) {
+        const std::uint32_t j = neighbors[e];
+        if (j > i) continue;
+        std::uint32_t mirror = row_start[j];
+        while (mirror < row_start[j + 1] && neighbors[mirror] != i) ++mirror;
+        // The reach test is symmetric in i and j, so the mirror entry is always there.
+        m_pair_of[e] = m_pair_of[mirror] | k_mirror;
+      }
     }
   }
 

@@ -42,8 +42,13 @@ class VerletList {
   std::int64_t builds() const { return m_builds; }
   const std::vector<std::uint32_t>& row_start() const { return m_row_start; }
   const std::vector<std::uint32_t>& neighbors() const { return m_neighbors; }
-  // The row (disk i) of each entry of neighbors().
-  const std::vector<std::uint32_t>& owners() const { return m_owner; }
+  // The half list: pair h is (half_first()[h], half_second()[h]) with first < second, in the
+  // order of the full list's rows. pair_of()[e] is the pair of full-list entry e, with
+  // k_mirror set when the entry is the pair seen from its second disk (force of opposite sign).
+  static constexpr std::uint32_t k_mirror = 0x80000000u;
+  const std::vector<std::uint32_t>& half_first() const { return m_half_first; }
+  const std::vector<std::uint32_t>& half_second() const { return m_half_second; }
+  const std::vector<std::uint32_t>& pair_of() const { return m_pair_of; }
   // Disks that were within reach of a plate (z beyond H/2 - r_i - 1/2 - skin) at the build.
   const std::vector<std::uint32_t>& near_plates() const { return m_near_plates; }
 
@@ -59,7 +64,7 @@ class VerletList {
   std::vector<std::uint32_t> m_near_plates;
   // Scratch for the cell list, kept to avoid reallocating at every build.
   std::vector<std::uint32_t> m_cell_of, m_cell_start, m_cell_members;
-  std::vector<std::uint32_t> m_owner;
+  std::vector<std::uint32_t> m_half_first, m_half_second, m_pair_of;
   std::vector<std::vector<std::uint32_t>> m_block_rows;
   std::vector<std::size_t> m_block_counts, m_block_offsets;
 };
