@@ -36,10 +36,15 @@ struct CellGrid {
   }
 };
 
-template <class T>
-void permute(std::vector<T>& column, const std::vector<std::uint32_t>& order, std::vector<T>& scratch) {
-  scratch.resize(column.size());
-  for (std::size_t i = 0; i < column.size(); ++i) scratch[i] = column[order[i]];
+void permute(std::vector<double>& column, const std::vector<std::uint32_t>& order, std::vector<double>& scratch,
+             int threads) {
+  const std::size_t n = column.size();
+  scratch.resize(n);
+  const double* from = column.data();
+  double* to = scratch.data();
+  const std::uint32_t* source = order.data();
+#pragma omp parallel for num_threads(threads) if (threads > 1) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) to[i] = from[source[i]];
   column.swap(scratch);
 }
 
@@ -79,10 +84,9 @@ void VerletList::rebuild(State& state) {
   if (sorted) {
     m_order.clear();
   } else {
-    std::vector<double> scratch;
     for (auto* column : {&state.x, &state.z, &state.vx, &state.vz, &state.fx, &state.fz, &state.radius, &state.mass,
                          &state.inv_mass}) {
-      permute(*column, m_order, scratch);
+      permute(*column, m_order, m_permute_scratch, m_threads);
     }
   }
   x_reference = state.x;
@@ -121,16 +125,20 @@ void VerletList::build_from_reference(const State& state) {
 
   m_cell_of.resize(n);
   m_cell_start.assign(cell_count + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    m_cell_of[i] = grid.cell_of(xr[i], zr[i]);
-    ++m_cell_start[m_cell_of[i] + 1];
-  }
+  std::uint32_t* cells = m_cell_of.data();
+#pragma omp parallel for num_threads(m_threads) if (m_threads > 1) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) cells[i] = grid.cell_of(xr[i], zr[i]);
+  for (std::size_t i = 0; i < n; ++i) ++m_cell_start[cells[i] + 1];
   for (std::size_t c = 0; c < cell_count; ++c) m_cell_start[c + 1] += m_cell_start[c];
   m_cell_members.resize(n);
   {
     std::vector<std::uint32_t> fill(m_cell_start.begin(), m_cell_start.end() - 1);
     for (std::size_t i = 0; i < n; ++i) m_cell_members[fill[m_cell_of[i]]++] = static_cast<std::uint32_t>(i);
   }
+  // After a rebuild the disks are in cell order, so a cell's members are the disks
+  // cell_start[c] .. cell_start[c + 1] themselves: the candidates are then read contiguously.
+  bool in_cell_order = true;
+  for (std::size_t i = 0; i < n && in_cell_order; ++i) in_cell_order = m_cell_members[i] == i;
 
   // Rows are built in contiguous blocks of disks, one per thread, each into its own buffer,
   // then joined in block order: the list does not depend on the number of threads.
@@ -155,6 +163,7 @@ void VerletList::build_from_reference(const State& state) {
     const std::size_t end = n * static_cast<std::size_t>(block + 1) / static_cast<std::size_t>(blocks);
     std::vector<std::uint32_t>& rows = m_block_rows[static_cast<std::size_t>(block)];
     rows.resize(std::max<std::size_t>(rows.size(), 64));
+    std::vector<std::uint8_t> reached(64);
     std::size_t count = 0;
     for (std::size_t i = begin; i < end; ++i) {
       const int cx = static_cast<int>(cell_of[i] % static_cast<std::uint32_t>(cells_x));
@@ -195,6 +204,24 @@ void VerletList::build_from_reference(const State& state) {
           const std::uint32_t last = cell_start[ranges[r][1]];
           if (rows.size() < count + (last - first)) rows.resize(2 * (count + (last - first)));
           std::uint32_t* out = rows.data();
+          if (in_cell_order) {
+            // The reach test vectorised over contiguous candidates, then a branch-free append.
+            if (reached.size() < last - first) reached.resize(2 * (last - first));
+            std::uint8_t* in_reach = reached.data();
+#pragma omp simd
+            for (std::uint32_t j = first; j < last; ++j) {
+              double dx = xi - xr[j];
+              dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
+              const double dz = zi - zr[j];
+              const double cut = (ri + radius[j]) + skin;
+              in_reach[j - first] = static_cast<std::uint8_t>((dx * dx + dz * dz < cut * cut) & (j != i));
+            }
+            for (std::uint32_t j = first; j < last; ++j) {
+              out[count] = j;
+              count += in_reach[j - first];
+            }
+            continue;
+          }
           // Branch-free append: every candidate is written, the count advances when it is in
           // reach (and is not i itself).
           for (std::uint32_t k = first; k < last; ++k) {

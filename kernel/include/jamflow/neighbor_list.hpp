@@ -67,6 +67,7 @@ class VerletList {
   std::vector<std::uint32_t> m_half_first, m_half_second, m_pair_of;
   std::vector<std::vector<std::uint32_t>> m_block_rows;
   std::vector<std::size_t> m_block_counts, m_block_offsets;
+  std::vector<double> m_permute_scratch;
 };
 
 }  // namespace jamflow
