@@ -252,6 +252,8 @@ TEST_F(ServerFixture, BadRequestsAre400WithFieldAndChangeNothing) {
   no_force.erase("f");
   const std::vector<Case> cases{
       {"{\"phi0\": [0.85", nullptr},
+      {"{\"phi0\": [1e400], \"H\": [100], \"f\": [0]}", nullptr},
+      {"{\"name\": \"\xff\xfe\", \"phi0\": [0.85], \"H\": [100], \"f\": [0]}", nullptr},
       {"[1, 2]", ""},
       {std::string(100, '[') + std::string(100, ']'), nullptr},
       {with("phi0", {0.85, 1.2}), "phi0[1]"},
@@ -341,6 +343,7 @@ TEST_F(ServerFixture, UnknownIdsAre404AndWrongMethodsAre405) {
     EXPECT_EQ(doc.at("field"), "id") << path;
   }
   EXPECT_EQ(get_json("/v1/nothing", 404).at("field"), nullptr);
+  EXPECT_EQ(get_json("/v1/%FF%FE", 404).at("field"), nullptr);  // not UTF-8: still a JSON body
   auto res = client().Delete("/v1/sweeps/999");
   EXPECT_EQ(res->status, 404);
 

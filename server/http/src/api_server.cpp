@@ -34,7 +34,8 @@ double now_seconds() {
 
 void write_json(httplib::Response& res, int status, const json& body) {
   res.status = status;
-  res.set_content(body.dump(), "application/json");
+  // Replace rather than throw on bytes that are not UTF-8 (a path echoed in a message).
+  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
 }
 
 void write_error_body(httplib::Response& res, int status, const std::optional<std::string>& field,
@@ -233,7 +234,7 @@ struct ApiServer::Impl {
     json doc;
     try {
       doc = json::parse(body);
-    } catch (const json::parse_error& e) {
+    } catch (const json::exception& e) {  // syntax errors, and numbers beyond double range
       throw RequestError(400, std::nullopt, std::string("malformed JSON: ") + e.what());
     }
     const SweepPlan plan = parse_sweep_request(doc, options.max_jobs_per_sweep);

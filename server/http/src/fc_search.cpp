@@ -2,6 +2,7 @@
 #include "fc_search.hpp"
 
 #include <cmath>
+#include <iostream>
 #include <map>
 #include <utility>
 
@@ -152,8 +153,9 @@ void FcSearchDriver::loop() {
     lock.unlock();
     try {
       pass();
-    } catch (const std::exception&) {
-      // A busy database or a damaged row: try again on the next pass.
+    } catch (const std::exception& e) {
+      // A busy database or a damaged row: say so, and try again on the next pass.
+      std::cerr << "jamflow-server: fc_search pass failed: " << e.what() << std::endl;
     }
     lock.lock();
     m_wake.wait_for(lock, m_poll, [this] { return m_stopping; });
