@@ -707,7 +707,7 @@ WriteOutcome JobStore::complete(std::int64_t job_id, const std::string& token, c
     leave_running(db, job_id, "done", held->attempts, &empty);
     add_event(db, job_id, "running", "done", "completed: status " + status, held->owner);
   }
-  if (relaxed_pressure) {
+  if (relaxed_pressure && !unstable) {  // an unstable run may have blown up before relaxing
     Statement pressure = db.prepare(
         "UPDATE families SET relaxed_plate_pressure = ? WHERE family_hash = ? AND relaxed_plate_pressure IS NULL");
     pressure.bind_all(*relaxed_pressure, held->family_hash);

@@ -236,8 +236,8 @@ class JobStore {
   HeartbeatVerdict heartbeat(std::int64_t job_id, const std::string& token, const std::string& progress_json,
                              double lease_seconds);
   // Stores the result. A result whose "status" is "unstable" fails the job at once (no retry)
-  // with the result's "reason" as its error; any other result makes it done. Either way the
-  // result's relaxed.plate_pressure, when present, is recorded as the family's Pi(phi0).
+  // with the result's "reason" as its error; any other result makes it done, and its
+  // relaxed.plate_pressure, when present, is recorded as the family's Pi(phi0).
   WriteOutcome complete(std::int64_t job_id, const std::string& token, const std::string& result_json);
   // An attempt failed. retryable: back to queued unless attempts reached max_attempts (then
   // failed); not retryable: failed at once.
