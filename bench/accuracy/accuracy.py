@@ -44,7 +44,7 @@ QUICK_KNOBS = {"dt": [0.05, 0.1], "skin": [0.3], "rel_tol": [0.02], "prep_time":
 # Named presets (scene field "accuracy", kernel/include/jamflow/scene.hpp), run through the scene
 # document itself so the kernel's own resolution of the preset is what is measured.
 PRESETS = {"fast": {"dt": 0.1, "skin": 0.3, "rel_tol": 0.02, "prep_time": 200.0}}
-# A flow far above f_c (f = 4 f_c, Q ~ 8), with a fixed production of 2000: its run-to-run
+# A flow far above f_c (f = 5-7 f_c, Q ~ 7), with a fixed production of 2000: its run-to-run
 # scatter is small, so it resolves the systematic dt error that the noise near f_c hides.
 FAR = {"phi0": 0.85, "H": 20, "L": 20, "f": 1e-3, "prep_time": 200, "stop": {"rule": "fixed", "time": 2000}}
 FAR_DTS = [0.0125, 0.025, 0.05, 0.1, 0.15, 0.2]

@@ -170,7 +170,7 @@ Scene parse_scene(const json& doc) {
     if (!(dt > 0.0 && dt <= SceneLimits::dt_max)) {
       refuse("dt", "dt must be in (0, " + format_number(SceneLimits::dt_max) + "], got " + format_number(dt) +
                        ": beyond it the restitution and the flow near f_c are wrong, and dense packings blow up "
-                       "from dt = 0.5 (docs/accuracy.md)");
+                       "from dt = 0.55 (docs/accuracy.md)");
     }
     scene.dt = dt;
   }

@@ -42,9 +42,9 @@ struct SceneLimits {
   static constexpr double f_max = 10.0;
   // Velocity Verlet on the stiffest pair (two small disks, m_eff = 1/2, omega0 = sqrt(2)) is
   // stable for dt < 2/omega0 = 1.41; dense packings have faster collective modes and blow up
-  // (reported unstable) from dt = 0.5-0.6 on (measured, docs/accuracy.md). Long before that the
-  // physics is wrong: at dt = 0.2 the two-disk restitution is already 60% low, beyond it flows
-  // near f_c jam that flow at small dt. 0.2 is the bound, a factor 2.5 below the blow-up.
+  // (reported unstable) from dt = 0.55-0.6 on (measured, docs/accuracy.md). Before that the
+  // physics is wrong: at dt = 0.2 the two-disk restitution is 62% low and Q 3.5% low, at 0.4
+  // the restitution is 0. 0.2 is the bound, a factor 2.75 below the blow-up.
   static constexpr double dt_max = 0.2;
   // The dashpot, stepped explicitly, amplifies the relative velocity of a pair unless
   // dt eta / m_eff < 2, i.e. dt eta < 1 for two small disks (m_eff = 1/2); measured: eta = 20
