@@ -1,5 +1,8 @@
 # Job store and worker tests: real SQLite files in temporary folders, real jamflow-worker
 # processes (label integration).
+if(NOT TARGET jamflow_store)  # kernel-only builds (JAMFLOW_KERNEL_ONLY) have no store
+  return()
+endif()
 find_package(SQLite3 REQUIRED)
 function(jamflow_store_test name)
   add_executable(${name} ${name}.cpp)
