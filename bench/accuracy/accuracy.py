@@ -243,6 +243,40 @@ def write_svg(rows, front, path):
         handle.write("\n".join(out) + "\n")
 
 
+def print_far(far, seeds, restitutions, out):
+    print(f"\nfar from f_c ({json.dumps(FAR)}), seeds 1..{len(seeds)}, against dt = {FAR_DTS[0]} seed by seed:")
+    far_rows = []
+    base_steps = sum(far[(0.05, seed)]["particle_steps"] for seed in seeds)
+    for dt in FAR_DTS:
+        mine = [far[(dt, seed)] for seed in seeds]
+        ref = [far[(FAR_DTS[0], seed)] for seed in seeds]
+        row = {"dt": dt, "status": "/".join(sorted({m["status"] for m in mine})),
+               "Q": mean([m["Q"] for m in mine]), "P": mean([m["plate_pressure"] for m in mine]),
+               "force_balance": mean([m["force_balance"] for m in mine]),
+               "cost": sum(m["particle_steps"] for m in mine) / base_steps,
+               "restitution_error": restitutions[dt]["relative_error"] if dt in restitutions else None}
+        for quantity, key in (("Q", "Q"), ("P", "plate_pressure")):
+            diff, se, ref_mean = paired([m[key] for m in mine], [r[key] for r in ref])
+            row[f"d{quantity}"] = diff / ref_mean if diff is not None and ref_mean else None
+            row[f"d{quantity}_sigma"] = se / abs(ref_mean) if se is not None and ref_mean else None
+        far_rows.append(row)
+    far_table = [["dt", "status", "<Q>", "dQ/Q", "+-2sig", "<P>", "dP/P", "+-2sig", "F-bal", "cost", "e err"]]
+    for r in far_rows:
+        def twice(x):
+            return None if x is None else 2 * x
+        far_table.append([fmt(r["dt"]), r["status"], fmt(r["Q"], 4), fmt(r["dQ"]), fmt(twice(r["dQ_sigma"])),
+                          fmt(r["P"], 4), fmt(r["dP"]), fmt(twice(r["dP_sigma"])), fmt(r["force_balance"]),
+                          fmt(r["cost"]), fmt(r["restitution_error"])])
+    far_widths = [max(len(line[c]) for line in far_table) for c in range(len(far_table[0]))]
+    for line in far_table:
+        print("  ".join(cell.ljust(far_widths[c]) for c, cell in enumerate(line)))
+    with open(os.path.join(out, "accuracy_far.csv"), "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(far_rows[0].keys()))
+        writer.writeheader()
+        for r in far_rows:
+            writer.writerow(r)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--driver", required=True, help="path of the built accuracy_driver")
@@ -250,6 +284,7 @@ def main():
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--quick", action="store_true", help="two settings only (a smoke run)")
     parser.add_argument("--seeds", type=int, default=6, help="placements per setting (seeds 1..N)")
+    parser.add_argument("--far-only", action="store_true", help="only the far-from-f_c dt table")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
 
@@ -268,7 +303,7 @@ def main():
     jobs = {}
     with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
         # The references are the longest runs: start them first.
-        for label, setting in [("reference", REFERENCE)] + [(l, s) for l, _, s in settings]:
+        for label, setting in [] if args.far_only else [("reference", REFERENCE)] + [(l, s) for l, _, s in settings]:
             preset = label[len("preset "):] if label.startswith("preset ") else None
             for scene_name, scene in (("flowing", FLOWING), ("jammed", JAMMED)):
                 for seed in seeds:
@@ -282,6 +317,9 @@ def main():
         results = {key: job.result() for key, job in jobs.items()}
         far = {key: job.result() for key, job in far_jobs.items()}
         restitutions = {dt: job.result() for dt, job in restitution_jobs.items()}
+    if args.far_only:
+        print_far(far, seeds, restitutions, args.out)
+        return 0
 
     rows = build_rows(settings, results, seeds, restitutions)
     front = pareto(rows)
@@ -313,37 +351,7 @@ def main():
         print("  ".join(cell.ljust(widths[c]) for c, cell in enumerate(line)))
 
     if far:
-        print(f"\nfar from f_c ({json.dumps(FAR)}), seeds 1..{len(seeds)}, against dt = {FAR_DTS[0]} seed by seed:")
-        far_rows = []
-        base_steps = sum(far[(0.05, seed)]["particle_steps"] for seed in seeds)
-        for dt in FAR_DTS:
-            mine = [far[(dt, seed)] for seed in seeds]
-            ref = [far[(FAR_DTS[0], seed)] for seed in seeds]
-            row = {"dt": dt, "status": "/".join(sorted({m["status"] for m in mine})),
-                   "Q": mean([m["Q"] for m in mine]), "P": mean([m["plate_pressure"] for m in mine]),
-                   "force_balance": mean([m["force_balance"] for m in mine]),
-                   "cost": sum(m["particle_steps"] for m in mine) / base_steps,
-                   "restitution_error": restitutions[dt]["relative_error"] if dt in restitutions else None}
-            for quantity, key in (("Q", "Q"), ("P", "plate_pressure")):
-                diff, se, ref_mean = paired([m[key] for m in mine], [r[key] for r in ref])
-                row[f"d{quantity}"] = diff / ref_mean if diff is not None and ref_mean else None
-                row[f"d{quantity}_sigma"] = se / abs(ref_mean) if se is not None and ref_mean else None
-            far_rows.append(row)
-        far_table = [["dt", "status", "<Q>", "dQ/Q", "+-2sig", "<P>", "dP/P", "+-2sig", "F-bal", "cost", "e err"]]
-        for r in far_rows:
-            def twice(x):
-                return None if x is None else 2 * x
-            far_table.append([fmt(r["dt"]), r["status"], fmt(r["Q"], 4), fmt(r["dQ"]), fmt(twice(r["dQ_sigma"])),
-                              fmt(r["P"], 4), fmt(r["dP"]), fmt(twice(r["dP_sigma"])), fmt(r["force_balance"]),
-                              fmt(r["cost"]), fmt(r["restitution_error"])])
-        far_widths = [max(len(line[c]) for line in far_table) for c in range(len(far_table[0]))]
-        for line in far_table:
-            print("  ".join(cell.ljust(far_widths[c]) for c, cell in enumerate(line)))
-        with open(os.path.join(args.out, "accuracy_far.csv"), "w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(far_rows[0].keys()))
-            writer.writeheader()
-            for r in far_rows:
-                writer.writerow(r)
+        print_far(far, seeds, restitutions, args.out)
 
     fields = list(rows[0].keys())
     with open(os.path.join(args.out, "accuracy.csv"), "w", newline="") as handle:
