@@ -269,16 +269,23 @@ void VerletList::build_from_reference(const State& state) {
         m_block_offsets[static_cast<std::size_t>(b)] = total;
         total += m_block_counts[static_cast<std::size_t>(b)];
       }
-      m_half_first.resize(total);
-      m_half_second.resize(total);
+      // One slot of slack per block: the branch-free fill below writes past its last pair.
+      m_half_first.resize(total + static_cast<std::size_t>(blocks));
+      m_half_second.resize(total + static_cast<std::size_t>(blocks));
+      m_pairs = total;
     }
     std::uint32_t h = static_cast<std::uint32_t>(m_block_offsets[static_cast<std::size_t>(block)]);
+    const std::uint32_t block_end = static_cast<std::uint32_t>(m_block_offsets[static_cast<std::size_t>(block)] + upper);
     for (std::size_t i = begin; i < end; ++i) {
       for (std::uint32_t e = row_start[i]; e < row_start[i + 1]; ++e) {
-        if (neighbors[e] < i) continue;
-        m_half_first[h] = static_cast<std::uint32_t>(i);
-        m_half_second[h] = neighbors[e];
-        m_pair_of[e] = h++;
+        // Written for every entry, kept (h advances) for j > i; pair_of of the (j, i)
+        // entries is overwritten below. Past its last pair a block writes its own slack slot.
+        const std::uint32_t j = neighbors[e];
+        const std::uint32_t slot = h < block_end ? h : static_cast<std::uint32_t>(m_pairs + static_cast<std::size_t>(block));
+        m_half_first[slot] = static_cast<std::uint32_t>(i);
+        m_half_second[slot] = j;
+        m_pair_of[e] = h;
+        h += static_cast<std::uint32_t>(j > i);
       }
     }
 #pragma omp barrier
@@ -286,13 +293,16 @@ void VerletList::build_from_reference(const State& state) {
       for (std::uint32_t e = row_start[i]; e < row_start[i + 1]; ++e) {
         const std::uint32_t j = neighbors[e];
         if (j > i) continue;
+        // The reach test is symmetric in i and j, so row j holds i exactly once; the scan
+        // has no early exit (a fixed trip count predicts better than a search).
         std::uint32_t mirror = row_start[j];
-        while (mirror < row_start[j + 1] && neighbors[mirror] != i) ++mirror;
-        // The reach test is symmetric in i and j, so the mirror entry is always there.
+        for (std::uint32_t m = row_start[j]; m < row_start[j + 1]; ++m) mirror = neighbors[m] == i ? m : mirror;
         m_pair_of[e] = m_pair_of[mirror] | k_mirror;
       }
     }
   }
+  m_half_first.resize(m_pairs);
+  m_half_second.resize(m_pairs);
 
   m_near_plates.clear();
   const double half_height = channel.half_height();

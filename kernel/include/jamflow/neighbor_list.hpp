@@ -68,6 +68,7 @@ class VerletList {
   std::vector<std::vector<std::uint32_t>> m_block_rows;
   std::vector<std::size_t> m_block_counts, m_block_offsets;
   std::vector<double> m_permute_scratch;
+  std::size_t m_pairs = 0;
 };
 
 }  // namespace jamflow
