@@ -20,7 +20,9 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
   double* fx = state.fx.data();
   double* fz = state.fz.data();
   const std::uint32_t* row_start = list.row_start().data();
-  const std::uint32_t* pair_of = list.pair_of().data();
+  const std::uint32_t* entry_of_first = list.entry_of_first().data();
+  const std::uint32_t* entry_of_second = list.entry_of_second().data();
+  const std::size_t entries = list.neighbors().size();
   const std::uint32_t* first = list.half_first().data();
   const std::uint32_t* second = list.half_second().data();
   const std::size_t pairs = list.half_first().size();
@@ -29,12 +31,13 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
   const double k = law.k;
   const double eta = law.eta;
   const int threads = list.threads();
-  // The force of each listed pair on its first disk. Owned by the calling thread, so that
+  // The force of each full-list entry on its row's disk: a pair's force F is stored at its
+  // first disk's entry and -F (exactly) at its second's. Owned by the calling thread, so that
   // simulations on different threads never share it.
   static thread_local std::vector<double> scratch_x, scratch_z;
-  if (scratch_x.size() < pairs) {
-    scratch_x.resize(pairs + pairs / 4);
-    scratch_z.resize(pairs + pairs / 4);
+  if (scratch_x.size() < entries) {
+    scratch_x.resize(entries + entries / 4);
+    scratch_z.resize(entries + entries / 4);
   }
   double* pair_fx = scratch_x.data();
   double* pair_fz = scratch_z.data();
@@ -60,23 +63,24 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
       const double nz = dz * inv_r;
       const double normal_velocity = (vx[i] - vx[j]) * nx + (vz[i] - vz[j]) * nz;
       const double magnitude = -(k * (r - contact) + eta * normal_velocity);
-      pair_fx[p] = touching ? magnitude * nx : 0.0;
-      pair_fz[p] = touching ? magnitude * nz : 0.0;
+      const double force_x = touching ? magnitude * nx : 0.0;
+      const double force_z = touching ? magnitude * nz : 0.0;
+      pair_fx[entry_of_first[p]] = force_x;
+      pair_fz[entry_of_first[p]] = force_z;
+      pair_fx[entry_of_second[p]] = -force_x;
+      pair_fz[entry_of_second[p]] = -force_z;
       const double fraction = touching ? (contact - r) / contact : 0.0;
       max_overlap_fraction = max_overlap_fraction > fraction ? max_overlap_fraction : fraction;
     }
-    // Each disk sums the body force and then its row of the full list, in list order (the
-    // (j, i) entry of a pair is minus its force on i, exactly), so no thread writes another's
-    // disks and the sums do not depend on the thread count.
+    // Each disk sums the body force and then its row of the full list, in list order, so no
+    // thread writes another's disks and the sums do not depend on the thread count.
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       double sum_x = mass[i] * body_force;
       double sum_z = 0.0;
       for (std::uint32_t e = row_start[i]; e < row_start[i + 1]; ++e) {
-        const std::uint32_t pair = pair_of[e] & ~VerletList::k_mirror;
-        const bool mirrored = (pair_of[e] & VerletList::k_mirror) != 0;
-        sum_x += mirrored ? -pair_fx[pair] : pair_fx[pair];
-        sum_z += mirrored ? -pair_fz[pair] : pair_fz[pair];
+        sum_x += pair_fx[e];
+        sum_z += pair_fz[e];
       }
       fx[i] = sum_x;
       fz[i] = sum_z;

@@ -272,6 +272,8 @@ void VerletList::build_from_reference(const State& state) {
       // One slot of slack per block: the branch-free fill below writes past its last pair.
       m_half_first.resize(total + static_cast<std::size_t>(blocks));
       m_half_second.resize(total + static_cast<std::size_t>(blocks));
+      m_entry_of_first.resize(total + static_cast<std::size_t>(blocks));
+      m_entry_of_second.resize(total + static_cast<std::size_t>(blocks));
       m_pairs = total;
     }
     std::uint32_t h = static_cast<std::uint32_t>(m_block_offsets[static_cast<std::size_t>(block)]);
@@ -284,6 +286,7 @@ void VerletList::build_from_reference(const State& state) {
         const std::uint32_t slot = h < block_end ? h : static_cast<std::uint32_t>(m_pairs + static_cast<std::size_t>(block));
         m_half_first[slot] = static_cast<std::uint32_t>(i);
         m_half_second[slot] = j;
+        m_entry_of_first[slot] = e;
         m_pair_of[e] = h;
         h += static_cast<std::uint32_t>(j > i);
       }
@@ -298,11 +301,14 @@ void VerletList::build_from_reference(const State& state) {
         std::uint32_t mirror = row_start[j];
         for (std::uint32_t m = row_start[j]; m < row_start[j + 1]; ++m) mirror = neighbors[m] == i ? m : mirror;
         m_pair_of[e] = m_pair_of[mirror] | k_mirror;
+        m_entry_of_second[m_pair_of[mirror]] = e;
       }
     }
   }
   m_half_first.resize(m_pairs);
   m_half_second.resize(m_pairs);
+  m_entry_of_first.resize(m_pairs);
+  m_entry_of_second.resize(m_pairs);
 
   m_near_plates.clear();
   const double half_height = channel.half_height();

@@ -49,6 +49,10 @@ class VerletList {
   const std::vector<std::uint32_t>& half_first() const { return m_half_first; }
   const std::vector<std::uint32_t>& half_second() const { return m_half_second; }
   const std::vector<std::uint32_t>& pair_of() const { return m_pair_of; }
+  // Where pair h sits in the full list: entry_of_first()[h] in the row of its first disk,
+  // entry_of_second()[h] in the row of its second.
+  const std::vector<std::uint32_t>& entry_of_first() const { return m_entry_of_first; }
+  const std::vector<std::uint32_t>& entry_of_second() const { return m_entry_of_second; }
   // Disks that were within reach of a plate (z beyond H/2 - r_i - 1/2 - skin) at the build.
   const std::vector<std::uint32_t>& near_plates() const { return m_near_plates; }
 
@@ -65,6 +69,7 @@ class VerletList {
   // Scratch for the cell list, kept to avoid reallocating at every build.
   std::vector<std::uint32_t> m_cell_of, m_cell_start, m_cell_members;
   std::vector<std::uint32_t> m_half_first, m_half_second, m_pair_of;
+  std::vector<std::uint32_t> m_entry_of_first, m_entry_of_second;
   std::vector<std::vector<std::uint32_t>> m_block_rows;
   std::vector<std::size_t> m_block_counts, m_block_offsets;
   std::vector<double> m_permute_scratch;
