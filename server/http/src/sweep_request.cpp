@@ -179,9 +179,14 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   if (request.contains("defaults")) {
     const json& defaults = request.at("defaults");
     if (!defaults.is_object()) refuse("defaults", "defaults must be an object of scene fields");
-    refuse_unknown_keys(defaults, {"L", "size_ratio", "eta", "dt", "prep_force", "prep_time", "stop", "max_time",
-                                   "threads"},
-                        "defaults.");
+    // Any other key is the kernel's to judge (parse_scene refuses unknown ones, named
+    // "defaults.<key>"), so new scene fields reach the API without a change here.
+    for (const char* own : {"phi0", "H", "f", "seed"}) {
+      if (defaults.contains(own)) {
+        refuse(std::string("defaults.") + own, std::string("defaults.") + own + " is not allowed: give " +
+                                                   (std::string(own) == "seed" ? "seeds" : own) + " as a top-level list");
+      }
+    }
     plan.defaults = defaults;
   }
   json seeds = json::array({1});
