@@ -270,7 +270,14 @@ void Simulation::take_sample(double virial) {
     if (m_scene.stop.rule == StopRuleKind::steady && m_scene.f > 0.0) {
       std::vector<double> flux(m_samples.size());
       std::transform(m_samples.begin(), m_samples.end(), flux.begin(), [](const Sample& s) { return s.flux; });
-      if (is_steady(block_statistics(flux, window_begin(), flux.size()), m_scene.stop.rel_tol)) {
+      const std::size_t begin = window_begin();
+      double plate_force_x = 0.0;
+      for (std::size_t k = begin; k < m_samples.size(); ++k) plate_force_x += m_samples[k].plate_force_x;
+      plate_force_x /= static_cast<double>(std::max<std::size_t>(1, m_samples.size() - begin));
+      const double body_force_total = m_state.total_mass() * m_scene.f;
+      const double force_balance = std::abs(plate_force_x + body_force_total) / body_force_total;
+      if (is_steady(block_statistics(flux, begin, flux.size()), m_scene.stop.rel_tol) &&
+          force_balance < m_scene.stop.rel_tol) {
         finish(StopReason::steady);
         return;
       }

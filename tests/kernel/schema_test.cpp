@@ -24,6 +24,10 @@ TEST(Schema, SceneSchemaListsExactlyTheValidatorsFields) {
     EXPECT_TRUE(schema.at("properties").contains(item.key())) << item.key() << " missing from scene.schema.json";
   }
   for (const auto& item : schema.at("properties").items()) {
+    if (item.key() == "accuracy") {  // a shorthand that sets defaults; not kept in the canonical form
+      EXPECT_NO_THROW(parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0, "accuracy": "fast"})"));
+      continue;
+    }
     EXPECT_TRUE(canonical.contains(item.key())) << item.key() << " in the schema but not in the scene";
   }
   EXPECT_DOUBLE_EQ(schema.at("properties").at("dt").at("maximum").get<double>(), SceneLimits::dt_max);

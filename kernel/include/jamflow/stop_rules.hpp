@@ -25,8 +25,11 @@ struct SeriesStatistics {
 SeriesStatistics block_statistics(const std::vector<double>& series, std::size_t begin, std::size_t end,
                                   std::size_t blocks = 16);
 
-// The steady rule: no drift (halves agree within 2.5 of their combined standard error, or
-// within rel_tol of the mean) and SE / |mean| below rel_tol.
+// The steady rule on the flux series: no drift (halves agree within 2.5 of their combined
+// standard error, or within rel_tol of the mean) and SE / |mean| below rel_tol. The
+// simulation adds a third condition: the window's x-momentum balance closes,
+// |<F_plates,x> + M f| / (M f) < rel_tol, which a flow still speeding up or slowing down
+// after the switch to f fails even when its Q looks flat.
 bool is_steady(const SeriesStatistics& statistics, double rel_tol);
 
 // The paper's flow threshold Q_th = 1e-4 (H/d0)^2 Q0 (section "Flow near jamming").
