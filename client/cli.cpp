@@ -77,7 +77,7 @@ void write_file(const std::string& path, const std::string& content) {
 
 void add_format_flags(CLI::App* verb, Format& format) {
   verb->add_flag_callback("--json", [&format] { format = Format::json; }, "print the server's JSON answer");
-  verb->add_flag_callback("--csv", [&format] { format = Format::csv; }, "print CSV (one table; --table picks it)");
+  verb->add_flag_callback("--csv", [&format] { format = Format::csv; }, "print CSV (several tables each start with a '# title' line; --table picks one)");
 }
 
 // Keeps the tables whose title contains `name` (all when empty); refuses a name that matches none.
