@@ -103,12 +103,29 @@ inline State prepare_flowing_state(int L, double H, double body_force, double ti
   parameters.force_tolerance = 1e-4;
   FireState fire{.dt = k_dt, .alpha = parameters.alpha_start};
   fire_relax(state, list, LinearSpringDashpot{1.0, 0.0}, parameters, fire, 50000);
+  // Relaxing the random placement's large overlaps can squeeze a disk through a plate (the
+  // worker grows the disks in stages to avoid it); put any such disk back inside and relax again.
+  int escaped = 0;
+  for (std::size_t i = 0; i < state.size(); ++i) {
+    const double inside = state.channel.half_height() - 0.5 * k_plate_diameter - state.radius[i];
+    if (std::abs(state.z[i]) > inside) {
+      state.z[i] = std::copysign(inside, state.z[i]);
+      state.vx[i] = state.vz[i] = 0.0;
+      ++escaped;
+    }
+  }
+  if (escaped > 0) {
+    list.rebuild(state);
+    compute_forces(state, list, LinearSpringDashpot{1.0, 0.0}, 0.0);
+    fire = FireState{.dt = k_dt, .alpha = parameters.alpha_start};
+    fire_relax(state, list, LinearSpringDashpot{1.0, 0.0}, parameters, fire, 50000);
+  }
   const LinearSpringDashpot law{1.0, scene.eta};
   compute_forces(state, list, law, body_force);
   const long steps = std::lround(time / k_dt);
   for (long step = 0; step < steps; ++step) velocity_verlet_step(state, list, law, body_force, k_dt);
-  std::fprintf(stderr, "prepared %zu disks: FIRE %lld iterations (max |F| %.2g), %ld steps at f = %g, Q = %.6g\n",
-               state.size(), static_cast<long long>(fire.iterations), fire.max_force, steps, body_force, mass_flux(state));
+  std::fprintf(stderr, "prepared %zu disks: FIRE %lld iterations (max |F| %.2g, %d disks put back inside), %ld steps at f = %g, Q = %.6g\n",
+               state.size(), static_cast<long long>(fire.iterations), fire.max_force, escaped, steps, body_force, mass_flux(state));
   return state;
 }
 
