@@ -12,18 +12,30 @@ namespace {
 
 std::string reason_phrase(int status) {
   switch (status) {
-    case 400: return "bad request";
-    case 401: return "unauthorized";
-    case 403: return "forbidden";
-    case 404: return "not found";
-    case 405: return "method not allowed";
-    case 409: return "conflict";
-    case 413: return "payload too large";
-    case 429: return "too many requests";
-    case 500: return "internal server error";
-    case 502: return "bad gateway";
-    case 503: return "service unavailable";
-    default: return "http " + std::to_string(status);
+    case 400:
+      return "bad request";
+    case 401:
+      return "unauthorized";
+    case 403:
+      return "forbidden";
+    case 404:
+      return "not found";
+    case 405:
+      return "method not allowed";
+    case 409:
+      return "conflict";
+    case 413:
+      return "payload too large";
+    case 429:
+      return "too many requests";
+    case 500:
+      return "internal server error";
+    case 502:
+      return "bad gateway";
+    case 503:
+      return "service unavailable";
+    default:
+      return "http " + std::to_string(status);
   }
 }
 
@@ -38,13 +50,19 @@ std::string single_line(std::string text, std::size_t max_length = 300) {
 
 std::string transport_error(httplib::Error error) {
   switch (error) {
-    case httplib::Error::Connection: return "connection refused";
-    case httplib::Error::ConnectionTimeout: return "connection timed out";
-    case httplib::Error::Read: return "no answer (read failed or timed out)";
-    case httplib::Error::Write: return "request could not be sent";
+    case httplib::Error::Connection:
+      return "connection refused";
+    case httplib::Error::ConnectionTimeout:
+      return "connection timed out";
+    case httplib::Error::Read:
+      return "no answer (read failed or timed out)";
+    case httplib::Error::Write:
+      return "request could not be sent";
     case httplib::Error::SSLConnection:
-    case httplib::Error::SSLServerVerification: return "tls connection failed";
-    default: return single_line(httplib::to_string(error));
+    case httplib::Error::SSLServerVerification:
+      return "tls connection failed";
+    default:
+      return single_line(httplib::to_string(error));
   }
 }
 
@@ -82,8 +100,8 @@ std::string url_encode(const std::string& text) {
 }
 
 std::string describe_http_error(int status, const std::string& body) {
-  std::string message = (status >= 500 ? "server error (" : "server refused the request (") +
-                        std::to_string(status) + " " + reason_phrase(status) + ")";
+  std::string message = (status >= 500 ? "server error (" : "server refused the request (") + std::to_string(status) +
+                        " " + reason_phrase(status) + ")";
   const auto doc = nlohmann::json::parse(body, nullptr, false);
   if (doc.is_object() && doc.contains("error") && doc["error"].is_string()) {
     message += ": " + single_line(doc["error"].get<std::string>());
@@ -102,8 +120,7 @@ ApiClient::ApiClient(ServerConfig config) : m_config(std::move(config)) {
   while (!m_config.url.empty() && m_config.url.back() == '/') m_config.url.pop_back();
   const auto scheme_end = m_config.url.find("://");
   const std::string scheme = scheme_end == std::string::npos ? "" : m_config.url.substr(0, scheme_end);
-  const bool has_path = scheme_end != std::string::npos &&
-                        m_config.url.find('/', scheme_end + 3) != std::string::npos;
+  const bool has_path = scheme_end != std::string::npos && m_config.url.find('/', scheme_end + 3) != std::string::npos;
   if ((scheme != "http" && scheme != "https") || has_path || m_config.url.size() <= scheme_end + 3) {
     throw CliError(k_exit_usage, "invalid server address '" + m_config.url + "': expected http://HOST[:PORT]");
   }

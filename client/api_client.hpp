@@ -31,8 +31,8 @@ class CliError : public std::runtime_error {
 
 struct ServerConfig {
   std::string url = "http://127.0.0.1:8080";  // scheme://host[:port], no path
-  std::optional<std::string> token;            // sent as "Authorization: Bearer <token>"
-  int timeout_s = 30;                          // connect and read timeouts
+  std::optional<std::string> token;           // sent as "Authorization: Bearer <token>"
+  int timeout_s = 30;                         // connect and read timeouts
 };
 
 // Reads a token file: its content with surrounding whitespace removed. Throws CliError

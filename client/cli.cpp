@@ -41,8 +41,8 @@ ApiClient make_api(const GlobalOptions& options) {
 
 // Ids are positive integers (docs/api.md); refusing others here gives a clearer line than a 404.
 std::string checked_id(const std::string& id) {
-  const bool digits = !id.empty() && id.size() <= 18 &&
-                      std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; });
+  const bool digits =
+      !id.empty() && id.size() <= 18 && std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; });
   if (!digits || std::stoll(id) <= 0) {
     throw CliError(k_exit_usage, "sweep id must be a positive integer, got '" + id + "'");
   }
@@ -76,8 +76,11 @@ void write_file(const std::string& path, const std::string& content) {
 }
 
 void add_format_flags(CLI::App* verb, Format& format) {
-  verb->add_flag_callback("--json", [&format] { format = Format::json; }, "print the server's JSON answer");
-  verb->add_flag_callback("--csv", [&format] { format = Format::csv; }, "print CSV (several tables each start with a '# title' line; --table picks one)");
+  verb->add_flag_callback(
+      "--json", [&format] { format = Format::json; }, "print the server's JSON answer");
+  verb->add_flag_callback(
+      "--csv", [&format] { format = Format::csv; },
+      "print CSV (several tables each start with a '# title' line; --table picks one)");
 }
 
 // Keeps the tables whose title contains `name` (all when empty); refuses a name that matches none.
@@ -98,9 +101,15 @@ Report select_tables(Report report, const std::string& name) {
 
 void print_answer(std::ostream& out, const nlohmann::json& answer, Format format, const Report& report) {
   switch (format) {
-    case Format::json: out << answer.dump(2) << "\n"; break;
-    case Format::csv: out << render_report_csv(report); break;
-    case Format::table: out << render_report(report); break;
+    case Format::json:
+      out << answer.dump(2) << "\n";
+      break;
+    case Format::csv:
+      out << render_report_csv(report);
+      break;
+    case Format::table:
+      out << render_report(report);
+      break;
   }
 }
 
@@ -148,12 +157,24 @@ Report pressure_report(const nlohmann::json& answer) {
       std::replace(name.begin(), name.end(), '.', '_');
     }
   }
-  const std::vector<std::string> fit_columns = {"H", "ok", "B", "B_err", "phi_c", "phi_c_err", "points_used",
-                                                "range_min", "range_max", "residual_rms", "threshold_state",
-                                                "threshold_phi_c", "threshold_phi0_below", "threshold_phi0_above",
+  const std::vector<std::string> fit_columns = {"H",
+                                                "ok",
+                                                "B",
+                                                "B_err",
+                                                "phi_c",
+                                                "phi_c_err",
+                                                "points_used",
+                                                "range_min",
+                                                "range_max",
+                                                "residual_rms",
+                                                "threshold_state",
+                                                "threshold_phi_c",
+                                                "threshold_phi0_below",
+                                                "threshold_phi0_above",
                                                 "reason"};
   Table fit_table = records_table(fits, fit_columns);
-  fit_table.title = "pressure fit P = B (phi0 - phi_c), points with P > 1e-5; threshold rule phi_c: smallest phi0 with P > 1e-5";
+  fit_table.title =
+      "pressure fit P = B (phi0 - phi_c), points with P > 1e-5; threshold rule phi_c: smallest phi0 with P > 1e-5";
   Table point_table = records_table(points, {"H", "phi0", "phi0_requested", "P", "P_err", "seed", "job_id"});
   point_table.title = "plate pressure P at f = 0";
   report.tables.push_back(std::move(fit_table));
@@ -192,8 +213,8 @@ struct Verbs {
 
 int submit(Verbs& v, std::ostream& out, std::ostream& err) {
   nlohmann::json request;
-  const bool has_flags = !v.sweep_flags.phi0.empty() || !v.sweep_flags.H.empty() || !v.f_text.empty() ||
-                         v.sweep_flags.fc_search;
+  const bool has_flags =
+      !v.sweep_flags.phi0.empty() || !v.sweep_flags.H.empty() || !v.f_text.empty() || v.sweep_flags.fc_search;
   if (!v.sweep_file.empty()) {
     if (has_flags) throw CliError(k_exit_usage, "give either a sweep file or --phi0/--H/--f flags, not both");
     request = sweep_request_from_file(v.sweep_file);
@@ -212,7 +233,8 @@ int submit(Verbs& v, std::ostream& out, std::ostream& err) {
     out << answer.dump(2) << "\n";
     return k_exit_ok;
   }
-  if (!answer.is_object() || !answer.contains("id")) throw CliError(k_exit_server, "the server's answer has no sweep id");
+  if (!answer.is_object() || !answer.contains("id"))
+    throw CliError(k_exit_server, "the server's answer has no sweep id");
   out << cell_text(answer["id"]) << "\n";
   err << "submitted sweep " << cell_text(answer["id"]) << ": " << cell_text(answer.value("jobs", nlohmann::json()))
       << " jobs, " << cell_text(answer.value("reused", nlohmann::json())) << " already known\n";
@@ -228,7 +250,8 @@ int status(Verbs& v, std::ostream& out) {
     if (answer.contains("sweeps") && answer["sweeps"].is_array()) {
       for (const auto& sweep : answer["sweeps"]) {
         Record r;
-        for (const char* key : {"id", "name", "kind", "priority"}) r.emplace_back(key, sweep.value(key, nlohmann::json()));
+        for (const char* key : {"id", "name", "kind", "priority"})
+          r.emplace_back(key, sweep.value(key, nlohmann::json()));
         if (sweep.contains("counts") && sweep["counts"].is_object()) {
           for (const char* state : {"total", "queued", "running", "done", "failed", "cancelled"}) {
             r.emplace_back(state, sweep["counts"].value(state, nlohmann::json()));
@@ -268,20 +291,21 @@ int status(Verbs& v, std::ostream& out) {
     return answer.contains(key) && answer[key].is_number() ? std::optional<double>(answer[key].get<double>())
                                                            : std::nullopt;
   };
-  Record r = {{"id", answer.value("id", nlohmann::json())},
-              {"name", answer.value("name", nlohmann::json())},
-              {"kind", answer.value("kind", nlohmann::json())},
-              {"priority", answer.value("priority", nlohmann::json())},
-              {"total", p.total},
-              {"queued", count("queued")},
-              {"running", count("running")},
-              {"done", count("done")},
-              {"failed", count("failed")},
-              {"cancelled", count("cancelled")},
-              {"progress", answer.value("progress", nlohmann::json())},
-              {"particle_steps_done", answer.value("particle_steps_done", nlohmann::json())},
-              {"particle_steps_remaining_estimate", answer.value("particle_steps_remaining_estimate", nlohmann::json())},
-              {"eta_s", answer.value("eta_s", nlohmann::json())}};
+  Record r = {
+      {"id", answer.value("id", nlohmann::json())},
+      {"name", answer.value("name", nlohmann::json())},
+      {"kind", answer.value("kind", nlohmann::json())},
+      {"priority", answer.value("priority", nlohmann::json())},
+      {"total", p.total},
+      {"queued", count("queued")},
+      {"running", count("running")},
+      {"done", count("done")},
+      {"failed", count("failed")},
+      {"cancelled", count("cancelled")},
+      {"progress", answer.value("progress", nlohmann::json())},
+      {"particle_steps_done", answer.value("particle_steps_done", nlohmann::json())},
+      {"particle_steps_remaining_estimate", answer.value("particle_steps_remaining_estimate", nlohmann::json())},
+      {"eta_s", answer.value("eta_s", nlohmann::json())}};
   if (v.format == Format::csv) {
     out << render_csv(records_table({r}, {}));
     return k_exit_ok;
@@ -297,9 +321,8 @@ int status(Verbs& v, std::ostream& out) {
       << " queued, " << count("failed") << " failed, " << count("cancelled") << " cancelled, of " << p.total << "\n"
       << "  progress:      " << format_number(100.0 * answer.value("progress", 0.0), 3) << " %\n"
       << "  particle-steps " << format_number(number("particle_steps_done").value_or(0.0), 3) << " done, "
-      << (number("particle_steps_remaining_estimate")
-              ? format_number(*number("particle_steps_remaining_estimate"), 3)
-              : std::string("unknown"))
+      << (number("particle_steps_remaining_estimate") ? format_number(*number("particle_steps_remaining_estimate"), 3)
+                                                      : std::string("unknown"))
       << " remaining (estimate)\n"
       << "  eta:           " << format_duration(number("eta_s")) << "\n";
   if (!children.empty()) out << "  child sweeps:  " << children << "\n";
@@ -345,7 +368,9 @@ int jobs(Verbs& v, std::ostream& out, std::ostream& err) {
     r.emplace_back("state", job.value("state", nlohmann::json()));
     r.emplace_back("attempts", job.value("attempts", nlohmann::json()));
     const auto result = job.value("result", nlohmann::json::object());
-    const auto pick = [&](const char* key) { return result.is_object() ? result.value(key, nlohmann::json()) : nlohmann::json(); };
+    const auto pick = [&](const char* key) {
+      return result.is_object() ? result.value(key, nlohmann::json()) : nlohmann::json();
+    };
     r.emplace_back("status", pick("status"));
     r.emplace_back("Q", pick("Q"));
     r.emplace_back("Q_err", pick("Q_err"));
@@ -364,7 +389,8 @@ int jobs(Verbs& v, std::ostream& out, std::ostream& err) {
   // Jobs still queued or running have no result to list yet; say how many there are.
   const auto p = parse_sweep_progress(sweep);
   const auto pending = p.total - static_cast<std::int64_t>(details.size());
-  if (pending > 0) err << pending << " more job(s) not finished yet (or failed): " << format_progress_line(p, std::nullopt) << "\n";
+  if (pending > 0)
+    err << pending << " more job(s) not finished yet (or failed): " << format_progress_line(p, std::nullopt) << "\n";
   return k_exit_ok;
 }
 
@@ -379,8 +405,10 @@ int watch(Verbs& v, std::ostream& out) {
 int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
   const ApiClient api = make_api(v.global);
   std::string path = "/v1/sweeps/" + checked_id(v.id) + "/" + endpoint;
-  if (endpoint == "collapse") path = with_query(path, {{"phi_c", number_text(v.phi_c)}, {"eps_max", number_text(v.eps_max)}});
-  if (endpoint == "pressure") path = with_query(path, {{"fit_min", number_text(v.fit_min)}, {"fit_max", number_text(v.fit_max)}});
+  if (endpoint == "collapse")
+    path = with_query(path, {{"phi_c", number_text(v.phi_c)}, {"eps_max", number_text(v.eps_max)}});
+  if (endpoint == "pressure")
+    path = with_query(path, {{"fit_min", number_text(v.fit_min)}, {"fit_max", number_text(v.fit_max)}});
   const auto answer = api.get(path);
   Report report;
   if (endpoint == "pressure") {
@@ -403,8 +431,9 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
       table.title = "f_c per (phi0, H)";
     }
   } else if (endpoint == "collapse") {
-    report = make_report(answer, {"phi0", "phi0_requested", "H", "f", "Q", "phi0_minus_phi_c", "fc_H", "mu_s", "x", "y"},
-                         {"fc_scaling.rows", "flux_scaling.rows"});
+    report =
+        make_report(answer, {"phi0", "phi0_requested", "H", "f", "Q", "phi0_minus_phi_c", "fc_H", "mu_s", "x", "y"},
+                    {"fc_scaling.rows", "flux_scaling.rows"});
     for (auto& table : report.tables) {
       if (table.title == "fc_scaling.rows") table.title = "f_c scaling (Eq:scaling_fc): f_c H = F(phi0 - phi_c)";
       if (table.title == "flux_scaling.rows") {
@@ -461,9 +490,10 @@ int cancel(Verbs& v, std::ostream& out) {
     out << answer.dump(2) << "\n";
     return k_exit_ok;
   }
-  out << "sweep " << v.id << ": " << cell_text(answer.value("cancelled", nlohmann::json())) << " queued job(s) cancelled, "
-      << cell_text(answer.value("stopping", nlohmann::json())) << " running job(s) stopping, "
-      << cell_text(answer.value("kept", nlohmann::json())) << " kept for other sweeps\n";
+  out << "sweep " << v.id << ": " << cell_text(answer.value("cancelled", nlohmann::json()))
+      << " queued job(s) cancelled, " << cell_text(answer.value("stopping", nlohmann::json()))
+      << " running job(s) stopping, " << cell_text(answer.value("kept", nlohmann::json()))
+      << " kept for other sweeps\n";
   return k_exit_ok;
 }
 
@@ -479,8 +509,9 @@ std::string one_line(std::string text) {
 
 int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   Verbs v;
-  CLI::App app{"jamflow: submit granular-flow sweeps to a jamflow-server and read back Q(f), f_c, phi_c "
-               "and the scaling collapses"};
+  CLI::App app{
+      "jamflow: submit granular-flow sweeps to a jamflow-server and read back Q(f), f_c, phi_c "
+      "and the scaling collapses"};
   app.require_subcommand(1);
   app.fallthrough();
   app.set_version_flag("--version", "jamflow 0.1.0");
@@ -507,7 +538,8 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   submit_verb->add_option("--seeds", v.seeds_text, "seeds: 1,2,3");
   submit_verb->add_option("--priority", v.sweep_flags.priority, "0..1000, higher runs first");
   submit_verb->add_flag("--dry-run", v.dry_run, "print the request instead of sending it");
-  submit_verb->add_flag_callback("--json", [&v] { v.format = Format::json; }, "print the server's JSON answer");
+  submit_verb->add_flag_callback(
+      "--json", [&v] { v.format = Format::json; }, "print the server's JSON answer");
 
   CLI::App* status_verb = app.add_subcommand("status", "all sweeps, or one sweep's counts, progress and eta");
   status_verb->add_option("id", v.id, "sweep id");
@@ -564,7 +596,8 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
 
   CLI::App* cancel_verb = app.add_subcommand("cancel", "cancel a sweep's queued jobs and stop its running ones");
   cancel_verb->add_option("id", v.id, "sweep id")->required();
-  cancel_verb->add_flag_callback("--json", [&v] { v.format = Format::json; }, "print the server's JSON answer");
+  cancel_verb->add_flag_callback(
+      "--json", [&v] { v.format = Format::json; }, "print the server's JSON answer");
 
   try {
     app.parse(argc, argv);

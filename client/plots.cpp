@@ -223,9 +223,8 @@ Plot flux_collapse_plot(const nlohmann::json& collapse) {
       curve.emplace_back(x, *alpha * (*beta * x - 1) * (*beta * x - 1));
     }
     if (!curve.empty()) {
-      plot.series.push_back(dashed_curve("α (β x − 1)², α = " + format_number(*alpha, 3) + ", β = " +
-                                             format_number(*beta, 3),
-                                         curve));
+      plot.series.push_back(
+          dashed_curve("α (β x − 1)², α = " + format_number(*alpha, 3) + ", β = " + format_number(*beta, 3), curve));
     }
   }
   return plot;

@@ -59,7 +59,8 @@ std::string format_duration(std::optional<double> seconds) {
   if (s < 60) {
     std::snprintf(buffer, sizeof buffer, "%llds", static_cast<long long>(s));
   } else if (s < 3600) {
-    std::snprintf(buffer, sizeof buffer, "%lldm%02llds", static_cast<long long>(s / 60), static_cast<long long>(s % 60));
+    std::snprintf(buffer, sizeof buffer, "%lldm%02llds", static_cast<long long>(s / 60),
+                  static_cast<long long>(s % 60));
   } else {
     std::snprintf(buffer, sizeof buffer, "%lldh%02lldm", static_cast<long long>(s / 3600),
                   static_cast<long long>((s % 3600) / 60));
@@ -112,8 +113,8 @@ std::string format_progress_line(const SweepProgress& p, std::optional<double> r
   const auto failed = p.counts.count("failed") ? p.counts.at("failed") : 0;
   const auto running = p.counts.count("running") ? p.counts.at("running") : 0;
   return "sweep " + p.id + ": " + std::to_string(p.finished) + "/" + std::to_string(p.total) + " jobs finished (" +
-         std::to_string(running) + " running, " + std::to_string(failed) + " failed), " + format_rate(rate) +
-         ", eta " + format_duration(eta_of(p, rate));
+         std::to_string(running) + " running, " + std::to_string(failed) + " failed), " + format_rate(rate) + ", eta " +
+         format_duration(eta_of(p, rate));
 }
 
 }  // namespace jamflow::client

@@ -13,10 +13,10 @@ namespace jamflow::client {
 struct SweepProgress {
   std::string id;
   std::string name;
-  std::string kind;                         // "grid" or "fc_search"
+  std::string kind;                            // "grid" or "fc_search"
   std::map<std::string, std::int64_t> counts;  // jobs by state
   std::int64_t total = 0;
-  std::int64_t finished = 0;                // done + failed + cancelled
+  std::int64_t finished = 0;  // done + failed + cancelled
   std::optional<double> particle_steps_done;
   std::optional<double> particle_steps_remaining;
   std::optional<double> eta_s;

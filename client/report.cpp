@@ -59,7 +59,8 @@ void find_tables(const nlohmann::json& object, const std::string& prefix, Report
       find_tables(value, name, report, arrays);
     } else if (is_array_of_objects(value)) {
       arrays.emplace_back(name, &value);
-    } else if (value.is_array() && std::all_of(value.begin(), value.end(), [](const auto& v) { return v.is_primitive(); })) {
+    } else if (value.is_array() &&
+               std::all_of(value.begin(), value.end(), [](const auto& v) { return v.is_primitive(); })) {
       std::string joined;
       for (const auto& v : value) joined += (joined.empty() ? "" : ", ") + cell_text(v);
       report.notes.emplace_back(name, joined.empty() ? "(none)" : joined);
@@ -170,10 +171,32 @@ std::string render_report_csv(const Report& report) {
 }
 
 const std::vector<std::string>& preferred_columns() {
-  static const std::vector<std::string> columns = {
-      "id", "name", "state", "phi0", "phi0_requested", "H", "f", "Q", "Q_err", "status", "f_c", "f_low", "f_high",
-      "below", "above", "bracket.below", "bracket.above", "P", "P_err", "dphi", "phi0_minus_phi_c",
-      "fcH", "fc_H", "x", "y", "mu_s"};
+  static const std::vector<std::string> columns = {"id",
+                                                   "name",
+                                                   "state",
+                                                   "phi0",
+                                                   "phi0_requested",
+                                                   "H",
+                                                   "f",
+                                                   "Q",
+                                                   "Q_err",
+                                                   "status",
+                                                   "f_c",
+                                                   "f_low",
+                                                   "f_high",
+                                                   "below",
+                                                   "above",
+                                                   "bracket.below",
+                                                   "bracket.above",
+                                                   "P",
+                                                   "P_err",
+                                                   "dphi",
+                                                   "phi0_minus_phi_c",
+                                                   "fcH",
+                                                   "fc_H",
+                                                   "x",
+                                                   "y",
+                                                   "mu_s"};
   return columns;
 }
 

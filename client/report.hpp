@@ -28,7 +28,7 @@ Table records_table(const std::vector<Record>& records, const std::vector<std::s
 
 struct Report {
   std::vector<std::pair<std::string, std::string>> notes;  // top-level scalars, dotted names
-  std::vector<Table> tables;                                // one per array of objects
+  std::vector<Table> tables;                               // one per array of objects
 };
 
 // Every array of objects reachable through objects from the root becomes a table titled by

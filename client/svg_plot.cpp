@@ -20,7 +20,7 @@ constexpr double k_bottom = 60.0;  // room for x tick labels and the x label
 
 // Colour-blind-safe palette (Okabe and Ito), then repeated with other marker fills.
 constexpr std::array<const char*, 8> k_palette = {"#0072B2", "#D55E00", "#009E73", "#CC79A7",
-                                                   "#E69F00", "#56B4E9", "#000000", "#F0E442"};
+                                                  "#E69F00", "#56B4E9", "#000000", "#F0E442"};
 
 struct Range {
   double lo = std::numeric_limits<double>::infinity();
@@ -74,11 +74,21 @@ std::string xml_escape(const std::string& text) {
   out.reserve(text.size());
   for (const char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
       default:
         // Control characters other than tab and newline are not allowed in XML 1.0.
         if (static_cast<unsigned char>(c) < 0x20 && c != '\t' && c != '\n') {
@@ -155,8 +165,8 @@ std::string render_svg(const Plot& plot) {
     svg += "<!-- " + std::to_string(dropped) + " point(s) not drawable on the log axes (value <= 0) -->\n";
   }
   svg += "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  svg += "<text class=\"title\" x=\"" + num(k_left + plot_w / 2) + "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">" +
-         xml_escape(plot.title) + "</text>\n";
+  svg += "<text class=\"title\" x=\"" + num(k_left + plot_w / 2) +
+         "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">" + xml_escape(plot.title) + "</text>\n";
 
   // Axes, ticks and grid.
   svg += "<g class=\"axes\" stroke=\"black\" fill=\"none\">\n";

@@ -10,9 +10,9 @@ namespace jamflow::client {
 struct Series {
   std::string label;  // legend text, e.g. "(0.85, 20)"
   std::vector<std::pair<double, double>> points;
-  bool markers = true;   // a circle at each point
-  bool line = false;     // a polyline through the points, in the order given
-  bool dashed = false;   // for reference curves (fits, master curves)
+  bool markers = true;  // a circle at each point
+  bool line = false;    // a polyline through the points, in the order given
+  bool dashed = false;  // for reference curves (fits, master curves)
 };
 
 struct Plot {

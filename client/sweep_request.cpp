@@ -102,8 +102,8 @@ std::optional<nlohmann::json> parse_range(const std::string& text, const std::st
   if (text.find(',') != std::string::npos) return std::nullopt;
   const auto range = parse_range_item(text, what);
   if (!range) return std::nullopt;
-  return nlohmann::json{{"min", range->min}, {"max", range->max}, {"count", range->count},
-                        {"spacing", range->log ? "log" : "lin"}};
+  return nlohmann::json{
+      {"min", range->min}, {"max", range->max}, {"count", range->count}, {"spacing", range->log ? "log" : "lin"}};
 }
 
 nlohmann::json sweep_request_from_flags(const SweepFlags& flags) {

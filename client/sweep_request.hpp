@@ -13,13 +13,13 @@ namespace jamflow::client {
 // What `jamflow submit` was given on its command line (strings as typed).
 struct SweepFlags {
   std::optional<std::string> name;
-  std::string phi0;             // "0.85,0.86"
-  std::string H;                // "20,40"
+  std::string phi0;              // "0.85,0.86"
+  std::string H;                 // "20,40"
   std::optional<std::string> f;  // "0,1e-4" or "1e-5:1e-3:12log" or a mix of both
   bool fc_search = false;
-  std::optional<double> rel_tol;          // for --fc-search
-  std::vector<std::string> settings;      // "key=value" scene defaults (--set L=20)
-  std::optional<std::string> seeds;       // "1,2,3"
+  std::optional<double> rel_tol;      // for --fc-search
+  std::vector<std::string> settings;  // "key=value" scene defaults (--set L=20)
+  std::optional<std::string> seeds;   // "1,2,3"
   std::optional<int> priority;
 };
 

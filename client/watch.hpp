@@ -10,7 +10,7 @@
 namespace jamflow::client {
 
 struct WatchOptions {
-  double interval_s = 1.0;   // between polls
+  double interval_s = 1.0;    // between polls
   double log_every_s = 30.0;  // non-terminal: a line at least this often, and whenever a job finishes
   bool terminal = false;      // redraw one bar in place ("\r"); otherwise plain lines, no control codes
   int max_unreachable = 10;   // consecutive failed polls tolerated (a server restart) before giving up

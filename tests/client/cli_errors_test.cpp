@@ -6,10 +6,10 @@
 #include <httplib.h>
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <chrono>
 #include <thread>
 
 #include "api_client.hpp"
@@ -183,8 +183,8 @@ TEST(CliErrors, UsageErrorsAreOneLine) {
 }
 
 TEST(CliErrors, DryRunNeedsNoServer) {
-  const auto o = run_cli({"--server", "http://127.0.0.1:1", "submit", "--phi0", "0.85", "--H", "10,20", "--f",
-                          "0,1e-3", "--dry-run"});
+  const auto o = run_cli(
+      {"--server", "http://127.0.0.1:1", "submit", "--phi0", "0.85", "--H", "10,20", "--f", "0,1e-3", "--dry-run"});
   EXPECT_EQ(o.code, 0) << o.err;
   const auto request = nlohmann::json::parse(o.out);
   EXPECT_EQ(request["f"], nlohmann::json::parse("[0.0, 0.001]"));

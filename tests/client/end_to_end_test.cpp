@@ -110,9 +110,9 @@ class EndToEnd : public ::testing::Test {
     m_dir = fs::temp_directory_path() / ("jamflow_cli_e2e_" + std::to_string(::getpid()));
     fs::remove_all(m_dir);
     fs::create_directories(m_dir);
-    m_server_pid = spawn({JAMFLOW_SERVER_BIN, "--db", (m_dir / "jobs.db").string(), "--data", (m_dir / "data").string(),
-                          "--port", "0"},
-                         m_dir / "server.log");
+    m_server_pid = spawn(
+        {JAMFLOW_SERVER_BIN, "--db", (m_dir / "jobs.db").string(), "--data", (m_dir / "data").string(), "--port", "0"},
+        m_dir / "server.log");
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     const std::string marker = "listening on ";
     while (std::chrono::steady_clock::now() < deadline) {
@@ -129,7 +129,9 @@ class EndToEnd : public ::testing::Test {
 
   void TearDown() override {
     reap(m_worker_pid, SIGTERM, 30);
-    if (m_server_pid > 0) EXPECT_EQ(reap(m_server_pid, SIGTERM, 30), 0) << read_file(m_dir / "server.log");
+    if (m_server_pid > 0) {
+      EXPECT_EQ(reap(m_server_pid, SIGTERM, 30), 0) << read_file(m_dir / "server.log");
+    }
     if (!m_dir.empty() && !HasFailure()) fs::remove_all(m_dir);
   }
 
@@ -146,9 +148,9 @@ class EndToEnd : public ::testing::Test {
 };
 
 TEST_F(EndToEnd, TinySweepFromSubmitToPlots) {
-  const std::vector<std::string> sweep = {"submit", "--name", "e2e", "--phi0", "0.85,0.87", "--H", "10",
-                                          "--f", "0,1e-4,3e-3", "--set", "L=20", "--set", "prep_time=50",
-                                          "--set", "max_time=2000"};
+  const std::vector<std::string> sweep = {"submit", "--name", "e2e",          "--phi0",      "0.85,0.87",
+                                          "--H",    "10",     "--f",          "0,1e-4,3e-3", "--set",
+                                          "L=20",   "--set",  "prep_time=50", "--set",       "max_time=2000"};
   const auto submitted = run_cli(m_url, sweep);
   ASSERT_EQ(submitted.code, 0) << submitted.err;
   const std::string id = submitted.out.substr(0, submitted.out.find('\n'));
