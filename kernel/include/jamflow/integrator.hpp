@@ -7,6 +7,9 @@ namespace jamflow {
 
 // First half: v(n+1/2) = v(n) + dt F(n) / 2m, then x(n+1) = x(n) + dt v(n+1/2).
 void integrate_step_one(State& state, double dt, int threads = 1);
+// The first half on list.threads() threads, with list.needs_rebuild(state) of the moved state
+// computed in the same pass (its return value).
+bool integrate_step_one(State& state, double dt, const VerletList& list);
 // Second half: v(n+1) = v(n+1/2) + dt F(n+1) / 2m.
 void integrate_step_two(State& state, double dt, int threads = 1);
 
@@ -17,8 +20,7 @@ void integrate_step_two(State& state, double dt, int threads = 1);
 template <class Observer = NoObserver>
 PlateTally velocity_verlet_step(State& state, VerletList& list, const LinearSpringDashpot& law,
                                 double body_force, double dt, Observer&& observer = Observer{}) {
-  integrate_step_one(state, dt, list.threads());
-  if (list.needs_rebuild(state)) list.rebuild(state);
+  if (integrate_step_one(state, dt, list)) list.rebuild(state);
   const PlateTally tally = compute_forces(state, list, law, body_force, observer);
   integrate_step_two(state, dt, list.threads());
   return tally;
