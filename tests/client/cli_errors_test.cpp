@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -25,6 +26,8 @@ struct Outcome {
 };
 
 Outcome run_cli(std::vector<std::string> args) {
+  // The caller's environment must not choose the server or the token for these tests.
+  ::unsetenv("JAMFLOW_TOKEN_FILE");
   args.insert(args.begin(), "jamflow");
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());

@@ -10,6 +10,7 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -107,6 +108,7 @@ class EndToEnd : public ::testing::Test {
     if (std::string(JAMFLOW_SERVER_BIN).empty() || std::string(JAMFLOW_WORKER_BIN).empty()) {
       GTEST_SKIP() << "jamflow-server or jamflow-worker is not part of this build";
     }
+    ::unsetenv("JAMFLOW_TOKEN_FILE");  // this server runs without a token
     m_dir = fs::temp_directory_path() / ("jamflow_cli_e2e_" + std::to_string(::getpid()));
     fs::remove_all(m_dir);
     fs::create_directories(m_dir);
