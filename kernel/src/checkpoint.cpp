@@ -20,11 +20,6 @@ constexpr std::size_t k_header = sizeof(k_magic) + sizeof(std::uint32_t) + sizeo
 constexpr std::size_t k_trailer = sizeof(std::uint64_t);
 
 template <class T>
-void append(std::vector<unsigned char>& out, const T& value) {
-  const auto* bytes = reinterpret_cast<const unsigned char*>(&value);
-  out.insert(out.end(), bytes, bytes + sizeof(T));
-}
-template <class T>
 T load(const std::vector<unsigned char>& bytes, std::size_t offset) {
   T value;
   std::memcpy(&value, bytes.data() + offset, sizeof(T));
@@ -53,13 +48,20 @@ class FileDescriptor {
 }  // namespace
 
 std::vector<unsigned char> CheckpointWriter::finish() const {
-  std::vector<unsigned char> out;
-  out.reserve(k_header + m_payload.size() + k_trailer);
-  out.insert(out.end(), std::begin(k_magic), std::end(k_magic));
-  append(out, k_checkpoint_version);
-  append(out, static_cast<std::uint64_t>(m_payload.size()));
-  out.insert(out.end(), m_payload.begin(), m_payload.end());
-  append(out, fnv1a64(m_payload.data(), m_payload.size()));
+  const std::uint32_t version = k_checkpoint_version;
+  const auto size = static_cast<std::uint64_t>(m_payload.size());
+  const std::uint64_t checksum = fnv1a64(m_payload.data(), m_payload.size());
+  std::vector<unsigned char> out(k_header + m_payload.size() + k_trailer);
+  unsigned char* cursor = out.data();
+  std::memcpy(cursor, k_magic, sizeof(k_magic));
+  cursor += sizeof(k_magic);
+  std::memcpy(cursor, &version, sizeof(version));
+  cursor += sizeof(version);
+  std::memcpy(cursor, &size, sizeof(size));
+  cursor += sizeof(size);
+  if (!m_payload.empty()) std::memcpy(cursor, m_payload.data(), m_payload.size());
+  cursor += m_payload.size();
+  std::memcpy(cursor, &checksum, sizeof(checksum));
   return out;
 }
 
