@@ -113,6 +113,15 @@ bool VerletList::needs_rebuild(const State& state) const {
   return too_far != 0;
 }
 
+std::size_t VerletList::block_offsets_from_counts(int blocks) {
+  std::size_t total = 0;
+  for (int b = 0; b < blocks; ++b) {
+    m_block_offsets[static_cast<std::size_t>(b)] = total;
+    total += m_block_counts[static_cast<std::size_t>(b)];
+  }
+  return total;
+}
+
 void VerletList::build_from_reference(const State& state) {
   ++m_builds;
   const std::size_t n = state.size();
@@ -241,11 +250,7 @@ void VerletList::build_from_reference(const State& state) {
 #pragma omp barrier
 #pragma omp single
     {
-      std::size_t total = 0;
-      for (int b = 0; b < blocks; ++b) {
-        m_block_offsets[static_cast<std::size_t>(b)] = total;
-        total += m_block_counts[static_cast<std::size_t>(b)];
-      }
+      const std::size_t total = block_offsets_from_counts(blocks);
       m_neighbors.resize(total);
       m_pair_of.resize(total);
     }
@@ -264,11 +269,7 @@ void VerletList::build_from_reference(const State& state) {
 #pragma omp barrier
 #pragma omp single
     {
-      std::size_t total = 0;
-      for (int b = 0; b < blocks; ++b) {
-        m_block_offsets[static_cast<std::size_t>(b)] = total;
-        total += m_block_counts[static_cast<std::size_t>(b)];
-      }
+      const std::size_t total = block_offsets_from_counts(blocks);
       // One slot of slack per block: the branch-free fill below writes past its last pair.
       m_half_first.resize(total + static_cast<std::size_t>(blocks));
       m_half_second.resize(total + static_cast<std::size_t>(blocks));

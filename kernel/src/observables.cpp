@@ -101,9 +101,8 @@ void ProfileBinning::add_contact(double z_from, double z_to, double pi_xz, doubl
   for (std::size_t b = first; b <= last; ++b) {
     const double bin_lo = m_low + static_cast<double>(b) * m_width;
     const double inside = std::min(hi, bin_lo + m_width) - std::max(lo, bin_lo);
-    const double share = (b == 0 || b == m_bins - 1) ? std::max(0.0, inside) : inside;
     // Parts of the segment beyond the outermost bins are folded into them.
-    double weight = share / span;
+    double weight = inside / span;
     if (b == first && lo < m_low) weight += (m_low - lo) / span;
     if (b == last && hi > m_low + m_bins * m_width) weight += (hi - (m_low + m_bins * m_width)) / span;
     sums.contact_xz[b] += weight * pi_xz;

@@ -271,13 +271,8 @@ void Simulation::take_sample(double virial) {
       std::vector<double> flux(m_samples.size());
       std::transform(m_samples.begin(), m_samples.end(), flux.begin(), [](const Sample& s) { return s.flux; });
       const std::size_t begin = window_begin();
-      double plate_force_x = 0.0;
-      for (std::size_t k = begin; k < m_samples.size(); ++k) plate_force_x += m_samples[k].plate_force_x;
-      plate_force_x /= static_cast<double>(std::max<std::size_t>(1, m_samples.size() - begin));
-      const double body_force_total = m_state.total_mass() * m_scene.f;
-      const double force_balance = std::abs(plate_force_x + body_force_total) / body_force_total;
       if (is_steady(block_statistics(flux, begin, flux.size()), m_scene.stop.rel_tol) &&
-          force_balance < m_scene.stop.rel_tol) {
+          window_force_balance(begin) < m_scene.stop.rel_tol) {
         finish(StopReason::steady);
         return;
       }
@@ -292,6 +287,16 @@ void Simulation::take_sample(double virial) {
 
 // The averaging window is the second half of production, aligned to profile chunks: with C
 // complete chunks of equal length, the last ceil(C/2) of them plus the chunk in progress.
+// |<F_plates,x> + M f| / (M f) over the samples from `begin` on; NaN for f = 0 or no samples.
+double Simulation::window_force_balance(std::size_t begin) const {
+  if (!(m_scene.f > 0.0) || begin >= m_samples.size()) return std::nan("");
+  double plate_force_x = 0.0;
+  for (std::size_t k = begin; k < m_samples.size(); ++k) plate_force_x += m_samples[k].plate_force_x;
+  plate_force_x /= static_cast<double>(m_samples.size() - begin);
+  const double body_force_total = m_state.total_mass() * m_scene.f;
+  return std::abs(plate_force_x + body_force_total) / body_force_total;
+}
+
 std::size_t Simulation::window_begin() const {
   const std::size_t complete = m_chunks.size();
   return (complete / 2) * static_cast<std::size_t>(m_chunk_length);
@@ -338,11 +343,10 @@ nlohmann::json Simulation::result() const {
                   {"max_force", finite_or_null(m_fire.max_force)},
                   {"iterations", m_relax_iterations}};
   const std::size_t begin = m_samples.empty() ? 0 : std::min(window_begin(), m_samples.size() - 1);
-  std::vector<double> flux, pressure, plate_fx, virial;
+  std::vector<double> flux, pressure, virial;
   for (std::size_t s = begin; s < m_samples.size(); ++s) {
     flux.push_back(m_samples[s].flux);
     pressure.push_back(m_samples[s].plate_pressure);
-    plate_fx.push_back(m_samples[s].plate_force_x);
     virial.push_back(m_samples[s].virial_pressure);
   }
   auto mean_of = [](const std::vector<double>& v) {
@@ -353,10 +357,7 @@ nlohmann::json Simulation::result() const {
   const SeriesStatistics flux_statistics = block_statistics(flux, 0, flux.size());
   const SeriesStatistics pressure_statistics = block_statistics(pressure, 0, pressure.size());
   const double Q = mean_of(flux);
-  const double total_mass = m_state.total_mass();
-  const double force_balance = m_scene.f > 0.0
-      ? std::abs(mean_of(plate_fx) + total_mass * m_scene.f) / (total_mass * m_scene.f)
-      : std::nan("");
+  const double force_balance = window_force_balance(begin);
 
   std::string status;
   if (m_stop_reason == StopReason::unstable) {

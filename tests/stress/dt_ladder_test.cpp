@@ -42,7 +42,9 @@ Climb climb(const std::string& scene_text, double balance_tolerance) {
     if (verdict == "wrong") std::cout << ": " << why;
     std::cout << "\n";
     if (result.at("status") != "unstable") stress::expect_all_finite(result);
-    if (dt <= SceneLimits::dt_max) EXPECT_NE(verdict, "wrong") << "dt = " << dt << ": " << why;
+    if (dt <= SceneLimits::dt_max) {
+      EXPECT_NE(verdict, "wrong") << "dt = " << dt << ": " << why;
+    }
     if (verdict == "unstable" && out.first_unstable == 0.0) out.first_unstable = dt;
     if (verdict == "wrong" && out.first_wrong == 0.0) out.first_wrong = dt;
   }

@@ -72,6 +72,8 @@ class VerletList {
   std::vector<std::uint32_t> m_entry_of_first, m_entry_of_second;
   std::vector<std::vector<std::uint32_t>> m_block_rows;
   std::vector<std::size_t> m_block_counts, m_block_offsets;
+  // Exclusive prefix sum of the first `blocks` block counts into m_block_offsets; the total.
+  std::size_t block_offsets_from_counts(int blocks);
   std::vector<double> m_permute_scratch;
   std::size_t m_pairs = 0;
 };

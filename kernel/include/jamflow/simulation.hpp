@@ -104,6 +104,7 @@ class Simulation {
   void finish(StopReason reason);
   void fail(const std::string& quantity, double value, double limit);
   std::size_t window_begin() const;
+  double window_force_balance(std::size_t begin) const;
   double body_force() const;
   template <class Io> void visit_fields(Io& io);
 
