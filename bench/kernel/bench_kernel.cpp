@@ -67,7 +67,7 @@ void BM_Rebuild(benchmark::State& bench) {
   list.set_threads(static_cast<int>(bench.range(2)));
   for (auto _ : bench) {
     list.rebuild(state);
-    benchmark::DoNotOptimize(list.neighbors().data());
+    benchmark::DoNotOptimize(list.pair_second().data());
   }
   set_counters(bench, state);
 }

@@ -1,5 +1,5 @@
 // The force loop: pair forces over the half list (parallel, vectorised), summed per disk over
-// the full list; and energies over the contacts.
+// its slots; and energies over the contacts.
 #include "jamflow/forces.hpp"
 
 #include <algorithm>
@@ -19,28 +19,24 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
   const double* mass = state.mass.data();
   double* fx = state.fx.data();
   double* fz = state.fz.data();
-  const std::uint32_t* row_start = list.row_start().data();
-  const std::uint32_t* entry_of_first = list.entry_of_first().data();
-  const std::uint32_t* entry_of_second = list.entry_of_second().data();
-  const std::size_t entries = list.neighbors().size();
-  const std::uint32_t* first = list.half_first().data();
-  const std::uint32_t* second = list.half_second().data();
-  const std::size_t pairs = list.half_first().size();
+  const std::uint32_t* slot_first = list.slot_first().data();
+  const std::uint32_t* slot_second = list.slot_second().data();
+  const std::uint32_t* first = list.pair_first().data();
+  const std::uint32_t* second = list.pair_second().data();
+  const std::uint32_t* chunk_offset = list.chunk_offset().data();
+  const std::uint32_t* chunk_width = list.chunk_width().data();
+  const std::size_t pairs = list.pairs();
+  const std::size_t chunks = list.chunk_width().size();
+  constexpr std::size_t lanes = VerletList::k_chunk;
   const double L = state.channel.L;
   const double half_L = 0.5 * L;
   const double k = law.k;
   const double eta = law.eta;
   const int threads = list.threads();
-  // The force of each full-list entry on its row's disk: a pair's force F is stored at its
-  // first disk's entry and -F (exactly) at its second's. Owned by the calling thread, so that
-  // simulations on different threads never share it.
-  static thread_local std::vector<double> scratch_x, scratch_z;
-  if (scratch_x.size() < entries) {
-    scratch_x.resize(entries + entries / 4);
-    scratch_z.resize(entries + entries / 4);
-  }
-  double* pair_fx = scratch_x.data();
-  double* pair_fz = scratch_z.data();
+  // The force of each pair on its first disk goes to that disk's slot, exactly its negative to
+  // the second disk's slot; the padding slots stay 0.
+  double* pair_fx = list.pair_force_x();
+  double* pair_fz = list.pair_force_z();
   double max_overlap_fraction = 0.0;
 
 #pragma omp parallel num_threads(threads) if (threads > 1)
@@ -65,25 +61,37 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
       const double magnitude = -(k * (r - contact) + eta * normal_velocity);
       const double force_x = touching ? magnitude * nx : 0.0;
       const double force_z = touching ? magnitude * nz : 0.0;
-      pair_fx[entry_of_first[p]] = force_x;
-      pair_fz[entry_of_first[p]] = force_z;
-      pair_fx[entry_of_second[p]] = -force_x;
-      pair_fz[entry_of_second[p]] = -force_z;
+      pair_fx[slot_first[p]] = force_x;
+      pair_fz[slot_first[p]] = force_z;
+      pair_fx[slot_second[p]] = -force_x;
+      pair_fz[slot_second[p]] = -force_z;
       const double fraction = touching ? (contact - r) / contact : 0.0;
       max_overlap_fraction = max_overlap_fraction > fraction ? max_overlap_fraction : fraction;
     }
-    // Each disk sums the body force and then its row of the full list, in list order, so no
-    // thread writes another's disks and the sums do not depend on the thread count.
+    // Each chunk of 8 disks sums the body force and then its slots in order, 8 lanes at a
+    // time, so no thread writes another's disks and the sums do not depend on the thread count.
 #pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      double sum_x = mass[i] * body_force;
-      double sum_z = 0.0;
-      for (std::uint32_t e = row_start[i]; e < row_start[i + 1]; ++e) {
-        sum_x += pair_fx[e];
-        sum_z += pair_fz[e];
+    for (std::size_t c = 0; c < chunks; ++c) {
+      const std::size_t base = c * lanes;
+      const std::size_t valid = std::min(lanes, n - base);
+      double sum_x[lanes], sum_z[lanes];
+      for (std::size_t l = 0; l < lanes; ++l) {
+        sum_x[l] = l < valid ? mass[base + l] * body_force : 0.0;
+        sum_z[l] = 0.0;
       }
-      fx[i] = sum_x;
-      fz[i] = sum_z;
+      const double* slot_x = pair_fx + chunk_offset[c];
+      const double* slot_z = pair_fz + chunk_offset[c];
+      for (std::uint32_t s = 0; s < chunk_width[c]; ++s, slot_x += lanes, slot_z += lanes) {
+#pragma omp simd
+        for (std::size_t l = 0; l < lanes; ++l) {
+          sum_x[l] += slot_x[l];
+          sum_z[l] += slot_z[l];
+        }
+      }
+      for (std::size_t l = 0; l < valid; ++l) {
+        fx[base + l] = sum_x[l];
+        fz[base + l] = sum_z[l];
+      }
     }
   }
 

@@ -1,8 +1,10 @@
-// Cell-list construction of the full Verlet list, with the re-sorting of disks by cell.
+// Cell-list construction of the half Verlet list and its slot layout, the re-sorting of disks
+// by cell, and the rebuild criterion.
 #include "jamflow/neighbor_list.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <omp.h>
 
@@ -48,7 +50,42 @@ void permute(std::vector<double>& column, const std::vector<std::uint32_t>& orde
   column.swap(scratch);
 }
 
+// Ranges of member positions [begin, end) a disk is tested against: at most four.
+struct CandidateRanges {
+  std::uint32_t begin[4], end[4];
+  int count = 0;
+  void add(std::uint32_t b, std::uint32_t e) {
+    if (b < e) {
+      begin[count] = b;
+      end[count] = e;
+      ++count;
+    }
+  }
+};
+
 }  // namespace
+
+bool rows_need_rebuild(const std::vector<RowDisplacement>& rows, double skin) {
+  const double limit = skin * (1.0 - 1e-9);
+  double previous_deviation = 0, previous_shift = 0;
+  bool previous_present = false;
+  for (const RowDisplacement& row : rows) {
+    if (row.not_finite) return true;
+    if (row.empty) {
+      previous_present = false;
+      continue;
+    }
+    const double half_range = 0.5 * (row.max_dx - row.min_dx);
+    const double deviation = std::sqrt(half_range * half_range + row.max_dz_squared);
+    const double shift = 0.5 * (row.min_dx + row.max_dx);
+    if (!(2.0 * deviation < limit)) return true;
+    if (previous_present && !(deviation + previous_deviation + std::abs(shift - previous_shift) < limit)) return true;
+    previous_deviation = deviation;
+    previous_shift = shift;
+    previous_present = true;
+  }
+  return false;
+}
 
 void VerletList::rebuild(State& state) {
   const std::size_t n = state.size();
@@ -96,30 +133,27 @@ void VerletList::rebuild(State& state) {
 
 bool VerletList::needs_rebuild(const State& state) const {
   const std::size_t n = state.size();
-  if (x_reference.size() != n) return true;
-  const double limit = 0.25 * m_skin * m_skin;  // (skin/2)^2
-  const double* x = state.x.data();
-  const double* z = state.z.data();
-  const double* x0 = x_reference.data();
-  const double* z0 = z_reference.data();
-  // A NaN displacement also counts as too far (and is then caught as unstable).
-  int too_far = 0;
-#pragma omp parallel for num_threads(m_threads) if (m_threads > 1) schedule(static) reduction(| : too_far)
-  for (std::size_t i = 0; i < n; ++i) {
-    const double dx = x[i] - x0[i];
-    const double dz = z[i] - z0[i];
-    too_far |= static_cast<int>(!(dx * dx + dz * dz <= limit));
+  if (x_reference.size() != n || m_row_start.size() < 2 || m_row_start.back() != n) return true;
+  std::vector<RowDisplacement> rows(m_row_start.size() - 1);
+  for (std::size_t r = 0; r + 1 < m_row_start.size(); ++r) {
+    RowDisplacement& row = rows[r];
+    double low = std::numeric_limits<double>::infinity(), high = -low, dz_max = 0;
+    int not_finite = 0;
+    for (std::uint32_t i = m_row_start[r]; i < m_row_start[r + 1]; ++i) {
+      const double dx = state.x[i] - x_reference[i];
+      const double dz = state.z[i] - z_reference[i];
+      low = low < dx ? low : dx;
+      high = high > dx ? high : dx;
+      dz_max = dz_max > dz * dz ? dz_max : dz * dz;
+      not_finite |= static_cast<int>(!(dx * dx + dz * dz < std::numeric_limits<double>::max()));
+    }
+    row.empty = m_row_start[r] == m_row_start[r + 1];
+    row.min_dx = low;
+    row.max_dx = high;
+    row.max_dz_squared = dz_max;
+    row.not_finite = not_finite != 0;
   }
-  return too_far != 0;
-}
-
-std::size_t VerletList::block_offsets_from_counts(int blocks) {
-  std::size_t total = 0;
-  for (int b = 0; b < blocks; ++b) {
-    m_block_offsets[static_cast<std::size_t>(b)] = total;
-    total += m_block_counts[static_cast<std::size_t>(b)];
-  }
-  return total;
+  return rows_need_rebuild(rows, m_skin);
 }
 
 void VerletList::build_from_reference(const State& state) {
@@ -140,22 +174,35 @@ void VerletList::build_from_reference(const State& state) {
   for (std::size_t i = 0; i < n; ++i) ++m_cell_start[cells[i] + 1];
   for (std::size_t c = 0; c < cell_count; ++c) m_cell_start[c + 1] += m_cell_start[c];
   m_cell_members.resize(n);
+  m_member_position.resize(n);
   {
     std::vector<std::uint32_t> fill(m_cell_start.begin(), m_cell_start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) m_cell_members[fill[m_cell_of[i]]++] = static_cast<std::uint32_t>(i);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t position = fill[m_cell_of[i]]++;
+      m_cell_members[position] = static_cast<std::uint32_t>(i);
+      m_member_position[i] = position;
+    }
   }
-  // After a rebuild the disks are in cell order, so a cell's members are the disks
-  // cell_start[c] .. cell_start[c + 1] themselves: the candidates are then read contiguously.
+  // After a rebuild the disks are in cell order: a row of cells is then a contiguous range of
+  // disks, which is what the rebuild criterion's rows need; otherwise all disks are one row.
   bool in_cell_order = true;
   for (std::size_t i = 0; i < n && in_cell_order; ++i) in_cell_order = m_cell_members[i] == i;
+  if (in_cell_order) {
+    m_row_start.resize(static_cast<std::size_t>(grid.cells_z) + 1);
+    for (int r = 0; r <= grid.cells_z; ++r) {
+      m_row_start[static_cast<std::size_t>(r)] = m_cell_start[static_cast<std::size_t>(r) * static_cast<std::size_t>(grid.cells_x)];
+    }
+  } else {
+    m_row_start = {0, static_cast<std::uint32_t>(n)};
+  }
 
-  // Rows are built in contiguous blocks of disks, one per thread, each into its own buffer,
-  // then joined in block order: the list does not depend on the number of threads.
+  // Pairs, each once: disk i against the members after it in its own cell, the next cell along
+  // x and the three cells of the row above (a half stencil; with one cell per row, the row
+  // above whole). Blocks of disks, one per thread, each into its own buffer, joined in block
+  // order: the list does not depend on the number of threads.
   const int blocks = m_threads;
-  m_block_rows.resize(static_cast<std::size_t>(blocks));
-  m_block_counts.assign(static_cast<std::size_t>(blocks), 0);
-  m_block_offsets.assign(static_cast<std::size_t>(blocks), 0);
-  m_row_start.assign(n + 1, 0);
+  m_block_pairs.resize(static_cast<std::size_t>(blocks));
+  m_first_count.assign(n, 0);
   const double half_L = 0.5 * channel.L;
   const double L = channel.L;
   const double skin = m_skin;
@@ -163,153 +210,118 @@ void VerletList::build_from_reference(const State& state) {
   const int cells_z = grid.cells_z;
   const std::uint32_t* cell_start = m_cell_start.data();
   const std::uint32_t* members = m_cell_members.data();
-  const std::uint32_t* cell_of = m_cell_of.data();
-  std::uint32_t* row_start = m_row_start.data();
+  const std::uint32_t* position_of = m_member_position.data();
+  std::uint32_t* first_count = m_first_count.data();
 #pragma omp parallel num_threads(blocks) if (blocks > 1)
   {
     const int block = blocks > 1 ? omp_get_thread_num() : 0;
     const std::size_t begin = n * static_cast<std::size_t>(block) / static_cast<std::size_t>(blocks);
     const std::size_t end = n * static_cast<std::size_t>(block + 1) / static_cast<std::size_t>(blocks);
-    std::vector<std::uint32_t>& rows = m_block_rows[static_cast<std::size_t>(block)];
-    rows.resize(std::max<std::size_t>(rows.size(), 64));
-    std::vector<std::uint8_t> reached(64);
+    std::vector<std::uint32_t>& seconds = m_block_pairs[static_cast<std::size_t>(block)];
+    seconds.resize(std::max<std::size_t>(seconds.size(), 64));
     std::size_t count = 0;
     for (std::size_t i = begin; i < end; ++i) {
-      const int cx = static_cast<int>(cell_of[i] % static_cast<std::uint32_t>(cells_x));
-      const int cz = static_cast<int>(cell_of[i] / static_cast<std::uint32_t>(cells_x));
+      const std::uint32_t cell = cells[i];
+      const int cx = static_cast<int>(cell % static_cast<std::uint32_t>(cells_x));
+      const int cz = static_cast<int>(cell / static_cast<std::uint32_t>(cells_x));
+      const std::uint32_t row = static_cast<std::uint32_t>(cz) * static_cast<std::uint32_t>(cells_x);
+      CandidateRanges ranges;
+      ranges.add(position_of[i] + 1, cell_start[cell + 1]);
+      if (cells_x >= 3) {
+        const std::uint32_t right = row + static_cast<std::uint32_t>(cx + 1 == cells_x ? 0 : cx + 1);
+        ranges.add(cell_start[right], cell_start[right + 1]);
+      }
+      if (cz + 1 < cells_z) {
+        const std::uint32_t above = row + static_cast<std::uint32_t>(cells_x);
+        if (cells_x < 3) {
+          ranges.add(cell_start[above], cell_start[above + 1]);
+        } else if (cx == 0) {
+          ranges.add(cell_start[above], cell_start[above + 2]);
+          ranges.add(cell_start[above + static_cast<std::uint32_t>(cells_x) - 1], cell_start[above + static_cast<std::uint32_t>(cells_x)]);
+        } else if (cx == cells_x - 1) {
+          ranges.add(cell_start[above], cell_start[above + 1]);
+          ranges.add(cell_start[above + static_cast<std::uint32_t>(cx) - 1], cell_start[above + static_cast<std::uint32_t>(cx) + 1]);
+        } else {
+          ranges.add(cell_start[above + static_cast<std::uint32_t>(cx) - 1], cell_start[above + static_cast<std::uint32_t>(cx) + 2]);
+        }
+      }
+      std::size_t candidates = 0;
+      for (int r = 0; r < ranges.count; ++r) candidates += ranges.end[r] - ranges.begin[r];
+      if (seconds.size() < count + candidates) seconds.resize(2 * (count + candidates));
+      std::uint32_t* out = seconds.data();
+      const std::size_t before = count;
       const double xi = xr[i];
       const double zi = zr[i];
       const double ri = radius[i];
-      // The three cells of a row around cx, as at most two ranges of members (cells are
-      // numbered along x, so adjacent cells are adjacent ranges; a row of three or fewer
-      // cells is taken whole).
-      for (int oz = -1; oz <= 1; ++oz) {
-        const int nz = cz + oz;
-        if (nz < 0 || nz >= cells_z) continue;
-        const std::size_t row = static_cast<std::size_t>(nz) * static_cast<std::size_t>(cells_x);
-        std::size_t ranges[2][2];
-        int range_count = 1;
-        if (cells_x <= 3) {
-          ranges[0][0] = row;
-          ranges[0][1] = row + static_cast<std::size_t>(cells_x);
-        } else if (cx == 0) {
-          ranges[0][0] = row + static_cast<std::size_t>(cells_x) - 1;
-          ranges[0][1] = row + static_cast<std::size_t>(cells_x);
-          ranges[1][0] = row;
-          ranges[1][1] = row + 2;
-          range_count = 2;
-        } else if (cx == cells_x - 1) {
-          ranges[0][0] = row + static_cast<std::size_t>(cx) - 1;
-          ranges[0][1] = row + static_cast<std::size_t>(cx) + 1;
-          ranges[1][0] = row;
-          ranges[1][1] = row + 1;
-          range_count = 2;
-        } else {
-          ranges[0][0] = row + static_cast<std::size_t>(cx) - 1;
-          ranges[0][1] = row + static_cast<std::size_t>(cx) + 2;
-        }
-        for (int r = 0; r < range_count; ++r) {
-          const std::uint32_t first = cell_start[ranges[r][0]];
-          const std::uint32_t last = cell_start[ranges[r][1]];
-          if (rows.size() < count + (last - first)) rows.resize(2 * (count + (last - first)));
-          std::uint32_t* out = rows.data();
-          if (in_cell_order) {
-            // The reach test vectorised over contiguous candidates, then a branch-free append.
-            if (reached.size() < last - first) reached.resize(2 * (last - first));
-            std::uint8_t* in_reach = reached.data();
-#pragma omp simd
-            for (std::uint32_t j = first; j < last; ++j) {
-              double dx = xi - xr[j];
-              dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
-              const double dz = zi - zr[j];
-              const double cut = (ri + radius[j]) + skin;
-              in_reach[j - first] = static_cast<std::uint8_t>((dx * dx + dz * dz < cut * cut) & (j != i));
-            }
-            for (std::uint32_t j = first; j < last; ++j) {
-              out[count] = j;
-              count += in_reach[j - first];
-            }
-            continue;
-          }
-          // Branch-free append: every candidate is written, the count advances when it is in
-          // reach (and is not i itself).
-          for (std::uint32_t k = first; k < last; ++k) {
-            const std::uint32_t j = members[k];
-            double dx = xi - xr[j];
-            dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
-            const double dz = zi - zr[j];
-            const double cut = (ri + radius[j]) + skin;  // symmetric in i and j, bit for bit
-            out[count] = j;
-            count += static_cast<std::size_t>((dx * dx + dz * dz < cut * cut) & (j != i));
-          }
+      for (int r = 0; r < ranges.count; ++r) {
+        // Branch-free append: every candidate is written, the count advances when in reach.
+        for (std::uint32_t k = ranges.begin[r]; k < ranges.end[r]; ++k) {
+          const std::uint32_t j = in_cell_order ? k : members[k];
+          double dx = xi - xr[j];
+          dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
+          const double dz = zi - zr[j];
+          const double cut = (ri + radius[j]) + skin;
+          out[count] = j;
+          count += static_cast<std::size_t>(dx * dx + dz * dz < cut * cut);
         }
       }
-      row_start[i + 1] = static_cast<std::uint32_t>(count);  // block-local until joined below
+      first_count[i] = static_cast<std::uint32_t>(count - before);
     }
-    m_block_counts[static_cast<std::size_t>(block)] = count;
-#pragma omp barrier
-#pragma omp single
-    {
-      const std::size_t total = block_offsets_from_counts(blocks);
-      m_neighbors.resize(total);
-      m_pair_of.resize(total);
+    seconds.resize(std::max<std::size_t>(count, 64));
+    m_block_pairs[static_cast<std::size_t>(block)].resize(count);
+  }
+  std::size_t total = 0;
+  for (const auto& seconds : m_block_pairs) total += seconds.size();
+  m_pair_first.resize(total);
+  m_pair_second.resize(total);
+  {
+    std::size_t p = 0;
+    for (const auto& seconds : m_block_pairs) {
+      std::copy(seconds.begin(), seconds.end(), m_pair_second.begin() + static_cast<std::ptrdiff_t>(p));
+      p += seconds.size();
     }
-    const std::size_t offset = m_block_offsets[static_cast<std::size_t>(block)];
-    std::copy(rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>(count), m_neighbors.begin() + static_cast<std::ptrdiff_t>(offset));
-    for (std::size_t i = begin; i < end; ++i) row_start[i + 1] += static_cast<std::uint32_t>(offset);
-    const std::uint32_t* neighbors = m_neighbors.data();
-    // The half list: the entries with j > i, in list order; every entry of the full list
-    // names its pair there (with k_mirror set when it is the (j, i) entry of the pair).
-    std::size_t upper = 0;
-    for (std::size_t i = begin; i < end; ++i) {
-      const std::uint32_t row_begin = i == begin ? static_cast<std::uint32_t>(offset) : row_start[i];
-      for (std::uint32_t e = row_begin; e < row_start[i + 1]; ++e) upper += neighbors[e] > i;
+    p = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::uint32_t k = 0; k < first_count[i]; ++k) m_pair_first[p++] = static_cast<std::uint32_t>(i);
     }
-    m_block_counts[static_cast<std::size_t>(block)] = upper;
-#pragma omp barrier
-#pragma omp single
-    {
-      const std::size_t total = block_offsets_from_counts(blocks);
-      // One slot of slack per block: the branch-free fill below writes past its last pair.
-      m_half_first.resize(total + static_cast<std::size_t>(blocks));
-      m_half_second.resize(total + static_cast<std::size_t>(blocks));
-      m_entry_of_first.resize(total + static_cast<std::size_t>(blocks));
-      m_entry_of_second.resize(total + static_cast<std::size_t>(blocks));
-      m_pairs = total;
+  }
+
+  // Slots: disk i has first_count[i] + second_count[i] of them in its chunk's lane.
+  m_second_count.assign(n, 0);
+  for (const std::uint32_t j : m_pair_second) ++m_second_count[j];
+  const std::size_t chunks = (n + k_chunk - 1) / k_chunk;
+  m_chunk_offset.resize(chunks + 1);
+  m_chunk_width.resize(chunks);
+  std::size_t offset = 0;
+  for (std::size_t c = 0; c < chunks; ++c) {
+    std::uint32_t width = 0;
+    for (std::size_t i = c * k_chunk; i < std::min(n, (c + 1) * k_chunk); ++i) {
+      width = std::max(width, m_first_count[i] + m_second_count[i]);
     }
-    std::uint32_t h = static_cast<std::uint32_t>(m_block_offsets[static_cast<std::size_t>(block)]);
-    const std::uint32_t block_end = static_cast<std::uint32_t>(m_block_offsets[static_cast<std::size_t>(block)] + upper);
-    for (std::size_t i = begin; i < end; ++i) {
-      for (std::uint32_t e = row_start[i]; e < row_start[i + 1]; ++e) {
-        // Written for every entry, kept (h advances) for j > i; pair_of of the (j, i)
-        // entries is overwritten below. Past its last pair a block writes its own slack slot.
-        const std::uint32_t j = neighbors[e];
-        const std::uint32_t slot = h < block_end ? h : static_cast<std::uint32_t>(m_pairs + static_cast<std::size_t>(block));
-        m_half_first[slot] = static_cast<std::uint32_t>(i);
-        m_half_second[slot] = j;
-        m_entry_of_first[slot] = e;
-        m_pair_of[e] = h;
-        h += static_cast<std::uint32_t>(j > i);
-      }
-    }
-#pragma omp barrier
-    for (std::size_t i = begin; i < end; ++i) {
-      for (std::uint32_t e = row_start[i]; e < row_start[i + 1]; ++e) {
-        const std::uint32_t j = neighbors[e];
-        if (j > i) continue;
-        // The reach test is symmetric in i and j, so row j holds i exactly once; the scan
-        // has no early exit (a fixed trip count predicts better than a search).
-        std::uint32_t mirror = row_start[j];
-        for (std::uint32_t m = row_start[j]; m < row_start[j + 1]; ++m) mirror = neighbors[m] == i ? m : mirror;
-        m_pair_of[e] = m_pair_of[mirror] | k_mirror;
-        m_entry_of_second[m_pair_of[mirror]] = e;
+    m_chunk_offset[c] = static_cast<std::uint32_t>(offset);
+    m_chunk_width[c] = width;
+    offset += static_cast<std::size_t>(width) * k_chunk;
+  }
+  m_chunk_offset[chunks] = static_cast<std::uint32_t>(offset);
+  m_slots = offset;
+  const auto slot = [&](std::size_t disk, std::uint32_t index) {
+    return m_chunk_offset[disk / k_chunk] + k_chunk * index + static_cast<std::uint32_t>(disk % k_chunk);
+  };
+  m_slot_first.resize(total);
+  m_slot_second.resize(total);
+  m_second_cursor.assign(m_first_count.begin(), m_first_count.end());
+  {
+    std::size_t p = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::uint32_t k = 0; k < first_count[i]; ++k, ++p) {
+        m_slot_first[p] = slot(i, k);
+        const std::uint32_t j = m_pair_second[p];
+        m_slot_second[p] = slot(j, m_second_cursor[j]++);
       }
     }
   }
-  m_half_first.resize(m_pairs);
-  m_half_second.resize(m_pairs);
-  m_entry_of_first.resize(m_pairs);
-  m_entry_of_second.resize(m_pairs);
+  m_pair_force_x.assign(m_slots, 0.0);
+  m_pair_force_z.assign(m_slots, 0.0);
 
   m_near_plates.clear();
   const double half_height = channel.half_height();

@@ -35,24 +35,16 @@ template <class PairVisit, class PlateVisit>
 void for_each_contact(const State& state, const VerletList& list, PairVisit&& visit_pair,
                       PlateVisit&& visit_plate) {
   const Channel& channel = state.channel;
-  const auto& row_start = list.row_start();
-  const auto& neighbors = list.neighbors();
-  const std::size_t n = state.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    const double xi = state.x[i];
-    const double zi = state.z[i];
-    const double ri = state.radius[i];
-    for (std::uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
-      const std::uint32_t j = neighbors[k];
-      if (j < i) continue;  // the full list holds each pair twice; visit it once
-      const double dx = channel.minimum_image_x(xi - state.x[j]);
-      const double dz = zi - state.z[j];
-      const double rsq = dx * dx + dz * dz;
-      const double contact = ri + state.radius[j];
-      if (rsq < contact * contact && rsq > 0.0) {
-        visit_pair(static_cast<std::uint32_t>(i), j, dx, dz, std::sqrt(rsq), contact);
-      }
-    }
+  const auto& first = list.pair_first();
+  const auto& second = list.pair_second();
+  for (std::size_t p = 0; p < list.pairs(); ++p) {
+    const std::uint32_t i = first[p];
+    const std::uint32_t j = second[p];
+    const double dx = channel.minimum_image_x(state.x[i] - state.x[j]);
+    const double dz = state.z[i] - state.z[j];
+    const double rsq = dx * dx + dz * dz;
+    const double contact = state.radius[i] + state.radius[j];
+    if (rsq < contact * contact && rsq > 0.0) visit_pair(i, j, dx, dz, std::sqrt(rsq), contact);
   }
   // Plate disks sit at integer x, so the ones disk i can touch are found from the lattice
   // itself; the list only narrows the disks that are near a plate at all.
@@ -76,8 +68,8 @@ void for_each_contact(const State& state, const VerletList& list, PairVisit&& vi
 // Evaluates all forces: contacts by `law` with the velocities currently in `state` (the
 // integrator calls this with the half-step velocities v(n+1/2), as LAMMPS's velocity Verlet
 // does), plus the body force m_i f along +x. Overwrites state.fx, state.fz. Runs on
-// list.threads() threads; each disk sums the body force, then its row of the full list in
-// order, then its plate contacts, so the result does not depend on the thread count.
+// list.threads() threads; each disk sums the body force, then its pair slots in order (see
+// VerletList), then its plate contacts, so the result does not depend on the thread count.
 PlateTally compute_contact_forces(State& state, const VerletList& list, const LinearSpringDashpot& law,
                                   double body_force);
 

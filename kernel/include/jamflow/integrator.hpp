@@ -15,8 +15,9 @@ void integrate_step_two(State& state, double dt, int threads = 1);
 
 // One full step. The forces F(n+1) are evaluated between the halves, so the dashpot sees the
 // half-step velocities v(n+1/2): this is what LAMMPS's fix nve does, and what makes our forces
-// agree with LAMMPS's at round-off. The list is rebuilt first when a disk moved more than
-// half the skin. Runs on list.threads() threads, with the same result on any number.
+// agree with LAMMPS's at round-off. The list is rebuilt first when the displacements since
+// its build no longer prove it complete (rows_need_rebuild: motion common to a row of cells,
+// such as a rigid plug's, does not count). Runs on list.threads() threads, with the same result on any number.
 template <class Observer = NoObserver>
 PlateTally velocity_verlet_step(State& state, VerletList& list, const LinearSpringDashpot& law,
                                 double body_force, double dt, Observer&& observer = Observer{}) {

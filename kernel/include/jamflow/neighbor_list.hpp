@@ -9,17 +9,46 @@
 
 namespace jamflow {
 
-// A full list (each pair twice: j under i and i under j) of all pairs closer than
-// d_ij + skin at the last build, in compressed rows, each row in a fixed order (by cell, then
-// by index). Each disk sums the forces of its own row, so the force loop needs no scatter and
-// runs on any number of threads with the same result. It is rebuilt only when some disk has
-// moved more than half the skin since the build (HOOMD's criterion), which keeps every pair
-// that can touch listed.
+// The extremes of the displacements (since the last build) of the disks of one row of cells:
+// what the rebuild criterion needs to know about that row.
+struct RowDisplacement {
+  double min_dx = 0, max_dx = 0;  // range of the x displacements
+  double max_dz_squared = 0;      // largest squared z displacement
+  bool empty = true;
+  bool not_finite = false;  // some displacement was NaN or infinite
+};
+
+// True when the rows' displacements no longer prove that every pair that can touch is listed.
+// Rows are the rows of cells of the build (reference z bands at least 2 r_max + skin wide),
+// in order. The proof: a pair not listed was at least d_ij + skin apart at the build, so it
+// cannot touch while |dr_i - dr_j| < skin. Subtracting a row's common x shift c (the midrange
+// of its x displacements) bounds every disk of row a by dev_a = sqrt(halfrange_a^2 +
+// max dz^2), so |dr_i - dr_j| <= dev_a + dev_b + |c_a - c_b| for i in row a and j in row b.
+// While every dev is below skin/2, |dz| < skin/2 for every disk, so a pair that touches now
+// (|z_i - z_j| < 2 r_max) had reference z's less than 2 r_max + skin apart: its rows are the
+// same or adjacent. So it suffices that 2 dev_a < skin for every row and dev_a + dev_b +
+// |c_a - c_b| < skin for adjacent rows (checked with a relative margin of 1e-9 for rounding).
+// The same dz bound keeps the near-plate list valid (a disk needs dz > skin to reach a plate
+// it was not near). A plug that moves rigidly changes no pair distance and triggers nothing;
+// with one row (disks not in cell order) this is the system-wide common-shift criterion.
+bool rows_need_rebuild(const std::vector<RowDisplacement>& rows, double skin);
+
+// A half list (each pair once) of all pairs closer than d_ij + skin at the last build, and a
+// slot layout for summing pair forces per disk. Pair p is (pair_first()[p], pair_second()[p]);
+// its force on the first disk goes into slot slot_first()[p] and the opposite force into
+// slot_second()[p] of a pair-force buffer laid out in chunks of 8 disks ("sliced ELLPACK"):
+// chunk c holds disks 8c .. 8c+7, chunk_width()[c] slots each, slot s of lane l at
+// chunk_offset()[c] + 8 s + l. A disk's slots hold its pairs as first disk (in pair order),
+// then as second (in pair order); slots past its pair count stay 0. Summing a chunk is then
+// 8-wide vector adds, in a fixed order per disk: the force loop runs on any number of threads
+// with the same result.
 //
 // The list is a pure function of the reference positions and the particle order, so a state
 // restored from a checkpoint rebuilds exactly the list the uninterrupted run had.
 class VerletList {
  public:
+  static constexpr std::uint32_t k_chunk = 8;
+
   explicit VerletList(double skin = 0.3) : m_skin(skin) {}
 
   // Wraps x into [0, L), re-sorts the disks by cell (every per-disk column of the state is
@@ -29,7 +58,8 @@ class VerletList {
   void rebuild(State& state);
   // Builds from the reference positions already stored (used after a checkpoint restore).
   void build_from_reference(const State& state);
-  // True when some disk has moved more than skin/2 since the last build.
+  // True when the displacements since the build no longer prove the list complete (see
+  // rows_need_rebuild).
   bool needs_rebuild(const State& state) const;
 
   double skin() const { return m_skin; }
@@ -40,21 +70,25 @@ class VerletList {
   // when the last rebuild kept the order.
   const std::vector<std::uint32_t>& order() const { return m_order; }
   std::int64_t builds() const { return m_builds; }
-  const std::vector<std::uint32_t>& row_start() const { return m_row_start; }
-  const std::vector<std::uint32_t>& neighbors() const { return m_neighbors; }
-  // The half list: pair h is (half_first()[h], half_second()[h]) with first < second, in the
-  // order of the full list's rows. pair_of()[e] is the pair of full-list entry e, with
-  // k_mirror set when the entry is the pair seen from its second disk (force of opposite sign).
-  static constexpr std::uint32_t k_mirror = 0x80000000u;
-  const std::vector<std::uint32_t>& half_first() const { return m_half_first; }
-  const std::vector<std::uint32_t>& half_second() const { return m_half_second; }
-  const std::vector<std::uint32_t>& pair_of() const { return m_pair_of; }
-  // Where pair h sits in the full list: entry_of_first()[h] in the row of its first disk,
-  // entry_of_second()[h] in the row of its second.
-  const std::vector<std::uint32_t>& entry_of_first() const { return m_entry_of_first; }
-  const std::vector<std::uint32_t>& entry_of_second() const { return m_entry_of_second; }
+
+  std::size_t pairs() const { return m_pair_first.size(); }
+  const std::vector<std::uint32_t>& pair_first() const { return m_pair_first; }
+  const std::vector<std::uint32_t>& pair_second() const { return m_pair_second; }
+  const std::vector<std::uint32_t>& slot_first() const { return m_slot_first; }
+  const std::vector<std::uint32_t>& slot_second() const { return m_slot_second; }
+  const std::vector<std::uint32_t>& chunk_offset() const { return m_chunk_offset; }
+  const std::vector<std::uint32_t>& chunk_width() const { return m_chunk_width; }
+  std::size_t slots() const { return m_slots; }
   // Disks that were within reach of a plate (z beyond H/2 - r_i - 1/2 - skin) at the build.
   const std::vector<std::uint32_t>& near_plates() const { return m_near_plates; }
+  // The disks of row r of cells are row_start()[r] .. row_start()[r + 1]: the rows of the
+  // rebuild criterion (one row of all disks when they are not in cell order).
+  const std::vector<std::uint32_t>& row_start() const { return m_row_start; }
+
+  // The pair-force buffers (x and z) of slots() entries, zero in the padding slots. Scratch of
+  // the force loop, owned here so that simulations on different threads never share one.
+  double* pair_force_x() const { return m_pair_force_x.data(); }
+  double* pair_force_z() const { return m_pair_force_z.data(); }
 
   std::vector<double> x_reference, z_reference;
 
@@ -63,19 +97,17 @@ class VerletList {
   int m_threads = 1;
   std::vector<std::uint32_t> m_order;
   std::int64_t m_builds = 0;
-  std::vector<std::uint32_t> m_row_start;
-  std::vector<std::uint32_t> m_neighbors;
+  std::vector<std::uint32_t> m_pair_first, m_pair_second, m_slot_first, m_slot_second;
+  std::vector<std::uint32_t> m_chunk_offset, m_chunk_width;
+  std::size_t m_slots = 0;
   std::vector<std::uint32_t> m_near_plates;
-  // Scratch for the cell list, kept to avoid reallocating at every build.
-  std::vector<std::uint32_t> m_cell_of, m_cell_start, m_cell_members;
-  std::vector<std::uint32_t> m_half_first, m_half_second, m_pair_of;
-  std::vector<std::uint32_t> m_entry_of_first, m_entry_of_second;
-  std::vector<std::vector<std::uint32_t>> m_block_rows;
-  std::vector<std::size_t> m_block_counts, m_block_offsets;
-  // Exclusive prefix sum of the first `blocks` block counts into m_block_offsets; the total.
-  std::size_t block_offsets_from_counts(int blocks);
+  std::vector<std::uint32_t> m_row_start;
+  mutable std::vector<double> m_pair_force_x, m_pair_force_z;
+  // Scratch for the build, kept to avoid reallocating at every build.
+  std::vector<std::uint32_t> m_cell_of, m_cell_start, m_cell_members, m_member_position;
+  std::vector<std::uint32_t> m_first_count, m_second_count, m_second_cursor;
+  std::vector<std::vector<std::uint32_t>> m_block_pairs;
   std::vector<double> m_permute_scratch;
-  std::size_t m_pairs = 0;
 };
 
 }  // namespace jamflow
