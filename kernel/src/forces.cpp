@@ -3,18 +3,39 @@
 #include "jamflow/forces.hpp"
 
 #include <algorithm>
+#include <cstring>
 
 #include <omp.h>
 
 namespace jamflow {
 
-PlateTally compute_contact_forces(State& state, const VerletList& list, const LinearSpringDashpot& law,
-                                  double body_force) {
+namespace {
+
+// The 8 lanes of a slot chunk as one vector (GCC/Clang vector extension: one AVX-512 register,
+// or two or four narrower ones, whatever the target has).
+constexpr std::size_t k_lanes = VerletList::k_chunk;
+using Lanes = double __attribute__((vector_size(k_lanes * sizeof(double))));
+
+Lanes load_lanes(const double* from) {
+  Lanes lanes;
+  std::memcpy(&lanes, from, sizeof(lanes));
+  return lanes;
+}
+
+// The force loop; with kick, also the second velocity-Verlet half-step v += dt F / 2m of every
+// disk as soon as its force is complete (the disks near a plate after their plate contacts,
+// which see the half-step velocities), with integrate_step_two's arithmetic.
+template <bool kick>
+PlateTally contact_forces(State& state, const VerletList& list, const LinearSpringDashpot& law, double body_force,
+                          double dt) {
   const std::size_t n = state.size();
   const double* x = state.x.data();
   const double* z = state.z.data();
-  const double* vx = state.vx.data();
-  const double* vz = state.vz.data();
+  double* vx = state.vx.data();
+  double* vz = state.vz.data();
+  const double* inv_mass = state.inv_mass.data();
+  const double half_dt = 0.5 * dt;
+  const std::uint8_t* plate_lanes = list.chunk_plate_lanes().data();
   const double* radius = state.radius.data();
   const double* mass = state.mass.data();
   double* fx = state.fx.data();
@@ -27,7 +48,7 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
   const std::uint32_t* chunk_width = list.chunk_width().data();
   const std::size_t pairs = list.pairs();
   const std::size_t chunks = list.chunk_width().size();
-  constexpr std::size_t lanes = VerletList::k_chunk;
+  constexpr std::size_t lanes = k_lanes;
   const double L = state.channel.L;
   const double half_L = 0.5 * L;
   const double k = law.k;
@@ -65,8 +86,8 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
       pair_fz[slot_first[p]] = force_z;
       pair_fx[slot_second[p]] = -force_x;
       pair_fz[slot_second[p]] = -force_z;
-      const double fraction = touching ? (contact - r) / contact : 0.0;
-      max_overlap_fraction = max_overlap_fraction > fraction ? max_overlap_fraction : fraction;
+      const double overlap_per_distance = touching ? (contact - r) * inv_r : 0.0;
+      max_overlap_fraction = max_overlap_fraction > overlap_per_distance ? max_overlap_fraction : overlap_per_distance;
     }
     // Each chunk of 8 disks sums the body force and then its slots in order, 8 lanes at a
     // time, so no thread writes another's disks and the sums do not depend on the thread count.
@@ -74,26 +95,30 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
     for (std::size_t c = 0; c < chunks; ++c) {
       const std::size_t base = c * lanes;
       const std::size_t valid = std::min(lanes, n - base);
-      double sum_x[lanes], sum_z[lanes];
-      for (std::size_t l = 0; l < lanes; ++l) {
-        sum_x[l] = l < valid ? mass[base + l] * body_force : 0.0;
-        sum_z[l] = 0.0;
-      }
+      Lanes sum_x{}, sum_z{};
+      for (std::size_t l = 0; l < valid; ++l) sum_x[l] = mass[base + l] * body_force;
       const double* slot_x = pair_fx + chunk_offset[c];
       const double* slot_z = pair_fz + chunk_offset[c];
       for (std::uint32_t s = 0; s < chunk_width[c]; ++s, slot_x += lanes, slot_z += lanes) {
-#pragma omp simd
-        for (std::size_t l = 0; l < lanes; ++l) {
-          sum_x[l] += slot_x[l];
-          sum_z[l] += slot_z[l];
-        }
+        sum_x += load_lanes(slot_x);
+        sum_z += load_lanes(slot_z);
       }
       for (std::size_t l = 0; l < valid; ++l) {
         fx[base + l] = sum_x[l];
         fz[base + l] = sum_z[l];
       }
+      if constexpr (kick) {
+        for (std::size_t l = 0; l < valid; ++l) {
+          if ((plate_lanes[c] >> l) & 1u) continue;
+          vx[base + l] += half_dt * fx[base + l] * inv_mass[base + l];
+          vz[base + l] += half_dt * fz[base + l] * inv_mass[base + l];
+        }
+      }
     }
   }
+  // The pairs' largest (c - r) / r gives the largest overlap fraction (c - r) / c = g / (1 + g),
+  // a monotone function of g = (c - r) / r: the loop needs no second division.
+  max_overlap_fraction = max_overlap_fraction / (1.0 + max_overlap_fraction);
 
   // Plate contacts, on one thread: few disks, and the plate tallies are sums in a fixed order.
   PlateTally tally;
@@ -129,8 +154,26 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
       max_overlap_fraction = std::max(max_overlap_fraction, (contact - r) / contact);
     }
   }
+  if constexpr (kick) {
+    for (const std::uint32_t i : list.near_plates()) {
+      vx[i] += half_dt * fx[i] * inv_mass[i];
+      vz[i] += half_dt * fz[i] * inv_mass[i];
+    }
+  }
   tally.max_overlap_fraction = max_overlap_fraction;
   return tally;
+}
+
+}  // namespace
+
+PlateTally compute_contact_forces(State& state, const VerletList& list, const LinearSpringDashpot& law,
+                                  double body_force) {
+  return contact_forces<false>(state, list, law, body_force, 0.0);
+}
+
+PlateTally compute_forces_and_kick(State& state, const VerletList& list, const LinearSpringDashpot& law,
+                                   double body_force, double dt) {
+  return contact_forces<true>(state, list, law, body_force, dt);
 }
 
 double elastic_energy(const State& state, const VerletList& list, const LinearSpringDashpot& law) {

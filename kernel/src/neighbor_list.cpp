@@ -324,10 +324,14 @@ void VerletList::build_from_reference(const State& state) {
   m_pair_force_z.assign(m_slots, 0.0);
 
   m_near_plates.clear();
+  m_chunk_plate_lanes.assign(chunks, 0);
   const double half_height = channel.half_height();
   for (std::size_t i = 0; i < n; ++i) {
     const double reach_plate = radius[i] + 0.5 * k_plate_diameter + m_skin;
-    if (std::abs(zr[i]) > half_height - reach_plate) m_near_plates.push_back(static_cast<std::uint32_t>(i));
+    if (std::abs(zr[i]) > half_height - reach_plate) {
+      m_near_plates.push_back(static_cast<std::uint32_t>(i));
+      m_chunk_plate_lanes[i / k_chunk] |= static_cast<std::uint8_t>(1u << (i % k_chunk));
+    }
   }
 }
 

@@ -98,6 +98,42 @@ TEST(Forces, NeighbourListEqualsBruteForceWithWrapAndPlates) {
   }
 }
 
+// Sees every contact and does nothing: makes velocity_verlet_step take its unfused path.
+struct ActiveNoOpObserver {
+  static constexpr bool k_active = true;
+  void pair(std::uint32_t, std::uint32_t, double, double, double, double) {}
+  void plate(std::uint32_t, long, bool, double, double, double, double) {}
+};
+
+// Without an observer the second half-step is done inside the force pass (compute_forces_and_kick);
+// it must give the state of the separate integrate_step_two bit for bit, rebuilds included.
+TEST(Forces, FusedKickIsBitIdenticalToTheSeparateHalfStep) {
+  State fused = random_dense_state(5, 17.0, 8.0, static_cast<std::size_t>(0.5 * 17.0 * 8.0));
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> velocity(0.0, 0.05);
+  for (std::size_t i = 0; i < fused.size(); ++i) {
+    fused.vx[i] = velocity(rng) + 0.2;
+    fused.vz[i] = velocity(rng);
+  }
+  State separate = fused;
+  VerletList fused_list(0.3), separate_list(0.3);
+  const LinearSpringDashpot law{1.0, 0.7};
+  for (int step = 0; step < 400; ++step) {
+    velocity_verlet_step(fused, fused_list, law, 1e-3, 0.05);
+    velocity_verlet_step(separate, separate_list, law, 1e-3, 0.05, ActiveNoOpObserver{});
+  }
+  ASSERT_GT(fused_list.builds(), 2);  // the list was rebuilt (and the disks re-sorted) on the way
+  EXPECT_EQ(fused_list.builds(), separate_list.builds());
+  for (std::size_t i = 0; i < fused.size(); ++i) {
+    ASSERT_EQ(fused.x[i], separate.x[i]) << "disk " << i;
+    ASSERT_EQ(fused.z[i], separate.z[i]) << "disk " << i;
+    ASSERT_EQ(fused.vx[i], separate.vx[i]) << "disk " << i;
+    ASSERT_EQ(fused.vz[i], separate.vz[i]) << "disk " << i;
+    ASSERT_EQ(fused.fx[i], separate.fx[i]) << "disk " << i;
+    ASSERT_EQ(fused.fz[i], separate.fz[i]) << "disk " << i;
+  }
+}
+
 // Records the force each plate disk receives, by lattice index.
 struct PlateForceObserver {
   static constexpr bool k_active = true;

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 #include "jamflow/contact_law.hpp"
@@ -72,6 +73,11 @@ void for_each_contact(const State& state, const VerletList& list, PairVisit&& vi
 // VerletList), then its plate contacts, so the result does not depend on the thread count.
 PlateTally compute_contact_forces(State& state, const VerletList& list, const LinearSpringDashpot& law,
                                   double body_force);
+
+// The same, then the second velocity-Verlet half-step v += dt F / 2m of every disk (as
+// integrate_step_two, bit for bit) in the same pass over the disks.
+PlateTally compute_forces_and_kick(State& state, const VerletList& list, const LinearSpringDashpot& law,
+                                   double body_force, double dt);
 
 // The same, and shows every contact once to `observer` (on one thread, after the forces).
 template <class Observer = NoObserver>

@@ -22,9 +22,13 @@ template <class Observer = NoObserver>
 PlateTally velocity_verlet_step(State& state, VerletList& list, const LinearSpringDashpot& law,
                                 double body_force, double dt, Observer&& observer = Observer{}) {
   if (integrate_step_one(state, dt, list)) list.rebuild(state);
-  const PlateTally tally = compute_forces(state, list, law, body_force, observer);
-  integrate_step_two(state, dt, list.threads());
-  return tally;
+  if constexpr (!std::decay_t<Observer>::k_active) {
+    return compute_forces_and_kick(state, list, law, body_force, dt);  // observers need v(n+1/2)
+  } else {
+    const PlateTally tally = compute_forces(state, list, law, body_force, observer);
+    integrate_step_two(state, dt, list.threads());
+    return tally;
+  }
 }
 
 }  // namespace jamflow

@@ -81,6 +81,8 @@ class VerletList {
   std::size_t slots() const { return m_slots; }
   // Disks that were within reach of a plate (z beyond H/2 - r_i - 1/2 - skin) at the build.
   const std::vector<std::uint32_t>& near_plates() const { return m_near_plates; }
+  // Bit l of entry c is set when disk 8c + l is in near_plates().
+  const std::vector<std::uint8_t>& chunk_plate_lanes() const { return m_chunk_plate_lanes; }
   // The disks of row r of cells are row_start()[r] .. row_start()[r + 1]: the rows of the
   // rebuild criterion (one row of all disks when they are not in cell order).
   const std::vector<std::uint32_t>& row_start() const { return m_row_start; }
@@ -101,6 +103,7 @@ class VerletList {
   std::vector<std::uint32_t> m_chunk_offset, m_chunk_width;
   std::size_t m_slots = 0;
   std::vector<std::uint32_t> m_near_plates;
+  std::vector<std::uint8_t> m_chunk_plate_lanes;
   std::vector<std::uint32_t> m_row_start;
   mutable std::vector<double> m_pair_force_x, m_pair_force_z;
   // Scratch for the build, kept to avoid reallocating at every build.
