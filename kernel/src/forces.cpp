@@ -5,6 +5,10 @@
 #include <algorithm>
 #include <cstring>
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include <omp.h>
 
 namespace jamflow {
@@ -16,10 +20,38 @@ namespace {
 constexpr std::size_t k_lanes = VerletList::k_chunk;
 using Lanes = double __attribute__((vector_size(k_lanes * sizeof(double))));
 
-Lanes load_lanes(const double* from) {
-  Lanes lanes;
-  std::memcpy(&lanes, from, sizeof(lanes));
-  return lanes;
+// Adds to the lanes the pair forces their slots name (see VerletList): entry slot & ~k_second
+// of the buffers, negated when k_second is set; `width` slots of 8 lanes each.
+void add_slots(const double* pair_fx, const double* pair_fz, const std::uint32_t* slots, std::uint32_t width,
+               Lanes& sum_x, Lanes& sum_z) {
+#if defined(__AVX512F__)
+  __m512d x_lanes, z_lanes;
+  std::memcpy(&x_lanes, &sum_x, sizeof(x_lanes));
+  std::memcpy(&z_lanes, &sum_z, sizeof(z_lanes));
+  const __m256i index_mask = _mm256_set1_epi32(static_cast<int>(~VerletList::k_second));
+  const __m512i sign_bit = _mm512_set1_epi64(static_cast<long long>(0x8000000000000000ull));
+  for (std::uint32_t s = 0; s < width; ++s, slots += k_lanes) {
+    const __m256i slot = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots));
+    const __m256i index = _mm256_and_si256(slot, index_mask);
+    // Lanes whose slot has k_second set (the sign bit of a 32-bit integer) take the negative.
+    const __mmask8 second = _mm512_cmplt_epi64_mask(_mm512_cvtepi32_epi64(slot), _mm512_setzero_si512());
+    const __m512d gx = _mm512_i32gather_pd(index, pair_fx, 8);
+    const __m512d gz = _mm512_i32gather_pd(index, pair_fz, 8);
+    x_lanes = _mm512_add_pd(x_lanes, _mm512_castsi512_pd(_mm512_mask_xor_epi64(_mm512_castpd_si512(gx), second, _mm512_castpd_si512(gx), sign_bit)));
+    z_lanes = _mm512_add_pd(z_lanes, _mm512_castsi512_pd(_mm512_mask_xor_epi64(_mm512_castpd_si512(gz), second, _mm512_castpd_si512(gz), sign_bit)));
+  }
+  std::memcpy(&sum_x, &x_lanes, sizeof(x_lanes));
+  std::memcpy(&sum_z, &z_lanes, sizeof(z_lanes));
+#else
+  for (std::uint32_t s = 0; s < width; ++s, slots += k_lanes) {
+    for (std::size_t l = 0; l < k_lanes; ++l) {
+      const std::uint32_t entry = slots[l] & ~VerletList::k_second;
+      const bool second = (slots[l] & VerletList::k_second) != 0;
+      sum_x[l] += second ? -pair_fx[entry] : pair_fx[entry];
+      sum_z[l] += second ? -pair_fz[entry] : pair_fz[entry];
+    }
+  }
+#endif
 }
 
 // The force loop; with kick, also the second velocity-Verlet half-step v += dt F / 2m of every
@@ -40,8 +72,7 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
   const double* mass = state.mass.data();
   double* fx = state.fx.data();
   double* fz = state.fz.data();
-  const std::uint32_t* slot_first = list.slot_first().data();
-  const std::uint32_t* slot_second = list.slot_second().data();
+  const std::uint32_t* slot_pair = list.slot_pair().data();
   const std::uint32_t* first = list.pair_first().data();
   const std::uint32_t* second = list.pair_second().data();
   const std::uint32_t* chunk_offset = list.chunk_offset().data();
@@ -54,8 +85,7 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
   const double k = law.k;
   const double eta = law.eta;
   const int threads = list.threads();
-  // The force of each pair on its first disk goes to that disk's slot, exactly its negative to
-  // the second disk's slot; the padding slots stay 0.
+  // The force of pair p on its first disk goes to entry p; entry `pairs` stays 0.
   double* pair_fx = list.pair_force_x();
   double* pair_fz = list.pair_force_z();
   double max_overlap_fraction = 0.0;
@@ -82,10 +112,8 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
       const double magnitude = -(k * (r - contact) + eta * normal_velocity);
       const double force_x = touching ? magnitude * nx : 0.0;
       const double force_z = touching ? magnitude * nz : 0.0;
-      pair_fx[slot_first[p]] = force_x;
-      pair_fz[slot_first[p]] = force_z;
-      pair_fx[slot_second[p]] = -force_x;
-      pair_fz[slot_second[p]] = -force_z;
+      pair_fx[p] = force_x;
+      pair_fz[p] = force_z;
       const double overlap_per_distance = touching ? (contact - r) * inv_r : 0.0;
       max_overlap_fraction = max_overlap_fraction > overlap_per_distance ? max_overlap_fraction : overlap_per_distance;
     }
@@ -97,12 +125,7 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
       const std::size_t valid = std::min(lanes, n - base);
       Lanes sum_x{}, sum_z{};
       for (std::size_t l = 0; l < valid; ++l) sum_x[l] = mass[base + l] * body_force;
-      const double* slot_x = pair_fx + chunk_offset[c];
-      const double* slot_z = pair_fz + chunk_offset[c];
-      for (std::uint32_t s = 0; s < chunk_width[c]; ++s, slot_x += lanes, slot_z += lanes) {
-        sum_x += load_lanes(slot_x);
-        sum_z += load_lanes(slot_z);
-      }
+      add_slots(pair_fx, pair_fz, slot_pair + chunk_offset[c], chunk_width[c], sum_x, sum_z);
       for (std::size_t l = 0; l < valid; ++l) {
         fx[base + l] = sum_x[l];
         fz[base + l] = sum_z[l];

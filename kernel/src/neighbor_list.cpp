@@ -303,25 +303,23 @@ void VerletList::build_from_reference(const State& state) {
     offset += static_cast<std::size_t>(width) * k_chunk;
   }
   m_chunk_offset[chunks] = static_cast<std::uint32_t>(offset);
-  m_slots = offset;
   const auto slot = [&](std::size_t disk, std::uint32_t index) {
     return m_chunk_offset[disk / k_chunk] + k_chunk * index + static_cast<std::uint32_t>(disk % k_chunk);
   };
-  m_slot_first.resize(total);
-  m_slot_second.resize(total);
+  m_slot_pair.assign(offset, static_cast<std::uint32_t>(total));  // padding names the zero entry
   m_second_cursor.assign(m_first_count.begin(), m_first_count.end());
   {
     std::size_t p = 0;
     for (std::size_t i = 0; i < n; ++i) {
       for (std::uint32_t k = 0; k < first_count[i]; ++k, ++p) {
-        m_slot_first[p] = slot(i, k);
+        m_slot_pair[slot(i, k)] = static_cast<std::uint32_t>(p);
         const std::uint32_t j = m_pair_second[p];
-        m_slot_second[p] = slot(j, m_second_cursor[j]++);
+        m_slot_pair[slot(j, m_second_cursor[j]++)] = static_cast<std::uint32_t>(p) | k_second;
       }
     }
   }
-  m_pair_force_x.assign(m_slots, 0.0);
-  m_pair_force_z.assign(m_slots, 0.0);
+  m_pair_force_x.assign(total + 1, 0.0);
+  m_pair_force_z.assign(total + 1, 0.0);
 
   m_near_plates.clear();
   m_chunk_plate_lanes.assign(chunks, 0);

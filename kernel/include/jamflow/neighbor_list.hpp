@@ -35,19 +35,21 @@ bool rows_need_rebuild(const std::vector<RowDisplacement>& rows, double skin);
 
 // A half list (each pair once) of all pairs closer than d_ij + skin at the last build, and a
 // slot layout for summing pair forces per disk. Pair p is (pair_first()[p], pair_second()[p]);
-// its force on the first disk goes into slot slot_first()[p] and the opposite force into
-// slot_second()[p] of a pair-force buffer laid out in chunks of 8 disks ("sliced ELLPACK"):
-// chunk c holds disks 8c .. 8c+7, chunk_width()[c] slots each, slot s of lane l at
-// chunk_offset()[c] + 8 s + l. A disk's slots hold its pairs as first disk (in pair order),
-// then as second (in pair order); slots past its pair count stay 0. Summing a chunk is then
-// 8-wide vector adds, in a fixed order per disk: the force loop runs on any number of threads
-// with the same result.
+// the force loop stores its force on the first disk at index p of a pair-force buffer of
+// pairs() + 1 entries (the last one always 0). The slots say what each disk sums, in chunks of
+// 8 disks ("sliced ELLPACK"): chunk c holds disks 8c .. 8c+7, chunk_width()[c] slots each,
+// slot s of lane l at chunk_offset()[c] + 8 s + l, holding a pair index, with k_second set
+// when the disk is that pair's second disk (the force is then the opposite). A disk's slots
+// hold its pairs as first disk (in pair order), then as second (in pair order); slots past
+// its pair count name the zero entry. Summing a chunk is then 8-wide gathers and adds, in a
+// fixed order per disk: the force loop runs on any number of threads with the same result.
 //
 // The list is a pure function of the reference positions and the particle order, so a state
 // restored from a checkpoint rebuilds exactly the list the uninterrupted run had.
 class VerletList {
  public:
   static constexpr std::uint32_t k_chunk = 8;
+  static constexpr std::uint32_t k_second = 0x80000000u;
 
   explicit VerletList(double skin = 0.3) : m_skin(skin) {}
 
@@ -74,11 +76,10 @@ class VerletList {
   std::size_t pairs() const { return m_pair_first.size(); }
   const std::vector<std::uint32_t>& pair_first() const { return m_pair_first; }
   const std::vector<std::uint32_t>& pair_second() const { return m_pair_second; }
-  const std::vector<std::uint32_t>& slot_first() const { return m_slot_first; }
-  const std::vector<std::uint32_t>& slot_second() const { return m_slot_second; }
+  const std::vector<std::uint32_t>& slot_pair() const { return m_slot_pair; }
   const std::vector<std::uint32_t>& chunk_offset() const { return m_chunk_offset; }
   const std::vector<std::uint32_t>& chunk_width() const { return m_chunk_width; }
-  std::size_t slots() const { return m_slots; }
+  std::size_t slots() const { return m_slot_pair.size(); }
   // Disks that were within reach of a plate (z beyond H/2 - r_i - 1/2 - skin) at the build.
   const std::vector<std::uint32_t>& near_plates() const { return m_near_plates; }
   // Bit l of entry c is set when disk 8c + l is in near_plates().
@@ -87,8 +88,8 @@ class VerletList {
   // rebuild criterion (one row of all disks when they are not in cell order).
   const std::vector<std::uint32_t>& row_start() const { return m_row_start; }
 
-  // The pair-force buffers (x and z) of slots() entries, zero in the padding slots. Scratch of
-  // the force loop, owned here so that simulations on different threads never share one.
+  // The pair-force buffers (x and z) of pairs() + 1 entries, the last one 0. Scratch of the
+  // force loop, owned here so that simulations on different threads never share one.
   double* pair_force_x() const { return m_pair_force_x.data(); }
   double* pair_force_z() const { return m_pair_force_z.data(); }
 
@@ -99,9 +100,8 @@ class VerletList {
   int m_threads = 1;
   std::vector<std::uint32_t> m_order;
   std::int64_t m_builds = 0;
-  std::vector<std::uint32_t> m_pair_first, m_pair_second, m_slot_first, m_slot_second;
+  std::vector<std::uint32_t> m_pair_first, m_pair_second, m_slot_pair;
   std::vector<std::uint32_t> m_chunk_offset, m_chunk_width;
-  std::size_t m_slots = 0;
   std::vector<std::uint32_t> m_near_plates;
   std::vector<std::uint8_t> m_chunk_plate_lanes;
   std::vector<std::uint32_t> m_row_start;
