@@ -78,6 +78,7 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
   const std::uint32_t* chunk_offset = list.chunk_offset().data();
   const std::uint32_t* chunk_width = list.chunk_width().data();
   const std::size_t pairs = list.pairs();
+  const double* pair_contact = list.pair_contact().data();
   const std::size_t chunks = list.chunk_width().size();
   constexpr std::size_t lanes = k_lanes;
   const double L = state.channel.L;
@@ -102,7 +103,7 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
       dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
       const double dz = z[i] - z[j];
       const double rsq = dx * dx + dz * dz;
-      const double contact = radius[i] + radius[j];
+      const double contact = pair_contact[p];
       const bool touching = rsq < contact * contact && rsq > 0.0;
       const double r = std::sqrt(touching ? rsq : contact * contact);
       const double inv_r = 1.0 / r;

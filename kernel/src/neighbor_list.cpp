@@ -285,6 +285,8 @@ void VerletList::build_from_reference(const State& state) {
       for (std::uint32_t k = 0; k < first_count[i]; ++k) m_pair_first[p++] = static_cast<std::uint32_t>(i);
     }
   }
+  m_pair_contact.resize(total);
+  for (std::size_t p = 0; p < total; ++p) m_pair_contact[p] = radius[m_pair_first[p]] + radius[m_pair_second[p]];
 
   // Slots: disk i has first_count[i] + second_count[i] of them in its chunk's lane.
   m_second_count.assign(n, 0);

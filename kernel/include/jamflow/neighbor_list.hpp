@@ -76,6 +76,9 @@ class VerletList {
   std::size_t pairs() const { return m_pair_first.size(); }
   const std::vector<std::uint32_t>& pair_first() const { return m_pair_first; }
   const std::vector<std::uint32_t>& pair_second() const { return m_pair_second; }
+  // r_i + r_j of each pair at the build (radii change only through a rebuild: the relaxation's
+  // growth stages rebuild the list).
+  const std::vector<double>& pair_contact() const { return m_pair_contact; }
   const std::vector<std::uint32_t>& slot_pair() const { return m_slot_pair; }
   const std::vector<std::uint32_t>& chunk_offset() const { return m_chunk_offset; }
   const std::vector<std::uint32_t>& chunk_width() const { return m_chunk_width; }
@@ -101,6 +104,7 @@ class VerletList {
   std::vector<std::uint32_t> m_order;
   std::int64_t m_builds = 0;
   std::vector<std::uint32_t> m_pair_first, m_pair_second, m_slot_pair;
+  std::vector<double> m_pair_contact;
   std::vector<std::uint32_t> m_chunk_offset, m_chunk_width;
   std::vector<std::uint32_t> m_near_plates;
   std::vector<std::uint8_t> m_chunk_plate_lanes;
