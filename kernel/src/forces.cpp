@@ -90,6 +90,19 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
   double* pair_fx = list.pair_force_x();
   double* pair_fz = list.pair_force_z();
   double max_overlap_fraction = 0.0;
+  double plate_overlap_fraction = 0.0;
+  const std::uint32_t* near = list.near_plates().data();
+  const std::size_t near_count = list.near_plates().size();
+  const double half_height = state.channel.half_height();
+  static thread_local std::vector<double> plate_received_x, plate_received_z;
+  static thread_local std::vector<std::uint8_t> plate_is_top;
+  plate_received_x.resize(near_count);
+  plate_received_z.resize(near_count);
+  plate_is_top.resize(near_count);
+  // Thread-local names mean another vector on each OpenMP thread: the loop uses these pointers.
+  double* received_x_of = plate_received_x.data();
+  double* received_z_of = plate_received_z.data();
+  std::uint8_t* is_top_of = plate_is_top.data();
 
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
@@ -139,52 +152,61 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
         }
       }
     }
+    // Plate contacts of the disks near a plate, after their pair sums: each disk adds its own
+    // plate contacts in lattice order (then its kick) and records what it received, which the
+    // tallies sum below in list order, so the tallies do not depend on the thread count either.
+#pragma omp for schedule(static) reduction(max : plate_overlap_fraction)
+    for (std::size_t k = 0; k < near_count; ++k) {
+      const std::uint32_t i = near[k];
+      const double xi = x[i];
+      const double contact = radius[i] + 0.5 * k_plate_diameter;
+      const bool top = z[i] > 0.0;
+      const double dz = top ? z[i] - half_height : z[i] + half_height;
+      double received_x = 0.0, received_z = 0.0;
+      if (std::abs(dz) < contact) {
+        const long first_plate = static_cast<long>(std::ceil(xi - contact));
+        const long last_plate = static_cast<long>(std::floor(xi + contact));
+        for (long plate = first_plate; plate <= last_plate; ++plate) {
+          const double dx = xi - static_cast<double>(plate);
+          const double rsq = dx * dx + dz * dz;
+          if (!(rsq < contact * contact && rsq > 0.0)) continue;
+          const double r = std::sqrt(rsq);
+          const double nx = dx / r;
+          const double nz = dz / r;
+          const double normal_velocity = vx[i] * nx + vz[i] * nz;  // plates never move
+          const double magnitude = law.normal_force(r - contact, normal_velocity);
+          const double force_x = magnitude * nx;
+          const double force_z = magnitude * nz;
+          fx[i] += force_x;
+          fz[i] += force_z;
+          received_x += force_x;
+          received_z += force_z;
+          const double fraction = (contact - r) / contact;
+          plate_overlap_fraction = plate_overlap_fraction > fraction ? plate_overlap_fraction : fraction;
+        }
+      }
+      received_x_of[k] = received_x;
+      received_z_of[k] = received_z;
+      is_top_of[k] = top;
+      if constexpr (kick) {
+        vx[i] += half_dt * fx[i] * inv_mass[i];
+        vz[i] += half_dt * fz[i] * inv_mass[i];
+      }
+    }
+  }
+  PlateTally tally;
+  for (std::size_t k = 0; k < near_count; ++k) {
+    if (plate_is_top[k]) {
+      tally.top_fx += plate_received_x[k];
+      tally.top_fz += plate_received_z[k];
+    } else {
+      tally.bottom_fx += plate_received_x[k];
+      tally.bottom_fz += plate_received_z[k];
+    }
   }
   // The pairs' largest (c - r) / r gives the largest overlap fraction (c - r) / c = g / (1 + g),
-  // a monotone function of g = (c - r) / r: the loop needs no second division.
-  max_overlap_fraction = max_overlap_fraction / (1.0 + max_overlap_fraction);
-
-  // Plate contacts, on one thread: few disks, and the plate tallies are sums in a fixed order.
-  PlateTally tally;
-  const double half_height = state.channel.half_height();
-  for (const std::uint32_t i : list.near_plates()) {
-    const double xi = x[i];
-    const double contact = radius[i] + 0.5 * k_plate_diameter;
-    const bool top = z[i] > 0.0;
-    const double dz = top ? z[i] - half_height : z[i] + half_height;
-    if (std::abs(dz) >= contact) continue;
-    const long first_plate = static_cast<long>(std::ceil(xi - contact));
-    const long last_plate = static_cast<long>(std::floor(xi + contact));
-    for (long plate = first_plate; plate <= last_plate; ++plate) {
-      const double dx = xi - static_cast<double>(plate);
-      const double rsq = dx * dx + dz * dz;
-      if (!(rsq < contact * contact && rsq > 0.0)) continue;
-      const double r = std::sqrt(rsq);
-      const double nx = dx / r;
-      const double nz = dz / r;
-      const double normal_velocity = vx[i] * nx + vz[i] * nz;  // plates never move
-      const double magnitude = law.normal_force(r - contact, normal_velocity);
-      const double force_x = magnitude * nx;
-      const double force_z = magnitude * nz;
-      fx[i] += force_x;
-      fz[i] += force_z;
-      if (top) {
-        tally.top_fx += force_x;
-        tally.top_fz += force_z;
-      } else {
-        tally.bottom_fx += force_x;
-        tally.bottom_fz += force_z;
-      }
-      max_overlap_fraction = std::max(max_overlap_fraction, (contact - r) / contact);
-    }
-  }
-  if constexpr (kick) {
-    for (const std::uint32_t i : list.near_plates()) {
-      vx[i] += half_dt * fx[i] * inv_mass[i];
-      vz[i] += half_dt * fz[i] * inv_mass[i];
-    }
-  }
-  tally.max_overlap_fraction = max_overlap_fraction;
+  // a monotone function of g = (c - r) / r: the pair loop needs no second division.
+  tally.max_overlap_fraction = std::max(max_overlap_fraction / (1.0 + max_overlap_fraction), plate_overlap_fraction);
   return tally;
 }
 
