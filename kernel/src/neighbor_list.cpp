@@ -89,7 +89,10 @@ bool rows_need_rebuild(const std::vector<RowDisplacement>& rows, double skin) {
 
 void VerletList::rebuild(State& state) {
   const std::size_t n = state.size();
-  for (std::size_t i = 0; i < n; ++i) state.x[i] = state.channel.wrap_x(state.x[i]);
+  double* x = state.x.data();
+  const Channel channel = state.channel;
+#pragma omp parallel for num_threads(m_threads) if (m_threads > 1) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) x[i] = channel.wrap_x(x[i]);
   // Disks are re-sorted by cell (stable, so the order is a function of the positions and the
   // previous order only): neighbours then sit close in memory, and a cell's members are a
   // contiguous index range. The first build of a list keeps the caller's order.
@@ -102,18 +105,19 @@ void VerletList::rebuild(State& state) {
   }
   const CellGrid grid(state.channel, 2.0 * state.max_radius() + m_skin);
   m_cell_of.resize(n);
+  std::uint32_t* cells = m_cell_of.data();
+  const double* z = state.z.data();
+#pragma omp parallel for num_threads(m_threads) if (m_threads > 1) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) cells[i] = grid.cell_of(x[i], z[i]);
   m_cell_start.assign(grid.count() + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    m_cell_of[i] = grid.cell_of(state.x[i], state.z[i]);
-    ++m_cell_start[m_cell_of[i] + 1];
-  }
+  for (std::size_t i = 0; i < n; ++i) ++m_cell_start[cells[i] + 1];
   for (std::size_t c = 0; c < grid.count(); ++c) m_cell_start[c + 1] += m_cell_start[c];
   m_order.resize(n);
   bool sorted = true;
   {
     std::vector<std::uint32_t> fill(m_cell_start.begin(), m_cell_start.end() - 1);
     for (std::size_t i = 0; i < n; ++i) {
-      const std::uint32_t to = fill[m_cell_of[i]]++;
+      const std::uint32_t to = fill[cells[i]]++;
       m_order[to] = static_cast<std::uint32_t>(i);
       sorted = sorted && to == i;
     }
@@ -128,7 +132,16 @@ void VerletList::rebuild(State& state) {
   }
   x_reference = state.x;
   z_reference = state.z;
-  build_from_reference(state);
+  // The disks are now in cell order: cell c holds disks cell_start[c] .. cell_start[c + 1].
+  const std::size_t cell_count = grid.count();
+  for (std::size_t c = 0; c < cell_count; ++c) {
+    std::fill(m_cell_of.begin() + m_cell_start[c], m_cell_of.begin() + m_cell_start[c + 1], static_cast<std::uint32_t>(c));
+  }
+  m_cell_members.resize(n);
+  m_member_position.resize(n);
+  for (std::size_t i = 0; i < n; ++i) m_cell_members[i] = m_member_position[i] = static_cast<std::uint32_t>(i);
+  ++m_builds;
+  build_pairs(state, true);
 }
 
 bool VerletList::needs_rebuild(const State& state) const {
@@ -159,12 +172,10 @@ bool VerletList::needs_rebuild(const State& state) const {
 void VerletList::build_from_reference(const State& state) {
   ++m_builds;
   const std::size_t n = state.size();
-  const Channel& channel = state.channel;
-  const CellGrid grid(channel, 2.0 * state.max_radius() + m_skin);
+  const CellGrid grid(state.channel, 2.0 * state.max_radius() + m_skin);
   const std::size_t cell_count = grid.count();
   const double* xr = x_reference.data();
   const double* zr = z_reference.data();
-  const double* radius = state.radius.data();
 
   m_cell_of.resize(n);
   m_cell_start.assign(cell_count + 1, 0);
@@ -183,10 +194,21 @@ void VerletList::build_from_reference(const State& state) {
       m_member_position[i] = position;
     }
   }
-  // After a rebuild the disks are in cell order: a row of cells is then a contiguous range of
-  // disks, which is what the rebuild criterion's rows need; otherwise all disks are one row.
   bool in_cell_order = true;
   for (std::size_t i = 0; i < n && in_cell_order; ++i) in_cell_order = m_cell_members[i] == i;
+  build_pairs(state, in_cell_order);
+}
+
+void VerletList::build_pairs(const State& state, bool in_cell_order) {
+  const std::size_t n = state.size();
+  const Channel& channel = state.channel;
+  const CellGrid grid(channel, 2.0 * state.max_radius() + m_skin);
+  const double* xr = x_reference.data();
+  const double* zr = z_reference.data();
+  const double* radius = state.radius.data();
+  const std::uint32_t* cells = m_cell_of.data();
+  // After a rebuild the disks are in cell order: a row of cells is then a contiguous range of
+  // disks, which is what the rebuild criterion's rows need; otherwise all disks are one row.
   if (in_cell_order) {
     m_row_start.resize(static_cast<std::size_t>(grid.cells_z) + 1);
     for (int r = 0; r <= grid.cells_z; ++r) {
@@ -270,55 +292,72 @@ void VerletList::build_from_reference(const State& state) {
     seconds.resize(std::max<std::size_t>(count, 64));
     m_block_pairs[static_cast<std::size_t>(block)].resize(count);
   }
-  std::size_t total = 0;
-  for (const auto& seconds : m_block_pairs) total += seconds.size();
+  std::vector<std::size_t> block_offset(static_cast<std::size_t>(blocks) + 1, 0);
+  for (int b = 0; b < blocks; ++b) {
+    block_offset[static_cast<std::size_t>(b) + 1] = block_offset[static_cast<std::size_t>(b)] + m_block_pairs[static_cast<std::size_t>(b)].size();
+  }
+  const std::size_t total = block_offset.back();
   m_pair_first.resize(total);
   m_pair_second.resize(total);
-  {
-    std::size_t p = 0;
-    for (const auto& seconds : m_block_pairs) {
-      std::copy(seconds.begin(), seconds.end(), m_pair_second.begin() + static_cast<std::ptrdiff_t>(p));
-      p += seconds.size();
-    }
-    p = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      for (std::uint32_t k = 0; k < first_count[i]; ++k) m_pair_first[p++] = static_cast<std::uint32_t>(i);
-    }
-  }
   m_pair_contact.resize(total);
-  for (std::size_t p = 0; p < total; ++p) m_pair_contact[p] = radius[m_pair_first[p]] + radius[m_pair_second[p]];
-
   // Slots: disk i has first_count[i] + second_count[i] of them in its chunk's lane.
   m_second_count.assign(n, 0);
-  for (const std::uint32_t j : m_pair_second) ++m_second_count[j];
   const std::size_t chunks = (n + k_chunk - 1) / k_chunk;
   m_chunk_offset.resize(chunks + 1);
   m_chunk_width.resize(chunks);
-  std::size_t offset = 0;
-  for (std::size_t c = 0; c < chunks; ++c) {
-    std::uint32_t width = 0;
-    for (std::size_t i = c * k_chunk; i < std::min(n, (c + 1) * k_chunk); ++i) {
-      width = std::max(width, m_first_count[i] + m_second_count[i]);
-    }
-    m_chunk_offset[c] = static_cast<std::uint32_t>(offset);
-    m_chunk_width[c] = width;
-    offset += static_cast<std::size_t>(width) * k_chunk;
-  }
-  m_chunk_offset[chunks] = static_cast<std::uint32_t>(offset);
   const auto slot = [&](std::size_t disk, std::uint32_t index) {
     return m_chunk_offset[disk / k_chunk] + k_chunk * index + static_cast<std::uint32_t>(disk % k_chunk);
   };
-  m_slot_pair.assign(offset, static_cast<std::uint32_t>(total));  // padding names the zero entry
-  m_second_cursor.assign(m_first_count.begin(), m_first_count.end());
+#pragma omp parallel num_threads(blocks) if (blocks > 1)
   {
-    std::size_t p = 0;
-    for (std::size_t i = 0; i < n; ++i) {
+    // Each block joins its own pairs at its offset (the same blocks as the scan).
+    const int block = blocks > 1 ? omp_get_thread_num() : 0;
+    const std::size_t begin = n * static_cast<std::size_t>(block) / static_cast<std::size_t>(blocks);
+    const std::size_t end = n * static_cast<std::size_t>(block + 1) / static_cast<std::size_t>(blocks);
+    const auto& seconds = m_block_pairs[static_cast<std::size_t>(block)];
+    const std::size_t offset = block_offset[static_cast<std::size_t>(block)];
+    std::copy(seconds.begin(), seconds.end(), m_pair_second.begin() + static_cast<std::ptrdiff_t>(offset));
+    std::size_t p = offset;
+    for (std::size_t i = begin; i < end; ++i) {
       for (std::uint32_t k = 0; k < first_count[i]; ++k, ++p) {
-        m_slot_pair[slot(i, k)] = static_cast<std::uint32_t>(p);
-        const std::uint32_t j = m_pair_second[p];
-        m_slot_pair[slot(j, m_second_cursor[j]++)] = static_cast<std::uint32_t>(p) | k_second;
+        m_pair_first[p] = static_cast<std::uint32_t>(i);
+        m_pair_contact[p] = radius[i] + radius[m_pair_second[p]];
       }
     }
+#pragma omp barrier
+#pragma omp single
+    {
+      for (const std::uint32_t j : m_pair_second) ++m_second_count[j];
+    }
+#pragma omp for schedule(static)
+    for (std::size_t c = 0; c < chunks; ++c) {
+      std::uint32_t width = 0;
+      for (std::size_t i = c * k_chunk; i < std::min(n, (c + 1) * k_chunk); ++i) {
+        width = std::max(width, first_count[i] + m_second_count[i]);
+      }
+      m_chunk_width[c] = width;
+    }
+#pragma omp single
+    {
+      std::size_t slots = 0;
+      for (std::size_t c = 0; c < chunks; ++c) {
+        m_chunk_offset[c] = static_cast<std::uint32_t>(slots);
+        slots += static_cast<std::size_t>(m_chunk_width[c]) * k_chunk;
+      }
+      m_chunk_offset[chunks] = static_cast<std::uint32_t>(slots);
+      m_slot_pair.assign(slots, static_cast<std::uint32_t>(total));  // padding names the zero entry
+    }
+    // A disk's first slots hold its own pairs, in order.
+    p = offset;
+    for (std::size_t i = begin; i < end; ++i) {
+      for (std::uint32_t k = 0; k < first_count[i]; ++k, ++p) m_slot_pair[slot(i, k)] = static_cast<std::uint32_t>(p);
+    }
+  }
+  // Then the pairs that name it second, in pair order.
+  m_second_cursor.assign(m_first_count.begin(), m_first_count.end());
+  for (std::size_t p = 0; p < total; ++p) {
+    const std::uint32_t j = m_pair_second[p];
+    m_slot_pair[slot(j, m_second_cursor[j]++)] = static_cast<std::uint32_t>(p) | k_second;
   }
   m_pair_force_x.assign(total + 1, 0.0);
   m_pair_force_z.assign(total + 1, 0.0);

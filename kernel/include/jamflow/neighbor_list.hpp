@@ -99,6 +99,10 @@ class VerletList {
   std::vector<double> x_reference, z_reference;
 
  private:
+  // The pairs and slots, from the cells of the reference positions (m_cell_of, m_cell_start,
+  // m_cell_members, m_member_position); in_cell_order when the members are 0 .. n-1 in order.
+  void build_pairs(const State& state, bool in_cell_order);
+
   double m_skin;
   int m_threads = 1;
   std::vector<std::uint32_t> m_order;
