@@ -82,8 +82,9 @@ struct Scene {
   double max_time = 1e5;  // cap on the production time (after the switch to f)
   int threads = 1;        // does not change results, so not part of the scene's identity
   // Verlet-list skin, in d0. Not a scene field: parse_scene always leaves 0.3, and it is not
-  // part of the identity. Any skin > 0 lists every touching pair (the list is rebuilt when a
-  // disk has moved skin/2), so it changes only the cost and the round-off; bench/accuracy
+  // part of the identity. Any skin > 0 lists every touching pair (the list is rebuilt before
+  // displacements relative to a row's common motion could reach skin/2), so it changes only
+  // the cost and the round-off; bench/accuracy
   // sets it on the struct to measure that cost.
   double neighbor_skin = 0.3;
 };
