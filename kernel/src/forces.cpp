@@ -68,6 +68,7 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
   const double* inv_mass = state.inv_mass.data();
   const double half_dt = 0.5 * dt;
   const std::uint8_t* plate_lanes = list.chunk_plate_lanes().data();
+  const std::uint32_t* near_begin = list.chunk_near_plates_begin().data();
   const double* radius = state.radius.data();
   const double* mass = state.mass.data();
   double* fx = state.fx.data();
@@ -133,7 +134,10 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
     }
     // Each chunk of 8 disks sums the body force and then its slots in order, 8 lanes at a
     // time, so no thread writes another's disks and the sums do not depend on the thread count.
-#pragma omp for schedule(static)
+    // Then the chunk's disks near a plate add their plate contacts in lattice order (then
+    // their kick) and record what they received, which the tallies sum below in list order, so
+    // the tallies do not depend on the thread count either.
+#pragma omp for schedule(static) reduction(max : plate_overlap_fraction)
     for (std::size_t c = 0; c < chunks; ++c) {
       const std::size_t base = c * lanes;
       const std::size_t valid = std::min(lanes, n - base);
@@ -151,46 +155,42 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
           vz[base + l] += half_dt * fz[base + l] * inv_mass[base + l];
         }
       }
-    }
-    // Plate contacts of the disks near a plate, after their pair sums: each disk adds its own
-    // plate contacts in lattice order (then its kick) and records what it received, which the
-    // tallies sum below in list order, so the tallies do not depend on the thread count either.
-#pragma omp for schedule(static) reduction(max : plate_overlap_fraction)
-    for (std::size_t k = 0; k < near_count; ++k) {
-      const std::uint32_t i = near[k];
-      const double xi = x[i];
-      const double contact = radius[i] + 0.5 * k_plate_diameter;
-      const bool top = z[i] > 0.0;
-      const double dz = top ? z[i] - half_height : z[i] + half_height;
-      double received_x = 0.0, received_z = 0.0;
-      if (std::abs(dz) < contact) {
-        const long first_plate = static_cast<long>(std::ceil(xi - contact));
-        const long last_plate = static_cast<long>(std::floor(xi + contact));
-        for (long plate = first_plate; plate <= last_plate; ++plate) {
-          const double dx = xi - static_cast<double>(plate);
-          const double rsq = dx * dx + dz * dz;
-          if (!(rsq < contact * contact && rsq > 0.0)) continue;
-          const double r = std::sqrt(rsq);
-          const double nx = dx / r;
-          const double nz = dz / r;
-          const double normal_velocity = vx[i] * nx + vz[i] * nz;  // plates never move
-          const double magnitude = law.normal_force(r - contact, normal_velocity);
-          const double force_x = magnitude * nx;
-          const double force_z = magnitude * nz;
-          fx[i] += force_x;
-          fz[i] += force_z;
-          received_x += force_x;
-          received_z += force_z;
-          const double fraction = (contact - r) / contact;
-          plate_overlap_fraction = plate_overlap_fraction > fraction ? plate_overlap_fraction : fraction;
+      for (std::size_t k = near_begin[c]; k < near_begin[c + 1]; ++k) {
+        const std::uint32_t i = near[k];
+        const double xi = x[i];
+        const double contact = radius[i] + 0.5 * k_plate_diameter;
+        const bool top = z[i] > 0.0;
+        const double dz = top ? z[i] - half_height : z[i] + half_height;
+        double received_x = 0.0, received_z = 0.0;
+        if (std::abs(dz) < contact) {
+          const long first_plate = static_cast<long>(std::ceil(xi - contact));
+          const long last_plate = static_cast<long>(std::floor(xi + contact));
+          for (long plate = first_plate; plate <= last_plate; ++plate) {
+            const double dx = xi - static_cast<double>(plate);
+            const double rsq = dx * dx + dz * dz;
+            if (!(rsq < contact * contact && rsq > 0.0)) continue;
+            const double r = std::sqrt(rsq);
+            const double nx = dx / r;
+            const double nz = dz / r;
+            const double normal_velocity = vx[i] * nx + vz[i] * nz;  // plates never move
+            const double magnitude = law.normal_force(r - contact, normal_velocity);
+            const double force_x = magnitude * nx;
+            const double force_z = magnitude * nz;
+            fx[i] += force_x;
+            fz[i] += force_z;
+            received_x += force_x;
+            received_z += force_z;
+            const double fraction = (contact - r) / contact;
+            plate_overlap_fraction = plate_overlap_fraction > fraction ? plate_overlap_fraction : fraction;
+          }
         }
-      }
-      received_x_of[k] = received_x;
-      received_z_of[k] = received_z;
-      is_top_of[k] = top;
-      if constexpr (kick) {
-        vx[i] += half_dt * fx[i] * inv_mass[i];
-        vz[i] += half_dt * fz[i] * inv_mass[i];
+        received_x_of[k] = received_x;
+        received_z_of[k] = received_z;
+        is_top_of[k] = top;
+        if constexpr (kick) {
+          vx[i] += half_dt * fx[i] * inv_mass[i];
+          vz[i] += half_dt * fz[i] * inv_mass[i];
+        }
       }
     }
   }

@@ -372,6 +372,10 @@ void VerletList::build_pairs(const State& state, bool in_cell_order) {
       m_chunk_plate_lanes[i / k_chunk] |= static_cast<std::uint8_t>(1u << (i % k_chunk));
     }
   }
+  // near_plates() is in index order, so each chunk's near disks are a contiguous range of it.
+  m_chunk_near_begin.assign(chunks + 1, 0);
+  for (const std::uint32_t i : m_near_plates) ++m_chunk_near_begin[i / k_chunk + 1];
+  for (std::size_t c = 0; c < chunks; ++c) m_chunk_near_begin[c + 1] += m_chunk_near_begin[c];
 }
 
 }  // namespace jamflow

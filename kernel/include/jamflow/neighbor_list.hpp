@@ -87,6 +87,9 @@ class VerletList {
   const std::vector<std::uint32_t>& near_plates() const { return m_near_plates; }
   // Bit l of entry c is set when disk 8c + l is in near_plates().
   const std::vector<std::uint8_t>& chunk_plate_lanes() const { return m_chunk_plate_lanes; }
+  // The disks of chunk c in near_plates() are near_plates()[k] for k in
+  // chunk_near_plates_begin()[c] .. chunk_near_plates_begin()[c + 1].
+  const std::vector<std::uint32_t>& chunk_near_plates_begin() const { return m_chunk_near_begin; }
   // The disks of row r of cells are row_start()[r] .. row_start()[r + 1]: the rows of the
   // rebuild criterion (one row of all disks when they are not in cell order).
   const std::vector<std::uint32_t>& row_start() const { return m_row_start; }
@@ -112,6 +115,7 @@ class VerletList {
   std::vector<std::uint32_t> m_chunk_offset, m_chunk_width;
   std::vector<std::uint32_t> m_near_plates;
   std::vector<std::uint8_t> m_chunk_plate_lanes;
+  std::vector<std::uint32_t> m_chunk_near_begin;
   std::vector<std::uint32_t> m_row_start;
   mutable std::vector<double> m_pair_force_x, m_pair_force_z;
   // Scratch for the build, kept to avoid reallocating at every build.
