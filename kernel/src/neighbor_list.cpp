@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <omp.h>
 
@@ -235,8 +236,8 @@ void VerletList::build_pairs(const State& state, bool in_cell_order) {
   const std::uint32_t* position_of = m_member_position.data();
   std::uint32_t* first_count = m_first_count.data();
 #pragma omp parallel num_threads(blocks) if (blocks > 1)
-  {
-    const int block = blocks > 1 ? omp_get_thread_num() : 0;
+  // A team smaller than asked for (a thread limit, a nested region) takes several blocks each.
+  for (int block = omp_get_thread_num(); block < blocks; block += omp_get_num_threads()) {
     const std::size_t begin = n * static_cast<std::size_t>(block) / static_cast<std::size_t>(blocks);
     const std::size_t end = n * static_cast<std::size_t>(block + 1) / static_cast<std::size_t>(blocks);
     std::vector<std::uint32_t>& seconds = m_block_pairs[static_cast<std::size_t>(block)];
@@ -289,8 +290,7 @@ void VerletList::build_pairs(const State& state, bool in_cell_order) {
       }
       first_count[i] = static_cast<std::uint32_t>(count - before);
     }
-    seconds.resize(std::max<std::size_t>(count, 64));
-    m_block_pairs[static_cast<std::size_t>(block)].resize(count);
+    seconds.resize(count);  // the capacity stays for the next build
   }
   std::vector<std::size_t> block_offset(static_cast<std::size_t>(blocks) + 1, 0);
   for (int b = 0; b < blocks; ++b) {
@@ -308,20 +308,24 @@ void VerletList::build_pairs(const State& state, bool in_cell_order) {
   const auto slot = [&](std::size_t disk, std::uint32_t index) {
     return m_chunk_offset[disk / k_chunk] + k_chunk * index + static_cast<std::uint32_t>(disk % k_chunk);
   };
+  const auto block_range = [&](int block) {
+    return std::pair{n * static_cast<std::size_t>(block) / static_cast<std::size_t>(blocks),
+                     n * static_cast<std::size_t>(block + 1) / static_cast<std::size_t>(blocks)};
+  };
 #pragma omp parallel num_threads(blocks) if (blocks > 1)
   {
     // Each block joins its own pairs at its offset (the same blocks as the scan).
-    const int block = blocks > 1 ? omp_get_thread_num() : 0;
-    const std::size_t begin = n * static_cast<std::size_t>(block) / static_cast<std::size_t>(blocks);
-    const std::size_t end = n * static_cast<std::size_t>(block + 1) / static_cast<std::size_t>(blocks);
-    const auto& seconds = m_block_pairs[static_cast<std::size_t>(block)];
-    const std::size_t offset = block_offset[static_cast<std::size_t>(block)];
-    std::copy(seconds.begin(), seconds.end(), m_pair_second.begin() + static_cast<std::ptrdiff_t>(offset));
-    std::size_t p = offset;
-    for (std::size_t i = begin; i < end; ++i) {
-      for (std::uint32_t k = 0; k < first_count[i]; ++k, ++p) {
-        m_pair_first[p] = static_cast<std::uint32_t>(i);
-        m_pair_contact[p] = radius[i] + radius[m_pair_second[p]];
+    for (int block = omp_get_thread_num(); block < blocks; block += omp_get_num_threads()) {
+      const auto [begin, end] = block_range(block);
+      const auto& seconds = m_block_pairs[static_cast<std::size_t>(block)];
+      const std::size_t offset = block_offset[static_cast<std::size_t>(block)];
+      std::copy(seconds.begin(), seconds.end(), m_pair_second.begin() + static_cast<std::ptrdiff_t>(offset));
+      std::size_t p = offset;
+      for (std::size_t i = begin; i < end; ++i) {
+        for (std::uint32_t k = 0; k < first_count[i]; ++k, ++p) {
+          m_pair_first[p] = static_cast<std::uint32_t>(i);
+          m_pair_contact[p] = radius[i] + radius[m_pair_second[p]];
+        }
       }
     }
 #pragma omp barrier
@@ -348,9 +352,12 @@ void VerletList::build_pairs(const State& state, bool in_cell_order) {
       m_slot_pair.assign(slots, static_cast<std::uint32_t>(total));  // padding names the zero entry
     }
     // A disk's first slots hold its own pairs, in order.
-    p = offset;
-    for (std::size_t i = begin; i < end; ++i) {
-      for (std::uint32_t k = 0; k < first_count[i]; ++k, ++p) m_slot_pair[slot(i, k)] = static_cast<std::uint32_t>(p);
+    for (int block = omp_get_thread_num(); block < blocks; block += omp_get_num_threads()) {
+      const auto [begin, end] = block_range(block);
+      std::size_t p = block_offset[static_cast<std::size_t>(block)];
+      for (std::size_t i = begin; i < end; ++i) {
+        for (std::uint32_t k = 0; k < first_count[i]; ++k, ++p) m_slot_pair[slot(i, k)] = static_cast<std::uint32_t>(p);
+      }
     }
   }
   // Then the pairs that name it second, in pair order.

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include "jamflow/integrator.hpp"
 #include "test_scenes.hpp"
@@ -132,6 +133,32 @@ TEST(Forces, FusedKickIsBitIdenticalToTheSeparateHalfStep) {
     ASSERT_EQ(fused.fx[i], separate.fx[i]) << "disk " << i;
     ASSERT_EQ(fused.fz[i], separate.fz[i]) << "disk " << i;
   }
+}
+
+// A list asked for 2 threads but built inside a parallel region (nested parallelism off, so
+// its own regions get a team of one) must still cover every block: the same pairs and slots
+// as a one-thread build.
+TEST(Forces, ListBuiltByASmallerTeamIsTheSame) {
+  State reference_state = random_dense_state(7, 17.0, 8.0, static_cast<std::size_t>(0.5 * 17.0 * 8.0));
+  State nested_state = reference_state;
+  VerletList reference(0.3), nested(0.3);
+  nested.set_threads(2);
+  reference.rebuild(reference_state);
+  reference.rebuild(reference_state);
+  omp_set_max_active_levels(1);
+#pragma omp parallel num_threads(2)
+  {
+#pragma omp single
+    {
+      nested.rebuild(nested_state);
+      nested.rebuild(nested_state);
+    }
+  }
+  ASSERT_GT(reference.pairs(), 100u);
+  EXPECT_EQ(nested.pair_first(), reference.pair_first());
+  EXPECT_EQ(nested.pair_second(), reference.pair_second());
+  EXPECT_EQ(nested.slot_pair(), reference.slot_pair());
+  EXPECT_EQ(nested.chunk_width(), reference.chunk_width());
 }
 
 // Records the force each plate disk receives, by lattice index.
