@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <set>
 #include <sstream>
@@ -209,6 +210,8 @@ struct Verbs {
   std::optional<double> plot_phi0;
   std::optional<double> plot_H;
   int plot_max_jobs = 12;
+  // jobs
+  std::string job_states;
 };
 
 int submit(Verbs& v, std::ostream& out, std::ostream& err) {
@@ -340,8 +343,8 @@ void collect_job_ids(const nlohmann::json& doc, std::set<std::int64_t>& ids) {
   }
 }
 
-// The job ids a sweep's answers mention: flux points (f > 0) and pressure points (f = 0).
-// The API lists no queued or running jobs per sweep, so these are the finished ones.
+// The job ids a sweep's answers mention: flux points (f > 0) and pressure points (f = 0),
+// i.e. the finished jobs that have a result.
 std::vector<std::int64_t> finished_job_ids(const ApiClient& api, const std::string& id) {
   std::set<std::int64_t> ids;
   collect_job_ids(api.get("/v1/sweeps/" + id + "/flux"), ids);
@@ -349,48 +352,43 @@ std::vector<std::int64_t> finished_job_ids(const ApiClient& api, const std::stri
   return {ids.begin(), ids.end()};
 }
 
+// Every job of the sweep (GET /v1/sweeps/{id}/jobs): its state, the reason of a failed one,
+// and the key result fields of a finished one. --state passes a comma-separated list of
+// states through to the server, which refuses unknown ones.
 int jobs(Verbs& v, std::ostream& out, std::ostream& err) {
   const ApiClient api = make_api(v.global);
   const std::string id = checked_id(v.id);
-  const auto sweep = api.get("/v1/sweeps/" + id);
-  std::vector<nlohmann::json> details;
-  for (const auto job_id : finished_job_ids(api, id)) details.push_back(api.get("/v1/jobs/" + std::to_string(job_id)));
+  const auto answer = api.get(with_query("/v1/sweeps/" + id + "/jobs", {{"state", v.job_states}}));
   if (v.format == Format::json) {
-    out << nlohmann::json(details).dump(2) << "\n";
+    out << answer.dump(2) << "\n";
     return k_exit_ok;
   }
+  if (!answer.is_object() || !answer.contains("jobs") || !answer["jobs"].is_array())
+    throw CliError(k_exit_server, "the server's answer has no job list");
   std::vector<Record> records;
-  for (const auto& job : details) {
+  std::map<std::string, std::int64_t> by_state;
+  for (const auto& job : answer["jobs"]) {
     Record r;
-    r.emplace_back("id", job.value("id", nlohmann::json()));
-    const auto scene = job.value("scene", nlohmann::json::object());
-    for (const char* key : {"phi0", "H", "f", "seed"}) r.emplace_back(key, scene.value(key, nlohmann::json()));
-    r.emplace_back("state", job.value("state", nlohmann::json()));
-    r.emplace_back("attempts", job.value("attempts", nlohmann::json()));
-    const auto result = job.value("result", nlohmann::json::object());
-    const auto pick = [&](const char* key) {
-      return result.is_object() ? result.value(key, nlohmann::json()) : nlohmann::json();
-    };
-    r.emplace_back("status", pick("status"));
-    r.emplace_back("Q", pick("Q"));
-    r.emplace_back("Q_err", pick("Q_err"));
-    r.emplace_back("P", pick("plate_pressure"));
-    r.emplace_back("particle_steps", pick("particle_steps"));
-    r.emplace_back("wall_s", pick("wall_seconds"));
+    for (const char* key : {"job_id", "state", "phi0", "H", "f", "seed", "attempts", "status", "Q", "Q_err", "reason"})
+      r.emplace_back(key, job.value(key, nlohmann::json()));
+    ++by_state[job.value("state", std::string("?"))];
     records.push_back(std::move(r));
   }
   Report report;
   report.tables.push_back(records_table(records, {}));
   if (v.format == Format::csv) {
     out << render_report_csv(report);
+  } else if (records.empty()) {
+    out << (v.job_states.empty() ? std::string("no jobs\n") : "no jobs in state " + v.job_states + "\n");
   } else {
-    out << (records.empty() ? std::string("no finished jobs yet\n") : render_aligned(report.tables.front()));
+    out << render_aligned(report.tables.front());
   }
-  // Jobs still queued or running have no result to list yet; say how many there are.
-  const auto p = parse_sweep_progress(sweep);
-  const auto pending = p.total - static_cast<std::int64_t>(details.size());
-  if (pending > 0)
-    err << pending << " more job(s) not finished yet (or failed): " << format_progress_line(p, std::nullopt) << "\n";
+  // A one-line tally on stderr, so that stdout stays the table.
+  std::string tally;
+  for (const char* state : {"queued", "running", "done", "failed", "cancelled"}) {
+    if (by_state.count(state)) tally += (tally.empty() ? "" : ", ") + std::to_string(by_state[state]) + " " + state;
+  }
+  if (!records.empty()) err << records.size() << " job(s): " << tally << "\n";
   return k_exit_ok;
 }
 
@@ -545,8 +543,10 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   status_verb->add_option("id", v.id, "sweep id");
   add_format_flags(status_verb, v.format);
 
-  CLI::App* jobs_verb = app.add_subcommand("jobs", "the finished jobs of a sweep with their results");
+  CLI::App* jobs_verb =
+      app.add_subcommand("jobs", "every job of a sweep with its state, the reason of failed ones, and results");
   jobs_verb->add_option("id", v.id, "sweep id")->required();
+  jobs_verb->add_option("--state", v.job_states, "only these states: queued,running,done,failed,cancelled");
   add_format_flags(jobs_verb, v.format);
 
   CLI::App* watch_verb = app.add_subcommand("watch", "follow a sweep until it ends (progress bar on a terminal)");

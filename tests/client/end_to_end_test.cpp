@@ -236,5 +236,80 @@ TEST_F(EndToEnd, TinySweepFromSubmitToPlots) {
   EXPECT_EQ(cancelled.out.rfind("sweep " + id + ": 0 queued job(s) cancelled", 0), 0U) << cancelled.out;
 }
 
+// `jamflow jobs` lists every job with its state: queued ones right after the submit (no
+// workers yet), then, once real workers ran them, the done one and the failed (numerically
+// unstable) one with its reason.
+TEST_F(EndToEnd, JobsShowsQueuedAndFailedJobs) {
+  // 24 disks: f = 1e-3 runs in milliseconds; f = 10 goes unstable in its first production steps.
+  const fs::path request = m_dir / "sweep.json";
+  std::ofstream(request) << nlohmann::json{
+      {"name", "jobs"}, {"phi0", {0.8}}, {"H", {5}}, {"f", {1e-3, 10}},
+      {"defaults", {{"L", 6}, {"prep_time", 5}, {"stop", {{"rule", "fixed"}, {"time", 20}}}, {"max_time", 1e6}}}}.dump();
+  const auto submitted = run_cli(m_url, {"submit", request.string()});
+  ASSERT_EQ(submitted.code, 0) << submitted.err;
+  const std::string id = submitted.out.substr(0, submitted.out.find('\n'));
+  ASSERT_FALSE(id.empty());
+
+  const auto queued = run_cli(m_url, {"jobs", id});
+  ASSERT_EQ(queued.code, 0) << queued.err;
+  auto lines = lines_of(queued.out);
+  ASSERT_EQ(lines.size(), 4U) << queued.out;  // header, rule, two jobs
+  EXPECT_EQ(lines[0].rfind("job_id  state", 0), 0U) << lines[0];
+  EXPECT_NE(lines[0].find("reason"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[2].find("queued"), std::string::npos) << lines[2];
+  EXPECT_NE(lines[3].find("queued"), std::string::npos) << lines[3];
+  EXPECT_NE(queued.err.find("2 job(s): 2 queued"), std::string::npos) << queued.err;
+  const auto queued_csv = run_cli(m_url, {"jobs", id, "--csv", "--state", "queued"});
+  ASSERT_EQ(queued_csv.code, 0) << queued_csv.err;
+  lines = lines_of(queued_csv.out);
+  ASSERT_EQ(lines.size(), 3U) << queued_csv.out;
+  EXPECT_EQ(lines[0], "job_id,state,phi0,H,f,seed,attempts,status,Q,Q_err,reason");
+  EXPECT_NE(lines[1].find(",queued,0.8,5,0.001,1,0,"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[2].find(",queued,0.8,5,10,1,0,"), std::string::npos) << lines[2];
+
+  start_workers();
+  EXPECT_EQ(reap(m_worker_pid, 0, 120), 0) << read_file(m_dir / "worker.log");  // --idle-exit
+  m_worker_pid = -1;
+
+  const auto finished = run_cli(m_url, {"jobs", id, "--csv"});
+  ASSERT_EQ(finished.code, 0) << finished.err;
+  lines = lines_of(finished.out);
+  ASSERT_EQ(lines.size(), 3U) << finished.out;
+  EXPECT_NE(lines[1].find(",done,0.8,5,0.001,1,1,"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[2].find(",failed,0.8,5,10,1,1,unstable,"), std::string::npos) << lines[2];
+  EXPECT_NE(lines[2].find(",unstable: "), std::string::npos) << lines[2];  // the reason, last column
+  EXPECT_NE(finished.err.find("2 job(s): 1 done, 1 failed"), std::string::npos) << finished.err;
+
+  const auto failed = run_cli(m_url, {"jobs", id, "--state", "failed"});
+  ASSERT_EQ(failed.code, 0) << failed.err;
+  lines = lines_of(failed.out);
+  ASSERT_EQ(lines.size(), 3U) << failed.out;
+  EXPECT_NE(lines[2].find("failed"), std::string::npos) << lines[2];
+  EXPECT_NE(lines[2].find("unstable: "), std::string::npos) << lines[2];
+
+  const auto as_json = run_cli(m_url, {"jobs", id, "--json", "--state", "failed,done"});
+  ASSERT_EQ(as_json.code, 0) << as_json.err;
+  const auto answer = nlohmann::json::parse(as_json.out);
+  EXPECT_EQ(answer.at("sweep_id").dump(), id);
+  ASSERT_EQ(answer.at("jobs").size(), 2U);
+  EXPECT_EQ(answer.at("jobs")[1].at("state"), "failed");
+  EXPECT_TRUE(answer.at("jobs")[1].at("unstable_quantity").is_string()) << answer.dump();
+  EXPECT_TRUE(answer.at("jobs")[0].at("Q").is_number()) << answer.dump();
+
+  const auto none = run_cli(m_url, {"jobs", id, "--state", "cancelled"});
+  EXPECT_EQ(none.code, 0) << none.err;
+  EXPECT_EQ(none.out, "no jobs in state cancelled\n");
+
+  const auto bad = run_cli(m_url, {"jobs", id, "--state", "bogus"});
+  EXPECT_EQ(bad.code, k_exit_refused);
+  EXPECT_EQ(bad.out, "");
+  EXPECT_EQ(lines_of(bad.err).size(), 1U) << bad.err;
+  EXPECT_NE(bad.err.find("state"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("cancelled"), std::string::npos) << bad.err;  // names the allowed values
+  const auto missing = run_cli(m_url, {"jobs", "999"});
+  EXPECT_EQ(missing.code, k_exit_refused);
+  EXPECT_EQ(lines_of(missing.err).size(), 1U) << missing.err;
+}
+
 }  // namespace
 }  // namespace jamflow::client

@@ -5,7 +5,8 @@ if(TARGET jamflow_server_lib)
   pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
   add_executable(server_test server_test.cpp)
   target_link_libraries(server_test PRIVATE jamflow_server_lib jamflow_kernel PkgConfig::HTTPLIB GTest::gtest_main)
-  target_compile_definitions(server_test PRIVATE JAMFLOW_SERVER_EXE="$<TARGET_FILE:jamflow-server>")
+  target_compile_definitions(server_test PRIVATE JAMFLOW_SERVER_EXE="$<TARGET_FILE:jamflow-server>"
+                             JAMFLOW_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(server_test jamflow-server)
   gtest_discover_tests(server_test TEST_PREFIX "Server." PROPERTIES LABELS integration TIMEOUT 60
                        DISCOVERY_TIMEOUT 60)

@@ -16,6 +16,7 @@
 #include <random>
 #include <set>
 #include <thread>
+#include <tuple>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -405,6 +406,155 @@ TEST_F(ServerFixture, JobEndpointShowsSceneEventsAndResult) {
   EXPECT_GE(job.at("events").size(), 3u);
 }
 
+// The keys of a sweep_jobs row are exactly the schema's (schema/responses.schema.json).
+void expect_matches_jobs_schema(const json& body) {
+  std::ifstream in(std::string(JAMFLOW_SOURCE_DIR) + "/schema/responses.schema.json");
+  const json schema = json::parse(in);
+  const json& def = schema.at("$defs").at("sweep_jobs");
+  for (const auto& key : def.at("required")) EXPECT_TRUE(body.contains(key.get<std::string>())) << key;
+  const json& item = def.at("properties").at("jobs").at("items");
+  std::set<std::string> required, properties;
+  for (const auto& key : item.at("required")) required.insert(key.get<std::string>());
+  for (const auto& [key, value] : item.at("properties").items()) properties.insert(key);
+  EXPECT_EQ(required, properties);
+  const std::set<std::string> states = {"queued", "running", "done", "failed", "cancelled"};
+  for (const auto& job : body.at("jobs")) {
+    std::set<std::string> keys;
+    for (const auto& [key, value] : job.items()) keys.insert(key);
+    EXPECT_EQ(keys, properties) << job.dump();
+    EXPECT_TRUE(job.at("job_id").is_number_integer());
+    EXPECT_TRUE(states.count(job.at("state").get<std::string>())) << job.dump();
+  }
+}
+
+std::vector<std::int64_t> ids_in_state(const json& jobs, const std::string& state) {
+  std::vector<std::int64_t> out;
+  for (const auto& job : jobs) {
+    if (job.at("state") == state) out.push_back(job.at("job_id").get<std::int64_t>());
+  }
+  return out;
+}
+
+TEST_F(ServerFixture, SweepJobsListsQueuedJobsRightAfterSubmit) {
+  start(std::string("tok"));  // reads need no token, as for every GET
+  auto res = client().Post("/v1/sweeps", {{"Authorization", "Bearer tok"}}, grid_request().dump(), "application/json");
+  ASSERT_EQ(res->status, 201) << res->body;
+  const auto id = json::parse(res->body).at("id").get<std::int64_t>();
+  const auto body = get_json("/v1/sweeps/" + std::to_string(id) + "/jobs");
+  EXPECT_EQ(body.at("sweep_id"), id);
+  expect_matches_jobs_schema(body);
+  const auto& jobs = body.at("jobs");
+  ASSERT_EQ(jobs.size(), 12u);  // 2 phi0 x 2 H x 3 f, no workers: all queued
+  std::set<std::tuple<double, double, double>> points;
+  std::int64_t previous = 0;
+  for (const auto& job : jobs) {
+    EXPECT_EQ(job.at("state"), "queued");
+    EXPECT_GT(job.at("job_id").get<std::int64_t>(), previous);  // by job id
+    previous = job.at("job_id").get<std::int64_t>();
+    EXPECT_EQ(job.at("attempts"), 0);
+    EXPECT_EQ(job.at("max_attempts"), 3);
+    EXPECT_EQ(job.at("seed"), 1);
+    EXPECT_TRUE(job.at("status").is_null());
+    EXPECT_TRUE(job.at("Q").is_null());
+    EXPECT_TRUE(job.at("reason").is_null());
+    points.insert({job.at("phi0").get<double>(), job.at("H").get<double>(), job.at("f").get<double>()});
+  }
+  EXPECT_EQ(points.size(), 12u);
+  EXPECT_TRUE(points.count({0.86, 200.0, 2e-5}));
+  std::vector<std::int64_t> store_ids;
+  for (const auto& job : store().sweep_jobs(id)) store_ids.push_back(job.id);
+  EXPECT_EQ(ids_in_state(jobs, "queued"), store_ids);
+}
+
+TEST_F(ServerFixture, SweepJobsShowsFailedReasonsResultsAndFiltersByState) {
+  start();
+  const auto id = post_sweep(grid_request());
+  const std::string base = "/v1/sweeps/" + std::to_string(id) + "/jobs";
+  auto& s = store();
+  const std::int64_t worker = s.register_worker("test", ::getpid());
+  // The first claimed job goes unstable (the store fails it at once, no retry).
+  const auto bad = s.claim(worker, 60.0);
+  ASSERT_TRUE(bad);
+  const json unstable = {{"status", "unstable"}, {"Q", 0.0}, {"Q_err", 0.0}, {"particle_steps", 10},
+                         {"reason", "overlap_fraction = 0.7 beyond the limit 0.5 at step 42 (produce)"},
+                         {"unstable", {{"step", 42}, {"phase", "produce"}, {"quantity", "overlap_fraction"}, {"value", 0.7}}}};
+  ASSERT_EQ(s.complete(bad->job_id, bad->token, unstable.dump()), jamflow::store::WriteOutcome::applied);
+  // The second one is done with the synthetic material, the third is left running.
+  const auto good = s.claim(worker, 60.0);
+  ASSERT_TRUE(good);
+  const json result = synthetic_result(json::parse(good->scene_json));
+  ASSERT_EQ(s.complete(good->job_id, good->token, result.dump()), jamflow::store::WriteOutcome::applied);
+  const auto running = s.claim(worker, 60.0);
+  ASSERT_TRUE(running);
+
+  const auto body = get_json(base);
+  expect_matches_jobs_schema(body);
+  const auto& jobs = body.at("jobs");
+  ASSERT_EQ(jobs.size(), 12u);
+  EXPECT_EQ(ids_in_state(jobs, "failed"), std::vector<std::int64_t>{bad->job_id});
+  EXPECT_EQ(ids_in_state(jobs, "done"), std::vector<std::int64_t>{good->job_id});
+  EXPECT_EQ(ids_in_state(jobs, "running"), std::vector<std::int64_t>{running->job_id});
+  EXPECT_EQ(ids_in_state(jobs, "queued").size(), 9u);
+  for (const auto& job : jobs) {
+    const auto job_id = job.at("job_id").get<std::int64_t>();
+    if (job_id == bad->job_id) {
+      EXPECT_EQ(job.at("status"), "unstable");
+      EXPECT_EQ(job.at("unstable_quantity"), "overlap_fraction");
+      EXPECT_EQ(job.at("attempts"), 1);
+      ASSERT_TRUE(job.at("reason").is_string()) << job.dump();
+      EXPECT_NE(job.at("reason").get<std::string>().find("overlap_fraction = 0.7 beyond the limit 0.5"),
+                std::string::npos) << job.dump();
+    } else if (job_id == good->job_id) {
+      EXPECT_EQ(job.at("status"), result.at("status"));
+      EXPECT_EQ(job.at("Q"), result.at("Q"));
+      EXPECT_EQ(job.at("Q_err"), result.at("Q_err"));
+      EXPECT_TRUE(job.at("reason").is_null());
+      EXPECT_TRUE(job.at("unstable_quantity").is_null());
+    } else {
+      EXPECT_TRUE(job.at("reason").is_null()) << job.dump();
+    }
+  }
+
+  const auto failed = get_json(base + "?state=failed").at("jobs");
+  ASSERT_EQ(failed.size(), 1u);
+  EXPECT_EQ(failed[0].at("job_id"), bad->job_id);
+  const auto some = get_json(base + "?state=running,done").at("jobs");
+  ASSERT_EQ(some.size(), 2u);
+  EXPECT_EQ(some[0].at("job_id"), std::min(good->job_id, running->job_id));
+  EXPECT_EQ(some[1].at("job_id"), std::max(good->job_id, running->job_id));
+  EXPECT_EQ(get_json(base + "?state=queued").at("jobs").size(), 9u);
+  EXPECT_EQ(get_json(base + "?state=queued,queued").at("jobs").size(), 9u);
+  EXPECT_TRUE(get_json(base + "?state=cancelled").at("jobs").empty());
+
+  // The cancel shows too: the queued jobs become cancelled.
+  ASSERT_EQ(client().Delete(("/v1/sweeps/" + std::to_string(id)).c_str())->status, 200);
+  EXPECT_EQ(get_json(base + "?state=cancelled").at("jobs").size(), 9u);
+  EXPECT_TRUE(get_json(base + "?state=queued").at("jobs").empty());
+}
+
+TEST_F(ServerFixture, SweepJobsRefusesBadStatesAndUnknownSweeps) {
+  start();
+  const auto id = post_sweep(grid_request());
+  const std::string base = "/v1/sweeps/" + std::to_string(id) + "/jobs";
+  for (const char* query : {"?state=bogus", "?state=", "?state=queued,,done", "?state=queued,Done", "?state=queued,"}) {
+    const auto doc = get_json(base + query, 400);
+    EXPECT_EQ(doc.at("field"), "state") << query;
+    const std::string message = doc.at("error");
+    EXPECT_NE(message.find("queued, running, done, failed, cancelled"), std::string::npos) << message;
+  }
+  EXPECT_NE(get_json(base + "?state=bogus", 400).at("error").get<std::string>().find("'bogus'"), std::string::npos);
+  for (const char* path : {"/v1/sweeps/999/jobs", "/v1/sweeps/abc/jobs", "/v1/sweeps/0/jobs"}) {
+    const auto doc = get_json(path, 404);
+    EXPECT_EQ(doc.at("field"), "id") << path;
+    EXPECT_NE(doc.at("error").get<std::string>().find("no "), std::string::npos) << doc.dump();
+  }
+  EXPECT_EQ(get_json("/v1/sweeps/999/jobs?state=bogus", 404).at("field"), "id");  // the sweep first
+  auto res = client().Post(base.c_str(), "{}", "application/json");
+  EXPECT_EQ(res->status, 405);
+  EXPECT_EQ(res->get_header_value("Allow"), "GET");
+  EXPECT_EQ(store().metrics().jobs.queued, 12);  // refused requests change nothing
+}
+
 TEST_F(ServerFixture, AnalysisEndpointsReproduceTheSyntheticMaterial) {
   start();
   json request = {{"name", "paper"}, {"phi0", {0.835, 0.84, 0.845, 0.85, 0.86, 0.87}}, {"H", {100, 200}}, {"f", {0}}};
@@ -625,6 +775,21 @@ TEST_F(ServerFixture, FcSearchConvergesOnSyntheticModel) {
   EXPECT_FALSE(sweep.at("children").empty());
   EXPECT_EQ(sweep.at("counts").at("total"), search.at("jobs_used"));
   EXPECT_EQ(get_json("/v1/sweeps").at("sweeps").size(), 1u);
+  // The jobs listing holds the parent's and every child's jobs, each once, all done.
+  std::set<std::int64_t> expected;
+  for (const auto& job : store().sweep_jobs(std::stoll(id))) expected.insert(job.id);
+  for (const auto& child : sweep.at("children")) {
+    for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) expected.insert(job.id);
+  }
+  const auto listed = get_json("/v1/sweeps/" + id + "/jobs").at("jobs");
+  std::set<std::int64_t> listed_ids;
+  for (const auto& job : listed) {
+    listed_ids.insert(job.at("job_id").get<std::int64_t>());
+    EXPECT_EQ(job.at("state"), "done") << job.dump();
+  }
+  EXPECT_EQ(listed.size(), listed_ids.size());
+  EXPECT_EQ(listed_ids, expected);
+  EXPECT_GT(listed_ids.size(), 4u);  // more than the parent's four f = 0 jobs
   // The plain fc table agrees with the search.
   const auto fc = get_json("/v1/sweeps/" + id + "/fc");
   for (const auto& s : fc.at("series")) EXPECT_EQ(s.at("state"), "bracketed");

@@ -194,6 +194,73 @@ TEST(JobStore, UnstableResultFailsAtOnceAndResubmitDoesNotRerunIt) {
   EXPECT_EQ(store.get_job(lease.job_id)->job.state, JobState::failed);  // deterministic: not queued again
 }
 
+TEST(JobStore, ListSweepJobsShowsEveryStateWithReasonsAndFcSearchChildren) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  const SubmitResult parent =
+      store.submit_sweep({"search", R"({"fc_search": {"rel_tol": 0.05}})", 0, 3, {tiny_scene(0.0, 7), tiny_scene(0.01, 7)}});
+  const SubmitResult child = store.submit_sweep(
+      {"search/fc_search", "{\"fc_search_parent\": " + std::to_string(parent.sweep_id) + "}", 0, 3, {tiny_scene(0.02, 7)}});
+  const SubmitResult other = store.submit_sweep({"other", "{}", 0, 3, {tiny_scene(0.03, 7)}});
+  // A grid sweep naming a parent in its request is a child only of an fc_search sweep.
+  store.submit_sweep({"stray", "{\"fc_search_parent\": " + std::to_string(other.sweep_id) + "}", 0, 3, {tiny_scene(0.04, 7)}});
+
+  // Right after the submit: everything queued, nothing failed, no result fields.
+  auto rows = store.list_sweep_jobs(parent.sweep_id);
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0].id, parent.job_ids[0]);
+  EXPECT_EQ(rows[1].id, parent.job_ids[1]);
+  EXPECT_EQ(rows[2].id, child.job_ids[0]);
+  for (const auto& row : rows) {
+    EXPECT_EQ(row.state, JobState::queued);
+    EXPECT_EQ(row.attempts, 0);
+    EXPECT_EQ(row.max_attempts, 3);
+    EXPECT_EQ(row.seed, std::optional<std::int64_t>(7));
+    EXPECT_DOUBLE_EQ(row.phi0, 0.8);
+    EXPECT_DOUBLE_EQ(row.H, 6.0);
+    EXPECT_TRUE(row.status.empty());
+    EXPECT_FALSE(row.Q);
+    EXPECT_TRUE(row.last_error.empty());
+  }
+  EXPECT_DOUBLE_EQ(rows[2].f, 0.02);
+  EXPECT_EQ(store.list_sweep_jobs(other.sweep_id).size(), 1u);  // the stray sweep is not its child
+  EXPECT_TRUE(store.list_sweep_jobs(9999).empty());
+
+  // Claims go by job id at equal priority: the first done, the second unstable.
+  const std::int64_t worker = store.register_worker("host", 1);
+  const Lease first = *store.claim(worker, 30.0);
+  ASSERT_EQ(first.job_id, parent.job_ids[0]);
+  nlohmann::json done = {{"status", "jammed"}, {"Q", 1.5e-6}, {"Q_err", 2e-7}, {"particle_steps", 10}};
+  ASSERT_EQ(store.complete(first.job_id, first.token, done.dump()), WriteOutcome::applied);
+  const Lease second = *store.claim(worker, 30.0);
+  nlohmann::json unstable = nlohmann::json::parse(fake_result("unstable"));
+  unstable["unstable"] = {{"quantity", "step_displacement"}, {"step", 120}, {"value", 0.5}};
+  ASSERT_EQ(store.complete(second.job_id, second.token, unstable.dump()), WriteOutcome::applied);
+  store.claim(worker, 30.0);  // the child's job: running
+
+  rows = store.list_sweep_jobs(parent.sweep_id);
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0].state, JobState::done);
+  EXPECT_EQ(rows[0].status, "jammed");
+  EXPECT_EQ(rows[0].Q, std::optional<double>(1.5e-6));
+  EXPECT_EQ(rows[0].Q_err, std::optional<double>(2e-7));
+  EXPECT_EQ(rows[0].attempts, 1);
+  EXPECT_EQ(rows[1].state, JobState::failed);
+  EXPECT_EQ(rows[1].status, "unstable");
+  EXPECT_EQ(rows[1].unstable_quantity, "step_displacement");
+  EXPECT_NE(rows[1].last_error.find("step_displacement = 0.5 beyond the limit"), std::string::npos) << rows[1].last_error;
+  EXPECT_EQ(rows[2].state, JobState::running);
+
+  const auto failed = store.list_sweep_jobs(parent.sweep_id, {JobState::failed});
+  ASSERT_EQ(failed.size(), 1u);
+  EXPECT_EQ(failed[0].id, parent.job_ids[1]);
+  const auto some = store.list_sweep_jobs(parent.sweep_id, {JobState::running, JobState::done});
+  ASSERT_EQ(some.size(), 2u);
+  EXPECT_EQ(some[0].id, parent.job_ids[0]);
+  EXPECT_EQ(some[1].id, child.job_ids[0]);
+  EXPECT_TRUE(store.list_sweep_jobs(parent.sweep_id, {JobState::cancelled}).empty());
+}
+
 TEST(JobStore, CancelKeepsJobsOtherSweepsNeedAndStopsRunningOnes) {
   TempDir dir;
   JobStore store = JobStore::open(dir.file("queue.db"));

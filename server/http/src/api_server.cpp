@@ -116,6 +116,28 @@ std::optional<double> query_number(const httplib::Request& req, const std::strin
   return x;
 }
 
+// ?state=queued,failed: the states to list; empty for all. Unknown or empty names are a 400
+// that names the allowed ones.
+std::vector<store::JobState> query_states(const httplib::Request& req) {
+  std::vector<store::JobState> states;
+  if (!req.has_param("state")) return states;
+  const std::string text = req.get_param_value("state");
+  const std::string allowed = "queued, running, done, failed, cancelled";
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = text.find(',', start);
+    const std::string name = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const auto state = store::parse_job_state(name);
+    if (!state) {
+      throw RequestError(400, "state", "state must be a comma-separated list of " + allowed + "; got '" + name + "'");
+    }
+    if (std::find(states.begin(), states.end(), *state) == states.end()) states.push_back(*state);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return states;
+}
+
 struct Route {
   std::regex pattern;
   std::vector<std::string> methods;
@@ -126,7 +148,7 @@ std::vector<Route> make_routes() {
   const std::vector<std::pair<std::string, std::vector<std::string>>> table{
       {R"(/v1/sweeps)", {"GET", "POST"}},
       {R"(/v1/sweeps/[^/]+)", {"GET", "DELETE"}},
-      {R"(/v1/sweeps/[^/]+/(flux|fc|pressure|collapse))", {"GET"}},
+      {R"(/v1/sweeps/[^/]+/(flux|fc|pressure|collapse|jobs))", {"GET"}},
       {R"(/v1/jobs/[^/]+)", {"GET"}},
       {R"(/healthz)", {"GET"}},
       {R"(/metrics)", {"GET"}},
@@ -337,6 +359,11 @@ struct ApiServer::Impl {
       const auto phi_c = query_number(req, "phi_c", 0.0, SceneLimits::phi0_max);
       const double eps_max = query_number(req, "eps_max", 0.0, 100.0).value_or(1.0);
       write_json(res, 200, collapse_json(group.root.id, load_points(store, group), phi_c, eps_max));
+    }));
+    server.Get(R"(/v1/sweeps/([^/]+)/jobs)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      const auto group = group_or_404(req.matches[1]);
+      const auto states = query_states(req);
+      write_json(res, 200, sweep_jobs_json(group.root.id, store.list_sweep_jobs(group.root.id, states)));
     }));
     server.Get(R"(/v1/jobs/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const std::int64_t id = parse_id(req.matches[1]);

@@ -278,6 +278,27 @@ json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, s
            {{"equation", "Eq:scaling"}, {"rows", flux_rows}, {"quality", quality_json(fl.quality)}, {"onset_fit", onset}}}};
 }
 
+json sweep_jobs_json(std::int64_t sweep_id, const std::vector<store::SweepJobRow>& jobs) {
+  json rows = json::array();
+  for (const auto& job : jobs) {
+    const bool failed = job.state == store::JobState::failed;
+    rows.push_back({{"job_id", job.id},
+                    {"state", store::job_state_name(job.state)},
+                    {"phi0", job.phi0},
+                    {"H", job.H},
+                    {"f", job.f},
+                    {"seed", job.seed ? json(*job.seed) : json(nullptr)},
+                    {"attempts", job.attempts},
+                    {"max_attempts", job.max_attempts},
+                    {"status", job.status.empty() ? json(nullptr) : json(job.status)},
+                    {"Q", opt(job.Q)},
+                    {"Q_err", opt(job.Q_err)},
+                    {"reason", failed && !job.last_error.empty() ? json(job.last_error) : json(nullptr)},
+                    {"unstable_quantity", job.unstable_quantity.empty() ? json(nullptr) : json(job.unstable_quantity)}});
+  }
+  return {{"sweep_id", sweep_id}, {"jobs", rows}};
+}
+
 json job_json(const store::JobDetail& detail) {
   const auto& job = detail.job;
   json events = json::array();

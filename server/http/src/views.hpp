@@ -22,6 +22,8 @@ nlohmann::json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>&
 // Throws RequestError(409, "phi_c") when phi_c is neither given nor fitted.
 nlohmann::json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, std::optional<double> phi_c,
                              double eps_max);
+// GET /v1/sweeps/{id}/jobs: every listed job with its state, attempts, reason and key result fields.
+nlohmann::json sweep_jobs_json(std::int64_t sweep_id, const std::vector<store::SweepJobRow>& jobs);
 nlohmann::json job_json(const store::JobDetail& detail);
 // Prometheus text format 0.0.4.
 std::string metrics_text(store::JobStore& store);

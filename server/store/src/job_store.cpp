@@ -424,6 +424,63 @@ std::vector<JobInfo> JobStore::sweep_jobs(std::int64_t sweep_id) {
   return out;
 }
 
+std::vector<SweepJobRow> JobStore::list_sweep_jobs(std::int64_t sweep_id, const std::vector<JobState>& states) {
+  // The sweep and its fc_search children, found as the server's sweep groups find them (the
+  // child's request names its parent in "fc_search_parent"). CASE keeps json_* away from text
+  // that is not JSON; numbers are taken only when the result holds numbers there.
+  std::string sql =
+      "WITH member(sweep_id) AS ("
+      " SELECT id FROM sweeps WHERE id = ?1"
+      " UNION"
+      " SELECT c.id FROM sweeps c JOIN sweeps p ON p.id = ?1"
+      " WHERE (CASE WHEN json_valid(p.request_json) THEN json_type(p.request_json, '$.fc_search') END) IS NOT NULL"
+      " AND (CASE WHEN json_valid(c.request_json) THEN json_type(c.request_json, '$.fc_search_parent') END) = 'integer'"
+      " AND (CASE WHEN json_valid(c.request_json) THEN json_extract(c.request_json, '$.fc_search_parent') END) = ?1),"
+      " listed AS (SELECT j.*, CASE WHEN json_valid(r.result_json) THEN r.result_json END AS result, r.status AS status"
+      " FROM jobs j LEFT JOIN results r ON r.job_id = j.id"
+      " WHERE j.id IN (SELECT sj.job_id FROM sweep_jobs sj WHERE sj.sweep_id IN (SELECT sweep_id FROM member)))"
+      " SELECT id, state, json_extract(scene_json, '$.phi0'), json_extract(scene_json, '$.H'),"
+      " json_extract(scene_json, '$.f'),"
+      " CASE WHEN json_type(scene_json, '$.seed') = 'integer' THEN json_extract(scene_json, '$.seed') END,"
+      " attempts, max_attempts, COALESCE(status, ''),"
+      " CASE WHEN json_type(result, '$.Q') IN ('integer', 'real') THEN json_extract(result, '$.Q') END,"
+      " CASE WHEN json_type(result, '$.Q_err') IN ('integer', 'real') THEN json_extract(result, '$.Q_err') END,"
+      " last_error,"
+      " CASE WHEN json_type(result, '$.unstable.quantity') = 'text' THEN json_extract(result, '$.unstable.quantity')"
+      " ELSE '' END"
+      " FROM listed";
+  if (!states.empty()) {
+    sql += " WHERE state IN (";
+    for (std::size_t i = 0; i < states.size(); ++i) sql += i == 0 ? "?" : ", ?";
+    sql += ")";
+  }
+  sql += " ORDER BY id";
+
+  std::lock_guard lock(m_impl->mutex);
+  Statement select = m_impl->db.prepare(sql);
+  select.bind(1, sweep_id);
+  for (std::size_t i = 0; i < states.size(); ++i) select.bind(static_cast<int>(i) + 2, job_state_name(states[i]));
+  std::vector<SweepJobRow> out;
+  while (select.step()) {
+    SweepJobRow row;
+    row.id = select.int64(0);
+    row.state = parse_job_state(select.text(1)).value_or(JobState::failed);
+    row.phi0 = select.optional_real(2).value_or(0.0);
+    row.H = select.optional_real(3).value_or(0.0);
+    row.f = select.optional_real(4).value_or(0.0);
+    row.seed = select.optional_int64(5);
+    row.attempts = static_cast<int>(select.int64(6));
+    row.max_attempts = static_cast<int>(select.int64(7));
+    row.status = select.text(8);
+    row.Q = select.optional_real(9);
+    row.Q_err = select.optional_real(10);
+    row.last_error = select.text(11);
+    row.unstable_quantity = select.text(12);
+    out.push_back(std::move(row));
+  }
+  return out;
+}
+
 std::optional<JobDetail> JobStore::get_job(std::int64_t job_id) {
   std::lock_guard lock(m_impl->mutex);
   Database& db = m_impl->db;

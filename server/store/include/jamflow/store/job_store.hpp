@@ -106,6 +106,21 @@ struct JobInfo {
   double updated_at = 0.0;
 };
 
+// One job of a sweep as the jobs listing shows it: scene coordinates, state, attempts, and the
+// few result fields a status table needs (the result's own values; nothing recomputed).
+struct SweepJobRow {
+  std::int64_t id = 0;
+  JobState state = JobState::queued;
+  double phi0 = 0.0, H = 0.0, f = 0.0;  // as requested (the scene)
+  std::optional<std::int64_t> seed;     // the scene's seed, when it has one
+  int attempts = 0;
+  int max_attempts = 0;
+  std::string status;  // the result's "status" (flowing, jammed, unstable); empty without a result
+  std::optional<double> Q, Q_err;  // the result's, when numbers
+  std::string last_error;          // why it failed (or why its last attempt did); empty when none
+  std::string unstable_quantity;   // the result's unstable.quantity (e.g. overlap_fraction); empty when none
+};
+
 struct JobEvent {
   std::int64_t id = 0;
   double at = 0.0;
@@ -210,6 +225,10 @@ class JobStore {
   std::optional<SweepInfo> get_sweep(std::int64_t sweep_id);
   std::vector<JobInfo> sweep_jobs(std::int64_t sweep_id);  // by job id; empty for an unknown sweep
   std::optional<JobDetail> get_job(std::int64_t job_id);
+  // The jobs of a sweep and, when the sweep is an fc_search (its request has "fc_search"), of
+  // its child sweeps (those whose request's "fc_search_parent" is sweep_id), each job once, by
+  // job id. Only the given states when `states` is not empty. Empty for an unknown sweep.
+  std::vector<SweepJobRow> list_sweep_jobs(std::int64_t sweep_id, const std::vector<JobState>& states = {});
   std::optional<JobInfo> find_job_by_hash(const std::string& hash);
   // Marks the sweep cancelled; cancels its queued jobs that no other live (not cancelled)
   // sweep links; marks such running jobs stop_requested. nullopt for an unknown sweep.
