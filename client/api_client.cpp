@@ -139,10 +139,10 @@ const std::string& checked_body(const std::string& url, const std::string& metho
   const int status = result->status;
   if (status >= 400) {
     throw CliError(status >= 500 ? k_exit_server : k_exit_refused,
-                   method + " " + path + ": " + describe_http_error(status, result->body));
+                   "request " + method + " " + path + ": " + describe_http_error(status, result->body));
   }
   if (status < 200 || status >= 300) {
-    throw CliError(k_exit_server, method + " " + path + ": unexpected http status " + std::to_string(status));
+    throw CliError(k_exit_server, "request " + method + " " + path + ": unexpected http status " + std::to_string(status));
   }
   return result->body;
 }
@@ -153,7 +153,7 @@ nlohmann::json handle(const std::string& url, const std::string& method, const s
   if (body.empty()) return nullptr;
   auto doc = nlohmann::json::parse(body, nullptr, false);
   if (doc.is_discarded()) {
-    throw CliError(k_exit_server, method + " " + path + ": the server's answer is not JSON");
+    throw CliError(k_exit_server, "request " + method + " " + path + ": the server's answer is not JSON");
   }
   return doc;
 }
