@@ -4,11 +4,14 @@
 // Usage:
 //   kernel_driver forces DATA F OUT          step-0 forces, "id fx fy" per mobile disk
 //   kernel_driver run DATA F STEPS THREADS   times STEPS steps; prints one JSON line
+//   kernel_driver scaling DATA F STEPS ROUNDS  1 against 2 threads, alternating round by round
+//                                            from the same state; prints one JSON line
 //   kernel_driver prepare L H F TIME OUT     a flowing phi0 = 0.85 state (bench_state.hpp)
 //                                            written as a LAMMPS data file
 // F is the body force per mass along x; dt = 0.05, skin = 0.3, k = eta = 1 as in the paper.
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -83,6 +86,53 @@ int run(const std::string& data, double body_force, long steps, int threads) {
   return 0;
 }
 
+// Each round runs STEPS steps on 1 thread, then the same STEPS from the same state on 2, so both
+// see the machine as it is in that round (its slow swings last seconds); the median of the
+// rounds' speedups is then a steadier figure than a ratio of two separately taken bests. Also
+// checks that both end bit-identical.
+int scaling(const std::string& data, double body_force, long steps, int rounds) {
+  Loaded loaded = read_lammps_data(data);
+  const LinearSpringDashpot law{1.0, 1.0};
+  {
+    VerletList sorter(k_skin);
+    sorter.rebuild(loaded.state);
+    sorter.rebuild(loaded.state);  // start from the cell-sorted order, as a run does
+  }
+  const State start = loaded.state;
+  const auto timed = [&](int threads, State& state) {
+    VerletList list(k_skin);
+    list.set_threads(threads);
+    list.rebuild(state);
+    compute_forces(state, list, law, body_force);
+    const auto begin = std::chrono::steady_clock::now();
+    for (long step = 0; step < steps; ++step) velocity_verlet_step(state, list, law, body_force, k_dt);
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  };
+  std::vector<double> speedups;
+  double best_one = 1e300, best_two = 1e300;
+  bool identical = true;
+  for (int round = 0; round < rounds; ++round) {
+    State one = start, two = start;
+    const double t1 = timed(1, one);
+    const double t2 = timed(2, two);
+    best_one = std::min(best_one, t1);
+    best_two = std::min(best_two, t2);
+    speedups.push_back(t1 / t2);
+    identical = identical && one.x == two.x && one.z == two.z && one.vx == two.vx && one.vz == two.vz;
+  }
+  std::sort(speedups.begin(), speedups.end());
+  const double median = speedups.size() % 2 ? speedups[speedups.size() / 2]
+                                             : 0.5 * (speedups[speedups.size() / 2 - 1] + speedups[speedups.size() / 2]);
+  const double n = static_cast<double>(start.size()) * static_cast<double>(steps);
+  std::printf(
+      "{\"mobile\": %zu, \"steps\": %ld, \"rounds\": %d, \"best_rate_1\": %.6g, \"best_rate_2\": %.6g, "
+      "\"speedup_of_bests\": %.4g, \"median_round_speedup\": %.4g, \"min_round_speedup\": %.4g, "
+      "\"max_round_speedup\": %.4g, \"bit_identical\": %s}\n",
+      start.size(), steps, rounds, n / best_one, n / best_two, best_one / best_two, median, speedups.front(),
+      speedups.back(), identical ? "true" : "false");
+  return identical ? 0 : 1;
+}
+
 int prepare(int L, double H, double body_force, double time, const std::string& out_path) {
   const State state = prepare_flowing_state(L, H, body_force, time);
   std::ofstream out(out_path);
@@ -97,10 +147,13 @@ int main(int argc, char** argv) {
     const std::string verb = argc > 1 ? argv[1] : "";
     if (verb == "forces" && argc == 5) return forces(argv[2], std::atof(argv[3]), argv[4]);
     if (verb == "run" && argc == 6) return run(argv[2], std::atof(argv[3]), std::atol(argv[4]), std::atoi(argv[5]));
+    if (verb == "scaling" && argc == 6) {
+      return scaling(argv[2], std::atof(argv[3]), std::atol(argv[4]), std::atoi(argv[5]));
+    }
     if (verb == "prepare" && argc == 7) {
       return prepare(std::atoi(argv[2]), std::atof(argv[3]), std::atof(argv[4]), std::atof(argv[5]), argv[6]);
     }
-    std::fprintf(stderr, "usage: kernel_driver forces DATA F OUT | kernel_driver run DATA F STEPS THREADS | kernel_driver prepare L H F TIME OUT\n");
+    std::fprintf(stderr, "usage: kernel_driver forces DATA F OUT | kernel_driver run DATA F STEPS THREADS | kernel_driver scaling DATA F STEPS ROUNDS | kernel_driver prepare L H F TIME OUT\n");
     return 2;
   } catch (const std::exception& error) {
     std::fprintf(stderr, "error: %s\n", error.what());
