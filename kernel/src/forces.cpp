@@ -67,7 +67,6 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
   double* vz = state.vz.data();
   const double* inv_mass = state.inv_mass.data();
   const double half_dt = 0.5 * dt;
-  const std::uint8_t* plate_lanes = list.chunk_plate_lanes().data();
   const std::uint32_t* near_begin = list.chunk_near_plates_begin().data();
   const double* radius = state.radius.data();
   const double* mass = state.mass.data();
@@ -149,8 +148,11 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
         fz[base + l] = sum_z[l];
       }
       if constexpr (kick) {
+        // The chunk's disks near a plate are kicked after their plate contacts, below.
+        std::uint32_t near_lanes = 0;
+        for (std::size_t e = near_begin[c]; e < near_begin[c + 1]; ++e) near_lanes |= 1u << (near[e] - base);
         for (std::size_t l = 0; l < valid; ++l) {
-          if ((plate_lanes[c] >> l) & 1u) continue;
+          if ((near_lanes >> l) & 1u) continue;
           vx[base + l] += half_dt * fx[base + l] * inv_mass[base + l];
           vz[base + l] += half_dt * fz[base + l] * inv_mass[base + l];
         }

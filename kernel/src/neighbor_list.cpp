@@ -138,9 +138,6 @@ void VerletList::rebuild(State& state) {
   for (std::size_t c = 0; c < cell_count; ++c) {
     std::fill(m_cell_of.begin() + m_cell_start[c], m_cell_of.begin() + m_cell_start[c + 1], static_cast<std::uint32_t>(c));
   }
-  m_cell_members.resize(n);
-  m_member_position.resize(n);
-  for (std::size_t i = 0; i < n; ++i) m_cell_members[i] = m_member_position[i] = static_cast<std::uint32_t>(i);
   ++m_builds;
   build_pairs(state, true);
 }
@@ -249,7 +246,8 @@ void VerletList::build_pairs(const State& state, bool in_cell_order) {
       const int cz = static_cast<int>(cell / static_cast<std::uint32_t>(cells_x));
       const std::uint32_t row = static_cast<std::uint32_t>(cz) * static_cast<std::uint32_t>(cells_x);
       CandidateRanges ranges;
-      ranges.add(position_of[i] + 1, cell_start[cell + 1]);
+      const std::uint32_t own_position = in_cell_order ? static_cast<std::uint32_t>(i) : position_of[i];
+      ranges.add(own_position + 1, cell_start[cell + 1]);
       if (cells_x >= 3) {
         const std::uint32_t right = row + static_cast<std::uint32_t>(cx + 1 == cells_x ? 0 : cx + 1);
         ranges.add(cell_start[right], cell_start[right + 1]);
@@ -370,13 +368,11 @@ void VerletList::build_pairs(const State& state, bool in_cell_order) {
   m_pair_force_z.assign(total + 1, 0.0);
 
   m_near_plates.clear();
-  m_chunk_plate_lanes.assign(chunks, 0);
   const double half_height = channel.half_height();
   for (std::size_t i = 0; i < n; ++i) {
     const double reach_plate = radius[i] + 0.5 * k_plate_diameter + m_skin;
     if (std::abs(zr[i]) > half_height - reach_plate) {
       m_near_plates.push_back(static_cast<std::uint32_t>(i));
-      m_chunk_plate_lanes[i / k_chunk] |= static_cast<std::uint8_t>(1u << (i % k_chunk));
     }
   }
   // near_plates() is in index order, so each chunk's near disks are a contiguous range of it.

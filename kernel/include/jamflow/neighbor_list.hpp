@@ -85,8 +85,6 @@ class VerletList {
   std::size_t slots() const { return m_slot_pair.size(); }
   // Disks that were within reach of a plate (z beyond H/2 - r_i - 1/2 - skin) at the build.
   const std::vector<std::uint32_t>& near_plates() const { return m_near_plates; }
-  // Bit l of entry c is set when disk 8c + l is in near_plates().
-  const std::vector<std::uint8_t>& chunk_plate_lanes() const { return m_chunk_plate_lanes; }
   // The disks of chunk c in near_plates() are near_plates()[k] for k in
   // chunk_near_plates_begin()[c] .. chunk_near_plates_begin()[c + 1].
   const std::vector<std::uint32_t>& chunk_near_plates_begin() const { return m_chunk_near_begin; }
@@ -103,7 +101,8 @@ class VerletList {
 
  private:
   // The pairs and slots, from the cells of the reference positions (m_cell_of, m_cell_start,
-  // m_cell_members, m_member_position); in_cell_order when the members are 0 .. n-1 in order.
+  // and, unless in_cell_order (the members are then 0 .. n-1 in order), m_cell_members and
+  // m_member_position).
   void build_pairs(const State& state, bool in_cell_order);
 
   double m_skin;
@@ -114,7 +113,6 @@ class VerletList {
   std::vector<double> m_pair_contact;
   std::vector<std::uint32_t> m_chunk_offset, m_chunk_width;
   std::vector<std::uint32_t> m_near_plates;
-  std::vector<std::uint8_t> m_chunk_plate_lanes;
   std::vector<std::uint32_t> m_chunk_near_begin;
   std::vector<std::uint32_t> m_row_start;
   mutable std::vector<double> m_pair_force_x, m_pair_force_z;
