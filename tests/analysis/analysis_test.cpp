@@ -1,5 +1,6 @@
 // Unit tests of the analysis on synthetic data whose phi_c, B, f_c and collapse are known.
 #include <cmath>
+#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -146,6 +147,33 @@ TEST(Collapse, FcCollapseRecoversSlopeAndMuS) {
   EXPECT_NEAR(*c.mu_s_std, 0.0, 1e-12);
   // F uses phi_c where the data have phi0: mu_s from the slope is off by O(dphi/phi_c).
   EXPECT_NEAR(*c.mu_s_from_slope, k_mu_s, 0.05 * k_mu_s);
+}
+
+// A finite-size shift: each H jams at its own phi_c(H). Scaled with one phi_c the f_c curves of
+// different H separate; scaled with each H's own they fall on one line again.
+TEST(Collapse, PerHPhiCUndoesAFiniteSizeShift) {
+  const std::map<double, double> phi_c_of_H = {{25.0, 0.80}, {50.0, 0.82}, {100.0, 0.83}};
+  std::vector<ja::FcInput> inputs;
+  for (const auto& [H, phi_c] : phi_c_of_H) {
+    for (double dphi : {0.01, 0.02, 0.03, 0.04}) {
+      const double phi0 = phi_c + dphi;
+      // Eq:fc with Pi = B (phi0 - phi_c(H)).
+      inputs.push_back({phi0, H, 2.0 * k_mu_s * k_B * dphi / (ja::k_rho_s * phi0 * H), k_B * dphi});
+    }
+  }
+  const auto common = ja::fc_collapse(inputs, 0.81, k_B);
+  const auto per_H = ja::fc_collapse(inputs, ja::CriticalFraction(0.81, phi_c_of_H), k_B);
+  ASSERT_TRUE(common.quality.rms_log_scatter && per_H.quality.rms_log_scatter);
+  EXPECT_GT(*common.quality.rms_log_scatter, 0.3);
+  EXPECT_LT(*per_H.quality.rms_log_scatter, 0.05);  // what is left: phi0 in the denominator of Eq:fc
+  for (const auto& row : per_H.rows) EXPECT_NEAR(row.dphi, row.phi0 - phi_c_of_H.at(row.H), 1e-15);
+  EXPECT_DOUBLE_EQ(ja::CriticalFraction(0.81, phi_c_of_H).at(75.0), 0.81);  // an H without its own
+
+  std::vector<ja::FluxSeriesInput> flux;
+  for (const auto& [H, phi_c] : phi_c_of_H) flux.push_back({phi_c + 0.005, H, {{1e-3, 10.0, 0.0}}, std::nullopt});
+  const auto scaled = ja::flux_collapse(flux, ja::CriticalFraction(0.81, phi_c_of_H));
+  ASSERT_EQ(scaled.rows.size(), 3u);  // with 0.81 for all, phi0 = 0.805 (H = 25) would be dropped
+  for (const auto& row : scaled.rows) EXPECT_NEAR(row.x, row.f * row.H / 0.005, 1e-9);
 }
 
 TEST(Collapse, FluxCollapseRecoversAlphaBeta) {

@@ -649,6 +649,47 @@ TEST_F(ServerFixture, AnalysisEndpointsReproduceTheSyntheticMaterial) {
   EXPECT_EQ(get_json("/v1/sweeps/" + std::to_string(id) + "/collapse?phi_c=2", 400).at("field"), "phi_c");
 }
 
+// A pressure sweep (f = 0 only) and a force sweep submitted apart: the force sweep's collapse
+// takes phi_c from the other sweep's fits, combined or per H.
+TEST_F(ServerFixture, CollapseTakesPhiCFromAnotherSweepCombinedOrPerH) {
+  start();
+  const auto pressure_id =
+      post_sweep({{"phi0", {0.835, 0.84, 0.845, 0.85, 0.86, 0.87}}, {"H", {100, 200}}, {"f", {0}}});
+  std::vector<double> forces;
+  for (double phi0 : {0.85, 0.86}) {
+    for (double H : {100.0, 200.0}) {
+      for (double r = 0.7; r < 2.05; r += 0.1) forces.push_back(r * model_fc(phi0, H));
+    }
+  }
+  const auto force_id = post_sweep({{"phi0", {0.85, 0.86}}, {"H", {100, 200}}, {"f", forces}});
+  work_all();
+  const std::string path = "/v1/sweeps/" + std::to_string(force_id) + "/collapse";
+  EXPECT_EQ(get_json(path, 409).at("field"), "phi_c");  // no f = 0 points of its own
+
+  const auto combined = get_json(path + "?pressure_sweep=" + std::to_string(pressure_id));
+  EXPECT_EQ(combined.at("phi_c_source"), "pressure_fit");
+  EXPECT_EQ(combined.at("pressure_sweep"), pressure_id);
+  EXPECT_NEAR(combined.at("phi_c").get<double>(), k_phi_c, 1e-3);
+  EXPECT_NEAR(combined.at("B").get<double>(), k_B, 1e-3);
+  EXPECT_TRUE(combined.at("phi_c_per_H").is_null());
+  EXPECT_EQ(combined.at("fc_scaling").at("rows").size(), 4u);
+
+  const auto per_H = get_json(path + "?pressure_sweep=" + std::to_string(pressure_id) + "&phi_c_per_H=true");
+  ASSERT_EQ(per_H.at("phi_c_per_H").size(), 2u);
+  for (const auto& entry : per_H.at("phi_c_per_H")) EXPECT_NEAR(entry.at("phi_c").get<double>(), k_phi_c, 1e-3);
+  for (const auto& row : per_H.at("fc_scaling").at("rows")) {
+    const double H = row.at("H");
+    const auto& fits = per_H.at("phi_c_per_H");
+    const double phi_c = fits[0].at("H") == H ? fits[0].at("phi_c").get<double>() : fits[1].at("phi_c").get<double>();
+    EXPECT_NEAR(row.at("phi0_minus_phi_c").get<double>(), row.at("phi0").get<double>() - phi_c, 1e-12);
+  }
+
+  EXPECT_EQ(get_json(path + "?pressure_sweep=999", 404).at("field"), "pressure_sweep");
+  EXPECT_EQ(get_json(path + "?pressure_sweep=abc", 404).at("field"), "pressure_sweep");
+  EXPECT_EQ(get_json(path + "?pressure_sweep=" + std::to_string(pressure_id) + "&phi_c_per_H=maybe", 400).at("field"),
+            "phi_c_per_H");
+}
+
 TEST_F(ServerFixture, CollapseWithoutPhiCIs409) {
   start();
   const auto id = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {1e-5, 2e-5}}});

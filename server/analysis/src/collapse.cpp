@@ -61,10 +61,10 @@ CollapseQuality collapse_quality(const std::vector<Series>& series) {
   return out;
 }
 
-FcCollapse fc_collapse(const std::vector<FcInput>& inputs, double phi_c, std::optional<double> B) {
+FcCollapse fc_collapse(const std::vector<FcInput>& inputs, const CriticalFraction& phi_c, std::optional<double> B) {
   FcCollapse out;
   for (const auto& in : inputs) {
-    FcRow row{in.phi0, in.H, in.phi0 - phi_c, in.f_c * in.H, std::nullopt};
+    FcRow row{in.phi0, in.H, in.phi0 - phi_c.at(in.H), in.f_c * in.H, std::nullopt};
     std::optional<double> Pi = in.Pi;
     if ((!Pi || !(*Pi > 0.0)) && B && row.dphi > 0.0) Pi = *B * row.dphi;
     if (Pi && *Pi > 0.0) row.mu_s = in.f_c * k_rho_s * in.phi0 * in.H / (2.0 * *Pi);
@@ -96,7 +96,7 @@ FcCollapse fc_collapse(const std::vector<FcInput>& inputs, double phi_c, std::op
     }
     out.slope_err = used.size() > 1 ? std::sqrt(rss / static_cast<double>(used.size() - 1) / sxx) : 0.0;
     out.slope_rms_log = std::sqrt(log_sum / static_cast<double>(used.size()));
-    if (B && *B > 0.0) out.mu_s_from_slope = s * k_rho_s * phi_c / (2.0 * *B);
+    if (B && *B > 0.0) out.mu_s_from_slope = s * k_rho_s * phi_c.common / (2.0 * *B);
   }
 
   std::map<double, Series> by_H;
@@ -125,13 +125,14 @@ FcCollapse fc_collapse(const std::vector<FcInput>& inputs, double phi_c, std::op
   return out;
 }
 
-FluxCollapse flux_collapse(const std::vector<FluxSeriesInput>& inputs, double phi_c, double eps_max) {
+FluxCollapse flux_collapse(const std::vector<FluxSeriesInput>& inputs, const CriticalFraction& phi_c,
+                           double eps_max) {
   FluxCollapse out;
   out.onset.eps_max = eps_max;
   std::vector<Series> series;
   std::vector<std::pair<double, double>> onset;  // (x, sqrt(y))
   for (const auto& in : inputs) {
-    const double dphi = in.phi0 - phi_c;
+    const double dphi = in.phi0 - phi_c.at(in.H);
     if (!(dphi > 0.0) || !(in.H > 0.0)) continue;
     const double Q_th = flux_threshold(in.H);
     Series s;

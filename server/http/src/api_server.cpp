@@ -96,13 +96,22 @@ int json_depth(const std::string& text) {
   return max_depth;
 }
 
-std::int64_t parse_id(const std::string& text) {
+std::int64_t parse_id(const std::string& text, const std::string& field = "id") {
   std::int64_t id = 0;
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
   if (ec != std::errc() || ptr != text.data() + text.size() || id < 1) {
-    throw RequestError(404, "id", "no such id: " + text);
+    throw RequestError(404, field, "no such id: " + text);
   }
   return id;
+}
+
+// ?key=true|false|1|0; absent is false. Anything else is a 400 naming the allowed spellings.
+bool query_flag(const httplib::Request& req, const std::string& key) {
+  if (!req.has_param(key.c_str())) return false;
+  const std::string text = req.get_param_value(key.c_str());
+  if (text == "true" || text == "1") return true;
+  if (text == "false" || text == "0") return false;
+  throw RequestError(400, key, key + " must be true, false, 1 or 0; got '" + text + "'");
 }
 
 std::optional<double> query_number(const httplib::Request& req, const std::string& key, double lo, double hi) {
@@ -221,10 +230,10 @@ struct ApiServer::Impl {
     return httplib::Server::HandlerResponse::Unhandled;
   }
 
-  SweepGroup group_or_404(const std::string& id_text) {
-    const std::int64_t id = parse_id(id_text);
+  SweepGroup group_or_404(const std::string& id_text, const std::string& field = "id") {
+    const std::int64_t id = parse_id(id_text, field);
     auto group = load_group(store, id);
-    if (!group) throw RequestError(404, "id", "no sweep with id " + std::to_string(id));
+    if (!group) throw RequestError(404, field, "no sweep with id " + std::to_string(id));
     return std::move(*group);
   }
 
@@ -356,8 +365,17 @@ struct ApiServer::Impl {
     }));
     server.Get(R"(/v1/sweeps/([^/]+)/collapse)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
-      const auto phi_c = query_number(req, "phi_c", 0.0, SceneLimits::phi0_max);
+      PhiCSource phi_c;
+      phi_c.query = query_number(req, "phi_c", 0.0, SceneLimits::phi0_max);
+      phi_c.per_H = query_flag(req, "phi_c_per_H");
       const double eps_max = query_number(req, "eps_max", 0.0, 100.0).value_or(1.0);
+      std::vector<JobPoint> pressure;
+      if (req.has_param("pressure_sweep")) {
+        const auto pressure_group = group_or_404(req.get_param_value("pressure_sweep"), "pressure_sweep");
+        pressure = load_points(store, pressure_group);
+        phi_c.pressure_points = &pressure;
+        phi_c.pressure_sweep = pressure_group.root.id;
+      }
       write_json(res, 200, collapse_json(group.root.id, load_points(store, group), phi_c, eps_max));
     }));
     server.Get(R"(/v1/sweeps/([^/]+)/jobs)", guarded([this](const httplib::Request& req, httplib::Response& res) {

@@ -91,6 +91,14 @@ ja::PressureFit combined_fit(const std::vector<JobPoint>& points, std::optional<
   return ja::fit_pressure(all, {fit_min, fit_max});
 }
 
+// {"<H>": phi_c} of the per-H fits; null when the collapse uses one phi_c.
+json per_H_json(const std::map<double, double>& phi_c_per_H, bool requested) {
+  if (!requested) return nullptr;
+  json out = json::array();
+  for (const auto& [H, phi_c] : phi_c_per_H) out.push_back({{"H", H}, {"phi_c", phi_c}});
+  return out;
+}
+
 }  // namespace
 
 json sweep_json(const SweepGroup& group, double now) {
@@ -197,24 +205,35 @@ json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, s
             {"threshold", threshold_json(ja::threshold_phi_c(all))}}}};
 }
 
-json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, std::optional<double> phi_c_query,
+json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, const PhiCSource& phi_c_source,
                    double eps_max) {
-  const auto fit = combined_fit(points, std::nullopt, std::nullopt);
+  const std::vector<JobPoint>& pressure = phi_c_source.pressure_points ? *phi_c_source.pressure_points : points;
+  const auto fit = combined_fit(pressure, std::nullopt, std::nullopt);
   std::optional<double> B;
   if (fit.ok) B = fit.B;
   double phi_c = 0.0;
   std::string source;
-  if (phi_c_query) {
-    phi_c = *phi_c_query;
+  if (phi_c_source.query) {
+    phi_c = *phi_c_source.query;
     source = "query";
   } else if (fit.ok) {
     phi_c = fit.phi_c;
     source = "pressure_fit";
   } else {
-    throw RequestError(409, "phi_c",
-                       "phi_c is unknown: pass ?phi_c= or give the sweep f = 0 points with P > 1e-5 at 2 or more "
-                       "phi0 values (pressure fit: " + fit.reason + ")");
+    throw RequestError(409, phi_c_source.pressure_sweep ? "pressure_sweep" : "phi_c",
+                       "phi_c is unknown: pass ?phi_c= or give the sweep (or ?pressure_sweep=) f = 0 points with "
+                       "P > 1e-5 at 2 or more phi0 values (pressure fit: " + fit.reason + ")");
   }
+  std::map<double, double> phi_c_per_H;
+  if (phi_c_source.per_H) {
+    std::map<double, std::vector<ja::PressurePoint>> by_H;
+    for (const auto* p : pressure_points(pressure)) by_H[p->H].push_back({p->phi0_realised, p->P, p->P_err});
+    for (const auto& [H, data] : by_H) {
+      const auto per_H_fit = ja::fit_pressure(data, {std::nullopt, std::nullopt});
+      if (per_H_fit.ok) phi_c_per_H[H] = per_H_fit.phi_c;
+    }
+  }
+  const ja::CriticalFraction critical(phi_c, phi_c_per_H);
 
   std::vector<ja::FcInput> fc_inputs;
   std::vector<ja::FluxSeriesInput> flux_inputs;
@@ -244,8 +263,8 @@ json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, s
     auto it = requested.find({phi0, H});
     return it == requested.end() ? phi0 : it->second;
   };
-  const auto fc = ja::fc_collapse(fc_inputs, phi_c, B);
-  const auto fl = ja::flux_collapse(flux_inputs, phi_c, eps_max);
+  const auto fc = ja::fc_collapse(fc_inputs, critical, B);
+  const auto fl = ja::flux_collapse(flux_inputs, critical, eps_max);
 
   json fc_rows = json::array();
   for (const auto& r : fc.rows) {
@@ -263,6 +282,8 @@ json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, s
   return {{"sweep_id", sweep_id},
           {"phi_c", phi_c},
           {"phi_c_source", source},
+          {"phi_c_per_H", per_H_json(phi_c_per_H, phi_c_source.per_H)},
+          {"pressure_sweep", phi_c_source.pressure_sweep ? json(*phi_c_source.pressure_sweep) : json(nullptr)},
           {"B", opt(B)},
           {"rho_s", ja::k_rho_s},
           {"fc_scaling",

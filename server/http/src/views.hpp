@@ -19,8 +19,17 @@ nlohmann::json flux_json(std::int64_t sweep_id, const std::vector<JobPoint>& poi
 nlohmann::json fc_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, nlohmann::json search);
 nlohmann::json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, std::optional<double> fit_min,
                              std::optional<double> fit_max);
+// Where the collapse takes phi_c from when the query gives none: the f = 0 points of
+// `pressure_points` (this sweep's own, or another sweep's: ?pressure_sweep=), their combined fit,
+// or with `per_H` each H's own fit (H without one fall back to the combined phi_c).
+struct PhiCSource {
+  std::optional<double> query;
+  const std::vector<JobPoint>* pressure_points = nullptr;  // null: the sweep's own points
+  std::optional<std::int64_t> pressure_sweep;              // reported back when set
+  bool per_H = false;
+};
 // Throws RequestError(409, "phi_c") when phi_c is neither given nor fitted.
-nlohmann::json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, std::optional<double> phi_c,
+nlohmann::json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, const PhiCSource& phi_c,
                              double eps_max);
 // GET /v1/sweeps/{id}/jobs: every listed job with its state, attempts, reason and key result fields.
 nlohmann::json sweep_jobs_json(std::int64_t sweep_id, const std::vector<store::SweepJobRow>& jobs);

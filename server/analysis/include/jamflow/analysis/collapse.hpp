@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -31,6 +32,22 @@ struct CollapseQuality {
 };
 CollapseQuality collapse_quality(const std::vector<Series>& series);
 
+// ---- phi_c to scale with ----
+
+// One phi_c for every H, or each H its own (narrow channels jam at lower phi0: a finite-size
+// shift of phi_c, Appendix A gives 0.8425 to 0.8430 for H = 200 to 400). per_H overrides common
+// for the plate distances it names; implicit from a double, the single-phi_c case.
+struct CriticalFraction {
+  double common = 0.0;
+  std::map<double, double> per_H;
+  CriticalFraction(double phi_c) : common(phi_c) {}  // NOLINT(google-explicit-constructor)
+  CriticalFraction(double phi_c, std::map<double, double> phi_c_per_H) : common(phi_c), per_H(std::move(phi_c_per_H)) {}
+  double at(double H) const {
+    const auto it = per_H.find(H);
+    return it == per_H.end() ? common : it->second;
+  }
+};
+
 // ---- the f_c collapse, Eq. Eq:scaling_fc ----
 
 struct FcInput {
@@ -55,8 +72,8 @@ struct FcCollapse {
   std::optional<double> mu_s_from_slope;   // slope rho_s phi_c/(2 B), when B is known
 };
 // B (optional) is the pressure-fit slope used both for Pi(phi0) = B (phi0 - phi_c) where a row
-// has no measured Pi and for mu_s_from_slope.
-FcCollapse fc_collapse(const std::vector<FcInput>& inputs, double phi_c, std::optional<double> B);
+// has no measured Pi and for mu_s_from_slope (which takes phi_c.common).
+FcCollapse fc_collapse(const std::vector<FcInput>& inputs, const CriticalFraction& phi_c, std::optional<double> B);
 
 // ---- the flux collapse, Eq. Eq:scaling ----
 
@@ -85,6 +102,7 @@ struct FluxCollapse {
 // The onset fit: sqrt(y) = sqrt(alpha) (beta x - 1) is linear in x, sqrt(y) = a x + c with
 // alpha = c^2 and beta = -a/c (c < 0 required); least squares over the rows of flowing points
 // (Q > Q_th) with 0 < (f - f_c)/f_c <= eps_max, errors propagated from the fit covariance.
-FluxCollapse flux_collapse(const std::vector<FluxSeriesInput>& series, double phi_c, double eps_max = 1.0);
+FluxCollapse flux_collapse(const std::vector<FluxSeriesInput>& series, const CriticalFraction& phi_c,
+                           double eps_max = 1.0);
 
 }  // namespace jamflow::analysis
