@@ -177,6 +177,7 @@ def fetch(args):
         except ServerError as error:
             write_json(base + ".continuum.json", {"unavailable": str(error)})
     profiles(args, index)
+    costs(args, index)
     plots(args, index, phi_c)
 
 
@@ -226,6 +227,28 @@ def profiles(args, index):
                                   job_id=point["job_id"]))
         break
     write_json(os.path.join(args.out, "profile.json"), {"profiles": found})
+
+
+def costs(args, index):
+    """What each finished job cost, for the page's cost table and scripts/reproduction/estimate.py:
+    N, H, L, f, the simulated times, MD steps, particle-steps and this job's own rate."""
+    rows = {}
+    for entry in index:
+        jobs = load_json(os.path.join(args.out, f"{slug(entry)}.jobs.json"))["jobs"]
+        for job in jobs:
+            if job["state"] != "done" or job["job_id"] in rows:
+                continue
+            result = request(args.server, "GET", f"/v1/jobs/{job['job_id']}").get("result") or {}
+            scene = result.get("scene", {})
+            rows[job["job_id"]] = {
+                "job_id": job["job_id"], "sweep": entry["name"], "role": entry["role"], "phi0": job["phi0"],
+                "H": job["H"], "L": scene.get("L"), "f": job["f"], "N": result.get("N"), "status": result.get("status"),
+                "stop_reason": result.get("stop_reason"), "production_time": result.get("production_time"),
+                "sim_time": result.get("sim_time"), "steps": result.get("steps"),
+                "particle_steps": result.get("particle_steps"), "wall_seconds": result.get("wall_seconds"),
+                "particle_steps_per_s": result.get("particle_steps_per_s"),
+                "cpu": (result.get("provenance") or {}).get("cpu")}
+    write_json(os.path.join(args.out, "costs.json"), {"jobs": sorted(rows.values(), key=lambda r: r["job_id"])})
 
 
 def load_json(path):

@@ -684,6 +684,18 @@ TEST_F(ServerFixture, CollapseTakesPhiCFromAnotherSweepCombinedOrPerH) {
     EXPECT_NEAR(row.at("phi0_minus_phi_c").get<double>(), row.at("phi0").get<double>() - phi_c, 1e-12);
   }
 
+  // The force sweep split in two: ?with= joins the halves into the same tables.
+  const auto low_id = post_sweep({{"phi0", {0.85, 0.86}}, {"H", {100}}, {"f", forces}});
+  const auto high_id = post_sweep({{"phi0", {0.85, 0.86}}, {"H", {200}}, {"f", forces}});
+  work_all();
+  const auto joined = get_json("/v1/sweeps/" + std::to_string(low_id) + "/collapse?pressure_sweep=" +
+                               std::to_string(pressure_id) + "&with=" + std::to_string(high_id) + "," +
+                               std::to_string(force_id));
+  EXPECT_EQ(joined.at("with").size(), 2u);
+  EXPECT_EQ(joined.at("fc_scaling").at("rows").size(), 4u);  // shared jobs counted once
+  EXPECT_EQ(joined.at("flux_scaling").at("rows").size(), combined.at("flux_scaling").at("rows").size());
+  EXPECT_EQ(get_json(path + "?with=" + std::to_string(low_id) + ",999", 404).at("field"), "with");
+
   EXPECT_EQ(get_json(path + "?pressure_sweep=999", 404).at("field"), "pressure_sweep");
   EXPECT_EQ(get_json(path + "?pressure_sweep=abc", 404).at("field"), "pressure_sweep");
   EXPECT_EQ(get_json(path + "?pressure_sweep=" + std::to_string(pressure_id) + "&phi_c_per_H=maybe", 400).at("field"),

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <regex>
+#include <set>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -376,7 +377,29 @@ struct ApiServer::Impl {
         phi_c.pressure_points = &pressure;
         phi_c.pressure_sweep = pressure_group.root.id;
       }
-      write_json(res, 200, collapse_json(group.root.id, load_points(store, group), phi_c, eps_max));
+      auto points = load_points(store, group);
+      json with = json::array();
+      if (req.has_param("with")) {
+        // ?with=ID[,ID...]: other sweeps' points join the tables (e.g. Q(f) grids of several H
+        // beside an f_c search); a job shared by two sweeps counts once.
+        std::set<std::int64_t> seen;
+        for (const auto& p : points) seen.insert(p.id);
+        const std::string text = req.get_param_value("with");
+        std::size_t start = 0;
+        while (true) {
+          const std::size_t comma = text.find(',', start);
+          const auto other = group_or_404(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start), "with");
+          with.push_back(other.root.id);
+          for (auto& p : load_points(store, other)) {
+            if (seen.insert(p.id).second) points.push_back(std::move(p));
+          }
+          if (comma == std::string::npos) break;
+          start = comma + 1;
+        }
+      }
+      auto answer = collapse_json(group.root.id, points, phi_c, eps_max);
+      answer["with"] = std::move(with);
+      write_json(res, 200, answer);
     }));
     server.Get(R"(/v1/sweeps/([^/]+)/jobs)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
