@@ -51,6 +51,7 @@ if(JAMFLOW_BUILD_TESTS)
 endif()
 
 # Each component owns its CMakeLists.txt; see ARCHITECTURE.md for the allowed arrows.
+add_subdirectory(common)
 add_subdirectory(kernel)
 foreach(component server client)
   if(NOT JAMFLOW_KERNEL_ONLY AND EXISTS ${CMAKE_SOURCE_DIR}/${component}/CMakeLists.txt)

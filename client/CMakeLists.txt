@@ -1,4 +1,5 @@
-# The `jamflow` CLI: speaks only HTTP to jamflow-server and links no other project code.
+# The `jamflow` CLI: speaks only HTTP to jamflow-server; of project code it links only common/
+# (the token file reader).
 find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
@@ -16,7 +17,7 @@ add_library(jamflow_client_lib STATIC
 )
 target_include_directories(jamflow_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(jamflow_client_lib PUBLIC nlohmann_json::nlohmann_json CLI11::CLI11
-                      PkgConfig::HTTPLIB Threads::Threads)
+                      PkgConfig::HTTPLIB Threads::Threads PRIVATE jamflow_common)
 
 add_executable(jamflow main.cpp)
 target_link_libraries(jamflow PRIVATE jamflow_client_lib)

@@ -3,9 +3,12 @@
 
 #include <cctype>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 
 #include <httplib.h>
+
+#include "jamflow/common/token_file.hpp"
 
 namespace jamflow::client {
 namespace {
@@ -69,19 +72,13 @@ std::string transport_error(httplib::Error error) {
 }  // namespace
 
 std::string read_token_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw CliError(k_exit_usage, "cannot read the token file '" + path + "'");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  std::string token = buffer.str();
-  const auto first = token.find_first_not_of(" \t\r\n");
-  if (first == std::string::npos) throw CliError(k_exit_usage, "the token file '" + path + "' is empty");
-  const auto last = token.find_last_not_of(" \t\r\n");
-  token = token.substr(first, last - first + 1);
-  if (token.find_first_of("\r\n") != std::string::npos) {
-    throw CliError(k_exit_usage, "the token file '" + path + "' must hold one line");
+  try {
+    const common::TokenFile token = common::read_token_file(path);
+    if (token.warning) std::cerr << "jamflow: warning: " << *token.warning << "\n";
+    return token.token;
+  } catch (const common::TokenFileError& e) {
+    throw CliError(k_exit_usage, e.what());
   }
-  return token;
 }
 
 std::string url_encode(const std::string& text) {

@@ -7,6 +7,8 @@ add_library(jamflow_server_lib STATIC
   src/job_points.cpp
   src/fc_search.cpp
   src/views.cpp
+  src/request_guard.cpp
+  src/guarded_listener.cpp
   src/api_server.cpp
   src/cli.cpp
 )
@@ -15,6 +17,6 @@ target_include_directories(jamflow_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 # The kernel is linked for parse_scene/canonical_text only (validation of every scene).
 target_link_libraries(jamflow_server_lib
   PUBLIC jamflow_store jamflow_analysis nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE jamflow_kernel PkgConfig::HTTPLIB CLI11::CLI11)
+  PRIVATE jamflow_kernel jamflow_common PkgConfig::HTTPLIB CLI11::CLI11)
 add_executable(jamflow-server main.cpp)
 target_link_libraries(jamflow-server PRIVATE jamflow_server_lib)

@@ -16,10 +16,12 @@
 #include <nlohmann/json.hpp>
 
 #include "fc_search.hpp"
+#include "guarded_listener.hpp"
 #include "jamflow/http/request_error.hpp"
 #include "jamflow/http/sweep_request.hpp"
 #include "jamflow/scene.hpp"
 #include "job_points.hpp"
+#include "request_guard.hpp"
 #include "views.hpp"
 
 namespace jamflow::http {
@@ -174,27 +176,30 @@ std::vector<Route> make_routes() {
 
 }  // namespace
 
-bool constant_time_equal(std::string_view a, std::string_view b) {
-  const std::size_t n = std::max(a.size(), b.size());
-  unsigned diff = a.size() == b.size() ? 0U : 1U;
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto x = static_cast<unsigned char>(i < a.size() ? a[i] : 0);
-    const auto y = static_cast<unsigned char>(i < b.size() ? b[i] : 0);
-    diff |= static_cast<unsigned>(x ^ y);
-  }
-  return diff == 0;
-}
-
 struct ApiServer::Impl {
   ServerOptions options;
   store::JobStore store;
   FcSearchDriver driver;
-  httplib::Server server;
+  GuardPolicy guard;
+  GuardedServer server;
   std::vector<Route> routes = make_routes();
 
   explicit Impl(ServerOptions opts)
-      : options(std::move(opts)), store(store::JobStore::open(options.db_path)), driver(store, options.search_poll) {
+      : options(std::move(opts)), store(store::JobStore::open(options.db_path)), driver(store, options.search_poll),
+        guard{options.allowed_hosts, options.allowed_origins, options.token}, server(listener_limits(options)) {
     install();
+  }
+
+  static ListenerLimits listener_limits(const ServerOptions& options) {
+    ListenerLimits limits;
+    limits.request_deadline = options.request_deadline;
+    limits.request_threads = options.threads;
+    limits.reserved_threads = options.reserved_threads;
+    // Health checks and the workers' lease calls must answer while every other thread is busy.
+    limits.is_reserved_path = [](std::string_view path) {
+      return path == "/healthz" || path.rfind("/v1/leases", 0) == 0;
+    };
+    return limits;
   }
 
   // Method, path and auth checks, before any body is read.
@@ -217,16 +222,24 @@ struct ApiServer::Impl {
                        "method " + req.method + " is not allowed on " + req.path + " (allowed: " + route->allow + ")");
       return httplib::Server::HandlerResponse::Handled;
     }
-    if (options.token && (req.method == "POST" || req.method == "DELETE")) {
-      const std::string header = req.get_header_value("Authorization");
-      const std::string prefix = "Bearer ";
-      const bool ok = header.size() > prefix.size() && header.compare(0, prefix.size(), prefix) == 0 &&
-                      constant_time_equal(std::string_view(header).substr(prefix.size()), *options.token);
-      if (!ok) {
-        res.set_header("WWW-Authenticate", "Bearer");
-        write_error_body(res, 401, "Authorization", "this request needs the header Authorization: Bearer <token>");
-        return httplib::Server::HandlerResponse::Handled;
-      }
+    GuardedRequest view;
+    view.method = req.method;
+    const auto header = [&req](const char* name) -> std::optional<std::string> {
+      if (!req.has_header(name)) return std::nullopt;
+      return req.get_header_value(name);
+    };
+    view.host = header("Host");
+    view.origin = header("Origin");
+    view.content_type = header("Content-Type");
+    view.authorization = header("Authorization");
+    view.local_addr = req.local_addr;
+    const std::string length = req.get_header_value("Content-Length");
+    view.has_body = req.has_header("Transfer-Encoding") ||
+                    (!length.empty() && length.find_first_not_of("0 \t") != std::string::npos);
+    if (const auto refusal = check_request(view, guard)) {
+      if (refusal->status == 401) res.set_header("WWW-Authenticate", "Bearer");
+      write_error_body(res, refusal->status, refusal->field, refusal->message);
+      return httplib::Server::HandlerResponse::Handled;
     }
     return httplib::Server::HandlerResponse::Unhandled;
   }
@@ -283,7 +296,6 @@ struct ApiServer::Impl {
   }
 
   void install() {
-    server.new_task_queue = [threads = options.threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
     server.set_payload_max_length(options.max_body_bytes);
     server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
       try {
@@ -442,6 +454,7 @@ bool ApiServer::bind_to_port() { return m_impl->server.bind_to_port(m_impl->opti
 bool ApiServer::listen_after_bind() { return m_impl->server.listen_after_bind(); }
 void ApiServer::stop() { m_impl->server.stop(); }
 bool ApiServer::is_running() const { return m_impl->server.is_running(); }
+std::optional<BoundAddress> ApiServer::bound_address() const { return m_impl->server.bound_address(); }
 std::int64_t ApiServer::search_pass() { return m_impl->driver.pass(); }
 store::JobStore& ApiServer::job_store() { return m_impl->store; }
 

@@ -1,95 +1,100 @@
-// The jamflow-server command line: options, SIGTERM/SIGINT, serve until stopped.
+// The jamflow-server command line: options, exposure checks, SIGTERM/SIGINT, serve until stopped.
 #include <atomic>
-#include <csignal>
-#include <fstream>
 #include <iostream>
-#include <sstream>
 #include <thread>
 
 #include <CLI/CLI.hpp>
 
+#include "jamflow/common/stop_signal.hpp"
+#include "jamflow/common/token_file.hpp"
 #include "jamflow/http/server.hpp"
 
 namespace jamflow::http {
 
-namespace {
-
-volatile std::sig_atomic_t g_stop_signal = 0;
-extern "C" void on_stop_signal(int signal_number) { g_stop_signal = signal_number; }
-
-void install_stop_handlers() {
-  struct sigaction action {};
-  action.sa_handler = on_stop_signal;
-  sigemptyset(&action.sa_mask);
-  action.sa_flags = 0;
-  sigaction(SIGTERM, &action, nullptr);
-  sigaction(SIGINT, &action, nullptr);
-}
-
-std::string read_token(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot read the token file " + path);
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string token = text.str();
-  const auto first = token.find_first_not_of(" \t\r\n");
-  const auto last = token.find_last_not_of(" \t\r\n");
-  if (first == std::string::npos) throw std::runtime_error("the token file " + path + " is empty");
-  return token.substr(first, last - first + 1);
-}
-
-}  // namespace
-
 int run(int argc, char** argv) {
-  CLI::App app{"jamflow-server: the HTTP API over the jamflow job store (docs/api.md)"};
+  CLI::App app{"jamflow-server: the HTTP API over the jamflow job store (docs/api.md, docs/security.md)"};
   ServerOptions options;
   std::string token_file;
   int poll_ms = 1000;
+  int deadline_ms = static_cast<int>(options.request_deadline.count());
+  bool allow_unauthenticated_remote = false;
   app.add_option("--db", options.db_path, "SQLite job store file (created if missing)")->required();
   app.add_option("--data", options.data_dir, "data folder shared with the workers (created if missing)")->required();
-  app.add_option("--bind", options.bind, "address to listen on")->capture_default_str();
+  app.add_option("--bind", options.bind, "address to listen on (an IP address or a host name)")->capture_default_str();
   app.add_option("--port", options.port, "port (0 picks a free one)")->capture_default_str()->check(CLI::Range(0, 65535));
   app.add_option("--token-file", token_file, "file holding the bearer token mutating requests need");
+  app.add_flag("--allow-unauthenticated-remote", allow_unauthenticated_remote,
+               "listen on a non-loopback address without --token-file (anyone who reaches it can submit and cancel)");
+  app.add_option("--allow-host", options.allowed_hosts,
+                 "a Host name clients may use besides loopback names and the listening address (repeatable)");
+  app.add_option("--allow-origin", options.allowed_origins,
+                 "an Origin (scheme://host[:port]) whose pages may send mutating requests (repeatable)");
   app.add_option("--max-jobs-per-sweep", options.max_jobs_per_sweep, "largest sweep accepted, in jobs")
       ->capture_default_str()
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{10'000'000}));
   app.add_option("--search-poll-ms", poll_ms, "how often the fc_search driver looks for new results")
       ->capture_default_str()
       ->check(CLI::Range(10, 600'000));
+  app.add_option("--request-deadline-ms", deadline_ms,
+                 "time a client has to send one whole request (headers and body) from its first byte")
+      ->capture_default_str()
+      ->check(CLI::Range(100, 600'000));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
   options.search_poll = std::chrono::milliseconds(poll_ms);
+  options.request_deadline = std::chrono::milliseconds(deadline_ms);
   try {
-    if (!token_file.empty()) options.token = read_token(token_file);
-    ApiServer server(options);
-    int port = options.port;
-    if (port == 0) {
-      port = server.bind_to_any_port();
-      if (port < 0) throw std::runtime_error("cannot bind " + options.bind + " on any port");
-    } else if (!server.bind_to_port()) {
-      throw std::runtime_error("cannot bind " + options.bind + ":" + std::to_string(port));
+    if (options.bind.empty()) {
+      throw std::runtime_error("--bind must be an IP address or a host name (127.0.0.1, ::1, 0.0.0.0, ...), got ''");
     }
-    install_stop_handlers();
+    if (!token_file.empty()) {
+      const common::TokenFile token = common::read_token_file(token_file);
+      if (token.warning) std::cerr << "jamflow-server: warning: " << *token.warning << std::endl;
+      options.token = token.token;
+    }
+    ApiServer server(options);
+    const std::string requested = options.bind + " port " + std::to_string(options.port);
+    if (options.port == 0) {
+      if (server.bind_to_any_port() < 0) throw std::runtime_error("cannot listen on " + options.bind + " on any port");
+    } else if (!server.bind_to_port()) {
+      throw std::runtime_error("cannot listen on " + requested +
+                               ": the port is in use by another process, or the address is not one of this host's");
+    }
+    const std::optional<BoundAddress> bound = server.bound_address();
+    if (!bound) throw std::runtime_error("cannot tell which address " + requested + " bound");
+    if (!bound->loopback && !options.token) {
+      if (!allow_unauthenticated_remote) {
+        throw std::runtime_error(
+            "refusing to listen on " + bound->url() +
+            " without a token: anyone who can reach that address could submit and cancel sweeps. Give "
+            "--token-file FILE, bind a loopback address (127.0.0.1), or pass --allow-unauthenticated-remote");
+      }
+      std::cerr << "jamflow-server: warning: listening on " << bound->url()
+                << " without a token (--allow-unauthenticated-remote): anyone who can reach it can submit and cancel "
+                   "sweeps"
+                << std::endl;
+    }
+    common::install_stop_handlers();
     std::atomic<bool> done{false};
     // The signal handler only sets a flag; this thread turns it into a clean stop.
     std::thread watcher([&] {
       while (!done.load()) {
-        if (g_stop_signal != 0) {
+        if (common::stop_requested()) {
           server.stop();
           break;
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
       }
     });
-    std::cout << "jamflow-server listening on http://" << options.bind << ":" << port << std::endl;
+    std::cout << "jamflow-server listening on " << bound->url() << std::endl;
     const bool ok = server.listen_after_bind();
     done = true;
     watcher.join();
-    if (g_stop_signal != 0) {
-      std::cout << "jamflow-server stopped by signal " << g_stop_signal << std::endl;
+    if (common::stop_requested()) {
+      std::cout << "jamflow-server stopped by signal " << common::stop_signal() << std::endl;
       return 0;
     }
     return ok ? 0 : 1;

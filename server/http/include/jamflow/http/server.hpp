@@ -12,6 +12,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "jamflow/store/job_store.hpp"
 
@@ -23,12 +24,28 @@ struct ServerOptions {
   std::string bind = "127.0.0.1";
   int port = 8080;
   std::optional<std::string> token;  // when set, POST and DELETE need "Authorization: Bearer <token>"
+  // Host header values accepted besides loopback names and the address a request arrived on,
+  // and Origins accepted on mutating requests besides the server's own (docs/security.md).
+  std::vector<std::string> allowed_hosts;
+  std::vector<std::string> allowed_origins;
   std::int64_t max_jobs_per_sweep = 10000;
   std::size_t max_body_bytes = 1 << 20;
   // How often the fc_search driver looks at live searches; zero disables the thread (call
   // ApiServer::search_pass() instead).
   std::chrono::milliseconds search_poll{1000};
-  int threads = 16;  // request threads
+  int threads = 16;          // request threads
+  int reserved_threads = 2;  // threads only /healthz and /v1/leases/... use
+  // From a request's first byte to its last (headers and body); past it the answer is 408.
+  std::chrono::milliseconds request_deadline{10000};
+};
+
+// The address a server actually listens on.
+struct BoundAddress {
+  std::string host;  // numeric, without brackets
+  int port = 0;
+  bool ipv6 = false;
+  bool loopback = false;
+  std::string url() const;  // "http://127.0.0.1:8080", "http://[::1]:8080"
 };
 
 class ApiServer {
@@ -49,6 +66,8 @@ class ApiServer {
   // Safe from any thread (not from a signal handler).
   void stop();
   bool is_running() const;
+  // After a bind: the address and port bound; nullopt before.
+  std::optional<BoundAddress> bound_address() const;
 
   // One pass of the fc_search driver now; returns how many jobs it submitted.
   std::int64_t search_pass();

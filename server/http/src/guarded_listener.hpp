@@ -1,0 +1,65 @@
+// The connection handling in front of cpp-httplib's request parser: slow clients cost no
+// request thread, a whole request (headers and body) has one deadline, health and lease
+// requests have threads of their own, and stop() returns within a bounded time.
+//
+// cpp-httplib 0.11 gives each connection a pool thread for its whole life and restarts its read
+// timeout with every byte, so sixteen clients that send a byte every two seconds hold all sixteen
+// threads. Here one poll thread holds every connection until its request's header block (and a
+// small body, up to max_buffered_body) has arrived, then hands it to a request thread: the
+// reserved pool for paths is_reserved_path() picks (/healthz, /v1/leases/...), the general pool
+// for the rest. A request not complete within request_deadline of its first byte is answered
+// 408 and closed; an idle keep-alive connection is closed after keep_alive.
+//
+// The socket is opened without SO_REUSEPORT (cpp-httplib's default sets it, which lets a second
+// server bind a busy port and take half its connections): binding a busy port fails.
+#pragma once
+
+#include <httplib.h>
+
+#include <chrono>
+#include <cstddef>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "jamflow/http/server.hpp"
+
+namespace jamflow::http {
+
+struct ListenerLimits {
+  std::chrono::milliseconds request_deadline{10000};  // first byte to last byte of one request
+  std::chrono::milliseconds keep_alive{5000};         // idle wait for a connection's next request
+  std::chrono::milliseconds write_timeout{5000};      // to write one response
+  int request_threads = 16;
+  int reserved_threads = 2;
+  std::size_t max_header_bytes = 16 * 1024;
+  std::size_t max_buffered_body = 64 * 1024;  // bodies up to this size are read before dispatch
+  std::size_t max_connections = 256;          // open at once; more are answered 503 and closed
+  int max_requests_per_connection = 100;
+  std::function<bool(std::string_view path)> is_reserved_path;
+};
+
+class GuardedServer : public httplib::Server {
+ public:
+  explicit GuardedServer(ListenerLimits limits);
+  ~GuardedServer() override;
+  GuardedServer(const GuardedServer&) = delete;
+  GuardedServer& operator=(const GuardedServer&) = delete;
+
+  // The address actually bound (after bind_to_port / bind_to_any_port); nullopt before.
+  std::optional<BoundAddress> bound_address() const;
+
+  class Gate;
+
+ private:
+  bool process_and_close_socket(socket_t sock) override;
+  friend class Gate;
+  bool serve_one(httplib::Stream& stream, bool close_connection, bool& connection_closed);
+
+  ListenerLimits m_limits;
+  std::shared_ptr<Gate> m_gate;  // alive while listening
+};
+
+}  // namespace jamflow::http

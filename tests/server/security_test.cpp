@@ -1,0 +1,317 @@
+// Integration tests of docs/security.md against the real jamflow-server binary on loopback:
+// a busy port, cross-site requests and DNS rebinding, accidental exposure, token files that are
+// not files, slow clients and a bounded shutdown. Each test takes seconds.
+//
+// JAMFLOW_TEST_SERVER_EXE=/path/to/jamflow-server runs them against another build (to show that
+// a finding reproduces on an old binary).
+#include <sys/stat.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <memory>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "server_process.hpp"
+
+namespace {
+
+using namespace jamflow_test;
+using nlohmann::json;
+
+std::string server_exe() {
+  const char* other = std::getenv("JAMFLOW_TEST_SERVER_EXE");
+  return other && *other ? other : JAMFLOW_SERVER_EXE;
+}
+
+const std::string k_sweep = R"({"name":"t","phi0":[0.85],"H":[10],"f":[0,1e-3],"defaults":{"L":20}})";
+
+std::string post_head(int port, const std::string& extra = "", const std::string& host = "") {
+  return "POST /v1/sweeps HTTP/1.1\r\nHost: " + (host.empty() ? "127.0.0.1:" + std::to_string(port) : host) +
+         "\r\n" + extra;
+}
+
+json body_of(const std::string& answer) {
+  const auto start = answer.find("\r\n\r\n");
+  if (start == std::string::npos) return json();
+  return json::parse(answer.substr(start + 4), nullptr, false);
+}
+
+class Security : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    static int counter = 0;
+    m_dir = fs::temp_directory_path() / ("jamflow_security_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    fs::remove_all(m_dir);
+    fs::create_directories(m_dir);
+  }
+  void TearDown() override {
+    m_servers.clear();
+    std::error_code ec;
+    fs::remove_all(m_dir, ec);
+  }
+  std::vector<std::string> args(const std::string& name, std::vector<std::string> more = {}) const {
+    std::vector<std::string> out{"--db", (m_dir / (name + ".db")).string(), "--data", (m_dir / (name + "-data")).string()};
+    if (std::find(more.begin(), more.end(), "--port") == more.end()) {
+      out.push_back("--port");
+      out.push_back("0");
+    }
+    out.insert(out.end(), more.begin(), more.end());
+    return out;
+  }
+  ServerProcess& start(const std::string& name, std::vector<std::string> more = {}) {
+    m_servers.push_back(std::make_unique<ServerProcess>(m_dir, args(name, std::move(more)), server_exe()));
+    return *m_servers.back();
+  }
+  std::string token_file(const std::string& token, mode_t mode) const {
+    const fs::path path = m_dir / ("token-" + std::to_string(mode));
+    std::ofstream(path) << token << "\n";
+    ::chmod(path.c_str(), mode);
+    return path.string();
+  }
+  std::size_t sweep_count(int port) const {
+    const json doc = body_of(raw_request(port, "GET /v1/sweeps HTTP/1.1\r\nHost: 127.0.0.1\r\n"));
+    return doc.contains("sweeps") ? doc.at("sweeps").size() : 999;
+  }
+
+  fs::path m_dir;
+  std::vector<std::unique_ptr<ServerProcess>> m_servers;
+};
+
+// Finding 1: a second server on a busy port used to start (SO_REUSEPORT) and take about half of
+// the connections, tokenless.
+TEST_F(Security, BusyPortRefusesASecondServer) {
+  ServerProcess& first = start("first", {"--token-file", token_file("s3cret", 0600)});
+  const int port = first.wait_listening();
+  ASSERT_GT(port, 0) << first.stderr_text();
+  ServerProcess& second = start("second", {"--port", std::to_string(port)});
+  ASSERT_TRUE(second.wait_exit(5.0)) << "a second server started on busy port " << port;
+  EXPECT_EQ(second.exit_code(), 1);
+  EXPECT_NE(second.stderr_text().find("in use"), std::string::npos) << second.stderr_text();
+  for (int i = 0; i < 20; ++i) {
+    const std::string answer =
+        raw_request(port, post_head(port, "Content-Type: application/json\r\n"), k_sweep);
+    EXPECT_EQ(status_of(answer), 401) << "POST " << i << " reached a tokenless server: " << answer;
+  }
+}
+
+// Finding 2: a browser sends these without a preflight; they must not create anything.
+TEST_F(Security, CrossSiteRequestsAndForeignHostsAreRefused) {
+  ServerProcess& server = start("xsite");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  const std::string p = std::to_string(port);
+
+  std::string answer = raw_request(port, post_head(port, "Content-Type: text/plain\r\n"), k_sweep);
+  EXPECT_EQ(status_of(answer), 415) << answer;
+  EXPECT_EQ(body_of(answer).value("field", ""), "Content-Type");
+  answer = raw_request(port, post_head(port), k_sweep);  // no Content-Type at all
+  EXPECT_EQ(status_of(answer), 415) << answer;
+  answer = raw_request(port, post_head(port, "Content-Type: application/x-www-form-urlencoded\r\n"), k_sweep);
+  EXPECT_EQ(status_of(answer), 415) << answer;
+
+  answer = raw_request(port, post_head(port, "Content-Type: application/json\r\nOrigin: http://evil.example\r\n"), k_sweep);
+  EXPECT_EQ(status_of(answer), 403) << answer;
+  EXPECT_EQ(body_of(answer).value("field", ""), "Origin");
+  answer = raw_request(port, post_head(port, "Content-Type: application/json\r\nOrigin: null\r\n"), k_sweep);
+  EXPECT_EQ(status_of(answer), 403) << answer;
+  // Another local port is another origin.
+  answer = raw_request(port, post_head(port, "Content-Type: application/json\r\nOrigin: http://127.0.0.1:1\r\n"), k_sweep);
+  EXPECT_EQ(status_of(answer), 403) << answer;
+
+  // DNS rebinding: the page's own name in Host, the server's address underneath.
+  answer = raw_request(port, post_head(port, "Content-Type: application/json\r\n", "evil.example:" + p), k_sweep);
+  EXPECT_EQ(status_of(answer), 403) << answer;
+  EXPECT_EQ(body_of(answer).value("field", ""), "Host");
+  answer = raw_request(port, "GET /v1/sweeps HTTP/1.1\r\nHost: evil.example\r\n");
+  EXPECT_EQ(status_of(answer), 403) << answer;
+  // The finding's exact request: all three at once.
+  answer = raw_request(port, post_head(port, "Content-Type: text/plain\r\nOrigin: http://evil.example\r\n", "evil.example"),
+                       k_sweep);
+  EXPECT_NE(status_of(answer), 201) << answer;
+  EXPECT_EQ(sweep_count(port), 0u) << "a refused request created a sweep";
+
+  // What a user's own tools and pages send is accepted.
+  answer = raw_request(port,
+                       post_head(port, "Content-Type: Application/JSON; charset=utf-8\r\nOrigin: http://localhost:" + p + "\r\n",
+                                 "localhost:" + p),
+                       k_sweep);
+  EXPECT_EQ(status_of(answer), 201) << answer;
+  answer = raw_request(port, "GET /healthz HTTP/1.1\r\nHost: [::1]:" + p + "\r\n");
+  EXPECT_EQ(status_of(answer), 200) << answer;
+  EXPECT_EQ(sweep_count(port), 1u);
+  // A DELETE from a foreign page is refused too.
+  answer = raw_request(port, "DELETE /v1/sweeps/1 HTTP/1.1\r\nHost: 127.0.0.1:" + p + "\r\nOrigin: http://evil.example\r\n");
+  EXPECT_EQ(status_of(answer), 403) << answer;
+}
+
+TEST_F(Security, AllowHostAddsAName) {
+  ServerProcess& server = start("allow", {"--allow-host", "jamflow.lab", "--allow-origin", "http://jamflow.lab:9999"});
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  const std::string p = std::to_string(port);
+  std::string answer = raw_request(port, post_head(port, "Content-Type: application/json\r\n", "JAMFLOW.lab:" + p), k_sweep);
+  EXPECT_EQ(status_of(answer), 201) << answer;
+  answer = raw_request(port, post_head(port, "Content-Type: application/json\r\nOrigin: http://jamflow.lab:9999\r\n"), k_sweep);
+  EXPECT_EQ(status_of(answer), 201) << answer;
+  answer = raw_request(port, post_head(port, "Content-Type: application/json\r\n", "other.lab:" + p), k_sweep);
+  EXPECT_EQ(status_of(answer), 403) << answer;
+}
+
+// Finding 3: exposure by accident.
+TEST_F(Security, NonLoopbackBindNeedsATokenOrAnExplicitOverride) {
+  ServerProcess& refused = start("open", {"--bind", "0.0.0.0"});
+  ASSERT_TRUE(refused.wait_exit(5.0)) << "listened on 0.0.0.0 without a token: " << refused.stdout_text();
+  EXPECT_EQ(refused.exit_code(), 1);
+  EXPECT_NE(refused.stderr_text().find("without a token"), std::string::npos) << refused.stderr_text();
+  EXPECT_NE(refused.stderr_text().find("--allow-unauthenticated-remote"), std::string::npos);
+
+  ServerProcess& overridden = start("override", {"--bind", "0.0.0.0", "--allow-unauthenticated-remote"});
+  EXPECT_GT(overridden.wait_listening(), 0) << overridden.stderr_text();
+  EXPECT_NE(overridden.stderr_text().find("warning"), std::string::npos) << overridden.stderr_text();
+
+  ServerProcess& with_token = start("token", {"--bind", "0.0.0.0", "--token-file", token_file("tok", 0600)});
+  EXPECT_GT(with_token.wait_listening(), 0) << with_token.stderr_text();
+  EXPECT_EQ(with_token.stderr_text().find("warning"), std::string::npos) << with_token.stderr_text();
+}
+
+TEST_F(Security, TokenFileReadableByOthersIsWarnedAbout) {
+  ServerProcess& server = start("shared", {"--token-file", token_file("tok", 0644)});
+  EXPECT_GT(server.wait_listening(), 0) << server.stderr_text();
+  const std::string err = server.stderr_text();
+  EXPECT_NE(err.find("warning"), std::string::npos) << err;
+  EXPECT_NE(err.find("readable by every user"), std::string::npos) << err;
+  EXPECT_NE(err.find("chmod 600"), std::string::npos) << err;
+}
+
+// Finding 9: a FIFO hung start-up, a directory said "empty", /dev/zero aborted with bad_alloc.
+TEST_F(Security, TokenFileMustBeARegularFile) {
+  const fs::path fifo = m_dir / "token.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  fs::create_directories(m_dir / "token.dir");
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {fifo.string(), "FIFO"}, {(m_dir / "token.dir").string(), "directory"}, {"/dev/zero", "character device"}};
+  for (const auto& [path, kind] : cases) {
+    ServerProcess& server = start("kind", {"--token-file", path});
+    ASSERT_TRUE(server.wait_exit(3.0)) << path << ": start-up hangs";
+    EXPECT_EQ(server.exit_code(), 1) << path;
+    EXPECT_NE(server.stderr_text().find(kind), std::string::npos) << path << ": " << server.stderr_text();
+    EXPECT_NE(server.stderr_text().find("regular file"), std::string::npos) << server.stderr_text();
+  }
+}
+
+// Finding 9: RFC 7235 makes the scheme case-insensitive.
+TEST_F(Security, BearerSchemeIsCaseInsensitive) {
+  ServerProcess& server = start("bearer", {"--token-file", token_file("s3cret", 0600)});
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  for (const std::string scheme : {"Bearer", "bearer", "BEARER"}) {
+    const std::string answer =
+        raw_request(port, post_head(port, "Content-Type: application/json\r\nAuthorization: " + scheme + " s3cret\r\n"), k_sweep);
+    EXPECT_EQ(status_of(answer), 201) << scheme << ": " << answer;
+  }
+  const std::string wrong =
+      raw_request(port, post_head(port, "Content-Type: application/json\r\nAuthorization: Basic s3cret\r\n"), k_sweep);
+  EXPECT_EQ(status_of(wrong), 401) << wrong;
+}
+
+// Finding 9: --bind '' listened on [::1] and printed http://:PORT; --bind ::1 printed no brackets.
+TEST_F(Security, BindAddressIsPrintedAsAUsableUrl) {
+  ServerProcess& empty = start("empty", {"--bind", ""});
+  ASSERT_TRUE(empty.wait_exit(5.0)) << "started with --bind '': " << empty.stdout_text();
+  EXPECT_EQ(empty.exit_code(), 1);
+  EXPECT_NE(empty.stderr_text().find("--bind"), std::string::npos) << empty.stderr_text();
+
+  ServerProcess& v6 = start("v6", {"--bind", "::1"});
+  const int port = v6.wait_listening();
+  if (port == 0 && v6.stderr_text().find("cannot listen") != std::string::npos) GTEST_SKIP() << "no IPv6 loopback here";
+  ASSERT_GT(port, 0) << v6.stderr_text();
+  EXPECT_EQ(v6.url_host(), "[::1]") << v6.stdout_text();
+}
+
+// Sixteen connections that each send a header byte now and then.
+class SlowClients {
+ public:
+  SlowClients(int port, int count, const std::string& opening, double interval_s) {
+    for (int i = 0; i < count; ++i) {
+      m_sockets.push_back(std::make_unique<RawSocket>(port));
+      m_sockets.back()->send(opening);
+    }
+    m_thread = std::thread([this, interval_s] {
+      while (!m_stop.load()) {
+        for (auto& socket : m_sockets) socket->send("a");
+        const auto until = Clock::now() + std::chrono::duration<double>(interval_s);
+        while (!m_stop.load() && Clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    });
+  }
+  ~SlowClients() {
+    m_stop = true;
+    m_thread.join();
+  }
+  bool all_connected() const {
+    return std::all_of(m_sockets.begin(), m_sockets.end(), [](const auto& s) { return s->ok(); });
+  }
+  const RawSocket& socket(std::size_t i) const { return *m_sockets.at(i); }
+
+ private:
+  std::vector<std::unique_ptr<RawSocket>> m_sockets;
+  std::atomic<bool> m_stop{false};
+  std::thread m_thread;
+};
+
+// The time one request takes to be answered, and its status.
+std::pair<int, double> timed(int port, const std::string& head) {
+  const auto start = Clock::now();
+  const std::string answer = raw_request(port, head, "", 3.0);
+  return {status_of(answer), seconds_since(start)};
+}
+
+// Finding 4: sixteen slow clients kept /healthz from answering for 30 s.
+TEST_F(Security, SixteenSlowClientsDoNotStallTheApi) {
+  ServerProcess& server = start("slow");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  const SlowClients headers(port, 16, "GET /v1/sweeps HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ", 0.2);
+  ASSERT_TRUE(headers.all_connected());
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  auto [status, seconds] = timed(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  EXPECT_EQ(status, 200);
+  EXPECT_LT(seconds, 1.0) << "/healthz with 16 slow header senders connected";
+  std::tie(status, seconds) = timed(port, "GET /v1/sweeps HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  EXPECT_EQ(status, 200);
+  EXPECT_LT(seconds, 1.0) << "GET /v1/sweeps with 16 slow header senders connected";
+
+  // Sixteen slow bodies too big to buffer hold every general request thread; health still answers.
+  const std::string big_body_head = post_head(port, "Content-Type: application/json\r\nContent-Length: 500000\r\n\r\n");
+  const SlowClients bodies(port, 16, big_body_head + "{\"name\":\"", 0.2);
+  ASSERT_TRUE(bodies.all_connected());
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  std::tie(status, seconds) = timed(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  EXPECT_EQ(status, 200);
+  EXPECT_LT(seconds, 1.0) << "/healthz with 16 slow bodies holding the request threads";
+
+  // Shutdown is bounded although 32 slow clients are connected.
+  const auto stop = Clock::now();
+  server.signal(SIGTERM);
+  ASSERT_TRUE(server.wait_exit(3.0)) << "SIGTERM with slow clients connected did not stop the server in 3 s";
+  EXPECT_LT(seconds_since(stop), 2.0);
+  EXPECT_EQ(server.exit_code(), 0);
+}
+
+// Finding 4: the read timeout restarted with every byte, so a slow client was never cut off.
+TEST_F(Security, AWholeRequestHasOneDeadline) {
+  ServerProcess& server = start("deadline", {"--request-deadline-ms", "1000"});
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  const auto start_time = Clock::now();
+  const SlowClients slow(port, 1, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ", 0.1);
+  const std::string answer = slow.socket(0).read_all(4.0);
+  const double seconds = seconds_since(start_time);
+  EXPECT_EQ(status_of(answer), 408) << answer;
+  EXPECT_GT(seconds, 0.9);
+  EXPECT_LT(seconds, 2.0) << "a byte every 100 ms kept the request open past its 1 s deadline";
+}
+
+}  // namespace
