@@ -192,6 +192,10 @@ struct Verbs {
   std::string table_name;
   std::optional<double> phi_c;
   std::optional<double> eps_max;
+  // Where /collapse takes phi_c and which other sweeps join its tables (docs/api.md).
+  std::string pressure_sweep;
+  std::string with_sweeps;
+  bool phi_c_per_H = false;
   std::optional<double> fit_min;
   std::optional<double> fit_max;
   // submit
@@ -213,6 +217,12 @@ struct Verbs {
   // jobs
   std::string job_states;
 };
+
+void add_collapse_source_options(CLI::App* verb, Verbs& v) {
+  verb->add_option("--pressure-sweep", v.pressure_sweep, "collapse: take phi_c and B from this sweep's pressure fit");
+  verb->add_option("--with", v.with_sweeps, "collapse: other sweeps whose points join the tables: 7,8");
+  verb->add_flag("--phi-c-per-H", v.phi_c_per_H, "collapse: scale each H with its own pressure fit's phi_c");
+}
 
 int submit(Verbs& v, std::ostream& out, std::ostream& err) {
   nlohmann::json request;
@@ -400,11 +410,22 @@ int watch(Verbs& v, std::ostream& out) {
   return watch_sweep(api, v.id, options, out);
 }
 
+
+// The query of GET /v1/sweeps/{id}/collapse from the verb's options (empty values are left out).
+std::vector<std::pair<std::string, std::string>> collapse_query(const Verbs& v, bool with_eps_max) {
+  std::vector<std::pair<std::string, std::string>> query = {{"phi_c", number_text(v.phi_c)}};
+  if (with_eps_max) query.emplace_back("eps_max", number_text(v.eps_max));
+  if (!v.pressure_sweep.empty()) query.emplace_back("pressure_sweep", checked_id(v.pressure_sweep));
+  if (!v.with_sweeps.empty()) query.emplace_back("with", v.with_sweeps);
+  if (v.phi_c_per_H) query.emplace_back("phi_c_per_H", "true");
+  return query;
+}
+
 int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
   const ApiClient api = make_api(v.global);
   std::string path = "/v1/sweeps/" + checked_id(v.id) + "/" + endpoint;
   if (endpoint == "collapse")
-    path = with_query(path, {{"phi_c", number_text(v.phi_c)}, {"eps_max", number_text(v.eps_max)}});
+    path = with_query(path, collapse_query(v, true));
   if (endpoint == "pressure")
     path = with_query(path, {{"fit_min", number_text(v.fit_min)}, {"fit_max", number_text(v.fit_max)}});
   const auto answer = api.get(path);
@@ -459,7 +480,7 @@ int plot(Verbs& v, std::ostream& err) {
   } else if (v.plot_kind == "pressure") {
     figure = pressure_plot(api.get(base + "/pressure"), v.phi_c);
   } else if (v.plot_kind == "collapse" || v.plot_kind == "fc-collapse") {
-    const auto answer = api.get(with_query(base + "/collapse", {{"phi_c", number_text(v.phi_c)}}));
+    const auto answer = api.get(with_query(base + "/collapse", collapse_query(v, false)));
     figure = v.plot_kind == "collapse" ? flux_collapse_plot(answer) : fc_collapse_plot(answer);
   } else {
     std::vector<nlohmann::json> chosen;
@@ -575,6 +596,7 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
     if (std::string(a.name) == "collapse") {
       verb->add_option("--phi-c", v.phi_c, "phi_c to scale with (default: the sweep's pressure fit)");
       verb->add_option("--eps-max", v.eps_max, "onset window of the alpha, beta fit: (f - f_c)/f_c <= eps_max");
+      add_collapse_source_options(verb, v);
     }
     if (std::string(a.name) == "pressure") {
       verb->add_option("--fit-min", v.fit_min, "fit only phi0 >= this");
@@ -590,6 +612,7 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
       ->check(CLI::IsMember({"flux", "fc", "pressure", "collapse", "fc-collapse", "profile"}));
   plot_verb->add_option("-o,--out", v.plot_out, "SVG file to write")->required();
   plot_verb->add_option("--phi-c", v.phi_c, "phi_c for collapse and pressure plots");
+  add_collapse_source_options(plot_verb, v);
   plot_verb->add_option("--phi0", v.plot_phi0, "profile: only this phi0");
   plot_verb->add_option("--H", v.plot_H, "profile: only this H");
   plot_verb->add_option("--max-jobs", v.plot_max_jobs, "profile: at most this many jobs")->check(CLI::Range(1, 100));

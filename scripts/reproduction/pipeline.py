@@ -176,6 +176,27 @@ def fetch(args):
             write_json(base + ".continuum.json", request(args.server, "GET", f"/v1/sweeps/{sid}/continuum"))
         except ServerError as error:
             write_json(base + ".continuum.json", {"unavailable": str(error)})
+    # The page's main collapse: the first f_c search with every Q(f) grid joined (?with=), so the
+    # f_c rows and the flux rows of every H are in one pair of tables.
+    fc_ids = [e["id"] for e in index if e["role"] == "fc"]
+    flux_ids = [e["id"] for e in index if e["role"] == "flux"]
+    if pressure_id is not None and (fc_ids or flux_ids):
+        main_id = (fc_ids or flux_ids)[0]
+        others = [i for i in flux_ids if i != main_id]
+        joined = f"&with={','.join(str(i) for i in others)}" if others else ""
+        for suffix, query in (("collapse", ""), ("collapse-per-H", "&phi_c_per_H=true")):
+            path = f"/v1/sweeps/{main_id}/collapse?pressure_sweep={pressure_id}{joined}{query}"
+            try:
+                answer = request(args.server, "GET", path)
+            except ServerError as error:
+                answer = {"unavailable": str(error)}
+            answer["request_path"] = path
+            write_json(os.path.join(args.out, f"main.{suffix}.json"), answer)
+        try:
+            write_json(os.path.join(args.out, "main.continuum.json"),
+                       request(args.server, "GET", f"/v1/sweeps/{main_id}/continuum"))
+        except ServerError as error:
+            write_json(os.path.join(args.out, "main.continuum.json"), {"unavailable": str(error)})
     profiles(args, index)
     costs(args, index)
     plots(args, index, phi_c)
@@ -260,24 +281,36 @@ def plots(args, index, phi_c):
     """The CLI's SVG plots; each command is recorded in plots.json so the page can quote it."""
     env = dict(os.environ, JAMFLOW_SERVER=args.server)
     commands = []
+
+    def draw(name, arguments):
+        svg = os.path.join(args.out, name)
+        command = [args.jamflow, "plot"] + arguments + ["-o", svg]
+        result = subprocess.run(command, env=env, capture_output=True, text=True)
+        shown = " ".join(["jamflow"] + command[1:]).replace(args.out + "/", "")
+        commands.append({"file": name, "command": shown, "ok": result.returncode == 0,
+                         "error": result.stderr.strip() if result.returncode else None})
+        if result.returncode != 0:
+            print(f"  (no plot {name}: {result.stderr.strip()})", flush=True)
+
     for entry in index:
-        kinds = {"pressure": ["pressure"], "fc": ["fc", "fc-collapse", "flux", "continuum"],
-                 "flux": ["flux", "collapse", "profile", "continuum"]}[entry["role"]]
+        kinds = {"pressure": ["pressure"], "fc": ["fc", "flux", "continuum"],
+                 "flux": ["flux", "continuum"]}[entry["role"]]
         for kind in kinds:
-            svg = os.path.join(args.out, f"{slug(entry)}-{kind}.svg")
-            command = [args.jamflow, "plot", str(entry["id"]), kind, "-o", svg]
-            if kind in ("collapse", "fc-collapse") and phi_c is not None:
-                command += ["--phi-c", f"{phi_c:.6g}"]
-            if kind == "profile":
-                command += ["--max-jobs", "8"]
-                largest_H = max(entry["request"]["H"])
-                command += ["--H", f"{largest_H:g}"]
-            result = subprocess.run(command, env=env, capture_output=True, text=True)
-            shown = " ".join(["jamflow"] + command[1:]).replace(args.out + "/", "")
-            commands.append({"file": os.path.basename(svg), "command": shown, "ok": result.returncode == 0,
-                             "error": result.stderr.strip() if result.returncode else None})
-            if result.returncode != 0:
-                print(f"  (no {kind} plot for {entry['name']}: {result.stderr.strip()})", flush=True)
+            draw(f"{slug(entry)}-{kind}.svg", [str(entry["id"]), kind])
+        if entry["role"] == "flux":
+            draw(f"{slug(entry)}-profile.svg", [str(entry["id"]), "profile", "--max-jobs", "8",
+                                                "--H", f"{max(entry['request']['H']):g}"])
+    # The main collapse (the first f_c search with every Q(f) grid joined), common and per-H phi_c.
+    pressure_id = pressure_sweep_id(index)
+    fc_ids = [e["id"] for e in index if e["role"] == "fc"]
+    flux_ids = [e["id"] for e in index if e["role"] == "flux"]
+    if pressure_id is not None and (fc_ids or flux_ids):
+        main_id = (fc_ids or flux_ids)[0]
+        others = [str(i) for i in flux_ids if i != main_id]
+        source = ["--pressure-sweep", str(pressure_id)] + (["--with", ",".join(others)] if others else [])
+        for kind in ("collapse", "fc-collapse"):
+            draw(f"main-{kind}.svg", [str(main_id), kind] + source)
+            draw(f"main-{kind}-per-H.svg", [str(main_id), kind] + source + ["--phi-c-per-H"])
     write_json(os.path.join(args.out, "plots.json"), {"plots": commands})
 
 

@@ -185,27 +185,39 @@ def main():
     w("## Collapse f_c H = F(phi0 - phi_c) (paper: Eq:scaling_fc, Fig. phi-phi_cH_VS_f_c) and mu_s from Eq:fc\n")
     w("Quality: the API's `rms_log_scatter` (0 is a perfect collapse, 0.1 about 10% scatter between the "
       "curves of different H). mu_s per row is f_c rho_s phi0 H/(2 Pi(phi0)) with Pi the family's relaxed "
-      "plate pressure (Eq:fc); the paper's data give about 0.1.\n")
+      "plate pressure (Eq:fc); the paper's data give about 0.1. The first rows are the page's main "
+      "collapse (the first f_c search with every Q(f) grid joined); then one row per f_c search (seed).\n")
+
+    def fc_row(label, c):
+        fcs = c["fc_scaling"]
+        if c.get("phi_c_per_H"):
+            phi_c_text = "per H: " + ", ".join(f"{p['phi_c']:.4f} (H {p['H']:g})" for p in c["phi_c_per_H"])
+        else:
+            phi_c_text = f"common {fmt(c['phi_c'], 4)}"
+        return [label, phi_c_text, len(fcs["rows"]), fmt(fcs["quality"].get("rms_log_scatter")),
+                fcs["quality"].get("comparisons"), pm(fcs.get("F_slope"), fcs.get("F_slope_err")),
+                pm(fcs["mu_s"].get("mean"), fcs["mu_s"].get("std")), fmt(fcs["mu_s"].get("from_slope"))]
+
     rows = []
+    for suffix in ("collapse", "collapse-per-H"):
+        c = load(out, f"main.{suffix}.json")
+        if c and "unavailable" not in c:
+            rows.append(fc_row("main", c))
+        elif c:
+            rows.append(["main", c["unavailable"], "", "", "", "", "", ""])
     for entry in fc_entries:
         seed = entry["request"].get("seeds", [1])[0]
         for suffix in ("collapse", "collapse-per-H"):
             c = load(out, f"{slug(entry)}.{suffix}.json")
-            if not c or "unavailable" in c:
-                continue
-            fcs = c["fc_scaling"]
-            if c.get("phi_c_per_H"):
-                label = "per H: " + ", ".join(f"{p['phi_c']:.4f} (H {p['H']:g})" for p in c["phi_c_per_H"])
-            else:
-                label = f"common {fmt(c['phi_c'], 4)}"
-            rows.append([f"seed {seed}", label, fmt(fcs["quality"].get("rms_log_scatter")),
-                         fcs["quality"].get("comparisons"), pm(fcs.get("F_slope"), fcs.get("F_slope_err")),
-                         pm(fcs["mu_s"].get("mean"), fcs["mu_s"].get("std")), fmt(fcs["mu_s"].get("from_slope"))])
-    w(table(["search", "phi_c", "rms log scatter", "comparisons", "F slope (f_c H per unit phi0 - phi_c)", "mu_s (mean ± std)", "mu_s from slope"], rows))
+            if c and "unavailable" not in c:
+                rows.append(fc_row(f"{entry['name']} (seed {seed})", c))
+    w(table(["collapse", "phi_c", "rows", "rms log scatter", "comparisons", "F slope (f_c H per unit phi0 - phi_c)",
+             "mu_s (mean ± std)", "mu_s from slope"], rows))
     w("")
-    for entry in fc_entries[:1]:
-        w(figure(out_rel, plots, f"{slug(entry)}-fc-collapse.svg", "f_c H against phi0 - phi_c with the common phi_c"))
-        w("")
+    w(figure(out_rel, plots, "main-fc-collapse.svg", "f_c H against phi0 - phi_c, one common phi_c"))
+    w("")
+    w(figure(out_rel, plots, "main-fc-collapse-per-H.svg", "f_c H against phi0 - phi_c(H), each H its own phi_c"))
+    w("")
 
     # ---- flux collapse ----
     w("## Collapse of Q (paper: Eq:scaling, Fig. f_c_Q_scalinng)\n")
@@ -213,26 +225,29 @@ def main():
       "flowing points with 0 < (f - f_c)/f_c <= 1. The paper's beta = rho_s phi0/(2 mu_s B) "
       f"is {PAPER['rho_s'] * 0.85 / (2 * PAPER['mu_s'] * PAPER['B']):.3g} for phi0 = 0.85, mu_s = 0.1, B = 0.4.\n")
     rows = []
-    for entry in by_role.get("flux", []) + fc_entries:
-        c = load(out, f"{slug(entry)}.collapse.json")
+    for suffix in ("collapse", "collapse-per-H"):
+        c = load(out, f"main.{suffix}.json")
         if not c or "unavailable" in c:
             continue
         fl = c["flux_scaling"]
         on = fl["onset_fit"]
-        rows.append([entry["name"], fmt(c["phi_c"], 4), len(fl["rows"]), fmt(fl["quality"].get("rms_log_scatter")),
+        label = "per H" if c.get("phi_c_per_H") else f"common {fmt(c['phi_c'], 4)}"
+        rows.append([label, len(fl["rows"]), fmt(fl["quality"].get("rms_log_scatter")), fl["quality"].get("comparisons"),
                      pm(on.get("alpha"), on.get("alpha_err")), pm(on.get("beta"), on.get("beta_err")),
                      on.get("points_used"), "" if on.get("ok") else on.get("reason")])
-    w(table(["sweep", "phi_c", "rows", "rms log scatter", "alpha", "beta", "onset points", "fit note"], rows))
+    w(table(["phi_c", "rows", "rms log scatter", "comparisons", "alpha", "beta", "onset points", "fit note"], rows))
     w("")
-    for entry in by_role.get("flux", [])[:1]:
-        w(figure(out_rel, plots, f"{slug(entry)}-collapse.svg", "Q collapse with the common phi_c"))
-        w("")
-        w(figure(out_rel, plots, f"{slug(entry)}-flux.svg", "Q(f) per (phi0, H) with the Q_th line"))
+    w(figure(out_rel, plots, "main-collapse.svg", "Q collapse, one common phi_c"))
+    w("")
+    w(figure(out_rel, plots, "main-collapse-per-H.svg", "Q collapse, each H its own phi_c"))
+    w("")
+    for entry in by_role.get("flux", []):
+        w(figure(out_rel, plots, f"{slug(entry)}-flux.svg", f"Q(f) of {entry['name']} with the Q_th line"))
         w("")
 
     # ---- velocity profile ----
     w("## Velocity profile just above f_c at the largest H (paper: Fig. Velocity, Eq:u)\n")
-    for entry in by_role.get("flux", [])[:1]:
+    for entry in by_role.get("flux", [])[-1:]:
         w(figure(out_rel, plots, f"{slug(entry)}-profile.svg", "u(z) of the flowing runs at the largest H"))
         w("")
     profile = load(out, "profile.json")
