@@ -11,6 +11,8 @@ add_library(jamflow_server_lib STATIC
   src/guarded_listener.cpp
   src/api_server.cpp
   src/cli.cpp
+  src/dashboard.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.cpp
 )
 target_include_directories(jamflow_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
@@ -20,3 +22,16 @@ target_link_libraries(jamflow_server_lib
   PRIVATE jamflow_kernel jamflow_common PkgConfig::HTTPLIB CLI11::CLI11)
 add_executable(jamflow-server main.cpp)
 target_link_libraries(jamflow-server PRIVATE jamflow_server_lib)
+
+# The dashboard (web/, docs/dashboard.md): built with Node.js when web/node_modules is there
+# (npm ci) and embedded as bytes; checked at every build, so npm ci needs no reconfigure.
+find_program(JAMFLOW_NODE NAMES node nodejs)
+option(JAMFLOW_DASHBOARD "Embed the web dashboard in jamflow-server when Node.js and web/node_modules are present" ON)
+add_custom_target(jamflow_dashboard_assets
+  COMMAND ${CMAKE_COMMAND} -DWEB_DIR=${PROJECT_SOURCE_DIR}/web -DOUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/dashboard
+          -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.cpp -DNODE=${JAMFLOW_NODE} -DENABLED=${JAMFLOW_DASHBOARD}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/dashboard_assets.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.cpp
+  COMMENT "dashboard: build web/ and embed it"
+  VERBATIM)
+add_dependencies(jamflow_server_lib jamflow_dashboard_assets)

@@ -20,3 +20,12 @@ if(TARGET jamflow-server)
   gtest_discover_tests(security_test TEST_PREFIX "Server." PROPERTIES LABELS integration TIMEOUT 60
                        DISCOVERY_TIMEOUT 60)
 endif()
+
+# The dashboard routes (tests/server/dashboard_test.cpp), with or without the embedded files.
+if(TARGET jamflow_server_lib)
+  add_executable(dashboard_test dashboard_test.cpp)
+  target_include_directories(dashboard_test PRIVATE ${PROJECT_SOURCE_DIR}/server/http/src)
+  target_link_libraries(dashboard_test PRIVATE jamflow_server_lib PkgConfig::HTTPLIB GTest::gtest_main)
+  gtest_discover_tests(dashboard_test TEST_PREFIX "Server." PROPERTIES LABELS integration TIMEOUT 60
+                       DISCOVERY_TIMEOUT 60)
+endif()

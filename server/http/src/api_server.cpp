@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "dashboard.hpp"
 #include "fc_search.hpp"
 #include "guarded_listener.hpp"
 #include "jamflow/http/request_error.hpp"
@@ -164,6 +165,7 @@ std::vector<Route> make_routes() {
       {R"(/v1/jobs/[^/]+)", {"GET"}},
       {R"(/healthz)", {"GET"}},
       {R"(/metrics)", {"GET"}},
+      {k_dashboard_paths, {"GET"}},
   };
   std::vector<Route> routes;
   for (const auto& [pattern, methods] : table) {
@@ -432,6 +434,7 @@ struct ApiServer::Impl {
     server.Get("/metrics", guarded([this](const httplib::Request&, httplib::Response& res) {
       res.set_content(metrics_text(store), "text/plain; version=0.0.4");
     }));
+    install_dashboard(server);
   }
 };
 
