@@ -297,6 +297,25 @@ double Simulation::window_force_balance(std::size_t begin) const {
   return std::abs(plate_force_x + body_force_total) / body_force_total;
 }
 
+// Q(t) over the production phase for a reader's eye (the dashboard): block means of
+// consecutive samples, at most k_flux_trace_points of them, each at its block's mean time.
+nlohmann::json Simulation::flux_trace_json() const {
+  constexpr std::size_t k_flux_trace_points = 200;
+  const std::size_t n = m_samples.size();
+  const std::size_t block = std::max<std::size_t>(1, (n + k_flux_trace_points - 1) / k_flux_trace_points);
+  const double sample_time = static_cast<double>(m_sample_every) * m_scene.dt;
+  nlohmann::json t = nlohmann::json::array(), Q = nlohmann::json::array();
+  for (std::size_t first = 0; first < n; first += block) {
+    const std::size_t last = std::min(n, first + block);
+    double sum = 0.0;
+    for (std::size_t k = first; k < last; ++k) sum += m_samples[k].flux;
+    const double count = static_cast<double>(last - first);
+    t.push_back(sample_time * (static_cast<double>(first + last + 1) / 2.0));  // sample k is at (k + 1) sample_time
+    Q.push_back(finite_or_null(sum / count));
+  }
+  return {{"t", t}, {"Q", Q}, {"block", block}};
+}
+
 std::size_t Simulation::window_begin() const {
   const std::size_t complete = m_chunks.size();
   return (complete / 2) * static_cast<std::size_t>(m_chunk_length);
@@ -421,6 +440,7 @@ nlohmann::json Simulation::result() const {
   out["window"] = {{"start_time", static_cast<double>(begin * m_sample_every) * m_scene.dt},
                    {"end_time", production_time},
                    {"samples", flux.size()}};
+  out["flux_trace"] = flux_trace_json();
   out["particle_steps"] = m_particle_steps;
   out["wall_seconds"] = m_total_wall_seconds;
   out["particle_steps_per_s"] = m_production_wall_seconds > 0

@@ -100,6 +100,7 @@ class Simulation {
   static Simulation restore_checked(const Scene& scene, const std::vector<unsigned char>& bytes, bool family_only);
   bool m_stop_when_prepared = false;
   void take_sample(double virial);
+  nlohmann::json flux_trace_json() const;
   void check_stability(double max_overlap_fraction);
   void finish(StopReason reason);
   void fail(const std::string& quantity, double value, double limit);
