@@ -19,7 +19,7 @@ export function duration(seconds) {
 
 export function rate(perSecond) {
   if (perSecond === null || perSecond === undefined || !Number.isFinite(perSecond)) return '–';
-  return `${num(perSecond, 3)} particle-steps/s`;
+  return `${num(perSecond, 3)} /s`;
 }
 
 export function when(unixSeconds) {

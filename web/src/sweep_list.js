@@ -53,7 +53,7 @@ export function sweepListPage(main) {
         el('td', { className: 'num' }, rate(sweepRate(s, now))),
         el('td', { className: 'num' }, s.progress >= 1 ? '–' : duration(s.eta_s)),
         el('td', {}, when(s.created_at)))));
-      status.textContent = answer.sweeps.length ? `${answer.sweeps.length} sweeps; updated ${new Date().toLocaleTimeString()}` : 'No sweeps yet: submit one with jamflow submit or POST /v1/sweeps.';
+      status.textContent = answer.sweeps.length ? `${answer.sweeps.length} sweep${answer.sweeps.length === 1 ? '' : 's'}; updated ${new Date().toLocaleTimeString()}` : 'No sweeps yet: submit one with jamflow submit or POST /v1/sweeps.';
     } catch (e) {
       status.textContent = `Could not read the sweeps: ${e.message}`;
     }

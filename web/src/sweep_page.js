@@ -136,7 +136,7 @@ export function sweepPage(main, id) {
     summary.dataset.state = state;
     summary.replaceChildren(
       el('p', {}, el('strong', {}, state), ' · ', progressBar(sweep), ' · ',
-        `${rate(sweepRate(sweep, Date.now() / 1000))} · ETA ${sweep.progress >= 1 ? '–' : duration(sweep.eta_s)}`),
+        `${rate(sweepRate(sweep, Date.now() / 1000)).replace('/s', 'particle-steps/s')} · ETA ${sweep.progress >= 1 ? '–' : duration(sweep.eta_s)}`),
       el('p', {}, `queued ${c.queued}, running ${c.running}, done ${c.done}, failed ${c.failed}, cancelled ${c.cancelled} of ${c.total}; kind ${sweep.kind}`,
         ' · ', el('a', { href: `/v1/sweeps/${sweep.id}` }, 'JSON')));
     cancelButton.disabled = Boolean(sweep.cancelled_at) || sweep.progress >= 1;
