@@ -8,5 +8,5 @@ if(JAMFLOW_NODE AND TARGET jamflow-server AND TARGET jamflow-worker)
            COMMAND ${JAMFLOW_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard_e2e.mjs
                    --server $<TARGET_FILE:jamflow-server> --worker $<TARGET_FILE:jamflow-worker>
                    --web ${PROJECT_SOURCE_DIR}/web --out ${PROJECT_SOURCE_DIR}/var/dashboard)
-  set_tests_properties(Dashboard.EndToEndInChromium PROPERTIES LABELS integration SKIP_RETURN_CODE 77 TIMEOUT 240)
+  set_tests_properties(Dashboard.EndToEndInChromium PROPERTIES LABELS integration SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()

@@ -15,6 +15,8 @@ import { join, resolve } from 'node:path';
 import { execFileSync } from 'node:child_process';
 
 const k_skip = 77;
+// Seconds of compute on an idle 2-core host; generous for a loaded host and the sanitizer build.
+const k_compute_ms = 240000;
 const args = Object.fromEntries(process.argv.slice(2).reduce((pairs, a, i, all) => (a.startsWith('--') ? [...pairs, [a.slice(2), all[i + 1]]] : pairs), []));
 for (const key of ['server', 'worker', 'web', 'out']) {
   if (!args[key]) { console.error(`missing --${key}`); process.exit(2); }
@@ -151,7 +153,7 @@ try {
     const value = Number(await row.locator('progress').getAttribute('value'));
     seen.add(value);
     return value >= 1;
-  }, 45000, 500);
+  }, k_compute_ms, 500);
   log(`progress values seen on the list: ${[...seen].sort().map((v) => v.toFixed(2)).join(' ')}`);
   assert.ok(seen.has(0) && seen.size >= 2, 'the bar moved from 0 to 100%');
   assert.equal(await row.getAttribute('data-state'), 'done');
@@ -265,7 +267,7 @@ try {
   // Cancel a running sweep from its page: refused without the token, done with it.
   const longId = (await api(base, 'POST', '/v1/sweeps', long)).id;
   await page.goto(`${base}/#/sweep/${longId}`);
-  await until('a running job of the long sweep', async () => (await api(base, 'GET', `/v1/sweeps/${longId}`)).counts.running > 0, 20000);
+  await until('a running job of the long sweep', async () => (await api(base, 'GET', `/v1/sweeps/${longId}`)).counts.running > 0, 60000);
   await page.locator('#cancel').click();
   await page.locator('.cancel-status', { hasText: 'needs the API token' }).waitFor({ timeout: 5000 });
   await page.fill('#token', token);
@@ -276,8 +278,8 @@ try {
   await until('the long sweep stopped', async () => {
     const s = await api(base, 'GET', `/v1/sweeps/${longId}`);
     return s.cancelled_at && s.counts.running === 0 && s.counts.queued === 0;
-  }, 15000);
-  await page.waitForSelector('.summary[data-state="cancelled"]', { timeout: 10000 });
+  }, 60000);
+  await page.waitForSelector('.summary[data-state="cancelled"]', { timeout: 20000 });
   log(`sweep ${longId} cancelled from the page`);
   await page.screenshot({ path: join(args.out, 'dashboard-cancelled.png') });
 
