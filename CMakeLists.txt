@@ -10,7 +10,9 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(JAMFLOW_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+# Off by default: the binary runs on any x86-64 and picks its step kernels' path at run time
+# (kernel/src/kernel_path.cpp). On, everything is compiled for the build machine's CPU only.
+option(JAMFLOW_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 option(JAMFLOW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(JAMFLOW_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(JAMFLOW_BUILD_BENCH "Build the benchmarks" ON)

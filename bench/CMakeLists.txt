@@ -18,3 +18,8 @@ if(benchmark_FOUND)
   add_executable(bench_kernel kernel/bench_kernel.cpp)
   target_link_libraries(bench_kernel PRIVATE jamflow_kernel benchmark::benchmark)
 endif()
+
+# One core's measured limits (triad bandwidth, FMA and sqrt/division throughput), for the
+# physical-limit estimate of bench/vs-lammps.
+add_executable(machine_limits machine_limits.cpp)
+target_link_libraries(machine_limits PRIVATE jamflow_kernel)

@@ -28,6 +28,7 @@
 #include "bench_state.hpp"
 #include "jamflow/export.hpp"
 #include "jamflow/integrator.hpp"
+#include "jamflow/kernel_path.hpp"
 #include "jamflow/neighbor_list.hpp"
 #include "jamflow/observables.hpp"
 #include "jamflow/scene.hpp"
@@ -80,9 +81,11 @@ int run(const std::string& data, double body_force, long steps, int threads) {
   getrusage(RUSAGE_SELF, &usage);
   std::printf(
       "{\"mobile\": %zu, \"steps\": %ld, \"threads\": %d, \"seconds\": %.6g, \"particle_steps_per_s\": %.6g, "
-      "\"Q\": %.10g, \"builds\": %lld, \"peak_rss_mib\": %.1f}\n",
+      "\"Q\": %.10g, \"builds\": %lld, \"peak_rss_mib\": %.1f, \"kernel_path\": \"%s\", \"pairs\": %zu, "
+      "\"slots\": %zu, \"near_plates\": %zu}\n",
       state.size(), steps, threads, seconds, static_cast<double>(state.size()) * steps / seconds, mass_flux(state),
-      static_cast<long long>(list.builds() - builds_before), usage.ru_maxrss / 1024.0);
+      static_cast<long long>(list.builds() - builds_before), usage.ru_maxrss / 1024.0, kernel_path_name(kernel_path()),
+      list.pairs(), list.slots(), list.near_plates().size());
   return 0;
 }
 

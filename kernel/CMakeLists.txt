@@ -13,12 +13,34 @@ add_library(jamflow_kernel STATIC
   src/simulation.cpp
   src/provenance.cpp
   src/export.cpp
+  src/kernel_path.cpp
 )
 target_include_directories(jamflow_kernel PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(jamflow_kernel PUBLIC nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 set_source_files_properties(src/provenance.cpp PROPERTIES COMPILE_DEFINITIONS
   "JAMFLOW_VERSION=\"${PROJECT_VERSION}\";JAMFLOW_GIT_COMMIT=\"${JAMFLOW_GIT_COMMIT}\";JAMFLOW_COMPILER_FLAGS=\"${JAMFLOW_COMPILER_FLAGS}\";JAMFLOW_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")
-# The pair loop gains from 8-wide vectors where the CPU has them (measured in docs/performance.md).
+
+# The step kernels (pair loop, slot sums, half-steps), compiled once per instruction-set path;
+# kernel_path.cpp picks the best one the CPU runs at the first step. A JAMFLOW_NATIVE build
+# has one path, for the build machine. The pair loop gains from 8-wide vectors where the CPU
+# has them (measured in docs/performance.md).
+function(jamflow_step_kernels path)
+  add_library(jamflow_step_kernels_${path} OBJECT src/step_kernels.cpp)
+  target_compile_options(jamflow_step_kernels_${path} PRIVATE ${ARGN})
+  target_compile_definitions(jamflow_step_kernels_${path} PRIVATE
+    JAMFLOW_STEP_KERNELS=${path}_kernels JAMFLOW_STEP_KERNELS_PATH="${path}")
+  target_link_libraries(jamflow_step_kernels_${path} PRIVATE OpenMP::OpenMP_CXX)
+  target_link_libraries(jamflow_kernel PRIVATE jamflow_step_kernels_${path})
+  string(TOUPPER ${path} _path_upper)
+  target_compile_definitions(jamflow_kernel PRIVATE JAMFLOW_STEP_KERNELS_${_path_upper})
+  set_property(GLOBAL APPEND PROPERTY JAMFLOW_STEP_KERNEL_PATHS ${path})
+endfunction()
 if(JAMFLOW_NATIVE AND NOT JAMFLOW_SANITIZE)
-  set_source_files_properties(src/forces.cpp PROPERTIES COMPILE_OPTIONS "-mprefer-vector-width=512")
+  jamflow_step_kernels(native -march=native -mprefer-vector-width=512)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  jamflow_step_kernels(generic)
+  jamflow_step_kernels(avx2 -march=x86-64-v3)
+  jamflow_step_kernels(avx512 -march=x86-64-v4 -mprefer-vector-width=512)
+else()
+  jamflow_step_kernels(generic)
 endif()

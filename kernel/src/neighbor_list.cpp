@@ -53,7 +53,7 @@ void permute(std::vector<double>& column, const std::vector<std::uint32_t>& orde
 
 // Ranges of member positions [begin, end) a disk is tested against: at most four.
 struct CandidateRanges {
-  std::uint32_t begin[4], end[4];
+  std::uint32_t begin[4]{}, end[4]{};
   int count = 0;
   void add(std::uint32_t b, std::uint32_t e) {
     if (b < e) {

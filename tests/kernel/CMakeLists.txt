@@ -21,3 +21,13 @@ target_link_libraries(worker_cli_test PRIVATE nlohmann_json::nlohmann_json GTest
 target_compile_definitions(worker_cli_test PRIVATE JAMFLOW_WORKER="$<TARGET_FILE:jamflow-worker>")
 add_dependencies(worker_cli_test jamflow-worker)
 gtest_discover_tests(worker_cli_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
+
+# The step kernels' object files, one per instruction-set path, share no code with the program.
+get_property(_jamflow_step_paths GLOBAL PROPERTY JAMFLOW_STEP_KERNEL_PATHS)
+set(_jamflow_step_objects "")
+foreach(path ${_jamflow_step_paths})
+  list(APPEND _jamflow_step_objects $<TARGET_OBJECTS:jamflow_step_kernels_${path}>)
+endforeach()
+add_test(NAME KernelPath.StepKernelObjectsShareNoDefinitions
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/step_kernel_objects_check ${_jamflow_step_objects})
+set_tests_properties(KernelPath.StepKernelObjectsShareNoDefinitions PROPERTIES LABELS unit)

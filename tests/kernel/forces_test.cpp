@@ -1,7 +1,11 @@
 // Forces: the neighbour list against an O(N^2) brute force, Newton's third law, and the
-// LAMMPS reference forces of ../shared/reference at round-off.
+// LAMMPS reference forces of ../shared/reference at round-off, on every step-kernel path this
+// CPU runs (kernel_path.hpp); the paths against each other, and thread counts on each path.
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <random>
 #include <sstream>
@@ -10,6 +14,7 @@
 #include <omp.h>
 
 #include "jamflow/integrator.hpp"
+#include "jamflow/kernel_path.hpp"
 #include "test_scenes.hpp"
 
 namespace jamflow {
@@ -61,7 +66,22 @@ State random_dense_state(std::uint64_t seed, double L, double H, std::size_t n) 
   return state;
 }
 
-TEST(Forces, NeighbourListEqualsBruteForceWithWrapAndPlates) {
+// Runs a test once per step-kernel path this CPU runs, with that path in use.
+class ForcesOnPath : public ::testing::TestWithParam<KernelPath> {
+ protected:
+  void SetUp() override {
+    m_previous = kernel_path();
+    set_kernel_path(GetParam());
+  }
+  void TearDown() override { set_kernel_path(m_previous); }
+
+ private:
+  KernelPath m_previous = KernelPath::generic;
+};
+
+std::string path_test_name(const ::testing::TestParamInfo<KernelPath>& info) { return kernel_path_name(info.param); }
+
+TEST_P(ForcesOnPath, NeighbourListEqualsBruteForceWithWrapAndPlates) {
   for (std::uint64_t seed : {1, 2, 3}) {
     for (double L : {4.0, 9.0, 17.0}) {
       State state = random_dense_state(seed, L, 8.0, static_cast<std::size_t>(0.5 * L * 8.0));
@@ -108,7 +128,7 @@ struct ActiveNoOpObserver {
 
 // Without an observer the second half-step is done inside the force pass (compute_forces_and_kick);
 // it must give the state of the separate integrate_step_two bit for bit, rebuilds included.
-TEST(Forces, FusedKickIsBitIdenticalToTheSeparateHalfStep) {
+TEST_P(ForcesOnPath, FusedKickIsBitIdenticalToTheSeparateHalfStep) {
   State fused = random_dense_state(5, 17.0, 8.0, static_cast<std::size_t>(0.5 * 17.0 * 8.0));
   std::mt19937_64 rng(11);
   std::normal_distribution<double> velocity(0.0, 0.05);
@@ -173,7 +193,7 @@ struct PlateForceObserver {
   }
 };
 
-TEST(Forces, AgreeWithLammpsReferenceAtRoundOff) {
+TEST_P(ForcesOnPath, AgreeWithLammpsReferenceAtRoundOff) {
   const std::string path = std::string(JAMFLOW_REFERENCE_DIR) + "/lammps-forces-50x50.dump";
   std::ifstream in(path);
   if (!in) GTEST_SKIP() << "reference dump not found at " << path;
@@ -218,6 +238,84 @@ TEST(Forces, AgreeWithLammpsReferenceAtRoundOff) {
             << " relative\n";
   EXPECT_LT(worst_absolute, 1e-13);
   EXPECT_LT(worst_relative, 1e-11);
+}
+
+// A flowing dense channel, one thread against two, on the path in use: bit-identical states
+// (rebuilds and re-sorting on the way included).
+TEST_P(ForcesOnPath, ThreadCountDoesNotChangeTheTrajectory) {
+  State one = random_dense_state(13, 17.0, 8.0, static_cast<std::size_t>(0.5 * 17.0 * 8.0));
+  for (std::size_t i = 0; i < one.size(); ++i) one.vx[i] += 0.2;
+  State two = one;
+  VerletList one_list(0.3), two_list(0.3);
+  two_list.set_threads(2);
+  const LinearSpringDashpot law{1.0, 0.7};
+  for (int step = 0; step < 60; ++step) {
+    velocity_verlet_step(one, one_list, law, 1e-3, 0.05);
+    velocity_verlet_step(two, two_list, law, 1e-3, 0.05);
+  }
+  ASSERT_GT(one_list.builds(), 2);
+  EXPECT_EQ(one_list.builds(), two_list.builds());
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    ASSERT_EQ(one.x[i], two.x[i]) << "disk " << i;
+    ASSERT_EQ(one.z[i], two.z[i]) << "disk " << i;
+    ASSERT_EQ(one.vx[i], two.vx[i]) << "disk " << i;
+    ASSERT_EQ(one.fz[i], two.fz[i]) << "disk " << i;
+  }
+}
+
+// The path in use against the baseline path (generic; the only path of a native build): the forces of one evaluation within round-off
+// (1e-13 of the largest force), and a short flowing run within what round-off grows to.
+TEST_P(ForcesOnPath, AgreesWithTheBaselinePathAtRoundOff) {
+  const State start = random_dense_state(21, 17.0, 8.0, static_cast<std::size_t>(0.5 * 17.0 * 8.0));
+  const LinearSpringDashpot law{1.0, 0.7};
+  const auto evolve = [&](KernelPath path, int steps) {
+    set_kernel_path(path);
+    State state = start;
+    VerletList list(0.3);
+    list.rebuild(state);
+    compute_forces(state, list, law, 1e-3);
+    for (int step = 0; step < steps; ++step) velocity_verlet_step(state, list, law, 1e-3, 0.05);
+    return state;
+  };
+  for (const int steps : {0, 50}) {
+    const State generic = evolve(supported_kernel_paths().front(), steps);
+    const State tested = evolve(GetParam(), steps);
+    double scale = 0.0, force_difference = 0.0, position_difference = 0.0;
+    for (std::size_t i = 0; i < start.size(); ++i) {
+      scale = std::max(scale, std::hypot(generic.fx[i], generic.fz[i]));
+      force_difference = std::max(force_difference, std::hypot(tested.fx[i] - generic.fx[i], tested.fz[i] - generic.fz[i]));
+      position_difference = std::max(position_difference, std::hypot(tested.x[i] - generic.x[i], tested.z[i] - generic.z[i]));
+    }
+    ASSERT_GT(scale, 0.1);
+    std::cout << kernel_path_name(GetParam()) << " vs " << kernel_path_name(supported_kernel_paths().front()) << " after " << steps << " steps: force "
+              << force_difference / scale << " of the largest, position " << position_difference << "\n";
+    EXPECT_LT(force_difference, (steps == 0 ? 1e-13 : 1e-9) * scale) << steps << " steps";
+    EXPECT_LT(position_difference, steps == 0 ? 1e-300 : 1e-10) << steps << " steps";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(EverySupportedPath, ForcesOnPath, ::testing::ValuesIn(supported_kernel_paths()), path_test_name);
+
+TEST(KernelPath, BestSupportedPathIsUsedAndUnknownPathsAreRefusedByName) {
+  const std::vector<KernelPath> supported = supported_kernel_paths();
+  ASSERT_FALSE(supported.empty());
+  if (std::getenv("JAMFLOW_KERNEL_PATH") == nullptr) {
+    EXPECT_EQ(kernel_path(), supported.back());
+  }
+  try {
+    parse_kernel_path("sse9", "JAMFLOW_KERNEL_PATH");
+    FAIL() << "an unknown path was accepted";
+  } catch (const std::invalid_argument& error) {
+    const std::string message = error.what();
+    EXPECT_NE(message.find("JAMFLOW_KERNEL_PATH"), std::string::npos) << message;
+    EXPECT_NE(message.find(kernel_path_name(supported.front())), std::string::npos) << message;
+  }
+  for (const KernelPath path : compiled_kernel_paths()) {
+    const bool runs = std::find(supported.begin(), supported.end(), path) != supported.end();
+    if (!runs) {
+      EXPECT_THROW(set_kernel_path(path), std::invalid_argument) << kernel_path_name(path);
+    }
+  }
 }
 
 }  // namespace

@@ -8,7 +8,7 @@
 namespace jamflow {
 
 const char* version_string();
-// {version, git_commit, compiler, flags, build_type, seed, scene_hash}
+// {version, git_commit, compiler, flags, build_type, kernel_path, seed, scene_hash}
 nlohmann::json provenance_json(const Scene& scene);
 
 }  // namespace jamflow
