@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -75,17 +76,20 @@ int run(const std::string& data, double body_force, long steps, int threads) {
   compute_forces(state, list, law, body_force);
   const std::int64_t builds_before = list.builds();
   const auto start = std::chrono::steady_clock::now();
+  const std::clock_t cpu_start = std::clock();
   for (long step = 0; step < steps; ++step) velocity_verlet_step(state, list, law, body_force, k_dt);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  // The process's CPU time (all threads): on a loaded machine, the time it actually ran.
+  const double cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   std::printf(
       "{\"mobile\": %zu, \"steps\": %ld, \"threads\": %d, \"seconds\": %.6g, \"particle_steps_per_s\": %.6g, "
       "\"Q\": %.10g, \"builds\": %lld, \"peak_rss_mib\": %.1f, \"kernel_path\": \"%s\", \"pairs\": %zu, "
-      "\"slots\": %zu, \"near_plates\": %zu}\n",
+      "\"slots\": %zu, \"near_plates\": %zu, \"cpu_seconds\": %.6g}\n",
       state.size(), steps, threads, seconds, static_cast<double>(state.size()) * steps / seconds, mass_flux(state),
       static_cast<long long>(list.builds() - builds_before), usage.ru_maxrss / 1024.0, kernel_path_name(kernel_path()),
-      list.pairs(), list.slots(), list.near_plates().size());
+      list.pairs(), list.slots(), list.near_plates().size(), cpu_seconds);
   return 0;
 }
 

@@ -37,10 +37,12 @@ double best_seconds(Work&& work) {
 }
 
 using Vec8 = double __attribute__((vector_size(64)));
-constexpr int k_chains = 12;   // independent chains: enough to cover FMA latency x ports
+// Independent chains: 12 vector registers' worth on every path (enough to cover FMA latency x
+// ports, few enough not to spill): 12 Vec8 in AVX-512 registers, 6 (in 12 halves) with AVX2,
+// 3 (in 12 quarters) with SSE2.
 constexpr long k_rounds = 4096;
 
-#define JAMFLOW_LIMIT_KERNELS(SUFFIX, TARGET)                                                     \
+#define JAMFLOW_LIMIT_KERNELS(SUFFIX, TARGET, k_chains)                                                   \
   TARGET void triad_##SUFFIX(double* a, const double* b, const double* c, std::size_t n, double s) { \
     for (std::size_t i = 0; i < n; ++i) a[i] = b[i] + s * c[i];                                   \
   }                                                                                               \
@@ -68,9 +70,9 @@ constexpr long k_rounds = 4096;
     return total;                                                                                 \
   }
 
-JAMFLOW_LIMIT_KERNELS(generic, )
-JAMFLOW_LIMIT_KERNELS(avx2, __attribute__((target("arch=x86-64-v3"))))
-JAMFLOW_LIMIT_KERNELS(avx512, __attribute__((target("arch=x86-64-v4,prefer-vector-width=512"))))
+JAMFLOW_LIMIT_KERNELS(generic, , 3)
+JAMFLOW_LIMIT_KERNELS(avx2, __attribute__((target("arch=x86-64-v3"))), 6)
+JAMFLOW_LIMIT_KERNELS(avx512, __attribute__((target("arch=x86-64-v4,prefer-vector-width=512"))), 12)
 
 }  // namespace
 
@@ -100,8 +102,9 @@ int main(int argc, char** argv) {
   });
   // Lane operations: an FMA is one (the kernel's adds, multiplies, compares and selects are one
   // each on the same ports); without FMA (generic) the chain is a multiply and an add.
-  const double fma_ops = static_cast<double>(k_rounds) * k_chains * 8 * (wide || avx2 ? 1 : 2);
-  const double sqrt_ops = static_cast<double>(k_rounds / 16) * k_chains * 8;  // lane sqrt + division pairs
+  const int chains = wide ? 12 : avx2 ? 6 : 3;
+  const double fma_ops = static_cast<double>(k_rounds) * chains * 8 * (wide || avx2 ? 1 : 2);
+  const double sqrt_ops = static_cast<double>(k_rounds / 16) * chains * 8;  // lane sqrt + division pairs
   std::printf("{\"kernel_path\": \"%s\", \"triad_bytes\": %zu, \"triad_bytes_per_s\": %.4g, "
               "\"lane_ops_per_s\": %.4g, \"sqrt_div_per_s\": %.4g}\n",
               jamflow::kernel_path_name(path), 3 * n * sizeof(double), 3.0 * n * sizeof(double) / triad_seconds,
