@@ -10,6 +10,7 @@ add_library(jamflow_client_lib STATIC
   plots.cpp
   progress.cpp
   report.cpp
+  slurm_launcher.cpp
   svg_plot.cpp
   sweep_request.cpp
   table.cpp

@@ -17,6 +17,7 @@
 #include "plots.hpp"
 #include "progress.hpp"
 #include "report.hpp"
+#include "slurm_launcher.hpp"
 #include "svg_plot.hpp"
 #include "sweep_request.hpp"
 #include "watch.hpp"
@@ -216,6 +217,8 @@ struct Verbs {
   int plot_max_jobs = 12;
   // jobs
   std::string job_states;
+  // slurm
+  PilotArray pilots;
 };
 
 void add_collapse_source_options(CLI::App* verb, Verbs& v) {
@@ -622,6 +625,34 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   cancel_verb->add_flag_callback(
       "--json", [&v] { v.format = Format::json; }, "print the server's JSON answer");
 
+  CLI::App* slurm_verb = app.add_subcommand("slurm", "SLURM pilots that lease a sweep's jobs over HTTP");
+  slurm_verb->require_subcommand(1);
+  CLI::App* slurm_submit = slurm_verb->add_subcommand("submit", "submit an sbatch array of worker pilots");
+  slurm_submit->add_option("id", v.pilots.sweep_id, "sweep id")->required();
+  slurm_submit->add_option("--nodes", v.pilots.nodes, "array tasks (one node and one pilot each)")
+      ->required()
+      ->check(CLI::Range(1, 10000));
+  slurm_submit->add_option("--time", v.pilots.walltime, "walltime of each pilot, [D-]HH:MM:SS")->required();
+  slurm_submit->add_option("--partition", v.pilots.partition, "sbatch --partition");
+  slurm_submit->add_option("--account", v.pilots.account, "sbatch --account");
+  slurm_submit->add_option("--procs-per-node", v.pilots.procs_per_node, "worker processes per pilot")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  slurm_submit->add_option("--signal-seconds", v.pilots.signal_seconds,
+                           "SIGTERM this long before walltime, to checkpoint and release (sbatch --signal=B:TERM@S)")
+      ->capture_default_str();
+  slurm_submit->add_option("--worker", v.pilots.worker, "jamflow-worker as the compute nodes find it")
+      ->capture_default_str();
+  slurm_submit->add_option("--worker-options", v.pilots.worker_options,
+                           "appended verbatim to each pilot's jamflow-worker command");
+  slurm_submit->add_option("--dir", v.pilots.work_dir, "folder for the script, pilot logs and result spools")
+      ->capture_default_str();
+  slurm_submit->add_flag("--dry-run", v.dry_run, "print the sbatch script instead of submitting it");
+  CLI::App* slurm_status = slurm_verb->add_subcommand("status", "the sweep's pilots (squeue) beside its progress");
+  slurm_status->add_option("id", v.id, "sweep id")->required();
+  CLI::App* slurm_cancel = slurm_verb->add_subcommand("cancel", "scancel every pilot of the sweep");
+  slurm_cancel->add_option("id", v.id, "sweep id")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -648,6 +679,17 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
     }
     if (plot_verb->parsed()) return plot(v, err);
     if (cancel_verb->parsed()) return cancel(v, out);
+    if (slurm_submit->parsed()) {
+      v.pilots.server_url = v.global.server;
+      v.pilots.token_file = v.global.token_file;
+      if (!v.dry_run) make_api(v.global).get("/v1/sweeps/" + checked_id(v.pilots.sweep_id));  // it exists
+      return submit_pilots(v.pilots, v.dry_run, out);
+    }
+    if (slurm_status->parsed()) {
+      pilot_status(checked_id(v.id), out);
+      return status(v, out);
+    }
+    if (slurm_cancel->parsed()) return cancel_pilots(checked_id(v.id), out);
     err << "jamflow: no verb given (see jamflow --help)\n";
     return k_exit_usage;
   } catch (const CliError& error) {

@@ -1,16 +1,21 @@
-// `jamflow-worker work`: a supervisor forks N worker processes that serve the SQLite job queue.
+// `jamflow-worker work`: a supervisor forks N worker processes that serve the job queue, either
+// the local SQLite store (--db FILE --data DIR) or a jamflow-server's lease API over HTTP
+// (--server URL [--token-file F] --data DIR). The loop below holds a JobQueue (queue/job_queue.hpp)
+// and does not know which one it has.
 //
-// Each worker process opens its own store connection, registers in the workers table, and loops:
-// claim one job, run it with heartbeats well inside the lease, checkpoint it atomically into the
-// data directory (DIR/<job hash>.ckpt) every --checkpoint-every seconds and on SIGTERM/SIGINT,
-// then complete, fail or release it. The supervisor restarts a worker process that crashed and
-// forwards SIGTERM/SIGINT to the workers.
+// Each worker process registers with the queue and loops: claim one job, run it while a
+// LeaseKeeper thread heartbeats well inside the lease on a wall-clock timer, checkpoint it
+// through the queue every --checkpoint-every seconds and on SIGTERM/SIGINT, then complete, fail
+// or release it. A finished result is spooled on the local disk (ResultSpool) before it is
+// delivered and kept until the queue acknowledged it; a queue that cannot answer (busy database,
+// unreachable server) is retried with backoff and jitter while the computation goes on. The
+// supervisor restarts a worker process that crashed and forwards SIGTERM/SIGINT to the workers.
 //
 // Shared preparation: a job without a checkpoint of its own starts from its family's prepared
-// state DIR/prepared-<family hash>.ckpt. The first worker to need a missing one takes the
-// family's preparation lock in the store (JobStore::claim_preparation), runs
-// Simulation::run_until_prepared() and publishes the checkpoint; the others wait for it,
-// heartbeating their own job meanwhile, and take the lock over if its holder's lock expires.
+// state. The first worker to need a missing one takes the family's preparation lock
+// (JobQueue::claim_preparation), runs Simulation::run_until_prepared() and publishes the state;
+// the others wait for it (their LeaseKeeper heartbeats meanwhile), and take the lock over if its
+// holder's lock expires.
 #include "work_command.hpp"
 
 #include <sys/prctl.h>
@@ -21,11 +26,10 @@
 #include <cerrno>
 #include <chrono>
 #include <csignal>
-#include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <map>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -34,10 +38,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "backoff.hpp"
 #include "jamflow/checkpoint.hpp"
 #include "jamflow/scene.hpp"
 #include "jamflow/simulation.hpp"
-#include "jamflow/store/job_store.hpp"
+#include "lease_keeper.hpp"
+#include "log_line.hpp"
+#include "queue/http_queue.hpp"
+#include "queue/sqlite_queue.hpp"
+#include "result_spool.hpp"
 #include "shutdown_signal.hpp"
 #include "worker_cli.hpp"
 
@@ -46,14 +55,11 @@ namespace jamflow::worker {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using store::HeartbeatVerdict;
-using store::JobStore;
-using store::Lease;
-using store::PreparationClaim;
-using store::WriteOutcome;
 
 struct WorkOptions {
-  std::string db_path;
+  std::string db_path;     // the local SQLite queue, or
+  std::string server_url;  // the server's lease API
+  std::string token_file;
   std::string data_dir;
   int procs = 0;  // 0: the number of cores
   int threads = 1;
@@ -71,19 +77,6 @@ std::chrono::steady_clock::time_point g_started;
 
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
-// One log line, written with a single write(2) so lines of concurrent processes never mix.
-void log_line(const char* format, ...) __attribute__((format(printf, 1, 2)));
-void log_line(const char* format, ...) {
-  char line[1024];
-  std::va_list args;
-  va_start(args, format);
-  const int length = std::vsnprintf(line, sizeof line - 1, format, args);
-  va_end(args);
-  std::size_t size = length < 0 ? 0 : std::min<std::size_t>(static_cast<std::size_t>(length), sizeof line - 2);
-  line[size++] = '\n';
-  [[maybe_unused]] const ssize_t written = ::write(STDERR_FILENO, line, size);
-}
-
 // Sleeps up to `seconds`, waking early on SIGTERM/SIGINT.
 void sleep_interruptibly(double seconds) {
   const auto until = Clock::now() + std::chrono::duration<double>(seconds);
@@ -98,6 +91,28 @@ std::string host_name() {
   return name;
 }
 
+std::unique_ptr<JobQueue> open_queue(const WorkOptions& options) {
+  if (!options.server_url.empty()) return open_http_queue(options.server_url, options.token_file);
+  return open_sqlite_queue(options.db_path, options.data_dir);
+}
+
+// Calls `call` until the queue answers; QueueUnavailable waits with backoff and jitter. Gives up
+// (nullopt) on shutdown.
+template <class Call>
+auto until_answered(const char* what, long long worker_id, Call call) -> std::optional<decltype(call())> {
+  Backoff backoff;
+  while (!shutdown_requested()) {
+    try {
+      return call();
+    } catch (const QueueUnavailable& error) {
+      const double wait = backoff.next();
+      log_line("[worker %lld] %s: queue unavailable, retrying in %.1f s: %s", worker_id, what, wait, error.what());
+      sleep_interruptibly(wait);
+    }
+  }
+  return std::nullopt;
+}
+
 nlohmann::json progress_json(const Progress& p) {
   return {{"phase", phase_name(p.phase)},
           {"phase_time", p.phase_time},
@@ -108,30 +123,71 @@ nlohmann::json progress_json(const Progress& p) {
           {"particle_steps_per_s", p.particle_steps_per_s}};
 }
 
+// Delivers one spooled result; true once the queue answered (then the entry is forgotten).
+bool deliver(JobQueue& queue, ResultSpool& spool, const SpooledResult& entry, long long worker_id) {
+  try {
+    const WriteVerdict verdict = queue.complete(entry.lease, entry.result_json);
+    spool.forget(entry);
+    if (verdict == WriteVerdict::lease_lost) {
+      log_line("[worker %lld] job %lld hash %s: result refused, the lease was lost (taken over, or this result "
+               "was already stored by an earlier delivery)",
+               worker_id, static_cast<long long>(entry.lease.job_id), entry.lease.hash.c_str());
+      return true;
+    }
+    const nlohmann::json result = nlohmann::json::parse(entry.result_json);
+    const std::string status = result.value("status", std::string());
+    if (status == "unstable") {
+      log_line("[worker %lld] fail job %lld hash %s: unstable, not retried: %s", worker_id,
+               static_cast<long long>(entry.lease.job_id), entry.lease.hash.c_str(),
+               result.value("reason", std::string()).c_str());
+      return true;
+    }
+    const double Q = result.contains("Q") && result["Q"].is_number() ? result["Q"].get<double>() : 0.0;
+    log_line("[worker %lld] done job %lld hash %s: %s Q=%.6g particle-steps=%lld wall=%.2f s", worker_id,
+             static_cast<long long>(entry.lease.job_id), entry.lease.hash.c_str(), status.c_str(), Q,
+             static_cast<long long>(result.value("particle_steps", 0LL)), result.value("wall_seconds", 0.0));
+    return true;
+  } catch (const QueueUnavailable& error) {
+    log_line("[worker %lld] job %lld: result kept in %s until the queue answers: %s", worker_id,
+             static_cast<long long>(entry.lease.job_id), entry.path.c_str(), error.what());
+    return false;
+  }
+}
+
+// Delivers every spooled result, waiting with backoff until the queue answers; on shutdown
+// what is left stays spooled for the next start on this folder.
+void deliver_spooled(JobQueue& queue, ResultSpool& spool, long long worker_id) {
+  for (const SpooledResult& entry : spool.pending()) {
+    Backoff backoff;
+    while (!deliver(queue, spool, entry, worker_id)) {
+      if (shutdown_requested()) return;
+      sleep_interruptibly(backoff.next());
+    }
+  }
+}
+
 // Why a run stopped before its end.
 enum class Interruption { none, shutdown, lease_lost, cancelled };
 
 // Runs one claimed job to its end, or until shutdown, a lost lease or a cancellation.
 class JobRunner {
  public:
-  JobRunner(JobStore& store, std::int64_t worker_id, const WorkOptions& options, Lease lease)
-      : m_store(store), m_worker_id(worker_id), m_options(options), m_lease(std::move(lease)) {
+  JobRunner(JobQueue& queue, ResultSpool& spool, std::int64_t worker_id, const WorkOptions& options, JobLease lease)
+      : m_queue(queue), m_spool(spool), m_worker_id(worker_id), m_options(options), m_lease(std::move(lease)) {
     m_scene = parse_scene_text(m_lease.scene_json);
     m_scene.threads = m_options.threads;
-    m_checkpoint_path = (std::filesystem::path(m_options.data_dir) / (m_lease.hash + ".ckpt")).string();
-    m_prepared_path =
-        (std::filesystem::path(m_options.data_dir) / ("prepared-" + m_lease.family_hash + ".ckpt")).string();
   }
 
   void run() {
     log_line("[worker %lld] claim job %lld hash %s attempt %d: phi0=%g H=%g L=%d f=%g N=%lld", worker(),
              job(), m_lease.hash.c_str(), m_lease.attempt, m_scene.phi0, m_scene.H, m_scene.L, m_scene.f,
              static_cast<long long>(particle_count(m_scene)));
-    m_last_heartbeat = Clock::now();
+    LeaseKeeper keeper(m_queue, m_lease, m_worker_id, m_options.lease_seconds, m_options.lease_seconds / 4.0);
+    m_keeper = &keeper;
     m_last_checkpoint = Clock::now();
     std::optional<Simulation> simulation = resume_from_checkpoint();
     const bool resumed = simulation.has_value();
-    if (!simulation) simulation = start_from_prepared();
+    if (!simulation && m_interruption == Interruption::none) simulation = start_from_prepared();
     if (simulation && !simulation->done() && m_interruption == Interruption::none) {
       m_current = &*simulation;
       if (resumed && simulation->progress().phase != Phase::produce && !simulation->prepared()) {
@@ -140,6 +196,7 @@ class JobRunner {
       if (m_interruption == Interruption::none && !simulation->done()) simulation->run(hook());
       m_current = nullptr;
     }
+    m_keeper = nullptr;
     finish(simulation);
   }
 
@@ -151,61 +208,67 @@ class JobRunner {
     return [this](const Progress& progress) { return tick(progress); };
   }
 
-  // Called about once per unit of simulated time: heartbeats, checkpoints, stop requests.
-  bool tick(const Progress& progress) {
+  // The lease keeper's verdict, as an interruption; false when the run must stop.
+  bool lease_holds() {
     if (shutdown_requested()) {
       m_interruption = Interruption::shutdown;
       return false;
     }
-    if (seconds_since(m_last_heartbeat) >= heartbeat_interval()) {
-      if (!heartbeat(progress_json(progress).dump())) return false;
-      if (m_preparing) m_store.claim_preparation(m_lease.family_hash, "", m_worker_id, m_options.lease_seconds);
+    switch (m_keeper->verdict()) {
+      case LeaseVerdict::proceed: return true;
+      case LeaseVerdict::lease_lost: m_interruption = Interruption::lease_lost; return false;
+      case LeaseVerdict::cancelled: m_interruption = Interruption::cancelled; return false;
     }
+    return true;
+  }
+
+  // Called about once per unit of simulated time: progress for the next heartbeat, checkpoints,
+  // stop requests. The heartbeats themselves come from the LeaseKeeper's timer.
+  bool tick(const Progress& progress) {
+    if (seconds_since(m_last_publish) >= k_publish_every_s) {
+      m_keeper->publish(progress_json(progress).dump());
+      m_last_publish = Clock::now();
+    }
+    if (!lease_holds()) return false;
     if (m_current && seconds_since(m_last_checkpoint) >= m_options.checkpoint_every_s) save_checkpoint(*m_current);
     return true;
   }
 
-  double heartbeat_interval() const { return m_options.lease_seconds / 4.0; }
-
-  // False when the worker must stop (m_interruption says why). A busy database skips one beat.
-  bool heartbeat(const std::string& progress) {
-    m_last_heartbeat = Clock::now();
-    try {
-      switch (m_store.heartbeat(m_lease.job_id, m_lease.token, progress, m_options.lease_seconds)) {
-        case HeartbeatVerdict::proceed: return true;
-        case HeartbeatVerdict::lease_lost:
-          m_interruption = Interruption::lease_lost;
-          return false;
-        case HeartbeatVerdict::cancelled:
-          m_interruption = Interruption::cancelled;
-          return false;
-      }
-    } catch (const store::StoreError& error) {
-      if (!error.busy()) throw;
-      log_line("[worker %lld] job %lld: heartbeat skipped, database busy", worker(), job());
-    }
-    return true;
-  }
-
+  // A checkpoint the queue could not take now is retried at the next interval (the run goes on).
   void save_checkpoint(const Simulation& simulation) {
     const std::vector<unsigned char> bytes = simulation.checkpoint();
-    write_file_atomically(m_checkpoint_path, bytes);
     m_last_checkpoint = Clock::now();
     const Progress p = simulation.progress();
+    try {
+      m_queue.store_checkpoint(m_lease, bytes);
+    } catch (const QueueUnavailable& error) {
+      log_line("[worker %lld] checkpoint job %lld not stored, the queue is unavailable: %s", worker(), job(),
+               error.what());
+      return;
+    }
     log_line("[worker %lld] checkpoint job %lld hash %s: %s t=%.1f step %lld, %zu bytes", worker(), job(),
              m_lease.hash.c_str(), phase_name(p.phase), p.phase_time, static_cast<long long>(p.steps), bytes.size());
   }
 
   void note(const std::string& reason) {
-    if (m_store.note(m_lease.job_id, m_lease.token, reason) == WriteOutcome::lease_lost) {
-      m_interruption = Interruption::lease_lost;
+    try {
+      if (m_queue.note(m_lease, reason) == WriteVerdict::lease_lost) m_interruption = Interruption::lease_lost;
+    } catch (const QueueUnavailable& error) {
+      log_line("[worker %lld] job %lld: note not stored (%s): %s", worker(), job(), error.what(), reason.c_str());
     }
   }
 
   std::optional<Simulation> resume_from_checkpoint() {
-    if (!std::filesystem::exists(m_checkpoint_path)) return std::nullopt;
+    std::optional<Bytes> bytes;
+    const auto fetched = until_answered("fetch checkpoint", worker(), [&] { return m_queue.fetch_checkpoint(m_lease); });
+    if (!fetched) {
+      m_interruption = Interruption::shutdown;
+      return std::nullopt;
+    }
+    bytes = *fetched;
+    if (!bytes) return std::nullopt;
     try {
-      Simulation simulation = Simulation::restore(m_scene, read_file_bytes(m_checkpoint_path));
+      Simulation simulation = Simulation::restore(m_scene, *bytes);
       const Progress p = simulation.progress();
       const std::string where = std::string(phase_name(p.phase)) + " t=" + std::to_string(p.phase_time) + " step " +
                                 std::to_string(p.steps);
@@ -217,8 +280,11 @@ class JobRunner {
       log_line("[worker %lld] job %lld hash %s: damaged checkpoint (%s), restarting from scratch", worker(), job(),
                m_lease.hash.c_str(), error.what());
       note(std::string("damaged checkpoint, restarting from scratch: ") + error.what());
-      std::error_code ignored;
-      std::filesystem::remove(m_checkpoint_path, ignored);
+      try {
+        m_queue.drop_checkpoint(m_lease);
+      } catch (const QueueUnavailable&) {
+        // the next good checkpoint replaces it
+      }
       return std::nullopt;
     }
   }
@@ -227,32 +293,41 @@ class JobRunner {
   // when this worker is first). Returns a finished simulation when preparation itself ended the
   // run (unstable), or nullopt when interrupted (m_interruption set).
   std::optional<Simulation> start_from_prepared() {
-    while (m_interruption == Interruption::none) {
-      if (shutdown_requested()) {
-        m_interruption = Interruption::shutdown;
-        break;
+    Backoff backoff(0.2, 30.0);
+    while (lease_holds()) {
+      PreparationTurn turn = PreparationTurn::busy;
+      try {
+        turn = m_queue.claim_preparation(m_lease, m_worker_id, m_options.lease_seconds);
+      } catch (const QueueUnavailable& error) {
+        const double wait = backoff.next();
+        log_line("[worker %lld] job %lld: preparation lock unavailable, retrying in %.1f s: %s", worker(), job(),
+                 wait, error.what());
+        sleep_interruptibly(wait);
+        continue;
       }
-      const PreparationClaim claim =
-          m_store.claim_preparation(m_lease.family_hash, m_lease.scene_json, m_worker_id, m_options.lease_seconds);
-      if (claim == PreparationClaim::ready) {
+      if (turn == PreparationTurn::ready) {
         try {
-          Simulation simulation = Simulation::from_prepared(m_scene, read_file_bytes(m_prepared_path));
+          const std::optional<Bytes> bytes = m_queue.fetch_prepared(m_lease);
+          if (!bytes) throw CheckpointError("the prepared state is listed but missing");
+          Simulation simulation = Simulation::from_prepared(m_scene, *bytes);
           log_line("[worker %lld] job %lld hash %s starts from the prepared state of family %s", worker(), job(),
                    m_lease.hash.c_str(), m_lease.family_hash.c_str());
           return simulation;
+        } catch (const QueueUnavailable& error) {
+          sleep_interruptibly(backoff.next());
         } catch (const std::exception& error) {  // CheckpointError, or the file is gone
           log_line("[worker %lld] job %lld: prepared state of family %s unusable (%s), preparing again", worker(),
                    job(), m_lease.family_hash.c_str(), error.what());
           note("prepared state of family " + m_lease.family_hash + " unusable, preparing again: " + error.what());
-          m_store.forget_prepared(m_lease.family_hash);
-          std::error_code ignored;
-          std::filesystem::remove(m_prepared_path, ignored);
+          try {
+            m_queue.forget_prepared(m_lease);
+          } catch (const QueueUnavailable&) {
+            sleep_interruptibly(backoff.next());
+          }
         }
-      } else if (claim == PreparationClaim::busy) {
+      } else if (turn == PreparationTurn::busy) {
         sleep_interruptibly(std::min(0.2, m_options.poll_seconds));
-        if (seconds_since(m_last_heartbeat) >= heartbeat_interval()) {
-          heartbeat(nlohmann::json{{"phase", "waiting for the family's preparation"}}.dump());
-        }
+        m_keeper->publish(nlohmann::json{{"phase", "waiting for the family's preparation"}}.dump());
       } else {
         return prepare();
       }
@@ -260,28 +335,36 @@ class JobRunner {
     return std::nullopt;
   }
 
-  // Holds the family's lock: prepares from scratch, publishes, then restarts from the file so
+  // Holds the family's lock: prepares from scratch, publishes, then restarts from the state so
   // every job takes the same path.
   std::optional<Simulation> prepare() {
     const auto start = Clock::now();
     Simulation simulation(m_scene);
     m_current = &simulation;
-    m_preparing = true;
+    m_keeper->set_preparing(true);
     const bool prepared = simulation.run_until_prepared(hook());
-    m_preparing = false;
+    m_keeper->set_preparing(false);
     m_current = nullptr;
     if (!prepared) {
       // Either the run ended in preparation (unstable: finish() stores that result), or it was
       // interrupted (finish() checkpoints it on shutdown).
-      m_store.abandon_preparation(m_lease.family_hash, m_worker_id);
+      try {
+        m_queue.abandon_preparation(m_lease, m_worker_id);
+      } catch (const QueueUnavailable&) {
+        // the lock expires by itself
+      }
       return simulation;
     }
     const std::vector<unsigned char> bytes = simulation.checkpoint();
-    write_file_atomically(m_prepared_path, bytes);
     const std::int64_t particle_steps = simulation.progress().particle_steps;
-    m_store.finish_preparation(m_lease.family_hash, m_worker_id, m_prepared_path, particle_steps);
-    log_line("[worker %lld] prepared family %s for job %lld: %lld particle-steps in %.2f s", worker(),
-             m_lease.family_hash.c_str(), job(), static_cast<long long>(particle_steps), seconds_since(start));
+    try {
+      m_queue.store_prepared(m_lease, m_worker_id, bytes, particle_steps);
+      log_line("[worker %lld] prepared family %s for job %lld: %lld particle-steps in %.2f s", worker(),
+               m_lease.family_hash.c_str(), job(), static_cast<long long>(particle_steps), seconds_since(start));
+    } catch (const QueueUnavailable& error) {
+      log_line("[worker %lld] prepared family %s but could not publish it (%s); this job goes on from it", worker(),
+               m_lease.family_hash.c_str(), error.what());
+    }
     return Simulation::from_prepared(m_scene, bytes);
   }
 
@@ -291,12 +374,12 @@ class JobRunner {
     m_current = &simulation;
     const bool prepared = simulation.run_until_prepared(hook());
     if (!prepared) return;
-    if (m_store.claim_preparation(m_lease.family_hash, m_lease.scene_json, m_worker_id, m_options.lease_seconds) !=
-        PreparationClaim::yours) {
-      return;
+    try {
+      if (m_queue.claim_preparation(m_lease, m_worker_id, m_options.lease_seconds) != PreparationTurn::yours) return;
+      m_queue.store_prepared(m_lease, m_worker_id, simulation.checkpoint(), simulation.progress().particle_steps);
+    } catch (const QueueUnavailable&) {
+      return;  // another job of the family prepares it later
     }
-    write_file_atomically(m_prepared_path, simulation.checkpoint());
-    m_store.finish_preparation(m_lease.family_hash, m_worker_id, m_prepared_path, simulation.progress().particle_steps);
     log_line("[worker %lld] published the prepared state of family %s from job %lld", worker(),
              m_lease.family_hash.c_str(), job());
   }
@@ -307,9 +390,17 @@ class JobRunner {
         if (simulation) save_checkpoint(*simulation);
         const std::string reason = "worker " + std::to_string(m_worker_id) + " stopped by signal " +
                                    std::to_string(shutdown_signal());
-        const bool released = m_store.release(m_lease.job_id, m_lease.token, reason) == WriteOutcome::applied;
+        std::optional<WriteVerdict> verdict;
+        try {
+          verdict = m_queue.release(m_lease, reason);
+        } catch (const QueueUnavailable& error) {
+          log_line("[worker %lld] release job %lld: queue unavailable (%s); its lease will expire", worker(), job(),
+                   error.what());
+          return;
+        }
         log_line("[worker %lld] release job %lld hash %s: %s%s", worker(), job(), m_lease.hash.c_str(),
-                 reason.c_str(), released ? ", back to queued" : ", but the lease was already lost");
+                 reason.c_str(),
+                 *verdict == WriteVerdict::applied ? ", back to queued" : ", but the lease was already lost");
         return;
       }
       case Interruption::lease_lost:
@@ -325,89 +416,101 @@ class JobRunner {
       case Interruption::none:
         break;
     }
-    const nlohmann::json result = simulation->result();
-    const WriteOutcome outcome = m_store.complete(m_lease.job_id, m_lease.token, result.dump());
-    if (outcome == WriteOutcome::lease_lost) {
-      log_line("[worker %lld] job %lld hash %s: finished but the lease was lost; result discarded", worker(), job(),
-               m_lease.hash.c_str());
-      return;
+    // Spooled first: from here on the result survives an unreachable queue, a signal or a crash.
+    const SpooledResult entry = m_spool.keep(m_lease, simulation->result().dump());
+    Backoff backoff;
+    while (!deliver(m_queue, m_spool, entry, worker())) {
+      if (shutdown_requested()) return;  // stays spooled; the next start on this folder delivers it
+      sleep_interruptibly(backoff.next());
     }
-    std::error_code ignored;
-    std::filesystem::remove(m_checkpoint_path, ignored);
-    const std::string status = result.value("status", std::string());
-    if (status == "unstable") {
-      log_line("[worker %lld] fail job %lld hash %s: unstable, not retried: %s", worker(), job(),
-               m_lease.hash.c_str(), result.value("reason", std::string()).c_str());
-      return;
+    try {
+      m_queue.drop_checkpoint(m_lease);
+    } catch (const QueueUnavailable&) {
+      // a done job's checkpoint is never read again
     }
-    const double Q = result.contains("Q") && result["Q"].is_number() ? result["Q"].get<double>() : 0.0;
-    log_line("[worker %lld] done job %lld hash %s: %s Q=%.6g particle-steps=%lld wall=%.2f s", worker(), job(),
-             m_lease.hash.c_str(), status.c_str(), Q, static_cast<long long>(result.value("particle_steps", 0LL)),
-             result.value("wall_seconds", 0.0));
   }
 
-  JobStore& m_store;
+  JobQueue& m_queue;
+  ResultSpool& m_spool;
   std::int64_t m_worker_id;
   const WorkOptions& m_options;
-  Lease m_lease;
+  JobLease m_lease;
   Scene m_scene;
-  std::string m_checkpoint_path, m_prepared_path;
-  Clock::time_point m_last_heartbeat, m_last_checkpoint;
+  // The progress the next heartbeat sends is refreshed this often (a JSON dump per tick would
+  // cost more than the steps of a small scene).
+  static constexpr double k_publish_every_s = 0.05;
+  Clock::time_point m_last_checkpoint;
+  Clock::time_point m_last_publish{};
+  LeaseKeeper* m_keeper = nullptr;  // alive for the whole of run()
   Simulation* m_current = nullptr;  // what a periodic checkpoint saves
-  bool m_preparing = false;
   Interruption m_interruption = Interruption::none;
 };
 
 // One worker process: claims and runs jobs until shutdown, walltime or (with --idle-exit) an
 // empty queue. Returns its exit code.
 int worker_process(const WorkOptions& options, int slot) {
-  JobStore store = JobStore::open(options.db_path);
-  const std::int64_t worker_id = store.register_worker(host_name(), ::getpid());
-  log_line("[worker %lld] started: process %d of %d, pid %d", static_cast<long long>(worker_id), slot + 1,
-           options.procs, static_cast<int>(::getpid()));
+  std::unique_ptr<JobQueue> queue = open_queue(options);
+  ResultSpool spool(options.data_dir);
+  const auto registered =
+      until_answered("register", 0, [&] { return queue->register_worker(host_name(), ::getpid()); });
+  if (!registered) return k_exit_ok;
+  const std::int64_t worker_id = *registered;
+  const long long id = static_cast<long long>(worker_id);
+  log_line("[worker %lld] started: process %d of %d, pid %d, queue %s", id, slot + 1, options.procs,
+           static_cast<int>(::getpid()), queue->describe().c_str());
+  deliver_spooled(*queue, spool, id);
+  Backoff backoff;
   while (!shutdown_requested()) {
     if (options.max_hours > 0.0 && seconds_since(g_started) >= options.max_hours * 3600.0) {
-      log_line("[worker %lld] walltime of %g h reached: taking no new jobs", static_cast<long long>(worker_id),
-               options.max_hours);
+      log_line("[worker %lld] walltime of %g h reached: taking no new jobs", id, options.max_hours);
       break;
     }
-    std::optional<Lease> lease;
+    std::optional<JobLease> lease;
     try {
-      lease = store.claim(worker_id, options.lease_seconds);
-    } catch (const store::StoreError& error) {
-      if (!error.busy()) throw;
-      sleep_interruptibly(options.poll_seconds);
+      lease = queue->claim(worker_id, options.lease_seconds);
+      backoff.reset();
+    } catch (const QueueUnavailable& error) {
+      const double wait = backoff.next();
+      log_line("[worker %lld] claim: queue unavailable, retrying in %.1f s: %s", id, wait, error.what());
+      sleep_interruptibly(wait);
       continue;
     }
     if (!lease) {
-      if (options.idle_exit) {
-        const store::Metrics metrics = store.metrics();
-        // A running job may still come back (its worker may die), so wait for it.
-        if (metrics.jobs.queued == 0 && metrics.jobs.running == 0) {
-          log_line("[worker %lld] nothing left to claim: exiting (--idle-exit)", static_cast<long long>(worker_id));
-          break;
+      try {
+        if (options.idle_exit) {
+          const QueueBacklog backlog = queue->backlog();
+          // A running job may still come back (its worker may die), so wait for it.
+          if (backlog.queued == 0 && backlog.running == 0) {
+            log_line("[worker %lld] nothing left to claim: exiting (--idle-exit)", id);
+            break;
+          }
         }
+        queue->worker_alive(worker_id);
+      } catch (const QueueUnavailable&) {
+        // asked again after the poll
       }
-      store.worker_heartbeat(worker_id);
       sleep_interruptibly(options.poll_seconds);
       continue;
     }
-    const std::int64_t job_id = lease->job_id;
-    const std::string token = lease->token;
+    const JobLease held = *lease;
     try {
-      JobRunner(store, worker_id, options, std::move(*lease)).run();
+      JobRunner(*queue, spool, worker_id, options, std::move(*lease)).run();
     } catch (const SceneError& error) {
-      store.fail(job_id, token, std::string("invalid scene: ") + error.what(), false);
-      log_line("[worker %lld] fail job %lld: invalid scene: %s", static_cast<long long>(worker_id),
-               static_cast<long long>(job_id), error.what());
+      until_answered("fail", id, [&] { return queue->fail(held, std::string("invalid scene: ") + error.what(), false); });
+      log_line("[worker %lld] fail job %lld: invalid scene: %s", id, static_cast<long long>(held.job_id), error.what());
     } catch (const std::exception& error) {
-      const bool applied = store.fail(job_id, token, error.what(), true) == WriteOutcome::applied;
-      log_line("[worker %lld] fail job %lld: %s%s", static_cast<long long>(worker_id), static_cast<long long>(job_id),
-               error.what(), applied ? " (will retry while attempts remain)" : " (lease already lost)");
+      const auto verdict = until_answered("fail", id, [&] { return queue->fail(held, error.what(), true); });
+      log_line("[worker %lld] fail job %lld: %s%s", id, static_cast<long long>(held.job_id), error.what(),
+               verdict && *verdict == WriteVerdict::applied ? " (will retry while attempts remain)"
+                                                            : " (lease already lost)");
     }
   }
-  store.worker_stopped(worker_id);
-  log_line("[worker %lld] stopped", static_cast<long long>(worker_id));
+  try {
+    queue->worker_stopped(worker_id);
+  } catch (const QueueUnavailable&) {
+    // the server sees it as silent soon enough
+  }
+  log_line("[worker %lld] stopped", id);
   return k_exit_ok;
 }
 
@@ -432,12 +535,13 @@ int supervise(WorkOptions options) {
   g_started = Clock::now();
   if (options.procs <= 0) options.procs = std::max(1u, std::thread::hardware_concurrency());
   std::filesystem::create_directories(options.data_dir);
-  {  // Fail fast on a bad path and migrate once, before any fork (no connection crosses a fork).
-    JobStore store = JobStore::open(options.db_path);
+  {  // Fail fast on a bad path or URL (and migrate once) before any fork: nothing crosses a fork.
+    std::unique_ptr<JobQueue> queue = open_queue(options);
   }
   install_shutdown_handlers();
   log_line("supervisor pid %d: %d worker processes on %s, data in %s, lease %g s, checkpoint every %g s",
-           static_cast<int>(::getpid()), options.procs, options.db_path.c_str(), options.data_dir.c_str(),
+           static_cast<int>(::getpid()), options.procs,
+           (options.server_url.empty() ? options.db_path : options.server_url).c_str(), options.data_dir.c_str(),
            options.lease_seconds, options.checkpoint_every_s);
 
   struct Slot {
@@ -512,9 +616,19 @@ int supervise(WorkOptions options) {
 }  // namespace
 
 void add_work_command(CLI::App& app) {
-  g_verb = app.add_subcommand("work", "serve the SQLite job queue with N worker processes");
-  g_verb->add_option("--db", g_options.db_path, "job database (SQLite, on a local disk)")->required();
-  g_verb->add_option("--data", g_options.data_dir, "folder for checkpoints and prepared states")->required();
+  g_verb = app.add_subcommand("work", "serve the job queue (local SQLite, or a server over HTTP) with N processes");
+  CLI::Option* db = g_verb->add_option("--db", g_options.db_path, "job database (SQLite, on a local disk)");
+  CLI::Option* server =
+      g_verb->add_option("--server", g_options.server_url, "lease jobs from this jamflow-server (http://HOST:PORT)");
+  db->excludes(server);
+  server->excludes(db);
+  g_verb->add_option("--token-file", g_options.token_file, "with --server: file holding the server's bearer token")
+      ->needs(server)
+      ->check(CLI::ExistingFile);
+  g_verb->add_option("--data", g_options.data_dir,
+                     "folder for checkpoints and prepared states (with --db) or for results not yet delivered "
+                     "(with --server)")
+      ->required();
   g_verb->add_option("--procs", g_options.procs, "worker processes (default: the number of cores)")
       ->check(CLI::Range(1, 1024));
   g_verb->add_option("--threads", g_options.threads, "threads per worker process")->check(CLI::Range(1, 256));
@@ -531,11 +645,12 @@ void add_work_command(CLI::App& app) {
 
 int run_work_command_if_parsed(CLI::App&) {
   if (g_verb == nullptr || !g_verb->parsed()) return k_exit_invalid;
+  if (g_options.db_path.empty() == g_options.server_url.empty()) {
+    std::fprintf(stderr, "error: work needs exactly one of --db FILE (local queue) or --server URL (lease API)\n");
+    return k_exit_invalid;
+  }
   try {
     return supervise(g_options);
-  } catch (const store::StoreError& error) {
-    std::fprintf(stderr, "error: %s\n", error.what());
-    return k_exit_failure;
   } catch (const std::exception& error) {
     std::fprintf(stderr, "error: %s\n", error.what());
     return k_exit_failure;

@@ -9,6 +9,7 @@ add_library(jamflow_server_lib STATIC
   src/views.cpp
   src/request_guard.cpp
   src/guarded_listener.cpp
+  src/lease_api.cpp
   src/api_server.cpp
   src/cli.cpp
   src/dashboard.cpp

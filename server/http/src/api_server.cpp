@@ -22,6 +22,7 @@
 #include "jamflow/http/sweep_request.hpp"
 #include "jamflow/scene.hpp"
 #include "job_points.hpp"
+#include "lease_api.hpp"
 #include "request_guard.hpp"
 #include "views.hpp"
 
@@ -165,6 +166,7 @@ std::vector<Route> make_routes() {
       {R"(/v1/jobs/[^/]+)", {"GET"}},
       {R"(/healthz)", {"GET"}},
       {R"(/metrics)", {"GET"}},
+      {k_lease_route_pattern, {"GET", "POST", "PUT", "DELETE"}},
       {k_dashboard_paths, {"GET"}},
   };
   std::vector<Route> routes;
@@ -185,10 +187,12 @@ struct ApiServer::Impl {
   GuardPolicy guard;
   GuardedServer server;
   std::vector<Route> routes = make_routes();
+  LeaseApi leases;
 
   explicit Impl(ServerOptions opts)
       : options(std::move(opts)), store(store::JobStore::open(options.db_path)), driver(store, options.search_poll),
-        guard{options.allowed_hosts, options.allowed_origins, options.token}, server(listener_limits(options)) {
+        guard{options.allowed_hosts, options.allowed_origins, options.token}, server(listener_limits(options)),
+        leases(store, {options.data_dir, options.bind, options.token}) {
     install();
   }
 
@@ -238,6 +242,8 @@ struct ApiServer::Impl {
     const std::string length = req.get_header_value("Content-Length");
     view.has_body = req.has_header("Transfer-Encoding") ||
                     (!length.empty() && length.find_first_not_of("0 \t") != std::string::npos);
+    // Lease state uploads are bytes checked by content hash (lease_api.hpp), not JSON.
+    if (is_lease_state_upload(req.method, req.path, req.get_header_value("Content-Type"))) view.has_body = false;
     if (const auto refusal = check_request(view, guard)) {
       if (refusal->status == 401) res.set_header("WWW-Authenticate", "Bearer");
       write_error_body(res, refusal->status, refusal->field, refusal->message);
@@ -431,6 +437,7 @@ struct ApiServer::Impl {
       write_json(res, 200, {{"status", "ok"}, {"schema_version", store::JobStore::schema_version()},
                             {"data_dir", options.data_dir}});
     }));
+    leases.install(server);
     server.Get("/metrics", guarded([this](const httplib::Request&, httplib::Response& res) {
       res.set_content(metrics_text(store), "text/plain; version=0.0.4");
     }));

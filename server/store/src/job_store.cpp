@@ -698,6 +698,25 @@ std::optional<Lease> JobStore::claim(std::int64_t worker_id, double lease_second
   return lease;
 }
 
+std::optional<Lease> JobStore::held_lease(std::int64_t job_id, const std::string& token) {
+  std::lock_guard lock(m_impl->mutex);
+  Statement select = m_impl->db.prepare(
+      "SELECT hash, family_hash, scene_json, attempts, progress_json, lease_expires_at FROM jobs "
+      "WHERE id = ? AND state = 'running' AND lease_token = ?");
+  select.bind_all(job_id, token);
+  if (!select.step()) return std::nullopt;
+  Lease lease;
+  lease.job_id = job_id;
+  lease.token = token;
+  lease.hash = select.text(0);
+  lease.family_hash = select.text(1);
+  lease.scene_json = select.text(2);
+  lease.attempt = static_cast<int>(select.int64(3));
+  lease.progress_json = select.text(4);
+  lease.expires_at = select.optional_real(5).value_or(0.0);
+  return lease;
+}
+
 HeartbeatVerdict JobStore::heartbeat(std::int64_t job_id, const std::string& token, const std::string& progress_json,
                                      double lease_seconds) {
   std::lock_guard lock(m_impl->mutex);

@@ -251,6 +251,9 @@ class JobStore {
   // Atomically takes the queued job with the highest priority (then oldest), sets owner, a new
   // lease token and expiry, counts an attempt. nullopt when nothing is queued.
   std::optional<Lease> claim(std::int64_t worker_id, double lease_seconds);
+  // The lease `token` holds on the running job (for fenced uploads of its states); nullopt when
+  // it holds nothing any more. The token and expiry are the current ones.
+  std::optional<Lease> held_lease(std::int64_t job_id, const std::string& token);
   // Stores progress and extends the lease by lease_seconds from now, if `token` still holds it.
   HeartbeatVerdict heartbeat(std::int64_t job_id, const std::string& token, const std::string& progress_json,
                              double lease_seconds);

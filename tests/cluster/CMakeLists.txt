@@ -1,0 +1,15 @@
+# Cluster tests: the lease API and jamflow-worker over HTTP against a real jamflow-server and a
+# real SQLite file (label integration).
+if(NOT TARGET jamflow-server OR NOT TARGET jamflow-worker)
+  return()
+endif()
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CLUSTER_TEST_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+add_executable(lease_test lease_test.cpp)
+target_link_libraries(lease_test PRIVATE jamflow_store jamflow_kernel PkgConfig::CLUSTER_TEST_HTTPLIB
+  nlohmann_json::nlohmann_json GTest::gtest_main Threads::Threads)
+target_compile_definitions(lease_test PRIVATE JAMFLOW_SERVER_BIN="$<TARGET_FILE:jamflow-server>"
+  JAMFLOW_WORKER_BIN="$<TARGET_FILE:jamflow-worker>" JAMFLOW_WORKER_BINARY="$<TARGET_FILE:jamflow-worker>")
+add_dependencies(lease_test jamflow-server jamflow-worker)
+gtest_discover_tests(lease_test PROPERTIES LABELS integration TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+

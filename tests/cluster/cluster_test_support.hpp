@@ -1,0 +1,112 @@
+// Helpers for the cluster tests: a real jamflow-server child process on a loopback port, real
+// jamflow-worker processes leasing over HTTP, and the exactly-once check on the store's history.
+#pragma once
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <optional>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "../store/store_test_support.hpp"
+#include "jamflow/store/job_store.hpp"
+
+namespace jamflow::cluster_testing {
+
+using store::testing::read_text;
+using store::testing::wait_until;
+
+// A child process running `argv` (argv[0] a path); output to log_path. SIGKILLed and reaped by
+// the destructor when it still runs.
+class Child {
+ public:
+  Child(std::vector<std::string> argv, const std::string& log_path) {
+    m_pid = ::fork();
+    if (m_pid < 0) throw std::runtime_error("fork failed");
+    if (m_pid == 0) {
+      ::setpgid(0, 0);  // its own process group: kill_group() ends it with every process it forked
+      const int fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+      if (fd >= 0) {
+        ::dup2(fd, STDOUT_FILENO);
+        ::dup2(fd, STDERR_FILENO);
+      }
+      std::vector<char*> args;
+      for (std::string& arg : argv) args.push_back(arg.data());
+      args.push_back(nullptr);
+      ::execv(args[0], args.data());
+      ::_exit(127);
+    }
+  }
+  ~Child() {
+    if (m_pid > 0 && !m_status) {
+      ::kill(m_pid, SIGKILL);
+      int status = 0;
+      ::waitpid(m_pid, &status, 0);
+    }
+  }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+  pid_t pid() const { return m_pid; }
+  void signal(int number) const { ::kill(m_pid, number); }
+  // SIGKILL to the whole process group at once (a node lost: no process gets to clean up).
+  void kill_group() const { ::kill(-m_pid, SIGKILL); }
+  std::optional<int> wait(double timeout_s) {
+    if (m_status) return m_status;
+    wait_until([&] {
+      int status = 0;
+      if (::waitpid(m_pid, &status, WNOHANG) == m_pid) m_status = status;
+      return m_status.has_value();
+    }, timeout_s);
+    return m_status;
+  }
+  bool exited_cleanly(double timeout_s) {
+    const std::optional<int> status = wait(timeout_s);
+    return status && WIFEXITED(*status) && WEXITSTATUS(*status) == 0;
+  }
+
+ private:
+  pid_t m_pid = -1;
+  std::optional<int> m_status;
+};
+
+// The port a jamflow-server printed in its log ("listening on http://ADDR:PORT"), once it did.
+inline std::optional<int> listening_port(const std::string& log_path, double timeout_s) {
+  std::optional<int> port;
+  wait_until([&] {
+    std::smatch match;
+    const std::string text = read_text(log_path);
+    static const std::regex line(R"(listening on http://[^:\s]+:(\d+))");
+    if (std::regex_search(text, match, line)) port = std::stoi(match[1]);
+    return port.has_value();
+  }, timeout_s);
+  return port;
+}
+
+// Every job of the sweep is done, reached done exactly once in its history, and the database
+// passes PRAGMA integrity_check. Returns a description of what is wrong (empty when all holds).
+inline std::string exactly_once_problems(store::JobStore& store, std::int64_t sweep_id) {
+  std::string problems;
+  const std::string integrity = store.integrity_check();
+  if (integrity != "ok") problems += "integrity_check: " + integrity + "\n";
+  for (const store::JobInfo& job : store.sweep_jobs(sweep_id)) {
+    const auto detail = store.get_job(job.id);
+    int done = 0;
+    for (const store::JobEvent& event : detail->events) done += event.to_state == "done" ? 1 : 0;
+    if (job.state != store::JobState::done || done != 1) {
+      problems += "job " + std::to_string(job.id) + ": state " + store::job_state_name(job.state) + ", " +
+                  std::to_string(done) + " done events\n";
+      for (const store::JobEvent& event : detail->events) {
+        problems += "    " + event.from_state + " -> " + event.to_state + ": " + event.reason + "\n";
+      }
+    }
+  }
+  return problems;
+}
+
+}  // namespace jamflow::cluster_testing
