@@ -108,13 +108,13 @@ void refuse_unknown_keys(const json& doc, const std::set<std::string>& allowed, 
 
 StopRule parse_stop(const json& doc) {
   if (!doc.is_object()) refuse("stop", "stop must be an object like {\"rule\": \"steady\", \"rel_tol\": 0.02}");
-  if (!doc.contains("rule")) refuse("stop.rule", "stop.rule is required: \"steady\" or \"fixed\"");
+  if (!doc.contains("rule")) refuse("stop.rule", "stop.rule is required: \"steady\", \"fixed\" or \"classify\"");
   const json& rule = doc.at("rule");
-  if (!rule.is_string()) refuse("stop.rule", "stop.rule must be \"steady\" or \"fixed\"");
+  if (!rule.is_string()) refuse("stop.rule", "stop.rule must be \"steady\", \"fixed\" or \"classify\"");
   StopRule stop;
-  if (rule.get<std::string>() == "steady") {
+  if (rule.get<std::string>() == "steady" || rule.get<std::string>() == "classify") {
     refuse_unknown_keys(doc, {"rule", "rel_tol"}, "stop.");
-    stop.rule = StopRuleKind::steady;
+    stop.rule = rule.get<std::string>() == "steady" ? StopRuleKind::steady : StopRuleKind::classify;
     if (doc.contains("rel_tol")) stop.rel_tol = read_in_range(doc, "rel_tol", "stop.rel_tol", 1e-4, 0.5, false);
   } else if (rule.get<std::string>() == "fixed") {
     refuse_unknown_keys(doc, {"rule", "time"}, "stop.");
@@ -122,7 +122,8 @@ StopRule parse_stop(const json& doc) {
     if (!doc.contains("time")) refuse("stop.time", "stop.time is required for the fixed rule, in (0, 1e9]");
     stop.time = read_in_range(doc, "time", "stop.time", 0.0, SceneLimits::time_max, true);
   } else {
-    refuse("stop.rule", "stop.rule must be \"steady\" or \"fixed\", got \"" + rule.get<std::string>() + "\"");
+    refuse("stop.rule",
+           "stop.rule must be \"steady\", \"fixed\" or \"classify\", got \"" + rule.get<std::string>() + "\"");
   }
   return stop;
 }
@@ -219,8 +220,11 @@ Scene parse_scene_text(const std::string& text) {
 json canonical_json(const Scene& scene) {
   // nlohmann::json's default object is a std::map: keys come out sorted; doubles are written
   // in the shortest form that reads back to the same value.
-  json stop = {{"rule", scene.stop.rule == StopRuleKind::steady ? "steady" : "fixed"}};
-  if (scene.stop.rule == StopRuleKind::steady) {
+  const char* rule = scene.stop.rule == StopRuleKind::steady    ? "steady"
+                     : scene.stop.rule == StopRuleKind::classify ? "classify"
+                                                                 : "fixed";
+  json stop = {{"rule", rule}};
+  if (scene.stop.rule != StopRuleKind::fixed) {
     stop["rel_tol"] = scene.stop.rel_tol;
   } else {
     stop["time"] = scene.stop.time;

@@ -46,6 +46,7 @@ const char* stop_reason_name(StopReason reason) {
     case StopReason::jammed: return "jammed";
     case StopReason::max_time: return "max_time";
     case StopReason::unstable: return "unstable";
+    case StopReason::classified: return "classified";
   }
   return "unknown";
 }
@@ -267,14 +268,28 @@ void Simulation::take_sample(double virial) {
     }
     // At f = 0 any flow is a transient that dies out (slowly: a loose packing loses momentum
     // only to the plates), so only the jammed rule or max_time ends such a run.
-    if (m_scene.stop.rule == StopRuleKind::steady && m_scene.f > 0.0) {
+    if (m_scene.stop.rule != StopRuleKind::fixed && m_scene.f > 0.0) {
       std::vector<double> flux(m_samples.size());
       std::transform(m_samples.begin(), m_samples.end(), flux.begin(), [](const Sample& s) { return s.flux; });
       const std::size_t begin = window_begin();
-      if (is_steady(block_statistics(flux, begin, flux.size()), m_scene.stop.rel_tol) &&
-          window_force_balance(begin) < m_scene.stop.rel_tol) {
+      const SeriesStatistics window = block_statistics(flux, begin, flux.size());
+      if (is_steady(window, m_scene.stop.rel_tol) && window_force_balance(begin) < m_scene.stop.rel_tol) {
         finish(StopReason::steady);
         return;
+      }
+      if (m_classified_side == ThresholdSide::undecided) {
+        const double interval = static_cast<double>(m_sample_every) * m_scene.dt;
+        m_classified_side = classify_against_threshold(window, static_cast<double>(begin) * interval,
+                                                       static_cast<double>(flux.size()) * interval, m_scene.max_time,
+                                                       flux_threshold(m_scene.H), m_scene.stop.rel_tol);
+        if (m_classified_side != ThresholdSide::undecided) {
+          m_classified_time = production_time;
+          m_classified_particle_steps = m_particle_steps;
+          if (m_scene.stop.rule == StopRuleKind::classify) {
+            finish(StopReason::classified);
+            return;
+          }
+        }
       }
     }
   }
@@ -378,16 +393,33 @@ nlohmann::json Simulation::result() const {
   const double Q = mean_of(flux);
   const double force_balance = window_force_balance(begin);
 
+  // What the run is (docs/analysis.md, "What a run is"): jammed only when the jammed rule fired;
+  // a run that settled (steady, fixed time, classified, or max_time without drift) is flowing
+  // or below_threshold by its Q; a max_time stop while Q still drifts is unsettled.
+  const double drift = relative_drift(flux_statistics);
   std::string status;
   if (m_stop_reason == StopReason::unstable) {
     status = "unstable";
-  } else if (m_stop_reason == StopReason::jammed || !(std::abs(Q) > flux_threshold(H))) {
+  } else if (m_stop_reason == StopReason::jammed) {
     status = "jammed";
+  } else if (m_stop_reason == StopReason::classified) {
+    status = m_classified_side == ThresholdSide::above ? "flowing" : "below_threshold";
+  } else if (m_stop_reason == StopReason::max_time && m_scene.stop.rule != StopRuleKind::fixed &&
+             is_drifting(flux_statistics, m_scene.stop.rel_tol)) {
+    status = "unsettled";
   } else {
-    status = "flowing";
+    status = std::abs(Q) > flux_threshold(H) ? "flowing" : "below_threshold";
   }
   out["status"] = status;
   out["stop_reason"] = stop_reason_name(m_stop_reason);
+  out["drift"] = finite_or_null(drift);
+  if (m_classified_side == ThresholdSide::undecided) {
+    out["classification"] = nullptr;
+  } else {
+    out["classification"] = {{"side", threshold_side_name(m_classified_side)},
+                             {"production_time", m_classified_time},
+                             {"particle_steps", m_classified_particle_steps}};
+  }
   out["N"] = n;
   out["phi0"] = realised_phi0(m_scene, n);
   out["phi0_requested"] = m_scene.phi0;
@@ -531,6 +563,9 @@ void Simulation::visit_fields(Io& io) {
   io.field(m_instability.phase);
   io.field(m_production_wall_seconds);
   io.field(m_total_wall_seconds);
+  io.field(m_classified_side);
+  io.field(m_classified_time);
+  io.field(m_classified_particle_steps);
 }
 
 bool Simulation::prepared() const {

@@ -1,6 +1,7 @@
 // Block-averaging statistics for the steady-state rule.
 #include "jamflow/stop_rules.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace jamflow {
@@ -38,11 +39,76 @@ SeriesStatistics block_statistics(const std::vector<double>& series, std::size_t
   return out;
 }
 
-bool is_steady(const SeriesStatistics& s, double rel_tol) {
-  if (s.samples < 64 || !(std::abs(s.mean) > 0.0)) return false;
+namespace {
+constexpr std::size_t k_min_window_samples = 64;
+}  // namespace
+
+bool is_drifting(const SeriesStatistics& s, double rel_tol) {
   const double drift = std::abs(s.second_half_mean - s.first_half_mean);
-  const bool no_drift = drift <= 2.5 * s.drift_error || drift <= rel_tol * std::abs(s.mean);
-  return no_drift && s.standard_error <= rel_tol * std::abs(s.mean);
+  return !(drift <= 2.5 * s.drift_error || drift <= rel_tol * std::abs(s.mean));
+}
+
+bool is_steady(const SeriesStatistics& s, double rel_tol) {
+  if (s.samples < k_min_window_samples || !(std::abs(s.mean) > 0.0)) return false;
+  return !is_drifting(s, rel_tol) && s.standard_error <= rel_tol * std::abs(s.mean);
+}
+
+double relative_drift(const SeriesStatistics& s) {
+  if (s.samples == 0 || !(std::abs(s.mean) > 0.0)) return std::nan("");
+  return (s.second_half_mean - s.first_half_mean) / std::abs(s.mean);
+}
+
+const char* threshold_side_name(ThresholdSide side) {
+  switch (side) {
+    case ThresholdSide::undecided: return "undecided";
+    case ThresholdSide::above: return "above";
+    case ThresholdSide::below: return "below";
+  }
+  return "unknown";
+}
+
+ThresholdSide classify_against_threshold(const SeriesStatistics& w, double window_start, double window_end,
+                                         double max_time, double threshold, double rel_tol) {
+  if (w.samples < k_min_window_samples || !(window_end > window_start) || !(window_start >= 0.0)) {
+    return ThresholdSide::undecided;
+  }
+  if (!std::isfinite(w.mean) || !std::isfinite(w.standard_error)) return ThresholdSide::undecided;
+  const bool above = w.mean > threshold;
+  // 1. separation of the window mean from the threshold.
+  if (!(std::abs(w.mean - threshold) >= k_classify_sigmas * w.standard_error)) return ThresholdSide::undecided;
+  // 2. both halves on the mean's side.
+  if (above != (w.first_half_mean > threshold) || above != (w.second_half_mean > threshold)) {
+    return ThresholdSide::undecided;
+  }
+  // 3. the trend, moved towards the threshold by k_classify_trend_sigmas of its error, projected
+  // to the horizon: the steady rule's own drift test says how far away that is. A trend it
+  // would accept stops the full run soon (k_classify_horizon_factor x the window's end); a
+  // trend it refuses keeps the full run going, possibly to max_time.
+  const double span = window_end - window_start;
+  const double t1 = window_start + 0.25 * span, t2 = window_start + 0.75 * span;
+  const double trend = w.second_half_mean - w.first_half_mean;
+  const double h1 = w.first_half_mean;
+  const double adverse = above ? std::min(trend - k_classify_trend_sigmas * w.drift_error, 0.0)
+                               : std::max(trend + k_classify_trend_sigmas * w.drift_error, 0.0);
+  const double late = h1 + adverse;
+  const double horizon =
+      is_drifting(w, rel_tol) ? max_time : std::min(max_time, k_classify_horizon_factor * window_end);
+  const double far = std::max(horizon, t2);
+  double projected = late;
+  if (above) {
+    // A flow above Q_th relaxing towards it: Q ~ t^-a through the two half-means (log-log).
+    if (!(late > threshold)) return ThresholdSide::undecided;
+    const double exponent = std::log(h1 / late) / std::log(t2 / t1);
+    projected = late * std::pow(far / t2, -exponent);
+  } else {
+    // A slow flow below Q_th speeding up towards it (or a jammed packing's noise about zero):
+    // linear in ln t, which a power law from zero would overshoot without bound.
+    if (!(late < threshold)) return ThresholdSide::undecided;
+    projected = late + adverse * std::log(far / t2) / std::log(t2 / t1);
+  }
+  if (!std::isfinite(projected)) return ThresholdSide::undecided;
+  if (above) return projected > threshold ? ThresholdSide::above : ThresholdSide::undecided;
+  return projected < threshold ? ThresholdSide::below : ThresholdSide::undecided;
 }
 
 }  // namespace jamflow

@@ -232,6 +232,50 @@ TEST(FcSearch, ConvergesOnSyntheticModel) {
   EXPECT_LT(static_cast<std::int64_t>(points.size()), ja::uniform_grid_jobs(options));
 }
 
+TEST(FcSearch, PSectionTakesFewerRoundsToTheSameBracket) {
+  // Two forces per round (two free workers) against one: the same model, the same rel_tol;
+  // P-section in log f needs fewer rounds (wall time with two workers) and brackets the same
+  // crossing.
+  const double phi0 = 0.85, H = 400.0;
+  const double estimate = 1.3 * model_fc(phi0, H);
+  ja::FcSearchOptions options;
+  options.rel_tol = 0.02;
+  auto search = [&](int forces, int& rounds, std::size_t& jobs) {
+    std::vector<ja::FluxPoint> points;
+    ja::FcSearchStep step;
+    for (rounds = 0; rounds < 50; ++rounds) {
+      step = ja::fc_search_step(options, H, estimate, points, forces);
+      if (step.state != "run") break;
+      EXPECT_LE(static_cast<int>(step.next_f.size()), std::max(2, forces));
+      for (double f : step.next_f) {
+        points.push_back({f, model_Q(phi0, H, f) > ja::flux_threshold(H) ? model_Q(phi0, H, f) : 0.0, 0.0});
+      }
+    }
+    jobs = points.size();
+    return step;
+  };
+  int rounds_1 = 0, rounds_2 = 0;
+  std::size_t jobs_1 = 0, jobs_2 = 0;
+  const auto one = search(1, rounds_1, jobs_1);
+  const auto two = search(2, rounds_2, jobs_2);
+  ASSERT_EQ(one.state, "converged");
+  ASSERT_EQ(two.state, "converged");
+  EXPECT_LT(rounds_2, rounds_1);
+  EXPECT_LT((*two.f_high - *two.f_low) / *two.f_c, options.rel_tol);
+  // Both brackets hold the model's threshold crossing, so they overlap.
+  EXPECT_LT(*two.f_low, *one.f_high);
+  EXPECT_LT(*one.f_low, *two.f_high);
+  // Three interior forces of a bracket are equally spaced in ln f.
+  const auto cut = ja::fc_search_step(options, H, estimate, {{1e-5, 0.0, 0.0}, {1.6e-5, 1000.0, 0.0}}, 3);
+  ASSERT_EQ(cut.next_f.size(), 3u);
+  EXPECT_NEAR(std::log(cut.next_f[1] / cut.next_f[0]), std::log(cut.next_f[2] / cut.next_f[1]), 1e-12);
+  EXPECT_NEAR(cut.next_f[1], std::sqrt(1e-5 * 1.6e-5), 1e-18);
+  // A bracket that one more force closes gets only one, however many workers are free.
+  const auto narrow = ja::fc_search_step(options, H, estimate, {{1e-5, 0.0, 0.0}, {1.03e-5, 1000.0, 0.0}}, 4);
+  EXPECT_EQ(narrow.next_f.size(), 1u);
+  EXPECT_THROW(ja::fc_search_step(options, H, estimate, {}, 0), std::invalid_argument);
+}
+
 TEST(FcSearch, ExpandsWhenTheEstimateIsFarOff) {
   ja::FcSearchOptions options;
   const auto first = ja::fc_search_step(options, 100.0, 1e-4, {});

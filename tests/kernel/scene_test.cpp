@@ -57,5 +57,18 @@ TEST(Scene, IdentityIgnoresKeyOrderAndThreadsButNotPhysics) {
   EXPECT_EQ(canonical_text(parse_scene(canonical_json(a))), canonical_text(a));
 }
 
+TEST(Scene, TheClassifyRuleIsItsOwnComputationInTheSameFamily) {
+  const Scene steady = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4})");
+  const Scene classify = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4, "stop": {"rule": "classify"}})");
+  EXPECT_EQ(classify.stop.rule, StopRuleKind::classify);
+  EXPECT_EQ(classify.stop.rel_tol, 0.02);  // the steady rule's, its fallback
+  EXPECT_NE(scene_hash(steady), scene_hash(classify));
+  EXPECT_EQ(family_hash(steady), family_hash(classify));  // shares the prepared state
+  EXPECT_EQ(canonical_json(classify).at("stop").at("rule"), "classify");
+  EXPECT_EQ(canonical_text(parse_scene(canonical_json(classify))), canonical_text(classify));
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "classify", "time": 5}})").substr(0, 10),
+            "stop.time:");
+}
+
 }  // namespace
 }  // namespace jamflow

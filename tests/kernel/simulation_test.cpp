@@ -145,3 +145,47 @@ TEST(Instability, BlowUpIsReportedNotReturnedAsPhysics) {
 
 }  // namespace
 }  // namespace jamflow
+
+namespace jamflow {
+namespace {
+
+// What a run is: jammed only when the jammed rule fired; a settled slow flow is
+// below_threshold; a max_time stop while Q still drifts is unsettled, with its drift.
+TEST(RunStatus, ASlowSettledFlowIsBelowThresholdNotJammed) {
+  // Below jamming the packing accelerates from rest; after 10 time units at f = 1e-6 its Q is
+  // far below Q_th = 0.01 but its kinetic energy is far above the jammed bound.
+  const nlohmann::json r = run_to_end(R"({"phi0": 0.7, "H": 10, "L": 20, "f": 1e-6, "prep_time": 0,
+                                          "stop": {"rule": "fixed", "time": 10}})");
+  EXPECT_EQ(r.at("stop_reason"), "fixed_time");
+  EXPECT_EQ(r.at("status"), "below_threshold");
+  EXPECT_LT(std::abs(r.at("Q").get<double>()), r.at("Q_threshold").get<double>());
+}
+
+TEST(RunStatus, AMaxTimeStopWhileDriftingIsUnsettled) {
+  // A loose packing from rest keeps speeding up: at max_time = 40 its Q still grows.
+  const nlohmann::json r = run_to_end(R"({"phi0": 0.7, "H": 10, "L": 20, "f": 1e-3, "prep_time": 0, "max_time": 40})");
+  EXPECT_EQ(r.at("stop_reason"), "max_time");
+  EXPECT_EQ(r.at("status"), "unsettled");
+  EXPECT_GT(r.at("drift").get<double>(), 0.02);
+}
+
+TEST(RunStatus, TheClassifyRuleStopsWhereTheFullRunRecordsItsClassification) {
+  // Same scene but for the stop rule: the dynamics are identical, so the classify run stops
+  // at exactly the production time the full steady run records as its first classification,
+  // on the side of Q_th the steady run's Q lies, and with fewer particle-steps.
+  const std::string scene = R"({"phi0": 0.85, "H": 10, "L": 20, "f": 1e-3, "seed": 2, "stop": {"rule": ")";
+  const nlohmann::json full = run_to_end(scene + R"(steady"}})");
+  const nlohmann::json early = run_to_end(scene + R"(classify"}})");
+  ASSERT_EQ(full.at("stop_reason"), "steady");
+  ASSERT_TRUE(full.at("classification").is_object());
+  const std::string side = full.at("Q").get<double>() > full.at("Q_threshold").get<double>() ? "above" : "below";
+  EXPECT_EQ(full.at("classification").at("side"), side);
+  EXPECT_EQ(early.at("stop_reason"), "classified");
+  EXPECT_EQ(early.at("status"), side == "above" ? "flowing" : "below_threshold");
+  EXPECT_EQ(early.at("production_time"), full.at("classification").at("production_time"));
+  EXPECT_EQ(early.at("particle_steps"), full.at("classification").at("particle_steps"));
+  EXPECT_LT(early.at("particle_steps").get<std::int64_t>(), full.at("particle_steps").get<std::int64_t>());
+}
+
+}  // namespace
+}  // namespace jamflow

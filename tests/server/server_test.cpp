@@ -900,6 +900,132 @@ TEST_F(ServerFixture, FcSearchStopsWhenCancelledAndFailsBelowJamming) {
   EXPECT_EQ(search.at("state"), "cancelled");
 }
 
+TEST_F(ServerFixture, FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
+  start();  // passes by hand
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"rel_tol", 0.01}}}});
+  work_all();                                  // the f = 0 job (one worker registered)
+  store().register_worker("second", ::getpid());  // two workers alive, both free
+  std::int64_t widest_after_first = 0;  // the first round always brackets with two forces
+  for (int round = 0; round < 20; ++round) {
+    const auto submitted = m_server->search_pass();
+    if (submitted == 0) break;
+    if (round > 0) widest_after_first = std::max(widest_after_first, submitted);
+    work_all();
+  }
+  const auto search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+  ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
+  EXPECT_EQ(search.at("classify"), true);
+  EXPECT_TRUE(search.at("forces_per_round").is_null());
+  EXPECT_EQ(widest_after_first, 2);  // two free workers: two forces per round (P-section), never more
+  int forced = 0;
+  for (const auto& job : get_json("/v1/sweeps/" + std::to_string(id) + "/jobs").at("jobs")) {
+    if (job.at("f").get<double>() == 0.0) continue;
+    const auto detail = get_json("/v1/jobs/" + std::to_string(job.at("job_id").get<std::int64_t>()));
+    EXPECT_EQ(detail.at("scene").at("stop").at("rule"), "classify");
+    ++forced;
+  }
+  EXPECT_GT(forced, 2);
+
+  // Today's search: the full steady rule, one force per round whatever the free workers.
+  const auto old_id = post_sweep({{"phi0", {0.86}}, {"H", {100}},
+                                  {"fc_search", {{"rel_tol", 0.01}, {"classify", false}, {"forces_per_round", 1}}}});
+  work_all();
+  for (int round = 0; round < 40; ++round) {
+    const auto submitted = m_server->search_pass();
+    if (submitted == 0) break;
+    EXPECT_EQ(submitted, round == 0 ? 2 : 1);  // the first bracket's two ends, then one at a time
+    work_all();
+  }
+  for (const auto& job : get_json("/v1/sweeps/" + std::to_string(old_id) + "/jobs").at("jobs")) {
+    if (job.at("f").get<double>() == 0.0) continue;
+    const auto detail = get_json("/v1/jobs/" + std::to_string(job.at("job_id").get<std::int64_t>()));
+    EXPECT_EQ(detail.at("scene").at("stop").at("rule"), "steady");
+  }
+  EXPECT_EQ(get_json("/v1/sweeps/" + std::to_string(old_id) + "/fc").at("search").at("state"), "converged");
+  auto res = client().Post("/v1/sweeps",
+                           json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"forces_per_round", 17}}}}).dump(),
+                           "application/json");
+  EXPECT_EQ(res->status, 400);
+  EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.forces_per_round");
+  res = client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"classify", 1}}}}).dump(),
+                      "application/json");
+  EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.classify");
+}
+
+TEST_F(ServerFixture, FcSearchLearnsMuSFromASeriesThatConverged) {
+  // The request's mu_s = 0.3 is three times the material's 0.1: a first bracket from it
+  // (f_est/2 to 2 f_est) lies wholly above f_c. phi0 = 0.85 runs first (the 0.86 jobs are held
+  // running); once it converged, 0.86's first bracket comes from the mu_s it measured.
+  start();
+  const auto id = post_sweep({{"phi0", {0.85, 0.86}}, {"H", {100}}, {"fc_search", {{"rel_tol", 0.05}, {"mu_s", 0.3}}}});
+  const auto worker = store().register_worker("selective", ::getpid());
+  std::vector<jamflow::store::Lease> held;
+  auto work_only = [&](double phi0) {
+    while (auto lease = store().claim(worker, 600.0)) {
+      const json scene = json::parse(lease->scene_json);
+      if (scene.at("phi0").get<double>() == phi0) {
+        store().complete(lease->job_id, lease->token, synthetic_result(scene).dump());
+      } else {
+        held.push_back(*lease);
+      }
+    }
+  };
+  for (int round = 0; round < 30; ++round) {
+    work_only(0.85);
+    if (m_server->search_pass() == 0) break;
+  }
+  json search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+  ASSERT_EQ(search.at("series").at(0).at("state"), "converged") << search.dump(2);
+  ASSERT_TRUE(search.at("mu_s_learned").is_number());
+  const double learned = search.at("mu_s_learned");
+  EXPECT_NEAR(learned, k_mu_s, 0.2 * k_mu_s);  // the threshold f_c lies a little above onset
+  for (const auto& lease : held) {
+    store().complete(lease.job_id, lease.token, synthetic_result(json::parse(lease.scene_json)).dump());
+  }
+  EXPECT_EQ(m_server->search_pass(), 2);
+  search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+  const auto& second = search.at("series").at(1);
+  EXPECT_EQ(second.at("mu_s_source"), "learned");
+  const double estimate = second.at("f_estimate");
+  EXPECT_NEAR(estimate, ja::continuum_fc(learned, model_Pi(0.86), 0.86, 100.0), 1e-15);
+  // Its first bracket holds the material's threshold crossing; the request's would not have.
+  EXPECT_LE(model_Q(0.86, 100.0, estimate / 2.0), ja::flux_threshold(100.0));
+  EXPECT_GT(model_Q(0.86, 100.0, estimate * 2.0), ja::flux_threshold(100.0));
+  EXPECT_GT(model_Q(0.86, 100.0, ja::continuum_fc(0.3, model_Pi(0.86), 0.86, 100.0) / 2.0), ja::flux_threshold(100.0));
+}
+
+TEST_F(ServerFixture, UnsettledBracketsAreMarkedAndClassifiedRunsStayOutOfTheFluxCollapse) {
+  start();
+  const double H = 100.0, f_c = model_fc(0.85, H);
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {H}}, {"f", {0.0, 0.9 * f_c, 1.2 * f_c, 1.5 * f_c, 2.0 * f_c}}});
+  const auto worker = store().register_worker("test", ::getpid());
+  while (auto lease = store().claim(worker, 60.0)) {
+    json result = synthetic_result(json::parse(lease->scene_json));
+    const double f = json::parse(lease->scene_json).at("f");
+    if (f > 0.0 && f < f_c) {  // f_low: stopped by max_time with Q still falling
+      result["status"] = "unsettled";
+      result["stop_reason"] = "max_time";
+      result["Q"] = 0.5 * ja::flux_threshold(H);
+      result["drift"] = -0.1;
+    }
+    if (f > 1.9 * f_c) result["stop_reason"] = "classified";  // a side, not a measurement
+    store().complete(lease->job_id, lease->token, result.dump());
+  }
+  const auto fc = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("series").at(0);
+  EXPECT_EQ(fc.at("state"), "bracketed");
+  ASSERT_EQ(fc.at("unsettled").size(), 1u);
+  EXPECT_EQ(fc.at("unsettled").at(0), fc.at("f_low"));
+  const auto collapse = get_json("/v1/sweeps/" + std::to_string(id) + "/collapse?phi_c=0.843");
+  std::set<double> forces;
+  for (const auto& row : collapse.at("flux_scaling").at("rows")) forces.insert(row.at("f").get<double>());
+  EXPECT_TRUE(forces.contains(1.5 * f_c));
+  EXPECT_FALSE(forces.contains(2.0 * f_c));  // classified: left out
+  const auto flux = get_json("/v1/sweeps/" + std::to_string(id) + "/flux").at("series").at(0).at("points");
+  bool listed = false;
+  for (const auto& p : flux) listed = listed || p.at("stop_reason") == "classified";
+  EXPECT_TRUE(listed);  // but still listed in /flux, and still brackets f_c
+}
+
 TEST(ServerProcess, SigtermStopsCleanly) {
   const fs::path dir = fs::temp_directory_path() / ("jamflow_server_proc_" + std::to_string(::getpid()));
   fs::remove_all(dir);

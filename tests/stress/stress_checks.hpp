@@ -40,7 +40,7 @@ inline std::string verdict(const Simulation& simulation, double balance_toleranc
     }
     return "unstable";
   }
-  if (status != "flowing" && status != "jammed") {
+  if (status != "flowing" && status != "jammed" && status != "below_threshold" && status != "unsettled") {
     *why = "status " + status;
     return "wrong";
   }

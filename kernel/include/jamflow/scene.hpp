@@ -21,11 +21,13 @@ class SceneError : public std::invalid_argument {
   std::string m_field;
 };
 
-enum class StopRuleKind { steady, fixed };
+// classify: the steady rule, and an earlier stop as soon as the side of Q_th = 1e-4 H^2 on
+// which the steady Q lies is statistically settled (stop_rules.hpp); for f_c searches.
+enum class StopRuleKind { steady, fixed, classify };
 
 struct StopRule {
   StopRuleKind rule = StopRuleKind::steady;
-  double rel_tol = 0.02;  // steady: relative standard error of <Q> to reach
+  double rel_tol = 0.02;  // steady and classify: relative standard error of <Q> to reach
   double time = 0.0;      // fixed: production time to run
 };
 

@@ -13,6 +13,7 @@
 #include "jamflow/observables.hpp"
 #include "jamflow/scene.hpp"
 #include "jamflow/state.hpp"
+#include "jamflow/stop_rules.hpp"
 
 namespace jamflow {
 
@@ -22,7 +23,8 @@ namespace jamflow {
 enum class Phase : std::int32_t { relax = 0, prepare = 1, produce = 2, done = 3 };
 const char* phase_name(Phase phase);
 
-enum class StopReason : std::int32_t { none = 0, steady, fixed_time, jammed, max_time, unstable };
+// classified: the classify rule settled the side of Q_th (its Q is a side, not a measurement).
+enum class StopReason : std::int32_t { none = 0, steady, fixed_time, jammed, max_time, unstable, classified };
 const char* stop_reason_name(StopReason reason);
 
 // Why a run was declared numerically unstable: what was measured, where and when.
@@ -139,6 +141,12 @@ class Simulation {
   std::int64_t m_chunk_length = 16;
 
   StopReason m_stop_reason = StopReason::none;
+  // The classifier's first settled answer (steady and classify rules, f > 0): the side, and the
+  // production time and particle-steps at which it settled. A full run keeps it as a record of
+  // what the classify rule would have answered, and when.
+  ThresholdSide m_classified_side = ThresholdSide::undecided;
+  double m_classified_time = 0.0;
+  std::int64_t m_classified_particle_steps = 0;
   Instability m_instability;
   double m_production_wall_seconds = 0.0;
   double m_total_wall_seconds = 0.0;

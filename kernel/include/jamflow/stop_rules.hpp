@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 namespace jamflow {
@@ -31,6 +32,38 @@ SeriesStatistics block_statistics(const std::vector<double>& series, std::size_t
 // |<F_plates,x> + M f| / (M f) < rel_tol, which a flow still speeding up or slowing down
 // after the switch to f fails even when its Q looks flat.
 bool is_steady(const SeriesStatistics& statistics, double rel_tol);
+
+// (second half mean - first half mean) / |mean| of the window: how far Q still moves across it.
+// NaN for an empty window or a zero mean.
+double relative_drift(const SeriesStatistics& statistics);
+// The steady rule's drift test failed: the halves differ by more than 2.5 of their combined
+// standard error and by more than rel_tol of the mean.
+bool is_drifting(const SeriesStatistics& statistics, double rel_tol);
+
+// ---- the sequential threshold classifier (stop rule "classify") ----
+// The f_c rule only needs the side of Q_th on which the steady Q lies. The classifier answers
+// as soon as that is settled on the averaging window, or not at all:
+//   1. separation: |mean - Q_th| >= k_classify_sigmas x SE (16-block standard error, blocks
+//      longer than the correlation time once the window holds >= 64 samples); the test is
+//      repeated at every chunk, so the bar is high (4 sigma one-sided is p ~ 3e-5 per look);
+//   2. both half-means on the same side as the mean;
+//   3. the decay check: the trend between the half-means (at their mid times t1 < t2), moved
+//      k_classify_trend_sigmas of its error towards Q_th, projected to a horizon: above Q_th as
+//      Q ~ t^-a through the half-means (a straight line in log-log), below it linear in ln t.
+//      The horizon is where the full steady rule would end the run: k_classify_horizon_factor
+//      x the window's end when the steady rule's drift test passes, max_time when it fails
+//      (the full run then goes on). The projection must stay on the same side. A flow still
+//      decaying towards Q_th, or a slow flow still speeding up towards it, is therefore not
+//      classified early; the full steady rule then decides.
+enum class ThresholdSide : std::int32_t { undecided = 0, above = 1, below = 2 };
+const char* threshold_side_name(ThresholdSide side);
+inline constexpr double k_classify_sigmas = 4.0;
+inline constexpr double k_classify_trend_sigmas = 2.0;
+inline constexpr double k_classify_horizon_factor = 4.0;
+// window_start and window_end: production times of the window's ends (window_start >= 0);
+// rel_tol: the steady rule's. Returns the settled side, or undecided.
+ThresholdSide classify_against_threshold(const SeriesStatistics& window, double window_start, double window_end,
+                                         double max_time, double threshold, double rel_tol);
 
 // The paper's flow threshold Q_th = 1e-4 (H/d0)^2 Q0 (section "Flow near jamming").
 inline double flux_threshold(double H) { return 1e-4 * H * H; }

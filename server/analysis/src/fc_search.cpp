@@ -25,8 +25,9 @@ void validate(const FcSearchOptions& o) {
 }
 
 FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_estimate,
-                            const std::vector<FluxPoint>& points) {
+                            const std::vector<FluxPoint>& points, int forces) {
   validate(options);
+  if (forces < 1 || forces > 64) throw std::invalid_argument("forces per round must be in [1, 64], got " + std::to_string(forces));
   std::vector<FluxPoint> forced;
   for (const auto& p : points) {
     if (p.f > 0.0) forced.push_back(p);
@@ -51,20 +52,40 @@ FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_e
       step.reason = "(f_high - f_low)/f_c = " + std::to_string((hi - lo) / hi) + " < rel_tol";
       return step;
     }
-    step.next_f = {std::sqrt(lo * hi)};
+    // P-section in log f: P interior forces cut ln(hi/lo) into P + 1 equal parts; no more
+    // than the parts needed for (f_high - f_low)/f_c < rel_tol, i.e. ln(hi/lo)/(P + 1) below
+    // -ln(1 - rel_tol).
+    const double needed_parts = std::ceil(std::log(hi / lo) / -std::log1p(-options.rel_tol));
+    const int p = std::clamp(static_cast<int>(needed_parts) - 1, 1, forces);
+    for (int k = 1; k <= p; ++k) {
+      step.next_f.push_back(lo * std::pow(hi / lo, static_cast<double>(k) / static_cast<double>(p + 1)));
+    }
   } else if (crossing.state == "empty") {
     if (!(f_estimate > 0.0) || !std::isfinite(f_estimate)) return fail("no positive continuum estimate of f_c");
     const double lo = clamp(f_estimate / options.bracket_factor), hi = clamp(f_estimate * options.bracket_factor);
-    step.next_f = lo < hi ? std::vector<double>{lo, hi} : std::vector<double>{lo};
+    const int p = std::max(2, forces);
+    if (!(lo < hi)) {
+      step.next_f = {lo};
+    } else {
+      for (int k = 0; k < p; ++k) {
+        step.next_f.push_back(lo * std::pow(hi / lo, static_cast<double>(k) / static_cast<double>(p - 1)));
+      }
+    }
   } else if (crossing.state == "all_below") {
     const double top = *crossing.below;  // the largest force tried, still jammed
     if (top >= options.f_max) return fail("still jammed at f_max = " + std::to_string(options.f_max));
-    step.next_f = {clamp(top * options.bracket_factor)};
+    for (int k = 1; k <= forces; ++k) {
+      const double f = clamp(top * std::pow(options.bracket_factor, k));
+      if (step.next_f.empty() || f > step.next_f.back()) step.next_f.push_back(f);
+    }
   } else {  // all_above
     const double bottom = *crossing.above;  // the smallest force tried, already flowing
     step.f_c = bottom;
     if (bottom <= options.f_min) return fail("still flowing at f_min = " + std::to_string(options.f_min));
-    step.next_f = {clamp(bottom / options.bracket_factor)};
+    for (int k = 1; k <= forces; ++k) {
+      const double f = clamp(bottom / std::pow(options.bracket_factor, k));
+      if (step.next_f.empty() || f < step.next_f.back()) step.next_f.push_back(f);
+    }
   }
   if (static_cast<int>(forced.size() + step.next_f.size()) > options.max_jobs) {
     return fail("max_jobs = " + std::to_string(options.max_jobs) + " reached before the bracket met rel_tol");

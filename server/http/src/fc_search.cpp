@@ -1,6 +1,7 @@
 // The adaptive f_c search: state from the store, and the driver thread.
 #include "fc_search.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <map>
@@ -14,6 +15,18 @@ nlohmann::json opt(const std::optional<double>& value) {
   return value ? nlohmann::json(*value) : nlohmann::json(nullptr);
 }
 
+// The classify stop rule with the steady rule's rel_tol of the request's defaults (its
+// fallback); a fixed rule the request asked for is kept (a fixed run has nothing to settle).
+nlohmann::json classify_stop(const nlohmann::json& defaults) {
+  nlohmann::json stop = {{"rule", "classify"}};
+  if (defaults.contains("stop") && defaults.at("stop").is_object()) {
+    const auto& given = defaults.at("stop");
+    if (given.value("rule", std::string()) == "fixed") return given;
+    if (given.contains("rel_tol")) stop["rel_tol"] = given.at("rel_tol");
+  }
+  return stop;
+}
+
 }  // namespace
 
 std::optional<FcSearchRequest> search_request(const nlohmann::json& request) {
@@ -25,7 +38,39 @@ std::optional<FcSearchRequest> search_request(const nlohmann::json& request) {
   }
 }
 
-SearchState evaluate_search(const FcSearchRequest& request, const std::vector<JobPoint>& points, bool cancelled) {
+std::vector<int> forces_per_series(const FcSearchRequest& request, std::size_t running, std::int64_t free_workers) {
+  std::vector<int> out(running, 1);
+  if (running == 0) return out;
+  if (request.forces_per_round) {
+    std::fill(out.begin(), out.end(), *request.forces_per_round);
+    return out;
+  }
+  // Share the free workers out: every series at least one force, the rest round-robin.
+  std::int64_t spare = free_workers - static_cast<std::int64_t>(running);
+  for (std::size_t k = 0; spare > 0; k = (k + 1) % running, --spare) {
+    if (out[k] >= 16) break;
+    ++out[k];
+  }
+  return out;
+}
+
+std::vector<double> unsettled_bracket_ends(const std::vector<const JobPoint*>& series, std::optional<double> f_low,
+                                           std::optional<double> f_high) {
+  std::vector<double> out;
+  for (const auto& end : {f_low, f_high}) {
+    if (!end) continue;
+    for (const auto* p : series) {
+      if (p->f == *end && p->unsettled()) {
+        out.push_back(*end);
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+SearchState evaluate_search(const FcSearchRequest& request, const std::vector<JobPoint>& points, bool cancelled,
+                            std::int64_t free_workers) {
   SearchState out;
   out.request = request;
   std::map<std::pair<double, double>, std::vector<const JobPoint*>> by_series;
@@ -35,11 +80,14 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     out.particle_steps_used += p.particle_steps;
   }
   bool any_running = false, any_failed = false;
+  std::vector<std::vector<analysis::FluxPoint>> series_flux;
+  std::vector<std::vector<const JobPoint*>> series_done;
   for (const auto& [key, jobs] : by_series) {
     SeriesSearch s;
     s.phi0 = key.first;
     s.H = key.second;
     std::vector<analysis::FluxPoint> flux;
+    std::vector<const JobPoint*> done_points;
     bool pending = false;
     std::string failure;
     for (const auto* p : jobs) {
@@ -55,6 +103,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       ++s.jobs;
       if (p->state == store::JobState::done && p->has_result && p->status != "unstable") {
         flux.push_back({p->f, p->Q, p->Q_err});
+        done_points.push_back(p);
         ++out.forced_done;
         out.forced_particle_steps += p->particle_steps;
       } else if (!p->pending()) {
@@ -95,7 +144,43 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         s.step.f_c = crossing.above;
       }
     }
+    s.unsettled = unsettled_bracket_ends(done_points, s.step.f_low, s.step.f_high);
     out.series.push_back(std::move(s));
+    series_flux.push_back(std::move(flux));
+    series_done.push_back(std::move(done_points));
+  }
+  // Learn from what converged: mu_s = f_c rho_s phi0 H/(2 Pi) (Eq:fc) averaged over the series
+  // that converged; a series still without a forced point takes its first bracket from it
+  // instead of the requested mu_s. (Hook: a continuum-model fit, when one is available, would
+  // supply this estimate instead.)
+  double mu_s_sum = 0.0;
+  int mu_s_count = 0;
+  for (const auto& s : out.series) {
+    if (s.state == "converged" && s.step.f_c && s.Pi && *s.Pi > 0.0) {
+      mu_s_sum += *s.step.f_c * analysis::k_rho_s * s.phi0 * s.H / (2.0 * *s.Pi);
+      ++mu_s_count;
+    }
+  }
+  if (mu_s_count > 0) out.mu_s_learned = mu_s_sum / mu_s_count;
+  // A second look at the series that run now, with their share of the free workers.
+  std::vector<std::size_t> running;
+  for (std::size_t k = 0; k < out.series.size(); ++k) {
+    if (out.series[k].state == "run") running.push_back(k);
+  }
+  const std::vector<int> shares = forces_per_series(request, running.size(), free_workers);
+  for (std::size_t r = 0; r < running.size(); ++r) {
+    SeriesSearch& s = out.series[running[r]];
+    const bool first_bracket = series_flux[running[r]].empty();
+    if (first_bracket && out.mu_s_learned) {
+      s.f_estimate = analysis::continuum_fc(*out.mu_s_learned, *s.Pi, s.phi0, s.H);
+      s.mu_s_source = "learned";
+    } else if (shares[r] == 1) {
+      continue;
+    }
+    s.step = analysis::fc_search_step(request.options, s.H, *s.f_estimate, series_flux[running[r]], shares[r]);
+    s.state = s.step.state;
+    s.reason = s.step.reason;
+    s.unsettled = unsettled_bracket_ends(series_done[running[r]], s.step.f_low, s.step.f_high);
   }
   if (cancelled) {
     out.state = "cancelled";
@@ -113,7 +198,7 @@ nlohmann::json search_json(const SearchState& state) {
     series.push_back({{"phi0", s.phi0}, {"H", s.H}, {"state", s.state}, {"f_estimate", opt(s.f_estimate)},
                       {"Pi", opt(s.Pi)}, {"f_low", opt(s.step.f_low)}, {"f_high", opt(s.step.f_high)},
                       {"f_c", s.state == "converged" ? opt(s.step.f_c) : opt(s.step.f_high)}, {"jobs", s.jobs},
-                      {"reason", s.reason}});
+                      {"unsettled", s.unsettled}, {"mu_s_source", s.mu_s_source}, {"reason", s.reason}});
   }
   const std::int64_t grid_jobs =
       analysis::uniform_grid_jobs(state.request.options) * static_cast<std::int64_t>(state.series.size());
@@ -125,6 +210,10 @@ nlohmann::json search_json(const SearchState& state) {
   return {{"state", state.state},
           {"rel_tol", state.request.options.rel_tol},
           {"mu_s", state.request.mu_s},
+          {"classify", state.request.classify},
+          {"mu_s_learned", opt(state.mu_s_learned)},
+          {"forces_per_round", state.request.forces_per_round ? nlohmann::json(*state.request.forces_per_round)
+                                                              : nlohmann::json(nullptr)},
           {"series", series},
           {"jobs_used", state.jobs_used},
           {"particle_steps_used", state.particle_steps_used},
@@ -175,7 +264,12 @@ std::int64_t FcSearchDriver::pass() {
     }
     const auto group = load_group(m_store, sweep.id);
     if (!group) continue;
-    const SearchState state = evaluate_search(*request, load_points(m_store, *group), sweep.cancelled_at.has_value());
+    // Workers alive and not busy: the forces this round may submit (all searches share them).
+    const store::Metrics metrics = m_store.metrics();
+    const std::int64_t free_workers =
+        std::max<std::int64_t>(1, metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued);
+    const SearchState state =
+        evaluate_search(*request, load_points(m_store, *group), sweep.cancelled_at.has_value(), free_workers);
     if (state.state != "running") {
       m_finished.insert(sweep.id);
       continue;
@@ -185,7 +279,8 @@ std::int64_t FcSearchDriver::pass() {
     next.priority = sweep.priority;
     if (request_doc.contains("max_attempts")) next.max_attempts = request_doc.at("max_attempts").get<int>();
     nlohmann::json forces = nlohmann::json::array();
-    const nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
+    nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
+    if (request->classify) defaults["stop"] = classify_stop(defaults);
     const nlohmann::json seed = request_doc.contains("seeds") ? request_doc.at("seeds").at(0) : nlohmann::json(1);
     for (const auto& s : state.series) {
       if (s.state != "run") continue;

@@ -28,6 +28,10 @@ struct SeriesSearch {
   analysis::FcSearchStep step;
   int jobs = 0;  // forced jobs (f > 0)
   std::string reason;
+  // The forces of the bracket's ends whose run stopped by max_time while Q still drifted.
+  std::vector<double> unsettled;
+  // Which mu_s gave f_estimate: "request", or "learned" from the series that converged.
+  std::string mu_s_source = "request";
 };
 
 struct SearchState {
@@ -38,12 +42,23 @@ struct SearchState {
   std::int64_t particle_steps_used = 0;
   std::int64_t forced_done = 0;
   std::int64_t forced_particle_steps = 0;
+  // mu_s = f_c rho_s phi0 H/(2 Pi) (Eq:fc) averaged over the converged series; nullopt if none.
+  std::optional<double> mu_s_learned;
 };
 
 // The fc_search options stored in a sweep's request; nullopt when it is not an fc_search.
 std::optional<FcSearchRequest> search_request(const nlohmann::json& request);
-// Pure: the state of every (phi0, H) series of a search from its jobs.
-SearchState evaluate_search(const FcSearchRequest& request, const std::vector<JobPoint>& points, bool cancelled);
+// Pure: the state of every (phi0, H) series of a search from its jobs. `free_workers`: workers
+// alive and not busy with a queued or running job; a round gives each series that runs a share
+// of them (at least one force each; all of them when forces_per_round is unset).
+SearchState evaluate_search(const FcSearchRequest& request, const std::vector<JobPoint>& points, bool cancelled,
+                            std::int64_t free_workers = 1);
+// The forces per round for each of `running` series that run now, given the free workers:
+// forces_per_round when set; else the free workers shared out, at least one each.
+std::vector<int> forces_per_series(const FcSearchRequest& request, std::size_t running, std::int64_t free_workers);
+// The forces (f_low, f_high) of a bracket that rest on an unsettled run.
+std::vector<double> unsettled_bracket_ends(const std::vector<const JobPoint*>& series, std::optional<double> f_low,
+                                           std::optional<double> f_high);
 nlohmann::json search_json(const SearchState& state);
 
 // One thread that, every poll interval, advances every live fc_search sweep by one step.

@@ -55,6 +55,10 @@ JobPoint to_point(const store::JobInfo& job) {
   if (!result.is_object()) return p;
   p.has_result = true;
   if (result.contains("status") && result.at("status").is_string()) p.status = result.at("status").get<std::string>();
+  if (result.contains("stop_reason") && result.at("stop_reason").is_string()) {
+    p.stop_reason = result.at("stop_reason").get<std::string>();
+  }
+  p.drift = number_or(result, "drift", 0.0);
   p.phi0_realised = number_or(result, "phi0", p.phi0);
   p.Q = number_or(result, "Q", 0.0);
   p.Q_err = number_or(result, "Q_err", 0.0);

@@ -22,7 +22,11 @@ struct JobPoint {
   double phi0_realised = 0.0;
   std::uint64_t seed = 0;
   bool has_result = false;
-  std::string status;  // the result's: flowing, jammed, unstable
+  std::string status;  // the result's: flowing, below_threshold, unsettled, jammed, unstable
+  std::string stop_reason;  // the result's; "classified": Q is a side, not a measurement
+  double drift = 0.0;       // the result's relative drift of Q across its window (0 when absent)
+  bool classified() const { return stop_reason == "classified"; }
+  bool unsettled() const { return status == "unsettled"; }
   double Q = 0.0, Q_err = 0.0;
   double P = 0.0, P_err = 0.0;  // plate_pressure of the production run
   std::optional<double> Pi;     // relaxed.plate_pressure: Pi(phi0) of the family

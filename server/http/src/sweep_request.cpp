@@ -114,7 +114,9 @@ std::string request_field(const std::string& scene_field, std::size_t i_phi0, st
 
 FcSearchRequest parse_fc_search(const json& doc) {
   if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"rel_tol\": 0.05}");
-  refuse_unknown_keys(doc, {"rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs"}, "fc_search.");
+  refuse_unknown_keys(doc, {"rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs", "classify",
+                            "forces_per_round"},
+                      "fc_search.");
   FcSearchRequest out;
   auto& o = out.options;
   if (doc.contains("rel_tol")) o.rel_tol = read_number(doc, "rel_tol", "fc_search.rel_tol", 1e-4, 1.0, false);
@@ -129,6 +131,14 @@ FcSearchRequest parse_fc_search(const json& doc) {
                                   number_text(o.f_max));
   }
   if (doc.contains("max_jobs")) o.max_jobs = static_cast<int>(read_integer(doc, "max_jobs", "fc_search.max_jobs", 2, 1000));
+  if (doc.contains("classify")) {
+    if (!doc.at("classify").is_boolean()) refuse("fc_search.classify", "fc_search.classify must be true or false");
+    out.classify = doc.at("classify").get<bool>();
+  }
+  if (doc.contains("forces_per_round")) {
+    out.forces_per_round =
+        static_cast<int>(read_integer(doc, "forces_per_round", "fc_search.forces_per_round", 1, 16));
+  }
   return out;
 }
 

@@ -1,6 +1,8 @@
 // Response bodies: the sweep summaries, the paper's analysis tables, jobs and metrics.
 #include "views.hpp"
 
+#include "fc_search.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -151,8 +153,8 @@ json flux_json(std::int64_t sweep_id, const std::vector<JobPoint>& points) {
   for (const auto& [key, list] : flux_series(points, true)) {
     json rows = json::array();
     for (const auto* p : list) {
-      rows.push_back({{"f", p->f}, {"Q", p->Q}, {"Q_err", p->Q_err}, {"status", p->status}, {"seed", p->seed},
-                      {"job_id", p->id}});
+      rows.push_back({{"f", p->f}, {"Q", p->Q}, {"Q_err", p->Q_err}, {"status", p->status},
+                      {"stop_reason", p->stop_reason}, {"seed", p->seed}, {"job_id", p->id}});
     }
     series.push_back({{"phi0", key.first}, {"H", key.second}, {"Q_threshold", ja::flux_threshold(key.second)},
                       {"points", rows}});
@@ -164,13 +166,15 @@ json fc_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, json se
   json series = json::array();
   for (const auto& [key, list] : flux_series(points, false)) {
     const auto c = ja::critical_force(key.second, to_flux(list));
+    // A bracket end resting on a run that hit max_time while Q still drifted is not settled.
     series.push_back({{"phi0", key.first}, {"H", key.second}, {"Q_threshold", c.threshold}, {"state", c.state},
                       {"f_c", opt(c.crossing)}, {"f_low", opt(c.below)}, {"f_high", opt(c.above)},
-                      {"points", list.size()}});
+                      {"unsettled", unsettled_bracket_ends(list, c.below, c.above)}, {"points", list.size()}});
   }
   return {{"sweep_id", sweep_id},
           {"rule", "f_c is the smallest f at which Q > Q_th = 1e-4 (H/d0)^2 Q0; f_low is the largest f below f_c "
-                   "with Q <= Q_th and f_high = f_c; unstable points are left out"},
+                   "with Q <= Q_th and f_high = f_c; unstable points are left out; unsettled lists the bracket ends "
+                   "that rest on a run stopped by max_time while Q still drifted"},
           {"series", series},
           {"search", std::move(search)}};
 }
@@ -257,7 +261,13 @@ json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, c
       if (auto it = Pi.find(key); it != Pi.end()) pi = it->second;
       fc_inputs.push_back({phi0, key.second, *c.crossing, pi});
     }
-    flux_inputs.push_back({phi0, key.second, flux, f_c});
+    // Classified runs (stop_reason classified) tell a side of Q_th, not a Q: they bracket f_c
+    // but stay out of the flux collapse and its onset fit.
+    std::vector<ja::FluxPoint> measured;
+    for (const auto* p : list) {
+      if (!p->classified()) measured.push_back({p->f, p->Q, p->Q_err});
+    }
+    if (!measured.empty()) flux_inputs.push_back({phi0, key.second, measured, f_c});
   }
   auto requested_of = [&](double phi0, double H) {
     auto it = requested.find({phi0, H});

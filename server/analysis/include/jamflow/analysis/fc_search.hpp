@@ -38,8 +38,13 @@ struct FcSearchStep {
   std::optional<double> f_c;
   std::string reason;
 };
+// `forces`: how many forces this round may submit (the free workers given to this series).
+// With forces = P > 1 a bracket is cut by P-section in log f (P forces equally spaced in
+// ln f inside it, never more than the bracket needs to meet rel_tol), an expansion tries
+// P steps of the factor at once, and the first bracket gets P forces from f_est/factor to
+// f_est*factor (at least its two ends).
 FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_estimate,
-                            const std::vector<FluxPoint>& points);
+                            const std::vector<FluxPoint>& points, int forces = 1);
 
 // Points a uniform grid in log f would need to reach the same resolution over the first
 // bracket: ceil(ln(factor^2)/ln(1 + rel_tol)) + 1.

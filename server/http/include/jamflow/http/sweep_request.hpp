@@ -16,6 +16,11 @@ namespace jamflow::http {
 struct FcSearchRequest {
   analysis::FcSearchOptions options;
   double mu_s = 0.1;
+  // Search jobs run with the classify stop rule (stop once the side of Q_th is settled; their
+  // Q never enters the flux collapse); false: the full steady rule.
+  bool classify = true;
+  // Forces submitted per round; nullopt: as many as there are free workers (at least one).
+  std::optional<int> forces_per_round;
 };
 
 struct SweepPlan {
