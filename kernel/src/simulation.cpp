@@ -18,6 +18,9 @@ using Clock = std::chrono::steady_clock;
 constexpr std::int64_t k_fire_iterations_per_hook = 100;
 constexpr std::int64_t k_fire_max_iterations = 200000;
 constexpr std::size_t k_max_chunks = 64;
+// The x-momentum balance |<F_plates,x> + M f|/(M f) a window must close to before the threshold
+// classifier may answer on it (stop_rules.hpp).
+constexpr double k_classify_force_balance = 0.05;
 
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
@@ -277,7 +280,10 @@ void Simulation::take_sample(double virial) {
         finish(StopReason::steady);
         return;
       }
-      if (m_classified_side == ThresholdSide::undecided) {
+      // The classifier trusts a window only once the plates carry the body force: a flow still
+      // slowing down after the switch from prep_force (Q far above Q_th and falling, e.g. a
+      // packing on its way to arrest) fails this, whatever its Q.
+      if (m_classified_side == ThresholdSide::undecided && window_force_balance(begin) < k_classify_force_balance) {
         const double interval = static_cast<double>(m_sample_every) * m_scene.dt;
         m_classified_side = classify_against_threshold(window, static_cast<double>(begin) * interval,
                                                        static_cast<double>(flux.size()) * interval, m_scene.max_time,

@@ -187,5 +187,15 @@ TEST(RunStatus, TheClassifyRuleStopsWhereTheFullRunRecordsItsClassification) {
   EXPECT_LT(early.at("particle_steps").get<std::int64_t>(), full.at("particle_steps").get<std::int64_t>());
 }
 
+TEST(RunStatus, APackingOnItsWayToArrestIsNeverClassifiedAbove) {
+  // After the preparation flow at prep_force = 5e-3 the switch to f = 1e-6 leaves Q far above
+  // Q_th and falling until the packing arrests; the plates then take out far more momentum
+  // than M f puts in, so the classifier must not answer "above" on that window.
+  const nlohmann::json r = run_to_end(R"({"phi0": 0.85, "H": 10, "L": 20, "f": 1e-6, "seed": 2,
+                                          "stop": {"rule": "classify"}})");
+  EXPECT_NE(r.at("status"), "flowing") << r.at("stop_reason") << " Q " << r.at("Q");
+  EXPECT_NE(r.at("status"), "unstable");
+}
+
 }  // namespace
 }  // namespace jamflow

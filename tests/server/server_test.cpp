@@ -917,14 +917,17 @@ TEST_F(ServerFixture, FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
   EXPECT_EQ(search.at("classify"), true);
   EXPECT_TRUE(search.at("forces_per_round").is_null());
   EXPECT_EQ(widest_after_first, 2);  // two free workers: two forces per round (P-section), never more
-  int forced = 0;
-  for (const auto& job : get_json("/v1/sweeps/" + std::to_string(id) + "/jobs").at("jobs")) {
-    if (job.at("f").get<double>() == 0.0) continue;
-    const auto detail = get_json("/v1/jobs/" + std::to_string(job.at("job_id").get<std::int64_t>()));
-    EXPECT_EQ(detail.at("scene").at("stop").at("rule"), "classify");
-    ++forced;
-  }
-  EXPECT_GT(forced, 2);
+  // The scenes a search submits, from its child sweeps.
+  auto child_scenes = [&](std::int64_t sweep_id) {
+    std::vector<json> scenes;
+    for (const auto& child : get_json("/v1/sweeps/" + std::to_string(sweep_id)).at("children")) {
+      for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) scenes.push_back(json::parse(job.scene_json));
+    }
+    return scenes;
+  };
+  const auto forced = child_scenes(id);
+  EXPECT_GT(forced.size(), 2u);
+  for (const auto& scene : forced) EXPECT_EQ(scene.at("stop").at("rule"), "classify");
 
   // Today's search: the full steady rule, one force per round whatever the free workers.
   const auto old_id = post_sweep({{"phi0", {0.86}}, {"H", {100}},
@@ -936,11 +939,9 @@ TEST_F(ServerFixture, FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
     EXPECT_EQ(submitted, round == 0 ? 2 : 1);  // the first bracket's two ends, then one at a time
     work_all();
   }
-  for (const auto& job : get_json("/v1/sweeps/" + std::to_string(old_id) + "/jobs").at("jobs")) {
-    if (job.at("f").get<double>() == 0.0) continue;
-    const auto detail = get_json("/v1/jobs/" + std::to_string(job.at("job_id").get<std::int64_t>()));
-    EXPECT_EQ(detail.at("scene").at("stop").at("rule"), "steady");
-  }
+  const auto old_forced = child_scenes(old_id);
+  EXPECT_GT(old_forced.size(), 2u);
+  for (const auto& scene : old_forced) EXPECT_EQ(scene.at("stop").at("rule"), "steady");
   EXPECT_EQ(get_json("/v1/sweeps/" + std::to_string(old_id) + "/fc").at("search").at("state"), "converged");
   auto res = client().Post("/v1/sweeps",
                            json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"forces_per_round", 17}}}}).dump(),
@@ -982,12 +983,22 @@ TEST_F(ServerFixture, FcSearchLearnsMuSFromASeriesThatConverged) {
   for (const auto& lease : held) {
     store().complete(lease.job_id, lease.token, synthetic_result(json::parse(lease.scene_json)).dump());
   }
+  // 0.86's first bracket is f_est/2 and 2 f_est with f_est from the learned mu_s.
+  const double estimate = ja::continuum_fc(learned, model_Pi(0.86), 0.86, 100.0);
   EXPECT_EQ(m_server->search_pass(), 2);
-  search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
-  const auto& second = search.at("series").at(1);
-  EXPECT_EQ(second.at("mu_s_source"), "learned");
-  const double estimate = second.at("f_estimate");
-  EXPECT_NEAR(estimate, ja::continuum_fc(learned, model_Pi(0.86), 0.86, 100.0), 1e-15);
+  std::set<double> submitted;
+  for (const auto& scene : [&] {
+         std::vector<json> scenes;
+         for (const auto& child : get_json("/v1/sweeps/" + std::to_string(id)).at("children")) {
+           for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) scenes.push_back(json::parse(job.scene_json));
+         }
+         return scenes;
+       }()) {
+    if (scene.at("phi0").get<double>() == 0.86) submitted.insert(scene.at("f").get<double>());
+  }
+  ASSERT_EQ(submitted.size(), 2u);
+  EXPECT_NEAR(*submitted.begin(), estimate / 2.0, 1e-12 * estimate);
+  EXPECT_NEAR(*submitted.rbegin(), estimate * 2.0, 1e-12 * estimate);
   // Its first bracket holds the material's threshold crossing; the request's would not have.
   EXPECT_LE(model_Q(0.86, 100.0, estimate / 2.0), ja::flux_threshold(100.0));
   EXPECT_GT(model_Q(0.86, 100.0, estimate * 2.0), ja::flux_threshold(100.0));
@@ -1024,6 +1035,28 @@ TEST_F(ServerFixture, UnsettledBracketsAreMarkedAndClassifiedRunsStayOutOfTheFlu
   bool listed = false;
   for (const auto& p : flux) listed = listed || p.at("stop_reason") == "classified";
   EXPECT_TRUE(listed);  // but still listed in /flux, and still brackets f_c
+}
+
+TEST_F(ServerFixture, AJammedRunCountsBelowWhateverItsWindowMean) {
+  // A run that arrested near the end of its window: the jammed rule fired, but the window mean
+  // still holds the decaying flow, above Q_th. The f_c rule counts it below.
+  start();
+  const double H = 100.0, f_c = model_fc(0.85, H);
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {H}}, {"f", {1.2 * f_c, 1.5 * f_c}}});
+  const auto worker = store().register_worker("test", ::getpid());
+  while (auto lease = store().claim(worker, 60.0)) {
+    json result = synthetic_result(json::parse(lease->scene_json));
+    if (json::parse(lease->scene_json).at("f").get<double>() < 1.3 * f_c) {
+      result["status"] = "jammed";
+      result["stop_reason"] = "jammed";
+      result["Q"] = 2.0 * ja::flux_threshold(H);
+    }
+    store().complete(lease->job_id, lease->token, result.dump());
+  }
+  const auto fc = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("series").at(0);
+  EXPECT_EQ(fc.at("state"), "bracketed");
+  EXPECT_DOUBLE_EQ(fc.at("f_low").get<double>(), 1.2 * f_c);
+  EXPECT_DOUBLE_EQ(fc.at("f_c").get<double>(), 1.5 * f_c);
 }
 
 TEST(ServerProcess, SigtermStopsCleanly) {

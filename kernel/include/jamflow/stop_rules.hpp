@@ -55,6 +55,11 @@ bool is_drifting(const SeriesStatistics& statistics, double rel_tol);
 //      (the full run then goes on). The projection must stay on the same side. A flow still
 //      decaying towards Q_th, or a slow flow still speeding up towards it, is therefore not
 //      classified early; the full steady rule then decides.
+//   4. (in the simulation) the window's x-momentum balance |<F_plates,x> + M f|/(M f) closes
+//      to 5 %: right after the switch from prep_force the flow is still slowing down (the
+//      plates take out far more than M f), and a packing on its way to arrest shows Q far
+//      above Q_th falling in a way no power law extrapolates (measured: without this check,
+//      at H = 20 every force down to 1e-9 was classified above at t = 112).
 enum class ThresholdSide : std::int32_t { undecided = 0, above = 1, below = 2 };
 const char* threshold_side_name(ThresholdSide side);
 inline constexpr double k_classify_sigmas = 4.0;

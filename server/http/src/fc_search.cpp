@@ -102,7 +102,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       }
       ++s.jobs;
       if (p->state == store::JobState::done && p->has_result && p->status != "unstable") {
-        flux.push_back({p->f, p->Q, p->Q_err});
+        flux.push_back({p->f, p->threshold_Q(), p->Q_err});
         done_points.push_back(p);
         ++out.forced_done;
         out.forced_particle_steps += p->particle_steps;

@@ -27,6 +27,9 @@ struct JobPoint {
   double drift = 0.0;       // the result's relative drift of Q across its window (0 when absent)
   bool classified() const { return stop_reason == "classified"; }
   bool unsettled() const { return status == "unsettled"; }
+  // The Q the f_c rule reads: 0 for a jammed run (the jammed rule fired: it arrested, whatever
+  // its window mean, which may still hold the flow decaying before the arrest), else Q.
+  double threshold_Q() const { return status == "jammed" ? 0.0 : Q; }
   double Q = 0.0, Q_err = 0.0;
   double P = 0.0, P_err = 0.0;  // plate_pressure of the production run
   std::optional<double> Pi;     // relaxed.plate_pressure: Pi(phi0) of the family

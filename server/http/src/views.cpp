@@ -55,9 +55,11 @@ std::map<std::pair<double, double>, std::vector<const JobPoint*>> flux_series(co
   return out;
 }
 
+// The points the f_c rule reads: a jammed run counts with Q = 0 (its window mean may still
+// hold the decay before the arrest).
 std::vector<ja::FluxPoint> to_flux(const std::vector<const JobPoint*>& series) {
   std::vector<ja::FluxPoint> out;
-  for (const auto* p : series) out.push_back({p->f, p->Q, p->Q_err});
+  for (const auto* p : series) out.push_back({p->f, p->threshold_Q(), p->Q_err});
   return out;
 }
 
