@@ -5,6 +5,8 @@ add_library(jamflow_analysis STATIC
   src/pressure_fit.cpp
   src/collapse.cpp
   src/fc_search.cpp
+  src/continuum_model.cpp
+  src/continuum_fit.cpp
 )
 target_include_directories(jamflow_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(jamflow_analysis PUBLIC Eigen3::Eigen)

@@ -20,6 +20,8 @@
 #pragma once
 
 #include "jamflow/analysis/collapse.hpp"
+#include "jamflow/analysis/continuum_fit.hpp"
+#include "jamflow/analysis/continuum_model.hpp"
 #include "jamflow/analysis/fc_search.hpp"
 #include "jamflow/analysis/pressure_fit.hpp"
 #include "jamflow/analysis/threshold.hpp"
