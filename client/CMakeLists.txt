@@ -7,6 +7,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(jamflow_client_lib STATIC
   api_client.cpp
   cli.cpp
+  continuum_output.cpp
   plots.cpp
   progress.cpp
   report.cpp

@@ -10,10 +10,12 @@
 #include <memory>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include <CLI/CLI.hpp>
 
 #include "api_client.hpp"
+#include "continuum_output.hpp"
 #include "plots.hpp"
 #include "progress.hpp"
 #include "report.hpp"
@@ -219,12 +221,37 @@ struct Verbs {
   std::string job_states;
   // slurm
   PilotArray pilots;
+  // model, continuum (docs/continuum.md)
+  nlohmann::json model_body = nlohmann::json::object();
+  std::optional<double> model_eps;
+  bool model_profile = false;
+  std::string continuum_use;
+  std::optional<double> continuum_min_I;
+  std::string mu_s_from;  // submit --fc-search: first bracket from this sweep's fitted model
 };
 
 void add_collapse_source_options(CLI::App* verb, Verbs& v) {
   verb->add_option("--pressure-sweep", v.pressure_sweep, "collapse: take phi_c and B from this sweep's pressure fit");
   verb->add_option("--with", v.with_sweeps, "collapse: other sweeps whose points join the tables: 7,8");
   verb->add_flag("--phi-c-per-H", v.phi_c_per_H, "collapse: scale each H with its own pressure fit's phi_c");
+}
+
+// The f_c search brackets from f_est = 2 mu_s Pi(phi0)/(rho_s phi0 H), which is exactly the
+// continuum model's f_c (Eq:fc: it depends on mu_s and Pi only); with a fitted model, mu_s is
+// its fitted value (GET /v1/sweeps/{id}/continuum).
+void apply_fitted_mu_s(const ApiClient& api, const std::string& sweep, nlohmann::json& request, std::ostream& err) {
+  if (!request.is_object() || !request.contains("fc_search")) {
+    throw CliError(k_exit_usage, "--mu-s-from needs an f_c search (--fc-search or a request with fc_search)");
+  }
+  const auto answer = api.get("/v1/sweeps/" + checked_id(sweep) + "/continuum");
+  const auto& fit = answer.at("fit");
+  if (!fit.value("ok", false)) {
+    throw CliError(k_exit_usage, "sweep " + sweep + " has no fitted continuum model: " + fit.value("reason", std::string()));
+  }
+  const double mu_s = fit.at("mu_s").get<double>();
+  request["fc_search"]["mu_s"] = mu_s;
+  err << "f_c search brackets from the continuum model fitted to sweep " << sweep << ": mu_s = " << mu_s << " +- "
+      << fit.at("mu_s_err").get<double>() << "\n";
 }
 
 int submit(Verbs& v, std::ostream& out, std::ostream& err) {
@@ -240,6 +267,7 @@ int submit(Verbs& v, std::ostream& out, std::ostream& err) {
     v.sweep_flags.seeds = v.seeds_text;
     request = sweep_request_from_flags(v.sweep_flags);
   }
+  if (!v.mu_s_from.empty()) apply_fitted_mu_s(make_api(v.global), v.mu_s_from, request, err);
   if (v.dry_run) {
     out << request.dump(2) << "\n";
     return k_exit_ok;
@@ -472,6 +500,37 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
   return k_exit_ok;
 }
 
+// `jamflow model`: POST /v1/continuum; with --eps the force is f_c (1 + eps), f_c from a first
+// request at f = 0.
+int model(Verbs& v, std::ostream& out) {
+  const ApiClient api = make_api(v.global);
+  nlohmann::json body = v.model_body;
+  if (!body.contains("B")) body["B"] = 0.4;         // the paper's (Appendix A)
+  if (!body.contains("phi_c")) body["phi_c"] = 0.843;
+  if (v.model_eps) {
+    if (body.contains("f")) throw CliError(k_exit_usage, "give either --f or --eps, not both");
+    body["f"] = 0.0;
+    const double f_c = api.post("/v1/continuum", body).at("f_c").get<double>();
+    body["f"] = f_c * (1.0 + *v.model_eps);
+  } else if (!body.contains("f")) {
+    throw CliError(k_exit_usage, "--f or --eps is required");
+  }
+  const auto answer = api.post("/v1/continuum", body);
+  print_answer(out, answer, v.format, select_tables(model_report(answer, v.model_profile), v.table_name));
+  return k_exit_ok;
+}
+
+std::string continuum_path(const Verbs& v) {
+  return with_query("/v1/sweeps/" + checked_id(v.id) + "/continuum",
+                    {{"use", v.continuum_use}, {"min_I", number_text(v.continuum_min_I)}});
+}
+
+int continuum(Verbs& v, std::ostream& out) {
+  const auto answer = make_api(v.global).get(continuum_path(v));
+  print_answer(out, answer, v.format, select_tables(continuum_report(answer), v.table_name));
+  return k_exit_ok;
+}
+
 int plot(Verbs& v, std::ostream& err) {
   const ApiClient api = make_api(v.global);
   const std::string base = "/v1/sweeps/" + checked_id(v.id);
@@ -482,6 +541,9 @@ int plot(Verbs& v, std::ostream& err) {
     figure = fc_plot(api.get(base + "/fc"));
   } else if (v.plot_kind == "pressure") {
     figure = pressure_plot(api.get(base + "/pressure"), v.phi_c);
+  } else if (v.plot_kind == "continuum" || v.plot_kind == "continuum-rheology") {
+    const auto answer = api.get(continuum_path(v));
+    figure = v.plot_kind == "continuum" ? continuum_flux_plot(answer) : continuum_rheology_plot(answer);
   } else if (v.plot_kind == "collapse" || v.plot_kind == "fc-collapse") {
     const auto answer = api.get(with_query(base + "/collapse", collapse_query(v, false)));
     figure = v.plot_kind == "collapse" ? flux_collapse_plot(answer) : fc_collapse_plot(answer);
@@ -555,6 +617,7 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   submit_verb->add_flag("--fc-search", v.sweep_flags.fc_search, "search f_c adaptively instead of a force grid");
   submit_verb->add_option("--rel-tol", v.sweep_flags.rel_tol, "relative bracket width the f_c search stops at")
       ->check(CLI::PositiveNumber);
+  submit_verb->add_option("--mu-s-from", v.mu_s_from, "f_c search: first bracket from this sweep's fitted continuum model");
   submit_verb->add_option("--set", v.sweep_flags.settings, "scene default FIELD=VALUE, repeatable: --set L=20");
   submit_verb->add_option("--name", v.name_text, "sweep name");
   submit_verb->add_option("--seeds", v.seeds_text, "seeds: 1,2,3");
@@ -610,15 +673,48 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
 
   CLI::App* plot_verb = app.add_subcommand("plot", "write an SVG plot of a sweep");
   plot_verb->add_option("id", v.id, "sweep id")->required();
-  plot_verb->add_option("kind", v.plot_kind, "flux | fc | pressure | collapse | fc-collapse | profile")
+  plot_verb->add_option("kind", v.plot_kind,
+                         "flux | fc | pressure | collapse | fc-collapse | profile | continuum | continuum-rheology")
       ->required()
-      ->check(CLI::IsMember({"flux", "fc", "pressure", "collapse", "fc-collapse", "profile"}));
+      ->check(CLI::IsMember(
+          {"flux", "fc", "pressure", "collapse", "fc-collapse", "profile", "continuum", "continuum-rheology"}));
   plot_verb->add_option("-o,--out", v.plot_out, "SVG file to write")->required();
   plot_verb->add_option("--phi-c", v.phi_c, "phi_c for collapse and pressure plots");
   add_collapse_source_options(plot_verb, v);
   plot_verb->add_option("--phi0", v.plot_phi0, "profile: only this phi0");
   plot_verb->add_option("--H", v.plot_H, "profile: only this H");
   plot_verb->add_option("--max-jobs", v.plot_max_jobs, "profile: at most this many jobs")->check(CLI::Range(1, 100));
+
+  CLI::App* model_verb = app.add_subcommand("model", "solve the continuum model of section IV (POST /v1/continuum)");
+  for (const auto& [flag, key, help] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"--mu-s", "mu_s", "static yield coefficient (required)"},
+           {"--mu-2", "mu_2", "limiting friction, > mu_s (required)"},
+           {"--I-0", "I_0", "I_0 of Eq:mcI (required)"},
+           {"--B", "B", "Pi = B (phi - phi_c) (default 0.4, the paper's)"},
+           {"--phi-c", "phi_c", "jamming fraction (default 0.843, the paper's)"},
+           {"--phi0", "phi0", "mean packing fraction (required)"},
+           {"--H", "H", "plate distance (required)"},
+           {"--f", "f", "body force per mass (or --eps)"},
+           {"--rho-s", "rho_s", "solid density (default 4/pi)"},
+           {"--d", "d", "mean diameter in I (default (1 + 1.4)/2)"},
+           {"--dilatancy", "dilatancy", "b of phi = Pi^-1(p) - b I (default 0: uniform phi)"}}) {
+    model_verb->add_option_function<double>(flag, [&v, key = key](double x) { v.model_body[key] = x; }, help);
+  }
+  model_verb->add_option("--eps", v.model_eps, "force as (f - f_c)/f_c instead of --f");
+  model_verb->add_flag("--profile", v.model_profile, "also print the profile table");
+  add_format_flags(model_verb, v.format);
+  model_verb->add_option("--table", v.table_name, "only the table whose title contains this text");
+
+  CLI::App* continuum_verb =
+      app.add_subcommand("continuum", "fit mu_s, mu_2, I_0 of the continuum model to a sweep; predicted f_c and Q(f)");
+  continuum_verb->add_option("id", v.id, "sweep id")->required();
+  continuum_verb->add_option("--use", v.continuum_use, "data to fit: all (default), flux, rheology")
+      ->check(CLI::IsMember({"all", "flux", "rheology"}));
+  continuum_verb->add_option("--min-I", v.continuum_min_I, "local points need I >= this (default 1e-3)");
+  add_format_flags(continuum_verb, v.format);
+  continuum_verb->add_option("--table", v.table_name, "only the table whose title contains this text");
+  plot_verb->add_option("--use", v.continuum_use, "continuum plots: data to fit (all, flux, rheology)")
+      ->check(CLI::IsMember({"all", "flux", "rheology"}));
 
   CLI::App* cancel_verb = app.add_subcommand("cancel", "cancel a sweep's queued jobs and stop its running ones");
   cancel_verb->add_option("id", v.id, "sweep id")->required();
@@ -690,6 +786,8 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
       return status(v, out);
     }
     if (slurm_cancel->parsed()) return cancel_pilots(checked_id(v.id), out);
+    if (model_verb->parsed()) return model(v, out);
+    if (continuum_verb->parsed()) return continuum(v, out);
     err << "jamflow: no verb given (see jamflow --help)\n";
     return k_exit_usage;
   } catch (const CliError& error) {

@@ -10,6 +10,7 @@ add_library(jamflow_server_lib STATIC
   src/request_guard.cpp
   src/guarded_listener.cpp
   src/lease_api.cpp
+  src/continuum_view.cpp
   src/api_server.cpp
   src/cli.cpp
   src/dashboard.cpp

@@ -2,6 +2,7 @@
 // from synthetic data made by the solver with noise.
 #include <cmath>
 #include <random>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>

@@ -10,6 +10,11 @@ if(TARGET jamflow_server_lib)
   add_dependencies(server_test jamflow-server)
   gtest_discover_tests(server_test TEST_PREFIX "Server." PROPERTIES LABELS integration TIMEOUT 60
                        DISCOVERY_TIMEOUT 60)
+  add_executable(continuum_api_test continuum_api_test.cpp)
+  target_link_libraries(continuum_api_test PRIVATE jamflow_server_lib PkgConfig::HTTPLIB GTest::gtest_main)
+  target_compile_definitions(continuum_api_test PRIVATE JAMFLOW_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(continuum_api_test TEST_PREFIX "Server." PROPERTIES LABELS integration TIMEOUT 120
+                       DISCOVERY_TIMEOUT 60)
 endif()
 # Security and availability (docs/security.md): the real jamflow-server binary on loopback.
 if(TARGET jamflow-server)

@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "continuum_view.hpp"
 #include "dashboard.hpp"
 #include "fc_search.hpp"
 #include "guarded_listener.hpp"
@@ -162,7 +163,8 @@ std::vector<Route> make_routes() {
   const std::vector<std::pair<std::string, std::vector<std::string>>> table{
       {R"(/v1/sweeps)", {"GET", "POST"}},
       {R"(/v1/sweeps/[^/]+)", {"GET", "DELETE"}},
-      {R"(/v1/sweeps/[^/]+/(flux|fc|pressure|collapse|jobs))", {"GET"}},
+      {R"(/v1/sweeps/[^/]+/(flux|fc|pressure|collapse|jobs|continuum))", {"GET"}},
+      {R"(/v1/continuum)", {"POST"}},
       {R"(/v1/jobs/[^/]+)", {"GET"}},
       {R"(/healthz)", {"GET"}},
       {R"(/metrics)", {"GET"}},
@@ -425,6 +427,13 @@ struct ApiServer::Impl {
       const auto group = group_or_404(req.matches[1]);
       const auto states = query_states(req);
       write_json(res, 200, sweep_jobs_json(group.root.id, store.list_sweep_jobs(group.root.id, states)));
+    }));
+    server.Get(R"(/v1/sweeps/([^/]+)/continuum)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      const auto group = group_or_404(req.matches[1]);
+      write_json(res, 200, continuum_sweep_json(group.root.id, group_jobs(store, group), continuum_query(req)));
+    }));
+    server.Post("/v1/continuum", guarded([](const httplib::Request& req, httplib::Response& res) {
+      write_json(res, 200, continuum_model_json(parse_continuum_body(req.body)));
     }));
     server.Get(R"(/v1/jobs/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const std::int64_t id = parse_id(req.matches[1]);
