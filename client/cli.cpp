@@ -226,6 +226,7 @@ struct Verbs {
   std::optional<double> model_eps;
   bool model_profile = false;
   std::string continuum_use;
+  std::string continuum_slip;
   std::optional<double> continuum_min_I;
   std::string mu_s_from;  // submit --fc-search: first bracket from this sweep's fitted model
 };
@@ -522,7 +523,7 @@ int model(Verbs& v, std::ostream& out) {
 
 std::string continuum_path(const Verbs& v) {
   return with_query("/v1/sweeps/" + checked_id(v.id) + "/continuum",
-                    {{"use", v.continuum_use}, {"min_I", number_text(v.continuum_min_I)}});
+                    {{"use", v.continuum_use}, {"min_I", number_text(v.continuum_min_I)}, {"slip", v.continuum_slip}});
 }
 
 int continuum(Verbs& v, std::ostream& out) {
@@ -711,10 +712,14 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   continuum_verb->add_option("--use", v.continuum_use, "data to fit: all (default), flux, rheology")
       ->check(CLI::IsMember({"all", "flux", "rheology"}));
   continuum_verb->add_option("--min-I", v.continuum_min_I, "local points need I >= this (default 1e-3)");
+  continuum_verb->add_option("--slip", v.continuum_slip, "none (Eq:BC, default) or measured: each run's wall velocity as the BC")
+      ->check(CLI::IsMember({"none", "measured"}));
   add_format_flags(continuum_verb, v.format);
   continuum_verb->add_option("--table", v.table_name, "only the table whose title contains this text");
   plot_verb->add_option("--use", v.continuum_use, "continuum plots: data to fit (all, flux, rheology)")
       ->check(CLI::IsMember({"all", "flux", "rheology"}));
+  plot_verb->add_option("--slip", v.continuum_slip, "continuum plots: none or measured (see jamflow continuum)")
+      ->check(CLI::IsMember({"none", "measured"}));
 
   CLI::App* cancel_verb = app.add_subcommand("cancel", "cancel a sweep's queued jobs and stop its running ones");
   cancel_verb->add_option("id", v.id, "sweep id")->required();

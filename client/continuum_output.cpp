@@ -65,6 +65,7 @@ Report continuum_report(const json& answer) {
     report.notes.emplace_back(std::string("fit.") + key, cell_text(value));
   }
   const json fixed = at_or_null(answer, "fixed");
+  report.notes.emplace_back("slip", cell_text(at_or_null(at_or_null(answer, "rheology_options"), "slip")));
   for (const char* key : {"rho_s", "d", "pressure_source"}) report.notes.emplace_back(std::string("fixed.") + key, cell_text(at_or_null(fixed, key)));
   report.notes.emplace_back("Q_rms_rel_diff", cell_text(at_or_null(answer, "Q_rms_rel_diff")));
   std::vector<Record> channels, points;
@@ -76,12 +77,13 @@ Report continuum_report(const json& answer) {
     for (const auto& p : s.value("points", json::array())) {
       points.push_back({{"phi0", at_or_null(s, "phi0")}, {"H", at_or_null(s, "H")}, {"f", at_or_null(p, "f")},
                         {"Q", at_or_null(p, "Q")}, {"Q_err", at_or_null(p, "Q_err")}, {"Q_model", at_or_null(p, "Q_model")},
-                        {"Q_rel_diff", at_or_null(p, "Q_rel_diff")}, {"status", at_or_null(p, "status")}});
+                        {"Q_rel_diff", at_or_null(p, "Q_rel_diff")}, {"u_wall", at_or_null(p, "u_wall")},
+                        {"status", at_or_null(p, "status")}});
     }
   }
   Table t1 = records_table(channels, {"phi0", "H", "Pi", "f_c_measured", "f_low", "f_c_predicted"});
   t1.title = "f_c per (phi0, H): measured (Q > 1e-4 H^2) and predicted by the fitted model";
-  Table t2 = records_table(points, {"phi0", "H", "f", "Q", "Q_err", "Q_model", "Q_rel_diff", "status"});
+  Table t2 = records_table(points, {"phi0", "H", "f", "Q", "Q_err", "Q_model", "Q_rel_diff", "u_wall", "status"});
   t2.title = "Q(f): measured and predicted";
   report.tables.push_back(std::move(t1));
   report.tables.push_back(std::move(t2));

@@ -38,7 +38,8 @@ ja::ContinuumParams material() {
 }
 
 // A result as a worker would write it, from the model: Q with 2 % noise, profiles on unit bins.
-json model_result(const json& scene, std::mt19937& rng) {
+// slip: a uniform wall velocity added to every u, as slip_fraction U_M (Q grows by rho_s phi0 H u_wall).
+json model_result(const json& scene, std::mt19937& rng, double slip_fraction = 0.0) {
   const auto p = material();
   const double phi0 = scene.at("phi0"), H = scene.at("H"), f = scene.at("f");
   const ja::ContinuumChannel channel{phi0, H, std::nullopt};
@@ -54,7 +55,8 @@ json model_result(const json& scene, std::mt19937& rng) {
     return result;
   }
   const auto s = ja::solve_continuum(p, channel, f);
-  const double Q = s.Q * (1.0 + 0.02 * gauss(rng));
+  const double u_wall = slip_fraction * s.U_M;
+  const double Q = (s.Q + p.rho_s * phi0 * H * u_wall) * (1.0 + 0.02 * gauss(rng));
   result["status"] = Q > ja::flux_threshold(H) ? "flowing" : "jammed";
   result["Q"] = Q;
   result["Q_err"] = 0.02 * s.Q;
@@ -66,7 +68,7 @@ json model_result(const json& scene, std::mt19937& rng) {
     while (k + 1 < s.z.size() && s.z[k] < zi) ++k;
     const double t = (zi - s.z[k - 1]) / (s.z[k] - s.z[k - 1]);
     z.push_back(zi);
-    u.push_back(s.u[k - 1] + t * (s.u[k] - s.u[k - 1]));
+    u.push_back(u_wall + s.u[k - 1] + t * (s.u[k] - s.u[k - 1]));
     sxz.push_back((s.sigma[k - 1] + t * (s.sigma[k] - s.sigma[k - 1])) * (1.0 + 0.01 * gauss(rng)));
     szz.push_back(s.P_b);
   }
@@ -117,12 +119,12 @@ class ContinuumApi : public ::testing::Test {
     if (!res) return {0, json()};
     return {res->status, json::parse(res->body)};
   }
-  void work_all() {
+  void work_all(double slip_fraction = 0.0) {
     auto& s = m_server->job_store();
     const auto worker = s.register_worker("test", ::getpid());
     std::mt19937 rng(7);
     while (auto lease = s.claim(worker, 60.0)) {
-      const json result = model_result(json::parse(lease->scene_json), rng);
+      const json result = model_result(json::parse(lease->scene_json), rng, slip_fraction);
       EXPECT_EQ(s.complete(lease->job_id, lease->token, result.dump()), jamflow::store::WriteOutcome::applied);
     }
   }
@@ -266,6 +268,37 @@ TEST_F(ContinuumApi, SweepFitRecoversTheMaterialAndPredictsQ) {
   ASSERT_EQ(flux_status, 200);
   EXPECT_EQ(flux_only.at("fit").at("rheology_points").get<int>(), 0);
   EXPECT_EQ(get("/v1/sweeps/999/continuum").first, 404);
+}
+
+// Wall slip: results whose plug slides on the plates. With ?slip=measured the boundary
+// condition is the measured wall velocity and the fit recovers the material; with Eq:BC
+// (u = 0 at the plates) the predicted Q misses the slip flux.
+TEST_F(ContinuumApi, MeasuredSlipAsBoundaryCondition) {
+  const auto p = material();
+  const double phi0 = 0.85, H = 40.0;
+  const double fc = ja::continuum_critical_force(p, {phi0, H, std::nullopt});
+  json forces = json::array({0.0});
+  for (double r : {1.1, 1.3, 1.6, 1.9, 2.2, 2.5}) forces.push_back(r * fc);
+  const json sweep = {{"name", "slip"}, {"phi0", {phi0}}, {"H", {H}}, {"f", forces}, {"defaults", {{"L", 20}}}};
+  const auto [submitted, created] = post("/v1/sweeps", sweep.dump());
+  ASSERT_EQ(submitted, 201);
+  work_all(0.5);
+  const std::string path = "/v1/sweeps/" + std::to_string(created.at("id").get<int>()) + "/continuum";
+  const auto [status, body] = get(path + "?slip=measured");
+  ASSERT_EQ(status, 200) << body.dump();
+  ASSERT_TRUE(body.at("fit").at("ok").get<bool>()) << body.at("fit").dump();
+  EXPECT_EQ(body.at("rheology_options").at("slip"), "measured");
+  EXPECT_LT(std::abs(body.at("fit").at("mu_s").get<double>() - p.mu_s), 4.0 * body.at("fit").at("mu_s_err").get<double>() + 0.02 * p.mu_s);
+  EXPECT_LT(body.at("Q_rms_rel_diff").get<double>(), 0.05);
+  for (const auto& row : body.at("series")[0].at("points")) {
+    EXPECT_GT(row.at("u_wall").get<double>(), 0.0);
+    EXPECT_NEAR(row.at("Q_slip").get<double>(), p.rho_s * phi0 * H * row.at("u_wall").get<double>(), 1e-12);
+  }
+  // Eq:BC (the default) cannot carry the slip flux: the rheology points still fit, Q does not.
+  const auto [status_none, none] = get(path + "?use=rheology");
+  ASSERT_EQ(status_none, 200);
+  EXPECT_GT(none.at("Q_rms_rel_diff").get<double>(), 0.2);
+  EXPECT_EQ(get(path + "?slip=sideways").second.at("field"), "slip");
 }
 
 TEST_F(ContinuumApi, EmptySweepSaysTheFitIsNotPossible) {

@@ -77,6 +77,7 @@ struct Measured {
   double Q = 0.0, Q_err = 0.0, plate_pressure = 0.0;
   std::optional<double> Pi;
   std::string status;
+  double u_wall = 0.0;  // mean u of the bins next to the plates
   double size_ratio = k_default_size_ratio;
   ja::ProfileColumns profile;
 };
@@ -92,6 +93,19 @@ std::vector<double> column(const json& doc, const char* object, const char* key)
 
 double number_in(const json& doc, const char* key, double fallback) {
   return doc.is_object() && doc.contains(key) && doc.at(key).is_number() ? doc.at(key).get<double>() : fallback;
+}
+
+// u at the plates, z = +-H/2: the first two bins at each side extrapolated linearly to the
+// plate, the two sides averaged, not below 0 (0 without a profile).
+double wall_velocity_of(const ja::ProfileColumns& c, double H) {
+  const std::size_t n = c.z.size();
+  if (n < 4 || c.u.size() != n) return 0.0;
+  auto extrapolate = [&](std::size_t a, std::size_t b, double plate) {
+    const double dz = c.z[b] - c.z[a];
+    return dz != 0.0 ? c.u[a] + (plate - c.z[a]) * (c.u[b] - c.u[a]) / dz : c.u[a];
+  };
+  const double u = 0.5 * (extrapolate(0, 1, -0.5 * H) + extrapolate(n - 1, n - 2, 0.5 * H));
+  return std::isfinite(u) ? std::max(0.0, u) : 0.0;
 }
 
 std::vector<Measured> measured_of(const std::vector<store::JobInfo>& jobs) {
@@ -121,6 +135,7 @@ std::vector<Measured> measured_of(const std::vector<store::JobInfo>& jobs) {
     m.profile.u = column(result, "velocity_profile", "u");
     m.profile.sigma_xz = column(result, "stress_profile", "sigma_xz");
     m.profile.sigma_zz = column(result, "stress_profile", "sigma_zz");
+    m.u_wall = wall_velocity_of(m.profile, m.H);
     out.push_back(std::move(m));
   }
   return out;
@@ -185,7 +200,8 @@ SweepFitData prepare(const std::vector<store::JobInfo>& jobs, const ContinuumQue
     if (m.f <= 0.0 || !std::isfinite(m.Q)) continue;
     const auto it = data.Pi.find({m.phi0, m.H});
     if (it == data.Pi.end()) continue;
-    if (query.use_flux) data.input.flux.push_back({m.phi0, m.H, m.f, m.Q, m.Q_err, it->second});
+    const double slip_flux = query.slip_measured ? fixed.rho_s * m.phi0 * m.H * m.u_wall : 0.0;
+    if (query.use_flux) data.input.flux.push_back({m.phi0, m.H, m.f, m.Q - slip_flux, m.Q_err, it->second});
     if (query.use_rheology && m.status == "flowing" && !m.profile.z.empty()) {
       try {
         for (const auto& q : ja::local_rheology_points(m.profile, fixed.rho_s, fixed.d, query.rheology)) {
@@ -198,6 +214,18 @@ SweepFitData prepare(const std::vector<store::JobInfo>& jobs, const ContinuumQue
     }
   }
   return data;
+}
+
+// u_wall at f, interpolated linearly between the measured forces (constant beyond them).
+double wall_velocity(const std::vector<const Measured*>& sorted_by_f, double f) {
+  if (sorted_by_f.empty()) return 0.0;
+  if (f <= sorted_by_f.front()->f) return sorted_by_f.front()->u_wall;
+  for (std::size_t i = 1; i < sorted_by_f.size(); ++i) {
+    const auto* a = sorted_by_f[i - 1];
+    const auto* b = sorted_by_f[i];
+    if (f <= b->f && b->f > a->f) return a->u_wall + (f - a->f) / (b->f - a->f) * (b->u_wall - a->u_wall);
+  }
+  return sorted_by_f.back()->u_wall;
 }
 
 }  // namespace
@@ -289,6 +317,13 @@ ContinuumQuery continuum_query(const httplib::Request& req) {
     query.use_rheology = use != "flux";
     query.use_flux = use != "rheology";
   }
+  if (req.has_param("slip")) {
+    const std::string slip = req.get_param_value("slip");
+    if (slip != "none" && slip != "measured") {
+      throw RequestError(400, "slip", "slip must be none (Eq:BC, u = 0 at the plates) or measured; got '" + slip + "'");
+    }
+    query.slip_measured = slip == "measured";
+  }
   return query;
 }
 
@@ -368,12 +403,14 @@ json continuum_sweep_json(std::int64_t sweep_id, const std::vector<store::JobInf
     double f_top = 0.0;
     for (const auto* m : list) {
       json Q_model = nullptr, rel = nullptr;
+      const double slip_flux = query.slip_measured ? p.rho_s * m->phi0 * m->H * m->u_wall : 0.0;
       if (can_predict) {
         const auto s = ja::solve_continuum(p, channel, m->f);
         if (s.ok) {
-          Q_model = s.Q;
+          const double predicted = s.Q + slip_flux;
+          Q_model = predicted;
           if (m->status == "flowing" && m->Q > 0.0) {
-            const double r = (s.Q - m->Q) / m->Q;
+            const double r = (predicted - m->Q) / m->Q;
             rel = r;
             sum_sq += r * r;
             ++compared;
@@ -382,7 +419,8 @@ json continuum_sweep_json(std::int64_t sweep_id, const std::vector<store::JobInf
       }
       f_top = std::max(f_top, m->f);
       rows.push_back({{"job_id", m->job_id}, {"f", m->f}, {"Q", m->Q}, {"Q_err", m->Q_err}, {"status", m->status},
-                      {"plate_pressure", number_or_null(m->plate_pressure)}, {"Q_model", Q_model},
+                      {"plate_pressure", number_or_null(m->plate_pressure)}, {"u_wall", m->u_wall},
+                      {"Q_slip", slip_flux}, {"Q_model", Q_model},
                       {"Q_rel_diff", rel}});
     }
     if (can_predict) {
@@ -392,7 +430,7 @@ json continuum_sweep_json(std::int64_t sweep_id, const std::vector<store::JobInf
         const double f = fc * std::pow(f_end / fc, static_cast<double>(k) / k_curve_points);
         const auto s = ja::solve_continuum(p, channel, f, {200, false});
         if (!s.ok) break;
-        curve.push_back({{"f", f}, {"Q", s.Q}});
+        curve.push_back({{"f", f}, {"Q", s.Q + (query.slip_measured ? p.rho_s * key.first * key.second * wall_velocity(list, f) : 0.0)}});
       }
     }
     series.push_back({{"phi0", key.first},
@@ -418,7 +456,8 @@ json continuum_sweep_json(std::int64_t sweep_id, const std::vector<store::JobInf
           {"fixed", {{"rho_s", fx.rho_s}, {"d", fx.d}, {"B", fx.B}, {"phi_c", fx.phi_c}, {"pressure_source", data.pressure_source},
                      {"dilatancy", fx.dilatancy}}},
           {"rheology_options", {{"min_I", query.rheology.min_I}, {"plate_bins", query.rheology.plate_bins},
-                                {"use_rheology", query.use_rheology}, {"use_flux", query.use_flux}}},
+                                {"use_rheology", query.use_rheology}, {"use_flux", query.use_flux},
+                                {"slip", query.slip_measured ? "measured" : "none"}}},
           {"fit", fit_body},
           {"Q_rms_rel_diff", compared > 0 ? json(std::sqrt(sum_sq / compared)) : json(nullptr)},
           {"Q_compared", compared},

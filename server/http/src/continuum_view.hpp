@@ -27,9 +27,15 @@ struct ContinuumQuery {
   analysis::LocalRheologyOptions rheology;
   bool use_rheology = true;   // fit the local mu(I) points (else Q(f) alone)
   bool use_flux = true;       // fit Q(f) (else the local points alone)
+  // Eq:BC is u(+-H/2) = 0. With slip_measured the boundary condition is each result's measured
+  // wall velocity u_wall (each side's first two bins extrapolated to the plate, averaged): the
+  // model's Q is then
+  // Q(f) + rho_s phi0 H u_wall, so the fit sees Q - rho_s phi0 H u_wall.
+  bool slip_measured = false;
 };
 
-// ?min_I=, ?plate_bins=, ?use=all|flux|rheology; RequestError(400, field) when out of range.
+// ?min_I=, ?plate_bins=, ?use=all|flux|rheology, ?slip=none|measured; RequestError(400, field)
+// when out of range.
 ContinuumQuery continuum_query(const httplib::Request& req);
 
 // Every job of the group (root and fc_search children), each once.
