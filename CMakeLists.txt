@@ -33,13 +33,8 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(Threads REQUIRED)
 
-# Provenance recorded in every result: version, commit, compiler and flags.
-execute_process(COMMAND git rev-parse --short=12 HEAD
-  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE JAMFLOW_GIT_COMMIT
-  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT JAMFLOW_GIT_COMMIT)
-  set(JAMFLOW_GIT_COMMIT "unknown")
-endif()
+# Provenance recorded in every result: version, compiler and flags (here), the git commit and
+# dirty flag (taken at every build: kernel/CMakeLists.txt, cmake/git_provenance.cmake).
 string(TOUPPER "${CMAKE_BUILD_TYPE}" _jamflow_bt)
 set(JAMFLOW_COMPILER_FLAGS "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_jamflow_bt}}")
 get_directory_property(_jamflow_opts COMPILE_OPTIONS)

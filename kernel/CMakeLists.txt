@@ -14,11 +14,23 @@ add_library(jamflow_kernel STATIC
   src/provenance.cpp
   src/export.cpp
   src/kernel_path.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/generated/git_provenance.cpp
 )
+# The commit and dirty flag, re-read at every build; the file changes only when they do.
+add_custom_target(jamflow_git_provenance
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/generated/git_provenance.cpp
+          -P ${CMAKE_SOURCE_DIR}/cmake/git_provenance.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/generated/git_provenance.cpp
+  COMMENT "git commit and dirty flag for the provenance"
+  VERBATIM)
+add_dependencies(jamflow_kernel jamflow_git_provenance)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 target_include_directories(jamflow_kernel PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(jamflow_kernel PUBLIC nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
+target_link_libraries(jamflow_kernel PUBLIC nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX PRIVATE PkgConfig::XXHASH)
 set_source_files_properties(src/provenance.cpp PROPERTIES COMPILE_DEFINITIONS
-  "JAMFLOW_VERSION=\"${PROJECT_VERSION}\";JAMFLOW_GIT_COMMIT=\"${JAMFLOW_GIT_COMMIT}\";JAMFLOW_COMPILER_FLAGS=\"${JAMFLOW_COMPILER_FLAGS}\";JAMFLOW_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")
+  "JAMFLOW_VERSION=\"${PROJECT_VERSION}\";JAMFLOW_COMPILER_FLAGS=\"${JAMFLOW_COMPILER_FLAGS}\";JAMFLOW_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")
 
 # The step kernels (pair loop, slot sums, half-steps), compiled once per instruction-set path;
 # kernel_path.cpp picks the best one the CPU runs at the first step. A JAMFLOW_NATIVE build

@@ -95,3 +95,17 @@ CREATE TABLE job_events (
   worker_id   INTEGER REFERENCES workers(id)
 );
 CREATE INDEX job_events_by_job ON job_events (job_id, id);
+
+-- migration 2
+-- Physics versions (jamflow::k_physics_version) and XXH3-128 identities. A job made from now on
+-- has hash = XXH3-128 of its canonical text, which names its physics version, and the version in
+-- physics_version; the store compares the stored canonical text on every hash match. Rows from
+-- schema 1 keep their text, their (FNV-1a) hash and every result, with physics_version NULL:
+-- "pre-versioning", made before the physics was versioned, so no build can vouch for which
+-- physics made them. They stay readable through their sweeps and are never reused by a new
+-- submission (whose identity names its version, so it hashes differently); a queued one is still
+-- run by any worker, and its result is labelled with that worker's version (docs/queue.md).
+ALTER TABLE jobs ADD COLUMN physics_version INTEGER;
+-- The physics version that computed the result (its provenance.physics_version); NULL for a
+-- result from before physics versions.
+ALTER TABLE results ADD COLUMN physics_version INTEGER;

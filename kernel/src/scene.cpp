@@ -49,6 +49,9 @@ std::string ascii_only(const std::string& text) {
   return out;
 }
 
+// -0 read as 0: the one double value with two spellings (f = -0.0 is the scene f = 0).
+double canonical_number(double x) { return x == 0.0 ? 0.0 : x; }
+
 [[noreturn]] void refuse(const std::string& field, const std::string& message) {
   throw SceneError(field, message);
 }
@@ -58,7 +61,7 @@ double read_number(const json& doc, const std::string& key, const std::string& f
   if (!value.is_number()) refuse(field, field + " must be a number, got " + std::string(value.type_name()));
   const double x = value.get<double>();
   if (!std::isfinite(x)) refuse(field, field + " must be finite");
-  return x;
+  return canonical_number(x);
 }
 
 // Reads a number that must lie in [lo, hi] (or (lo, hi] when lo_open).
@@ -133,12 +136,21 @@ StopRule parse_stop(const json& doc) {
 Scene parse_scene(const json& doc) {
   if (!doc.is_object()) refuse("", "a scene must be a JSON object");
   refuse_unknown_keys(doc, {"phi0", "H", "f", "L", "size_ratio", "eta", "dt", "seed", "prep_force",
-                            "prep_time", "stop", "max_time", "threads", "accuracy"},
+                            "prep_time", "stop", "max_time", "threads", "accuracy", "physics_version"},
                       "");
   for (const char* required : {"phi0", "H", "f"}) {
     if (!doc.contains(required)) refuse(required, std::string(required) + " is required");
   }
   Scene scene;
+  if (doc.contains("physics_version")) {
+    const json& value = doc.at("physics_version");
+    if (!value.is_number_integer() || value.get<std::int64_t>() != k_physics_version) {
+      refuse("physics_version", "physics_version must be " + std::to_string(k_physics_version) +
+                                    ", the physics this build computes, got " +
+                                    ascii_only(value.dump(-1, ' ', true, json::error_handler_t::replace)) +
+                                    " (a scene of another physics version is computed by a build that has it)");
+    }
+  }
   if (doc.contains("accuracy")) {
     const json& value = doc.at("accuracy");
     const AccuracyPreset* preset = nullptr;
@@ -225,22 +237,23 @@ json canonical_json(const Scene& scene) {
                                                                  : "fixed";
   json stop = {{"rule", rule}};
   if (scene.stop.rule != StopRuleKind::fixed) {
-    stop["rel_tol"] = scene.stop.rel_tol;
+    stop["rel_tol"] = canonical_number(scene.stop.rel_tol);
   } else {
-    stop["time"] = scene.stop.time;
+    stop["time"] = canonical_number(scene.stop.time);
   }
-  return json{{"phi0", scene.phi0},
-              {"H", scene.H},
-              {"f", scene.f},
+  return json{{"phi0", canonical_number(scene.phi0)},
+              {"H", canonical_number(scene.H)},
+              {"f", canonical_number(scene.f)},
               {"L", scene.L},
-              {"size_ratio", scene.size_ratio},
-              {"eta", scene.eta},
-              {"dt", scene.dt},
+              {"size_ratio", canonical_number(scene.size_ratio)},
+              {"eta", canonical_number(scene.eta)},
+              {"dt", canonical_number(scene.dt)},
               {"seed", scene.seed},
-              {"prep_force", scene.prep_force},
-              {"prep_time", scene.prep_time},
+              {"prep_force", canonical_number(scene.prep_force)},
+              {"prep_time", canonical_number(scene.prep_time)},
               {"stop", stop},
-              {"max_time", scene.max_time}};
+              {"max_time", canonical_number(scene.max_time)},
+              {"physics_version", scene.physics_version}};
 }
 
 std::string canonical_text(const Scene& scene) { return canonical_json(scene).dump(); }

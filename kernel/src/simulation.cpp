@@ -29,6 +29,16 @@ double seconds_since(Clock::time_point start) {
 std::size_t profile_bins(double H) { return static_cast<std::size_t>(std::max(4.0, std::round(H))); }
 
 nlohmann::json finite_or_null(double value) { return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr); }
+
+// This build computes only its own physics version.
+const Scene& computable(const Scene& scene) {
+  if (scene.physics_version != k_physics_version) {
+    throw SceneError("physics_version", "physics_version must be " + std::to_string(k_physics_version) +
+                                            ", the physics this build computes, got " +
+                                            std::to_string(scene.physics_version));
+  }
+  return scene;
+}
 }  // namespace
 
 const char* phase_name(Phase phase) {
@@ -55,7 +65,7 @@ const char* stop_reason_name(StopReason reason) {
 }
 
 Simulation::Simulation(const Scene& scene)
-    : m_scene(scene),
+    : m_scene(computable(scene)),
       m_law{1.0, scene.eta},
       m_state(random_placement(scene)),
       m_list(scene.neighbor_skin),

@@ -32,3 +32,4 @@ endforeach()
 add_test(NAME KernelPath.StepKernelObjectsShareNoDefinitions
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/step_kernel_objects_check ${_jamflow_step_objects})
 set_tests_properties(KernelPath.StepKernelObjectsShareNoDefinitions PROPERTIES LABELS unit)
+jamflow_kernel_test(physics_guard_test physics)

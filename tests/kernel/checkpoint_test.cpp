@@ -2,6 +2,7 @@
 // preparation giving the same result as a run from scratch.
 #include <unistd.h>
 
+#include <cstring>
 #include <filesystem>
 #include <set>
 
@@ -96,6 +97,35 @@ TEST(Checkpoint, DamagedOrForeignCheckpointIsRefused) {
     Simulation::restore(scene, flipped);
   } catch (const CheckpointError& error) {
     EXPECT_NE(std::string(error.what()).find("checksum"), std::string::npos) << error.what();
+  }
+}
+
+// The frame's header holds the physics version of the build that wrote it (bytes 12-15, after
+// the magic and the format version); another physics version's state is never continued.
+TEST(Checkpoint, AnotherPhysicsVersionIsRefusedByName) {
+  const Scene scene = testing::scene_from(k_scene);
+  Simulation simulation(scene);
+  int calls = 0;
+  simulation.run([&](const Progress&) { return ++calls < 5; });
+  std::vector<unsigned char> other_build = simulation.checkpoint();
+  const auto other_version = static_cast<std::uint32_t>(k_physics_version + 1);
+  std::memcpy(other_build.data() + 12, &other_version, sizeof other_version);
+  try {
+    Simulation::restore(scene, other_build);
+    ADD_FAILURE() << "a checkpoint of physics version " << other_version << " was resumed";
+  } catch (const CheckpointError& error) {
+    EXPECT_NE(std::string(error.what()).find("written by physics version " + std::to_string(other_version)),
+              std::string::npos)
+        << error.what();
+  }
+  std::vector<unsigned char> format_one = simulation.checkpoint();
+  const std::uint32_t one = 1;
+  std::memcpy(format_one.data() + 8, &one, sizeof one);
+  try {
+    Simulation::restore(scene, format_one);
+    ADD_FAILURE() << "a format-1 checkpoint was resumed";
+  } catch (const CheckpointError& error) {
+    EXPECT_NE(std::string(error.what()).find("before physics versions"), std::string::npos) << error.what();
   }
 }
 

@@ -1,5 +1,7 @@
 // Scene validation: every refusal names its field and the allowed range.
 #include "jamflow/scene.hpp"
+#include "jamflow/hash.hpp"
+#include "jamflow/simulation.hpp"
 
 #include <gtest/gtest.h>
 
@@ -55,6 +57,39 @@ TEST(Scene, IdentityIgnoresKeyOrderAndThreadsButNotPhysics) {
   EXPECT_NE(scene_hash(a), scene_hash(c));
   EXPECT_EQ(scene_hash(a).size(), 32u);
   EXPECT_EQ(canonical_text(parse_scene(canonical_json(a))), canonical_text(a));
+}
+
+TEST(Scene, IdentityIncludesThePhysicsVersion) {
+  const Scene scene = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4})");
+  EXPECT_EQ(scene.physics_version, k_physics_version);
+  EXPECT_EQ(canonical_json(scene).at("physics_version"), k_physics_version);
+  Scene older = scene;
+  older.physics_version = k_physics_version - 1;  // how an older build's canonical text reads
+  EXPECT_NE(scene_hash(older), scene_hash(scene));
+  EXPECT_NE(family_hash(older), family_hash(scene));
+  // A canonical text names its version and reads back; another version is refused by name.
+  EXPECT_EQ(canonical_text(parse_scene_text(canonical_text(scene))), canonical_text(scene));
+  const std::string next = R"({"phi0": 0.85, "H": 20, "f": 1e-4, "physics_version": )" +
+                           std::to_string(k_physics_version + 1) + "}";
+  EXPECT_EQ(refused_field(next).substr(0, 17), "physics_version: ");
+  EXPECT_THROW(Simulation{older}, SceneError);
+}
+
+TEST(Scene, MinusZeroIsZero) {
+  const Scene minus = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": -0.0, "prep_time": -0.0})");
+  const Scene plus = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0, "prep_time": 0})");
+  EXPECT_EQ(canonical_text(minus), canonical_text(plus));
+  EXPECT_EQ(scene_hash(minus), scene_hash(plus));
+  Scene built = plus;
+  built.f = -0.0;  // a scene made in code rather than parsed
+  EXPECT_EQ(canonical_text(built), canonical_text(plus));
+}
+
+// The identity hash is XXH3-128 (xxHash's own test vector for the empty input).
+TEST(Scene, HashIsXxh3With128Bits) {
+  EXPECT_EQ(hash128_hex(""), "99aa06d3014798d86001c324468d497f");
+  EXPECT_EQ(scene_hash(parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4})")),
+            hash128_hex(canonical_text(parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4})"))));
 }
 
 TEST(Scene, TheClassifyRuleIsItsOwnComputationInTheSameFamily) {

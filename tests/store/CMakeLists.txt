@@ -14,3 +14,5 @@ endfunction()
 
 jamflow_store_test(job_store_test)
 jamflow_store_test(worker_test)
+jamflow_store_test(identity_test)
+target_compile_definitions(identity_test PRIVATE JAMFLOW_STORE_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")

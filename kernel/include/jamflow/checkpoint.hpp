@@ -1,8 +1,10 @@
 // The checkpoint format: a framed, versioned, checksummed byte stream, and atomic file I/O.
 //
-// Layout: 8-byte magic "JFCKPT01", u32 format version, u64 payload size, the payload, and the
-// FNV-1a 64 checksum of the payload. Numbers are stored in the machine's byte order (little
-// endian on every platform we build for), doubles bit for bit.
+// Layout: 8-byte magic "JFCKPT01", u32 format version (2), u32 physics version (the
+// k_physics_version of the build that wrote it), u64 payload size, the payload, and the XXH3-64
+// checksum of the payload. Numbers are stored in the machine's byte order (little endian on
+// every platform we build for), doubles bit for bit. Format 1 (before physics versions) had no
+// physics version and an FNV-1a checksum; it is refused like any other version.
 #pragma once
 
 #include <cstdint>
@@ -14,7 +16,7 @@
 
 namespace jamflow {
 
-inline constexpr std::uint32_t k_checkpoint_version = 1;
+inline constexpr std::uint32_t k_checkpoint_version = 2;
 
 class CheckpointError : public std::runtime_error {
  public:
@@ -48,7 +50,9 @@ class CheckpointWriter {
 // Reads values back from a framed checkpoint; every read is bounds-checked.
 class CheckpointReader {
  public:
-  // Verifies magic, version, size and checksum; throws CheckpointError naming the defect.
+  // Verifies magic, format version, physics version (it must be this build's
+  // k_physics_version: another physics cannot continue the state), size and checksum; throws
+  // CheckpointError naming the defect.
   explicit CheckpointReader(const std::vector<unsigned char>& framed);
 
   template <class T>

@@ -1,4 +1,4 @@
-// Non-cryptographic hashes for scene identity and checkpoint checksums.
+// Hashes for scene identity and checkpoint checksums: XXH3 from Debian's libxxhash.
 #pragma once
 
 #include <cstddef>
@@ -8,12 +8,10 @@
 
 namespace jamflow {
 
-// FNV-1a, 64 bits, continuing from `state` (start with k_fnv_offset).
-inline constexpr std::uint64_t k_fnv_offset = 0xcbf29ce484222325ULL;
-std::uint64_t fnv1a64(const void* data, std::size_t size, std::uint64_t state = k_fnv_offset);
-
-// 128 bits as 32 lowercase hex digits: two FNV-1a lanes with different offsets, each
-// finished with a 64-bit avalanche mix so that nearby inputs differ in every digit.
+// XXH3-128 of `text` as 32 lowercase hex digits (high 64 bits first).
 std::string hash128_hex(std::string_view text);
+
+// XXH3-64 of a byte range: the checkpoint checksum.
+std::uint64_t checksum64(const void* data, std::size_t size);
 
 }  // namespace jamflow

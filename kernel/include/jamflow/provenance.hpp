@@ -8,7 +8,11 @@
 namespace jamflow {
 
 const char* version_string();
-// {version, git_commit, compiler, flags, build_type, kernel_path, seed, scene_hash}
+// The commit the build was made from, taken at build time ("unknown" outside git), and
+// whether tracked files differed from it then (true also when git was not available).
+const char* git_commit();
+bool git_dirty();
+// {version, physics_version, git_commit, git_dirty, compiler, flags, build_type, kernel_path, seed, scene_hash}
 nlohmann::json provenance_json(const Scene& scene);
 
 }  // namespace jamflow

@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "jamflow/physics_version.hpp"
+
 namespace jamflow {
 
 // A scene field that is missing, of the wrong type, or out of range. `field()` names it
@@ -89,6 +91,10 @@ struct Scene {
   // the cost and the round-off; bench/accuracy
   // sets it on the struct to measure that cost.
   double neighbor_skin = 0.3;
+  // The physics this scene is computed with: part of the identity. parse_scene leaves
+  // k_physics_version (a scene text may name it, and only this build's version is accepted);
+  // code that reads an older build's canonical texts sets it to say which physics made them.
+  int physics_version = k_physics_version;
 };
 
 // Parses and validates a scene document; fills defaults. Throws SceneError naming the field.
@@ -97,7 +103,17 @@ Scene parse_scene(const nlohmann::json& doc);
 Scene parse_scene_text(const std::string& text);
 
 // The canonical form: every field present, keys sorted, numbers in one form (shortest
-// round-trip). `threads` is left out: it never changes a result.
+// round-trip; -0 is written 0), physics_version included. `threads` is left out: it never
+// changes a result.
+//
+// Extending the identity: a new input that changes results (e.g. a continuation start,
+// "start": {"job_hash": ...}, the final state of another job) joins canonical_json as an
+// optional key written only when it is set, and parse_scene accepts it. Scenes without it
+// keep their canonical text and hash, so nothing already stored is orphaned; the store
+// compares the full canonical text on every hash match, so the new key is part of the
+// identity at once. Put it in family_text too when it changes the shared preparation
+// (a continuation does: its "preparation" is the other job's state). Changing what an existing
+// field means is a physics_version bump instead.
 nlohmann::json canonical_json(const Scene& scene);
 std::string canonical_text(const Scene& scene);
 // Identity of a scene: 128-bit hash of canonical_text, as 32 hex digits.

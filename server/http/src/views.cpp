@@ -338,9 +338,13 @@ json job_json(const store::JobDetail& detail) {
   for (const auto& e : detail.events) {
     events.push_back({{"at", e.at}, {"from", e.from_state}, {"to", e.to_state}, {"reason", e.reason}, {"worker", e.worker}});
   }
+  // A job or result from before physics versions (store schema 1) is labelled so.
+  auto version = [](const std::optional<int>& v) { return v ? json(*v) : json("pre-versioning"); };
   return {{"id", job.id},
           {"hash", job.hash},
           {"family_hash", job.family_hash},
+          {"physics_version", version(job.physics_version)},
+          {"result_physics_version", job.result_json.empty() ? json(nullptr) : version(job.result_physics_version)},
           {"scene", parse_or(job.scene_json, json::object())},
           {"state", store::job_state_name(job.state)},
           {"priority", job.priority},

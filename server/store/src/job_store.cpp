@@ -92,7 +92,7 @@ void apply_migrations(Database& db) {
 const char* const k_job_columns =
     "j.id, j.hash, j.family_hash, j.scene_json, j.state, j.priority, j.attempts, j.max_attempts, "
     "j.owner, j.lease_expires_at, j.stop_requested, j.progress_json, r.result_json, j.last_error, "
-    "j.created_at, j.updated_at";
+    "j.created_at, j.updated_at, j.physics_version, r.physics_version";
 
 JobInfo read_job(const Statement& row) {
   JobInfo job;
@@ -112,6 +112,8 @@ JobInfo read_job(const Statement& row) {
   job.last_error = row.text(13);
   job.created_at = row.real(14);
   job.updated_at = row.real(15);
+  if (const auto version = row.optional_int64(16)) job.physics_version = static_cast<int>(*version);
+  if (const auto version = row.optional_int64(17)) job.result_physics_version = static_cast<int>(*version);
   return job;
 }
 
@@ -354,11 +356,17 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
     ensure_family(db, item.scene);
     std::int64_t job_id = 0;
     Statement select = db.prepare(
-        "SELECT j.id, j.state, j.stop_requested, r.status FROM jobs j LEFT JOIN results r ON r.job_id = j.id "
+        "SELECT j.id, j.state, j.stop_requested, r.status, j.scene_json FROM jobs j LEFT JOIN results r ON r.job_id = j.id "
         "WHERE j.hash = ?");
     select.bind(1, item.hash);
     if (select.step()) {
       job_id = select.int64(0);
+      // A hash names the text; only the text is the identity.
+      if (select.text(4) != item.text) {
+        throw StoreError("scenes[" + std::to_string(i) + "] has the hash " + item.hash + " of job " +
+                         std::to_string(job_id) + " but another canonical text (a hash collision): " + item.text +
+                         " vs " + select.text(4) + "; it is not reused, and cannot be stored until the hash changes");
+      }
       const std::string state = select.text(1);
       const bool stop_requested = select.int64(2) != 0;
       const bool unstable = select.text(3) == "unstable";
@@ -378,10 +386,10 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
       }
     } else {
       Statement insert_job = db.prepare(
-          "INSERT INTO jobs (hash, family_hash, scene_json, state, priority, max_attempts, created_at, updated_at) "
-          "VALUES (?, ?, ?, 'queued', ?, ?, ?, ?)");
+          "INSERT INTO jobs (hash, family_hash, scene_json, state, priority, max_attempts, created_at, updated_at, "
+          "physics_version) VALUES (?, ?, ?, 'queued', ?, ?, ?, ?, ?)");
       insert_job.bind_all(item.hash, family_hash(item.scene), item.text, submission.priority, submission.max_attempts,
-                          now, now);
+                          now, now, item.scene.physics_version);
       insert_job.run();
       job_id = db.last_insert_rowid();
       add_event(db, job_id, nullptr, "queued", "created by " + by_sweep, std::nullopt);
@@ -673,9 +681,10 @@ std::optional<Lease> JobStore::claim(std::int64_t worker_id, double lease_second
     Statement take = db.prepare(
         "UPDATE jobs SET state = 'running', owner = ?1, lease_token = ?2, lease_expires_at = ?3, "
         "attempts = attempts + 1, updated_at = ?4 "
-        "WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY priority DESC, id LIMIT 1) "
+        "WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND (physics_version IS NULL OR physics_version = ?5) "
+        "ORDER BY priority DESC, id LIMIT 1) "
         "RETURNING id, hash, family_hash, scene_json, attempts, progress_json");
-    take.bind_all(worker_id, lease.token, lease.expires_at, now);
+    take.bind_all(worker_id, lease.token, lease.expires_at, now, k_physics_version);
     if (!take.step()) {
       transaction.commit();  // keeps what requeue_expired_locked did
       return std::nullopt;
@@ -755,6 +764,11 @@ WriteOutcome JobStore::complete(std::int64_t job_id, const std::string& token, c
   if (result.contains("particle_steps") && result["particle_steps"].is_number_integer()) {
     particle_steps = result["particle_steps"].get<std::int64_t>();
   }
+  std::optional<std::int64_t> physics_version;  // of the build that computed it
+  if (result.contains("provenance") && result["provenance"].is_object() &&
+      result["provenance"].contains("physics_version") && result["provenance"]["physics_version"].is_number_integer()) {
+    physics_version = result["provenance"]["physics_version"].get<std::int64_t>();
+  }
   std::optional<double> relaxed_pressure;
   if (result.contains("relaxed") && result["relaxed"].is_object() && result["relaxed"].contains("plate_pressure") &&
       result["relaxed"]["plate_pressure"].is_number()) {
@@ -768,8 +782,9 @@ WriteOutcome JobStore::complete(std::int64_t job_id, const std::string& token, c
   if (!held) return WriteOutcome::lease_lost;
   const double now = now_seconds();
   Statement store = db.prepare(
-      "INSERT OR REPLACE INTO results (job_id, kind, status, result_json, created_at) VALUES (?, 'scene', ?, ?, ?)");
-  store.bind_all(job_id, status, result_json, now);
+      "INSERT OR REPLACE INTO results (job_id, kind, status, result_json, created_at, physics_version) "
+      "VALUES (?, 'scene', ?, ?, ?, ?)");
+  store.bind_all(job_id, status, result_json, now, physics_version);
   store.run();
   Statement steps = db.prepare("UPDATE jobs SET particle_steps = ? WHERE id = ?");
   steps.bind(1, particle_steps).bind(2, job_id);

@@ -16,7 +16,8 @@
 // - an invalid scene at submit: jamflow::SceneError, field named as "scenes[i].<field>";
 //   other invalid arguments (negative priority and the like): std::invalid_argument;
 // - the database cannot be opened, is damaged, has a newer schema, or stays busy beyond the
-//   busy timeout: StoreError (busy() tells the last case apart; the HTTP edge maps it to 503,
+//   busy timeout, or a submitted scene's hash matches a stored job of another canonical text
+//   (a hash collision): StoreError (busy() tells the last case apart; the HTTP edge maps it to 503,
 //   a worker retries);
 // - expected outcomes of queue operations (no job to claim, lease lost, unknown id) are
 //   return values, never exceptions.
@@ -61,7 +62,9 @@ struct SweepSubmission {
   int priority = 0;                 // higher is claimed first; 0..1000
   int max_attempts = 3;             // for jobs this sweep creates; 1..100
   // Scenes as JSON text (canonical or not: the store canonicalises them with
-  // jamflow::parse_scene + canonical_text and identifies each by jamflow::scene_hash).
+  // jamflow::parse_scene + canonical_text and identifies each by jamflow::scene_hash; an
+  // existing job is reused only when its stored canonical text is the same, physics version
+  // included).
   std::vector<std::string> scenes;
 };
 
@@ -104,6 +107,12 @@ struct JobInfo {
   std::string last_error;
   double created_at = 0.0;
   double updated_at = 0.0;
+  // The physics version named by the job's identity; nullopt for a job made before physics
+  // versions existed (store schema 1: "pre-versioning").
+  std::optional<int> physics_version;
+  // The physics version that computed the stored result (its provenance); nullopt without a
+  // result or for a pre-versioning result.
+  std::optional<int> result_physics_version;
 };
 
 // One job of a sweep as the jobs listing shows it: scene coordinates, state, attempts, and the
@@ -248,8 +257,9 @@ class JobStore {
   // fails with "lease expired" as its error). Returns how many jobs it touched. claim() runs it
   // first, so workers need not call it.
   std::int64_t requeue_expired();
-  // Atomically takes the queued job with the highest priority (then oldest), sets owner, a new
-  // lease token and expiry, counts an attempt. nullopt when nothing is queued.
+  // Atomically takes the queued job with the highest priority (then oldest) whose physics
+  // version is this build's k_physics_version (or unversioned: pre-versioning), sets owner, a
+  // new lease token and expiry, counts an attempt. nullopt when nothing is queued for it.
   std::optional<Lease> claim(std::int64_t worker_id, double lease_seconds);
   // The lease `token` holds on the running job (for fenced uploads of its states); nullopt when
   // it holds nothing any more. The token and expiry are the current ones.

@@ -1,0 +1,20 @@
+// The physics version: which physics this build of the kernel computes.
+//
+// Part of every scene's identity (canonical_text, scene_hash, family_hash), of every
+// checkpoint's header and of every result's provenance. Bump it in the same commit as any
+// change that can move a result beyond round-off: the contact law, the integrator, the
+// protocol (placement, growth stages, FIRE tolerances, preparation), sampling, averaging
+// windows, stop rules, or what a result reports. A change that only reorders sums (another
+// vectorisation, another thread split) keeps it. Bumping it makes the store compute every
+// scene again rather than reuse an older version's result, and makes workers refuse the
+// older version's checkpoints. tests/kernel/physics_guard_test.cpp fails when the kernel's
+// output on its reference scenes changes beyond round-off without a bump here.
+//
+// History: 1 = the physics of commit f05c1d8 (the first versioned one).
+#pragma once
+
+namespace jamflow {
+
+inline constexpr int k_physics_version = 1;
+
+}  // namespace jamflow
