@@ -72,27 +72,41 @@ std::optional<Range> parse_range_item(const std::string& item, const std::string
   return range;
 }
 
-std::vector<double> expand(const Range& range) {
-  std::vector<double> values;
-  for (int i = 0; i < range.count; ++i) {
-    const double t = range.count == 1 ? 0.0 : static_cast<double>(i) / (range.count - 1);
-    values.push_back(range.log ? range.min * std::pow(range.max / range.min, t)
-                               : range.min + (range.max - range.min) * t);
-  }
-  if (range.count > 1) values.back() = range.max;
-  return values;
+nlohmann::json range_json(const Range& range) {
+  return nlohmann::json{{"min", range.min}, {"max", range.max}, {"count", range.count}, {"spacing", range.log ? "log" : "lin"}};
 }
 
 }  // namespace
 
-std::vector<double> parse_number_list(const std::string& text, const std::string& what) {
-  std::vector<double> values;
+nlohmann::json parse_value_list(const std::string& text, const std::string& what) {
+  nlohmann::json items = nlohmann::json::array();
   for (const auto& item : split(text, ',')) {
     if (item.empty()) throw CliError(k_exit_usage, what + ": empty item in '" + text + "'");
     if (const auto range = parse_range_item(item, what)) {
-      for (const double v : expand(*range)) values.push_back(v);
+      items.push_back(range_json(*range));
     } else {
-      values.push_back(parse_number(item, what));
+      items.push_back(parse_number(item, what));
+    }
+  }
+  return items;
+}
+
+std::vector<std::int64_t> parse_integer_list(const std::string& text, const std::string& what) {
+  std::vector<std::int64_t> values;
+  for (const auto& item : split(text, ',')) {
+    if (item.empty()) throw CliError(k_exit_usage, what + ": empty item in '" + text + "'");
+    const auto range = parse_range_item(item, what);
+    if (range && range->log) throw CliError(k_exit_usage, what + ": '" + item + "': integers take only lin ranges");
+    const double first = range ? range->min : parse_number(item, what);
+    const double last = range ? range->max : first;
+    const int count = range ? range->count : 1;
+    const double step = count > 1 ? (last - first) / (count - 1) : 0.0;
+    for (int i = 0; i < count; ++i) {
+      const double value = first + step * i;
+      if (!(value >= 0.0) || value != std::floor(value) || value > 9007199254740992.0) {
+        throw CliError(k_exit_usage, what + ": '" + item + "' must give non-negative integers");
+      }
+      values.push_back(static_cast<std::int64_t>(value));
     }
   }
   return values;
@@ -102,8 +116,7 @@ std::optional<nlohmann::json> parse_range(const std::string& text, const std::st
   if (text.find(',') != std::string::npos) return std::nullopt;
   const auto range = parse_range_item(text, what);
   if (!range) return std::nullopt;
-  return nlohmann::json{
-      {"min", range->min}, {"max", range->max}, {"count", range->count}, {"spacing", range->log ? "log" : "lin"}};
+  return range_json(*range);
 }
 
 nlohmann::json sweep_request_from_flags(const SweepFlags& flags) {
@@ -111,8 +124,8 @@ nlohmann::json sweep_request_from_flags(const SweepFlags& flags) {
   if (flags.name) request["name"] = *flags.name;
   if (flags.phi0.empty()) throw CliError(k_exit_usage, "--phi0 is required (e.g. --phi0 0.85,0.86)");
   if (flags.H.empty()) throw CliError(k_exit_usage, "--H is required (e.g. --H 20,40)");
-  request["phi0"] = parse_number_list(flags.phi0, "--phi0");
-  request["H"] = parse_number_list(flags.H, "--H");
+  request["phi0"] = parse_value_list(flags.phi0, "--phi0");
+  request["H"] = parse_value_list(flags.H, "--H");
   if (flags.fc_search) {
     nlohmann::json search = nlohmann::json::object();
     if (flags.rel_tol) search["rel_tol"] = *flags.rel_tol;
@@ -122,7 +135,7 @@ nlohmann::json sweep_request_from_flags(const SweepFlags& flags) {
     if (const auto range = parse_range(*flags.f, "--f")) {
       request["f_range"] = *range;
     } else {
-      request["f"] = parse_number_list(*flags.f, "--f");
+      request["f"] = parse_value_list(*flags.f, "--f");
     }
   } else {
     throw CliError(k_exit_usage, "give the forces with --f (e.g. --f 0,1e-5:1e-3:12log) or use --fc-search");
@@ -142,12 +155,7 @@ nlohmann::json sweep_request_from_flags(const SweepFlags& flags) {
     request["defaults"] = defaults;
   }
   if (flags.seeds) {
-    nlohmann::json seeds = nlohmann::json::array();
-    for (const double s : parse_number_list(*flags.seeds, "--seeds")) {
-      if (s < 0 || s != std::floor(s)) throw CliError(k_exit_usage, "--seeds: seeds must be non-negative integers");
-      seeds.push_back(static_cast<std::int64_t>(s));
-    }
-    request["seeds"] = seeds;
+    request["seeds"] = parse_integer_list(*flags.seeds, "--seeds");
   }
   if (flags.priority) request["priority"] = *flags.priority;
   return request;

@@ -23,17 +23,23 @@ struct SweepFlags {
   std::optional<int> priority;
 };
 
-// A list of numbers: "a,b,c", where each item is a number or a range "min:max:COUNTlog" /
-// "min:max:COUNTlin" (COUNT points, both ends included; log spacing needs 0 < min).
+// A list "a,b,c" as the request sends it: each item a number or a range "min:max:COUNTlog" /
+// "min:max:COUNTlin" (COUNT points, both ends included; log spacing needs 0 < min), sent as a
+// range object {min, max, count, spacing}. The server expands ranges, in one place for every
+// route, so the same force is the same double (and the same job) however it was spelled.
 // Throws CliError (k_exit_usage) naming `what` on a malformed item.
-std::vector<double> parse_number_list(const std::string& text, const std::string& what);
+nlohmann::json parse_value_list(const std::string& text, const std::string& what);
+
+// Seeds: integers, items or lin ranges of integers ("1:5:5lin"), expanded here (exactly: the
+// steps are integers).
+std::vector<std::int64_t> parse_integer_list(const std::string& text, const std::string& what);
 
 // A single range item "min:max:COUNTlog|lin" as {min, max, count, spacing}; nullopt when
 // `text` is not exactly one range.
 std::optional<nlohmann::json> parse_range(const std::string& text, const std::string& what);
 
-// The request body. A lone f range is sent as f_range (the server expands it); several items
-// are expanded here into an f list. --fc-search sends fc_search ({rel_tol} when given);
+// The request body. A lone f range is sent as f_range; several items as an f list of numbers
+// and range objects (the server expands both the same way). --fc-search sends fc_search ({rel_tol} when given);
 // both or neither of --f and --fc-search is a usage error. Scene defaults go under
 // "defaults", numbers parsed as JSON ("L=20", "stop={\"rule\":\"fixed\",\"time\":100}").
 nlohmann::json sweep_request_from_flags(const SweepFlags& flags);

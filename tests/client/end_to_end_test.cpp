@@ -236,6 +236,35 @@ TEST_F(EndToEnd, TinySweepFromSubmitToPlots) {
   EXPECT_EQ(cancelled.out.rfind("sweep " + id + ": 0 queued job(s) cancelled", 0), 0U) << cancelled.out;
 }
 
+// One force is one job however it was spelled: a lone range (sent as f_range), the same range
+// in a list with a number (sent as a list holding the range), and -0 for 0. The client used to
+// expand mixed lists itself (min * pow(max/min, t)) while the server expanded f_range with
+// exp(log ...): 9 of the 10 interior forces differed in the last bits and ran again. Nothing runs
+// here: reuse is decided at submission.
+TEST_F(EndToEnd, EverySpellingOfAForceRangeReusesEveryJob) {
+  const std::vector<std::string> common = {"--phi0", "0.8", "--H", "6", "--set", "L=6", "--json"};
+  auto submit = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), "submit");
+    args.insert(args.end(), common.begin(), common.end());
+    const Outcome outcome = run_cli(m_url, args);
+    EXPECT_EQ(outcome.code, 0) << outcome.err;
+    return nlohmann::json::parse(outcome.out, nullptr, false);
+  };
+  const auto lone = submit({"--f", "1e-5:1e-3:12log"});
+  ASSERT_EQ(lone["jobs"], 12) << lone.dump();
+  EXPECT_EQ(lone["reused"], 0);
+  // 1e-3 is the range's last point: a list of 12 distinct forces, all known.
+  const auto mixed = submit({"--f", "1e-5:1e-3:12log,1e-3"});
+  EXPECT_EQ(mixed["jobs"], 12) << mixed.dump();
+  EXPECT_EQ(mixed["reused"], mixed["jobs"]);
+  const auto with_zero = submit({"--f", "0,1e-5:1e-3:12log"});
+  EXPECT_EQ(with_zero["jobs"], 13) << with_zero.dump();
+  EXPECT_EQ(with_zero["reused"], 12);
+  const auto minus_zero = submit({"--f", "-0,1e-5:1e-3:12log"});
+  EXPECT_EQ(minus_zero["jobs"], 13) << minus_zero.dump();
+  EXPECT_EQ(minus_zero["reused"], minus_zero["jobs"]);
+}
+
 // `jamflow jobs` lists every job with its state: queued ones right after the submit (no
 // workers yet), then, once real workers ran them, the done one and the failed (numerically
 // unstable) one with its reason.

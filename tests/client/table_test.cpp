@@ -104,16 +104,13 @@ TEST(Report, TablesFollowTheRequestedOrder) {
   EXPECT_EQ(csv, "# b.rows\ny\n2\n\n# a.rows\nx\n1\n");
 }
 
-TEST(SweepFlags, ListsAndRangesExpand) {
-  const auto values = parse_number_list("0,1e-5:1e-3:3log", "--f");
-  ASSERT_EQ(values.size(), 4U);
-  EXPECT_DOUBLE_EQ(values[0], 0.0);
-  EXPECT_DOUBLE_EQ(values[1], 1e-5);
-  EXPECT_NEAR(values[2], 1e-4, 1e-18);
-  EXPECT_DOUBLE_EQ(values[3], 1e-3);
-  const auto lin = parse_number_list("0.84:0.86:3lin", "--phi0");
-  ASSERT_EQ(lin.size(), 3U);
-  EXPECT_NEAR(lin[1], 0.85, 1e-15);
+// Ranges travel as ranges: the server expands them (one expansion for every route).
+TEST(SweepFlags, ListsSendRangesUnexpanded) {
+  EXPECT_EQ(parse_value_list("0,1e-5:1e-3:3log", "--f"),
+            nlohmann::json::parse(R"([0.0, {"min":1e-5,"max":1e-3,"count":3,"spacing":"log"}])"));
+  EXPECT_EQ(parse_value_list("0.84:0.86:3lin", "--phi0"),
+            nlohmann::json::parse(R"([{"min":0.84,"max":0.86,"count":3,"spacing":"lin"}])"));
+  EXPECT_EQ(parse_integer_list("1,4:6:3lin", "--seeds"), (std::vector<std::int64_t>{1, 4, 5, 6}));
 }
 
 TEST(SweepFlags, ALoneRangeIsSentAsFRange) {

@@ -70,42 +70,75 @@ std::int64_t read_integer(const json& doc, const std::string& key, const std::st
   return n;
 }
 
-std::vector<json> parse_forces(const json& request) {
-  std::vector<json> forces;
-  if (request.contains("f")) {
-    for (const auto& f : require_array(request, "f", 10000)) forces.push_back(f);
-    return forces;
-  }
-  const json& range = request.at("f_range");
-  if (!range.is_object()) refuse("f_range", "f_range must be an object {min, max, count, spacing}");
-  refuse_unknown_keys(range, {"min", "max", "count", "spacing"}, "f_range.");
+// One axis of the product: its values after expansion, and for each the request field that
+// gave it ("phi0[2]", "f_range"), for error messages.
+struct Axis {
+  std::vector<json> values;
+  std::vector<std::string> sources;
+};
+
+// A range object {min, max, count, spacing} at `field`, expanded by expand_f_range (the one
+// expansion of every route: the CLI sends ranges, never their numbers). Bounds are the
+// kernel's to judge per scene, except [lo, hi] when given (f_range keeps its own).
+std::vector<double> expand_range(const json& range, const std::string& field, double lo, double hi) {
+  if (!range.is_object()) refuse(field, field + " must be a number or a range object {min, max, count, spacing}");
+  refuse_unknown_keys(range, {"min", "max", "count", "spacing"}, field + ".");
   for (const char* key : {"min", "max", "count"}) {
-    if (!range.contains(key)) refuse(std::string("f_range.") + key, std::string("f_range.") + key + " is required");
+    if (!range.contains(key)) refuse(field + "." + key, field + "." + key + " is required");
   }
-  const double lo = read_number(range, "min", "f_range.min", 0.0, SceneLimits::f_max, false);
-  const double hi = read_number(range, "max", "f_range.max", 0.0, SceneLimits::f_max, false);
-  if (hi < lo) refuse("f_range.max", "f_range.max must be >= f_range.min (" + number_text(lo) + "), got " + number_text(hi));
-  const std::int64_t count = read_integer(range, "count", "f_range.count", 1, 10000);
+  const double min = read_number(range, "min", field + ".min", lo, hi, false);
+  const double max = read_number(range, "max", field + ".max", lo, hi, false);
+  if (max < min) refuse(field + ".max", field + ".max must be >= " + field + ".min (" + number_text(min) + "), got " + number_text(max));
+  const std::int64_t count = read_integer(range, "count", field + ".count", 1, 10000);
   bool log_spacing = true;
   if (range.contains("spacing")) {
     const json& spacing = range.at("spacing");
     if (!spacing.is_string() || (spacing != "log" && spacing != "lin")) {
-      refuse("f_range.spacing", "f_range.spacing must be \"log\" or \"lin\"");
+      refuse(field + ".spacing", field + ".spacing must be \"log\" or \"lin\"");
     }
     log_spacing = spacing == "log";
   }
-  if (log_spacing && !(lo > 0.0)) refuse("f_range.min", "f_range.min must be > 0 for log spacing, got " + number_text(lo));
-  for (double f : expand_f_range(lo, hi, count, log_spacing)) forces.emplace_back(f);
-  return forces;
+  if (log_spacing && !(min > 0.0)) refuse(field + ".min", field + ".min must be > 0 for log spacing, got " + number_text(min));
+  return expand_f_range(min, max, count, log_spacing);
+}
+
+// A list whose items are numbers or range objects.
+Axis parse_axis(const json& request, const std::string& key, std::size_t max_items) {
+  Axis axis;
+  const json& items = require_array(request, key, max_items);
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const std::string field = key + "[" + std::to_string(i) + "]";
+    if (items[i].is_object()) {
+      const double unbounded = std::numeric_limits<double>::max();
+      for (const double value : expand_range(items[i], field, -unbounded, unbounded)) {
+        axis.values.emplace_back(value);
+        axis.sources.push_back(field);
+      }
+    } else {
+      axis.values.push_back(items[i]);
+      axis.sources.push_back(field);
+    }
+  }
+  return axis;
+}
+
+Axis parse_forces(const json& request) {
+  if (request.contains("f")) return parse_axis(request, "f", 10000);
+  Axis axis;
+  for (const double f : expand_range(request.at("f_range"), "f_range", 0.0, SceneLimits::f_max)) {
+    axis.values.emplace_back(f);
+    axis.sources.emplace_back("f_range");
+  }
+  return axis;
 }
 
 // Maps a scene field the kernel refused to the request field that supplied it.
-std::string request_field(const std::string& scene_field, std::size_t i_phi0, std::size_t i_H, std::size_t i_f,
-                          std::size_t i_seed, bool range_forces) {
-  if (scene_field == "phi0") return "phi0[" + std::to_string(i_phi0) + "]";
-  if (scene_field == "H") return "H[" + std::to_string(i_H) + "]";
-  if (scene_field == "f") return range_forces ? "f_range" : "f[" + std::to_string(i_f) + "]";
-  if (scene_field == "seed") return "seeds[" + std::to_string(i_seed) + "]";
+std::string request_field(const std::string& scene_field, const Axis& phi0, std::size_t i, const Axis& H,
+                          std::size_t j, const Axis& f, std::size_t k, std::size_t l) {
+  if (scene_field == "phi0") return phi0.sources[i];
+  if (scene_field == "H") return H.sources[j];
+  if (scene_field == "f") return f.sources[k];
+  if (scene_field == "seed") return "seeds[" + std::to_string(l) + "]";
   if (scene_field.empty()) return "defaults";
   return "defaults." + scene_field;
 }
@@ -177,8 +210,8 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
     }
     plan.name = name.get<std::string>();
   }
-  const json& phi0s = require_array(request, "phi0", 1000);
-  const json& Hs = require_array(request, "H", 1000);
+  const Axis phi0s = parse_axis(request, "phi0", 1000);
+  const Axis Hs = parse_axis(request, "H", 1000);
   const int force_keys = static_cast<int>(request.contains("f")) + static_cast<int>(request.contains("f_range")) +
                          static_cast<int>(request.contains("fc_search"));
   if (force_keys != 1) refuse("f", "give exactly one of f, f_range or fc_search");
@@ -206,10 +239,9 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
     if (seeds.size() != 1) refuse("seeds", "an fc_search takes exactly one seed, got " + std::to_string(seeds.size()));
   }
 
-  const bool range_forces = request.contains("f_range");
-  const std::vector<json> forces = plan.fc_search ? std::vector<json>{json(0.0)} : parse_forces(request);
-  const auto series = static_cast<std::int64_t>(phi0s.size() * Hs.size());
-  const std::int64_t jobs = series * static_cast<std::int64_t>(forces.size() * seeds.size());
+  const Axis forces = plan.fc_search ? Axis{{json(0.0)}, {"fc_search"}} : parse_forces(request);
+  const auto series = static_cast<std::int64_t>(phi0s.values.size() * Hs.values.size());
+  const std::int64_t jobs = series * static_cast<std::int64_t>(forces.values.size() * seeds.size());
   if (jobs > max_jobs) {
     throw RequestError(400, std::nullopt,
                        "the sweep expands to " + std::to_string(jobs) + " jobs (phi0 x H x f x seeds), more than the " +
@@ -231,14 +263,15 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
     plan.seeds.push_back(seed.get<std::uint64_t>());
   }
   plan.scenes.reserve(static_cast<std::size_t>(jobs));
-  for (std::size_t i = 0; i < phi0s.size(); ++i) {
-    for (std::size_t j = 0; j < Hs.size(); ++j) {
-      for (std::size_t k = 0; k < forces.size(); ++k) {
+  for (std::size_t i = 0; i < phi0s.values.size(); ++i) {
+    for (std::size_t j = 0; j < Hs.values.size(); ++j) {
+      for (std::size_t k = 0; k < forces.values.size(); ++k) {
         for (std::size_t l = 0; l < seeds.size(); ++l) {
           try {
-            plan.scenes.push_back(make_scene(plan.defaults, phi0s[i], Hs[j], forces[k], seeds[l]));
+            plan.scenes.push_back(
+                make_scene(plan.defaults, phi0s.values[i], Hs.values[j], forces.values[k], seeds[l]));
           } catch (const SceneError& e) {
-            refuse(request_field(e.field(), i, j, k, l, range_forces), e.what());
+            refuse(request_field(e.field(), phi0s, i, Hs, j, forces, k, l), e.what());
           }
         }
       }

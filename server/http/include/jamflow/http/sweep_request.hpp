@@ -47,7 +47,8 @@ FcSearchRequest parse_fc_search(const nlohmann::json& fc_search);
 std::string make_scene(const nlohmann::json& defaults, const nlohmann::json& phi0, const nlohmann::json& H,
                        const nlohmann::json& f, const nlohmann::json& seed);
 
-// The forces of an f_range: count values from min to max inclusive, log or lin spaced.
+// The values of a range (f_range, or a range item of phi0, H or f): count values from min to
+// max inclusive, log or lin spaced. The one expansion: the CLI sends ranges unexpanded.
 std::vector<double> expand_f_range(double min, double max, std::int64_t count, bool log_spacing);
 
 }  // namespace jamflow::http
