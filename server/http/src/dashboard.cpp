@@ -59,26 +59,31 @@ std::string not_built_page() {
          "docs/api.md.</p></body></html>\n";
 }
 
+// Sends bytes that outlive the response as they are. A content provider, not set_content:
+// cpp-httplib 0.11 brotli-compresses every body set with set_content for a browser that accepts
+// br, at brotli's slowest quality (about 0.9 s for app.js on this host); a provider of known
+// length is sent uncompressed.
+void send_as_is(httplib::Response& res, std::string_view bytes, const std::string& content_type) {
+  res.set_content_provider(bytes.size(), content_type,
+                           [bytes](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                             if (offset < bytes.size()) {
+                               sink.write(bytes.data() + offset, std::min(length, bytes.size() - offset));
+                             }
+                             return true;
+                           });
+}
+
 void serve(httplib::Response& res, std::string_view name) {
   set_page_headers(res);
   if (const auto* asset = find_asset(name)) {
     res.status = 200;
-    // A content provider, not set_content: cpp-httplib 0.11 brotli-compresses every body set
-    // with set_content for a browser that accepts br, at brotli's slowest quality (about 0.9 s
-    // for app.js on this host); a provider of known length is sent as it is.
-    const std::string_view bytes = asset->bytes;
-    res.set_content_provider(bytes.size(), std::string(asset->content_type),
-                             [bytes](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-                               if (offset < bytes.size()) {
-                                 sink.write(bytes.data() + offset, std::min(length, bytes.size() - offset));
-                               }
-                               return true;
-                             });
+    send_as_is(res, asset->bytes, std::string(asset->content_type));
     return;
   }
   if (name == "index.html") {
     res.status = 200;
-    res.set_content(not_built_page(), "text/html; charset=utf-8");
+    static const std::string page = not_built_page();
+    send_as_is(res, page, "text/html; charset=utf-8");
     return;
   }
   res.status = 404;
