@@ -2,7 +2,10 @@
 #include "worker_cli.hpp"
 
 #include <CLI/CLI.hpp>
+#include <iostream>
+#include <stdexcept>
 
+#include "jamflow/kernel_path.hpp"
 #include "jamflow/provenance.hpp"
 #include "run_command.hpp"
 #include "work_command.hpp"
@@ -40,6 +43,14 @@ int run(int argc, char** argv) {
   } catch (const CLI::ParseError& error) {
     const int code = app.exit(error);
     return code == 0 ? k_exit_ok : k_exit_invalid;
+  }
+  // JAMFLOW_KERNEL_PATH is read when the first step runs; a bad value is refused here, before
+  // any job is claimed or any file written, instead of aborting the run that reads it.
+  try {
+    (void)kernel_path();
+  } catch (const std::invalid_argument& error) {
+    std::cerr << "jamflow-worker: " << error.what() << "\n";
+    return k_exit_invalid;
   }
   if (run_verb->parsed()) return run_scene_command(run_options);
   if (export_verb->parsed()) return export_command(export_options);

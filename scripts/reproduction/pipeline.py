@@ -172,10 +172,13 @@ def fetch(args):
             except ServerError as error:
                 answer = {"unavailable": str(error)}
             write_json(f"{base}.{suffix}.json", answer)
-        try:
-            write_json(base + ".continuum.json", request(args.server, "GET", f"/v1/sweeps/{sid}/continuum"))
-        except ServerError as error:
-            write_json(base + ".continuum.json", {"unavailable": str(error)})
+        # The model's no-slip boundary (Eq:BC) and the plates' measured slip as the boundary
+        # condition (docs/continuum.md: at small H the plates slip, and the no-slip fit fails).
+        for suffix, query in (("continuum", ""), ("continuum-slip", "?slip=measured")):
+            try:
+                write_json(f"{base}.{suffix}.json", request(args.server, "GET", f"/v1/sweeps/{sid}/continuum{query}"))
+            except ServerError as error:
+                write_json(f"{base}.{suffix}.json", {"unavailable": str(error)})
     # The page's main collapse: the first f_c search with every Q(f) grid joined (?with=), so the
     # f_c rows and the flux rows of every H are in one pair of tables.
     fc_ids = [e["id"] for e in index if e["role"] == "fc"]

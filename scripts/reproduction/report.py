@@ -259,21 +259,42 @@ def main():
 
     # ---- continuum ----
     w("## The continuum model of section IV against the measurement\n")
-    any_continuum = False
+    w("Fitted by `GET /v1/sweeps/{id}/continuum` (docs/continuum.md): mu_s, mu_2 and I_0 of Eq:mcI from the "
+      "measured local rheology (mu against I) and Q(f), with the pressure Pi(phi0) measured per (phi0, H). "
+      "Two boundary conditions: the model's no-slip Eq:BC, and the plates' measured slip velocity added to "
+      "the model's flux (`?slip=measured`). The paper's values are not fitted numbers but the model's "
+      "assumptions (mu_s ~ 0.1 in its estimate of f_c).\n")
+    rows, channel_rows = [], []
     for entry in by_role.get("flux", []) + fc_entries:
-        c = load(out, f"{slug(entry)}.continuum.json")
-        if not c:
-            continue
-        if "unavailable" in c:
-            w(f"- {entry['name']}: {c['unavailable']}")
-            continue
-        any_continuum = True
-        w(f"### {entry['name']}\n")
-        w("```json\n" + json.dumps({k: v for k, v in c.items() if k in ("fit", "parameters", "status", "ok", "reason")},
-                                     indent=1)[:3000] + "\n```\n")
-        w(figure(out_rel, plots, f"{slug(entry)}-continuum.svg", "measured Q(f) and the fitted model"))
+        for suffix, boundary in (("continuum", "no slip"), ("continuum-slip", "measured slip")):
+            c = load(out, f"{slug(entry)}.{suffix}.json")
+            if not c:
+                continue
+            if "unavailable" in c:
+                rows.append([entry["name"], boundary, "unavailable: " + c["unavailable"][:80]] + ["–"] * 6)
+                continue
+            fit = c.get("fit", {})
+
+            def pm(key):
+                value, err = fit.get(key), fit.get(key + "_err")
+                return fmt(value) + (f" ± {fmt(err, 2)}" if err is not None else "")
+            rows.append([entry["name"], boundary, "ok" if fit.get("ok") else f"failed: {fit.get('reason', '')[:60]}",
+                         pm("mu_s"), pm("mu_2"), pm("I_0"), fmt(fit.get("chi2_reduced")),
+                         fmt(c.get("Q_rms_rel_diff")), fmt(c.get("Q_compared"))])
+            for series in c.get("series", []):
+                measured = series.get("f_c_measured", {})
+                channel_rows.append([entry["name"], boundary, fmt(series.get("phi0")), fmt(series.get("H")),
+                                     fmt(measured.get("f_c")), fmt(series.get("f_c_predicted")),
+                                     str(sum(1 for p in series.get("points", []) if p.get("status") == "flowing"))])
+    if rows:
+        w(table(["sweep", "boundary", "fit", "mu_s", "mu_2", "I_0", "chi2/dof", "rms (Q_model - Q)/Q", "Q points"], rows))
         w("")
-    if not any_continuum:
+        w(table(["sweep", "boundary", "phi0", "H", "f_c measured", "f_c predicted", "flowing runs"], channel_rows))
+        w("")
+        for entry in by_role.get("flux", [])[-1:]:
+            w(figure(out_rel, plots, f"{slug(entry)}-continuum.svg", "measured Q(f) and the fitted model (no slip)"))
+            w("")
+    else:
         w("No sweep has a continuum fit yet.\n")
 
     # ---- small sizes ----

@@ -70,6 +70,18 @@ TEST_F(WorkerCli, RunsASceneAndPrintsItsResult) {
   EXPECT_EQ(atoms, result.at("N").get<int>() + 2 * 10) << "mobile disks plus two plates of L disks";
 }
 
+TEST_F(WorkerCli, AnUnknownKernelPathExitsTwoBeforeRunningAndNamesTheAllowedPaths) {
+  const std::string scene = file("scene.json", k_small);  // valid: RunsASceneAndPrintsItsResult runs it
+  const std::string command = "JAMFLOW_KERNEL_PATH=avx9000 " + std::string(JAMFLOW_WORKER) + " run " + scene +
+                              " --out " + path("result.json") + " 2>" + path("stderr");
+  const int status = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by a signal: the bad value must be refused, not abort the run";
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+  EXPECT_NE(err().find("JAMFLOW_KERNEL_PATH 'avx9000'"), std::string::npos) << err();
+  EXPECT_NE(err().find("generic"), std::string::npos) << "the allowed paths are listed: " << err();
+  EXPECT_FALSE(fs::exists(path("result.json")));
+}
+
 TEST_F(WorkerCli, InvalidSceneExitsTwoNamingTheField) {
   EXPECT_EQ(worker("run " + file("bad.json", R"({"phi0": 1.3, "H": 10, "f": 0})")), 2);
   EXPECT_NE(err().find("phi0"), std::string::npos) << err();
