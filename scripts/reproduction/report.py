@@ -275,11 +275,9 @@ def main():
                 continue
             fit = c.get("fit", {})
 
-            def pm(key):
-                value, err = fit.get(key), fit.get(key + "_err")
-                return fmt(value) + (f" ± {fmt(err, 2)}" if err is not None else "")
-            rows.append([entry["name"], boundary, "ok" if fit.get("ok") else f"failed: {fit.get('reason', '')[:60]}",
-                         pm("mu_s"), pm("mu_2"), pm("I_0"), fmt(fit.get("chi2_reduced")),
+            rows.append([entry["name"], boundary, "ok" if fit.get("ok") else f"failed: {fit.get('reason', '')[:110]}",
+                         pm(fit.get("mu_s"), fit.get("mu_s_err")), pm(fit.get("mu_2"), fit.get("mu_2_err")),
+                         pm(fit.get("I_0"), fit.get("I_0_err")), fmt(fit.get("chi2_reduced")),
                          fmt(c.get("Q_rms_rel_diff")), fmt(c.get("Q_compared"))])
             for series in c.get("series", []):
                 measured = series.get("f_c_measured", {})
