@@ -13,3 +13,18 @@ target_compile_definitions(lease_test PRIVATE JAMFLOW_SERVER_BIN="$<TARGET_FILE:
 add_dependencies(lease_test jamflow-server jamflow-worker)
 gtest_discover_tests(lease_test PROPERTIES LABELS integration TIMEOUT 120 DISCOVERY_TIMEOUT 60)
 
+
+# Against a real one-node SLURM (scripts/slurm-local); needs root and slurmctld, slurmd,
+# slurm-client and munge (scripts/install-deps). Fails, never skips, when SLURM cannot start.
+if(TARGET jamflow)
+  add_executable(slurm_test slurm_test.cpp)
+  target_link_libraries(slurm_test PRIVATE jamflow_store jamflow_kernel nlohmann_json::nlohmann_json GTest::gtest
+    Threads::Threads)
+  target_compile_definitions(slurm_test PRIVATE JAMFLOW_SERVER_BIN="$<TARGET_FILE:jamflow-server>"
+    JAMFLOW_WORKER_BIN="$<TARGET_FILE:jamflow-worker>" JAMFLOW_WORKER_BINARY="$<TARGET_FILE:jamflow-worker>"
+    JAMFLOW_CLI_BIN="$<TARGET_FILE:jamflow>" JAMFLOW_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_dependencies(slurm_test jamflow-server jamflow-worker jamflow)
+  # One suite: the SLURM daemons are started once for all its cases (RUN_SERIAL: they own the node).
+  add_test(NAME slurm_test COMMAND slurm_test)
+  set_tests_properties(slurm_test PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE)
+endif()

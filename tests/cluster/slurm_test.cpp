@@ -1,0 +1,210 @@
+// jamflow pilots under a real one-node SLURM (scripts/slurm-local: munge, slurmctld, slurmd under
+// a temporary folder), submitted by `jamflow slurm submit`, leasing a sweep from a real
+// jamflow-server over HTTP. A SLURM that cannot start fails the test (it never skips).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <thread>
+
+#include "cluster_test_support.hpp"
+
+namespace jamflow {
+namespace {
+
+using cluster_testing::Child;
+using cluster_testing::exactly_once_problems;
+using cluster_testing::listening_port;
+using store::JobState;
+using store::JobStore;
+using store::testing::read_text;
+using store::testing::TempDir;
+using store::testing::tiny_scene;
+using store::testing::wait_until;
+using store::testing::write_text;
+
+// The local SLURM, started once for the whole suite and stopped at its end.
+class LocalSlurm : public ::testing::Environment {
+ public:
+  void SetUp() override {
+    const std::string command = std::string(JAMFLOW_SOURCE_DIR) + "/scripts/slurm-local start " + m_dir.path().string() +
+                                " > " + m_dir.file("start.log") + " 2>&1";
+    m_started = std::system(command.c_str()) == 0;
+    ::setenv("SLURM_CONF", m_dir.file("slurm.conf").c_str(), 1);
+  }
+  void TearDown() override {
+    const std::string command =
+        std::string(JAMFLOW_SOURCE_DIR) + "/scripts/slurm-local stop " + m_dir.path().string() + " > /dev/null 2>&1";
+    [[maybe_unused]] const int status = std::system(command.c_str());
+  }
+  bool started() const { return m_started; }
+  std::string start_log() const { return read_text(m_dir.file("start.log")); }
+
+ private:
+  TempDir m_dir;
+  bool m_started = false;
+};
+
+LocalSlurm* g_slurm = nullptr;
+
+std::string shell(const std::string& command) {
+  std::string out;
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (!pipe) return out;
+  char buffer[4096];
+  std::size_t n = 0;
+  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) out.append(buffer, n);
+  ::pclose(pipe);
+  return out;
+}
+
+class SlurmTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(g_slurm->started()) << "the local SLURM did not start (scripts/slurm-local; run scripts/install-deps "
+                                       "as root):\n"
+                                    << g_slurm->start_log();
+    write_text(token_file(), "slurm-test-token\n");
+    std::filesystem::permissions(token_file(), std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+    ASSERT_TRUE(start_server()) << read_text(m_dir.file("server.log"));
+  }
+  void TearDown() override {
+    shell("scancel --name=" + job_name() + " 2>&1");
+    wait_until([&] { return pilots().empty(); }, 20.0);
+  }
+
+  std::string db() const { return m_dir.file("jobs.db"); }
+  std::string token_file() const { return m_dir.file("token"); }
+  std::string url() const { return "http://127.0.0.1:" + std::to_string(m_port); }
+  std::string job_name() const { return "jamflow-sweep-" + std::to_string(m_sweep); }
+
+  bool start_server() {
+    std::filesystem::remove(m_dir.file("server.log"));
+    m_server = std::make_unique<Child>(
+        std::vector<std::string>{JAMFLOW_SERVER_BIN, "--db", db(), "--data", m_dir.file("server-data"), "--port",
+                                 std::to_string(m_port), "--token-file", token_file()},
+        m_dir.file("server.log"));
+    const auto port = listening_port(m_dir.file("server.log"), 20.0);
+    if (port) m_port = *port;
+    return port.has_value();
+  }
+
+  // `jamflow slurm submit` of the sweep; returns its output.
+  std::string submit_pilots(int nodes, const std::string& worker_options) {
+    const std::string command = std::string(JAMFLOW_CLI_BIN) + " --server " + url() + " --token-file " + token_file() +
+                                " slurm submit " + std::to_string(m_sweep) + " --nodes " + std::to_string(nodes) +
+                                " --time 00:10:00 --signal-seconds 30 --worker " + JAMFLOW_WORKER_BIN + " --dir " +
+                                m_dir.file("pilots") + " --worker-options '" + worker_options + "' 2>&1";
+    return shell(command);
+  }
+  // squeue lines of the sweep's pilots: "jobid state".
+  std::string pilots() const { return shell("squeue -h --name=" + job_name() + " -o '%i %T' 2>&1"); }
+  std::string pilot_logs() const {
+    std::string text;
+    for (const auto& file : std::filesystem::directory_iterator(m_dir.file("pilots"))) {
+      if (file.path().extension() == ".log") text += "== " + file.path().string() + "\n" + read_text(file.path());
+    }
+    return text;
+  }
+
+  TempDir m_dir;
+  int m_port = 0;
+  std::int64_t m_sweep = 0;
+  std::unique_ptr<Child> m_server;
+};
+
+TEST_F(SlurmTest, AnArrayOfThreePilotsDrainsASweepEachJobDoneExactlyOnce) {
+  JobStore store = JobStore::open(db());
+  std::vector<std::string> scenes;
+  for (int i = 0; i < 6; ++i) scenes.push_back(tiny_scene(0.002 * (i % 3 + 1), 1 + i / 3));
+  m_sweep = store.submit_sweep({"slurm", "{}", 0, 3, scenes}).sweep_id;
+  const std::string submitted = submit_pilots(3, "--poll-seconds 0.1");
+  ASSERT_NE(submitted.find("submitted pilot array"), std::string::npos) << submitted;
+  ASSERT_TRUE(wait_until([&] { return store.get_sweep(m_sweep)->counts.done == 6; }, 90.0))
+      << pilots() << pilot_logs();
+  ASSERT_TRUE(wait_until([&] { return pilots().empty(); }, 30.0)) << "the pilots exit once the queue is empty\n"
+                                                                  << pilots();
+  EXPECT_EQ(exactly_once_problems(store, m_sweep), "");
+  const std::string logs = pilot_logs();
+  int pilot_count = 0;
+  for (std::size_t at = logs.find("supervisor pid"); at != std::string::npos; at = logs.find("supervisor pid", at + 1)) {
+    ++pilot_count;
+  }
+  EXPECT_EQ(pilot_count, 3) << logs;
+}
+
+TEST_F(SlurmTest, AScancelledPilotReleasesItsJobAndAnotherPilotResumesItFromItsCheckpoint) {
+  JobStore store = JobStore::open(db());
+  const std::string scene = tiny_scene(0.01, 7, 20000.0);
+  const auto sweep = store.submit_sweep({"scancel", "{}", 0, 3, {scene, tiny_scene(0.002, 7)}});
+  m_sweep = sweep.sweep_id;
+  const std::int64_t long_job = sweep.job_ids[0];
+  ASSERT_NE(submit_pilots(1, "--poll-seconds 0.1").find("submitted"), std::string::npos);
+  ASSERT_TRUE(wait_until([&] {
+    const auto job = store.get_job(long_job)->job;
+    return job.state == JobState::running &&
+           nlohmann::json::parse(job.progress_json).value("production_time", 0.0) > 0.0;
+  }, 60.0)) << pilots() << pilot_logs();
+  const std::string first = pilots();
+  ASSERT_FALSE(first.empty());
+  const std::string first_id = first.substr(0, first.find(' '));
+  shell("scancel " + first_id);
+  ASSERT_TRUE(wait_until([&] { return store.get_job(long_job)->job.state == JobState::queued; }, 20.0))
+      << pilot_logs();
+  // A second array picks the job up from the checkpoint the first pilot left at SIGTERM.
+  ASSERT_NE(submit_pilots(1, "--poll-seconds 0.1").find("submitted"), std::string::npos);
+  ASSERT_TRUE(wait_until([&] { return store.get_sweep(m_sweep)->counts.done == 2; }, 90.0)) << pilot_logs();
+  const auto detail = *store.get_job(long_job);
+  std::string history;
+  for (const auto& event : detail.events) history += event.to_state + ": " + event.reason + "\n";
+  EXPECT_NE(history.find("released, attempt not counted"), std::string::npos) << history;
+  EXPECT_NE(history.find("resumed from checkpoint"), std::string::npos) << history;
+  EXPECT_EQ(detail.job.attempts, 1) << "a scancel (or walltime) stop is not a failed attempt\n" << history;
+  EXPECT_EQ(exactly_once_problems(store, m_sweep), "");
+}
+
+TEST_F(SlurmTest, TheServerRestartedMidSweepLosesNothing) {
+  JobStore store = JobStore::open(db());
+  std::vector<std::string> scenes;
+  for (int i = 0; i < 6; ++i) scenes.push_back(tiny_scene(0.002 * (i + 1), 5, 3000.0));
+  m_sweep = store.submit_sweep({"restart", "{}", 0, 3, scenes}).sweep_id;
+  ASSERT_NE(submit_pilots(2, "--poll-seconds 0.1 --lease-seconds 20").find("submitted"), std::string::npos);
+  ASSERT_TRUE(wait_until([&] { return store.get_sweep(m_sweep)->counts.done >= 1; }, 60.0)) << pilot_logs();
+  m_server->signal(SIGTERM);
+  ASSERT_TRUE(m_server->exited_cleanly(20.0));
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  ASSERT_TRUE(start_server());
+  ASSERT_TRUE(wait_until([&] { return store.get_sweep(m_sweep)->counts.done == 6; }, 90.0)) << pilot_logs();
+  EXPECT_EQ(exactly_once_problems(store, m_sweep), "");
+}
+
+TEST_F(SlurmTest, TheServerUnreachableForThirtySecondsEveryResultArrivesAfterwards) {
+  JobStore store = JobStore::open(db());
+  std::vector<std::string> scenes;
+  for (int i = 0; i < 4; ++i) scenes.push_back(tiny_scene(0.002 * (i + 1), 9, 4000.0));
+  m_sweep = store.submit_sweep({"outage", "{}", 0, 3, scenes}).sweep_id;
+  ASSERT_NE(submit_pilots(2, "--poll-seconds 0.1 --lease-seconds 60").find("submitted"), std::string::npos);
+  ASSERT_TRUE(wait_until([&] { return pilot_logs().find("starts from the prepared state") != std::string::npos; }, 60.0))
+      << pilot_logs();
+  m_server->signal(SIGKILL);
+  m_server->wait(5.0);
+  std::this_thread::sleep_for(std::chrono::seconds(30));
+  const std::string during = pilot_logs();
+  ASSERT_TRUE(start_server());
+  ASSERT_TRUE(wait_until([&] { return store.get_sweep(m_sweep)->counts.done == 4; }, 90.0)) << pilot_logs();
+  EXPECT_NE(during.find("result kept in"), std::string::npos) << "a result finished during the outage was spooled\n"
+                                                               << during;
+  EXPECT_EQ(exactly_once_problems(store, m_sweep), "");
+}
+
+}  // namespace
+}  // namespace jamflow
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  jamflow::g_slurm = new jamflow::LocalSlurm;
+  ::testing::AddGlobalTestEnvironment(jamflow::g_slurm);  // gtest owns it
+  return RUN_ALL_TESTS();
+}
