@@ -15,7 +15,9 @@ gtest_discover_tests(lease_test PROPERTIES LABELS integration TIMEOUT 120 DISCOV
 
 
 # Against a real one-node SLURM (scripts/slurm-local); needs root and slurmctld, slurmd,
-# slurm-client and munge (scripts/install-deps). Fails, never skips, when SLURM cannot start.
+# slurm-client and munge (scripts/install-deps). Skips (ctest: "Skipped") where SLURM cannot run
+# at all (not root, a package missing); fails when it should start and does not. About 2 minutes
+# (one case holds the server down for the issue's 30 s): label slow, so the sanitizer pass skips it.
 if(TARGET jamflow)
   add_executable(slurm_test slurm_test.cpp)
   target_link_libraries(slurm_test PRIVATE jamflow_store jamflow_kernel nlohmann_json::nlohmann_json GTest::gtest
@@ -26,5 +28,6 @@ if(TARGET jamflow)
   add_dependencies(slurm_test jamflow-server jamflow-worker jamflow)
   # One suite: the SLURM daemons are started once for all its cases (RUN_SERIAL: they own the node).
   add_test(NAME slurm_test COMMAND slurm_test)
-  set_tests_properties(slurm_test PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE)
+  set_tests_properties(slurm_test PROPERTIES LABELS "integration;slow;cluster" TIMEOUT 400 RUN_SERIAL TRUE
+    SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endif()

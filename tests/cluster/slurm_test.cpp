@@ -1,6 +1,8 @@
 // jamflow pilots under a real one-node SLURM (scripts/slurm-local: munge, slurmctld, slurmd under
 // a temporary folder), submitted by `jamflow slurm submit`, leasing a sweep from a real
-// jamflow-server over HTTP. A SLURM that cannot start fails the test (it never skips).
+// jamflow-server over HTTP. Where SLURM cannot run at all (not root, a package missing:
+// scripts/slurm-local exits 77) every case skips and says why; a SLURM that should start and
+// does not fails. Every slurm and munge command is bounded by `timeout`, so nothing here hangs.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -28,23 +30,28 @@ using store::testing::write_text;
 // The local SLURM, started once for the whole suite and stopped at its end.
 class LocalSlurm : public ::testing::Environment {
  public:
+  enum class Outcome { started, cannot_run_here, failed };
   void SetUp() override {
-    const std::string command = std::string(JAMFLOW_SOURCE_DIR) + "/scripts/slurm-local start " + m_dir.path().string() +
-                                " > " + m_dir.file("start.log") + " 2>&1";
-    m_started = std::system(command.c_str()) == 0;
+    const std::string command = "timeout 60 " + std::string(JAMFLOW_SOURCE_DIR) + "/scripts/slurm-local start " +
+                                m_dir.path().string() + " > " + m_dir.file("start.log") + " 2>&1";
+    const int status = std::system(command.c_str());
+    const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    m_outcome = code == 0 ? Outcome::started : code == k_cannot_run_here ? Outcome::cannot_run_here : Outcome::failed;
     ::setenv("SLURM_CONF", m_dir.file("slurm.conf").c_str(), 1);
   }
   void TearDown() override {
-    const std::string command =
-        std::string(JAMFLOW_SOURCE_DIR) + "/scripts/slurm-local stop " + m_dir.path().string() + " > /dev/null 2>&1";
+    if (m_outcome == Outcome::cannot_run_here) return;  // nothing was started
+    const std::string command = "timeout 60 " + std::string(JAMFLOW_SOURCE_DIR) + "/scripts/slurm-local stop " +
+                                m_dir.path().string() + " > /dev/null 2>&1";
     [[maybe_unused]] const int status = std::system(command.c_str());
   }
-  bool started() const { return m_started; }
+  Outcome outcome() const { return m_outcome; }
   std::string start_log() const { return read_text(m_dir.file("start.log")); }
 
  private:
+  static constexpr int k_cannot_run_here = 77;  // scripts/slurm-local: not root, or a package missing
   TempDir m_dir;
-  bool m_started = false;
+  Outcome m_outcome = Outcome::failed;
 };
 
 LocalSlurm* g_slurm = nullptr;
@@ -63,15 +70,19 @@ std::string shell(const std::string& command) {
 class SlurmTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    ASSERT_TRUE(g_slurm->started()) << "the local SLURM did not start (scripts/slurm-local; run scripts/install-deps "
-                                       "as root):\n"
-                                    << g_slurm->start_log();
+    if (g_slurm->outcome() == LocalSlurm::Outcome::cannot_run_here) {
+      GTEST_SKIP() << "SLURM cannot run on this host (scripts/slurm-local start: " << g_slurm->start_log() << ")";
+    }
+    ASSERT_EQ(g_slurm->outcome(), LocalSlurm::Outcome::started)
+        << "the local SLURM did not start (scripts/slurm-local):\n" << g_slurm->start_log();
+    m_slurm_up = true;
     write_text(token_file(), "slurm-test-token\n");
     std::filesystem::permissions(token_file(), std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
     ASSERT_TRUE(start_server()) << read_text(m_dir.file("server.log"));
   }
   void TearDown() override {
-    shell("scancel --name=" + job_name() + " 2>&1");
+    if (!m_slurm_up || m_sweep == 0) return;
+    shell("timeout 10 scancel --name=" + job_name() + " 2>&1");
     wait_until([&] { return pilots().empty(); }, 20.0);
   }
 
@@ -93,23 +104,25 @@ class SlurmTest : public ::testing::Test {
 
   // `jamflow slurm submit` of the sweep; returns its output.
   std::string submit_pilots(int nodes, const std::string& worker_options) {
-    const std::string command = std::string(JAMFLOW_CLI_BIN) + " --server " + url() + " --token-file " + token_file() +
+    const std::string command = "timeout 30 " + std::string(JAMFLOW_CLI_BIN) + " --server " + url() + " --token-file " + token_file() +
                                 " slurm submit " + std::to_string(m_sweep) + " --nodes " + std::to_string(nodes) +
                                 " --time 00:10:00 --signal-seconds 30 --worker " + JAMFLOW_WORKER_BIN + " --dir " +
                                 m_dir.file("pilots") + " --worker-options '" + worker_options + "' 2>&1";
     return shell(command);
   }
   // squeue lines of the sweep's pilots: "jobid state".
-  std::string pilots() const { return shell("squeue -h --name=" + job_name() + " -o '%i %T' 2>&1"); }
+  std::string pilots() const { return shell("timeout 10 squeue -h --name=" + job_name() + " -o '%i %T' 2>&1"); }
   std::string pilot_logs() const {
     std::string text;
-    for (const auto& file : std::filesystem::directory_iterator(m_dir.file("pilots"))) {
+    std::error_code missing;
+    for (const auto& file : std::filesystem::directory_iterator(m_dir.file("pilots"), missing)) {
       if (file.path().extension() == ".log") text += "== " + file.path().string() + "\n" + read_text(file.path());
     }
     return text;
   }
 
   TempDir m_dir;
+  bool m_slurm_up = false;
   int m_port = 0;
   std::int64_t m_sweep = 0;
   std::unique_ptr<Child> m_server;
@@ -137,11 +150,13 @@ TEST_F(SlurmTest, AnArrayOfThreePilotsDrainsASweepEachJobDoneExactlyOnce) {
 
 TEST_F(SlurmTest, AScancelledPilotReleasesItsJobAndAnotherPilotResumesItFromItsCheckpoint) {
   JobStore store = JobStore::open(db());
-  const std::string scene = tiny_scene(0.01, 7, 20000.0);
+  // About 20 s of simulation on this 2-core host: long enough to be caught mid-run.
+  const std::string scene = tiny_scene(0.01, 7, 40000.0);
   const auto sweep = store.submit_sweep({"scancel", "{}", 0, 3, {scene, tiny_scene(0.002, 7)}});
   m_sweep = sweep.sweep_id;
   const std::int64_t long_job = sweep.job_ids[0];
-  ASSERT_NE(submit_pilots(1, "--poll-seconds 0.1").find("submitted"), std::string::npos);
+  // A 4 s lease: heartbeats (with progress) every second, so the test sees the run under way.
+  ASSERT_NE(submit_pilots(1, "--poll-seconds 0.1 --lease-seconds 4").find("submitted"), std::string::npos);
   ASSERT_TRUE(wait_until([&] {
     const auto job = store.get_job(long_job)->job;
     return job.state == JobState::running &&
@@ -150,11 +165,12 @@ TEST_F(SlurmTest, AScancelledPilotReleasesItsJobAndAnotherPilotResumesItFromItsC
   const std::string first = pilots();
   ASSERT_FALSE(first.empty());
   const std::string first_id = first.substr(0, first.find(' '));
-  shell("scancel " + first_id);
+  shell("timeout 10 scancel " + first_id);
   ASSERT_TRUE(wait_until([&] { return store.get_job(long_job)->job.state == JobState::queued; }, 20.0))
       << pilot_logs();
   // A second array picks the job up from the checkpoint the first pilot left at SIGTERM.
-  ASSERT_NE(submit_pilots(1, "--poll-seconds 0.1").find("submitted"), std::string::npos);
+  // A 4 s lease: heartbeats (with progress) every second, so the test sees the run under way.
+  ASSERT_NE(submit_pilots(1, "--poll-seconds 0.1 --lease-seconds 4").find("submitted"), std::string::npos);
   ASSERT_TRUE(wait_until([&] { return store.get_sweep(m_sweep)->counts.done == 2; }, 90.0)) << pilot_logs();
   const auto detail = *store.get_job(long_job);
   std::string history;
@@ -168,15 +184,17 @@ TEST_F(SlurmTest, AScancelledPilotReleasesItsJobAndAnotherPilotResumesItFromItsC
 TEST_F(SlurmTest, TheServerRestartedMidSweepLosesNothing) {
   JobStore store = JobStore::open(db());
   std::vector<std::string> scenes;
-  for (int i = 0; i < 6; ++i) scenes.push_back(tiny_scene(0.002 * (i + 1), 5, 3000.0));
+  for (int i = 0; i < 6; ++i) scenes.push_back(tiny_scene(0.002 * (i + 1), 5, 6000.0));
   m_sweep = store.submit_sweep({"restart", "{}", 0, 3, scenes}).sweep_id;
   ASSERT_NE(submit_pilots(2, "--poll-seconds 0.1 --lease-seconds 20").find("submitted"), std::string::npos);
   ASSERT_TRUE(wait_until([&] { return store.get_sweep(m_sweep)->counts.done >= 1; }, 60.0)) << pilot_logs();
+  const std::int64_t done_before_restart = store.get_sweep(m_sweep)->counts.done;
   m_server->signal(SIGTERM);
   ASSERT_TRUE(m_server->exited_cleanly(20.0));
   std::this_thread::sleep_for(std::chrono::seconds(2));
   ASSERT_TRUE(start_server());
   ASSERT_TRUE(wait_until([&] { return store.get_sweep(m_sweep)->counts.done == 6; }, 90.0)) << pilot_logs();
+  EXPECT_LT(done_before_restart, 6) << "the restart came after the sweep was drained: it tested nothing";
   EXPECT_EQ(exactly_once_problems(store, m_sweep), "");
 }
 
