@@ -905,9 +905,7 @@ TEST_F(ServerFixture, FcSearchStopsWhenCancelledAndFailsBelowJamming) {
   EXPECT_EQ(search.at("state"), "cancelled");
 }
 
-// DISABLED: the searches converge and submit two forces a round, but the check of the child
-// sweeps' scenes found no jobs through /v1/sweeps/{id}.children (lookup to fix; issue 11 report).
-TEST_F(ServerFixture, DISABLED_FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
+TEST_F(ServerFixture, FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
   start();  // passes by hand
   const auto id = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"rel_tol", 0.01}}}});
   work_all();                                  // the f = 0 job (one worker registered)
@@ -924,10 +922,12 @@ TEST_F(ServerFixture, DISABLED_FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
   EXPECT_EQ(search.at("classify"), true);
   EXPECT_TRUE(search.at("forces_per_round").is_null());
   EXPECT_EQ(widest_after_first, 2);  // two free workers: two forces per round (P-section), never more
-  // The scenes a search submits, from its child sweeps.
+  // The scenes a search submits, from its child sweeps. The sweep document is held by name: a
+  // range-for over get_json(...).at("children") would walk a temporary already destroyed.
   auto child_scenes = [&](std::int64_t sweep_id) {
     std::vector<json> scenes;
-    for (const auto& child : get_json("/v1/sweeps/" + std::to_string(sweep_id)).at("children")) {
+    const json sweep = get_json("/v1/sweeps/" + std::to_string(sweep_id));
+    for (const auto& child : sweep.at("children")) {
       for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) scenes.push_back(json::parse(job.scene_json));
     }
     return scenes;
@@ -960,9 +960,7 @@ TEST_F(ServerFixture, DISABLED_FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
   EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.classify");
 }
 
-// DISABLED: mu_s_learned is checked, but the submitted forces were looked up through
-// /v1/sweeps/{id}.children, which found no jobs (lookup to fix; issue 11 report).
-TEST_F(ServerFixture, DISABLED_FcSearchLearnsMuSFromASeriesThatConverged) {
+TEST_F(ServerFixture, FcSearchLearnsMuSFromASeriesThatConverged) {
   // The request's mu_s = 0.3 is three times the material's 0.1: a first bracket from it
   // (f_est/2 to 2 f_est) lies wholly above f_c. phi0 = 0.85 runs first (the 0.86 jobs are held
   // running); once it converged, 0.86's first bracket comes from the mu_s it measured.
@@ -996,14 +994,12 @@ TEST_F(ServerFixture, DISABLED_FcSearchLearnsMuSFromASeriesThatConverged) {
   const double estimate = ja::continuum_fc(learned, model_Pi(0.86), 0.86, 100.0);
   EXPECT_EQ(m_server->search_pass(), 2);
   std::set<double> submitted;
-  for (const auto& scene : [&] {
-         std::vector<json> scenes;
-         for (const auto& child : get_json("/v1/sweeps/" + std::to_string(id)).at("children")) {
-           for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) scenes.push_back(json::parse(job.scene_json));
-         }
-         return scenes;
-       }()) {
-    if (scene.at("phi0").get<double>() == 0.86) submitted.insert(scene.at("f").get<double>());
+  const json sweep = get_json("/v1/sweeps/" + std::to_string(id));  // held: children refers into it
+  for (const auto& child : sweep.at("children")) {
+    for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) {
+      const json scene = json::parse(job.scene_json);
+      if (scene.at("phi0").get<double>() == 0.86) submitted.insert(scene.at("f").get<double>());
+    }
   }
   ASSERT_EQ(submitted.size(), 2u);
   EXPECT_NEAR(*submitted.begin(), estimate / 2.0, 1e-12 * estimate);
