@@ -5,6 +5,7 @@ add_library(jamflow_analysis STATIC
   src/pressure_fit.cpp
   src/collapse.cpp
   src/fc_search.cpp
+  src/onset_extrapolation.cpp
   src/continuum_model.cpp
   src/continuum_fit.cpp
 )

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -307,4 +308,174 @@ TEST(FcSearch, FailsOutsideRangeAndPastMaxJobs) {
   bad.rel_tol = 0.0;
   EXPECT_THROW(ja::validate(bad), std::invalid_argument);
   EXPECT_EQ(ja::uniform_grid_jobs(ja::FcSearchOptions{}), 30);  // ceil(ln 4/ln 1.05) + 1
+}
+
+namespace {
+
+// The model's Q at f as settled runs report it (Q_err a relative error `rel`), and where the
+// model's Q reaches Q_th: f_th = f_c (1 + eps_th) with Q_th = H^2 sqrt(dphi) alpha eps_th^2.
+ja::FluxPoint settled_point(double phi0, double H, double f, double rel) {
+  const double Q = model_Q(phi0, H, f);
+  return {f, Q, rel * Q};
+}
+
+double model_f_threshold(double phi0, double H) {
+  const double eps_th = std::sqrt(ja::flux_threshold(H) / (H * H * std::sqrt(phi0 - k_phi_c) * 0.05));
+  return model_fc(phi0, H) * (1.0 + eps_th);
+}
+
+}  // namespace
+
+TEST(OnsetExtrapolation, RecoversTheThresholdCrossingOfTheModelsParabola) {
+  // sqrt(Q) is exactly linear in f above onset in the model (Eq:scaling near onset), so the
+  // line through runs at 1.6-2.2 f_c (Q = 19-60 Q_th) extrapolates to the model's f_th and f_c.
+  const double phi0 = 0.85, H = 100.0, fc = model_fc(phi0, H);
+  std::vector<ja::FluxPoint> settled;
+  for (double x : {2.2, 1.6, 3.0, 1.8, 2.0}) settled.push_back(settled_point(phi0, H, x * fc, 0.01));
+  settled.push_back({1.2 * fc, 7.0 * ja::flux_threshold(H), 0.0});  // Q < 10 Q_th: not used, whatever it says
+  const auto fit = ja::extrapolate_onset(H, settled);
+  ASSERT_TRUE(fit.ok) << fit.reason;
+  EXPECT_EQ(fit.points, ja::k_onset_max_points);  // the four smallest forces above 10 Q_th; 3 f_c left out
+  EXPECT_NEAR(fit.f_threshold, model_f_threshold(phi0, H), 1e-9 * fc);
+  EXPECT_NEAR(fit.f_zero, fc, 1e-9 * fc);
+  EXPECT_LE(fit.f_low, fit.f_threshold);
+  EXPECT_GE(fit.f_high, fit.f_threshold);
+  EXPECT_LT(fit.chi2_per_dof, 1e-12);
+  EXPECT_GT(fit.slope, 0.0);
+}
+
+TEST(OnsetExtrapolation, IntervalCoversTheTruthOnNoisyRuns) {
+  // 400 searches' worth of three noisy settled runs (3 % Gaussian error on Q, as quoted):
+  // the 95 % interval holds the model's f_th in at least 90 % of them, and the estimate is
+  // unbiased to 1 %.
+  const double phi0 = 0.86, H = 50.0, fc = model_fc(phi0, H), f_th = model_f_threshold(phi0, H);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  int covered = 0, trials = 400;
+  double mean_error = 0.0;
+  for (int t = 0; t < trials; ++t) {
+    std::vector<ja::FluxPoint> settled;
+    for (double x : {1.7, 2.0, 2.4}) {
+      auto p = settled_point(phi0, H, x * fc, 0.03);
+      p.Q *= 1.0 + 0.03 * unit(rng);
+      settled.push_back(p);
+    }
+    const auto fit = ja::extrapolate_onset(H, settled);
+    ASSERT_TRUE(fit.ok) << fit.reason;
+    if (fit.f_low <= f_th && f_th <= fit.f_high) ++covered;
+    mean_error += (fit.f_threshold - f_th) / f_th / trials;
+  }
+  EXPECT_GE(covered, 360) << covered << " of " << trials;
+  EXPECT_LT(std::abs(mean_error), 0.01);
+}
+
+TEST(OnsetExtrapolation, RefusesTooFewPointsAndAFallingLine) {
+  const double H = 100.0, Q_th = ja::flux_threshold(H);
+  auto one = ja::extrapolate_onset(H, {{2e-5, 20.0 * Q_th, 0.1}, {1.5e-5, 2.0 * Q_th, 0.1}});
+  EXPECT_FALSE(one.ok);
+  EXPECT_EQ(one.points, 1);
+  EXPECT_NE(one.reason.find("two forces"), std::string::npos) << one.reason;
+  const auto falling = ja::extrapolate_onset(H, {{2e-5, 40.0 * Q_th, 0.1}, {3e-5, 20.0 * Q_th, 0.1}});
+  EXPECT_FALSE(falling.ok);
+  EXPECT_NE(falling.reason.find("does not rise"), std::string::npos) << falling.reason;
+  EXPECT_THROW(ja::extrapolate_onset(0.0, {}), std::invalid_argument);
+}
+
+TEST(FcSearch, OnsetIntervalPlacesTheNextForcesInsideTheBracket) {
+  ja::FcSearchOptions options;
+  const double H = 100.0;
+  const std::vector<ja::FluxPoint> bracket = {{1e-5, 0.0, 0.0}, {2e-5, 1000.0, 0.0}};
+  ja::OnsetExtrapolation onset;
+  onset.ok = true;
+  onset.f_low = 1.4e-5;
+  onset.f_high = 1.5e-5;
+  const auto one = ja::fc_search_step(options, H, 1e-5, bracket, 1, &onset);
+  ASSERT_EQ(one.next_f.size(), 1u);
+  EXPECT_TRUE(one.onset_placed);
+  EXPECT_NEAR(one.next_f[0], std::sqrt(1.4e-5 * 1.5e-5), 1e-18);
+  const auto two = ja::fc_search_step(options, H, 1e-5, bracket, 2, &onset);
+  ASSERT_EQ(two.next_f.size(), 2u);  // the interval's two ends: one round to a 7 % bracket if it holds f_c
+  EXPECT_DOUBLE_EQ(two.next_f[0], 1.4e-5);
+  EXPECT_DOUBLE_EQ(two.next_f[1], 1.5e-5);
+  // Cut by the bracket: its own end (known) is not tried again.
+  onset.f_high = 2.5e-5;
+  const auto cut = ja::fc_search_step(options, H, 1e-5, bracket, 2, &onset);
+  ASSERT_EQ(cut.next_f.size(), 2u);
+  EXPECT_DOUBLE_EQ(cut.next_f[0], 1.4e-5);
+  EXPECT_NEAR(cut.next_f[1], std::sqrt(1.4e-5 * 2e-5), 1e-18);
+  // An interval that does not narrow the bracket, or misses it, or a fit that is not ok:
+  // plain bisection.
+  for (auto [low, high, ok] : {std::tuple{0.5e-5, 3e-5, true}, std::tuple{3e-5, 4e-5, true}, std::tuple{1.4e-5, 1.5e-5, false}}) {
+    onset.f_low = low;
+    onset.f_high = high;
+    onset.ok = ok;
+    const auto plain = ja::fc_search_step(options, H, 1e-5, bracket, 1, &onset);
+    ASSERT_EQ(plain.next_f.size(), 1u);
+    EXPECT_FALSE(plain.onset_placed);
+    EXPECT_NEAR(plain.next_f[0], std::sqrt(2e-10), 1e-18);
+  }
+}
+
+TEST(OnsetExtrapolation, ProbesAreTwoAtMostAndStopWhenTheFitHasItsPoints) {
+  ja::OnsetExtrapolation none;
+  const auto first = ja::onset_probe_forces(none, 1e-5, 1.5e-5, 0, 0.05);
+  ASSERT_EQ(first.size(), 2u);
+  EXPECT_NEAR(first[0], 1.6 * std::sqrt(1.5e-10), 1e-18);  // 1.6 and 2 x the bracket's centre
+  EXPECT_NEAR(first[1], 2.0 * std::sqrt(1.5e-10), 1e-18);
+  // A wide bracket: its centre x 1.6 would lie inside it; the probes go above f_high.
+  const auto wide = ja::onset_probe_forces(none, 1e-5, 4e-5, 0, 0.05);
+  ASSERT_EQ(wide.size(), 2u);
+  EXPECT_NEAR(wide[0], 1.2 * 4e-5, 1e-18);
+  EXPECT_NEAR(wide[1], 1.44 * 4e-5, 1e-18);
+  ja::OnsetExtrapolation one_point;
+  one_point.points = 1;
+  EXPECT_EQ(ja::onset_probe_forces(one_point, 1e-5, 4e-5, 0, 0.05).size(), 1u);
+  EXPECT_EQ(ja::onset_probe_forces(none, 1e-5, 4e-5, 1, 0.05).size(), 1u);
+  EXPECT_TRUE(ja::onset_probe_forces(none, 1e-5, 4e-5, 2, 0.05).empty());  // both spent
+  ja::OnsetExtrapolation two;
+  two.points = 2;
+  EXPECT_TRUE(ja::onset_probe_forces(two, 1e-5, 4e-5, 0, 0.05).empty());
+  EXPECT_TRUE(ja::onset_probe_forces(none, 1e-5, 1.1e-5, 0, 0.05).empty());  // within 3 rel_tol: bisect
+}
+
+TEST(FcSearch, OnsetExtrapolationReachesTheSameBracketWithFewerRunsNearFc) {
+  // The search on the model from a first bracket 4x wide, with and without the onset: probes
+  // and runs above 10 Q_th are cheap far from f_c, so what counts is the runs near f_c
+  // (within 30 %), where critical slowing down makes them long. The onset search needs fewer.
+  const double phi0 = 0.85, H = 200.0, f_th = model_f_threshold(phi0, H);
+  ja::FcSearchOptions options;
+  options.rel_tol = 0.02;
+  auto search = [&](bool use_onset, int& near_fc) {
+    std::vector<ja::FluxPoint> points, settled;
+    ja::FcSearchStep step;
+    near_fc = 0;
+    for (int round = 0; round < 50; ++round) {
+      const auto onset = ja::extrapolate_onset(H, settled);
+      step = ja::fc_search_step(options, H, 1.3 * model_fc(phi0, H), points, 2, use_onset ? &onset : nullptr);
+      if (step.state != "run") break;
+      auto forces = step.next_f;
+      if (use_onset && step.f_low && step.f_high) {
+        int probes_done = 0;
+        for (const auto& p : settled) probes_done += p.f > *step.f_high ? 1 : 0;
+        for (double f : ja::onset_probe_forces(onset, *step.f_low, *step.f_high, probes_done, options.rel_tol)) {
+          forces.push_back(f);
+        }
+      }
+      for (double f : forces) {
+        const double Q = model_Q(phi0, H, f);
+        points.push_back({f, Q > ja::flux_threshold(H) ? Q : 0.0, 0.0});
+        if (Q > 0.0) settled.push_back({f, Q, 0.01 * Q});
+        if (std::abs(f / f_th - 1.0) < 0.3) ++near_fc;
+      }
+    }
+    return step;
+  };
+  int near_plain = 0, near_onset = 0;
+  const auto plain = search(false, near_plain);
+  const auto onset = search(true, near_onset);
+  ASSERT_EQ(plain.state, "converged");
+  ASSERT_EQ(onset.state, "converged") << onset.reason;
+  EXPECT_LT(*onset.f_low, f_th);
+  EXPECT_GE(*onset.f_high, f_th);
+  EXPECT_LT(near_onset, near_plain) << near_onset << " vs " << near_plain;
 }

@@ -1010,6 +1010,62 @@ TEST_F(ServerFixture, FcSearchLearnsMuSFromASeriesThatConverged) {
   EXPECT_GT(model_Q(0.86, 100.0, ja::continuum_fc(0.3, model_Pi(0.86), 0.86, 100.0) / 2.0), ja::flux_threshold(100.0));
 }
 
+TEST_F(ServerFixture, FcSearchOnsetProbesRunToTheSteadyRuleAndPlaceForcesInItsInterval) {
+  // onset: true. Search jobs take the classify rule (their Q is no measurement: the synthetic
+  // worker reports them classified), so the onset fit gets its points from at most two probes,
+  // run to the steady rule above the bracket; once it has them, a round's forces lie inside its
+  // interval, and the bracket still holds the model's crossing.
+  start();
+  const double H = 100.0;
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {H}}, {"fc_search", {{"rel_tol", 0.02}, {"onset", true}}}});
+  const auto worker = store().register_worker("test", ::getpid());
+  store().register_worker("second", ::getpid());
+  int probes = 0;
+  bool placed = false;
+  auto work = [&] {
+    while (auto lease = store().claim(worker, 60.0)) {
+      const json scene = json::parse(lease->scene_json);
+      json result = synthetic_result(scene);
+      const std::string rule = scene.contains("stop") ? scene.at("stop").at("rule").get<std::string>() : "steady";
+      if (rule == "classify") result["stop_reason"] = "classified";
+      if (rule == "steady" && scene.at("f").get<double>() > 0.0) ++probes;
+      store().complete(lease->job_id, lease->token, result.dump());
+    }
+  };
+  work();
+  json search;
+  for (int round = 0; round < 30; ++round) {
+    // What the next pass submits (the series runs: no job pending).
+    search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+    placed = placed || search.at("series").at(0).at("onset_placed").get<bool>();
+    for (double f : search.at("series").at(0).at("onset_probes")) {
+      EXPECT_GT(f, search.at("series").at(0).at("f_high").get<double>());  // probes lie above the bracket
+    }
+    if (m_server->search_pass() == 0) break;
+    work();
+  }
+  search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+  ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
+  EXPECT_EQ(search.at("onset"), true);
+  const auto& s = search.at("series").at(0);
+  const double lo = s.at("f_low"), hi = s.at("f_high");
+  EXPECT_LE(model_Q(0.85, H, lo), ja::flux_threshold(H));
+  EXPECT_GT(model_Q(0.85, H, hi), ja::flux_threshold(H));
+  EXPECT_GE(probes, 1);
+  EXPECT_LE(probes, 2);
+  const auto& onset = s.at("onset");
+  ASSERT_EQ(onset.at("ok"), true) << onset.dump();
+  EXPECT_GE(onset.at("points").get<int>(), 2);
+  EXPECT_LE(onset.at("f_low").get<double>(), hi);  // the interval meets the bracket
+  EXPECT_GE(onset.at("f_high").get<double>(), lo);
+  EXPECT_TRUE(placed);
+  // The option is validated by name.
+  auto res = client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"onset", "yes"}}}}).dump(),
+                           "application/json");
+  EXPECT_EQ(res->status, 400);
+  EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.onset");
+}
+
 TEST_F(ServerFixture, UnsettledBracketsAreMarkedAndClassifiedRunsStayOutOfTheFluxCollapse) {
   start();
   const double H = 100.0, f_c = model_fc(0.85, H);

@@ -24,8 +24,34 @@ void validate(const FcSearchOptions& o) {
   if (!(o.max_jobs >= 2 && o.max_jobs <= 1000)) refuse("fc_search.max_jobs must be in [2, 1000], got " + std::to_string(o.max_jobs));
 }
 
+namespace {
+
+// The forces of one round inside the onset interval cut to the open bracket (lo, hi); empty
+// when the interval does not narrow the bracket.
+std::vector<double> forces_in_onset_interval(const OnsetExtrapolation& onset, double lo, double hi, int forces) {
+  const double a = std::max(lo, onset.f_low), b = std::min(hi, onset.f_high);
+  if (!(a < b) || (a == lo && b == hi)) return {};
+  std::vector<double> out;
+  if (forces == 1) {
+    out.push_back(std::sqrt(a * b));
+    return out;
+  }
+  // Ends strictly inside the bracket are unknown sides and are tried; the bracket's own ends are known.
+  const bool try_a = a > lo, try_b = b < hi;
+  const int ends = (try_a ? 1 : 0) + (try_b ? 1 : 0);
+  const int interior = forces - ends;
+  if (try_a) out.push_back(a);
+  for (int k = 1; k <= interior; ++k) {
+    out.push_back(a * std::pow(b / a, static_cast<double>(k) / static_cast<double>(interior + 1)));
+  }
+  if (try_b) out.push_back(b);
+  return out;
+}
+
+}  // namespace
+
 FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_estimate,
-                            const std::vector<FluxPoint>& points, int forces) {
+                            const std::vector<FluxPoint>& points, int forces, const OnsetExtrapolation* onset) {
   validate(options);
   if (forces < 1 || forces > 64) throw std::invalid_argument("forces per round must be in [1, 64], got " + std::to_string(forces));
   std::vector<FluxPoint> forced;
@@ -57,7 +83,9 @@ FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_e
     // -ln(1 - rel_tol).
     const double needed_parts = std::ceil(std::log(hi / lo) / -std::log1p(-options.rel_tol));
     const int p = std::clamp(static_cast<int>(needed_parts) - 1, 1, forces);
-    for (int k = 1; k <= p; ++k) {
+    if (onset && onset->ok) step.next_f = forces_in_onset_interval(*onset, lo, hi, p);
+    step.onset_placed = !step.next_f.empty();
+    for (int k = 1; k <= p && !step.onset_placed; ++k) {
       step.next_f.push_back(lo * std::pow(hi / lo, static_cast<double>(k) / static_cast<double>(p + 1)));
     }
   } else if (crossing.state == "empty") {

@@ -27,6 +27,33 @@ nlohmann::json classify_stop(const nlohmann::json& defaults) {
   return stop;
 }
 
+// The onset extrapolation beside the bisection's bracket: f_threshold with its 95 % interval.
+nlohmann::json onset_json(const analysis::OnsetExtrapolation& fit) {
+  if (!fit.ok) return {{"ok", false}, {"points", fit.points}, {"reason", fit.reason}};
+  return {{"ok", true},
+          {"points", fit.points},
+          {"f_threshold", fit.f_threshold},
+          {"f_low", fit.f_low},
+          {"f_high", fit.f_high},
+          {"f_zero", fit.f_zero},
+          {"slope", fit.slope},
+          {"slope_err", fit.slope_err},
+          {"chi2_per_dof", fit.chi2_per_dof},
+          {"reason", fit.reason}};
+}
+
+// An onset probe's stop rule: the steady rule with the request's rel_tol (its Q must be a
+// measurement); a fixed rule the request asked for is kept.
+nlohmann::json steady_stop(const nlohmann::json& defaults) {
+  nlohmann::json stop = {{"rule", "steady"}};
+  if (defaults.contains("stop") && defaults.at("stop").is_object()) {
+    const auto& given = defaults.at("stop");
+    if (given.value("rule", std::string()) == "fixed") return given;
+    if (given.contains("rel_tol")) stop["rel_tol"] = given.at("rel_tol");
+  }
+  return stop;
+}
+
 }  // namespace
 
 std::optional<FcSearchRequest> search_request(const nlohmann::json& request) {
@@ -82,12 +109,14 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
   bool any_running = false, any_failed = false;
   std::vector<std::vector<analysis::FluxPoint>> series_flux;
   std::vector<std::vector<const JobPoint*>> series_done;
+  std::vector<std::vector<analysis::FluxPoint>> series_settled;
   for (const auto& [key, jobs] : by_series) {
     SeriesSearch s;
     s.phi0 = key.first;
     s.H = key.second;
     std::vector<analysis::FluxPoint> flux;
     std::vector<const JobPoint*> done_points;
+    std::vector<analysis::FluxPoint> settled;  // Q measured by the steady rule: the onset fit's input
     bool pending = false;
     std::string failure;
     for (const auto* p : jobs) {
@@ -103,6 +132,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       ++s.jobs;
       if (p->state == store::JobState::done && p->has_result && p->status != "unstable") {
         flux.push_back({p->f, p->threshold_Q(), p->Q_err});
+        if (p->status == "flowing" && p->stop_reason == "steady") settled.push_back({p->f, p->Q, p->Q_err});
         done_points.push_back(p);
         ++out.forced_done;
         out.forced_particle_steps += p->particle_steps;
@@ -112,6 +142,8 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       }
     }
     if (s.Pi) s.f_estimate = analysis::continuum_fc(request.mu_s, *s.Pi, s.phi0, s.H);
+    s.onset = analysis::extrapolate_onset(s.H, settled);
+    const analysis::OnsetExtrapolation* onset = request.onset ? &s.onset : nullptr;
     if (cancelled) {
       s.state = "cancelled";
       s.reason = "the sweep was cancelled";
@@ -128,7 +160,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       s.state = "failed";
       s.reason = "Pi(phi0) = " + std::to_string(*s.Pi) + " is not positive: phi0 is below jamming, so f_c = 0";
     } else {
-      s.step = analysis::fc_search_step(request.options, s.H, *s.f_estimate, flux);
+      s.step = analysis::fc_search_step(request.options, s.H, *s.f_estimate, flux, 1, onset);
       s.state = s.step.state;
       s.reason = s.step.reason;
     }
@@ -148,6 +180,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     out.series.push_back(std::move(s));
     series_flux.push_back(std::move(flux));
     series_done.push_back(std::move(done_points));
+    series_settled.push_back(std::move(settled));
   }
   // Learn from what converged: mu_s = f_c rho_s phi0 H/(2 Pi) (Eq:fc) averaged over the series
   // that converged; a series still without a forced point takes its first bracket from it
@@ -177,10 +210,24 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     } else if (shares[r] == 1) {
       continue;
     }
-    s.step = analysis::fc_search_step(request.options, s.H, *s.f_estimate, series_flux[running[r]], shares[r]);
+    s.step = analysis::fc_search_step(request.options, s.H, *s.f_estimate, series_flux[running[r]], shares[r],
+                                      request.onset ? &s.onset : nullptr);
     s.state = s.step.state;
     s.reason = s.step.reason;
     s.unsettled = unsettled_bracket_ends(series_done[running[r]], s.step.f_low, s.step.f_high);
+  }
+  // Onset probes for the series that run on a bracket: steady-rule runs well above it, counted
+  // by their rule (a search's other runs take the classify rule; in a steady search every run
+  // above the bracket counts, and is settled anyway).
+  for (std::size_t k = 0; k < out.series.size() && request.onset; ++k) {
+    SeriesSearch& s = out.series[k];
+    if (s.state != "run" || !s.step.f_low || !s.step.f_high) continue;
+    int probes_done = 0;
+    for (const auto* p : by_series[{s.phi0, s.H}]) {
+      if (p->f > *s.step.f_high && p->stop_rule == "steady") ++probes_done;
+    }
+    s.probe_f = analysis::onset_probe_forces(s.onset, *s.step.f_low, *s.step.f_high, probes_done,
+                                             request.options.rel_tol);
   }
   if (cancelled) {
     out.state = "cancelled";
@@ -198,7 +245,9 @@ nlohmann::json search_json(const SearchState& state) {
     series.push_back({{"phi0", s.phi0}, {"H", s.H}, {"state", s.state}, {"f_estimate", opt(s.f_estimate)},
                       {"Pi", opt(s.Pi)}, {"f_low", opt(s.step.f_low)}, {"f_high", opt(s.step.f_high)},
                       {"f_c", s.state == "converged" ? opt(s.step.f_c) : opt(s.step.f_high)}, {"jobs", s.jobs},
-                      {"unsettled", s.unsettled}, {"mu_s_source", s.mu_s_source}, {"reason", s.reason}});
+                      {"unsettled", s.unsettled}, {"mu_s_source", s.mu_s_source}, {"reason", s.reason},
+                      {"onset", onset_json(s.onset)}, {"onset_placed", s.step.onset_placed},
+                      {"onset_probes", s.probe_f}});
   }
   const std::int64_t grid_jobs =
       analysis::uniform_grid_jobs(state.request.options) * static_cast<std::int64_t>(state.series.size());
@@ -211,6 +260,7 @@ nlohmann::json search_json(const SearchState& state) {
           {"rel_tol", state.request.options.rel_tol},
           {"mu_s", state.request.mu_s},
           {"classify", state.request.classify},
+          {"onset", state.request.onset},
           {"mu_s_learned", opt(state.mu_s_learned)},
           {"forces_per_round", state.request.forces_per_round ? nlohmann::json(*state.request.forces_per_round)
                                                               : nlohmann::json(nullptr)},
@@ -282,11 +332,17 @@ std::int64_t FcSearchDriver::pass() {
     nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
     if (request->classify) defaults["stop"] = classify_stop(defaults);
     const nlohmann::json seed = request_doc.contains("seeds") ? request_doc.at("seeds").at(0) : nlohmann::json(1);
+    nlohmann::json probe_defaults = request_doc.value("defaults", nlohmann::json::object());
+    probe_defaults["stop"] = steady_stop(probe_defaults);
     for (const auto& s : state.series) {
       if (s.state != "run") continue;
       for (double f : s.step.next_f) {
         next.scenes.push_back(make_scene(defaults, s.phi0, s.H, f, seed));
         forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}});
+      }
+      for (double f : s.probe_f) {
+        next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
+        forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"onset_probe", true}});
       }
     }
     if (next.scenes.empty()) continue;

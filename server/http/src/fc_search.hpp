@@ -32,6 +32,10 @@ struct SeriesSearch {
   std::vector<double> unsettled;
   // Which mu_s gave f_estimate: "request", or "learned" from the series that converged.
   std::string mu_s_source = "request";
+  // sqrt(Q) against f on the settled runs with Q >= 10 Q_th, extrapolated to Q_th.
+  analysis::OnsetExtrapolation onset;
+  // Forces above the bracket this round runs to the steady rule for the onset fit (probes).
+  std::vector<double> probe_f;
 };
 
 struct SearchState {

@@ -50,6 +50,11 @@ JobPoint to_point(const store::JobInfo& job) {
   if (scene.is_object() && scene.contains("seed") && scene.at("seed").is_number_unsigned()) {
     p.seed = scene.at("seed").get<std::uint64_t>();
   }
+  p.stop_rule = "steady";
+  if (scene.is_object() && scene.contains("stop") && scene.at("stop").is_object() &&
+      scene.at("stop").contains("rule") && scene.at("stop").at("rule").is_string()) {
+    p.stop_rule = scene.at("stop").at("rule").get<std::string>();
+  }
   if (job.result_json.empty()) return p;
   const auto result = nlohmann::json::parse(job.result_json, nullptr, false);
   if (!result.is_object()) return p;

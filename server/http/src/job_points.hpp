@@ -21,6 +21,7 @@ struct JobPoint {
   // definition); the scene's phi0 until a result exists.
   double phi0_realised = 0.0;
   std::uint64_t seed = 0;
+  std::string stop_rule;  // the scene's stop.rule ("steady" when the scene leaves it out)
   bool has_result = false;
   std::string status;  // the result's: flowing, below_threshold, unsettled, jammed, unstable
   std::string stop_reason;  // the result's; "classified": Q is a side, not a measurement

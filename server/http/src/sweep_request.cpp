@@ -148,7 +148,7 @@ std::string request_field(const std::string& scene_field, const Axis& phi0, std:
 FcSearchRequest parse_fc_search(const json& doc) {
   if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"rel_tol\": 0.05}");
   refuse_unknown_keys(doc, {"rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs", "classify",
-                            "forces_per_round"},
+                            "forces_per_round", "onset"},
                       "fc_search.");
   FcSearchRequest out;
   auto& o = out.options;
@@ -167,6 +167,10 @@ FcSearchRequest parse_fc_search(const json& doc) {
   if (doc.contains("classify")) {
     if (!doc.at("classify").is_boolean()) refuse("fc_search.classify", "fc_search.classify must be true or false");
     out.classify = doc.at("classify").get<bool>();
+  }
+  if (doc.contains("onset")) {
+    if (!doc.at("onset").is_boolean()) refuse("fc_search.onset", "fc_search.onset must be true or false");
+    out.onset = doc.at("onset").get<bool>();
   }
   if (doc.contains("forces_per_round")) {
     out.forces_per_round =

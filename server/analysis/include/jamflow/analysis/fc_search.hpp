@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "jamflow/analysis/onset_extrapolation.hpp"
 #include "jamflow/analysis/threshold.hpp"
 
 namespace jamflow::analysis {
@@ -37,14 +38,21 @@ struct FcSearchStep {
   std::optional<double> f_high;  // smallest flowing force (f_c by the paper's rule)
   std::optional<double> f_c;
   std::string reason;
+  bool onset_placed = false;  // next_f lies in the onset fit's interval (see below)
 };
 // `forces`: how many forces this round may submit (the free workers given to this series).
 // With forces = P > 1 a bracket is cut by P-section in log f (P forces equally spaced in
 // ln f inside it, never more than the bracket needs to meet rel_tol), an expansion tries
 // P steps of the factor at once, and the first bracket gets P forces from f_est/factor to
 // f_est*factor (at least its two ends).
+// `onset`: an onset fit of the series (extrapolate_onset) or null. When it is ok and its 95 % interval
+// cuts the bracket to a narrower one, the round's forces go inside that cut instead: with one
+// force its centre in log f; with P >= 2 its ends that lie strictly inside the bracket, and the
+// rest equally spaced in log f between them. The bracket is still decided by runs alone: a
+// wrong interval costs a round, never a wrong f_c.
 FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_estimate,
-                            const std::vector<FluxPoint>& points, int forces = 1);
+                            const std::vector<FluxPoint>& points, int forces = 1,
+                            const OnsetExtrapolation* onset = nullptr);
 
 // Points a uniform grid in log f would need to reach the same resolution over the first
 // bracket: ceil(ln(factor^2)/ln(1 + rel_tol)) + 1.

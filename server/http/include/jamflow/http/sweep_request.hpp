@@ -21,6 +21,10 @@ struct FcSearchRequest {
   bool classify = true;
   // Forces submitted per round; nullopt: as many as there are free workers (at least one).
   std::optional<int> forces_per_round;
+  // Onset extrapolation (analysis::extrapolate_onset): run up to two steady-rule probes well above the
+  // bracket and place a round's forces inside the fit's interval when it cuts the bracket.
+  // Off by default until it is shown to pay (docs/time-to-answer.md); false: plain P-section.
+  bool onset = false;
 };
 
 struct SweepPlan {
