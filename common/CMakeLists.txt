@@ -3,5 +3,6 @@
 add_library(jamflow_common STATIC
   src/token_file.cpp
   src/stop_signal.cpp
+  src/file_identity.cpp
 )
 target_include_directories(jamflow_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -13,6 +13,7 @@
 #include "jamflow/checkpoint.hpp"
 #include "jamflow/export.hpp"
 #include "jamflow/simulation.hpp"
+#include "output_target.hpp"
 #include "progress_line.hpp"
 #include "shutdown_signal.hpp"
 #include "worker_cli.hpp"
@@ -51,6 +52,18 @@ std::optional<Scene> load_scene(const std::string& path) {
 int run_scene_command(const RunOptions& options) {
   const std::optional<Scene> scene = load_scene(options.scene_path);
   if (!scene) return k_exit_invalid;
+  // Output paths are judged before the run, so a refusal costs nothing.
+  std::optional<OutputTarget> out_target, snapshot_target;
+  try {
+    if (!options.out_path.empty()) out_target = resolve_output_target("--out", options.out_path);
+    if (!options.snapshot_path.empty()) snapshot_target = resolve_output_target("--snapshot", options.snapshot_path);
+  } catch (const std::invalid_argument& error) {
+    std::fprintf(stderr, "error: %s\n", error.what());
+    return k_exit_invalid;
+  }
+  for (const auto* target : {&out_target, &snapshot_target}) {
+    if (*target && (*target)->notice) std::fprintf(stderr, "%s\n", (*target)->notice->c_str());
+  }
   install_shutdown_handlers();
 
   std::optional<Simulation> simulation;
@@ -96,12 +109,12 @@ int run_scene_command(const RunOptions& options) {
     if (options.out_path.empty()) {
       std::fwrite(text.data(), 1, text.size(), stdout);
     } else {
-      write_text_atomically(options.out_path, text);
+      write_text_atomically(out_target->path, text);
     }
     if (!options.snapshot_path.empty()) {
       std::ostringstream xyz;
       write_extended_xyz(simulation->state(), xyz, result.value("sim_time", 0.0));
-      write_text_atomically(options.snapshot_path, xyz.str());
+      write_text_atomically(snapshot_target->path, xyz.str());
     }
     if (result.at("status") == "unstable") {
       std::fprintf(stderr, "unstable: %s\n", result.value("reason", std::string()).c_str());

@@ -1,25 +1,12 @@
-// Async-signal-safe shutdown flag.
+// The worker's names for the one stop-signal flag of common/ (shared with jamflow-server).
 #include "shutdown_signal.hpp"
 
-#include <csignal>
+#include "jamflow/common/stop_signal.hpp"
 
 namespace jamflow::worker {
 
-namespace {
-volatile std::sig_atomic_t g_signal = 0;
-extern "C" void on_shutdown_signal(int signal_number) { g_signal = signal_number; }
-}  // namespace
-
-void install_shutdown_handlers() {
-  struct sigaction action {};
-  action.sa_handler = on_shutdown_signal;
-  sigemptyset(&action.sa_mask);
-  action.sa_flags = 0;
-  sigaction(SIGTERM, &action, nullptr);
-  sigaction(SIGINT, &action, nullptr);
-}
-
-bool shutdown_requested() { return g_signal != 0; }
-int shutdown_signal() { return g_signal; }
+void install_shutdown_handlers() { common::install_stop_handlers(); }
+bool shutdown_requested() { return common::stop_requested(); }
+int shutdown_signal() { return common::stop_signal(); }
 
 }  // namespace jamflow::worker

@@ -64,6 +64,7 @@ struct WorkOptions {
   int procs = 0;  // 0: the number of cores
   int threads = 1;
   bool idle_exit = false;
+  bool create = false;  // create the database when missing (otherwise only the server does)
   double max_hours = 0.0;  // 0: no walltime
   double lease_seconds = 60.0;
   double checkpoint_every_s = 300.0;
@@ -71,6 +72,9 @@ struct WorkOptions {
 };
 
 WorkOptions g_options;
+// With --db: the database the supervisor found (or created) and pinned; every worker process
+// opens its queue from it.
+std::optional<SqliteQueueSource> g_sqlite_source;
 CLI::App* g_verb = nullptr;
 // When the supervisor started: --max-hours counts from here, also in restarted worker processes.
 std::chrono::steady_clock::time_point g_started;
@@ -91,9 +95,15 @@ std::string host_name() {
   return name;
 }
 
+// The first call (the supervisor's, before any fork) finds and pins the --db file; later calls,
+// in forked worker processes too, open that same file or throw QueueGone.
 std::unique_ptr<JobQueue> open_queue(const WorkOptions& options) {
   if (!options.server_url.empty()) return open_http_queue(options.server_url, options.token_file);
-  return open_sqlite_queue(options.db_path, options.data_dir);
+  if (!g_sqlite_source) {
+    g_sqlite_source.emplace(options.db_path, options.data_dir,
+                            options.create ? DatabaseCreation::when_missing : DatabaseCreation::never);
+  }
+  return g_sqlite_source->open();
 }
 
 // Calls `call` until the queue answers; QueueUnavailable waits with backoff and jitter. Gives up
@@ -449,7 +459,13 @@ class JobRunner {
 // One worker process: claims and runs jobs until shutdown, walltime or (with --idle-exit) an
 // empty queue. Returns its exit code.
 int worker_process(const WorkOptions& options, int slot) {
-  std::unique_ptr<JobQueue> queue = open_queue(options);
+  std::unique_ptr<JobQueue> queue;
+  try {
+    queue = open_queue(options);
+  } catch (const QueueGone& gone) {  // a restarted process never adopts another database
+    log_line("worker process %d: not starting: %s", slot + 1, gone.what());
+    return k_exit_ok;
+  }
   ResultSpool spool(options.data_dir);
   const auto registered =
       until_answered("register", 0, [&] { return queue->register_worker(host_name(), ::getpid()); });
@@ -469,6 +485,9 @@ int worker_process(const WorkOptions& options, int slot) {
     try {
       lease = queue->claim(worker_id, options.lease_seconds);
       backoff.reset();
+    } catch (const QueueGone& gone) {
+      log_line("[worker %lld] stopping: %s", id, gone.what());
+      break;
     } catch (const QueueUnavailable& error) {
       const double wait = backoff.next();
       log_line("[worker %lld] claim: queue unavailable, retrying in %.1f s: %s", id, wait, error.what());
@@ -633,6 +652,8 @@ void add_work_command(CLI::App& app) {
       ->check(CLI::Range(1, 1024));
   g_verb->add_option("--threads", g_options.threads, "threads per worker process")->check(CLI::Range(1, 256));
   g_verb->add_flag("--idle-exit", g_options.idle_exit, "exit when nothing is left to claim");
+  g_verb->add_flag("--create", g_options.create, "create the job database when it does not exist (else an error)")
+      ->needs(db);
   g_verb->add_option("--max-hours", g_options.max_hours, "take no new jobs after this many hours (batch walltime)")
       ->check(CLI::NonNegativeNumber);
   g_verb->add_option("--lease-seconds", g_options.lease_seconds, "lease length; heartbeats come every quarter of it")

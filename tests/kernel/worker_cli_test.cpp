@@ -1,5 +1,6 @@
 // jamflow-worker run/export as a user drives them: exit codes, messages, SIGTERM and resume.
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -143,3 +144,70 @@ TEST_F(WorkerCli, ExportsXyzAndLammpsData) {
 }
 
 }  // namespace
+
+namespace {
+
+bool is_fifo(const std::string& path) { return fs::is_fifo(fs::symlink_status(path)); }
+
+}  // namespace
+
+// Issue 17, finding 8: --out renamed a temporary file over whatever was there.
+TEST_F(WorkerCli, OutRefusesATargetThatIsNotARegularFile) {
+  const std::string scene = file("scene.json", k_small);
+  const std::string fifo = path("result.fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_EQ(worker("run " + scene + " --out " + fifo), 2) << err();
+  EXPECT_TRUE(is_fifo(fifo)) << "the FIFO was replaced";
+  EXPECT_NE(err().find("--out"), std::string::npos) << err();
+  EXPECT_NE(err().find("a FIFO"), std::string::npos) << err();
+  fs::create_directories(path("result.dir"));
+  EXPECT_EQ(worker("run " + scene + " --out " + path("result.dir")), 2) << err();
+  EXPECT_NE(err().find("a directory"), std::string::npos) << err();
+  EXPECT_EQ(worker("run " + scene + " --snapshot " + fifo), 2) << err();
+  EXPECT_TRUE(is_fifo(fifo));
+}
+
+TEST_F(WorkerCli, OutThroughASymbolicLinkWritesTheFileItNamesAndSaysSo) {
+  const std::string scene = file("scene.json", k_small);
+  const std::string real = file("real.json", "old");
+  fs::create_symlink(real, path("link.json"));
+  ASSERT_EQ(worker("run " + scene + " --out " + path("link.json")), 0) << err();
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(path("link.json")))) << "the link was replaced by a file";
+  EXPECT_NE(err().find("symbolic link"), std::string::npos) << err();
+  EXPECT_NE(err().find("real.json"), std::string::npos) << err();
+  const auto result = nlohmann::json::parse(slurp(real));
+  EXPECT_TRUE(result.contains("Q"));
+}
+
+// Issue 17, finding 6: a worker started on a missing database created an empty one and exited
+// with "nothing left to claim".
+TEST_F(WorkerCli, WorkNeverCreatesADatabaseUnlessAskedTo) {
+  const std::string db = path("missing.db");
+  EXPECT_EQ(worker("work --db " + db + " --data " + path("data") + " --procs 1 --idle-exit"), 1) << err();
+  EXPECT_FALSE(fs::exists(db)) << "the worker created a database";
+  EXPECT_NE(err().find("no job database"), std::string::npos) << err();
+  EXPECT_NE(err().find("--create"), std::string::npos) << err();
+  EXPECT_EQ(worker("work --db " + db + " --data " + path("data") + " --procs 1 --idle-exit --create"), 0) << err();
+  EXPECT_TRUE(fs::exists(db));
+}
+
+TEST_F(WorkerCli, WorkStopsWhenItsDatabaseIsDeleted) {
+  const std::string db = path("queue.db");
+  ASSERT_EQ(worker("work --db " + db + " --data " + path("data") + " --procs 1 --idle-exit --create"), 0) << err();
+  const std::string command = std::string(JAMFLOW_WORKER) + " work --db " + db + " --data " + path("data") +
+                              " --procs 1 --poll-seconds 0.05 >" + path("stdout") + " 2>" + path("stderr") +
+                              " & echo $! > " + path("pid");
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  fs::remove(db);
+  const pid_t pid = std::stoi(slurp(path("pid")));
+  bool gone = false;
+  for (int i = 0; i < 100 && !gone; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    gone = ::kill(pid, 0) != 0;
+  }
+  if (!gone) ::kill(pid, SIGKILL);
+  EXPECT_TRUE(gone) << "the worker kept serving a deleted database: " << err();
+  EXPECT_NE(err().find("was deleted"), std::string::npos) << err();
+  EXPECT_FALSE(fs::exists(db)) << "the worker created a new database";
+}

@@ -314,4 +314,22 @@ TEST_F(Security, AWholeRequestHasOneDeadline) {
   EXPECT_LT(seconds, 2.0) << "a byte every 100 ms kept the request open past its 1 s deadline";
 }
 
+// Finding 6: deleting the database under a running server left /healthz at 200 and took new
+// sweeps (201) into the unlinked file, lost at restart.
+TEST_F(Security, DeletedDatabaseIsUnhealthyAndTakesNoWrites) {
+  ServerProcess& server = start("gone");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  std::string answer = raw_request(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  ASSERT_EQ(status_of(answer), 200) << answer;
+  fs::remove(m_dir / "gone.db");
+  answer = raw_request(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  EXPECT_EQ(status_of(answer), 503) << answer;
+  EXPECT_EQ(body_of(answer).value("status", ""), "unhealthy") << answer;
+  EXPECT_NE(answer.find("was deleted"), std::string::npos) << answer;
+  answer = raw_request(port, post_head(port, "Content-Type: application/json\r\n"), k_sweep);
+  EXPECT_EQ(status_of(answer), 503) << "a sweep went into the deleted file: " << answer;
+  EXPECT_FALSE(fs::exists(m_dir / "gone.db"));
+}
+
 }  // namespace

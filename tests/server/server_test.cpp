@@ -1163,3 +1163,56 @@ TEST(ServerProcess, SigtermStopsCleanly) {
   EXPECT_EQ(store.list_sweeps().size(), 1u);
   fs::remove_all(dir);
 }
+
+// Issue 17, finding 9: strtod took hex floats; only the first of repeated parameters was checked.
+TEST_F(ServerFixture, QueryNumbersAreDecimalAndGivenOnce) {
+  start();
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {0, 1e-5}}});
+  work_all();
+  const std::string base = "/v1/sweeps/" + std::to_string(id);
+  for (const char* query : {"/collapse?phi_c=0x0.8p0", "/collapse?phi_c=0x1p-1", "/collapse?phi_c=inf",
+                            "/collapse?phi_c=0.8&phi_c=0.9", "/pressure?fit_min=0x1p-3", "/collapse?phi_c=%200.8"}) {
+    const auto doc = get_json(base + query, 400);
+    EXPECT_NE(doc.at("error").get<std::string>().find("decimal number"), std::string::npos) << query << doc.dump();
+  }
+  EXPECT_EQ(get_json(base + "/collapse?phi_c=0x0.8p0", 400).at("field"), "phi_c");
+  get_json(base + "/collapse?phi_c=0.8");
+  get_json(base + "/collapse?phi_c=8e-1");
+}
+
+TEST_F(ServerFixture, EveryRepeatedStateIsChecked) {
+  start();
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {1e-5, 2e-5}}});
+  const std::string base = "/v1/sweeps/" + std::to_string(id) + "/jobs";
+  const auto doc = get_json(base + "?state=done&state=bogus", 400);
+  EXPECT_EQ(doc.at("field"), "state");
+  EXPECT_NE(doc.at("error").get<std::string>().find("'bogus'"), std::string::npos);
+  EXPECT_EQ(get_json(base + "?state=done&state=queued").at("jobs").size(), 2u);
+}
+
+// Issue 17, finding 9: the name limit counted bytes.
+TEST_F(ServerFixture, NameLimitCountsCharacters) {
+  start();
+  std::string name;
+  for (int i = 0; i < 200; ++i) name += "\xc3\xa9";  // 200 x U+00E9, 400 bytes
+  post_sweep({{"name", name}, {"phi0", {0.85}}, {"H", {100}}, {"f", {1e-5}}});
+  name += "\xc3\xa9";
+  auto res = client().Post("/v1/sweeps", json{{"name", name}, {"phi0", {0.85}}, {"H", {100}}, {"f", {1e-5}}}.dump(),
+                           "application/json");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 400) << res->body;
+  EXPECT_EQ(json::parse(res->body).at("field"), "name");
+}
+
+// Issue 17, finding 9: kept counted done jobs although it stands for jobs that keep running.
+TEST_F(ServerFixture, CancelKeptCountsOnlyJobsAnotherSweepStillNeeds) {
+  start();
+  const auto done = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {1e-5, 2e-5}}});
+  work_all();
+  auto res = client().Delete(("/v1/sweeps/" + std::to_string(done)).c_str());
+  ASSERT_TRUE(res);
+  auto doc = json::parse(res->body);
+  EXPECT_EQ(doc.at("kept"), 0) << doc.dump();
+  EXPECT_EQ(doc.at("cancelled"), 0);
+  EXPECT_EQ(doc.at("stopping"), 0);
+}

@@ -11,8 +11,9 @@
 // content hash the receiving side checks.
 //
 // Failures: a queue that cannot answer now (database busy, server unreachable) throws
-// QueueUnavailable; the worker keeps computing and asks again later. Any other exception is an
-// error of the queue itself.
+// QueueUnavailable; the worker keeps computing and asks again later. A queue that is gone for
+// good (the local database file deleted or replaced under the worker) throws QueueGone: the
+// worker stops taking jobs. Any other exception is an error of the queue itself.
 #pragma once
 
 #include <cstdint>
@@ -28,6 +29,13 @@ using Bytes = std::vector<unsigned char>;
 // The queue cannot answer now; retrying later is right (busy database, server unreachable,
 // a 5xx from the server).
 class QueueUnavailable : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The queue this worker started on is no longer there (its database file was deleted or
+// replaced by another file): retrying would serve a database nobody reads. Stop claiming.
+class QueueGone : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };

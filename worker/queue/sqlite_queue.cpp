@@ -2,6 +2,7 @@
 #include "sqlite_queue.hpp"
 
 #include <filesystem>
+#include <stdexcept>
 #include <utility>
 
 #include "jamflow/checkpoint.hpp"
@@ -49,8 +50,9 @@ std::optional<Bytes> read_if_present(const std::string& path) {
 
 class SqliteQueue final : public JobQueue {
  public:
-  SqliteQueue(JobStore store, std::string db_path, std::string data_dir)
-      : m_store(std::move(store)), m_db_path(std::move(db_path)), m_data_dir(std::move(data_dir)) {}
+  SqliteQueue(JobStore store, std::string db_path, std::string data_dir, common::FileIdentity identity)
+      : m_store(std::move(store)), m_db_path(std::move(db_path)), m_data_dir(std::move(data_dir)),
+        m_identity(std::move(identity)) {}
 
   std::string describe() const override { return "sqlite:" + m_db_path + " (data in " + m_data_dir + ")"; }
 
@@ -69,6 +71,7 @@ class SqliteQueue final : public JobQueue {
   }
 
   std::optional<JobLease> claim(std::int64_t worker_id, double lease_seconds) override {
+    if (auto changed = m_identity.changed()) throw QueueGone(*changed);
     const std::optional<store::Lease> lease = retryable([&] { return m_store.claim(worker_id, lease_seconds); });
     if (!lease) return std::nullopt;
     return JobLease{lease->job_id, lease->token, lease->expires_at, lease->hash,
@@ -140,13 +143,26 @@ class SqliteQueue final : public JobQueue {
   JobStore m_store;
   std::string m_db_path;
   std::string m_data_dir;
+  common::FileIdentity m_identity;  // the file the supervisor opened
 };
 
 }  // namespace
 
-std::unique_ptr<JobQueue> open_sqlite_queue(const std::string& db_path, const std::string& data_dir) {
-  std::filesystem::create_directories(data_dir);
-  return std::make_unique<SqliteQueue>(JobStore::open(db_path), db_path, data_dir);
+SqliteQueueSource::SqliteQueueSource(std::string db_path, std::string data_dir, DatabaseCreation creation)
+    : m_db_path(std::move(db_path)), m_data_dir(std::move(data_dir)) {
+  std::error_code ec;
+  if (creation == DatabaseCreation::never && !std::filesystem::exists(m_db_path, ec)) {
+    throw std::runtime_error("no job database at '" + m_db_path +
+                             "' (a mistyped --db?): jamflow-server creates it; pass --create to create it here");
+  }
+  std::filesystem::create_directories(m_data_dir);
+  JobStore::open(m_db_path);  // creates (when allowed) and migrates once
+  m_identity.emplace(m_db_path);
+}
+
+std::unique_ptr<JobQueue> SqliteQueueSource::open() const {
+  if (auto changed = m_identity->changed()) throw QueueGone(*changed);
+  return std::make_unique<SqliteQueue>(JobStore::open(m_db_path), m_db_path, m_data_dir, *m_identity);
 }
 
 }  // namespace jamflow::worker

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <regex>
+#include <sys/statvfs.h>
 #include <set>
 #include <vector>
 
@@ -19,6 +20,7 @@
 #include "dashboard.hpp"
 #include "fc_search.hpp"
 #include "guarded_listener.hpp"
+#include "jamflow/common/file_identity.hpp"
 #include "jamflow/http/request_error.hpp"
 #include "jamflow/http/sweep_request.hpp"
 #include "jamflow/scene.hpp"
@@ -34,6 +36,7 @@ namespace {
 using nlohmann::json;
 
 constexpr int k_max_json_depth = 64;
+constexpr double k_min_free_bytes = 8.0 * 1024 * 1024;  // below this /healthz calls the disk full
 
 double now_seconds() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
@@ -60,6 +63,13 @@ void write_error(httplib::Response& res, const std::exception_ptr& error) {
   } catch (const SceneError& e) {
     write_error_body(res, 400, e.field(), e.what());
   } catch (const store::StoreError& e) {
+    // SQLITE_FULL's message: an environment fault, not a bug (507 Insufficient Storage).
+    const bool full = std::string_view(e.what()).find("database or disk is full") != std::string_view::npos;
+    if (full) {
+      write_error_body(res, 507, std::nullopt,
+                       std::string("the disk holding the database is full; free space and retry: ") + e.what());
+      return;
+    }
     write_error_body(res, e.busy() ? 503 : 500, std::nullopt,
                      e.busy() ? std::string("the database is busy, retry: ") + e.what()
                               : std::string("store error: ") + e.what());
@@ -120,35 +130,44 @@ bool query_flag(const httplib::Request& req, const std::string& key) {
   throw RequestError(400, key, key + " must be true, false, 1 or 0; got '" + text + "'");
 }
 
+// A decimal number (from_chars' general format: no hex such as 0x0.8p0, no inf or nan), given
+// once, in (lo, hi].
 std::optional<double> query_number(const httplib::Request& req, const std::string& key, double lo, double hi) {
   if (!req.has_param(key.c_str())) return std::nullopt;
+  const std::string range = "(" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  if (req.get_param_value_count(key.c_str()) > 1) {
+    throw RequestError(400, key, key + " is given more than once; give one decimal number in " + range);
+  }
   const std::string text = req.get_param_value(key.c_str());
-  char* end = nullptr;
-  const double x = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(x) || !(x > lo) || !(x <= hi)) {
-    throw RequestError(400, key, key + " must be a number in (" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  double x = 0.0;
+  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), x, std::chars_format::general);
+  if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || !std::isfinite(x) || !(x > lo) ||
+      !(x <= hi)) {
+    throw RequestError(400, key, key + " must be a decimal number in " + range + ", got '" + text + "'");
   }
   return x;
 }
 
-// ?state=queued,failed: the states to list; empty for all. Unknown or empty names are a 400
-// that names the allowed ones.
+// ?state=queued,failed (or state=queued&state=failed): the states to list; empty for all.
+// Unknown or empty names, in any of the values, are a 400 that names the allowed ones.
 std::vector<store::JobState> query_states(const httplib::Request& req) {
   std::vector<store::JobState> states;
-  if (!req.has_param("state")) return states;
-  const std::string text = req.get_param_value("state");
   const std::string allowed = "queued, running, done, failed, cancelled";
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = text.find(',', start);
-    const std::string name = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    const auto state = store::parse_job_state(name);
-    if (!state) {
-      throw RequestError(400, "state", "state must be a comma-separated list of " + allowed + "; got '" + name + "'");
+  const std::size_t values = req.get_param_value_count("state");
+  for (std::size_t v = 0; v < values; ++v) {
+    const std::string text = req.get_param_value("state", v);
+    std::size_t start = 0;
+    while (true) {
+      const std::size_t comma = text.find(',', start);
+      const std::string name = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      const auto state = store::parse_job_state(name);
+      if (!state) {
+        throw RequestError(400, "state", "state must be a comma-separated list of " + allowed + "; got '" + name + "'");
+      }
+      if (std::find(states.begin(), states.end(), *state) == states.end()) states.push_back(*state);
+      if (comma == std::string::npos) break;
+      start = comma + 1;
     }
-    if (std::find(states.begin(), states.end(), *state) == states.end()) states.push_back(*state);
-    if (comma == std::string::npos) break;
-    start = comma + 1;
   }
   return states;
 }
@@ -186,6 +205,8 @@ struct ApiServer::Impl {
   ServerOptions options;
   store::JobStore store;
   FcSearchDriver driver;
+  common::FileIdentity db_identity;  // the file opened at start-up, compared in /healthz and before writes
+  std::string startup_check;         // PRAGMA quick_check at start-up: "ok" or the defects
   GuardPolicy guard;
   GuardedServer server;
   std::vector<Route> routes = make_routes();
@@ -193,6 +214,7 @@ struct ApiServer::Impl {
 
   explicit Impl(ServerOptions opts)
       : options(std::move(opts)), store(store::JobStore::open(options.db_path)), driver(store, options.search_poll),
+        db_identity(options.db_path), startup_check(store.quick_check()),
         guard{options.allowed_hosts, options.allowed_origins, options.token}, server(listener_limits(options)),
         leases(store, {options.data_dir, options.bind, options.token}) {
     install();
@@ -251,7 +273,35 @@ struct ApiServer::Impl {
       write_error_body(res, refusal->status, refusal->field, refusal->message);
       return httplib::Server::HandlerResponse::Handled;
     }
+    if (is_mutating(req.method)) {
+      if (auto changed = db_identity.changed()) {
+        // Writing on would land in a file nobody reads again (deleted) or not in the one at the path.
+        write_error_body(res, 503, std::nullopt, *changed + "; nothing was written: restart the server on the right file");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+    }
     return httplib::Server::HandlerResponse::Unhandled;
+  }
+
+  // What makes the store unfit to serve: the file replaced or deleted, a failed start-up check,
+  // a disk with (nearly) no room left.
+  std::vector<std::string> store_problems() const {
+    std::vector<std::string> problems;
+    if (auto changed = db_identity.changed()) problems.push_back(*changed + "; restart the server on the right file");
+    if (startup_check != "ok") {
+      problems.push_back("PRAGMA quick_check of '" + options.db_path + "' at start-up found: " + startup_check);
+    }
+    const std::filesystem::path folder = std::filesystem::absolute(options.db_path).parent_path();
+    struct statvfs disk {};
+    if (::statvfs(folder.c_str(), &disk) == 0) {
+      const double free_bytes = static_cast<double>(disk.f_bavail) * static_cast<double>(disk.f_frsize);
+      if (free_bytes < k_min_free_bytes) {
+        problems.push_back("the disk holding '" + options.db_path + "' has " +
+                           std::to_string(static_cast<long long>(free_bytes)) + " bytes free (below " +
+                           std::to_string(static_cast<long long>(k_min_free_bytes)) + ")");
+      }
+    }
+    return problems;
   }
 
   SweepGroup group_or_404(const std::string& id_text, const std::string& field = "id") {
@@ -442,9 +492,18 @@ struct ApiServer::Impl {
       write_json(res, 200, job_json(*detail));
     }));
     server.Get("/healthz", guarded([this](const httplib::Request&, httplib::Response& res) {
-      store.metrics();  // proves the database answers
-      write_json(res, 200, {{"status", "ok"}, {"schema_version", store::JobStore::schema_version()},
-                            {"data_dir", options.data_dir}});
+      std::vector<std::string> problems = store_problems();
+      if (problems.empty()) {
+        try {
+          store.metrics();  // proves the database answers
+        } catch (const store::StoreError& e) {
+          problems.push_back(std::string("the database does not answer: ") + e.what());
+        }
+      }
+      json body{{"status", problems.empty() ? "ok" : "unhealthy"}, {"schema_version", store::JobStore::schema_version()},
+                {"data_dir", options.data_dir}};
+      if (!problems.empty()) body["problems"] = problems;
+      write_json(res, problems.empty() ? 200 : 503, body);
     }));
     leases.install(server);
     server.Get("/metrics", guarded([this](const httplib::Request&, httplib::Response& res) {

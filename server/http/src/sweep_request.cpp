@@ -1,6 +1,7 @@
 // Validation and expansion of sweep requests.
 #include "jamflow/http/sweep_request.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -209,7 +210,11 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   SweepPlan plan;
   if (request.contains("name")) {
     const json& name = request.at("name");
-    if (!name.is_string() || name.get<std::string>().empty() || name.get<std::string>().size() > 200) {
+    // Characters, not bytes: the parser has checked the text is UTF-8, so count non-continuation bytes.
+    const auto characters = [](const std::string& text) {
+      return std::count_if(text.begin(), text.end(), [](char c) { return (static_cast<unsigned char>(c) & 0xC0U) != 0x80U; });
+    };
+    if (!name.is_string() || name.get<std::string>().empty() || characters(name.get<std::string>()) > 200) {
       refuse("name", "name must be a string of 1 to 200 characters");
     }
     plan.name = name.get<std::string>();

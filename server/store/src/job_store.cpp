@@ -297,6 +297,17 @@ int JobStore::schema_version() {
   return all.empty() ? 0 : all.back().version;
 }
 
+std::string JobStore::quick_check() {
+  std::lock_guard lock(m_impl->mutex);
+  Statement check = m_impl->db.prepare("PRAGMA quick_check");
+  std::string out;
+  while (check.step()) {
+    if (!out.empty()) out += "\n";
+    out += check.text(0);
+  }
+  return out;
+}
+
 std::string JobStore::integrity_check() {
   std::lock_guard lock(m_impl->mutex);
   Statement check = m_impl->db.prepare("PRAGMA integrity_check");
@@ -553,7 +564,9 @@ std::optional<CancelResult> JobStore::cancel_sweep(std::int64_t sweep_id) {
   CancelResult out;
   const std::string reason = "sweep " + std::to_string(sweep_id) + " cancelled";
   for (const Member& job : members) {
-    if (job.needed_elsewhere || (job.state != "queued" && job.state != "running")) {
+    if (job.state != "queued" && job.state != "running") {
+      continue;  // finished (done, failed, cancelled): nothing to cancel, nothing kept running
+    } else if (job.needed_elsewhere) {
       ++out.kept;
     } else if (job.state == "queued") {
       Statement update = db.prepare("UPDATE jobs SET state = 'cancelled', updated_at = ? WHERE id = ?");

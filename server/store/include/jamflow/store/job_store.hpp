@@ -148,7 +148,7 @@ struct JobDetail {
 struct CancelResult {
   std::int64_t cancelled = 0;  // queued jobs no other live sweep needs, now cancelled
   std::int64_t stopping = 0;   // running jobs marked: their next heartbeat says stop
-  std::int64_t kept = 0;       // jobs still needed by another live sweep, or already finished
+  std::int64_t kept = 0;       // queued or running jobs still needed by another live sweep (finished ones count nowhere)
 };
 
 // ---- the worker's side ----
@@ -226,6 +226,9 @@ class JobStore {
   static int schema_version();
   // "ok" or SQLite's list of defects (PRAGMA integrity_check).
   std::string integrity_check();
+  // "ok" or SQLite's list of defects (PRAGMA quick_check: integrity_check without the index
+  // cross-checks, linear in the file size).
+  std::string quick_check();
 
   // ---- server side ----
   // One transaction: creates the sweep, creates or links one job per distinct scene.
