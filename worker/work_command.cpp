@@ -39,6 +39,7 @@
 #include <nlohmann/json.hpp>
 
 #include "backoff.hpp"
+#include "environment_fault.hpp"
 #include "jamflow/checkpoint.hpp"
 #include "jamflow/scene.hpp"
 #include "jamflow/simulation.hpp"
@@ -244,7 +245,8 @@ class JobRunner {
     return true;
   }
 
-  // A checkpoint the queue could not take now is retried at the next interval (the run goes on).
+  // A checkpoint the queue could not take now (unavailable, or its write failed: disk full,
+  // read-only folder) is retried at the next interval; the run goes on either way.
   void save_checkpoint(const Simulation& simulation) {
     const std::vector<unsigned char> bytes = simulation.checkpoint();
     m_last_checkpoint = Clock::now();
@@ -254,6 +256,10 @@ class JobRunner {
     } catch (const QueueUnavailable& error) {
       log_line("[worker %lld] checkpoint job %lld not stored, the queue is unavailable: %s", worker(), job(),
                error.what());
+      return;
+    } catch (const std::exception& error) {
+      log_line("[worker %lld] checkpoint job %lld not written (%s); the run goes on, next try in %g s", worker(),
+               job(), error.what(), m_options.checkpoint_every_s);
       return;
     }
     log_line("[worker %lld] checkpoint job %lld hash %s: %s t=%.1f step %lld, %zu bytes", worker(), job(),
@@ -427,7 +433,18 @@ class JobRunner {
         break;
     }
     // Spooled first: from here on the result survives an unreachable queue, a signal or a crash.
-    const SpooledResult entry = m_spool.keep(m_lease, simulation->result().dump());
+    // A spool the disk cannot take (full, read-only) does not cost the result: it goes to the
+    // queue directly.
+    const std::string result_json = simulation->result().dump();
+    SpooledResult entry{m_lease, result_json, ""};
+    try {
+      entry = m_spool.keep(m_lease, result_json);
+    } catch (const std::exception& error) {
+      const auto fault = environment_fault(error);
+      if (!fault) throw;
+      log_line("[worker %lld] job %lld: result not spooled (%s: %s); delivering it directly", worker(), job(),
+               fault->c_str(), error.what());
+    }
     Backoff backoff;
     while (!deliver(m_queue, m_spool, entry, worker())) {
       if (shutdown_requested()) return;  // stays spooled; the next start on this folder delivers it
@@ -476,6 +493,7 @@ int worker_process(const WorkOptions& options, int slot) {
            static_cast<int>(::getpid()), queue->describe().c_str());
   deliver_spooled(*queue, spool, id);
   Backoff backoff;
+  Backoff environment_backoff(1.0, 120.0);  // after a job released for an environment fault
   while (!shutdown_requested()) {
     if (options.max_hours > 0.0 && seconds_since(g_started) >= options.max_hours * 3600.0) {
       log_line("[worker %lld] walltime of %g h reached: taking no new jobs", id, options.max_hours);
@@ -512,16 +530,39 @@ int worker_process(const WorkOptions& options, int slot) {
       continue;
     }
     const JobLease held = *lease;
+    const long long job = static_cast<long long>(held.job_id);
     try {
       JobRunner(*queue, spool, worker_id, options, std::move(*lease)).run();
+      environment_backoff.reset();
     } catch (const SceneError& error) {
       until_answered("fail", id, [&] { return queue->fail(held, std::string("invalid scene: ") + error.what(), false); });
-      log_line("[worker %lld] fail job %lld: invalid scene: %s", id, static_cast<long long>(held.job_id), error.what());
+      log_line("[worker %lld] fail job %lld: invalid scene: %s", id, job, error.what());
     } catch (const std::exception& error) {
+      if (const auto fault = environment_fault(error)) {
+        // The machine's fault, not the job's: back to queued without spending the attempt, and
+        // wait before the next claim so a full or read-only disk does not spin through the queue.
+        const std::string reason = "environment fault on this worker (" + *fault + "): " + error.what();
+        until_answered("release", id, [&] { return queue->release(held, reason); });
+        const double wait = environment_backoff.next();
+        log_line("[worker %lld] release job %lld without spending its attempt: %s; next claim in %.1f s", id, job,
+                 reason.c_str(), wait);
+        sleep_interruptibly(wait);
+        continue;
+      }
       const auto verdict = until_answered("fail", id, [&] { return queue->fail(held, error.what(), true); });
-      log_line("[worker %lld] fail job %lld: %s%s", id, static_cast<long long>(held.job_id), error.what(),
-               verdict && *verdict == WriteVerdict::applied ? " (will retry while attempts remain)"
-                                                            : " (lease already lost)");
+      std::string outcome = " (lease already lost)";
+      if (verdict && *verdict == WriteVerdict::applied) {
+        if (held.max_attempts <= 0) {
+          outcome = " (attempt " + std::to_string(held.attempt) + "; queued again only if attempts remain)";
+        } else if (held.attempt >= held.max_attempts) {
+          outcome = " (attempt " + std::to_string(held.attempt) + " of " + std::to_string(held.max_attempts) +
+                    ", the last: the job is failed)";
+        } else {
+          outcome = " (attempt " + std::to_string(held.attempt) + " of " + std::to_string(held.max_attempts) +
+                    ", will retry)";
+        }
+      }
+      log_line("[worker %lld] fail job %lld: %s%s", id, job, error.what(), outcome.c_str());
     }
   }
   try {

@@ -9,6 +9,8 @@
 #include <atomic>
 #include <cstdlib>
 #include <memory>
+#include <set>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -330,6 +332,101 @@ TEST_F(Security, DeletedDatabaseIsUnhealthyAndTakesNoWrites) {
   answer = raw_request(port, post_head(port, "Content-Type: application/json\r\n"), k_sweep);
   EXPECT_EQ(status_of(answer), 503) << "a sweep went into the deleted file: " << answer;
   EXPECT_FALSE(fs::exists(m_dir / "gone.db"));
+}
+
+// Finding 5: there was no total cap on queued jobs: any number of sweeps went in.
+TEST_F(Security, QueueCapRefusesASweepThatWouldPassItWithRetryAfter) {
+  ServerProcess& server = start("cap", {"--max-queued-jobs", "3"});
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  const std::string json_head = post_head(port, "Content-Type: application/json\r\n");
+  std::string answer = raw_request(port, json_head, k_sweep);  // 2 jobs
+  ASSERT_EQ(status_of(answer), 201) << answer;
+  const std::string other = R"({"name":"u","phi0":[0.85],"H":[10],"f":[2e-3,3e-3],"defaults":{"L":20}})";
+  answer = raw_request(port, json_head, other);  // 2 more: 4 > 3
+  EXPECT_EQ(status_of(answer), 429) << answer;
+  EXPECT_NE(answer.find("Retry-After: "), std::string::npos) << answer;
+  const std::string message = body_of(answer).value("error", "");
+  EXPECT_NE(message.find("--max-queued-jobs"), std::string::npos) << answer;
+  EXPECT_NE(message.find("nothing was stored"), std::string::npos) << answer;
+  EXPECT_EQ(sweep_count(port), 1u) << "a refused sweep was stored";
+  // The same sweep again queues nothing new: accepted.
+  answer = raw_request(port, json_head, k_sweep);
+  EXPECT_EQ(status_of(answer), 201) << answer;
+  EXPECT_EQ(body_of(answer).value("reused", -1), 2) << answer;
+  // One more job fits.
+  answer = raw_request(port, json_head, R"({"name":"v","phi0":[0.85],"H":[10],"f":[2e-3],"defaults":{"L":20}})");
+  EXPECT_EQ(status_of(answer), 201) << answer;
+}
+
+// Finding 5: one 100,000-job submission held the store for 12 s, so /healthz waited behind it.
+// Now the jobs go in by chunks with the store free between them: a request sent during a
+// 5000-job submission sees part of its jobs queued, never all or nothing.
+TEST_F(Security, BigSubmissionLetsOtherRequestsInBetweenItsChunks) {
+  ServerProcess& server = start("big");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  const std::string big =
+      R"({"name":"big","phi0":[0.85],"H":[10],"f_range":{"min":1e-5,"max":1e-2,"count":5000},"defaults":{"L":20}})";
+  std::atomic<bool> submitted{false};
+  std::string answer;
+  std::thread submit([&] {
+    answer = raw_request(port, post_head(port, "Content-Type: application/json\r\n"), big, 120.0);
+    submitted = true;
+  });
+  std::set<long long> seen;  // queued counts /metrics reported while the submission ran
+  while (!submitted.load()) {
+    const std::string metrics = raw_request(port, "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+    const std::string key = "jamflow_jobs{state=\"queued\"} ";
+    const auto at = metrics.find(key);
+    if (at != std::string::npos && !submitted.load()) seen.insert(std::atoll(metrics.c_str() + at + key.size()));
+  }
+  submit.join();
+  ASSERT_EQ(status_of(answer), 201) << answer;
+  EXPECT_EQ(body_of(answer).value("jobs", 0), 5000) << answer;
+  const bool partial = std::any_of(seen.begin(), seen.end(), [](long long n) { return n > 0 && n < 5000; });
+  std::string counts;
+  for (long long n : seen) counts += " " + std::to_string(n);
+  EXPECT_TRUE(partial) << "no request got in while the jobs were written; queued counts seen:" << counts;
+  EXPECT_EQ(sweep_count(port), 1u);
+}
+
+// The lease API's 64 MiB payload maximum applied to every route; now only its state uploads
+// take big bodies, the rest keep the general cap (1 MiB), refused before the body is read.
+TEST_F(Security, OnlyLeaseStateUploadsTakeBigBodies) {
+  ServerProcess& server = start("payload", {"--request-deadline-ms", "2000"});
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  for (const std::string path : {"/v1/leases/claim", "/v1/continuum", "/v1/sweeps"}) {
+    // The length is declared, no byte of the body sent: the answer must not wait for it.
+    const std::string answer = raw_request(
+        port, "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+              "Content-Length: 2097152\r\n", "", 4.0);
+    EXPECT_EQ(status_of(answer), 413) << path << ": " << answer;
+  }
+  // A chunked body has no length to check: routes that do not count their body refuse it.
+  const std::string chunked = raw_request(
+      port, "POST /v1/leases/claim HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+            "Transfer-Encoding: chunked\r\n", "", 4.0);
+  EXPECT_EQ(status_of(chunked), 411) << chunked;
+}
+
+// POST /v1/continuum read req.body, past the streamed body cap: a chunked body of any size.
+TEST_F(Security, ContinuumBodyIsCappedAsItArrives) {
+  ServerProcess& server = start("continuum");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  RawSocket socket(port);
+  ASSERT_TRUE(socket.ok());
+  socket.send("POST /v1/continuum HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+              "Transfer-Encoding: chunked\r\nConnection: close\r\n\r\n");
+  const std::string chunk(64 * 1024, ' ');
+  char size[32];
+  std::snprintf(size, sizeof size, "%zx\r\n", chunk.size());
+  for (int i = 0; i < 24; ++i) socket.send(size + chunk + "\r\n");  // 1.5 MiB of blanks
+  socket.send("0\r\n\r\n");
+  const std::string answer = socket.read_all(10.0);
+  EXPECT_EQ(status_of(answer), 413) << answer.substr(0, 400);
 }
 
 }  // namespace

@@ -327,5 +327,85 @@ TEST_F(WorkerTest, MaxHoursStopsTakingNewJobs) {
   EXPECT_NE(log_text().find("walltime"), std::string::npos) << log_text();
 }
 
+// Issue 17, finding 7: with a data folder that could not be written, every job went to failed
+// after its 3 attempts in 0.16 s. Here the folder is replaced by a regular file under the
+// running worker (a write fails for root too, where chmod would not stop it): the jobs are
+// released without spending an attempt, and they complete once the folder is back.
+TEST_F(WorkerTest, UnwritableDataFolderReleasesJobsWithoutSpendingAttempts) {
+  JobStore store = JobStore::open(db());
+  std::unique_ptr<Process> worker = start_worker(1, {"--lease-seconds", "30"});
+  ASSERT_TRUE(wait_until([&] { return log_text().find("started") != std::string::npos; }, 20.0)) << log_text();
+  std::filesystem::rename(data(), data() + ".away");
+  testing::write_text(data(), "a file where the data folder was\n");
+  const SubmitResult sweep =
+      store.submit_sweep({"environment", "{}", 0, 3, {tiny_scene(0.001, 21), tiny_scene(0.002, 22)}});
+  const auto releases = [&] {
+    int count = 0;
+    for (std::int64_t id : sweep.job_ids) {
+      const JobDetail detail = *store.get_job(id);
+      for (const JobEvent& event : detail.events) {
+        count += event.reason.find("environment fault") != std::string::npos ? 1 : 0;
+      }
+    }
+    return count;
+  };
+  ASSERT_TRUE(wait_until([&] { return releases() >= 2; }, 30.0)) << log_text();
+  for (std::int64_t id : sweep.job_ids) {
+    const JobDetail detail = *store.get_job(id);
+    EXPECT_NE(detail.job.state, JobState::failed) << events_text(detail);
+    EXPECT_LE(detail.job.attempts, 1) << "an environment fault spent an attempt: " << events_text(detail);
+  }
+  EXPECT_NE(log_text().find("without spending its attempt"), std::string::npos) << log_text();
+
+  std::filesystem::remove(data());
+  std::filesystem::rename(data() + ".away", data());
+  ASSERT_TRUE(wait_until([&] { return store.get_sweep(sweep.sweep_id)->counts.done == 2; }, 60.0)) << log_text();
+  worker->signal(SIGTERM);
+  EXPECT_TRUE(worker->exited_cleanly(10.0)) << log_text();
+  for (std::int64_t id : sweep.job_ids) {
+    const JobDetail detail = *store.get_job(id);
+    EXPECT_EQ(detail.job.attempts, 1) << events_text(detail);
+  }
+}
+
+// Issue 17, finding 7: one periodic checkpoint that could not be written failed the job
+// (three times over) although the run itself could go on. The checkpoint's path is taken by
+// a non-empty directory, so every rename onto it fails: the run goes on and completes.
+TEST_F(WorkerTest, FailedPeriodicCheckpointIsLoggedAndTheRunGoesOn) {
+  JobStore store = JobStore::open(db());
+  const std::int64_t job_id =
+      store.submit_sweep({"checkpoint", "{}", 0, 3, {tiny_scene(0.01, 23, 5000.0)}}).job_ids[0];
+  const std::string blocked = checkpoint_of(store.get_job(job_id)->job);
+  std::filesystem::create_directories(blocked);
+  testing::write_text(blocked + "/keep", "the checkpoint path is a directory\n");
+  std::unique_ptr<Process> worker = start_worker(1, {"--idle-exit", "--checkpoint-every", "0.05"});
+  ASSERT_TRUE(worker->exited_cleanly(60.0)) << log_text();
+  const JobDetail detail = *store.get_job(job_id);
+  EXPECT_EQ(detail.job.state, JobState::done) << events_text(detail) << log_text();
+  EXPECT_EQ(detail.job.attempts, 1) << events_text(detail);
+  EXPECT_NE(log_text().find("not written"), std::string::npos) << log_text();
+  EXPECT_NE(log_text().find("the run goes on"), std::string::npos) << log_text();
+}
+
+// Issue 17, finding 7: the log said "will retry" on a job's last attempt too.
+TEST_F(WorkerTest, LastAttemptIsNotLoggedAsRetried) {
+  JobStore store = JobStore::open(db());
+  // A scene the store accepts but the worker cannot start: its prepared state's path is a
+  // non-empty directory, so the preparation's write fails with EISDIR, no environment fault.
+  const SubmitResult sweep = store.submit_sweep({"last", "{}", 0, 2, {tiny_scene(0.001, 24)}});
+  const JobInfo job = store.get_job(sweep.job_ids[0])->job;
+  const std::string prepared = data() + "/prepared-" + job.family_hash + ".ckpt";
+  std::filesystem::create_directories(prepared);
+  testing::write_text(prepared + "/keep", "the prepared state's path is a directory\n");
+  std::unique_ptr<Process> worker = start_worker(1, {"--idle-exit"});
+  ASSERT_TRUE(worker->exited_cleanly(30.0)) << log_text();
+  const JobDetail detail = *store.get_job(job.id);
+  EXPECT_EQ(detail.job.state, JobState::failed) << events_text(detail);
+  const std::string text = log_text();
+  EXPECT_NE(text.find("attempt 1 of 2, will retry"), std::string::npos) << text;
+  EXPECT_NE(text.find("attempt 2 of 2, the last: the job is failed"), std::string::npos) << text;
+  EXPECT_EQ(text.find("attempt 2 of 2, will retry"), std::string::npos) << text;
+}
+
 }  // namespace
 }  // namespace jamflow::store

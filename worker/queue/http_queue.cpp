@@ -57,7 +57,7 @@ class HttpQueue final : public JobQueue {
     return JobLease{lease.at("job_id").get<std::int64_t>(), lease.at("token").get<std::string>(),
                     lease.at("expires_at").get<double>(),   lease.at("hash").get<std::string>(),
                     lease.at("family_hash").get<std::string>(), lease.at("scene").dump(),
-                    lease.at("attempt").get<int>()};
+                    lease.at("attempt").get<int>(),         lease.value("max_attempts", 0)};
   }
   LeaseVerdict heartbeat(const JobLease& lease, const std::string& progress_json, double lease_seconds) override {
     const auto body = fenced(lease, "heartbeat",

@@ -49,6 +49,7 @@ struct JobLease {
   std::string family_hash;  // jobs sharing one preparation
   std::string scene_json;   // canonical scene text
   int attempt = 0;          // 1 for the first counted claim
+  int max_attempts = 0;     // the job fails on a retryable error of this attempt; 0: not told
 };
 
 enum class LeaseVerdict {

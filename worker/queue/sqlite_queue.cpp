@@ -39,11 +39,13 @@ auto retryable(Call call) -> decltype(call()) {
   }
 }
 
+// Only a regular file is a state; anything else at the path (a directory, a device) is none.
 std::optional<Bytes> read_if_present(const std::string& path) {
-  if (!std::filesystem::exists(path)) return std::nullopt;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return std::nullopt;
   try {
     return read_file_bytes(path);
-  } catch (const CheckpointError&) {  // removed between the check and the read
+  } catch (const std::exception&) {  // removed between the check and the read, or unreadable
     return std::nullopt;
   }
 }
@@ -75,7 +77,7 @@ class SqliteQueue final : public JobQueue {
     const std::optional<store::Lease> lease = retryable([&] { return m_store.claim(worker_id, lease_seconds); });
     if (!lease) return std::nullopt;
     return JobLease{lease->job_id, lease->token, lease->expires_at, lease->hash,
-                    lease->family_hash, lease->scene_json, lease->attempt};
+                    lease->family_hash, lease->scene_json, lease->attempt, lease->max_attempts};
   }
   LeaseVerdict heartbeat(const JobLease& lease, const std::string& progress_json, double lease_seconds) override {
     return verdict_of(

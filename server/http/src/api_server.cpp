@@ -36,6 +36,7 @@ namespace {
 using nlohmann::json;
 
 constexpr int k_max_json_depth = 64;
+constexpr int k_queue_full_retry_after_s = 60;  // Retry-After of a 429 for a full queue
 constexpr double k_min_free_bytes = 8.0 * 1024 * 1024;  // below this /healthz calls the disk full
 
 double now_seconds() {
@@ -62,6 +63,9 @@ void write_error(httplib::Response& res, const std::exception_ptr& error) {
     write_error_body(res, e.status(), e.field(), e.what());
   } catch (const SceneError& e) {
     write_error_body(res, 400, e.field(), e.what());
+  } catch (const store::QueueFull& e) {
+    res.set_header("Retry-After", std::to_string(k_queue_full_retry_after_s));
+    write_error_body(res, 429, std::nullopt, e.what());
   } catch (const store::StoreError& e) {
     // SQLITE_FULL's message: an environment fault, not a bug (507 Insufficient Storage).
     const bool full = std::string_view(e.what()).find("database or disk is full") != std::string_view::npos;
@@ -267,11 +271,35 @@ struct ApiServer::Impl {
     view.has_body = req.has_header("Transfer-Encoding") ||
                     (!length.empty() && length.find_first_not_of("0 \t") != std::string::npos);
     // Lease state uploads are bytes checked by content hash (lease_api.hpp), not JSON.
-    if (is_lease_state_upload(req.method, req.path, req.get_header_value("Content-Type"))) view.has_body = false;
+    const bool state_upload = is_lease_state_upload(req.method, req.path, req.get_header_value("Content-Type"));
+    if (state_upload) view.has_body = false;
     if (const auto refusal = check_request(view, guard)) {
       if (refusal->status == 401) res.set_header("WWW-Authenticate", "Bearer");
       write_error_body(res, refusal->status, refusal->field, refusal->message);
       return httplib::Server::HandlerResponse::Handled;
+    }
+    // cpp-httplib's one cap is the lease API's state size (it serves the uploads); every other
+    // route keeps the general cap, checked here before a byte of the body is read. A chunked
+    // body has no length to check, so only the routes that count their body as it arrives
+    // (read_capped_body) take one.
+    if (!state_upload && view.has_body) {
+      std::size_t declared = 0;
+      const auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), declared);
+      if (ec == std::errc() && end == length.data() + length.size() && declared > options.max_body_bytes) {
+        write_error_body(res, 413, std::nullopt,
+                         "the request body exceeds " + std::to_string(options.max_body_bytes) + " bytes");
+        res.set_header("Connection", "close");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+      const bool counts_its_body = req.method == "POST" && (req.path == "/v1/sweeps" || req.path == "/v1/continuum");
+      if (req.has_header("Transfer-Encoding") && !counts_its_body) {
+        write_error_body(res, 411, "Content-Length",
+                         "a body sent to " + req.path + " needs a Content-Length (at most " +
+                             std::to_string(options.max_body_bytes) + " bytes); chunked bodies are taken only by "
+                             "POST /v1/sweeps and POST /v1/continuum");
+        res.set_header("Connection", "close");
+        return httplib::Server::HandlerResponse::Handled;
+      }
     }
     if (is_mutating(req.method)) {
       if (auto changed = db_identity.changed()) {
@@ -311,11 +339,11 @@ struct ApiServer::Impl {
     return std::move(*group);
   }
 
-  void submit(const httplib::Request&, httplib::Response& res, const httplib::ContentReader& reader) {
-    // Bytes are counted as they arrive (cpp-httplib 0.11 does not cap chunked bodies itself).
-    // Past the cap nothing more is kept; up to 4 times the cap is still read and dropped, so a
-    // client that sends a little too much reads its 413 instead of a reset; beyond that the
-    // connection is cut.
+  // The body, counted as it arrives (cpp-httplib 0.11 does not cap chunked bodies itself): past
+  // max_body_bytes nothing more is kept; up to 4 times the cap is still read and dropped, so a
+  // client that sends a little too much reads its 413 instead of a reset; beyond that the
+  // connection is cut. Every JSON route reads its body through here.
+  std::string read_capped_body(httplib::Response& res, const httplib::ContentReader& reader) const {
     std::string body;
     std::size_t received = 0;
     bool too_big = false;
@@ -334,6 +362,11 @@ struct ApiServer::Impl {
                          "the request body exceeds " + std::to_string(options.max_body_bytes) + " bytes");
     }
     if (!read) throw RequestError(400, std::nullopt, "the request body could not be read");
+    return body;
+  }
+
+  void submit(const httplib::Request&, httplib::Response& res, const httplib::ContentReader& reader) {
+    const std::string body = read_capped_body(res, reader);
     if (json_depth(body) > k_max_json_depth) {
       throw RequestError(400, std::nullopt, "the request nests deeper than " + std::to_string(k_max_json_depth) + " levels");
     }
@@ -350,6 +383,7 @@ struct ApiServer::Impl {
     submission.priority = plan.priority;
     submission.max_attempts = plan.max_attempts;
     submission.scenes = plan.scenes;
+    submission.max_queued_jobs = options.max_queued_jobs;
     const auto result = store.submit_sweep(submission);
     write_json(res, 201, {{"id", result.sweep_id}, {"jobs", result.jobs}, {"reused", result.reused},
                           {"kind", plan.fc_search ? "fc_search" : "grid"}});
@@ -482,9 +516,14 @@ struct ApiServer::Impl {
       const auto group = group_or_404(req.matches[1]);
       write_json(res, 200, continuum_sweep_json(group.root.id, group_jobs(store, group), continuum_query(req)));
     }));
-    server.Post("/v1/continuum", guarded([](const httplib::Request& req, httplib::Response& res) {
-      write_json(res, 200, continuum_model_json(parse_continuum_body(req.body)));
-    }));
+    server.Post("/v1/continuum", [this](const httplib::Request&, httplib::Response& res,
+                                         const httplib::ContentReader& reader) {
+      try {
+        write_json(res, 200, continuum_model_json(parse_continuum_body(read_capped_body(res, reader))));
+      } catch (...) {
+        write_error(res, std::current_exception());
+      }
+    });
     server.Get(R"(/v1/jobs/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const std::int64_t id = parse_id(req.matches[1]);
       const auto detail = store.get_job(id);

@@ -32,6 +32,11 @@ int run(int argc, char** argv) {
   app.add_option("--max-jobs-per-sweep", options.max_jobs_per_sweep, "largest sweep accepted, in jobs")
       ->capture_default_str()
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{10'000'000}));
+  app.add_option("--max-queued-jobs", options.max_queued_jobs,
+                 "cap on jobs queued in the whole store; a sweep that would pass it is refused with 429 "
+                 "(0: no cap)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{1'000'000'000}));
   app.add_option("--search-poll-ms", poll_ms, "how often the fc_search driver looks for new results")
       ->capture_default_str()
       ->check(CLI::Range(10, 600'000));

@@ -132,7 +132,8 @@ class LeaseRoutes {
                          {"hash", lease->hash},
                          {"family_hash", lease->family_hash},
                          {"scene", json::parse(lease->scene_json)},
-                         {"attempt", lease->attempt}}}});
+                         {"attempt", lease->attempt},
+                         {"max_attempts", lease->max_attempts}}}});
     }));
     server.Post(R"(/v1/leases/([^/]+)/heartbeat)", wrap([this](const httplib::Request& req, httplib::Response& res) {
       const json doc = body_of(req);

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
+#include <thread>
 #include <random>
 #include <sstream>
 
@@ -319,6 +320,13 @@ std::string JobStore::integrity_check() {
   return out;
 }
 
+QueueFull::QueueFull(std::int64_t queued, std::int64_t adding, std::int64_t cap)
+    : std::runtime_error("the queue holds " + std::to_string(queued) + " queued jobs and this sweep would add " +
+                         std::to_string(adding) + ", past the cap of " + std::to_string(cap) +
+                         " queued jobs (jamflow-server --max-queued-jobs); nothing was stored: retry when the "
+                         "workers have drained the queue, or submit a smaller sweep"),
+      m_queued(queued), m_adding(adding), m_cap(cap) {}
+
 SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
   if (submission.priority < 0 || submission.priority > k_priority_max) {
     throw std::invalid_argument("priority must be in [0, " + std::to_string(k_priority_max) + "], got " +
@@ -333,19 +341,132 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
   struct Prepared {
     Scene scene;
     std::string text, hash;
+    std::size_t position = 0;  // first index in submission.scenes
+    std::int64_t job_id = 0;   // filled by the write chunks
   };
-  std::vector<Prepared> scenes;
-  scenes.reserve(submission.scenes.size());
-  for (std::size_t i = 0; i < submission.scenes.size(); ++i) {
-    try {
-      Scene scene = parse_scene_text(submission.scenes[i]);
-      scenes.push_back({scene, canonical_text(scene), scene_hash(scene)});
-    } catch (const SceneError& error) {
-      const std::string field = "scenes[" + std::to_string(i) + "]" + (error.field().empty() ? "" : "." + error.field());
-      throw SceneError(field, field + ": " + error.what());
+  std::vector<Prepared> distinct;
+  std::vector<std::size_t> distinct_of(submission.scenes.size());  // scenes[i] is distinct[distinct_of[i]]
+  {
+    std::map<std::string, std::size_t> index_of_hash;
+    for (std::size_t i = 0; i < submission.scenes.size(); ++i) {
+      try {
+        Scene scene = parse_scene_text(submission.scenes[i]);
+        std::string hash = scene_hash(scene);
+        const auto [at, inserted] = index_of_hash.emplace(hash, distinct.size());
+        if (inserted) distinct.push_back({scene, canonical_text(scene), std::move(hash), i, 0});
+        distinct_of[i] = at->second;
+      } catch (const SceneError& error) {
+        const std::string field = "scenes[" + std::to_string(i) + "]" + (error.field().empty() ? "" : "." + error.field());
+        throw SceneError(field, field + ": " + error.what());
+      }
     }
   }
+  const auto chunks = [&](auto&& body) {
+    for (std::size_t begin = 0; begin < distinct.size(); begin += k_submit_chunk) {
+      const std::size_t end = std::min(distinct.size(), begin + k_submit_chunk);
+      body(begin, end);
+      // The lock is free here. std::mutex is not fair: a thread that relocks at once usually wins
+      // over one just woken, so pause long enough for waiting calls to get in (5 ms per 1000
+      // scenes, 50 ms on a 10,000-job sweep).
+      if (end < distinct.size()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  };
 
+  // Pass 1, reads only: refuse a hash collision and a full queue before anything is written.
+  std::int64_t adding = 0;  // jobs this sweep would queue
+  chunks([&](std::size_t begin, std::size_t end) {
+    std::lock_guard lock(m_impl->mutex);
+    Database& db = m_impl->db;
+    Transaction transaction(db, Transaction::Mode::deferred);
+    for (std::size_t k = begin; k < end; ++k) {
+      const Prepared& item = distinct[k];
+      Statement select = db.prepare(
+          "SELECT j.id, j.state, r.status, j.scene_json FROM jobs j LEFT JOIN results r ON r.job_id = j.id "
+          "WHERE j.hash = ?");
+      select.bind(1, item.hash);
+      if (!select.step()) {
+        ++adding;
+        continue;
+      }
+      // A hash names the text; only the text is the identity.
+      if (select.text(3) != item.text) {
+        throw StoreError("scenes[" + std::to_string(item.position) + "] has the hash " + item.hash + " of job " +
+                         std::to_string(select.int64(0)) + " but another canonical text (a hash collision): " +
+                         item.text + " vs " + select.text(3) +
+                         "; it is not reused, and cannot be stored until the hash changes");
+      }
+      const std::string state = select.text(1);
+      if (state == "cancelled" || (state == "failed" && select.text(2) != "unstable")) ++adding;
+    }
+    transaction.commit();
+  });
+  if (submission.max_queued_jobs > 0) {
+    std::lock_guard lock(m_impl->mutex);
+    Statement count = m_impl->db.prepare("SELECT COUNT(*) FROM jobs WHERE state = 'queued'");
+    count.step();
+    const std::int64_t queued = count.int64(0);
+    if (queued + adding > submission.max_queued_jobs) throw QueueFull(queued, adding, submission.max_queued_jobs);
+  }
+
+  // Pass 2, the jobs, one transaction per chunk. History events wait for the sweep's id.
+  struct PendingEvent {
+    std::int64_t job_id;
+    const char* from;
+    const char* to;
+    std::string why;  // completed with "by sweep N" / "needed by sweep N"
+  };
+  std::vector<PendingEvent> events;
+  std::int64_t reused = 0;
+  chunks([&](std::size_t begin, std::size_t end) {
+    std::lock_guard lock(m_impl->mutex);
+    Database& db = m_impl->db;
+    Transaction transaction(db, Transaction::Mode::immediate);
+    const double now = now_seconds();
+    for (std::size_t k = begin; k < end; ++k) {
+      Prepared& item = distinct[k];
+      ensure_family(db, item.scene);
+      Statement select = db.prepare("SELECT j.id, j.state, j.stop_requested, r.status, j.scene_json FROM jobs j "
+                                    "LEFT JOIN results r ON r.job_id = j.id WHERE j.hash = ?");
+      select.bind(1, item.hash);
+      if (select.step()) {
+        item.job_id = select.int64(0);
+        if (select.text(4) != item.text) {  // stored between pass 1 and now
+          throw StoreError("scenes[" + std::to_string(item.position) + "] has the hash " + item.hash +
+                           " of another canonical text (a hash collision); it cannot be stored until the hash changes");
+        }
+        const std::string state = select.text(1);
+        const bool stop_requested = select.int64(2) != 0;
+        const bool unstable = select.text(3) == "unstable";
+        ++reused;
+        if (state == "cancelled" || (state == "failed" && !unstable)) {
+          Statement requeue = db.prepare(
+              "UPDATE jobs SET state = 'queued', attempts = 0, max_attempts = ?, last_error = '', "
+              "priority = MAX(priority, ?), updated_at = ? WHERE id = ?");
+          requeue.bind_all(submission.max_attempts, submission.priority, now, item.job_id);
+          requeue.run();
+          events.push_back({item.job_id, state == "cancelled" ? "cancelled" : "failed", "queued", "submitted again by "});
+        } else {
+          Statement raise = db.prepare("UPDATE jobs SET priority = MAX(priority, ?), stop_requested = 0 WHERE id = ?");
+          raise.bind_all(submission.priority, item.job_id);
+          raise.run();
+          if (stop_requested) events.push_back({item.job_id, nullptr, nullptr, "cancellation withdrawn: needed by "});
+        }
+      } else {
+        Statement insert_job = db.prepare(
+            "INSERT INTO jobs (hash, family_hash, scene_json, state, priority, max_attempts, created_at, updated_at, "
+            "physics_version) VALUES (?, ?, ?, 'queued', ?, ?, ?, ?, ?)");
+        insert_job.bind_all(item.hash, family_hash(item.scene), item.text, submission.priority,
+                            submission.max_attempts, now, now, item.scene.physics_version);
+        insert_job.run();
+        item.job_id = db.last_insert_rowid();
+        events.push_back({item.job_id, nullptr, "queued", "created by "});
+      }
+    }
+    transaction.commit();
+  });
+
+  // Pass 3: the sweep, whole. A job another sweep's cancellation stopped between the chunks
+  // (our links did not exist yet to keep it) is taken back here.
   std::lock_guard lock(m_impl->mutex);
   Database& db = m_impl->db;
   Transaction transaction(db, Transaction::Mode::immediate);
@@ -356,62 +477,34 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
   SubmitResult out;
   out.sweep_id = db.last_insert_rowid();
   const std::string by_sweep = "sweep " + std::to_string(out.sweep_id);
-
-  std::map<std::string, std::int64_t> job_of_hash;
-  for (std::size_t i = 0; i < scenes.size(); ++i) {
-    const Prepared& item = scenes[i];
-    if (auto known = job_of_hash.find(item.hash); known != job_of_hash.end()) {
-      out.job_ids.push_back(known->second);
-      continue;
-    }
-    ensure_family(db, item.scene);
-    std::int64_t job_id = 0;
-    Statement select = db.prepare(
-        "SELECT j.id, j.state, j.stop_requested, r.status, j.scene_json FROM jobs j LEFT JOIN results r ON r.job_id = j.id "
-        "WHERE j.hash = ?");
-    select.bind(1, item.hash);
-    if (select.step()) {
-      job_id = select.int64(0);
-      // A hash names the text; only the text is the identity.
-      if (select.text(4) != item.text) {
-        throw StoreError("scenes[" + std::to_string(i) + "] has the hash " + item.hash + " of job " +
-                         std::to_string(job_id) + " but another canonical text (a hash collision): " + item.text +
-                         " vs " + select.text(4) + "; it is not reused, and cannot be stored until the hash changes");
-      }
-      const std::string state = select.text(1);
-      const bool stop_requested = select.int64(2) != 0;
-      const bool unstable = select.text(3) == "unstable";
-      ++out.reused;
-      if (state == "cancelled" || (state == "failed" && !unstable)) {
-        Statement requeue = db.prepare(
-            "UPDATE jobs SET state = 'queued', attempts = 0, max_attempts = ?, last_error = '', "
-            "priority = MAX(priority, ?), updated_at = ? WHERE id = ?");
-        requeue.bind_all(submission.max_attempts, submission.priority, now, job_id);
+  for (const PendingEvent& event : events) add_event(db, event.job_id, event.from, event.to, event.why + by_sweep, std::nullopt);
+  if (distinct.size() > k_submit_chunk) {
+    for (const Prepared& item : distinct) {
+      Statement state = db.prepare("SELECT state, stop_requested FROM jobs WHERE id = ?");
+      state.bind(1, item.job_id);
+      if (!state.step()) continue;
+      if (state.text(0) == "cancelled") {
+        Statement requeue = db.prepare("UPDATE jobs SET state = 'queued', attempts = 0, updated_at = ? WHERE id = ?");
+        requeue.bind_all(now, item.job_id);
         requeue.run();
-        add_event(db, job_id, state.c_str(), "queued", "submitted again by " + by_sweep, std::nullopt);
-      } else {
-        Statement raise = db.prepare("UPDATE jobs SET priority = MAX(priority, ?), stop_requested = 0 WHERE id = ?");
-        raise.bind_all(submission.priority, job_id);
-        raise.run();
-        if (stop_requested) add_event(db, job_id, nullptr, nullptr, "cancellation withdrawn: needed by " + by_sweep, std::nullopt);
+        add_event(db, item.job_id, "cancelled", "queued", "submitted again by " + by_sweep, std::nullopt);
+      } else if (state.int64(1) != 0) {
+        Statement withdraw = db.prepare("UPDATE jobs SET stop_requested = 0 WHERE id = ?");
+        withdraw.bind(1, item.job_id);
+        withdraw.run();
+        add_event(db, item.job_id, nullptr, nullptr, "cancellation withdrawn: needed by " + by_sweep, std::nullopt);
       }
-    } else {
-      Statement insert_job = db.prepare(
-          "INSERT INTO jobs (hash, family_hash, scene_json, state, priority, max_attempts, created_at, updated_at, "
-          "physics_version) VALUES (?, ?, ?, 'queued', ?, ?, ?, ?, ?)");
-      insert_job.bind_all(item.hash, family_hash(item.scene), item.text, submission.priority, submission.max_attempts,
-                          now, now, item.scene.physics_version);
-      insert_job.run();
-      job_id = db.last_insert_rowid();
-      add_event(db, job_id, nullptr, "queued", "created by " + by_sweep, std::nullopt);
     }
-    Statement link = db.prepare("INSERT OR IGNORE INTO sweep_jobs (sweep_id, job_id, position) VALUES (?, ?, ?)");
-    link.bind_all(out.sweep_id, job_id, static_cast<std::int64_t>(i));
-    link.run();
-    job_of_hash.emplace(item.hash, job_id);
-    out.job_ids.push_back(job_id);
   }
-  out.jobs = static_cast<std::int64_t>(job_of_hash.size());
+  for (std::size_t i = 0; i < submission.scenes.size(); ++i) {
+    const Prepared& item = distinct[distinct_of[i]];
+    Statement link = db.prepare("INSERT OR IGNORE INTO sweep_jobs (sweep_id, job_id, position) VALUES (?, ?, ?)");
+    link.bind_all(out.sweep_id, item.job_id, static_cast<std::int64_t>(i));
+    link.run();
+    out.job_ids.push_back(item.job_id);
+  }
+  out.jobs = static_cast<std::int64_t>(distinct.size());
+  out.reused = reused;
   transaction.commit();
   return out;
 }
@@ -696,7 +789,7 @@ std::optional<Lease> JobStore::claim(std::int64_t worker_id, double lease_second
         "attempts = attempts + 1, updated_at = ?4 "
         "WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND (physics_version IS NULL OR physics_version = ?5) "
         "ORDER BY priority DESC, id LIMIT 1) "
-        "RETURNING id, hash, family_hash, scene_json, attempts, progress_json");
+        "RETURNING id, hash, family_hash, scene_json, attempts, progress_json, max_attempts");
     take.bind_all(worker_id, lease.token, lease.expires_at, now, k_physics_version);
     if (!take.step()) {
       transaction.commit();  // keeps what requeue_expired_locked did
@@ -708,6 +801,7 @@ std::optional<Lease> JobStore::claim(std::int64_t worker_id, double lease_second
     lease.scene_json = take.text(3);
     lease.attempt = static_cast<int>(take.int64(4));
     lease.progress_json = take.text(5);
+    lease.max_attempts = static_cast<int>(take.int64(6));
     take.run();
   }
   add_event(db, lease.job_id, "queued", "running",

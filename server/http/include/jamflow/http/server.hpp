@@ -29,6 +29,9 @@ struct ServerOptions {
   std::vector<std::string> allowed_hosts;
   std::vector<std::string> allowed_origins;
   std::int64_t max_jobs_per_sweep = 10000;
+  // Jobs queued in the whole store, at most, once a submission is in; past it POST /v1/sweeps
+  // answers 429 with Retry-After and writes nothing. 0: no cap.
+  std::int64_t max_queued_jobs = 100000;
   std::size_t max_body_bytes = 1 << 20;
   // How often the fc_search driver looks at live searches; zero disables the thread (call
   // ApiServer::search_pass() instead).
@@ -82,7 +85,7 @@ class ApiServer {
 bool constant_time_equal(std::string_view a, std::string_view b);
 
 // The command line: jamflow-server --db FILE --data DIR [--bind ADDR] [--port N]
-// [--token-file F] [--max-jobs-per-sweep N] [--search-poll-ms N]. Returns the exit status.
+// [--token-file F] [--max-jobs-per-sweep N] [--max-queued-jobs N] [--search-poll-ms N]. Returns the exit status.
 int run(int argc, char** argv);
 
 }  // namespace jamflow::http

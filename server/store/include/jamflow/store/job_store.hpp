@@ -19,10 +19,13 @@
 //   busy timeout, or a submitted scene's hash matches a stored job of another canonical text
 //   (a hash collision): StoreError (busy() tells the last case apart; the HTTP edge maps it to 503,
 //   a worker retries);
+// - a submission that would take the queued jobs past SweepSubmission::max_queued_jobs:
+//   QueueFull, and nothing is written;
 // - expected outcomes of queue operations (no job to claim, lease lost, unknown id) are
 //   return values, never exceptions.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -40,6 +43,18 @@ class StoreError : public std::runtime_error {
 
  private:
   bool m_busy;
+};
+
+// A submission would take the number of queued jobs past the cap; nothing was written.
+class QueueFull : public std::runtime_error {
+ public:
+  QueueFull(std::int64_t queued, std::int64_t adding, std::int64_t cap);
+  std::int64_t queued() const { return m_queued; }
+  std::int64_t adding() const { return m_adding; }
+  std::int64_t cap() const { return m_cap; }
+
+ private:
+  std::int64_t m_queued, m_adding, m_cap;
 };
 
 // queued -> running -> done | failed | cancelled. A running job goes back to queued when its
@@ -66,6 +81,10 @@ struct SweepSubmission {
   // existing job is reused only when its stored canonical text is the same, physics version
   // included).
   std::vector<std::string> scenes;
+  // At most this many jobs queued in the whole store once the sweep is in (0: no cap). Counted
+  // as the jobs queued now plus those this sweep would queue (new, or requeued from cancelled or
+  // failed); past it the submission is refused with QueueFull.
+  std::int64_t max_queued_jobs = 0;
 };
 
 struct SubmitResult {
@@ -162,6 +181,7 @@ struct Lease {
   std::string family_hash;
   std::string scene_json;
   int attempt = 0;             // 1 for the first counted claim
+  int max_attempts = 0;        // a retryable failure of attempt max_attempts fails the job
   std::string progress_json;   // progress of the previous attempt ("{}" when none)
 };
 
@@ -231,8 +251,15 @@ class JobStore {
   std::string quick_check();
 
   // ---- server side ----
-  // One transaction: creates the sweep, creates or links one job per distinct scene.
+  // Creates the sweep and creates or links one job per distinct scene. The jobs are written in
+  // transactions of at most k_submit_chunk scenes with the store's lock released between them,
+  // so other calls (health checks, claims) get in during a big submission; the sweep row, its
+  // links to the jobs and the jobs' history events come in one last transaction, so a sweep is
+  // either absent or whole. Refusals (invalid scenes, a hash collision, QueueFull) come before
+  // anything is written; an environment failure between chunks (disk full) can leave jobs
+  // created by earlier chunks queued without a sweep, which a resubmission reuses.
   SubmitResult submit_sweep(const SweepSubmission& submission);
+  static constexpr std::size_t k_submit_chunk = 1000;
   std::vector<SweepInfo> list_sweeps();  // newest first
   std::optional<SweepInfo> get_sweep(std::int64_t sweep_id);
   std::vector<JobInfo> sweep_jobs(std::int64_t sweep_id);  // by job id; empty for an unknown sweep
