@@ -397,11 +397,14 @@ TEST_F(Security, OnlyLeaseStateUploadsTakeBigBodies) {
   ServerProcess& server = start("payload", {"--request-deadline-ms", "2000"});
   const int port = server.wait_listening();
   ASSERT_GT(port, 0) << server.stderr_text();
-  for (const std::string path : {"/v1/leases/claim", "/v1/continuum", "/v1/sweeps"}) {
-    // The length is declared, no byte of the body sent: the answer must not wait for it.
+  // The length is declared, no byte of the body sent: the answer must not wait for it. The two
+  // routes that read and drop up to 4 MiB (so that a client reads its 413) refuse above that.
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"/v1/leases/claim", "2097152"}, {"/v1/continuum", "5242880"}, {"/v1/sweeps", "5242880"}};
+  for (const auto& [path, length] : cases) {
     const std::string answer = raw_request(
         port, "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
-              "Content-Length: 2097152\r\n", "", 4.0);
+              "Content-Length: " + length + "\r\n", "", 4.0);
     EXPECT_EQ(status_of(answer), 413) << path << ": " << answer;
   }
   // A chunked body has no length to check: routes that do not count their body refuse it.

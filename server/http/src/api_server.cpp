@@ -279,19 +279,21 @@ struct ApiServer::Impl {
       return httplib::Server::HandlerResponse::Handled;
     }
     // cpp-httplib's one cap is the lease API's state size (it serves the uploads); every other
-    // route keeps the general cap, checked here before a byte of the body is read. A chunked
-    // body has no length to check, so only the routes that count their body as it arrives
-    // (read_capped_body) take one.
+    // route keeps the general cap, checked here before a byte of the body is read. The two
+    // routes that count their body as it arrives (read_capped_body) read and drop up to 4 times
+    // the cap so that the client reads its 413 rather than a reset; only they take a chunked
+    // body, which has no length to check.
+    const bool counts_its_body = req.method == "POST" && (req.path == "/v1/sweeps" || req.path == "/v1/continuum");
     if (!state_upload && view.has_body) {
       std::size_t declared = 0;
       const auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), declared);
-      if (ec == std::errc() && end == length.data() + length.size() && declared > options.max_body_bytes) {
+      const std::size_t refused_above = counts_its_body ? 4 * options.max_body_bytes : options.max_body_bytes;
+      if (ec == std::errc() && end == length.data() + length.size() && declared > refused_above) {
         write_error_body(res, 413, std::nullopt,
                          "the request body exceeds " + std::to_string(options.max_body_bytes) + " bytes");
         res.set_header("Connection", "close");
         return httplib::Server::HandlerResponse::Handled;
       }
-      const bool counts_its_body = req.method == "POST" && (req.path == "/v1/sweeps" || req.path == "/v1/continuum");
       if (req.has_header("Transfer-Encoding") && !counts_its_body) {
         write_error_body(res, 411, "Content-Length",
                          "a body sent to " + req.path + " needs a Content-Length (at most " +
