@@ -79,7 +79,9 @@ TEST_F(WorkerCli, AnUnknownKernelPathExitsTwoBeforeRunningAndNamesTheAllowedPath
   ASSERT_TRUE(WIFEXITED(status)) << "killed by a signal: the bad value must be refused, not abort the run";
   EXPECT_EQ(WEXITSTATUS(status), 2);
   EXPECT_NE(err().find("JAMFLOW_KERNEL_PATH 'avx9000'"), std::string::npos) << err();
-  EXPECT_NE(err().find("generic"), std::string::npos) << "the allowed paths are listed: " << err();
+  // A portable build lists generic, avx2, avx512 as this CPU runs them; a -march=native one "native".
+  EXPECT_NE(err().find("; allowed: "), std::string::npos) << err();
+  EXPECT_TRUE(err().find("generic") != std::string::npos || err().find("native") != std::string::npos) << err();
   EXPECT_FALSE(fs::exists(path("result.json")));
 }
 
