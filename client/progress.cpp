@@ -46,6 +46,7 @@ SweepProgress parse_sweep_progress(const nlohmann::json& sweep) {
   p.total = counts.contains("total") && counts["total"].is_number_integer() ? counts["total"].get<std::int64_t>() : sum;
   p.finished = count("done") + count("failed") + count("cancelled");
   p.particle_steps_done = number_at(sweep, {"particle_steps_done"});
+  p.particle_steps_per_s = number_at(sweep, {"particle_steps_per_s"});
   p.particle_steps_remaining = number_at(sweep, {"particle_steps_remaining_estimate"});
   p.eta_s = number_at(sweep, {"eta_s"});
   p.ended = count("queued") + count("running") == 0;

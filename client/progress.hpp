@@ -18,6 +18,7 @@ struct SweepProgress {
   std::int64_t total = 0;
   std::int64_t finished = 0;  // done + failed + cancelled
   std::optional<double> particle_steps_done;
+  std::optional<double> particle_steps_per_s;  // the sweep's running jobs' own rates, summed
   std::optional<double> particle_steps_remaining;
   std::optional<double> eta_s;
   bool ended = false;  // nothing queued or running any more (an fc_search may still add jobs)

@@ -11,21 +11,6 @@
 
 namespace jamflow::client {
 
-std::optional<double> metrics_rate(const std::string& metrics) {
-  std::istringstream lines(metrics);
-  std::string line;
-  const std::string name = "jamflow_particle_steps_per_second";
-  while (std::getline(lines, line)) {
-    if (line.compare(0, name.size(), name) != 0 || line.size() <= name.size()) continue;
-    if (line[name.size()] != ' ' && line[name.size()] != '{') continue;
-    const auto space = line.rfind(' ');
-    char* end = nullptr;
-    const double value = std::strtod(line.c_str() + space + 1, &end);
-    if (end != line.c_str() + space + 1) return value;
-  }
-  return std::nullopt;
-}
-
 namespace {
 
 // An fc_search can have nothing queued or running between two of its steps; it has ended
@@ -54,16 +39,10 @@ int watch_sweep(const ApiClient& api, const std::string& id, const WatchOptions&
     try {
       progress = parse_sweep_progress(api.get(path));
       ended = progress.ended && !(progress.kind == "fc_search" && search_still_running(api, id));
-      // The server's live rate (sum over running jobs' heartbeats); when it has none yet (short
-      // jobs finish between heartbeats), the change in particle-steps done between polls, smoothed.
-      std::optional<double> live;
-      if (!ended) {
-        try {
-          live = metrics_rate(api.get_text("/metrics"));
-        } catch (const CliError&) {
-          live.reset();
-        }
-      }
+      // The sweep's own live rate (its running jobs' heartbeats, summed by the server); when it
+      // has none yet (short jobs finish between heartbeats), the change in particle-steps done
+      // between polls, smoothed. Other sweeps' jobs never count.
+      const std::optional<double> live = ended ? std::nullopt : progress.particle_steps_per_s;
       const auto now = Clock::now();
       if (live && *live > 0) {
         rate = live;

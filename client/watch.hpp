@@ -23,7 +23,4 @@ struct WatchOptions {
 // (an unreachable server only after max_unreachable polls in a row).
 int watch_sweep(const ApiClient& api, const std::string& id, const WatchOptions& options, std::ostream& out);
 
-// The value of jamflow_particle_steps_per_second in a Prometheus text answer of /metrics.
-std::optional<double> metrics_rate(const std::string& metrics);
-
 }  // namespace jamflow::client

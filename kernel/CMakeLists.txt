@@ -14,6 +14,7 @@ add_library(jamflow_kernel STATIC
   src/provenance.cpp
   src/export.cpp
   src/kernel_path.cpp
+  src/memory_estimate.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/generated/git_provenance.cpp
 )
 # The commit and dirty flag, re-read at every build; the file changes only when they do.

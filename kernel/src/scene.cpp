@@ -10,6 +10,7 @@
 #include <string>
 
 #include "jamflow/hash.hpp"
+#include "jamflow/memory_estimate.hpp"
 
 namespace jamflow {
 
@@ -116,9 +117,12 @@ StopRule parse_stop(const json& doc) {
   if (!rule.is_string()) refuse("stop.rule", "stop.rule must be \"steady\", \"fixed\" or \"classify\"");
   StopRule stop;
   if (rule.get<std::string>() == "steady" || rule.get<std::string>() == "classify") {
-    refuse_unknown_keys(doc, {"rule", "rel_tol"}, "stop.");
+    refuse_unknown_keys(doc, {"rule", "rel_tol", "balance_tol"}, "stop.");
     stop.rule = rule.get<std::string>() == "steady" ? StopRuleKind::steady : StopRuleKind::classify;
     if (doc.contains("rel_tol")) stop.rel_tol = read_in_range(doc, "rel_tol", "stop.rel_tol", 1e-4, 0.5, false);
+    if (doc.contains("balance_tol")) {
+      stop.balance_tol = read_in_range(doc, "balance_tol", "stop.balance_tol", 1e-4, 0.5, false);
+    }
   } else if (rule.get<std::string>() == "fixed") {
     refuse_unknown_keys(doc, {"rule", "time"}, "stop.");
     stop.rule = StopRuleKind::fixed;
@@ -213,6 +217,7 @@ Scene parse_scene(const json& doc) {
     refuse("L", "the scene has " + std::to_string(n) + " disks, more than the limit of " +
                     std::to_string(SceneLimits::max_particles) + "; lower L or H");
   }
+  check_memory(scene);
   return scene;
 }
 
@@ -238,6 +243,7 @@ json canonical_json(const Scene& scene) {
   json stop = {{"rule", rule}};
   if (scene.stop.rule != StopRuleKind::fixed) {
     stop["rel_tol"] = canonical_number(scene.stop.rel_tol);
+    stop["balance_tol"] = canonical_number(scene.stop.balance_tol);
   } else {
     stop["time"] = canonical_number(scene.stop.time);
   }

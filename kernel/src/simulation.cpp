@@ -7,6 +7,7 @@
 
 #include "jamflow/checkpoint.hpp"
 #include "jamflow/integrator.hpp"
+#include "jamflow/memory_estimate.hpp"
 #include "jamflow/provenance.hpp"
 #include "jamflow/stop_rules.hpp"
 #include "jamflow/units.hpp"
@@ -37,6 +38,7 @@ const Scene& computable(const Scene& scene) {
                                             ", the physics this build computes, got " +
                                             std::to_string(scene.physics_version));
   }
+  check_memory(scene);
   return scene;
 }
 }  // namespace
@@ -95,6 +97,10 @@ void Simulation::start_phase(Phase phase) {
 
 bool Simulation::run(const ProgressHook& hook) {
   const auto start = Clock::now();
+  if (m_session_first_step < 0) {
+    m_session_start = start;
+    m_session_first_step = m_particle_steps;
+  }
   bool keep_going = true;
   while (keep_going && m_phase != Phase::done) {
     keep_going = m_phase == Phase::relax ? advance_relax(hook) : advance_dynamics(hook);
@@ -257,7 +263,8 @@ void Simulation::take_sample(double virial) {
     fail("mass_flux", sample.flux, 0.0);
     return;
   }
-  m_samples.push_back(sample);
+  store_sample(sample);
+  m_latest_flux = sample.flux;
   m_binning.add_particles(m_state, m_current_chunk);
   ++m_current_chunk.samples;
 
@@ -286,7 +293,7 @@ void Simulation::take_sample(double virial) {
       std::transform(m_samples.begin(), m_samples.end(), flux.begin(), [](const Sample& s) { return s.flux; });
       const std::size_t begin = window_begin();
       const SeriesStatistics window = block_statistics(flux, begin, flux.size());
-      if (is_steady(window, m_scene.stop.rel_tol) && window_force_balance(begin) < m_scene.stop.rel_tol) {
+      if (is_steady(window, m_scene.stop.rel_tol) && window_force_balance(begin) < m_scene.stop.balance_tol) {
         finish(StopReason::steady);
         return;
       }
@@ -294,7 +301,8 @@ void Simulation::take_sample(double virial) {
       // slowing down after the switch from prep_force (Q far above Q_th and falling, e.g. a
       // packing on its way to arrest) fails this, whatever its Q.
       if (m_classified_side == ThresholdSide::undecided && window_force_balance(begin) < k_classify_force_balance) {
-        const double interval = static_cast<double>(m_sample_every) * m_scene.dt;
+        // One stored sample stands for m_sample_span raw ones.
+        const double interval = static_cast<double>(m_sample_every * m_sample_span) * m_scene.dt;
         m_classified_side = classify_against_threshold(window, static_cast<double>(begin) * interval,
                                                        static_cast<double>(flux.size()) * interval, m_scene.max_time,
                                                        flux_threshold(m_scene.H), m_scene.stop.rel_tol);
@@ -316,6 +324,30 @@ void Simulation::take_sample(double virial) {
   }
 }
 
+void Simulation::store_sample(const Sample& sample) {
+  m_pending.flux += sample.flux;
+  m_pending.plate_pressure += sample.plate_pressure;
+  m_pending.plate_force_x += sample.plate_force_x;
+  m_pending.virial_pressure += sample.virial_pressure;
+  if (++m_pending_count < m_sample_span) return;
+  const double span = static_cast<double>(m_sample_span);
+  m_samples.push_back({m_pending.flux / span, m_pending.plate_pressure / span, m_pending.plate_force_x / span,
+                       m_pending.virial_pressure / span});
+  m_pending = Sample{0.0, 0.0, 0.0, 0.0};
+  m_pending_count = 0;
+  if (m_samples.size() < k_max_stored_samples) return;
+  // Full: average neighbouring pairs in place (equal weights: both hold m_sample_span samples).
+  const std::size_t half = m_samples.size() / 2;
+  for (std::size_t k = 0; k < half; ++k) {
+    const Sample& a = m_samples[2 * k];
+    const Sample& b = m_samples[2 * k + 1];
+    m_samples[k] = {0.5 * (a.flux + b.flux), 0.5 * (a.plate_pressure + b.plate_pressure),
+                    0.5 * (a.plate_force_x + b.plate_force_x), 0.5 * (a.virial_pressure + b.virial_pressure)};
+  }
+  m_samples.resize(half);
+  m_sample_span *= 2;
+}
+
 // The averaging window is the second half of production, aligned to profile chunks: with C
 // complete chunks of equal length, the last ceil(C/2) of them plus the chunk in progress.
 // |<F_plates,x> + M f| / (M f) over the samples from `begin` on; NaN for f = 0 or no samples.
@@ -329,11 +361,14 @@ double Simulation::window_force_balance(std::size_t begin) const {
 }
 
 // Q(t) over the production phase for a reader's eye (the dashboard): block means of
-// consecutive samples, at most k_flux_trace_points of them, each at its block's mean time.
+// consecutive stored samples, at most k_flux_trace_points of them, each at its block's mean
+// time. Bounded with the series it is made from (k_max_stored_samples); `block` counts raw
+// samples (one per sample interval), so a point stands for block x sample interval of time.
 nlohmann::json Simulation::flux_trace_json() const {
   constexpr std::size_t k_flux_trace_points = 200;
   const std::size_t n = m_samples.size();
   const std::size_t block = std::max<std::size_t>(1, (n + k_flux_trace_points - 1) / k_flux_trace_points);
+  const double span = static_cast<double>(m_sample_span);
   const double sample_time = static_cast<double>(m_sample_every) * m_scene.dt;
   nlohmann::json t = nlohmann::json::array(), Q = nlohmann::json::array();
   for (std::size_t first = 0; first < n; first += block) {
@@ -341,15 +376,18 @@ nlohmann::json Simulation::flux_trace_json() const {
     double sum = 0.0;
     for (std::size_t k = first; k < last; ++k) sum += m_samples[k].flux;
     const double count = static_cast<double>(last - first);
-    t.push_back(sample_time * (static_cast<double>(first + last + 1) / 2.0));  // sample k is at (k + 1) sample_time
+    // Stored sample k holds raw samples k span .. (k + 1) span - 1; raw sample j is at (j + 1) sample_time.
+    t.push_back(sample_time * ((static_cast<double>(first + last) * span + 1.0) / 2.0));
     Q.push_back(finite_or_null(sum / count));
   }
-  return {{"t", t}, {"Q", Q}, {"block", block}};
+  return {{"t", t}, {"Q", Q}, {"block", block * static_cast<std::size_t>(m_sample_span)}};
 }
 
 std::size_t Simulation::window_begin() const {
+  // In raw samples a multiple of the chunk length, itself a multiple of the span (both powers
+  // of two, chunks of at least 16 raw samples and at most 64 chunks against 2^13 stored samples).
   const std::size_t complete = m_chunks.size();
-  return (complete / 2) * static_cast<std::size_t>(m_chunk_length);
+  return (complete / 2) * static_cast<std::size_t>(m_chunk_length) / static_cast<std::size_t>(m_sample_span);
 }
 
 void Simulation::fail(const std::string& quantity, double value, double limit) {
@@ -371,13 +409,17 @@ Progress Simulation::progress() const {
   p.steps = m_steps;
   p.particle_steps = m_particle_steps;
   if (!m_samples.empty()) {
-    p.Q = m_samples.back().flux;
+    // The latest raw sample; after a restore, until the next sample, the latest stored one.
+    p.Q = std::isnan(m_latest_flux) ? m_samples.back().flux : m_latest_flux;
     const std::size_t begin = std::min(window_begin(), m_samples.size() - 1);
     double sum = 0.0;
     for (std::size_t s = begin; s < m_samples.size(); ++s) sum += m_samples[s].flux;
     p.Q_estimate = sum / static_cast<double>(m_samples.size() - begin);
   }
-  p.particle_steps_per_s = m_total_wall_seconds > 0 ? static_cast<double>(m_particle_steps) / m_total_wall_seconds : 0.0;
+  if (m_session_first_step >= 0) {
+    const double elapsed = seconds_since(m_session_start);
+    p.particle_steps_per_s = elapsed > 0 ? static_cast<double>(m_particle_steps - m_session_first_step) / elapsed : 0.0;
+  }
   return p;
 }
 
@@ -485,9 +527,10 @@ nlohmann::json Simulation::result() const {
   out["steps"] = m_steps;
   out["sim_time"] = static_cast<double>(m_steps) * m_scene.dt;
   out["production_time"] = production_time;
-  out["window"] = {{"start_time", static_cast<double>(begin * m_sample_every) * m_scene.dt},
+  // Raw samples not yet stored (fewer than the span) are left out of the window's averages.
+  out["window"] = {{"start_time", static_cast<double>(begin * static_cast<std::size_t>(m_sample_span * m_sample_every)) * m_scene.dt},
                    {"end_time", production_time},
-                   {"samples", flux.size()}};
+                   {"samples", flux.size() * static_cast<std::size_t>(m_sample_span)}};
   out["flux_trace"] = flux_trace_json();
   out["particle_steps"] = m_particle_steps;
   out["wall_seconds"] = m_total_wall_seconds;
@@ -548,6 +591,7 @@ void Simulation::visit_fields(Io& io) {
   io.field(m_max_overlap_since_sample);
   std::uint64_t sample_count = m_samples.size();
   io.field(sample_count);
+  if (sample_count > k_max_stored_samples) throw CheckpointError("checkpoint sample series is longer than the cap");
   m_samples.resize(sample_count);
   for (Sample& s : m_samples) {
     io.field(s.flux);
@@ -555,6 +599,12 @@ void Simulation::visit_fields(Io& io) {
     io.field(s.plate_force_x);
     io.field(s.virial_pressure);
   }
+  io.field(m_sample_span);
+  io.field(m_pending.flux);
+  io.field(m_pending.plate_pressure);
+  io.field(m_pending.plate_force_x);
+  io.field(m_pending.virial_pressure);
+  io.field(m_pending_count);
   std::uint64_t chunk_count = m_chunks.size();
   io.field(chunk_count);
   m_chunks.resize(chunk_count);
@@ -641,6 +691,11 @@ Simulation Simulation::restore_checked(const Scene& scene, const std::vector<uns
   }
   for (const auto& chunk : simulation.m_chunks) {
     if (chunk.bins() != simulation.m_binning.bins()) throw CheckpointError("checkpoint profile chunk has the wrong size");
+  }
+  const std::int64_t span = simulation.m_sample_span;
+  if (simulation.m_samples.size() >= k_max_stored_samples || span < 1 || (span & (span - 1)) != 0 ||
+      simulation.m_pending_count < 0 || simulation.m_pending_count >= span) {
+    throw CheckpointError("checkpoint sample series is out of range");
   }
   if (static_cast<std::int32_t>(simulation.m_phase) < 0 || static_cast<std::int32_t>(simulation.m_phase) > 3) {
     throw CheckpointError("checkpoint phase is out of range");

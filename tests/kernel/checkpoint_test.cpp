@@ -2,6 +2,7 @@
 // preparation giving the same result as a run from scratch.
 #include <unistd.h>
 
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <set>
@@ -159,6 +160,34 @@ TEST(SharedPreparation, PreparedStateGivesTheSameResultAsFromScratch) {
   Scene other_family = first;
   other_family.phi0 = 0.86;
   EXPECT_THROW(Simulation::from_prepared(other_family, prepared), CheckpointError);
+}
+
+// A job started from a shared preparation reports the rate of its own steps: the prepared
+// state's steps (taken by another process, earlier) are in particle_steps but not in the rate.
+TEST(SharedPreparation, TheProgressRateCountsOnlyThisProcesssSteps) {
+  const Scene scene = testing::scene_from(R"({"phi0": 0.85, "H": 10, "L": 10, "f": 2e-3, "seed": 9, "prep_time": 400,
+                                              "stop": {"rule": "fixed", "time": 300}})");
+  Simulation preparer(scene);
+  ASSERT_TRUE(preparer.run_until_prepared());
+  const std::vector<unsigned char> prepared = preparer.checkpoint();
+  Simulation job = Simulation::from_prepared(scene, prepared);
+  const std::int64_t inherited = job.progress().particle_steps;
+  EXPECT_EQ(job.progress().particle_steps_per_s, 0.0);  // nothing of its own yet
+  int calls = 0;
+  Progress last;
+  const auto start = std::chrono::steady_clock::now();
+  job.run([&](const Progress& progress) {
+    last = progress;
+    return ++calls < 10;  // ten units of time: a few percent of the preparation's steps
+  });
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const auto own = static_cast<double>(last.particle_steps - inherited);
+  ASSERT_GT(own, 0.0);
+  ASSERT_GT(static_cast<double>(inherited), 10.0 * own);
+  // rate x wall >= own (the run's wall encloses the rate's); a rate counting the inherited
+  // steps would be more than ten times too high.
+  EXPECT_GE(last.particle_steps_per_s * wall, own * 0.999);
+  EXPECT_LT(last.particle_steps_per_s * wall, 5.0 * own);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // Scene validation: every refusal names its field and the allowed range.
 #include "jamflow/scene.hpp"
 #include "jamflow/hash.hpp"
+#include "jamflow/memory_estimate.hpp"
 #include "jamflow/simulation.hpp"
 
 #include <gtest/gtest.h>
@@ -103,6 +104,21 @@ TEST(Scene, TheClassifyRuleIsItsOwnComputationInTheSameFamily) {
   EXPECT_EQ(canonical_text(parse_scene(canonical_json(classify))), canonical_text(classify));
   EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "classify", "time": 5}})").substr(0, 10),
             "stop.time:");
+}
+
+// The scene that once aborted a worker with std::bad_alloc (43,014 disks, a 3 GB cell grid) is
+// refused by validation with the field named; the paper's channels are far inside the limit.
+TEST(Scene, MemoryBeyondTheLimitIsRefusedWithTheFieldNamed) {
+  const std::string giant = R"({"phi0": 1e-4, "H": 5000, "L": 100000, "f": 1e-3})";
+  const std::string refusal = refused_field(giant);
+  EXPECT_EQ(refusal.substr(0, 3), "L: ") << refusal;
+  EXPECT_NE(refusal.find("memory"), std::string::npos) << refusal;
+  const Scene paper = parse_scene_text(R"({"phi0": 0.85, "H": 400, "L": 200, "f": 1e-3})");
+  EXPECT_LT(estimate_memory(paper).total(), k_scene_memory_limit / 20);
+  // Dense and large but within the limit: 1.5 million disks.
+  const Scene large = parse_scene_text(R"({"phi0": 0.85, "H": 400, "L": 5000, "f": 1e-3})");
+  EXPECT_LT(estimate_memory(large).total(), k_scene_memory_limit);
+  EXPECT_GT(estimate_memory(large).disks, estimate_memory(large).cell_grid);
 }
 
 }  // namespace

@@ -95,6 +95,14 @@ TEST_F(WorkerCli, InvalidSceneExitsTwoNamingTheField) {
   EXPECT_EQ(worker("run"), 2);
 }
 
+// The sparse giant (43,014 disks in L x H = 1e5 x 5000, a 3 GB cell grid) once aborted the
+// worker with an uncaught std::bad_alloc; now it is an invalid scene, refused before allocating.
+TEST_F(WorkerCli, AScenePastTheMemoryLimitExitsTwoNamingTheField) {
+  EXPECT_EQ(worker("run " + file("giant.json", R"({"phi0": 1e-4, "H": 5000, "L": 100000, "f": 1e-3})")), 2);
+  EXPECT_NE(err().find("L"), std::string::npos) << err();
+  EXPECT_NE(err().find("more than the limit of 2 GiB"), std::string::npos) << err();
+}
+
 TEST_F(WorkerCli, UnstableRunExitsThreeWithItsReason) {
   EXPECT_EQ(worker("run " + file("wild.json", R"({"phi0": 0.9, "H": 6, "L": 6, "f": 10, "dt": 0.2, "prep_time": 0})")), 3);
   const auto result = nlohmann::json::parse(out());

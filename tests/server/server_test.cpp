@@ -274,6 +274,8 @@ TEST_F(ServerFixture, BadRequestsAre400WithFieldAndChangeNothing) {
       {with("defaults", {{"phi0", 0.8}}), "defaults.phi0"},
       {with("defaults", {{"seed", 3}}), "defaults.seed"},
       {with("defaults", {{"colour", "red"}}), "defaults.colour"},
+      // 43,014 disks needing a 3 GB cell grid: past the scene memory limit.
+      {json({{"phi0", {1e-4}}, {"H", {5000}}, {"f", {1e-3}}, {"defaults", {{"L", 100000}}}}).dump(), "defaults.L"},
       {with("defaults", {{"accuracy", "sloppy"}}), "defaults.accuracy"},
       {with("defaults", {{"stop", {{"rule", "never"}}}}), "defaults.stop.rule"},
       {with("bogus", 1), "bogus"},

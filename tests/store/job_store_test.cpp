@@ -93,7 +93,6 @@ TEST(JobStore, DedupesByCanonicalSceneHash) {
   EXPECT_EQ(second.jobs, 2);
   EXPECT_EQ(second.reused, 1);
   EXPECT_EQ(second.job_ids[0], first.job_ids[0]);
-  EXPECT_EQ(store.find_job_by_hash(scene_hash(parse_scene_text(a)))->id, first.job_ids[0]);
   EXPECT_EQ(store.get_job(first.job_ids[0])->job.priority, 5);  // raised by the second sweep
   EXPECT_EQ(store.get_job(first.job_ids[0])->sweep_ids.size(), 2u);
   EXPECT_EQ(store.metrics().jobs.queued, 3);
@@ -125,7 +124,7 @@ TEST(JobStore, ClaimHeartbeatCompleteAndFamilyPressure) {
   EXPECT_EQ(store.metrics().workers_alive, 1);
 }
 
-// Issue test 5: a worker whose lease expired and was taken over cannot write anything.
+// A worker whose lease expired and was taken over cannot write anything (fencing by token).
 TEST(JobStore, StaleWorkerCannotWriteAfterTakeover) {
   TempDir dir;
   JobStore store = JobStore::open(dir.file("queue.db"));

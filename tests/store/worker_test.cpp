@@ -1,5 +1,5 @@
 // jamflow-worker work against a real SQLite file: many processes, kill -9, SIGTERM, unstable
-// runs, stale workers, dedupe and damaged checkpoints (the tests of issue 4).
+// runs, stale workers, dedupe and damaged checkpoints.
 #include <gtest/gtest.h>
 
 #include <signal.h>
@@ -83,7 +83,7 @@ class WorkerTest : public ::testing::Test {
   TempDir m_dir;
 };
 
-// Issue test 1.
+// Four worker processes drain 200 queued jobs: every job runs exactly once, none is lost.
 TEST_F(WorkerTest, FourProcessesRunTwoHundredJobsEachExactlyOnce) {
   std::vector<std::string> scenes;
   for (int i = 0; i < 200; ++i) scenes.push_back(tiny_scene(0.0005 * (i + 1), 1 + i % 4));
@@ -126,7 +126,8 @@ TEST_F(WorkerTest, FourProcessesRunTwoHundredJobsEachExactlyOnce) {
   EXPECT_EQ(metrics.families_prepared, 4);
 }
 
-// Issue test 2.
+// kill -9 of a worker mid-job: the job returns when its lease expires and resumes from its
+// checkpoint to a result bit-identical to an uninterrupted run.
 TEST_F(WorkerTest, KillNineMidJobResumesFromCheckpointBitIdentical) {
   const std::string scene = tiny_scene(0.01, 7, k_long_stop_time);
   std::unique_ptr<Process> reference = start_reference(scene, "reference");
@@ -158,7 +159,7 @@ TEST_F(WorkerTest, KillNineMidJobResumesFromCheckpointBitIdentical) {
   EXPECT_FALSE(std::filesystem::exists(checkpoint)) << "a done job's checkpoint is removed";
 }
 
-// Issue test 3.
+// SIGTERM: the worker checkpoints and releases its job at once, without spending an attempt.
 TEST_F(WorkerTest, SigtermReleasesAtOnceWithoutCountingAnAttempt) {
   const std::string scene = tiny_scene(0.01, 8, k_long_stop_time);
   std::unique_ptr<Process> reference = start_reference(scene, "reference");
@@ -189,7 +190,7 @@ TEST_F(WorkerTest, SigtermReleasesAtOnceWithoutCountingAnAttempt) {
   EXPECT_EQ(physics_of(done.job.result_json), reference_result(*reference, "reference"));
 }
 
-// Issue test 4.
+// An unstable job fails after one attempt (deterministic, not retried); the others complete.
 TEST_F(WorkerTest, UnstableJobFailsAfterOneAttemptAndTheRestComplete) {
   std::vector<std::string> scenes = {testing::unstable_scene()};
   for (int i = 0; i < 5; ++i) scenes.push_back(tiny_scene(0.002 * (i + 1)));
@@ -211,7 +212,7 @@ TEST_F(WorkerTest, UnstableJobFailsAfterOneAttemptAndTheRestComplete) {
   EXPECT_NE(log_text().find("unstable, not retried"), std::string::npos);
 }
 
-// Issue test 5, with processes: a worker frozen past its lease (SIGSTOP) is taken over; when it
+// A stale worker, with processes: a worker frozen past its lease (SIGSTOP) is taken over; when it
 // wakes up its heartbeat finds the lease lost and it writes nothing.
 TEST_F(WorkerTest, StaleWorkerProcessCannotWriteItsResult) {
   const std::string scene = tiny_scene(0.01, 9, k_long_stop_time);
@@ -245,7 +246,7 @@ TEST_F(WorkerTest, StaleWorkerProcessCannotWriteItsResult) {
   EXPECT_EQ(physics_of(detail.job.result_json), reference_result(*reference, "reference"));
 }
 
-// Issue test 6.
+// One scene submitted twice in one sweep and again in a second sweep is one job, run once.
 TEST_F(WorkerTest, SameSceneSubmittedTwiceAndInTwoSweepsRunsOnce) {
   JobStore store = JobStore::open(db());
   const std::string scene = tiny_scene(0.01, 3);
@@ -275,7 +276,7 @@ TEST_F(WorkerTest, SameSceneSubmittedTwiceAndInTwoSweepsRunsOnce) {
   EXPECT_EQ(count_to(*store.get_job(first.job_ids[0]), "running"), 1);
 }
 
-// Issue test 7: a damaged job checkpoint, and a damaged prepared state.
+// A damaged job checkpoint, and a damaged prepared state: detected, and the job still completes.
 TEST_F(WorkerTest, DamagedCheckpointIsDetectedAndTheJobStillCompletes) {
   const std::string scene = tiny_scene(0.01, 5);
   std::unique_ptr<Process> reference = start_reference(scene, "reference");

@@ -4,12 +4,15 @@
 // created, no disk leaves the channel, and a checkpoint taken in the middle restores into a
 // run whose result is bit-identical to the uninterrupted one.
 #include <cmath>
+#include <fstream>
 #include <iostream>
+#include <string>
 #include <optional>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "jamflow/memory_estimate.hpp"
 #include "jamflow/scene.hpp"
 #include "jamflow/simulation.hpp"
 #include "stress_checks.hpp"
@@ -80,6 +83,109 @@ TEST(LongRun, MillionStepsWithoutDriftAndBitIdenticalAcrossACheckpoint) {
   EXPECT_EQ(resumed.checkpoint(), middle) << "a restored state checkpoints to the same bytes";
   ASSERT_TRUE(resumed.run());
   EXPECT_EQ(physics_of(resumed.result()).dump(), physics_of(result).dump());
+}
+
+// This process's resident memory, in KiB (VmRSS of /proc/self/status).
+long resident_kib() {
+  std::ifstream status("/proc/self/status");
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return -1;
+}
+
+// A run 2.4 times longer than the stored series (40,000 time units against
+// k_max_stored_samples = 16,384 samples) keeps its series, its checkpoint and its memory
+// bounded, and its Q is the mean of every raw sample of the window: the pair averaging moves
+// no window boundary, so the bound costs round-off only. dt = 0.2 (five steps per sample) keeps
+// it to 2e5 steps of 20 disks (about 3 s of CPU). Unbounded, the series would grow by 32 bytes
+// per time unit, 1.3 MB by the end, in memory and in every checkpoint.
+TEST(LongRun, SeriesCheckpointAndMemoryStayBounded) {
+  constexpr double k_production = 40000.0;
+  const Scene scene = parse_scene_text(R"({"phi0": 0.8, "H": 5, "L": 6, "f": 1e-2, "dt": 0.2, "seed": 3,
+                                           "prep_time": 10, "stop": {"rule": "fixed", "time": 40000}})");
+  Simulation simulation(scene);
+  std::size_t most_samples = 0, first_checkpoint = 0, largest_checkpoint = 0;
+  long first_rss = 0, largest_rss = 0;
+  double next_probe = 0.0;
+  // Q of every raw sample (sample k at production time k): the reference. Allocated and
+  // touched before the first memory probe, so it is not counted as the series' growth.
+  std::vector<double> raw(static_cast<std::size_t>(k_production) + 1, std::nan(""));
+  ASSERT_TRUE(simulation.run([&](const Progress& progress) {
+    if (progress.phase != Phase::produce) return true;
+    raw.at(static_cast<std::size_t>(std::llround(progress.production_time))) = progress.Q;
+    most_samples = std::max(most_samples, simulation.stored_samples());
+    if (progress.production_time >= next_probe) {
+      next_probe += k_production / 10.0;
+      const std::size_t size = simulation.checkpoint().size();
+      const long rss = resident_kib();
+      if (first_checkpoint == 0) {
+        first_checkpoint = size;
+        first_rss = rss;
+      }
+      largest_checkpoint = std::max(largest_checkpoint, size);
+      largest_rss = std::max(largest_rss, rss);
+      std::cout << "t = " << progress.production_time << ": " << simulation.stored_samples() << " stored samples of "
+                << simulation.sample_span() << ", checkpoint " << size << " bytes, resident " << rss << " KiB\n";
+    }
+    return true;
+  }));
+  // The last sample ends the run (no hook after it); progress() still reports it.
+  raw.back() = simulation.progress().Q;
+  const nlohmann::json result = simulation.result();
+  ASSERT_EQ(result.at("status"), "flowing");
+  for (std::size_t k = 1; k < raw.size(); ++k) ASSERT_FALSE(std::isnan(raw[k])) << "no sample at t = " << k;
+  EXPECT_EQ(result.at("window").at("samples").get<std::int64_t>() % simulation.sample_span(), 0);
+  EXPECT_EQ(simulation.sample_span(), 4);  // 40,000 samples: halved at 16,384 and at 32,768
+  EXPECT_LT(most_samples, Simulation::k_max_stored_samples);
+  // Q over the window from the bounded series against the mean of the raw samples in it.
+  const double start = result.at("window").at("start_time").get<double>();
+  double sum = 0.0;
+  std::size_t count = 0;
+  for (auto k = static_cast<std::size_t>(std::llround(start)) + 1; k < raw.size(); ++k) {
+    sum += raw[k];
+    ++count;
+  }
+  EXPECT_EQ(static_cast<std::int64_t>(count), result.at("window").at("samples").get<std::int64_t>());
+  EXPECT_NEAR(result.at("Q").get<double>(), sum / static_cast<double>(count), 1e-12 * std::abs(sum / count));
+  // The series adds at most its cap (32 bytes a sample) to the checkpoint; the profile chunks
+  // (at most 64 of 7 columns over 5 bins) add a few KB.
+  const std::size_t bound = first_checkpoint + Simulation::k_max_stored_samples * 32 + 64 * (7 * 5 * 8 + 64) + 4096;
+  EXPECT_LE(largest_checkpoint, bound) << "unbounded it would reach " << first_checkpoint + 40000 * 32;
+  // The dashboard's Q(t) is bounded with the series.
+  EXPECT_LE(result.at("flux_trace").at("Q").size(), 200u);
+  EXPECT_NEAR(result.at("flux_trace").at("t").back().get<double>(), k_production, k_production / 100.0);
+  // Memory: at most the series' cap (512 KiB) and allocator slack above the start. (A sanity
+  // check: at this length an unbounded series would add 1250 KiB, so the checkpoint bound
+  // above is the test that tells bounded from unbounded.)
+  if (first_rss > 0) {
+    EXPECT_LT(largest_rss - first_rss, 2048) << "KiB of growth";
+  }
+}
+
+// The memory estimate refuses a scene before anything is allocated: 43,014 disks at phi0 =
+// 1e-4 need a cell grid over L x H = 1e5 x 5000 of about 3 GB, which once killed a worker
+// with std::bad_alloc.
+TEST(MemoryBound, TheSparseGiantSceneIsRefusedBeforeAllocating) {
+  Scene giant;  // built in code, so parse_scene's own check is not what refuses it here
+  giant.phi0 = 1e-4;
+  giant.H = 5000;
+  giant.L = 100000;
+  giant.f = 1e-3;
+  EXPECT_EQ(particle_count(giant), 43014);
+  const MemoryEstimate estimate = estimate_memory(giant);
+  EXPECT_GT(estimate.cell_grid, k_scene_memory_limit);
+  const long before = resident_kib();
+  try {
+    Simulation simulation(giant);
+    ADD_FAILURE() << "the simulation was built";
+  } catch (const SceneError& error) {
+    EXPECT_EQ(error.field(), "L");
+    EXPECT_NE(std::string(error.what()).find("more than the limit of 2 GiB"), std::string::npos) << error.what();
+  }
+  if (before > 0) {
+    EXPECT_LT(resident_kib() - before, 10 * 1024) << "KiB allocated before refusing";
+  }
 }
 
 }  // namespace

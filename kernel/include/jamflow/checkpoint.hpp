@@ -1,6 +1,6 @@
 // The checkpoint format: a framed, versioned, checksummed byte stream, and atomic file I/O.
 //
-// Layout: 8-byte magic "JFCKPT01", u32 format version (2), u32 physics version (the
+// Layout: 8-byte magic "JFCKPT01", u32 format version (3; 2 had an unbounded sample series), u32 physics version (the
 // k_physics_version of the build that wrote it), u64 payload size, the payload, and the XXH3-64
 // checksum of the payload. Numbers are stored in the machine's byte order (little endian on
 // every platform we build for), doubles bit for bit. Format 1 (before physics versions) had no
@@ -16,7 +16,7 @@
 
 namespace jamflow {
 
-inline constexpr std::uint32_t k_checkpoint_version = 2;
+inline constexpr std::uint32_t k_checkpoint_version = 3;
 
 class CheckpointError : public std::runtime_error {
  public:

@@ -11,10 +11,15 @@
 // output on its reference scenes changes beyond round-off without a bump here.
 //
 // History: 1 = the physics of commit f05c1d8 (the first versioned one).
+//          2 = the production series is kept in at most 2^14 stored samples (pairs averaged
+//              when full): a run longer than that may stop at another time and report another
+//              Q_err than under 1. Shorter runs give results bit-identical to version 1.
+//              The steady rule's force balance closes to stop.balance_tol (default 1e-2)
+//              instead of rel_tol (default 2e-2): steady runs may stop later.
 #pragma once
 
 namespace jamflow {
 
-inline constexpr int k_physics_version = 1;
+inline constexpr int k_physics_version = 2;
 
 }  // namespace jamflow

@@ -30,6 +30,10 @@ enum class StopRuleKind { steady, fixed, classify };
 struct StopRule {
   StopRuleKind rule = StopRuleKind::steady;
   double rel_tol = 0.02;  // steady and classify: relative standard error of <Q> to reach
+  // steady and classify: the window's x-momentum balance |<F_plates,x> + M f| / (M f) to reach. 1e-2 by
+  // default: a window whose plates do not yet carry the body force to 1% is not steady
+  // (docs/accuracy.md, "Force balance of the steady rule").
+  double balance_tol = 0.01;
   double time = 0.0;      // fixed: production time to run
 };
 

@@ -1,6 +1,8 @@
 // One scene from placement to result: relaxation, preparation flow, production at f.
 #pragma once
 
+#include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -44,8 +46,11 @@ struct Progress {
   double max_time = 0.0;
   std::int64_t steps = 0;           // MD steps, all phases
   std::int64_t particle_steps = 0;  // mobile disks x (FIRE iterations + MD steps)
-  double Q = 0.0;                   // latest sample
+  double Q = 0.0;                   // latest sample (raw, not the stored series' mean)
   double Q_estimate = 0.0;          // mean over the current averaging window
+  // This process's own rate: particle-steps taken since this object's first run() over the
+  // wall time since then. Steps restored from a checkpoint or a prepared state (computed by
+  // another process, perhaps hours ago) are not counted.
   double particle_steps_per_s = 0.0;
 };
 
@@ -63,6 +68,16 @@ struct StabilityLimits {
 
 class Simulation {
  public:
+  // The production series of samples (one per unit of simulated time) is kept in at most this
+  // many stored samples: when full, neighbouring pairs are averaged into one and each stored
+  // sample then stands for twice as many raw ones (a power of two, sample_span()). Memory and
+  // checkpoints stay bounded (512 KiB of series) however long a run is; the averaging window
+  // and its 16 blocks keep their boundaries, since the window always starts at a multiple of
+  // the span. Runs of fewer samples than this are unaffected.
+  static constexpr std::size_t k_max_stored_samples = std::size_t{1} << 14;
+
+  // Throws SceneError when the scene is of another physics version or needs more memory than
+  // k_scene_memory_limit (memory_estimate.hpp), before allocating anything.
   explicit Simulation(const Scene& scene);
 
   // Advances until the run ends or the hook asks to pause. Returns true when done.
@@ -74,6 +89,10 @@ class Simulation {
   Progress progress() const;
   const State& state() const { return m_state; }
   const Scene& scene() const { return m_scene; }
+  // Stored samples of the production series (at most k_max_stored_samples), and how many raw
+  // samples each stands for.
+  std::size_t stored_samples() const { return m_samples.size(); }
+  std::int64_t sample_span() const { return m_sample_span; }
 
   // Checkpoint: the complete state in a versioned, checksummed binary; restoring it gives a
   // bit-identical continuation. `restore` throws CheckpointError on a damaged file or one
@@ -103,6 +122,7 @@ class Simulation {
   bool m_stop_when_prepared = false;
   void take_sample(double virial);
   nlohmann::json flux_trace_json() const;
+  void store_sample(const Sample& sample);
   void check_stability(double max_overlap_fraction);
   void finish(StopReason reason);
   void fail(const std::string& quantity, double value, double limit);
@@ -135,7 +155,11 @@ class Simulation {
   double m_max_overlap_since_sample = 0.0;
 
   // Production averages: per-sample scalars, and z-profiles summed in chunks (see window_begin).
-  std::vector<Sample> m_samples;
+  std::vector<Sample> m_samples;  // each the mean of m_sample_span raw samples
+  std::int64_t m_sample_span = 1;
+  Sample m_pending{0.0, 0.0, 0.0, 0.0};  // sums of the raw samples not yet stored
+  std::int64_t m_pending_count = 0;
+  double m_latest_flux = std::nan("");  // the latest raw sample's Q, for progress() (not checkpointed)
   std::vector<ProfileSums> m_chunks;
   ProfileSums m_current_chunk;
   std::int64_t m_chunk_length = 16;
@@ -150,6 +174,9 @@ class Simulation {
   Instability m_instability;
   double m_production_wall_seconds = 0.0;
   double m_total_wall_seconds = 0.0;
+  // This process's session (not checkpointed): when run() was first called, at which count.
+  std::chrono::steady_clock::time_point m_session_start{};
+  std::int64_t m_session_first_step = -1;
 };
 
 }  // namespace jamflow

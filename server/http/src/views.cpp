@@ -108,6 +108,7 @@ json per_H_json(const std::map<double, double>& phi_c_per_H, bool requested) {
 json sweep_json(const SweepGroup& group, double now) {
   store::StateCounts counts = group.root.counts;
   std::int64_t steps_done = group.root.particle_steps_done;
+  double rate = group.root.particle_steps_per_s;
   json children = json::array();
   for (const auto& child : group.children) {
     counts.queued += child.counts.queued;
@@ -116,6 +117,7 @@ json sweep_json(const SweepGroup& group, double now) {
     counts.failed += child.counts.failed;
     counts.cancelled += child.counts.cancelled;
     steps_done += child.particle_steps_done;
+    rate += child.particle_steps_per_s;
     children.push_back(child.id);
   }
   const std::int64_t total = counts.total();
@@ -145,6 +147,7 @@ json sweep_json(const SweepGroup& group, double now) {
             {"total", total}}},
           {"progress", total > 0 ? static_cast<double>(finished) / static_cast<double>(total) : 1.0},
           {"particle_steps_done", steps_done},
+          {"particle_steps_per_s", rate},
           {"particle_steps_remaining_estimate", remaining},
           {"eta_s", eta},
           {"children", children}};

@@ -226,7 +226,10 @@ const char* const k_sweep_query =
     "COALESCE(SUM(j.state = 'queued'), 0), COALESCE(SUM(j.state = 'running'), 0), "
     "COALESCE(SUM(j.state = 'done'), 0), COALESCE(SUM(j.state = 'failed'), 0), "
     "COALESCE(SUM(j.state = 'cancelled'), 0), "
-    "COALESCE(SUM(CASE WHEN j.state = 'done' THEN j.particle_steps END), 0) "
+    "COALESCE(SUM(CASE WHEN j.state = 'done' THEN j.particle_steps END), 0), "
+    "COALESCE(SUM(CASE WHEN j.state = 'running' AND json_valid(j.progress_json) AND "
+    "json_type(j.progress_json, '$.particle_steps_per_s') IN ('integer', 'real') "
+    "THEN json_extract(j.progress_json, '$.particle_steps_per_s') END), 0) "
     "FROM sweeps s LEFT JOIN sweep_jobs sj ON sj.sweep_id = s.id LEFT JOIN jobs j ON j.id = sj.job_id ";
 
 SweepInfo read_sweep(const Statement& row) {
@@ -243,6 +246,7 @@ SweepInfo read_sweep(const Statement& row) {
   sweep.counts.failed = row.int64(9);
   sweep.counts.cancelled = row.int64(10);
   sweep.particle_steps_done = row.int64(11);
+  sweep.particle_steps_per_s = row.real(12);
   return sweep;
 }
 
@@ -617,15 +621,6 @@ std::optional<JobDetail> JobStore::get_job(std::int64_t job_id) {
   return detail;
 }
 
-std::optional<JobInfo> JobStore::find_job_by_hash(const std::string& hash) {
-  std::lock_guard lock(m_impl->mutex);
-  Statement select = m_impl->db.prepare(std::string("SELECT ") + k_job_columns +
-                                        " FROM jobs j LEFT JOIN results r ON r.job_id = j.id WHERE j.hash = ?");
-  select.bind(1, hash);
-  if (!select.step()) return std::nullopt;
-  return read_job(select);
-}
-
 std::optional<CancelResult> JobStore::cancel_sweep(std::int64_t sweep_id) {
   std::lock_guard lock(m_impl->mutex);
   Database& db = m_impl->db;
@@ -761,14 +756,6 @@ void JobStore::worker_stopped(std::int64_t worker_id) {
   Statement update = m_impl->db.prepare("UPDATE workers SET last_seen = ?, stopped_at = ? WHERE id = ?");
   update.bind_all(now, now, worker_id);
   update.run();
-}
-
-std::int64_t JobStore::requeue_expired() {
-  std::lock_guard lock(m_impl->mutex);
-  Transaction transaction(m_impl->db, Transaction::Mode::immediate);
-  const std::int64_t touched = requeue_expired_locked(m_impl->db);
-  transaction.commit();
-  return touched;
 }
 
 std::optional<Lease> JobStore::claim(std::int64_t worker_id, double lease_seconds) {
@@ -1032,14 +1019,6 @@ void JobStore::forget_prepared(const std::string& family_hash_text) {
   std::lock_guard lock(m_impl->mutex);
   Statement update = m_impl->db.prepare("UPDATE families SET prepared_path = NULL WHERE family_hash = ?");
   update.bind(1, family_hash_text);
-  update.run();
-}
-
-void JobStore::record_family_pressure(const std::string& family_hash_text, double relaxed_plate_pressure) {
-  std::lock_guard lock(m_impl->mutex);
-  Statement update = m_impl->db.prepare(
-      "UPDATE families SET relaxed_plate_pressure = ? WHERE family_hash = ? AND relaxed_plate_pressure IS NULL");
-  update.bind_all(relaxed_plate_pressure, family_hash_text);
   update.run();
 }
 

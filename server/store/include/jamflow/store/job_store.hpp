@@ -107,6 +107,7 @@ struct SweepInfo {
   std::optional<double> cancelled_at;  // set once cancel_sweep ran
   StateCounts counts;                  // its jobs by state
   std::int64_t particle_steps_done = 0;  // sum of result particle_steps over its done jobs
+  double particle_steps_per_s = 0.0;     // sum of its running jobs' last heartbeat rates
 };
 
 struct JobInfo {
@@ -268,7 +269,6 @@ class JobStore {
   // its child sweeps (those whose request's "fc_search_parent" is sweep_id), each job once, by
   // job id. Only the given states when `states` is not empty. Empty for an unknown sweep.
   std::vector<SweepJobRow> list_sweep_jobs(std::int64_t sweep_id, const std::vector<JobState>& states = {});
-  std::optional<JobInfo> find_job_by_hash(const std::string& hash);
   // Marks the sweep cancelled; cancels its queued jobs that no other live (not cancelled)
   // sweep links; marks such running jobs stop_requested. nullopt for an unknown sweep.
   // Cancelling twice is harmless (the second call finds nothing left to cancel).
@@ -283,13 +283,11 @@ class JobStore {
   void worker_heartbeat(std::int64_t worker_id);
   void worker_stopped(std::int64_t worker_id);
 
-  // Returns expired leases to the queue (an attempt was spent: past max_attempts the job
-  // fails with "lease expired" as its error). Returns how many jobs it touched. claim() runs it
-  // first, so workers need not call it.
-  std::int64_t requeue_expired();
-  // Atomically takes the queued job with the highest priority (then oldest) whose physics
-  // version is this build's k_physics_version (or unversioned: pre-versioning), sets owner, a
-  // new lease token and expiry, counts an attempt. nullopt when nothing is queued for it.
+  // First returns expired leases to the queue (an attempt was spent: past max_attempts the job
+  // fails with "lease expired" as its error). Then atomically takes the queued job with the
+  // highest priority (then oldest) whose physics version is this build's k_physics_version
+  // (or unversioned: pre-versioning), sets owner, a new lease token and expiry, counts an
+  // attempt. nullopt when nothing is queued for it.
   std::optional<Lease> claim(std::int64_t worker_id, double lease_seconds);
   // The lease `token` holds on the running job (for fenced uploads of its states); nullopt when
   // it holds nothing any more. The token and expiry are the current ones.
@@ -321,8 +319,6 @@ class JobStore {
   void abandon_preparation(const std::string& family_hash, std::int64_t worker_id);
   // Forgets a prepared checkpoint found damaged, so the next asker prepares again.
   void forget_prepared(const std::string& family_hash);
-  // Records Pi(phi0) for the family if not yet known (first write wins; all agree anyway).
-  void record_family_pressure(const std::string& family_hash, double relaxed_plate_pressure);
 
  private:
   struct Impl;
