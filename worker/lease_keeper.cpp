@@ -54,12 +54,12 @@ void LeaseKeeper::beat(const std::string& progress) {
     m_missed = 0;
   } catch (const QueueUnavailable& error) {
     ++m_missed;
-    log_line("[worker %lld] job %lld: heartbeat missed (%d in a row), the run goes on: %s",
+    log_warn("worker=%lld job=%lld: heartbeat missed (%d in a row), the run goes on: %s",
              static_cast<long long>(m_worker_id), static_cast<long long>(m_lease.job_id), m_missed.load(),
              error.what());
   } catch (const std::exception& error) {
     ++m_missed;
-    log_line("[worker %lld] job %lld: heartbeat error, the run goes on: %s", static_cast<long long>(m_worker_id),
+    log_warn("worker=%lld job=%lld: heartbeat error, the run goes on: %s", static_cast<long long>(m_worker_id),
              static_cast<long long>(m_lease.job_id), error.what());
   }
 }

@@ -48,7 +48,7 @@ std::vector<SpooledResult> ResultSpool::pending() const {
       result.path = file.path().string();
       out.push_back(std::move(result));
     } catch (const std::exception& error) {
-      log_line("spool: skipping unreadable %s: %s", file.path().c_str(), error.what());
+      log_warn("spool: skipping unreadable %s: %s", file.path().c_str(), error.what());
     }
   }
   std::sort(out.begin(), out.end(),

@@ -25,6 +25,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -69,6 +70,7 @@ struct WorkOptions {
   double max_hours = 0.0;  // 0: no walltime
   double lease_seconds = 60.0;
   double checkpoint_every_s = 300.0;
+  double log_every_s = 120.0;  // a running job's progress line, this often (wall clock)
   double poll_seconds = 1.0;
 };
 
@@ -117,7 +119,7 @@ auto until_answered(const char* what, long long worker_id, Call call) -> std::op
       return call();
     } catch (const QueueUnavailable& error) {
       const double wait = backoff.next();
-      log_line("[worker %lld] %s: queue unavailable, retrying in %.1f s: %s", worker_id, what, wait, error.what());
+      log_warn("worker=%lld %s: queue unavailable, retrying in %.1f s: %s", worker_id, what, wait, error.what());
       sleep_interruptibly(wait);
     }
   }
@@ -140,7 +142,7 @@ bool deliver(JobQueue& queue, ResultSpool& spool, const SpooledResult& entry, lo
     const WriteVerdict verdict = queue.complete(entry.lease, entry.result_json);
     spool.forget(entry);
     if (verdict == WriteVerdict::lease_lost) {
-      log_line("[worker %lld] job %lld hash %s: result refused, the lease was lost (taken over, or this result "
+      log_warn("worker=%lld job=%lld hash=%s: result refused, the lease was lost (taken over, or this result "
                "was already stored by an earlier delivery)",
                worker_id, static_cast<long long>(entry.lease.job_id), entry.lease.hash.c_str());
       return true;
@@ -148,18 +150,18 @@ bool deliver(JobQueue& queue, ResultSpool& spool, const SpooledResult& entry, lo
     const nlohmann::json result = nlohmann::json::parse(entry.result_json);
     const std::string status = result.value("status", std::string());
     if (status == "unstable") {
-      log_line("[worker %lld] fail job %lld hash %s: unstable, not retried: %s", worker_id,
+      log_error("worker=%lld fail job=%lld hash=%s: unstable, not retried: %s", worker_id,
                static_cast<long long>(entry.lease.job_id), entry.lease.hash.c_str(),
                result.value("reason", std::string()).c_str());
       return true;
     }
     const double Q = result.contains("Q") && result["Q"].is_number() ? result["Q"].get<double>() : 0.0;
-    log_line("[worker %lld] done job %lld hash %s: %s Q=%.6g particle-steps=%lld wall=%.2f s", worker_id,
+    log_line("worker=%lld done job=%lld hash=%s: %s Q=%.6g particle-steps=%lld wall=%.2f s", worker_id,
              static_cast<long long>(entry.lease.job_id), entry.lease.hash.c_str(), status.c_str(), Q,
              static_cast<long long>(result.value("particle_steps", 0LL)), result.value("wall_seconds", 0.0));
     return true;
   } catch (const QueueUnavailable& error) {
-    log_line("[worker %lld] job %lld: result kept in %s until the queue answers: %s", worker_id,
+    log_warn("worker=%lld job=%lld: result kept in %s until the queue answers: %s", worker_id,
              static_cast<long long>(entry.lease.job_id), entry.path.c_str(), error.what());
     return false;
   }
@@ -190,12 +192,13 @@ class JobRunner {
   }
 
   void run() {
-    log_line("[worker %lld] claim job %lld hash %s attempt %d: phi0=%g H=%g L=%d f=%g N=%lld", worker(),
+    log_line("worker=%lld claim job=%lld hash=%s attempt %d: phi0=%g H=%g L=%d f=%g N=%lld", worker(),
              job(), m_lease.hash.c_str(), m_lease.attempt, m_scene.phi0, m_scene.H, m_scene.L, m_scene.f,
              static_cast<long long>(particle_count(m_scene)));
     LeaseKeeper keeper(m_queue, m_lease, m_worker_id, m_options.lease_seconds, m_options.lease_seconds / 4.0);
     m_keeper = &keeper;
     m_last_checkpoint = Clock::now();
+    m_last_progress_log = Clock::now();
     std::optional<Simulation> simulation = resume_from_checkpoint();
     const bool resumed = simulation.has_value();
     if (!simulation && m_interruption == Interruption::none) simulation = start_from_prepared();
@@ -240,9 +243,25 @@ class JobRunner {
       m_keeper->publish(progress_json(progress).dump());
       m_last_publish = Clock::now();
     }
+    if (seconds_since(m_last_progress_log) >= m_options.log_every_s) log_progress(progress);
     if (!lease_holds()) return false;
     if (m_current && seconds_since(m_last_checkpoint) >= m_options.checkpoint_every_s) save_checkpoint(*m_current);
     return true;
+  }
+
+  // Every --log-every seconds: where the run is. drift is the relative change of the window's
+  // Q estimate since the previous progress line of this job (empty on the first).
+  void log_progress(const Progress& p) {
+    m_last_progress_log = Clock::now();
+    const bool comparable = std::isfinite(m_logged_Q_estimate) && p.Q_estimate != 0.0;
+    const double drift = comparable ? (p.Q_estimate - m_logged_Q_estimate) / std::abs(p.Q_estimate) : 0.0;
+    m_logged_Q_estimate = p.phase == Phase::produce ? p.Q_estimate : std::nan("");
+    char drift_text[32] = "-";
+    if (comparable) std::snprintf(drift_text, sizeof drift_text, "%+.3g", drift);
+    log_line("worker=%lld job=%lld hash=%s progress: phase=%s t=%.1f production=%.1f/%g Q=%.6g Q_estimate=%.6g "
+             "drift=%s steps=%lld rate=%.3g particle-steps/s",
+             worker(), job(), m_lease.hash.c_str(), phase_name(p.phase), p.phase_time, p.production_time, p.max_time,
+             p.Q, p.Q_estimate, drift_text, static_cast<long long>(p.steps), p.particle_steps_per_s);
   }
 
   // A checkpoint the queue could not take now (unavailable, or its write failed: disk full,
@@ -254,15 +273,15 @@ class JobRunner {
     try {
       m_queue.store_checkpoint(m_lease, bytes);
     } catch (const QueueUnavailable& error) {
-      log_line("[worker %lld] checkpoint job %lld not stored, the queue is unavailable: %s", worker(), job(),
+      log_warn("worker=%lld checkpoint job=%lld not stored, the queue is unavailable: %s", worker(), job(),
                error.what());
       return;
     } catch (const std::exception& error) {
-      log_line("[worker %lld] checkpoint job %lld not written (%s); the run goes on, next try in %g s", worker(),
+      log_line("worker=%lld checkpoint job=%lld not written (%s); the run goes on, next try in %g s", worker(),
                job(), error.what(), m_options.checkpoint_every_s);
       return;
     }
-    log_line("[worker %lld] checkpoint job %lld hash %s: %s t=%.1f step %lld, %zu bytes", worker(), job(),
+    log_line("worker=%lld checkpoint job=%lld hash=%s: %s t=%.1f step %lld, %zu bytes", worker(), job(),
              m_lease.hash.c_str(), phase_name(p.phase), p.phase_time, static_cast<long long>(p.steps), bytes.size());
   }
 
@@ -270,7 +289,7 @@ class JobRunner {
     try {
       if (m_queue.note(m_lease, reason) == WriteVerdict::lease_lost) m_interruption = Interruption::lease_lost;
     } catch (const QueueUnavailable& error) {
-      log_line("[worker %lld] job %lld: note not stored (%s): %s", worker(), job(), error.what(), reason.c_str());
+      log_warn("worker=%lld job=%lld: note not stored (%s): %s", worker(), job(), error.what(), reason.c_str());
     }
   }
 
@@ -288,12 +307,12 @@ class JobRunner {
       const Progress p = simulation.progress();
       const std::string where = std::string(phase_name(p.phase)) + " t=" + std::to_string(p.phase_time) + " step " +
                                 std::to_string(p.steps);
-      log_line("[worker %lld] resume job %lld hash %s from its checkpoint at %s", worker(), job(),
+      log_line("worker=%lld resume job=%lld hash=%s from its checkpoint at %s", worker(), job(),
                m_lease.hash.c_str(), where.c_str());
       note("resumed from checkpoint at " + where);
       return simulation;
     } catch (const CheckpointError& error) {
-      log_line("[worker %lld] job %lld hash %s: damaged checkpoint (%s), restarting from scratch", worker(), job(),
+      log_warn("worker=%lld job=%lld hash=%s: damaged checkpoint (%s), restarting from scratch", worker(), job(),
                m_lease.hash.c_str(), error.what());
       note(std::string("damaged checkpoint, restarting from scratch: ") + error.what());
       try {
@@ -316,7 +335,7 @@ class JobRunner {
         turn = m_queue.claim_preparation(m_lease, m_worker_id, m_options.lease_seconds);
       } catch (const QueueUnavailable& error) {
         const double wait = backoff.next();
-        log_line("[worker %lld] job %lld: preparation lock unavailable, retrying in %.1f s: %s", worker(), job(),
+        log_line("worker=%lld job=%lld: preparation lock unavailable, retrying in %.1f s: %s", worker(), job(),
                  wait, error.what());
         sleep_interruptibly(wait);
         continue;
@@ -326,13 +345,13 @@ class JobRunner {
           const std::optional<Bytes> bytes = m_queue.fetch_prepared(m_lease);
           if (!bytes) throw CheckpointError("the prepared state is listed but missing");
           Simulation simulation = Simulation::from_prepared(m_scene, *bytes);
-          log_line("[worker %lld] job %lld hash %s starts from the prepared state of family %s", worker(), job(),
+          log_line("worker=%lld job=%lld hash=%s starts from the prepared state of family=%s", worker(), job(),
                    m_lease.hash.c_str(), m_lease.family_hash.c_str());
           return simulation;
         } catch (const QueueUnavailable& error) {
           sleep_interruptibly(backoff.next());
         } catch (const std::exception& error) {  // CheckpointError, or the file is gone
-          log_line("[worker %lld] job %lld: prepared state of family %s unusable (%s), preparing again", worker(),
+          log_warn("worker=%lld job=%lld: prepared state of family=%s unusable (%s), preparing again", worker(),
                    job(), m_lease.family_hash.c_str(), error.what());
           note("prepared state of family " + m_lease.family_hash + " unusable, preparing again: " + error.what());
           try {
@@ -375,10 +394,10 @@ class JobRunner {
     const std::int64_t particle_steps = simulation.progress().particle_steps;
     try {
       m_queue.store_prepared(m_lease, m_worker_id, bytes, particle_steps);
-      log_line("[worker %lld] prepared family %s for job %lld: %lld particle-steps in %.2f s", worker(),
+      log_line("worker=%lld prepared family=%s for job=%lld: %lld particle-steps in %.2f s", worker(),
                m_lease.family_hash.c_str(), job(), static_cast<long long>(particle_steps), seconds_since(start));
     } catch (const QueueUnavailable& error) {
-      log_line("[worker %lld] prepared family %s but could not publish it (%s); this job goes on from it", worker(),
+      log_warn("worker=%lld prepared family=%s but could not publish it (%s); this job goes on from it", worker(),
                m_lease.family_hash.c_str(), error.what());
     }
     return Simulation::from_prepared(m_scene, bytes);
@@ -396,7 +415,7 @@ class JobRunner {
     } catch (const QueueUnavailable&) {
       return;  // another job of the family prepares it later
     }
-    log_line("[worker %lld] published the prepared state of family %s from job %lld", worker(),
+    log_line("worker=%lld published the prepared state of family=%s from job=%lld", worker(),
              m_lease.family_hash.c_str(), job());
   }
 
@@ -410,22 +429,22 @@ class JobRunner {
         try {
           verdict = m_queue.release(m_lease, reason);
         } catch (const QueueUnavailable& error) {
-          log_line("[worker %lld] release job %lld: queue unavailable (%s); its lease will expire", worker(), job(),
+          log_warn("worker=%lld release job=%lld: queue unavailable (%s); its lease will expire", worker(), job(),
                    error.what());
           return;
         }
-        log_line("[worker %lld] release job %lld hash %s: %s%s", worker(), job(), m_lease.hash.c_str(),
+        log_line("worker=%lld release job=%lld hash=%s: %s%s", worker(), job(), m_lease.hash.c_str(),
                  reason.c_str(),
                  *verdict == WriteVerdict::applied ? ", back to queued" : ", but the lease was already lost");
         return;
       }
       case Interruption::lease_lost:
-        log_line("[worker %lld] job %lld hash %s: lease lost (expired and taken over, or finished elsewhere); "
+        log_warn("worker=%lld job=%lld hash=%s: lease lost (expired and taken over, or finished elsewhere); "
                  "stopping without writing",
                  worker(), job(), m_lease.hash.c_str());
         return;
       case Interruption::cancelled:
-        log_line("[worker %lld] job %lld hash %s: cancelled, stopping (checkpoint kept for a resubmission)", worker(),
+        log_line("worker=%lld job=%lld hash=%s: cancelled, stopping (checkpoint kept for a resubmission)", worker(),
                  job(), m_lease.hash.c_str());
         if (simulation) save_checkpoint(*simulation);
         return;
@@ -442,7 +461,7 @@ class JobRunner {
     } catch (const std::exception& error) {
       const auto fault = environment_fault(error);
       if (!fault) throw;
-      log_line("[worker %lld] job %lld: result not spooled (%s: %s); delivering it directly", worker(), job(),
+      log_line("worker=%lld job=%lld: result not spooled (%s: %s); delivering it directly", worker(), job(),
                fault->c_str(), error.what());
     }
     Backoff backoff;
@@ -468,6 +487,8 @@ class JobRunner {
   static constexpr double k_publish_every_s = 0.05;
   Clock::time_point m_last_checkpoint;
   Clock::time_point m_last_publish{};
+  Clock::time_point m_last_progress_log{};
+  double m_logged_Q_estimate = std::nan("");
   LeaseKeeper* m_keeper = nullptr;  // alive for the whole of run()
   Simulation* m_current = nullptr;  // what a periodic checkpoint saves
   Interruption m_interruption = Interruption::none;
@@ -489,14 +510,14 @@ int worker_process(const WorkOptions& options, int slot) {
   if (!registered) return k_exit_ok;
   const std::int64_t worker_id = *registered;
   const long long id = static_cast<long long>(worker_id);
-  log_line("[worker %lld] started: process %d of %d, pid %d, queue %s", id, slot + 1, options.procs,
+  log_line("worker=%lld started: process %d of %d, pid %d, queue %s", id, slot + 1, options.procs,
            static_cast<int>(::getpid()), queue->describe().c_str());
   deliver_spooled(*queue, spool, id);
   Backoff backoff;
   Backoff environment_backoff(1.0, 120.0);  // after a job released for an environment fault
   while (!shutdown_requested()) {
     if (options.max_hours > 0.0 && seconds_since(g_started) >= options.max_hours * 3600.0) {
-      log_line("[worker %lld] walltime of %g h reached: taking no new jobs", id, options.max_hours);
+      log_line("worker=%lld walltime of %g h reached: taking no new jobs", id, options.max_hours);
       break;
     }
     std::optional<JobLease> lease;
@@ -504,11 +525,11 @@ int worker_process(const WorkOptions& options, int slot) {
       lease = queue->claim(worker_id, options.lease_seconds);
       backoff.reset();
     } catch (const QueueGone& gone) {
-      log_line("[worker %lld] stopping: %s", id, gone.what());
+      log_line("worker=%lld stopping: %s", id, gone.what());
       break;
     } catch (const QueueUnavailable& error) {
       const double wait = backoff.next();
-      log_line("[worker %lld] claim: queue unavailable, retrying in %.1f s: %s", id, wait, error.what());
+      log_warn("worker=%lld claim: queue unavailable, retrying in %.1f s: %s", id, wait, error.what());
       sleep_interruptibly(wait);
       continue;
     }
@@ -518,7 +539,7 @@ int worker_process(const WorkOptions& options, int slot) {
           const QueueBacklog backlog = queue->backlog();
           // A running job may still come back (its worker may die), so wait for it.
           if (backlog.queued == 0 && backlog.running == 0) {
-            log_line("[worker %lld] nothing left to claim: exiting (--idle-exit)", id);
+            log_line("worker=%lld nothing left to claim: exiting (--idle-exit)", id);
             break;
           }
         }
@@ -536,7 +557,7 @@ int worker_process(const WorkOptions& options, int slot) {
       environment_backoff.reset();
     } catch (const SceneError& error) {
       until_answered("fail", id, [&] { return queue->fail(held, std::string("invalid scene: ") + error.what(), false); });
-      log_line("[worker %lld] fail job %lld: invalid scene: %s", id, job, error.what());
+      log_error("worker=%lld fail job=%lld: invalid scene: %s", id, job, error.what());
     } catch (const std::exception& error) {
       if (const auto fault = environment_fault(error)) {
         // The machine's fault, not the job's: back to queued without spending the attempt, and
@@ -544,7 +565,7 @@ int worker_process(const WorkOptions& options, int slot) {
         const std::string reason = "environment fault on this worker (" + *fault + "): " + error.what();
         until_answered("release", id, [&] { return queue->release(held, reason); });
         const double wait = environment_backoff.next();
-        log_line("[worker %lld] release job %lld without spending its attempt: %s; next claim in %.1f s", id, job,
+        log_line("worker=%lld release job=%lld without spending its attempt: %s; next claim in %.1f s", id, job,
                  reason.c_str(), wait);
         sleep_interruptibly(wait);
         continue;
@@ -562,7 +583,7 @@ int worker_process(const WorkOptions& options, int slot) {
                     ", will retry)";
         }
       }
-      log_line("[worker %lld] fail job %lld: %s%s", id, job, error.what(), outcome.c_str());
+      log_error("worker=%lld fail job=%lld: %s%s", id, job, error.what(), outcome.c_str());
     }
   }
   try {
@@ -570,7 +591,7 @@ int worker_process(const WorkOptions& options, int slot) {
   } catch (const QueueUnavailable&) {
     // the server sees it as silent soon enough
   }
-  log_line("[worker %lld] stopped", id);
+  log_line("worker=%lld stopped", id);
   return k_exit_ok;
 }
 
@@ -585,7 +606,7 @@ pid_t spawn_worker(const WorkOptions& options, int slot) {
     install_shutdown_handlers();
     code = worker_process(options, slot);
   } catch (const std::exception& error) {
-    log_line("worker process %d (pid %d): error: %s", slot + 1, static_cast<int>(::getpid()), error.what());
+    log_error("worker process %d (pid %d): error: %s", slot + 1, static_cast<int>(::getpid()), error.what());
   }
   std::fflush(nullptr);
   ::_exit(code);
@@ -645,7 +666,7 @@ int supervise(WorkOptions options) {
           slot.finished = true;
         } else {
           if (seconds_since(slot.started) > 60.0) slot.backoff_s = 0.2;
-          log_line("supervisor: worker process %zu (pid %d) %s %d; restarting in %.1f s", i + 1,
+          log_warn("supervisor: worker process %zu (pid %d) %s %d; restarting in %.1f s", i + 1,
                    static_cast<int>(ended), WIFSIGNALED(status) ? "killed by signal" : "exited with code",
                    WIFSIGNALED(status) ? WTERMSIG(status) : WEXITSTATUS(status), slot.backoff_s);
           slot.restart_at = Clock::now() + std::chrono::duration_cast<Clock::duration>(
@@ -700,6 +721,10 @@ void add_work_command(CLI::App& app) {
   g_verb->add_option("--lease-seconds", g_options.lease_seconds, "lease length; heartbeats come every quarter of it")
       ->check(CLI::Range(0.1, 86400.0));
   g_verb->add_option("--checkpoint-every", g_options.checkpoint_every_s, "seconds of wall time between checkpoints")
+      ->check(CLI::PositiveNumber);
+  g_verb->add_option("--log-every", g_options.log_every_s,
+                     "seconds of wall time between a running job's progress lines (phase, time, Q, drift)")
+      ->capture_default_str()
       ->check(CLI::PositiveNumber);
   g_verb->add_option("--poll-seconds", g_options.poll_seconds, "wait between claims when the queue is empty")
       ->check(CLI::Range(0.01, 3600.0));

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <regex>
+#include <sstream>
 #include <set>
 
 #include "jamflow/scene.hpp"
@@ -181,13 +183,30 @@ TEST_F(WorkerTest, SigtermReleasesAtOnceWithoutCountingAnAttempt) {
   EXPECT_TRUE(has_event(released, "released, attempt not counted")) << events_text(released);
   EXPECT_TRUE(std::filesystem::exists(checkpoint_of(released.job)));
 
-  std::unique_ptr<Process> again = start_worker(1, {"--idle-exit", "--lease-seconds", "2"});
+  std::unique_ptr<Process> again = start_worker(1, {"--idle-exit", "--lease-seconds", "2", "--log-every", "0.5"});
   ASSERT_TRUE(again->exited_cleanly(30.0)) << log_text();
   const JobDetail done = *store.get_job(job_id);
   EXPECT_EQ(done.job.state, JobState::done) << events_text(done);
   EXPECT_EQ(done.job.attempts, 1);
   EXPECT_TRUE(has_event(done, "resumed from checkpoint")) << events_text(done);
   EXPECT_EQ(physics_of(done.job.result_json), reference_result(*reference, "reference"));
+
+  // The log an operator reads: every line has an ISO UTC timestamp and a level; the job's
+  // lines carry its id; while it runs, a progress line comes every --log-every seconds.
+  const std::regex line_format(R"(^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z (INFO|WARN|ERROR) .+)");
+  const std::string job_word = "job=" + std::to_string(job_id) + " ";
+  const std::regex progress_format(
+      R"(progress: phase=produce t=[0-9.]+ production=[0-9.]+/[0-9.e+]+ Q=\S+ Q_estimate=\S+ drift=\S+ steps=\d+ rate=\S+)");
+  std::istringstream lines(log_text());
+  int progress_lines = 0, lines_with_the_job = 0;
+  for (std::string line; std::getline(lines, line);) {
+    EXPECT_TRUE(std::regex_match(line, line_format)) << line;
+    if (line.find(job_word) == std::string::npos) continue;
+    ++lines_with_the_job;
+    if (std::regex_search(line, progress_format)) ++progress_lines;
+  }
+  EXPECT_GE(lines_with_the_job, 4) << log_text();  // claim, resume, progress..., done
+  EXPECT_GE(progress_lines, 1) << log_text();
 }
 
 // An unstable job fails after one attempt (deterministic, not retried); the others complete.
