@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "jamflow/common/log.hpp"
 #include "jamflow/common/stop_signal.hpp"
 #include "jamflow/common/token_file.hpp"
 #include "jamflow/http/server.hpp"
@@ -57,7 +58,7 @@ int run(int argc, char** argv) {
     }
     if (!token_file.empty()) {
       const common::TokenFile token = common::read_token_file(token_file);
-      if (token.warning) std::cerr << "jamflow-server: warning: " << *token.warning << std::endl;
+      if (token.warning) common::log_warn("jamflow-server: warning: %s", token.warning->c_str());
       options.token = token.token;
     }
     ApiServer server(options);
@@ -77,10 +78,9 @@ int run(int argc, char** argv) {
             " without a token: anyone who can reach that address could submit and cancel sweeps. Give "
             "--token-file FILE, bind a loopback address (127.0.0.1), or pass --allow-unauthenticated-remote");
       }
-      std::cerr << "jamflow-server: warning: listening on " << bound->url()
-                << " without a token (--allow-unauthenticated-remote): anyone who can reach it can submit and cancel "
-                   "sweeps"
-                << std::endl;
+      common::log_warn("jamflow-server: warning: listening on %s without a token (--allow-unauthenticated-remote): "
+                       "anyone who can reach it can submit and cancel sweeps",
+                       bound->url().c_str());
     }
     common::install_stop_handlers();
     std::atomic<bool> done{false};
@@ -104,7 +104,7 @@ int run(int argc, char** argv) {
     }
     return ok ? 0 : 1;
   } catch (const std::exception& e) {
-    std::cerr << "jamflow-server: " << e.what() << std::endl;
+    common::log_error("jamflow-server: %s", e.what());
     return 1;
   }
 }

@@ -1,4 +1,5 @@
 // The adaptive f_c search: state from the store, and the driver thread.
+#include "jamflow/common/log.hpp"
 #include "fc_search.hpp"
 
 #include <algorithm>
@@ -294,7 +295,7 @@ void FcSearchDriver::loop() {
       pass();
     } catch (const std::exception& e) {
       // A busy database or a damaged row: say so, and try again on the next pass.
-      std::cerr << "jamflow-server: fc_search pass failed: " << e.what() << std::endl;
+      common::log_error("jamflow-server: fc_search pass failed: %s", e.what());
     }
     lock.lock();
     m_wake.wait_for(lock, m_poll, [this] { return m_stopping; });
