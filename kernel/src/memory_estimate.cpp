@@ -44,9 +44,9 @@ MemoryEstimate estimate_memory(const Scene& scene) {
   return estimate;
 }
 
-std::string format_bytes(std::int64_t value) {
+std::string format_bytes(std::int64_t bytes) {
   char text[32];
-  const double x = static_cast<double>(value);
+  const auto x = static_cast<double>(bytes);
   if (x >= 1024.0 * 1024 * 1024) {
     std::snprintf(text, sizeof text, "%.3g GiB", x / (1024.0 * 1024 * 1024));
   } else {
