@@ -9,7 +9,7 @@ function(jamflow_store_test name)
   target_link_libraries(${name} PRIVATE jamflow_store jamflow_kernel SQLite::SQLite3 GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE JAMFLOW_WORKER_BINARY="$<TARGET_FILE:jamflow-worker>")
   add_dependencies(${name} jamflow-worker)
-  gtest_discover_tests(${name} PROPERTIES LABELS integration TIMEOUT 60 DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} PROPERTIES LABELS integration TIMEOUT 150 DISCOVERY_TIMEOUT 60)
 endfunction()
 
 jamflow_store_test(job_store_test)

@@ -25,8 +25,9 @@ using testing::TempDir;
 using testing::tiny_scene;
 using testing::wait_until;
 
-// About 1.2 s of CPU time (600k steps of 24 disks): long enough to be caught in the middle.
-constexpr double k_long_stop_time = 30000.0;
+// 240k steps of 24 disks (about 15 s at the 4e5 particle-steps/s of a loaded 2-core host, a few
+// seconds on a quiet one): long enough to be caught in the middle; the waits below allow 90 s.
+constexpr double k_long_stop_time = 12000.0;
 
 class WorkerTest : public ::testing::Test {
  protected:
@@ -149,7 +150,7 @@ TEST_F(WorkerTest, KillNineMidJobResumesFromCheckpointBitIdentical) {
   ASSERT_TRUE(victim);
   ASSERT_EQ(::kill(*victim, SIGKILL), 0);
 
-  ASSERT_TRUE(wait_until([&] { return store.get_job(job_id)->job.state == JobState::done; }, 40.0)) << log_text();
+  ASSERT_TRUE(wait_until([&] { return store.get_job(job_id)->job.state == JobState::done; }, 90.0)) << log_text();
   const JobDetail detail = *store.get_job(job_id);
   EXPECT_EQ(detail.job.attempts, 2) << events_text(detail);
   EXPECT_TRUE(has_event(detail, "expired")) << events_text(detail);
@@ -184,7 +185,7 @@ TEST_F(WorkerTest, SigtermReleasesAtOnceWithoutCountingAnAttempt) {
   EXPECT_TRUE(std::filesystem::exists(checkpoint_of(released.job)));
 
   std::unique_ptr<Process> again = start_worker(1, {"--idle-exit", "--lease-seconds", "2", "--log-every", "0.5"});
-  ASSERT_TRUE(again->exited_cleanly(30.0)) << log_text();
+  ASSERT_TRUE(again->exited_cleanly(90.0)) << log_text();
   const JobDetail done = *store.get_job(job_id);
   EXPECT_EQ(done.job.state, JobState::done) << events_text(done);
   EXPECT_EQ(done.job.attempts, 1);
@@ -250,7 +251,7 @@ TEST_F(WorkerTest, StaleWorkerProcessCannotWriteItsResult) {
   ASSERT_EQ(::kill(frozen, SIGSTOP), 0);
 
   std::unique_ptr<Process> fresh = start_worker(1, {"--idle-exit", "--lease-seconds", "5"});
-  ASSERT_TRUE(fresh->exited_cleanly(40.0)) << log_text();
+  ASSERT_TRUE(fresh->exited_cleanly(90.0)) << log_text();
   const JobDetail taken = *store.get_job(job_id);
   ASSERT_EQ(taken.job.state, JobState::done) << events_text(taken);
   ASSERT_EQ(::kill(frozen, SIGCONT), 0);
