@@ -158,7 +158,14 @@ TEST(LongRun, SeriesCheckpointAndMemoryStayBounded) {
   // Memory: at most the series' cap (512 KiB) and allocator slack above the start. (A sanity
   // check: at this length an unbounded series would add 1250 KiB, so the checkpoint bound
   // above is the test that tells bounded from unbounded.)
-  if (first_rss > 0) {
+  // Under AddressSanitizer freed blocks sit in its quarantine, so the resident size grows with
+  // every allocation and says nothing about the series; the checkpoint bound still holds.
+#if defined(__SANITIZE_ADDRESS__)
+  const bool rss_tells = false;
+#else
+  const bool rss_tells = first_rss > 0;
+#endif
+  if (rss_tells) {
     EXPECT_LT(largest_rss - first_rss, 2048) << "KiB of growth";
   }
 }
