@@ -6,20 +6,9 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "jamflow/common/file_identity.hpp"
+
 namespace jamflow::worker {
-
-namespace {
-
-const char* kind_of(mode_t mode) {
-  if (S_ISDIR(mode)) return "a directory";
-  if (S_ISFIFO(mode)) return "a FIFO";
-  if (S_ISCHR(mode)) return "a character device";
-  if (S_ISBLK(mode)) return "a block device";
-  if (S_ISSOCK(mode)) return "a socket";
-  return "not a regular file";
-}
-
-}  // namespace
 
 OutputTarget resolve_output_target(const std::string& option, const std::string& path) {
   struct stat link_info {};
@@ -35,7 +24,7 @@ OutputTarget resolve_output_target(const std::string& option, const std::string&
   }
   struct stat info {};
   if (::stat(target.path.c_str(), &info) == 0 && !S_ISREG(info.st_mode)) {
-    throw std::invalid_argument(option + " '" + path + "' is " + kind_of(info.st_mode) +
+    throw std::invalid_argument(option + " '" + path + "' is " + common::file_kind(info.st_mode) +
                                 "; it must name a regular file (or a new one): writing would replace it");
   }
   return target;

@@ -1,5 +1,6 @@
 // Reading a token file without blocking on odd files, and judging its permissions.
 #include "jamflow/common/token_file.hpp"
+#include "jamflow/common/file_identity.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -28,15 +29,6 @@ class FileDescriptor {
   int m_fd;
 };
 
-std::string kind_of(mode_t mode) {
-  if (S_ISDIR(mode)) return "a directory";
-  if (S_ISFIFO(mode)) return "a FIFO";
-  if (S_ISCHR(mode)) return "a character device";
-  if (S_ISBLK(mode)) return "a block device";
-  if (S_ISSOCK(mode)) return "a socket";
-  return "not a regular file";
-}
-
 }  // namespace
 
 TokenFile read_token_file(const std::string& path) {
@@ -48,7 +40,7 @@ TokenFile read_token_file(const std::string& path) {
   struct stat info {};
   if (::fstat(raw, &info) != 0) throw TokenFileError("cannot stat " + where + ": " + std::strerror(errno));
   if (!S_ISREG(info.st_mode)) {
-    throw TokenFileError(where + " is " + kind_of(info.st_mode) + "; it must be a regular file holding the token");
+    throw TokenFileError(where + " is " + common::file_kind(info.st_mode) + "; it must be a regular file holding the token");
   }
   if (static_cast<std::size_t>(info.st_size) > k_token_file_max_bytes) {
     throw TokenFileError(where + " holds " + std::to_string(info.st_size) + " bytes; a token file holds at most " +

@@ -3,6 +3,8 @@
 // not go on being served or worked from, unnoticed).
 #pragma once
 
+#include <sys/types.h>
+
 #include <optional>
 #include <string>
 
@@ -21,5 +23,9 @@ class FileIdentity {
   std::string m_path;
   unsigned long long m_device = 0, m_inode = 0;
 };
+
+// What a path that is not a regular file is, for refusals: "a directory", "a FIFO",
+// "a character device", "a block device", "a socket" or "not a regular file".
+const char* file_kind(mode_t mode);
 
 }  // namespace jamflow::common
