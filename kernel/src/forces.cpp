@@ -18,6 +18,14 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
   // Scratch per calling thread: simulations on different threads never share it.
   static thread_local std::vector<double> plate_received_x, plate_received_z;
   static thread_local std::vector<std::uint8_t> plate_is_top;
+  // One 32-byte record (x, z, vx, vz) per disk, for the paths that pack the pair loop's inputs.
+  struct alignas(32) DiskRecord {
+    double values[4];
+  };
+  static thread_local std::vector<DiskRecord> disk_records;
+  disk_records.resize(state.size());
+  static thread_local std::vector<double> pair_force_records;
+  pair_force_records.resize(2 * (list.pairs() + 1));
   const std::size_t near_count = list.near_plates().size();
   plate_received_x.resize(near_count);
   plate_received_z.resize(near_count);
@@ -49,6 +57,8 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
   arrays.plate_received_x = plate_received_x.data();
   arrays.plate_received_z = plate_received_z.data();
   arrays.plate_is_top = plate_is_top.data();
+  arrays.disk_records = disk_records.empty() ? nullptr : disk_records.data()->values;
+  arrays.pair_force_records = pair_force_records.data();
   arrays.L = state.channel.L;
   arrays.half_height = state.channel.half_height();
   arrays.k = law.k;

@@ -6,6 +6,12 @@
 #include <math.h>
 
 #if defined(__AVX2__) || defined(__AVX512F__)
+// GCC 12 warns that the AVX-512 intrinsics' own undefined pass-through operand may be used
+// uninitialised (GCC bug 105593, fixed in GCC 13); the warning is about the header, not this code.
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ < 13
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <immintrin.h>
 #endif
 
@@ -90,6 +96,143 @@ inline void add_slots(const double* pair_fx, const double* pair_fz, const std::u
 #endif
 }
 
+#if defined(__AVX512F__)
+// The 8 records (x, z, vx, vz) at records + 4 index[l] as four vectors x, z, vx, vz of 8 lanes:
+// two 256-bit loads per 512-bit register, then unpack and a two-source permute.
+inline void load_records(const double* records, const std::uint32_t* index, __m512d& x, __m512d& z, __m512d& vx,
+                         __m512d& vz) {
+  const auto pair_of = [&](int low, int high) {
+    return _mm512_insertf64x4(_mm512_zextpd256_pd512(_mm256_load_pd(records + 4 * static_cast<std::size_t>(index[low]))),
+                              _mm256_load_pd(records + 4 * static_cast<std::size_t>(index[high])), 1);
+  };
+  // a_l = (x_l z_l vx_l vz_l | x_l+4 z_l+4 vx_l+4 vz_l+4)
+  const __m512d a0 = pair_of(0, 4), a1 = pair_of(1, 5), a2 = pair_of(2, 6), a3 = pair_of(3, 7);
+  const __m512d x01 = _mm512_unpacklo_pd(a0, a1);  // x0 x1 vx0 vx1 x4 x5 vx4 vx5
+  const __m512d z01 = _mm512_unpackhi_pd(a0, a1);  // z0 z1 vz0 vz1 z4 z5 vz4 vz5
+  const __m512d x23 = _mm512_unpacklo_pd(a2, a3);
+  const __m512d z23 = _mm512_unpackhi_pd(a2, a3);
+  const __m512i even = _mm512_set_epi64(13, 12, 5, 4, 9, 8, 1, 0);
+  const __m512i odd = _mm512_set_epi64(15, 14, 7, 6, 11, 10, 3, 2);
+  x = _mm512_permutex2var_pd(x01, even, x23);
+  vx = _mm512_permutex2var_pd(x01, odd, x23);
+  z = _mm512_permutex2var_pd(z01, even, z23);
+  vz = _mm512_permutex2var_pd(z01, odd, z23);
+}
+
+// add_slots for pair forces stored as (fx, fz) records: the 8 lanes' records are two 128-bit
+// loads per 256-bit half, then one two-source permute for x and one for z.
+inline void add_slot_records(const double* pair_forces, const std::uint32_t* slots, std::uint32_t width,
+                             Lanes& sum_x, Lanes& sum_z) {
+  __m512d x_lanes, z_lanes;
+  __builtin_memcpy(&x_lanes, &sum_x, sizeof(x_lanes));
+  __builtin_memcpy(&z_lanes, &sum_z, sizeof(z_lanes));
+  const __m512i sign_bit = _mm512_set1_epi64(static_cast<long long>(0x8000000000000000ull));
+  const __m512i x_of = _mm512_set_epi64(14, 12, 6, 4, 10, 8, 2, 0);
+  const __m512i z_of = _mm512_set_epi64(15, 13, 7, 5, 11, 9, 3, 1);
+  for (std::uint32_t s = 0; s < width; ++s, slots += k_lanes) {
+    const auto record = [&](int l) {
+      return _mm_load_pd(pair_forces + 2 * static_cast<std::size_t>(slots[l] & ~k_second));
+    };
+    // a = records of lanes 0 1 4 5, b = of lanes 2 3 6 7
+    const __m512d a = _mm512_insertf64x4(
+        _mm512_zextpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(record(0)), record(1), 1)),
+        _mm256_insertf128_pd(_mm256_castpd128_pd256(record(4)), record(5), 1), 1);
+    const __m512d b = _mm512_insertf64x4(
+        _mm512_zextpd256_pd512(_mm256_insertf128_pd(_mm256_castpd128_pd256(record(2)), record(3), 1)),
+        _mm256_insertf128_pd(_mm256_castpd128_pd256(record(6)), record(7), 1), 1);
+    const __m512d gx = _mm512_permutex2var_pd(a, x_of, b);
+    const __m512d gz = _mm512_permutex2var_pd(a, z_of, b);
+    // Lanes whose slot has k_second set (the sign bit of a 32-bit integer) take the negative.
+    const __mmask8 second =
+        _mm256_cmplt_epi32_mask(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots)), _mm256_setzero_si256());
+    x_lanes = _mm512_add_pd(x_lanes, _mm512_castsi512_pd(_mm512_mask_xor_epi64(_mm512_castpd_si512(gx), second, _mm512_castpd_si512(gx), sign_bit)));
+    z_lanes = _mm512_add_pd(z_lanes, _mm512_castsi512_pd(_mm512_mask_xor_epi64(_mm512_castpd_si512(gz), second, _mm512_castpd_si512(gz), sign_bit)));
+  }
+  __builtin_memcpy(&sum_x, &x_lanes, sizeof(x_lanes));
+  __builtin_memcpy(&sum_z, &z_lanes, sizeof(z_lanes));
+}
+
+// The pair forces of the 8 pairs from `begin` (lanes past `valid` <= 8 computed on disk 0 and
+// not stored), as the scalar loop computes them: LinearSpringDashpot along the minimum-image
+// normal, exactly 0 for pairs that do not touch. Raises `largest` to their (c - r) / r.
+__attribute__((always_inline)) inline void pair_block(const double* records, const std::uint32_t* i_index,
+                                                      const std::uint32_t* j_index, const double* pair_contact,
+                                                      std::size_t begin, __mmask8 lanes_valid, __m512d length,
+                                                      __m512d k, __m512d eta, double* pair_forces,
+                                                      __m512d& largest) {
+  __m512d xi, zi, vxi, vzi, xj, zj, vxj, vzj;
+  load_records(records, i_index, xi, zi, vxi, vzi);
+  load_records(records, j_index, xj, zj, vxj, vzj);
+  const __m512d zero = _mm512_setzero_pd();
+  const __m512d half_length = _mm512_mul_pd(length, _mm512_set1_pd(0.5));
+  __m512d dx = _mm512_sub_pd(xi, xj);
+  // dx > L/2 ? dx - L : (dx < -L/2 ? dx + L : dx)
+  const __mmask8 above = _mm512_cmp_pd_mask(dx, half_length, _CMP_GT_OQ);
+  const __mmask8 below = _mm512_cmp_pd_mask(dx, _mm512_sub_pd(zero, half_length), _CMP_LT_OQ);
+  dx = _mm512_mask_sub_pd(_mm512_mask_add_pd(dx, below, dx, length), above, dx, length);
+  const __m512d dz = _mm512_sub_pd(zi, zj);
+  const __m512d rsq = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dz, dz));
+  const __m512d contact = _mm512_maskz_loadu_pd(lanes_valid, pair_contact + begin);
+  const __m512d contact_sq = _mm512_mul_pd(contact, contact);
+  const __mmask8 touching = _mm512_cmp_pd_mask(rsq, contact_sq, _CMP_LT_OQ) &
+                            _mm512_cmp_pd_mask(rsq, zero, _CMP_GT_OQ) & lanes_valid;
+  // Lanes that do not touch take sqrt(c^2), a finite positive r, as the scalar loop does
+  // (lanes past `valid`, whose c is 0, take 1).
+  const __m512d r = _mm512_sqrt_pd(
+      _mm512_mask_blend_pd(touching, _mm512_mask_blend_pd(lanes_valid, _mm512_set1_pd(1.0), contact_sq), rsq));
+  const __m512d inv_r = _mm512_div_pd(_mm512_set1_pd(1.0), r);
+  const __m512d nx = _mm512_mul_pd(dx, inv_r);
+  const __m512d nz = _mm512_mul_pd(dz, inv_r);
+  const __m512d normal_velocity =
+      _mm512_fmadd_pd(_mm512_sub_pd(vxi, vxj), nx, _mm512_mul_pd(_mm512_sub_pd(vzi, vzj), nz));
+  // -(k (r - c) + eta v_n)
+  const __m512d magnitude =
+      _mm512_sub_pd(zero, _mm512_fmadd_pd(k, _mm512_sub_pd(r, contact), _mm512_mul_pd(eta, normal_velocity)));
+  // Stored as (fx, fz) records: lanes 0-3 then 4-7 interleaved.
+  const __m512d force_x = _mm512_maskz_mul_pd(touching, magnitude, nx);
+  const __m512d force_z = _mm512_maskz_mul_pd(touching, magnitude, nz);
+  const __m512d low = _mm512_permutex2var_pd(force_x, _mm512_set_epi64(11, 3, 10, 2, 9, 1, 8, 0), force_z);
+  const __m512d high = _mm512_permutex2var_pd(force_x, _mm512_set_epi64(15, 7, 14, 6, 13, 5, 12, 4), force_z);
+  const __mmask16 record_lanes = static_cast<__mmask16>(_pdep_u32(lanes_valid, 0x5555u) * 3u);
+  _mm512_mask_storeu_pd(pair_forces + 2 * begin, static_cast<__mmask8>(record_lanes), low);
+  _mm512_mask_storeu_pd(pair_forces + 2 * begin + k_lanes, static_cast<__mmask8>(record_lanes >> 8), high);
+  largest = _mm512_max_pd(largest, _mm512_maskz_mul_pd(touching, _mm512_sub_pd(contact, r), inv_r));
+}
+
+// The pair forces of blocks block_begin .. block_end of 8 pairs (the last block may be
+// partial); returns their largest (c - r) / r, 0 if none touches.
+double pair_blocks(const double* records, const std::uint32_t* first, const std::uint32_t* second,
+                   const double* pair_contact, std::size_t pairs, std::size_t block_begin, std::size_t block_end,
+                   double L, double k, double eta, double* pair_forces) {
+  const __m512d length = _mm512_set1_pd(L);
+  const __m512d spring = _mm512_set1_pd(k);
+  const __m512d damping = _mm512_set1_pd(eta);
+  __m512d largest = _mm512_setzero_pd();
+  std::size_t b = block_begin;
+  for (; b < block_end && (b + 1) * k_lanes <= pairs; ++b) {
+    const std::size_t begin = b * k_lanes;
+    pair_block(records, first + begin, second + begin, pair_contact, begin, 0xFF, length, spring, damping,
+               pair_forces, largest);
+  }
+  if (b < block_end) {  // the last, partial block
+    const std::size_t begin = b * k_lanes;
+    const std::size_t valid = pairs - begin;
+    std::uint32_t i_index[k_lanes], j_index[k_lanes];
+    for (std::size_t l = 0; l < k_lanes; ++l) {
+      i_index[l] = l < valid ? first[begin + l] : 0;
+      j_index[l] = l < valid ? second[begin + l] : 0;
+    }
+    pair_block(records, i_index, j_index, pair_contact, begin, static_cast<__mmask8>((1u << valid) - 1u), length,
+               spring, damping, pair_forces, largest);
+  }
+  double lanes[k_lanes];
+  _mm512_storeu_pd(lanes, largest);
+  double result = 0.0;
+  for (const double g : lanes) result = result > g ? result : g;
+  return result;
+}
+#endif
+
 // The force loop; with kick, also the second velocity-Verlet half-step v += dt F / 2m of every
 // disk as soon as its force is complete (the disks near a plate after their plate contacts,
 // which see the half-step velocities), with second_half's arithmetic.
@@ -117,14 +260,18 @@ ForceMaxima contact_forces(const ForceArrays& a) {
   const std::size_t chunks = a.chunks;
   constexpr std::size_t lanes = k_lanes;
   const double L = a.L;
+#if !defined(__AVX512F__)
   const double half_L = 0.5 * L;
+#endif
   const double k = a.k;
   const double eta = a.eta;
   const double body_force = a.body_force;
   const int threads = a.threads;
   // The force of pair p on its first disk goes to entry p; entry `pairs` stays 0.
+#if !defined(__AVX512F__)
   double* pair_fx = a.pair_fx;
   double* pair_fz = a.pair_fz;
+#endif
   double max_overlap_fraction = 0.0;
   double plate_overlap_fraction = 0.0;
   const std::uint32_t* near = a.near_plates;
@@ -133,8 +280,34 @@ ForceMaxima contact_forces(const ForceArrays& a) {
   double* received_z_of = a.plate_received_z;
   std::uint8_t* is_top_of = a.plate_is_top;
 
+#if defined(__AVX512F__)
+  a.pair_force_records[2 * pairs] = 0.0;  // the entry padding slots name
+  a.pair_force_records[2 * pairs + 1] = 0.0;
+#endif
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
+#if defined(__AVX512F__)
+    // Each pair once (the half list), 8 pairs at a time, its inputs read as one 32-byte record
+    // per disk (pack_records) instead of eight gathers.
+    double* records = a.disk_records;
+    double* pair_forces = a.pair_force_records;
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      records[4 * i + 0] = x[i];
+      records[4 * i + 1] = z[i];
+      records[4 * i + 2] = vx[i];
+      records[4 * i + 3] = vz[i];
+    }
+    // One range of blocks per thread (the pair forces do not depend on how they are split).
+    const std::size_t blocks = (pairs + lanes - 1) / lanes;
+    const std::size_t parts = static_cast<std::size_t>(threads > 1 ? threads : 1);
+#pragma omp for schedule(static) reduction(max : max_overlap_fraction)
+    for (std::size_t part = 0; part < parts; ++part) {
+      const double g = pair_blocks(records, first, second, pair_contact, pairs, blocks * part / parts,
+                                   blocks * (part + 1) / parts, L, k, eta, pair_forces);
+      max_overlap_fraction = max_overlap_fraction > g ? max_overlap_fraction : g;
+    }
+#else
     // Each pair once (the half list), vectorised: no dependence between pairs, and pairs that
     // do not touch give exactly 0 through selects, not branches.
 #pragma omp for simd schedule(simd : static) reduction(max : max_overlap_fraction)
@@ -160,6 +333,7 @@ ForceMaxima contact_forces(const ForceArrays& a) {
       const double overlap_per_distance = touching ? (contact - r) * inv_r : 0.0;
       max_overlap_fraction = max_overlap_fraction > overlap_per_distance ? max_overlap_fraction : overlap_per_distance;
     }
+#endif
     // Each chunk of 8 disks sums the body force and then its slots in order, 8 lanes at a
     // time, so no thread writes another's disks and the sums do not depend on the thread count.
     // Then the chunk's disks near a plate add their plate contacts in lattice order (then
@@ -171,7 +345,11 @@ ForceMaxima contact_forces(const ForceArrays& a) {
       const std::size_t valid = smaller(lanes, n - base);
       Lanes sum_x{}, sum_z{};
       for (std::size_t l = 0; l < valid; ++l) sum_x[l] = mass[base + l] * body_force;
+#if defined(__AVX512F__)
+      add_slot_records(pair_forces, slot_pair + chunk_offset[c], chunk_width[c], sum_x, sum_z);
+#else
       add_slots(pair_fx, pair_fz, slot_pair + chunk_offset[c], chunk_width[c], sum_x, sum_z);
+#endif
       for (std::size_t l = 0; l < valid; ++l) {
         fx[base + l] = sum_x[l];
         fz[base + l] = sum_z[l];
