@@ -36,55 +36,11 @@ using Lanes = double __attribute__((vector_size(k_lanes * sizeof(double))));
 
 inline std::size_t smaller(std::size_t a, std::size_t b) { return a < b ? a : b; }
 
+#if !defined(__AVX512F__) && !defined(__AVX2__)
 // Adds to the lanes the pair forces their slots name (see VerletList): entry slot & ~k_second
 // of the buffers, negated when k_second is set; `width` slots of 8 lanes each.
 inline void add_slots(const double* pair_fx, const double* pair_fz, const std::uint32_t* slots, std::uint32_t width,
                       Lanes& sum_x, Lanes& sum_z) {
-#if defined(__AVX512F__)
-  __m512d x_lanes, z_lanes;
-  __builtin_memcpy(&x_lanes, &sum_x, sizeof(x_lanes));
-  __builtin_memcpy(&z_lanes, &sum_z, sizeof(z_lanes));
-  const __m256i index_mask = _mm256_set1_epi32(static_cast<int>(~k_second));
-  const __m512i sign_bit = _mm512_set1_epi64(static_cast<long long>(0x8000000000000000ull));
-  // Masked gathers with a defined source (the unmasked intrinsics read an undefined one).
-  const __m512d zero = _mm512_setzero_pd();
-  const __mmask8 all = 0xFF;
-  for (std::uint32_t s = 0; s < width; ++s, slots += k_lanes) {
-    const __m256i slot = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots));
-    const __m256i index = _mm256_and_si256(slot, index_mask);
-    // Lanes whose slot has k_second set (the sign bit of a 32-bit integer) take the negative.
-    const __mmask8 second = _mm256_cmplt_epi32_mask(slot, _mm256_setzero_si256());
-    const __m512d gx = _mm512_mask_i32gather_pd(zero, all, index, pair_fx, 8);
-    const __m512d gz = _mm512_mask_i32gather_pd(zero, all, index, pair_fz, 8);
-    x_lanes = _mm512_add_pd(x_lanes, _mm512_castsi512_pd(_mm512_mask_xor_epi64(_mm512_castpd_si512(gx), second, _mm512_castpd_si512(gx), sign_bit)));
-    z_lanes = _mm512_add_pd(z_lanes, _mm512_castsi512_pd(_mm512_mask_xor_epi64(_mm512_castpd_si512(gz), second, _mm512_castpd_si512(gz), sign_bit)));
-  }
-  __builtin_memcpy(&sum_x, &x_lanes, sizeof(x_lanes));
-  __builtin_memcpy(&sum_z, &z_lanes, sizeof(z_lanes));
-#elif defined(__AVX2__)
-  // Two halves of 4 lanes: 4-wide gathers, the sign flipped by xor with the slot's sign bit
-  // widened to 64 bits.
-  __m256d x_lanes[2], z_lanes[2];
-  __builtin_memcpy(x_lanes, &sum_x, sizeof(x_lanes));
-  __builtin_memcpy(z_lanes, &sum_z, sizeof(z_lanes));
-  const __m128i index_mask = _mm_set1_epi32(static_cast<int>(~k_second));
-  const __m256i sign_bit = _mm256_set1_epi64x(static_cast<long long>(0x8000000000000000ull));
-  const __m256d zero = _mm256_setzero_pd();
-  const __m256d all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
-  for (std::uint32_t s = 0; s < width; ++s, slots += k_lanes) {
-    for (int half = 0; half < 2; ++half) {
-      const __m128i slot = _mm_loadu_si128(reinterpret_cast<const __m128i*>(slots + 4 * half));
-      const __m128i index = _mm_and_si128(slot, index_mask);
-      const __m256d flip = _mm256_castsi256_pd(_mm256_and_si256(_mm256_cvtepi32_epi64(slot), sign_bit));
-      const __m256d gx = _mm256_mask_i32gather_pd(zero, pair_fx, index, all, 8);
-      const __m256d gz = _mm256_mask_i32gather_pd(zero, pair_fz, index, all, 8);
-      x_lanes[half] = _mm256_add_pd(x_lanes[half], _mm256_xor_pd(gx, flip));
-      z_lanes[half] = _mm256_add_pd(z_lanes[half], _mm256_xor_pd(gz, flip));
-    }
-  }
-  __builtin_memcpy(&sum_x, x_lanes, sizeof(x_lanes));
-  __builtin_memcpy(&sum_z, z_lanes, sizeof(z_lanes));
-#else
   for (std::uint32_t s = 0; s < width; ++s, slots += k_lanes) {
     for (std::uint32_t l = 0; l < k_lanes; ++l) {
       const std::uint32_t entry = slots[l] & ~k_second;
@@ -93,10 +49,17 @@ inline void add_slots(const double* pair_fx, const double* pair_fz, const std::u
       sum_z[l] += second ? -pair_fz[entry] : pair_fz[entry];
     }
   }
-#endif
 }
+#endif
 
 #if defined(__AVX512F__)
+// The record layout (the AVX-512 and AVX2 paths): the pair loop reads each disk's x, z, vx, vz
+// as one 32-byte record (ForceArrays::disk_records, packed at the start of the force pass) and
+// stores each pair force as one 16-byte (fx, fz) record (ForceArrays::pair_force_records),
+// which the slot sums read back; contiguous loads and shuffles instead of the hardware
+// gathers, which cost more than the arithmetic on both Intel and AMD (docs/performance.md).
+// The arithmetic is the scalar loop's, in double.
+
 // The 8 records (x, z, vx, vz) at records + 4 index[l] as four vectors x, z, vx, vz of 8 lanes:
 // two 256-bit loads per 512-bit register, then unpack and a two-source permute.
 inline void load_records(const double* records, const std::uint32_t* index, __m512d& x, __m512d& z, __m512d& vx,
@@ -231,6 +194,126 @@ double pair_blocks(const double* records, const std::uint32_t* first, const std:
   for (const double g : lanes) result = result > g ? result : g;
   return result;
 }
+#elif defined(__AVX2__)
+// The AVX2 forms of the record layout's helpers above: 4 lanes per vector, a 4 x 4 transpose
+// of four 256-bit record loads, blends and and-masks instead of mask registers.
+
+// The 4 records at records + 4 index[l] as x, z, vx, vz of 4 lanes.
+inline void load_records(const double* records, const std::uint32_t* index, __m256d& x, __m256d& z, __m256d& vx,
+                         __m256d& vz) {
+  const auto record = [&](int l) { return _mm256_load_pd(records + 4 * static_cast<std::size_t>(index[l])); };
+  const __m256d r0 = record(0), r1 = record(1), r2 = record(2), r3 = record(3);
+  const __m256d x01 = _mm256_unpacklo_pd(r0, r1);  // x0 x1 vx0 vx1
+  const __m256d z01 = _mm256_unpackhi_pd(r0, r1);  // z0 z1 vz0 vz1
+  const __m256d x23 = _mm256_unpacklo_pd(r2, r3);
+  const __m256d z23 = _mm256_unpackhi_pd(r2, r3);
+  x = _mm256_permute2f128_pd(x01, x23, 0x20);
+  vx = _mm256_permute2f128_pd(x01, x23, 0x31);
+  z = _mm256_permute2f128_pd(z01, z23, 0x20);
+  vz = _mm256_permute2f128_pd(z01, z23, 0x31);
+}
+
+inline void add_slot_records(const double* pair_forces, const std::uint32_t* slots, std::uint32_t width,
+                             Lanes& sum_x, Lanes& sum_z) {
+  __m256d x_lanes[2], z_lanes[2];
+  __builtin_memcpy(x_lanes, &sum_x, sizeof(x_lanes));
+  __builtin_memcpy(z_lanes, &sum_z, sizeof(z_lanes));
+  const __m256i sign_bit = _mm256_set1_epi64x(static_cast<long long>(0x8000000000000000ull));
+  for (std::uint32_t s = 0; s < width; ++s, slots += k_lanes) {
+    for (int half = 0; half < 2; ++half) {
+      const std::uint32_t* quarter = slots + 4 * half;
+      const auto record = [&](int l) {
+        return _mm_load_pd(pair_forces + 2 * static_cast<std::size_t>(quarter[l] & ~k_second));
+      };
+      const __m256d a = _mm256_insertf128_pd(_mm256_castpd128_pd256(record(0)), record(1), 1);  // x0 z0 x1 z1
+      const __m256d b = _mm256_insertf128_pd(_mm256_castpd128_pd256(record(2)), record(3), 1);  // x2 z2 x3 z3
+      const __m256d gx = _mm256_permute4x64_pd(_mm256_unpacklo_pd(a, b), 0xD8);
+      const __m256d gz = _mm256_permute4x64_pd(_mm256_unpackhi_pd(a, b), 0xD8);
+      const __m128i slot = _mm_loadu_si128(reinterpret_cast<const __m128i*>(quarter));
+      const __m256d flip = _mm256_castsi256_pd(_mm256_and_si256(_mm256_cvtepi32_epi64(slot), sign_bit));
+      x_lanes[half] = _mm256_add_pd(x_lanes[half], _mm256_xor_pd(gx, flip));
+      z_lanes[half] = _mm256_add_pd(z_lanes[half], _mm256_xor_pd(gz, flip));
+    }
+  }
+  __builtin_memcpy(&sum_x, x_lanes, sizeof(x_lanes));
+  __builtin_memcpy(&sum_z, z_lanes, sizeof(z_lanes));
+}
+
+// pair_block for 4 pairs from `begin`; `valid` has all bits set in the lanes to store.
+__attribute__((always_inline)) inline void pair_block(const double* records, const std::uint32_t* i_index,
+                                                      const std::uint32_t* j_index, const double* pair_contact,
+                                                      std::size_t begin, __m256i valid, __m256d length, __m256d k,
+                                                      __m256d eta, double* pair_forces, __m256d& largest) {
+  __m256d xi, zi, vxi, vzi, xj, zj, vxj, vzj;
+  load_records(records, i_index, xi, zi, vxi, vzi);
+  load_records(records, j_index, xj, zj, vxj, vzj);
+  const __m256d lanes_valid = _mm256_castsi256_pd(valid);
+  const __m256d zero = _mm256_setzero_pd();
+  const __m256d half_length = _mm256_mul_pd(length, _mm256_set1_pd(0.5));
+  const __m256d dx_raw = _mm256_sub_pd(xi, xj);
+  // dx > L/2 ? dx - L : (dx < -L/2 ? dx + L : dx)
+  const __m256d above = _mm256_cmp_pd(dx_raw, half_length, _CMP_GT_OQ);
+  const __m256d below = _mm256_cmp_pd(dx_raw, _mm256_sub_pd(zero, half_length), _CMP_LT_OQ);
+  const __m256d dx = _mm256_blendv_pd(_mm256_blendv_pd(dx_raw, _mm256_add_pd(dx_raw, length), below),
+                                      _mm256_sub_pd(dx_raw, length), above);
+  const __m256d dz = _mm256_sub_pd(zi, zj);
+  const __m256d rsq = _mm256_fmadd_pd(dx, dx, _mm256_mul_pd(dz, dz));
+  const __m256d contact = _mm256_maskload_pd(pair_contact + begin, valid);
+  const __m256d contact_sq = _mm256_mul_pd(contact, contact);
+  const __m256d touching = _mm256_and_pd(
+      _mm256_and_pd(_mm256_cmp_pd(rsq, contact_sq, _CMP_LT_OQ), _mm256_cmp_pd(rsq, zero, _CMP_GT_OQ)), lanes_valid);
+  const __m256d r = _mm256_sqrt_pd(
+      _mm256_blendv_pd(_mm256_blendv_pd(_mm256_set1_pd(1.0), contact_sq, lanes_valid), rsq, touching));
+  const __m256d inv_r = _mm256_div_pd(_mm256_set1_pd(1.0), r);
+  const __m256d nx = _mm256_mul_pd(dx, inv_r);
+  const __m256d nz = _mm256_mul_pd(dz, inv_r);
+  const __m256d normal_velocity =
+      _mm256_fmadd_pd(_mm256_sub_pd(vxi, vxj), nx, _mm256_mul_pd(_mm256_sub_pd(vzi, vzj), nz));
+  const __m256d magnitude =
+      _mm256_sub_pd(zero, _mm256_fmadd_pd(k, _mm256_sub_pd(r, contact), _mm256_mul_pd(eta, normal_velocity)));
+  const __m256d force_x = _mm256_and_pd(touching, _mm256_mul_pd(magnitude, nx));
+  const __m256d force_z = _mm256_and_pd(touching, _mm256_mul_pd(magnitude, nz));
+  const __m256d x0z0x2z2 = _mm256_unpacklo_pd(force_x, force_z);
+  const __m256d x1z1x3z3 = _mm256_unpackhi_pd(force_x, force_z);
+  // The records of lanes 0, 1 then 2, 3; each lane's mask widened to its record's two doubles.
+  const __m256i valid_low = _mm256_permute4x64_epi64(valid, 0x50);   // lanes 0 0 1 1
+  const __m256i valid_high = _mm256_permute4x64_epi64(valid, 0xFA);  // lanes 2 2 3 3
+  _mm256_maskstore_pd(pair_forces + 2 * begin, valid_low, _mm256_permute2f128_pd(x0z0x2z2, x1z1x3z3, 0x20));
+  _mm256_maskstore_pd(pair_forces + 2 * begin + 4, valid_high, _mm256_permute2f128_pd(x0z0x2z2, x1z1x3z3, 0x31));
+  largest = _mm256_max_pd(largest, _mm256_and_pd(touching, _mm256_mul_pd(_mm256_sub_pd(contact, r), inv_r)));
+}
+
+double pair_blocks(const double* records, const std::uint32_t* first, const std::uint32_t* second,
+                   const double* pair_contact, std::size_t pairs, std::size_t block_begin, std::size_t block_end,
+                   double L, double k, double eta, double* pair_forces) {
+  const __m256d length = _mm256_set1_pd(L);
+  const __m256d spring = _mm256_set1_pd(k);
+  const __m256d damping = _mm256_set1_pd(eta);
+  __m256d largest = _mm256_setzero_pd();
+  const std::size_t end = smaller(block_end * k_lanes, pairs);
+  std::size_t begin = block_begin * k_lanes;
+  for (; begin + 4 <= end; begin += 4)
+    pair_block(records, first + begin, second + begin, pair_contact, begin, _mm256_set1_epi64x(-1), length, spring,
+               damping, pair_forces, largest);
+  if (begin < end) {  // the last, partial quarter
+    const std::size_t valid = end - begin;
+    std::uint32_t i_index[4], j_index[4];
+    long long mask[4];
+    for (std::size_t l = 0; l < 4; ++l) {
+      i_index[l] = l < valid ? first[begin + l] : 0;
+      j_index[l] = l < valid ? second[begin + l] : 0;
+      mask[l] = l < valid ? -1 : 0;
+    }
+    pair_block(records, i_index, j_index, pair_contact, begin,
+               _mm256_loadu_si256(reinterpret_cast<const __m256i*>(mask)), length, spring, damping, pair_forces,
+               largest);
+  }
+  double lanes[4];
+  _mm256_storeu_pd(lanes, largest);
+  double result = 0.0;
+  for (const double g : lanes) result = result > g ? result : g;
+  return result;
+}
 #endif
 
 // The force loop; with kick, also the second velocity-Verlet half-step v += dt F / 2m of every
@@ -260,7 +343,7 @@ ForceMaxima contact_forces(const ForceArrays& a) {
   const std::size_t chunks = a.chunks;
   constexpr std::size_t lanes = k_lanes;
   const double L = a.L;
-#if !defined(__AVX512F__)
+#if !defined(__AVX512F__) && !defined(__AVX2__)
   const double half_L = 0.5 * L;
 #endif
   const double k = a.k;
@@ -268,7 +351,7 @@ ForceMaxima contact_forces(const ForceArrays& a) {
   const double body_force = a.body_force;
   const int threads = a.threads;
   // The force of pair p on its first disk goes to entry p; entry `pairs` stays 0.
-#if !defined(__AVX512F__)
+#if !defined(__AVX512F__) && !defined(__AVX2__)
   double* pair_fx = a.pair_fx;
   double* pair_fz = a.pair_fz;
 #endif
@@ -280,14 +363,14 @@ ForceMaxima contact_forces(const ForceArrays& a) {
   double* received_z_of = a.plate_received_z;
   std::uint8_t* is_top_of = a.plate_is_top;
 
-#if defined(__AVX512F__)
+#if defined(__AVX512F__) || defined(__AVX2__)
   a.pair_force_records[2 * pairs] = 0.0;  // the entry padding slots name
   a.pair_force_records[2 * pairs + 1] = 0.0;
 #endif
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
-#if defined(__AVX512F__)
-    // Each pair once (the half list), 8 pairs at a time, its inputs read as one 32-byte record
+#if defined(__AVX512F__) || defined(__AVX2__)
+    // Each pair once (the half list), 8 pairs at a time (two blocks of 4 on AVX2), its inputs read as one 32-byte record
     // per disk (pack_records) instead of eight gathers.
     double* records = a.disk_records;
     double* pair_forces = a.pair_force_records;
@@ -345,7 +428,7 @@ ForceMaxima contact_forces(const ForceArrays& a) {
       const std::size_t valid = smaller(lanes, n - base);
       Lanes sum_x{}, sum_z{};
       for (std::size_t l = 0; l < valid; ++l) sum_x[l] = mass[base + l] * body_force;
-#if defined(__AVX512F__)
+#if defined(__AVX512F__) || defined(__AVX2__)
       add_slot_records(pair_forces, slot_pair + chunk_offset[c], chunk_width[c], sum_x, sum_z);
 #else
       add_slots(pair_fx, pair_fz, slot_pair + chunk_offset[c], chunk_width[c], sum_x, sum_z);
