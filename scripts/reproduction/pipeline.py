@@ -226,17 +226,17 @@ def profile_summary(result):
 
 
 def profiles(args, index):
-    """The velocity profile just above f_c at the largest H: the flowing end (f_high) of each
-    converged bracket of the first f_c search at its largest H, fetched whole from /v1/jobs/{id}."""
+    """The velocity profile just above f_c at every H of the first f_c search (the page plots
+    the largest; the table gives plug width and slip against H): the flowing end (f_high) of
+    each converged bracket, fetched whole from /v1/jobs/{id}."""
     found = []
     for entry in index:
         if entry["role"] != "fc":
             continue
         fc = load_json(os.path.join(args.out, f"{slug(entry)}.fc.json"))
         flux = load_json(os.path.join(args.out, f"{slug(entry)}.flux.json"))
-        largest_H = max(entry["request"]["H"])
         for series in fc["series"]:
-            if series["H"] != largest_H or series.get("f_high") is None:
+            if series.get("f_high") is None:
                 continue
             points = next((s["points"] for s in flux["series"] if s["phi0"] == series["phi0"] and s["H"] == series["H"]), [])
             point = next((p for p in points if p["f"] == series["f_high"]), None)

@@ -76,6 +76,132 @@ def linear_fit(xs, ys):
     return a, b, math.sqrt(s2 * (1 / n + mx * mx / sxx)), math.sqrt(s2 / sxx)
 
 
+def verdict(value, err, paper, err_name="standard errors"):
+    """'yes' when value lies within 2 errors (err_name says which) of paper, else how many it is away."""
+    if value is None:
+        return "not measured"
+    if not err:
+        return f"{fmt(value)} against {fmt(paper)} (no error estimate)"
+    sigmas = abs(value - paper) / err
+    return f"yes (within 2 {err_name})" if sigmas <= 2 else f"no: {sigmas:.1f} {err_name} away"
+
+
+def collapse_verdict(scatter):
+    if scatter is None:
+        return "not measured (too few curves overlap)"
+    return "yes (scatter <= 0.1)" if scatter <= 0.1 else f"no: scatter {scatter:.2f} > 0.1"
+
+
+def small_sizes(out, by_role, fc_by_key):
+    """The section's bullets, with the numbers read from the fetched answers."""
+    lines = []
+    for entry in by_role.get("pressure", [])[:1]:
+        pressure = load(out, f"{slug(entry)}.pressure.json")
+        shifts = [(s["H"], s["fit"]["phi_c"]) for s in pressure["series"] if s["fit"].get("ok")]
+        if shifts:
+            lines.append("- **phi_c shift**: " + "; ".join(
+                f"H = {h:g}: phi_c = {p:.4f}, {PAPER['phi_c'] - p:.3f} below the paper's {PAPER['phi_c']}" for h, p in shifts)
+                + ". phi_c rises with H towards the paper's value (the 1/H extrapolation is in the pressure "
+                  "section); the collapses are shown with the common phi_c and with each H's own.")
+        seeds = sorted({p["seed"] for s in pressure["series"] for p in s["points"]})
+        lines.append(f"- **Seeds of the pressure points**: {len(seeds)} ({', '.join(map(str, seeds))}) per (phi0, H).")
+    profile = load(out, "profile.json") or {"profiles": []}
+    by_H = {}
+    for p in profile["profiles"]:
+        by_H.setdefault(p["H"], []).append(p)
+    if by_H:
+        lines.append("- **Plug width and slip against H** (the flowing end of each converged f_c bracket of the first "
+                     "search, f/f_c just above 1): " + "; ".join(
+                         f"H = {h:g}: plug half-width/H {fmt(sum(p['plug_half_width_over_H'] for p in ps) / len(ps), 2)}, "
+                         f"slip u(plates)/U_M {fmt(sum(p['slip_fraction'] for p in ps) / len(ps), 2)} ({len(ps)} runs)"
+                         for h, ps in sorted(by_H.items()))
+                     + ". The paper's Eq:u has no slip (u = 0 at the plates) and a plug between two parabolic layers.")
+    else:
+        lines.append("- **Plug width and slip against H**: no converged f_c bracket with a flowing run yet.")
+    spreads = []
+    for (phi0, H), found in sorted(fc_by_key.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        values = [s["f_c"] for _, s in found if s.get("f_c")]
+        if len(values) > 1:
+            spreads.append((phi0, H, len(values), (max(values) - min(values)) / (sum(values) / len(values))))
+    if spreads:
+        ordered = sorted(x[3] for x in spreads)
+        lines.append("- **Scatter of f_c between seeds**: (max - min)/mean " + ", ".join(
+            f"{fmt(x[3], 2)} at (phi0 {fmt(x[0])}, H {fmt(x[1])}, {x[2]} seeds)" for x in spreads)
+            + f"; median {fmt(ordered[len(ordered) // 2], 2)}. Near f_c the steady state depends on the packing, "
+              "so a single seed's f_c is uncertain by about this much.")
+    else:
+        lines.append("- **Scatter of f_c between seeds**: no (phi0, H) has converged f_c searches on two seeds yet.")
+    counts = {}
+    for (phi0, H), found in fc_by_key.items():
+        counts.setdefault(H, set()).update(seed for seed, s in found if s.get("f_c"))
+    if counts:
+        lines.append("- **Seeds of each f_c**: " + "; ".join(f"H = {h:g}: {len(sd)} seed(s) converged" for h, sd in sorted(counts.items()))
+                     + " (the f_c table gives the seeds of each point).")
+    return "\n".join(lines)
+
+
+def claims_table(out, by_role):
+    """One row per claim of the paper: its value, jamflow's, and whether the rule says it holds."""
+    rows = []
+    pressure = None
+    for entry in by_role.get("pressure", [])[:1]:
+        pressure = load(out, f"{slug(entry)}.pressure.json")
+    if pressure:
+        comb = pressure["combined"]["fit"]
+        largest = max((s for s in pressure["series"] if s["fit"].get("ok")), key=lambda s: s["H"], default=None)
+        if largest:
+            rows.append([f"phi_c = 0.843 (Appendix A)", f"{pm(largest['fit']['phi_c'], largest['fit'].get('phi_c_err'), 4)} at H = {largest['H']:g} (largest here)",
+                         verdict(largest["fit"]["phi_c"], largest["fit"].get("phi_c_err"), PAPER["phi_c"])])
+        fits = [(s["H"], s["fit"]["phi_c"]) for s in pressure["series"] if s["fit"].get("ok")]
+        line = linear_fit([1 / h for h, _ in fits], [p for _, p in fits])
+        if line:
+            rows.append(["phi_c = 0.843, extrapolated here to H -> inf", f"{pm(line[0], line[2], 4)} (straight line in 1/H over {len(fits)} H)",
+                         verdict(line[0], line[2], PAPER["phi_c"])])
+        rows.append(["B = 0.4 (P = B (phi0 - phi_c))", pm(comb.get("B"), comb.get("B_err")) + " (all H)",
+                     verdict(comb.get("B"), comb.get("B_err"), PAPER["B"])])
+    main = load(out, "main.collapse.json")
+    main_per_H = load(out, "main.collapse-per-H.json")
+    for label, c in (("common phi_c", main), ("phi_c per H", main_per_H)):
+        if c and "unavailable" not in c:
+            q = c["fc_scaling"]["quality"].get("rms_log_scatter")
+            rows.append([f"f_c H = F(phi0 - phi_c) collapses (Eq:scaling_fc), {label}",
+                         f"rms log scatter {fmt(q)} over {c['fc_scaling']['quality'].get('comparisons')} comparisons",
+                         collapse_verdict(q)])
+    if main and "unavailable" not in main:
+        mu = main["fc_scaling"]["mu_s"]
+        rows.append(["mu_s ~ 0.1 from Eq:fc", f"{pm(mu.get('mean'), mu.get('std'))} (mean ± std over rows); from the slope {fmt(mu.get('from_slope'))}",
+                     verdict(mu.get("mean"), mu.get("std"), PAPER["mu_s"], "standard deviations of the rows")
+                     if mu.get("mean") is not None else "not measured"])
+        fl = main["flux_scaling"]
+        rows.append(["Q/(H^2 sqrt(phi0 - phi_c)) collapses against f H/(phi0 - phi_c) (Eq:scaling)",
+                     f"rms log scatter {fmt(fl['quality'].get('rms_log_scatter'))}", collapse_verdict(fl["quality"].get("rms_log_scatter"))])
+        on = fl["onset_fit"]
+        beta_paper = PAPER["rho_s"] * 0.85 / (2 * PAPER["mu_s"] * PAPER["B"])
+        rows.append([f"onset Q ~ (beta x - 1)^2 with beta = rho_s phi0/(2 mu_s B) = {beta_paper:.3g}",
+                     pm(on.get("beta"), on.get("beta_err")) if on.get("ok") else f"no fit: {on.get('reason')}",
+                     verdict(on.get("beta"), on.get("beta_err"), beta_paper) if on.get("ok") else "not measured"])
+    profile = load(out, "profile.json") or {"profiles": []}
+    if profile["profiles"]:
+        largest_H = max(p["H"] for p in profile["profiles"])
+        ps = [p for p in profile["profiles"] if p["H"] == largest_H]
+        plug = sum(p["plug_half_width_over_H"] for p in ps) / len(ps)
+        slip = sum(p["slip_fraction"] for p in ps) / len(ps)
+        rows.append(["just above f_c a plug flows between two sheared layers, no slip at the plates (Eq:u)",
+                     f"H = {largest_H:g}: plug half-width/H {fmt(plug, 2)}, slip u(plates)/U_M {fmt(slip, 2)}",
+                     ("plug: yes" if plug > 0.05 else "plug: no (u peaks without a flat centre)") + "; " +
+                     ("no slip: yes" if slip < 0.05 else f"no slip: no (the plates slip at {fmt(slip, 2)} U_M)")])
+    for entry in by_role.get("flux", [])[-1:]:
+        c = load(out, f"{slug(entry)}.continuum.json")
+        if c and "unavailable" not in c:
+            fit = c.get("fit", {})
+            rows.append([f"the continuum model (section IV) gives Q(f) ({entry['name']}, no slip)",
+                         (f"mu_s {pm(fit.get('mu_s'), fit.get('mu_s_err'))}, rms (Q_model - Q)/Q {fmt(c.get('Q_rms_rel_diff'))}"
+                          if fit.get("ok") else f"fit failed: {fit.get('reason', '')[:80]}"),
+                         (("yes (within 20 %)" if (c.get("Q_rms_rel_diff") or 1) <= 0.2 else f"no: Q off by {fmt(c.get('Q_rms_rel_diff'), 2)} rms")
+                          if fit.get("ok") else "not measured")])
+    return table(["claim of the paper", "jamflow, reduced set", "reproduced?"], rows)
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--out", required=True)
@@ -297,11 +423,14 @@ def main():
 
     # ---- small sizes ----
     w("## What the small sizes change\n")
-    w("- **phi_c shift**: see the pressure table; narrower channels jam at lower phi0 (the plates' rough "
-      "layers and the finite L, H). The collapses are shown both with the common phi_c and with each H's own.")
-    w("- **Scatter near f_c between seeds**: the (max - min)/mean column of the f_c table; each f_c rests on "
-      "the number of seeds stated there.")
-    w("- **Seeds**: the pressure points rest on the seeds in the first table; each f_c search on one seed.\n")
+    w(small_sizes(out, by_role, fc_by_key))
+    w("")
+    w("## The paper's claims, one by one\n")
+    w("The rule of the last column, fixed before the data: a number with a standard error agrees when it "
+      "lies within 2 standard errors of the paper's value; a collapse holds when its rms log scatter is at "
+      "most 0.1 (curves of different H within about 10 % of each other). Nothing was tuned to pass it.\n")
+    w(claims_table(out, by_role))
+    w("")
 
     os.makedirs(os.path.dirname(os.path.abspath(args.page)), exist_ok=True)
     with open(args.page, "w", encoding="utf-8") as f:
