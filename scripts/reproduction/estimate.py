@@ -50,25 +50,26 @@ def forces_of(request):
     return None  # an f_c search
 
 
-def main():
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--costs", required=True)
-    parser.add_argument("sweeps")
-    parser.add_argument("--markdown", action="store_true")
-    parser.add_argument("--rate", type=float, help="particle-steps per second of one core to cost with, instead of "
-                        "the measured run's median (which a loaded machine drags down)")
-    args = parser.parse_args()
-    with open(args.costs, encoding="utf-8") as f:
+class EstimateError(Exception):
+    """The measured run cannot calibrate the estimate (says what is missing)."""
+
+
+def estimate(costs_path, sweeps_dir, markdown=False, rate=None):
+    """The estimate's lines (a table and its calibration), or EstimateError."""
+    with open(costs_path, encoding="utf-8") as f:
         jobs = [j for j in json.load(f)["jobs"] if j.get("production_time") and j.get("particle_steps")]
     if not jobs:
-        raise SystemExit("estimate: no finished jobs with costs in " + args.costs)
+        raise EstimateError("no finished jobs with costs in " + costs_path)
     forced = [j for j in jobs if j["f"] > 0]
+    if not forced:
+        raise EstimateError(f"no finished job with f > 0 in {costs_path}: the production time of forced jobs "
+                            "cannot be fitted yet")
     pressure = [j for j in jobs if j["f"] == 0]
     law_forced = power_law([(j["H"], j["production_time"]) for j in forced])
     law_pressure = power_law([(j["H"], j["production_time"]) for j in pressure]) or law_forced
     rates = [j["particle_steps_per_s"] for j in jobs if j.get("particle_steps_per_s")]
     measured_rate = statistics.median(rates)
-    rate = args.rate or measured_rate
+    rate = rate or measured_rate
     cpus = sorted({j.get("cpu") or "unknown CPU" for j in jobs})
     series_jobs = {}
     for j in forced:
@@ -83,7 +84,7 @@ def main():
 
     rows = []
     total_steps = 0.0
-    for path in sorted(glob.glob(os.path.join(args.sweeps, "*.json"))):
+    for path in sorted(glob.glob(os.path.join(sweeps_dir, "*.json"))):
         with open(path, encoding="utf-8") as f:
             req = json.load(f)
         d = req.get("defaults", {})
@@ -112,7 +113,7 @@ def main():
         rows.append((os.path.basename(path), req.get("name", ""), count, steps, steps / rate / 3600))
     a, b = law_forced
     lines = []
-    if args.markdown:
+    if markdown:
         lines.append("| sweep file | name | jobs | particle-steps | core-hours |")
         lines.append("|---|---|---|---|---|")
         for r in rows:
@@ -124,13 +125,27 @@ def main():
         lines.append(f"{'all':28s} {sum(r[2] for r in rows):8.0f} jobs {total_steps:10.2e} particle-steps "
                      f"{total_steps / rate / 3600:8.1f} core-hours")
     lines.append("")
-    lines.append(f"Calibration: {len(jobs)} finished jobs of {args.costs} (H = {', '.join(f'{h:g}' for h in Hs)}); "
+    lines.append(f"Calibration: {len(jobs)} finished jobs of {costs_path} (H = {', '.join(f'{h:g}' for h in Hs)}); "
                  f"forced production time ~ {math.exp(a):.3g} H^{b:.2f}; {jobs_per_series:.1f} jobs per f_c series; "
                  f"median measured rate {measured_rate:.3g} particle-steps/s per job ({', '.join(cpus)}); core-hours at "
                  f"{rate:.3g} particle-steps/s per core. Extrapolating the "
                  "power law far beyond the measured H is the estimate's weakest step: near f_c the relaxation "
                  "time grows faster than any fixed power (critical slowing down), so read these as lower bounds.")
-    print("\n".join(lines))
+    return lines
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--costs", required=True)
+    parser.add_argument("sweeps")
+    parser.add_argument("--markdown", action="store_true")
+    parser.add_argument("--rate", type=float, help="particle-steps per second of one core to cost with, instead of "
+                        "the measured run's median (which a loaded machine drags down)")
+    args = parser.parse_args()
+    try:
+        print("\n".join(estimate(args.costs, args.sweeps, args.markdown, args.rate)))
+    except EstimateError as error:
+        raise SystemExit(f"estimate: {error}")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,8 @@ import math
 import os
 import time
 
+import estimate as cost_model  # scripts/reproduction/estimate.py, beside this script
+
 PAPER = {"phi_c": 0.843, "phi_c_per_H": {200: 0.8425, 300: 0.8430, 400: 0.8430}, "B": 0.4, "mu_s": 0.1,
          "rho_s": 4 / math.pi}
 
@@ -424,6 +426,16 @@ def main():
     # ---- small sizes ----
     w("## What the small sizes change\n")
     w(small_sizes(out, by_role, fc_by_key))
+    w("")
+    w("## The paper's own sizes: what they would cost\n")
+    w("`sweeps/paper/` holds the paper's sweeps (L = 200, H = 200, 300, 400). Their cost, estimated by "
+      "`scripts/reproduction/estimate.py --costs " + os.path.join(out, "costs.json") + " sweeps/paper --markdown` "
+      "from the jobs of this run (its model is in the script's docstring):\n")
+    try:
+        w("\n".join(cost_model.estimate(os.path.join(out, "costs.json"), os.path.join(
+            os.path.dirname(os.path.abspath(__file__)), "..", "..", "sweeps", "paper"), markdown=True)))
+    except (OSError, ValueError, KeyError, cost_model.EstimateError) as error:
+        w(f"*(no estimate: {error})*")
     w("")
     w("## The paper's claims, one by one\n")
     w("The rule of the last column, fixed before the data: a number with a standard error agrees when it "
