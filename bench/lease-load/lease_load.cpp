@@ -1,8 +1,15 @@
 // Load on the lease API: N simulated workers (threads, no simulation) on loopback claim tiny
 // jobs from a real jamflow-server (in this process, its own HTTP threads), heartbeat every few
-// seconds while a job "runs" (a sleep), and complete it. Prints claims per second, p50/p99 of
-// claim, heartbeat and complete latencies, and checks in the store that every job reached done
-// exactly once and none was lost. A benchmark: it prints figures, it asserts nothing for CI.
+// seconds while a job "runs" (a sleep), and complete it, while R readers poll the sweep's
+// progress (GET /v1/sweeps/{id}, as `jamflow watch` and the dashboard do). Prints claims per
+// second, p50/p99 of claim, heartbeat, complete and read latencies, and checks in the store that
+// every job reached done exactly once and none was lost.
+//
+// --ab runs rounds alternately with reads through the writer's one connection
+// (read_connections 0, the server before issue 14) and with read connections of their own
+// (ServerOptions::read_connections), A B A B ..., each round on a fresh database, so both are
+// measured in the same run under the same machine load. A benchmark: it prints figures and
+// exits 1 only when a job was lost or run twice.
 #include <unistd.h>
 
 #include <algorithm>
@@ -16,6 +23,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <httplib.h>
 #include <nlohmann/json.hpp>
 
 #include "jamflow/http/server.hpp"
@@ -51,33 +59,37 @@ std::string tiny_scene(int seed) {
       .dump();
 }
 
-}  // namespace
+struct Load {
+  int workers = 500, jobs = 5000, server_threads = 16, readers = 20;
+  double job_min_s = 0.5, job_max_s = 3.0, heartbeat_s = 2.0, read_every_s = 0.1;
+};
 
-int main(int argc, char** argv) {
-  CLI::App app{"lease_load: simulated workers against the lease API over loopback"};
-  int workers = 500, jobs = 5000, server_threads = 16;
-  double job_min_s = 0.5, job_max_s = 3.0, heartbeat_s = 2.0;
-  app.add_option("--workers", workers, "simulated workers (threads)")->check(CLI::Range(1, 5000))->capture_default_str();
-  app.add_option("--jobs", jobs, "jobs in the sweep")->check(CLI::Range(1, 1000000))->capture_default_str();
-  app.add_option("--job-min", job_min_s, "shortest simulated job, s")->capture_default_str();
-  app.add_option("--job-max", job_max_s, "longest simulated job, s")->capture_default_str();
-  app.add_option("--heartbeat", heartbeat_s, "seconds between heartbeats of a running job")->capture_default_str();
-  app.add_option("--server-threads", server_threads, "the server's request threads")->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+struct RoundFigures {
+  double wall = 0.0, claims_per_s = 0.0, claim_p50 = 0.0, claim_p99 = 0.0, read_p50 = 0.0, read_p99 = 0.0;
+  int wrong = 0;
+};
 
+double quantile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1))];
+}
+
+RoundFigures run_round(const Load& load, int read_connections) {
   char dir_template[] = "/tmp/jamflow-lease-load-XXXXXX";
-  if (::mkdtemp(dir_template) == nullptr) return 1;
+  if (::mkdtemp(dir_template) == nullptr) throw std::runtime_error("mkdtemp failed");
   const std::string dir = dir_template;
   jamflow::http::ServerOptions options;
   options.db_path = dir + "/jobs.db";
   options.data_dir = dir + "/data";
   options.search_poll = std::chrono::milliseconds(0);
-  options.threads = server_threads;
+  options.threads = load.server_threads;
+  options.read_connections = read_connections;
   std::int64_t sweep_id = 0;
   {
     jamflow::store::JobStore store = jamflow::store::JobStore::open(options.db_path);
     jamflow::store::SweepSubmission submission{"load", "{}", 0, 3, {}};
-    for (int i = 0; i < jobs; ++i) submission.scenes.push_back(tiny_scene(i + 1));
+    for (int i = 0; i < load.jobs; ++i) submission.scenes.push_back(tiny_scene(i + 1));
     sweep_id = store.submit_sweep(submission).sweep_id;
   }
   jamflow::http::ApiServer server(options);
@@ -85,14 +97,30 @@ int main(int argc, char** argv) {
   std::thread serving([&] { server.listen_after_bind(); });
   const std::string url = "http://127.0.0.1:" + std::to_string(port);
 
-  Samples claim_latency, heartbeat_latency, complete_latency;
-  std::atomic<int> claimed{0}, completed{0}, lost{0}, unavailable{0};
+  Samples claim_latency, heartbeat_latency, complete_latency, read_latency;
+  std::atomic<int> claimed{0}, completed{0}, lost{0}, unavailable{0}, read_errors{0};
+  std::atomic<bool> draining{true};
   const auto start = Clock::now();
+  std::vector<std::thread> readers;
+  for (int r = 0; r < load.readers; ++r) {
+    readers.emplace_back([&] {
+      while (draining) {
+        httplib::Client client(url);
+        client.set_connection_timeout(std::chrono::seconds(10));
+        client.set_read_timeout(std::chrono::seconds(30));
+        const auto t = Clock::now();
+        const auto answer = client.Get("/v1/sweeps/" + std::to_string(sweep_id));
+        if (answer && answer->status == 200) read_latency.add(since(t));
+        else ++read_errors;
+        std::this_thread::sleep_for(std::chrono::duration<double>(load.read_every_s));
+      }
+    });
+  }
   std::vector<std::thread> threads;
-  for (int w = 0; w < workers; ++w) {
+  for (int w = 0; w < load.workers; ++w) {
     threads.emplace_back([&, w] {
       std::mt19937_64 random(static_cast<unsigned>(w) * 7919U + 1U);
-      std::uniform_real_distribution<double> duration(job_min_s, job_max_s);
+      std::uniform_real_distribution<double> duration(load.job_min_s, load.job_max_s);
       auto queue = jamflow::worker::open_http_queue(url, "");
       std::int64_t id = 0;
       while (id == 0) {
@@ -115,15 +143,19 @@ int main(int argc, char** argv) {
           continue;
         }
         if (!lease) {
-          const auto backlog = queue->backlog();
-          if (backlog.queued == 0 && backlog.running == 0) return;
+          try {
+            const auto backlog = queue->backlog();
+            if (backlog.queued == 0 && backlog.running == 0) return;
+          } catch (const QueueUnavailable&) {
+            ++unavailable;
+          }
           std::this_thread::sleep_for(std::chrono::milliseconds(200));
           continue;
         }
         ++claimed;
         double left = duration(random);
         while (left > 0.0) {
-          const double step = std::min(left, heartbeat_s);
+          const double step = std::min(left, load.heartbeat_s);
           std::this_thread::sleep_for(std::chrono::duration<double>(step));
           left -= step;
           if (left > 0.0) {
@@ -154,6 +186,8 @@ int main(int argc, char** argv) {
   }
   for (auto& t : threads) t.join();
   const double wall = since(start);
+  draining = false;
+  for (auto& t : readers) t.join();
   server.stop();
   serving.join();
 
@@ -161,19 +195,99 @@ int main(int argc, char** argv) {
   int done_once = 0, wrong = 0;
   for (const auto& job : store.sweep_jobs(sweep_id)) {
     int done_events = 0;
-    for (const auto& event : store.get_job(job.id)->events) done_events += event.to_state == "done" ? 1 : 0;
+    const auto detail = store.get_job(job.id);  // kept: a range-for over a temporary's member dangles
+    for (const auto& event : detail->events) done_events += event.to_state == "done" ? 1 : 0;
     if (job.state == jamflow::store::JobState::done && done_events == 1) ++done_once;
     else ++wrong;
   }
-  std::printf("lease_load: %d workers, %d jobs of %.1f-%.1f s, heartbeat every %.1f s, %d server threads\n", workers,
-              jobs, job_min_s, job_max_s, heartbeat_s, server_threads);
-  std::printf("  wall %.2f s: %.1f claims/s (%d claims, %d completions applied, %d refused, %d unavailable answers)\n",
-              wall, claimed.load() / wall, claimed.load(), completed.load(), lost.load(), unavailable.load());
+  std::printf("round, read_connections %d (%s):\n", read_connections,
+              read_connections == 0 ? "reads share the writer's connection" : "readers have their own connections");
+  std::printf("  wall %.2f s: %.1f claims/s (%d claims, %d completions applied, %d refused, %d unavailable answers, "
+              "%d failed reads)\n",
+              wall, claimed.load() / wall, claimed.load(), completed.load(), lost.load(), unavailable.load(),
+              read_errors.load());
+  RoundFigures figures;
+  figures.wall = wall;
+  figures.claims_per_s = claimed.load() / wall;
+  figures.claim_p50 = quantile(claim_latency.seconds, 0.5);
+  figures.claim_p99 = quantile(claim_latency.seconds, 0.99);
+  figures.read_p50 = quantile(read_latency.seconds, 0.5);
+  figures.read_p99 = quantile(read_latency.seconds, 0.99);
   claim_latency.print("claim");
   heartbeat_latency.print("heartbeat");
   complete_latency.print("complete");
+  read_latency.print("read");
+  const std::string integrity = store.integrity_check();
   std::printf("  exactly once: %d of %d jobs done with one done event, %d otherwise; integrity_check %s\n", done_once,
-              jobs, wrong, store.integrity_check().c_str());
+              load.jobs, wrong, integrity.c_str());
+  std::fflush(stdout);
+  figures.wrong = wrong + (integrity == "ok" ? 0 : 1);
   std::filesystem::remove_all(dir);
+  return figures;
+}
+
+double load_average() {
+  double one = 0.0;
+  if (FILE* file = std::fopen("/proc/loadavg", "r")) {
+    if (std::fscanf(file, "%lf", &one) != 1) one = 0.0;
+    std::fclose(file);
+  }
+  return one;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"lease_load: simulated workers against the lease API over loopback"};
+  Load load;
+  int rounds = 2, read_connections = 16;
+  bool ab = false;
+  app.add_option("--workers", load.workers, "simulated workers (threads)")->check(CLI::Range(1, 5000))->capture_default_str();
+  app.add_option("--jobs", load.jobs, "jobs in the sweep")->check(CLI::Range(1, 1000000))->capture_default_str();
+  app.add_option("--job-min", load.job_min_s, "shortest simulated job, s")->check(CLI::Range(0.0, 3600.0))->capture_default_str();
+  app.add_option("--job-max", load.job_max_s, "longest simulated job, s")->check(CLI::Range(0.0, 3600.0))->capture_default_str();
+  app.add_option("--heartbeat", load.heartbeat_s, "seconds between heartbeats of a running job")
+      ->check(CLI::Range(0.001, 3600.0))->capture_default_str();
+  app.add_option("--server-threads", load.server_threads, "the server's request threads")
+      ->check(CLI::Range(3, 1024))->capture_default_str();
+  app.add_option("--readers", load.readers, "threads polling GET /v1/sweeps/{id}")->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  app.add_option("--read-every", load.read_every_s, "each reader's pause between polls, s")
+      ->check(CLI::Range(0.0, 60.0))->capture_default_str();
+  app.add_option("--read-connections", read_connections, "the server's read connections (0: share the writer's)")
+      ->check(CLI::Range(0, 1024))->capture_default_str();
+  app.add_flag("--ab", ab, "alternate rounds: read_connections 0, then --read-connections, ...");
+  app.add_option("--rounds", rounds, "with --ab: rounds of each")->check(CLI::Range(1, 100))->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  if (load.job_min_s > load.job_max_s) {
+    std::fprintf(stderr, "--job-min (%g) must not exceed --job-max (%g)\n", load.job_min_s, load.job_max_s);
+    return 2;
+  }
+
+  std::printf("lease_load: %d workers, %d jobs of %.2f-%.2f s, heartbeat every %.2f s, %d readers every %.2f s, "
+              "%d server threads; load average %.2f at start\n",
+              load.workers, load.jobs, load.job_min_s, load.job_max_s, load.heartbeat_s, load.readers,
+              load.read_every_s, load.server_threads, load_average());
+  std::vector<int> modes = ab ? std::vector<int>{0, read_connections} : std::vector<int>{read_connections};
+  std::vector<std::vector<RoundFigures>> figures(modes.size());
+  int wrong = 0;
+  for (int round = 0; round < (ab ? rounds : 1); ++round) {
+    for (std::size_t m = 0; m < modes.size(); ++m) {
+      figures[m].push_back(run_round(load, modes[m]));
+      wrong += figures[m].back().wrong;
+      std::printf("  load average %.2f after the round\n", load_average());
+    }
+  }
+  if (ab) {
+    std::printf("A/B summary (every round, in the order run: interleaved):\n");
+    for (std::size_t m = 0; m < modes.size(); ++m) {
+      std::printf("  read_connections %4d:", modes[m]);
+      for (const RoundFigures& f : figures[m]) {
+        std::printf("  [%.1f claims/s, claim p50 %.0f p99 %.0f ms, read p50 %.0f p99 %.0f ms]", f.claims_per_s,
+                    1e3 * f.claim_p50, 1e3 * f.claim_p99, 1e3 * f.read_p50, 1e3 * f.read_p99);
+      }
+      std::printf("\n");
+    }
+  }
   return wrong == 0 ? 0 : 1;
 }

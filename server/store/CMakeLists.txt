@@ -9,6 +9,7 @@ configure_file(src/queue_sql.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/queue_
 
 add_library(jamflow_store STATIC
   src/sqlite_handle.cpp
+  src/reader_pool.cpp
   src/job_store.cpp
 )
 target_include_directories(jamflow_store

@@ -6,6 +6,8 @@
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <atomic>
+#include <memory>
 #include <thread>
 
 #include "jamflow/scene.hpp"
@@ -122,6 +124,62 @@ TEST(JobStore, ClaimHeartbeatCompleteAndFamilyPressure) {
   // Completing twice is fenced: the lease ended.
   EXPECT_EQ(store.complete(lease->job_id, lease->token, fake_result("flowing")), WriteOutcome::lease_lost);
   EXPECT_EQ(store.metrics().workers_alive, 1);
+}
+
+// Readers have their own connections under WAL (issue 14): a read does not queue behind a write
+// that waits for the database's write lock, and it sees every write committed before it.
+TEST(JobStore, ReadsDoNotWaitForAWriteStuckBehindAnotherWriter) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"), 3000, 4);
+  const SubmitResult sweep = store.submit_sweep({"s", "{}", 0, 3, {tiny_scene(0.01)}});
+  const std::int64_t worker = store.register_worker("host", 1);
+  // Another process's writer holds the write lock (BEGIN IMMEDIATE on its own connection).
+  sqlite3* other = nullptr;
+  ASSERT_EQ(sqlite3_open(dir.file("queue.db").c_str(), &other), SQLITE_OK);
+  std::unique_ptr<sqlite3, decltype(&sqlite3_close)> other_owner(other, &sqlite3_close);
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK);
+
+  std::atomic<bool> claim_returned{false};
+  std::optional<Lease> lease;
+  std::thread claimer([&] {  // a write: waits (busy timeout) for the other writer, holding the store's writer
+    try {
+      lease = store.claim(worker, 30.0);
+    } catch (const StoreError&) {  // busy past the timeout: the reads below would have waited for it
+    }
+    claim_returned = true;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // let the claim start waiting
+  const std::optional<SweepInfo> read = store.get_sweep(sweep.sweep_id);
+  const std::vector<JobInfo> jobs = store.sweep_jobs(sweep.sweep_id);
+  const Metrics metrics = store.metrics();
+  EXPECT_FALSE(claim_returned) << "the reads waited for the stuck write (one shared connection)";
+  ASSERT_TRUE(read);
+  EXPECT_EQ(read->counts.queued, 1);
+  EXPECT_EQ(jobs.size(), 1U);
+  EXPECT_EQ(metrics.jobs.queued, 1);
+
+  ASSERT_EQ(sqlite3_exec(other, "ROLLBACK", nullptr, nullptr, nullptr), SQLITE_OK);
+  claimer.join();
+  ASSERT_TRUE(lease) << "the claim goes through once the other writer is gone";
+  // The claim just committed on the writer: a read right after it, on a read connection, sees it.
+  EXPECT_EQ(store.get_job(lease->job_id)->job.state, JobState::running);
+  EXPECT_EQ(store.held_lease(lease->job_id, lease->token)->job_id, lease->job_id);
+  EXPECT_EQ(store.integrity_check(), "ok");
+}
+
+TEST(JobStore, ReadConnectionsOutOfRangeAreRefusedByName) {
+  TempDir dir;
+  try {
+    JobStore::open(dir.file("queue.db"), 1000, -1);
+    FAIL() << "read_connections -1 was accepted";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("read_connections must be in [0, 1024]"), std::string::npos)
+        << error.what();
+  }
+  // 0: every read through the writer's connection, which still answers.
+  JobStore shared = JobStore::open(dir.file("queue.db"), 1000, 0);
+  const SubmitResult sweep = shared.submit_sweep({"s", "{}", 0, 3, {tiny_scene(0.01)}});
+  EXPECT_EQ(shared.get_sweep(sweep.sweep_id)->counts.queued, 1);
 }
 
 // A worker whose lease expired and was taken over cannot write anything (fencing by token).

@@ -217,8 +217,9 @@ struct ApiServer::Impl {
   LeaseApi leases;
 
   explicit Impl(ServerOptions opts)
-      : options(std::move(opts)), store(store::JobStore::open(options.db_path)), driver(store, options.search_poll),
-        db_identity(options.db_path), startup_check(store.quick_check()),
+      : options(std::move(opts)),
+        store(store::JobStore::open(options.db_path, 10000, options.read_connections)),
+        driver(store, options.search_poll), db_identity(options.db_path), startup_check(store.quick_check()),
         guard{options.allowed_hosts, options.allowed_origins, options.token}, server(listener_limits(options)),
         leases(store, {options.data_dir, options.bind, options.token}) {
     install();

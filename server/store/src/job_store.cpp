@@ -14,11 +14,13 @@
 
 #include "jamflow/scene.hpp"
 #include "queue_sql.hpp"
+#include "reader_pool.hpp"
 #include "sqlite_handle.hpp"
 
 namespace jamflow::store {
 
 using detail::Database;
+using detail::ReaderPool;
 using detail::Statement;
 using detail::Transaction;
 using nlohmann::json;
@@ -271,9 +273,30 @@ std::optional<JobState> parse_job_state(std::string_view name) {
 }
 
 struct JobStore::Impl {
-  explicit Impl(Database database) : db(std::move(database)) {}
-  std::mutex mutex;
-  Database db;
+  Impl(Database database, std::unique_ptr<ReaderPool> pool) : db(std::move(database)), readers(std::move(pool)) {}
+  std::mutex mutex;  // serialises the writer connection
+  Database db;       // every write, and every read when readers is null
+  std::unique_ptr<ReaderPool> readers;  // declared after db: closed before it
+
+  // A read method's connection: a read-only one of its own from the pool (parallel with other
+  // reads and with writes under WAL), or the writer's under the mutex when there is no pool.
+  class Reading {
+   public:
+    explicit Reading(Impl& impl) {
+      if (impl.readers) {
+        m_borrowed.emplace(impl.readers->borrow());
+      } else {
+        m_lock = std::unique_lock(impl.mutex);
+        m_writer = &impl.db;
+      }
+    }
+    Database& db() { return m_borrowed ? m_borrowed->db() : *m_writer; }
+
+   private:
+    std::unique_lock<std::mutex> m_lock;
+    std::optional<ReaderPool::Borrowed> m_borrowed;
+    Database* m_writer = nullptr;
+  };
 };
 
 JobStore::JobStore(std::unique_ptr<Impl> impl) : m_impl(std::move(impl)) {}
@@ -281,7 +304,11 @@ JobStore::~JobStore() = default;
 JobStore::JobStore(JobStore&&) noexcept = default;
 JobStore& JobStore::operator=(JobStore&&) noexcept = default;
 
-JobStore JobStore::open(const std::string& path, int busy_timeout_ms) {
+JobStore JobStore::open(const std::string& path, int busy_timeout_ms, int read_connections) {
+  if (read_connections < 0 || read_connections > k_read_connections_max) {
+    throw std::invalid_argument("read_connections must be in [0, " + std::to_string(k_read_connections_max) +
+                                "] (0: reads share the writer's connection), got " + std::to_string(read_connections));
+  }
   Database db = Database::open(path, busy_timeout_ms);
   {
     Statement mode = db.prepare("PRAGMA journal_mode = WAL");
@@ -294,7 +321,11 @@ JobStore JobStore::open(const std::string& path, int busy_timeout_ms) {
   db.exec("PRAGMA synchronous = NORMAL");
   db.exec("PRAGMA foreign_keys = ON");
   apply_migrations(db);
-  return JobStore(std::make_unique<Impl>(std::move(db)));
+  // Opened after the writer made the file WAL and migrated it; each reader is opened on demand.
+  auto readers = read_connections == 0 ? nullptr
+                                       : std::make_unique<ReaderPool>(path, busy_timeout_ms,
+                                                                      static_cast<std::size_t>(read_connections));
+  return JobStore(std::make_unique<Impl>(std::move(db), std::move(readers)));
 }
 
 int JobStore::schema_version() {
@@ -314,8 +345,8 @@ std::string JobStore::quick_check() {
 }
 
 std::string JobStore::integrity_check() {
-  std::lock_guard lock(m_impl->mutex);
-  Statement check = m_impl->db.prepare("PRAGMA integrity_check");
+  Impl::Reading reading(*m_impl);
+  Statement check = reading.db().prepare("PRAGMA integrity_check");
   std::string out;
   while (check.step()) {
     if (!out.empty()) out += "\n";
@@ -514,24 +545,24 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
 }
 
 std::vector<SweepInfo> JobStore::list_sweeps() {
-  std::lock_guard lock(m_impl->mutex);
-  Statement select = m_impl->db.prepare(std::string(k_sweep_query) + "GROUP BY s.id ORDER BY s.id DESC");
+  Impl::Reading reading(*m_impl);
+  Statement select = reading.db().prepare(std::string(k_sweep_query) + "GROUP BY s.id ORDER BY s.id DESC");
   std::vector<SweepInfo> out;
   while (select.step()) out.push_back(read_sweep(select));
   return out;
 }
 
 std::optional<SweepInfo> JobStore::get_sweep(std::int64_t sweep_id) {
-  std::lock_guard lock(m_impl->mutex);
-  Statement select = m_impl->db.prepare(std::string(k_sweep_query) + "WHERE s.id = ? GROUP BY s.id");
+  Impl::Reading reading(*m_impl);
+  Statement select = reading.db().prepare(std::string(k_sweep_query) + "WHERE s.id = ? GROUP BY s.id");
   select.bind(1, sweep_id);
   if (!select.step()) return std::nullopt;
   return read_sweep(select);
 }
 
 std::vector<JobInfo> JobStore::sweep_jobs(std::int64_t sweep_id) {
-  std::lock_guard lock(m_impl->mutex);
-  Statement select = m_impl->db.prepare(std::string("SELECT ") + k_job_columns +
+  Impl::Reading reading(*m_impl);
+  Statement select = reading.db().prepare(std::string("SELECT ") + k_job_columns +
                                         " FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id "
                                         "LEFT JOIN results r ON r.job_id = j.id WHERE sj.sweep_id = ? ORDER BY j.id");
   select.bind(1, sweep_id);
@@ -572,8 +603,8 @@ std::vector<SweepJobRow> JobStore::list_sweep_jobs(std::int64_t sweep_id, const 
   }
   sql += " ORDER BY id";
 
-  std::lock_guard lock(m_impl->mutex);
-  Statement select = m_impl->db.prepare(sql);
+  Impl::Reading reading(*m_impl);
+  Statement select = reading.db().prepare(sql);
   select.bind(1, sweep_id);
   for (std::size_t i = 0; i < states.size(); ++i) select.bind(static_cast<int>(i) + 2, job_state_name(states[i]));
   std::vector<SweepJobRow> out;
@@ -598,8 +629,8 @@ std::vector<SweepJobRow> JobStore::list_sweep_jobs(std::int64_t sweep_id, const 
 }
 
 std::optional<JobDetail> JobStore::get_job(std::int64_t job_id) {
-  std::lock_guard lock(m_impl->mutex);
-  Database& db = m_impl->db;
+  Impl::Reading reading(*m_impl);
+  Database& db = reading.db();
   Transaction transaction(db, Transaction::Mode::deferred);  // one consistent snapshot
   Statement select = db.prepare(std::string("SELECT ") + k_job_columns +
                                 " FROM jobs j LEFT JOIN results r ON r.job_id = j.id WHERE j.id = ?");
@@ -675,8 +706,8 @@ std::optional<CancelResult> JobStore::cancel_sweep(std::int64_t sweep_id) {
 }
 
 Metrics JobStore::metrics(double alive_within_s) {
-  std::lock_guard lock(m_impl->mutex);
-  Database& db = m_impl->db;
+  Impl::Reading reading(*m_impl);
+  Database& db = reading.db();
   Transaction transaction(db, Transaction::Mode::deferred);
   Metrics out;
   Statement states = db.prepare("SELECT state, COUNT(*) FROM jobs GROUP BY state");
@@ -705,9 +736,9 @@ Metrics JobStore::metrics(double alive_within_s) {
 }
 
 std::vector<WorkerInfo> JobStore::list_workers() {
-  std::lock_guard lock(m_impl->mutex);
+  Impl::Reading reading(*m_impl);
   Statement select =
-      m_impl->db.prepare("SELECT id, host, pid, started_at, last_seen, stopped_at FROM workers ORDER BY id");
+      reading.db().prepare("SELECT id, host, pid, started_at, last_seen, stopped_at FROM workers ORDER BY id");
   std::vector<WorkerInfo> out;
   while (select.step()) {
     out.push_back({select.int64(0), select.text(1), select.int64(2), select.real(3), select.real(4),
@@ -717,18 +748,18 @@ std::vector<WorkerInfo> JobStore::list_workers() {
 }
 
 std::optional<FamilyInfo> JobStore::get_family(const std::string& family_hash_text) {
-  std::lock_guard lock(m_impl->mutex);
+  Impl::Reading reading(*m_impl);
   Statement select =
-      m_impl->db.prepare(std::string("SELECT ") + k_family_columns + " FROM families WHERE family_hash = ?");
+      reading.db().prepare(std::string("SELECT ") + k_family_columns + " FROM families WHERE family_hash = ?");
   select.bind(1, family_hash_text);
   if (!select.step()) return std::nullopt;
   return read_family(select);
 }
 
 std::vector<FamilyInfo> JobStore::list_families() {
-  std::lock_guard lock(m_impl->mutex);
+  Impl::Reading reading(*m_impl);
   Statement select =
-      m_impl->db.prepare(std::string("SELECT ") + k_family_columns + " FROM families ORDER BY phi0, H, family_hash");
+      reading.db().prepare(std::string("SELECT ") + k_family_columns + " FROM families ORDER BY phi0, H, family_hash");
   std::vector<FamilyInfo> out;
   while (select.step()) out.push_back(read_family(select));
   return out;
@@ -802,8 +833,8 @@ std::optional<Lease> JobStore::claim(std::int64_t worker_id, double lease_second
 }
 
 std::optional<Lease> JobStore::held_lease(std::int64_t job_id, const std::string& token) {
-  std::lock_guard lock(m_impl->mutex);
-  Statement select = m_impl->db.prepare(
+  Impl::Reading reading(*m_impl);
+  Statement select = reading.db().prepare(
       "SELECT hash, family_hash, scene_json, attempts, progress_json, lease_expires_at FROM jobs "
       "WHERE id = ? AND state = 'running' AND lease_token = ?");
   select.bind_all(job_id, token);

@@ -3,9 +3,11 @@
 
 namespace jamflow::store::detail {
 
-Database Database::open(const std::string& path, int busy_timeout_ms) {
+namespace {
+
+std::unique_ptr<sqlite3, ConnectionCloser> open_connection(const std::string& path, int flags, int busy_timeout_ms) {
   sqlite3* raw = nullptr;
-  const int code = sqlite3_open_v2(path.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+  const int code = sqlite3_open_v2(path.c_str(), &raw, flags, nullptr);
   std::unique_ptr<sqlite3, ConnectionCloser> db(raw);
   if (code != SQLITE_OK) {
     const std::string detail = raw ? sqlite3_errmsg(raw) : sqlite3_errstr(code);
@@ -13,7 +15,17 @@ Database Database::open(const std::string& path, int busy_timeout_ms) {
   }
   sqlite3_extended_result_codes(raw, 1);
   sqlite3_busy_timeout(raw, busy_timeout_ms);
-  return Database(std::move(db));
+  return db;
+}
+
+}  // namespace
+
+Database Database::open_read_only(const std::string& path, int busy_timeout_ms) {
+  return Database(open_connection(path, SQLITE_OPEN_READONLY, busy_timeout_ms));
+}
+
+Database Database::open(const std::string& path, int busy_timeout_ms) {
+  return Database(open_connection(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, busy_timeout_ms));
 }
 
 void Database::fail(int code, const std::string& context) const {

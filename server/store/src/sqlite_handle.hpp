@@ -30,6 +30,8 @@ class Database {
  public:
   // Opens read-write, creating the file; sets the busy timeout. Throws StoreError.
   static Database open(const std::string& path, int busy_timeout_ms);
+  // Opens an existing file read-only (SQLITE_OPEN_READONLY); sets the busy timeout. Throws StoreError.
+  static Database open_read_only(const std::string& path, int busy_timeout_ms);
 
   // Runs SQL text without parameters (pragmas, schema, BEGIN/COMMIT).
   void exec(const std::string& sql);

@@ -37,6 +37,9 @@ struct ServerOptions {
   // ApiServer::search_pass() instead).
   std::chrono::milliseconds search_poll{1000};
   int threads = 16;          // request threads
+  // Idle read-only SQLite connections kept for the store's read methods (JobStore::open); 0
+  // sends every read through the writer's connection, serialised with the writes.
+  int read_connections = 16;
   int reserved_threads = 2;  // threads only /healthz and /v1/leases/... use
   // From a request's first byte to its last (headers and body); past it the answer is 408.
   std::chrono::milliseconds request_deadline{10000};

@@ -9,8 +9,11 @@
 // (compact dumps); the store parses only what it needs (scenes, and a result's "status",
 // "reason", "particle_steps" and "relaxed.plate_pressure").
 //
-// Thread safety: a JobStore is one SQLite connection guarded by an internal mutex, so one
-// object may be shared by threads (calls are serialised); for parallelism open one per thread.
+// Thread safety: one object may be shared by threads. Writes go through one writer connection
+// guarded by an internal mutex (serialised); the read methods (list_*, get_*, sweep_jobs,
+// metrics, held_lease, integrity_check) each borrow a read-only connection
+// of their own from a pool, so under WAL they run in parallel with each other and with writes,
+// and see everything committed before they began.
 //
 // Failures:
 // - an invalid scene at submit: jamflow::SceneError, field named as "scenes[i].<field>";
@@ -236,7 +239,11 @@ class JobStore {
  public:
   // Opens (creating if needed) the database, applies pending migrations (PRAGMA user_version),
   // and sets WAL, busy_timeout and foreign_keys. Throws StoreError.
-  static JobStore open(const std::string& path, int busy_timeout_ms = 10000);
+  // read_connections: idle read-only connections kept for the read methods (more open on
+  // demand while more threads read at once); 0 sends reads through the writer's connection,
+  // serialised with the writes. std::invalid_argument outside [0, k_read_connections_max].
+  static constexpr int k_read_connections_max = 1024;
+  static JobStore open(const std::string& path, int busy_timeout_ms = 10000, int read_connections = 8);
   ~JobStore();
   JobStore(JobStore&&) noexcept;
   JobStore& operator=(JobStore&&) noexcept;

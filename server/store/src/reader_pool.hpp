@@ -1,0 +1,56 @@
+// Read-only SQLite connections for the job store's read methods. Under WAL a reader sees the
+// last committed state and neither waits for the writer nor blocks it, so the server's request
+// threads and the f_c search driver read in parallel, while every write stays serialised on the
+// store's one writer connection (JobStore's mutex and BEGIN IMMEDIATE).
+//
+// A connection is borrowed for one read method and handed back by the borrow's destructor;
+// connections are opened on demand (as many as there are concurrent readers) and at most
+// `max_idle` are kept open between reads.
+#pragma once
+
+#include <cstddef>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sqlite_handle.hpp"
+
+namespace jamflow::store::detail {
+
+class ReaderPool {
+ public:
+  ReaderPool(std::string path, int busy_timeout_ms, std::size_t max_idle);
+  ReaderPool(const ReaderPool&) = delete;
+  ReaderPool& operator=(const ReaderPool&) = delete;
+
+  // One connection, this thread's until the Borrowed is destroyed.
+  class Borrowed {
+   public:
+    Borrowed(ReaderPool& pool, Database db) : m_pool(&pool), m_db(std::move(db)) {}
+    ~Borrowed();
+    Borrowed(Borrowed&& other) noexcept : m_pool(other.m_pool), m_db(std::move(other.m_db)) { other.m_db.reset(); }
+    Borrowed(const Borrowed&) = delete;
+    Borrowed& operator=(const Borrowed&) = delete;
+    Borrowed& operator=(Borrowed&&) = delete;
+    Database& db() { return *m_db; }
+
+   private:
+    ReaderPool* m_pool;
+    std::optional<Database> m_db;
+  };
+
+  // An idle connection, or a new read-only one (throws StoreError when it cannot be opened).
+  Borrowed borrow();
+
+ private:
+  void give_back(Database db);
+
+  std::string m_path;
+  int m_busy_timeout_ms;
+  std::size_t m_max_idle;
+  std::mutex m_mutex;
+  std::vector<Database> m_idle;
+};
+
+}  // namespace jamflow::store::detail
