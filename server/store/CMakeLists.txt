@@ -17,4 +17,4 @@ target_include_directories(jamflow_store
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(jamflow_store
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE SQLite::SQLite3 jamflow_kernel)
+  PRIVATE SQLite::SQLite3 jamflow_kernel jamflow_common)

@@ -6,6 +6,7 @@
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <atomic>
 #include <memory>
 #include <thread>
@@ -180,6 +181,63 @@ TEST(JobStore, ReadConnectionsOutOfRangeAreRefusedByName) {
   JobStore shared = JobStore::open(dir.file("queue.db"), 1000, 0);
   const SubmitResult sweep = shared.submit_sweep({"s", "{}", 0, 3, {tiny_scene(0.01)}});
   EXPECT_EQ(shared.get_sweep(sweep.sweep_id)->counts.queued, 1);
+}
+
+// A read connection goes back to the pool between reads holding no snapshot: the one connection
+// of a pool of 1, reused by every read, sees each write committed on the writer before the read.
+TEST(JobStore, AReusedReadConnectionSeesEveryLaterCommit) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"), 3000, 1);
+  const SubmitResult sweep = store.submit_sweep({"s", "{}", 0, 3, {tiny_scene(0.01)}});
+  EXPECT_EQ(store.get_sweep(sweep.sweep_id)->counts.queued, 1);
+  const std::optional<Lease> lease = store.claim(store.register_worker("host", 1), 30.0);
+  ASSERT_TRUE(lease);
+  EXPECT_EQ(store.get_sweep(sweep.sweep_id)->counts.running, 1);
+  EXPECT_EQ(store.sweep_jobs(sweep.sweep_id).at(0).state, JobState::running);
+  ASSERT_EQ(store.complete(lease->job_id, lease->token, fake_result("flowing", 0.05)), WriteOutcome::applied);
+  EXPECT_EQ(store.get_sweep(sweep.sweep_id)->counts.done, 1);
+  EXPECT_EQ(store.metrics().jobs.done, 1);
+  EXPECT_FALSE(store.held_lease(lease->job_id, lease->token)) << "a read saw the lease after its completion";
+}
+
+// A read connection is opened only on the file the store's writer has open. Once the path names
+// another database (renamed over it) or nothing (deleted), a reader opened there would read a
+// different file (with the old file's -wal beside it): reads go through the writer's connection.
+TEST(JobStore, ReadsNeverOpenAFileThatReplacedTheStoresDatabase) {
+  TempDir dir;
+  // A store with one sweep, its pages checkpointed into the file (so a reader of the path reads
+  // the file at the path, not the old -wal's copy), and no read yet (its pool has no connection).
+  const auto store_with_one_sweep = [](const std::string& path) {
+    JobStore store = JobStore::open(path, 1000, 2);
+    store.submit_sweep({"mine", "{}", 0, 3, {tiny_scene(0.01)}});
+    sqlite3* raw = nullptr;
+    EXPECT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
+    std::unique_ptr<sqlite3, decltype(&sqlite3_close)> owner(raw, &sqlite3_close);
+    EXPECT_EQ(sqlite3_exec(raw, "PRAGMA wal_checkpoint(TRUNCATE)", nullptr, nullptr, nullptr), SQLITE_OK);
+    return store;
+  };
+  const auto names = [](JobStore& store) {
+    std::vector<std::string> out;
+    for (const SweepInfo& sweep : store.list_sweeps()) out.push_back(sweep.name);
+    return out;
+  };
+
+  const std::string path = dir.file("queue.db");
+  JobStore replaced = store_with_one_sweep(path);
+  {
+    JobStore other = JobStore::open(dir.file("other.db"), 1000, 0);
+    other.submit_sweep({"theirs", "{}", 0, 3, {tiny_scene(0.02)}});
+    other.submit_sweep({"theirs too", "{}", 0, 3, {tiny_scene(0.03)}});
+  }
+  ASSERT_EQ(std::rename(dir.file("other.db").c_str(), path.c_str()), 0);
+  EXPECT_EQ(names(replaced), std::vector<std::string>{"mine"}) << "a read opened the file renamed over the database";
+  EXPECT_EQ(replaced.metrics().jobs.queued, 1);
+  EXPECT_EQ(replaced.integrity_check(), "ok");
+
+  const std::string deleted_path = dir.file("deleted.db");
+  JobStore deleted = store_with_one_sweep(deleted_path);
+  ASSERT_EQ(std::remove(deleted_path.c_str()), 0);
+  EXPECT_EQ(names(deleted), std::vector<std::string>{"mine"}) << "the store's own (deleted) file no longer answered";
 }
 
 // A worker whose lease expired and was taken over cannot write anything (fencing by token).

@@ -252,7 +252,24 @@ SweepInfo read_sweep(const Statement& row) {
   return sweep;
 }
 
+// The device and inode of the file the writer connection has open, for the reader pool: taken
+// from the path, checked against the connection (the path still names the file it opened).
+common::FileIdentity pin_writers_file(const std::string& path, const Database& writer) {
+  std::optional<common::FileIdentity> pinned;
+  try {
+    pinned.emplace(path);
+  } catch (const std::runtime_error& error) {  // ":memory:", "": no file another connection could open
+    throw StoreError("read_connections > 0 needs a database file that other connections can open, and '" + path +
+                     "' is none (" + error.what() + "); open it with read_connections 0");
+  }
+  if (writer.file_has_moved()) {
+    throw StoreError("the job database '" + path + "' was replaced or deleted while it was being opened");
+  }
+  return *pinned;
+}
+
 }  // namespace
+
 
 const char* job_state_name(JobState state) {
   switch (state) {
@@ -282,10 +299,10 @@ struct JobStore::Impl {
   // reads and with writes under WAL), or the writer's under the mutex when there is no pool.
   class Reading {
    public:
-    explicit Reading(Impl& impl) {
-      if (impl.readers) {
-        m_borrowed.emplace(impl.readers->borrow());
-      } else {
+    // No pool, or the pool would not open a connection on another file than the writer's (the
+    // database path was replaced or deleted): the writer's connection, the file this store opened.
+    explicit Reading(Impl& impl) : m_borrowed(impl.readers ? impl.readers->borrow() : std::nullopt) {
+      if (!m_borrowed) {
         m_lock = std::unique_lock(impl.mutex);
         m_writer = &impl.db;
       }
@@ -321,10 +338,14 @@ JobStore JobStore::open(const std::string& path, int busy_timeout_ms, int read_c
   db.exec("PRAGMA synchronous = NORMAL");
   db.exec("PRAGMA foreign_keys = ON");
   apply_migrations(db);
-  // Opened after the writer made the file WAL and migrated it; each reader is opened on demand.
-  auto readers = read_connections == 0 ? nullptr
-                                       : std::make_unique<ReaderPool>(path, busy_timeout_ms,
-                                                                      static_cast<std::size_t>(read_connections));
+  // Opened after the writer made the file WAL and migrated it; each reader is opened on demand,
+  // on the file the writer has open (pinned here: the path names it and the writer's file has
+  // not moved since the writer opened it).
+  std::unique_ptr<ReaderPool> readers;
+  if (read_connections > 0) {
+    readers = std::make_unique<ReaderPool>(path, pin_writers_file(path, db), busy_timeout_ms,
+                                           static_cast<std::size_t>(read_connections));
+  }
   return JobStore(std::make_unique<Impl>(std::move(db), std::move(readers)));
 }
 

@@ -5,7 +5,14 @@
 //
 // A connection is borrowed for one read method and handed back by the borrow's destructor;
 // connections are opened on demand (as many as there are concurrent readers) and at most
-// `max_idle` are kept open between reads.
+// `max_idle` are kept open between reads. A connection goes back idle only with no transaction
+// open and no statement alive, so no read sees a snapshot older than its own start.
+//
+// Every connection reads the file the writer has open: the pool is given that file's device
+// and inode (pinned when the writer opened it) and opens no connection once the path names
+// another file (deleted, or replaced by a rename): a reader opened then would read a different
+// database, with the old file's -wal and -shm beside it. borrow() then answers nullopt and the
+// caller reads through the writer's connection.
 #pragma once
 
 #include <cstddef>
@@ -14,13 +21,15 @@
 #include <string>
 #include <vector>
 
+#include "jamflow/common/file_identity.hpp"
 #include "sqlite_handle.hpp"
 
 namespace jamflow::store::detail {
 
 class ReaderPool {
  public:
-  ReaderPool(std::string path, int busy_timeout_ms, std::size_t max_idle);
+  // `writers_file`: the identity of the file the writer connection has open, at `path`.
+  ReaderPool(std::string path, common::FileIdentity writers_file, int busy_timeout_ms, std::size_t max_idle);
   ReaderPool(const ReaderPool&) = delete;
   ReaderPool& operator=(const ReaderPool&) = delete;
 
@@ -40,13 +49,18 @@ class ReaderPool {
     std::optional<Database> m_db;
   };
 
-  // An idle connection, or a new read-only one (throws StoreError when it cannot be opened).
-  Borrowed borrow();
+  // An idle connection, or a new read-only one on the writer's file; nullopt when the path no
+  // longer names that file (no connection is opened then). Throws StoreError when SQLite cannot
+  // open the file.
+  std::optional<Borrowed> borrow();
 
  private:
   void give_back(Database db);
+  // A new read-only connection, checked to have opened the writer's file; nullopt otherwise.
+  std::optional<Database> open_on_writers_file() const;
 
   std::string m_path;
+  common::FileIdentity m_writers_file;
   int m_busy_timeout_ms;
   std::size_t m_max_idle;
   std::mutex m_mutex;

@@ -56,6 +56,16 @@ Statement Database::prepare(std::string_view sql) {
   return Statement(*this, raw);
 }
 
+bool Database::file_has_moved() const {
+  int moved = 0;
+  if (sqlite3_file_control(m_db.get(), "main", SQLITE_FCNTL_HAS_MOVED, &moved) != SQLITE_OK) return true;
+  return moved != 0;
+}
+
+bool Database::holds_no_snapshot() const {
+  return sqlite3_get_autocommit(m_db.get()) != 0 && sqlite3_next_stmt(m_db.get(), nullptr) == nullptr;
+}
+
 std::int64_t Database::last_insert_rowid() const { return sqlite3_last_insert_rowid(m_db.get()); }
 int Database::changes() const { return sqlite3_changes(m_db.get()); }
 

@@ -39,6 +39,11 @@ class Database {
   std::int64_t last_insert_rowid() const;
   int changes() const;
   sqlite3* get() const { return m_db.get(); }
+  // True when the file this connection opened is no longer the one at its path (renamed,
+  // deleted or replaced since: SQLITE_FCNTL_HAS_MOVED, which compares the path's inode now).
+  bool file_has_moved() const;
+  // No transaction open and no statement alive: nothing holds a snapshot of the database.
+  bool holds_no_snapshot() const;
   [[noreturn]] void fail(int code, const std::string& context) const;
 
  private:
