@@ -8,8 +8,10 @@
 // --ab runs rounds alternately with reads through the writer's one connection
 // (read_connections 0, the server before issue 14) and with read connections of their own
 // (ServerOptions::read_connections), A B A B ..., each round on a fresh database, so both are
-// measured in the same run under the same machine load. A benchmark: it prints figures and
-// exits 1 only when a job was lost or run twice.
+// measured in the same run under the same machine load. --ab-connections alternates the
+// workers' HTTP connections instead: one per request, then kept alive and reused
+// (HttpQueueOptions). A benchmark: it prints figures and exits 1 only when a job was lost or
+// run twice.
 #include <unistd.h>
 
 #include <algorithm>
@@ -19,6 +21,7 @@
 #include <filesystem>
 #include <mutex>
 #include <random>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -62,11 +65,23 @@ std::string tiny_scene(int seed) {
 struct Load {
   int workers = 500, jobs = 5000, server_threads = 16, readers = 20;
   double job_min_s = 0.5, job_max_s = 3.0, heartbeat_s = 2.0, read_every_s = 0.1;
+  std::size_t max_connections = 256;
+};
+
+// What one round varies: the server's read connections and the workers' connection reuse.
+struct Mode {
+  int read_connections = 16;
+  bool keep_alive = true;
+  std::string describe() const {
+    return "read_connections " + std::to_string(read_connections) +
+           (read_connections == 0 ? " (reads share the writer's connection)" : " (readers have their own connections)") +
+           ", workers' connections " + (keep_alive ? "kept alive" : "one per request");
+  }
 };
 
 struct RoundFigures {
   double wall = 0.0, claims_per_s = 0.0, claim_p50 = 0.0, claim_p99 = 0.0, read_p50 = 0.0, read_p99 = 0.0;
-  int wrong = 0;
+  int wrong = 0, unavailable = 0, read_errors = 0;
 };
 
 double quantile(std::vector<double> v, double p) {
@@ -75,7 +90,7 @@ double quantile(std::vector<double> v, double p) {
   return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1))];
 }
 
-RoundFigures run_round(const Load& load, int read_connections) {
+RoundFigures run_round(const Load& load, const Mode& mode) {
   char dir_template[] = "/tmp/jamflow-lease-load-XXXXXX";
   if (::mkdtemp(dir_template) == nullptr) throw std::runtime_error("mkdtemp failed");
   const std::string dir = dir_template;
@@ -84,7 +99,8 @@ RoundFigures run_round(const Load& load, int read_connections) {
   options.data_dir = dir + "/data";
   options.search_poll = std::chrono::milliseconds(0);
   options.threads = load.server_threads;
-  options.read_connections = read_connections;
+  options.read_connections = mode.read_connections;
+  options.max_connections = load.max_connections;
   std::int64_t sweep_id = 0;
   {
     jamflow::store::JobStore store = jamflow::store::JobStore::open(options.db_path);
@@ -121,7 +137,9 @@ RoundFigures run_round(const Load& load, int read_connections) {
     threads.emplace_back([&, w] {
       std::mt19937_64 random(static_cast<unsigned>(w) * 7919U + 1U);
       std::uniform_real_distribution<double> duration(load.job_min_s, load.job_max_s);
-      auto queue = jamflow::worker::open_http_queue(url, "");
+      jamflow::worker::HttpQueueOptions connections;
+      connections.keep_alive = mode.keep_alive;
+      auto queue = jamflow::worker::open_http_queue(url, "", connections);
       std::int64_t id = 0;
       while (id == 0) {
         try {
@@ -192,18 +210,23 @@ RoundFigures run_round(const Load& load, int read_connections) {
   serving.join();
 
   jamflow::store::JobStore store = jamflow::store::JobStore::open(options.db_path);
-  int done_once = 0, wrong = 0;
+  // Exactly once: done, with one `done` event and one `running` event (leased once: a lease that
+  // expired and was claimed again would be a job run twice, even if only one completion counted).
+  int done_once = 0, wrong = 0, leased_again = 0;
   for (const auto& job : store.sweep_jobs(sweep_id)) {
-    int done_events = 0;
+    int done_events = 0, running_events = 0;
     const auto detail = store.get_job(job.id);  // kept: a range-for over a temporary's member dangles
-    for (const auto& event : detail->events) done_events += event.to_state == "done" ? 1 : 0;
-    if (job.state == jamflow::store::JobState::done && done_events == 1) ++done_once;
+    for (const auto& event : detail->events) {
+      done_events += event.to_state == "done" ? 1 : 0;
+      running_events += event.to_state == "running" ? 1 : 0;
+    }
+    if (running_events > 1) ++leased_again;
+    if (job.state == jamflow::store::JobState::done && done_events == 1 && running_events == 1) ++done_once;
     else ++wrong;
   }
-  std::printf("round, read_connections %d (%s):\n", read_connections,
-              read_connections == 0 ? "reads share the writer's connection" : "readers have their own connections");
-  std::printf("  wall %.2f s: %.1f claims/s (%d claims, %d completions applied, %d refused, %d unavailable answers, "
-              "%d failed reads)\n",
+  std::printf("round, %s:\n", mode.describe().c_str());
+  std::printf("  wall %.2f s: %.1f claims/s (%d claims, %d completions applied, %d refused, %d unavailable answers "
+              "(503 or none), %d failed reads)\n",
               wall, claimed.load() / wall, claimed.load(), completed.load(), lost.load(), unavailable.load(),
               read_errors.load());
   RoundFigures figures;
@@ -213,13 +236,16 @@ RoundFigures run_round(const Load& load, int read_connections) {
   figures.claim_p99 = quantile(claim_latency.seconds, 0.99);
   figures.read_p50 = quantile(read_latency.seconds, 0.5);
   figures.read_p99 = quantile(read_latency.seconds, 0.99);
+  figures.unavailable = unavailable.load();
+  figures.read_errors = read_errors.load();
   claim_latency.print("claim");
   heartbeat_latency.print("heartbeat");
   complete_latency.print("complete");
   read_latency.print("read");
   const std::string integrity = store.integrity_check();
-  std::printf("  exactly once: %d of %d jobs done with one done event, %d otherwise; integrity_check %s\n", done_once,
-              load.jobs, wrong, integrity.c_str());
+  std::printf("  exactly once: %d of %d jobs leased once and done with one done event, %d otherwise (%d leased "
+              "more than once); integrity_check %s\n",
+              done_once, load.jobs, wrong, leased_again, integrity.c_str());
   std::fflush(stdout);
   figures.wrong = wrong + (integrity == "ok" ? 0 : 1);
   std::filesystem::remove_all(dir);
@@ -241,7 +267,8 @@ int main(int argc, char** argv) {
   CLI::App app{"lease_load: simulated workers against the lease API over loopback"};
   Load load;
   int rounds = 2, read_connections = 16;
-  bool ab = false;
+  bool ab = false, ab_connections = false;
+  std::string connections = "keep-alive";
   app.add_option("--workers", load.workers, "simulated workers (threads)")->check(CLI::Range(1, 5000))->capture_default_str();
   app.add_option("--jobs", load.jobs, "jobs in the sweep")->check(CLI::Range(1, 1000000))->capture_default_str();
   app.add_option("--job-min", load.job_min_s, "shortest simulated job, s")->check(CLI::Range(0.0, 3600.0))->capture_default_str();
@@ -256,8 +283,14 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 60.0))->capture_default_str();
   app.add_option("--read-connections", read_connections, "the server's read connections (0: share the writer's)")
       ->check(CLI::Range(0, 1024))->capture_default_str();
+  app.add_option("--max-connections", load.max_connections, "the server's cap on open connections")
+      ->check(CLI::Range(std::size_t{16}, std::size_t{65536}))->capture_default_str();
+  app.add_option("--connections", connections, "the workers' HTTP connections: keep-alive or per-request")
+      ->check(CLI::IsMember({"keep-alive", "per-request"}))->capture_default_str();
   app.add_flag("--ab", ab, "alternate rounds: read_connections 0, then --read-connections, ...");
-  app.add_option("--rounds", rounds, "with --ab: rounds of each")->check(CLI::Range(1, 100))->capture_default_str();
+  app.add_flag("--ab-connections", ab_connections, "alternate rounds: per-request connections, then keep-alive, ...")
+      ->excludes("--ab")->excludes("--connections");
+  app.add_option("--rounds", rounds, "with --ab or --ab-connections: rounds of each")->check(CLI::Range(1, 100))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (load.job_min_s > load.job_max_s) {
     std::fprintf(stderr, "--job-min (%g) must not exceed --job-max (%g)\n", load.job_min_s, load.job_max_s);
@@ -265,26 +298,31 @@ int main(int argc, char** argv) {
   }
 
   std::printf("lease_load: %d workers, %d jobs of %.2f-%.2f s, heartbeat every %.2f s, %d readers every %.2f s, "
-              "%d server threads; load average %.2f at start\n",
+              "%d server threads, at most %zu connections; load average %.2f at start\n",
               load.workers, load.jobs, load.job_min_s, load.job_max_s, load.heartbeat_s, load.readers,
-              load.read_every_s, load.server_threads, load_average());
-  std::vector<int> modes = ab ? std::vector<int>{0, read_connections} : std::vector<int>{read_connections};
+              load.read_every_s, load.server_threads, load.max_connections, load_average());
+  const bool keep_alive = connections == "keep-alive";
+  std::vector<Mode> modes{{read_connections, keep_alive}};
+  if (ab) modes = {{0, keep_alive}, {read_connections, keep_alive}};
+  if (ab_connections) modes = {{read_connections, false}, {read_connections, true}};
+  const bool alternating = ab || ab_connections;
   std::vector<std::vector<RoundFigures>> figures(modes.size());
   int wrong = 0;
-  for (int round = 0; round < (ab ? rounds : 1); ++round) {
+  for (int round = 0; round < (alternating ? rounds : 1); ++round) {
     for (std::size_t m = 0; m < modes.size(); ++m) {
       figures[m].push_back(run_round(load, modes[m]));
       wrong += figures[m].back().wrong;
       std::printf("  load average %.2f after the round\n", load_average());
     }
   }
-  if (ab) {
+  if (alternating) {
     std::printf("A/B summary (every round, in the order run: interleaved):\n");
     for (std::size_t m = 0; m < modes.size(); ++m) {
-      std::printf("  read_connections %4d:", modes[m]);
+      std::printf("  %s:\n   ", modes[m].describe().c_str());
       for (const RoundFigures& f : figures[m]) {
-        std::printf("  [%.1f claims/s, claim p50 %.0f p99 %.0f ms, read p50 %.0f p99 %.0f ms]", f.claims_per_s,
-                    1e3 * f.claim_p50, 1e3 * f.claim_p99, 1e3 * f.read_p50, 1e3 * f.read_p99);
+        std::printf("  [%.1f claims/s, claim p50 %.0f p99 %.0f ms, read p50 %.0f p99 %.0f ms, %d unavailable, %d failed reads]",
+                    f.claims_per_s, 1e3 * f.claim_p50, 1e3 * f.claim_p99, 1e3 * f.read_p50, 1e3 * f.read_p99,
+                    f.unavailable, f.read_errors);
       }
       std::printf("\n");
     }

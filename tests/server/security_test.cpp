@@ -4,6 +4,7 @@
 //
 // JAMFLOW_TEST_SERVER_EXE=/path/to/jamflow-server runs them against another build (to show that
 // a finding reproduces on an old binary).
+#include <sys/resource.h>
 #include <sys/stat.h>
 
 #include <atomic>
@@ -332,6 +333,42 @@ TEST_F(Security, DeletedDatabaseIsUnhealthyAndTakesNoWrites) {
   answer = raw_request(port, post_head(port, "Content-Type: application/json\r\n"), k_sweep);
   EXPECT_EQ(status_of(answer), 503) << "a sweep went into the deleted file: " << answer;
   EXPECT_FALSE(fs::exists(m_dir / "gone.db"));
+}
+
+// --max-connections is the listener's cap on open connections, idle ones included (a worker
+// that keeps its connection alive holds one), and the server raises its open-files limit to hold
+// that many: started with a soft limit of 128, it still takes 120 idle connections and answers
+// the next one 503 (without the raise, accept() fails past about 100 and the 121st hangs).
+TEST_F(Security, MaxConnectionsIsTheCapOnOpenConnectionsAndTheServerCanHoldThem) {
+  ServerProcess& refused = start("few", {"--max-connections", "8"});
+  ASSERT_TRUE(refused.wait_exit(5.0));
+  EXPECT_NE(refused.exit_code(), 0);
+  EXPECT_NE(refused.stderr_text().find("--max-connections"), std::string::npos) << refused.stderr_text();
+
+  rlimit saved{};
+  ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &saved), 0);
+  if (saved.rlim_max != RLIM_INFINITY && saved.rlim_max < 512) GTEST_SKIP() << "hard open-files limit below 512";
+  rlimit low = saved;
+  low.rlim_cur = 128;
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &low), 0);
+  // Forked with the low limit. The held connections send half a request, so they stay open for
+  // the request deadline (30 s) rather than the 5 s idle limit, however slowly a loaded machine
+  // accepts 120 connections.
+  ServerProcess& server = start("many", {"--max-connections", "120", "--request-deadline-ms", "30000"});
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &saved), 0);
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  std::vector<std::unique_ptr<RawSocket>> held;
+  for (int i = 0; i < 120; ++i) {
+    held.push_back(std::make_unique<RawSocket>(port));
+    ASSERT_TRUE(held.back()->ok()) << "connection " << i;
+    ASSERT_TRUE(held.back()->send("GET /healthz HTTP/1.1\r\n"));
+  }
+  const std::string answer = raw_request(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n", "", 10.0);
+  EXPECT_EQ(status_of(answer), 503) << "the 121st connection: " << answer;
+  EXPECT_NE(answer.find("too many open connections"), std::string::npos) << answer;
+  ASSERT_TRUE(held.back()->send("Host: 127.0.0.1\r\nConnection: close\r\n\r\n"));
+  EXPECT_EQ(status_of(held.back()->read_all(10.0)), 200) << "the 120th connection was not served";
 }
 
 // Finding 5: there was no total cap on queued jobs: any number of sweeps went in.

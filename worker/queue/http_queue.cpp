@@ -1,12 +1,15 @@
-// JobQueue over HTTP (see http_queue.hpp). One httplib::Client per request: the heartbeat
-// thread and the run never share a connection.
+// JobQueue over HTTP (see http_queue.hpp). Each request borrows an httplib::Client (one
+// connection) from a small pool and hands it back when done, so concurrent callers (the run
+// and the heartbeat thread) never share a connection and a thread's next request reuses one.
 #include "http_queue.hpp"
 
 #include <httplib.h>
 
 #include <cstdio>
+#include <mutex>
 #include <regex>
 #include <stdexcept>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -30,9 +33,62 @@ std::string error_text(const httplib::Result& result) {
   return result->body.substr(0, 200);
 }
 
+// Idle keep-alive connections to one server (see HttpQueueOptions). A request takes the most
+// recently used idle connection, or opens one; a request that answered (any status) gives its
+// connection back, one that did not (refused, reset, timed out) closes it.
+class ConnectionPool {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  ConnectionPool(std::string url, HttpQueueOptions options) : m_url(std::move(url)), m_options(options) {}
+
+  template <class Request>
+  httplib::Result send(Request request) {
+    std::unique_ptr<httplib::Client> client = take();
+    httplib::Result result = request(*client);
+    if (result && m_options.keep_alive) give_back(std::move(client));
+    return result;
+  }
+
+ private:
+  struct Idle {
+    std::unique_ptr<httplib::Client> client;
+    Clock::time_point since;
+  };
+
+  std::unique_ptr<httplib::Client> take() {
+    if (m_options.keep_alive) {
+      std::lock_guard lock(m_mutex);
+      if (!m_idle.empty() && Clock::now() - m_idle.back().since <= m_options.reuse_within) {
+        std::unique_ptr<httplib::Client> client = std::move(m_idle.back().client);
+        m_idle.pop_back();
+        return client;
+      }
+      m_idle.clear();  // all idle longer than reuse_within (the last is the most recent): closed
+    }
+    auto client = std::make_unique<httplib::Client>(m_url);
+    client->set_connection_timeout(5, 0);
+    client->set_read_timeout(30, 0);
+    client->set_write_timeout(30, 0);
+    client->set_keep_alive(m_options.keep_alive);
+    return client;
+  }
+
+  void give_back(std::unique_ptr<httplib::Client> client) {
+    std::lock_guard lock(m_mutex);
+    m_idle.push_back({std::move(client), Clock::now()});
+  }
+
+  std::string m_url;
+  HttpQueueOptions m_options;
+  std::mutex m_mutex;
+  std::vector<Idle> m_idle;  // the most recently used last
+};
+
 class HttpQueue final : public JobQueue {
  public:
-  HttpQueue(std::string url, std::string token) : m_url(std::move(url)), m_token(std::move(token)) {}
+  HttpQueue(std::string url, std::string token, HttpQueueOptions options)
+      : m_url(url), m_token(std::move(token)), m_connections(std::move(url), options) {}
 
   std::string describe() const override { return m_url; }
 
@@ -46,7 +102,8 @@ class HttpQueue final : public JobQueue {
     post("/v1/leases/workers/" + std::to_string(worker_id) + "/stopped", json::object());
   }
   QueueBacklog backlog() override {
-    const json body = parse(checked(client().Get("/v1/leases/backlog", headers()), "GET /v1/leases/backlog"));
+    const json body = parse(checked(request([&](httplib::Client& c) { return c.Get("/v1/leases/backlog", headers()); }),
+                                    "GET /v1/leases/backlog"));
     return {body.at("queued").get<std::int64_t>(), body.at("running").get<std::int64_t>()};
   }
 
@@ -85,7 +142,7 @@ class HttpQueue final : public JobQueue {
   void store_checkpoint(const JobLease& lease, const Bytes& bytes) override { upload(checkpoint_route(lease), bytes); }
   void drop_checkpoint(const JobLease& lease) override {
     const std::string route = checkpoint_route(lease);
-    const httplib::Result result = client().Delete(route.c_str(), headers());
+    const httplib::Result result = request([&](httplib::Client& c) { return c.Delete(route.c_str(), headers()); });
     if (!result) throw unavailable("DELETE checkpoint", result);
     if (result->status >= 500) throw QueueUnavailable("the server answered " + std::to_string(result->status));
   }
@@ -117,12 +174,10 @@ class HttpQueue final : public JobQueue {
   }
 
  private:
-  httplib::Client client() const {
-    httplib::Client c(m_url);
-    c.set_connection_timeout(5, 0);
-    c.set_read_timeout(30, 0);
-    c.set_write_timeout(30, 0);
-    return c;
+  // One request on a pooled connection (see ConnectionPool).
+  template <class Request>
+  httplib::Result request(Request send) const {
+    return m_connections.send(send);
   }
   httplib::Headers headers() const {
     httplib::Headers h;
@@ -151,7 +206,8 @@ class HttpQueue final : public JobQueue {
     }
   }
   json post(const std::string& route, const json& body) const {
-    const httplib::Result result = client().Post(route.c_str(), headers(), body.dump(), "application/json");
+    const httplib::Result result = request(
+        [&](httplib::Client& c) { return c.Post(route.c_str(), headers(), body.dump(), "application/json"); });
     checked(result, "POST " + route);
     if (result->status == 409) throw std::runtime_error("POST " + route + ": " + error_text(result));
     return parse(result);
@@ -159,7 +215,8 @@ class HttpQueue final : public JobQueue {
   // A fenced write: the body, or nullopt when the token lost the job (409).
   std::optional<json> fenced(const JobLease& lease, const char* verb, const json& body) const {
     const std::string route = "/v1/leases/" + std::to_string(lease.job_id) + "/" + verb;
-    const httplib::Result result = client().Post(route.c_str(), headers(), body.dump(), "application/json");
+    const httplib::Result result = request(
+        [&](httplib::Client& c) { return c.Post(route.c_str(), headers(), body.dump(), "application/json"); });
     checked(result, "POST " + route);
     if (result->status == 409) return std::nullopt;
     return parse(result);
@@ -173,7 +230,7 @@ class HttpQueue final : public JobQueue {
   // The state at `route`; nullopt when the server has none (404). A body whose content hash
   // differs from the header is damaged in transit: QueueUnavailable (fetched again later).
   std::optional<Bytes> download(const std::string& route) const {
-    const httplib::Result result = client().Get(route.c_str(), headers());
+    const httplib::Result result = request([&](httplib::Client& c) { return c.Get(route.c_str(), headers()); });
     if (result && result->status == 404) return std::nullopt;
     checked(result, "GET " + route);
     if (result->status == 409) throw std::runtime_error("GET " + route + ": " + error_text(result));
@@ -188,18 +245,21 @@ class HttpQueue final : public JobQueue {
     const std::string body(bytes.begin(), bytes.end());
     httplib::Headers h = headers();
     h.emplace(k_content_hash_header, hash128_hex(body));
-    const httplib::Result result = client().Put(route.c_str(), h, body, "application/octet-stream");
+    const httplib::Result result =
+        request([&](httplib::Client& c) { return c.Put(route.c_str(), h, body, "application/octet-stream"); });
     checked(result, "PUT " + route);
     if (result->status == 409) throw std::runtime_error("PUT " + route + ": " + error_text(result));
   }
 
   std::string m_url;
   std::string m_token;
+  mutable ConnectionPool m_connections;
 };
 
 }  // namespace
 
-std::unique_ptr<JobQueue> open_http_queue(const std::string& url, const std::string& token_file) {
+std::unique_ptr<JobQueue> open_http_queue(const std::string& url, const std::string& token_file,
+                                          HttpQueueOptions options) {
   static const std::regex shape(R"(http://[^/\s]+)");
   if (!std::regex_match(url, shape)) {
     throw std::invalid_argument("--server must be http://HOST:PORT (no path), got '" + url + "'");
@@ -210,7 +270,7 @@ std::unique_ptr<JobQueue> open_http_queue(const std::string& url, const std::str
     if (file.warning) std::fprintf(stderr, "warning: %s\n", file.warning->c_str());
     token = file.token;
   }
-  return std::make_unique<HttpQueue>(url, token);
+  return std::make_unique<HttpQueue>(url, token, options);
 }
 
 }  // namespace jamflow::worker

@@ -5,6 +5,7 @@
 // server's message.
 #pragma once
 
+#include <chrono>
 #include <memory>
 #include <string>
 
@@ -12,9 +13,21 @@
 
 namespace jamflow::worker {
 
+// How the queue uses connections. keep_alive: a connection is kept open after a request and
+// reused by the next one made within reuse_within of it (one connection per calling thread at a
+// time: the run and the heartbeat thread never share one); an older idle one is closed instead,
+// before the server's own idle limit (5 s, guarded_listener) can close it under a request being
+// written. A connection that failed is never reused. Without keep_alive: one connection per
+// request.
+struct HttpQueueOptions {
+  bool keep_alive = true;
+  std::chrono::milliseconds reuse_within{2000};
+};
+
 // url: http://HOST:PORT (no path). token_file: empty, or a file whose trimmed content is the
 // bearer token. Throws std::invalid_argument for a URL of another shape, std::runtime_error for
 // an unreadable or empty token file. Contacts nothing yet.
-std::unique_ptr<JobQueue> open_http_queue(const std::string& url, const std::string& token_file);
+std::unique_ptr<JobQueue> open_http_queue(const std::string& url, const std::string& token_file,
+                                          HttpQueueOptions options = {});
 
 }  // namespace jamflow::worker

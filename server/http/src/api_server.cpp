@@ -230,6 +230,7 @@ struct ApiServer::Impl {
     limits.request_deadline = options.request_deadline;
     limits.request_threads = options.threads;
     limits.reserved_threads = options.reserved_threads;
+    limits.max_connections = options.max_connections;
     // Health checks and the workers' lease calls must answer while every other thread is busy.
     limits.is_reserved_path = [](std::string_view path) {
       return path == "/healthz" || path.rfind("/v1/leases", 0) == 0;
@@ -571,7 +572,10 @@ ApiServer::~ApiServer() {
 
 int ApiServer::bind_to_any_port() { return m_impl->server.bind_to_any_port(m_impl->options.bind); }
 bool ApiServer::bind_to_port() { return m_impl->server.bind_to_port(m_impl->options.bind, m_impl->options.port); }
-bool ApiServer::listen_after_bind() { return m_impl->server.listen_after_bind(); }
+bool ApiServer::listen_after_bind() {
+  m_impl->server.widen_accept_backlog();
+  return m_impl->server.listen_after_bind();
+}
 void ApiServer::stop() { m_impl->server.stop(); }
 bool ApiServer::is_running() const { return m_impl->server.is_running(); }
 std::optional<BoundAddress> ApiServer::bound_address() const { return m_impl->server.bound_address(); }

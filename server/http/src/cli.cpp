@@ -1,4 +1,6 @@
 // The jamflow-server command line: options, exposure checks, SIGTERM/SIGINT, serve until stopped.
+#include <sys/resource.h>
+
 #include <atomic>
 #include <iostream>
 #include <thread>
@@ -11,6 +13,36 @@
 #include "jamflow/http/server.hpp"
 
 namespace jamflow::http {
+
+namespace {
+
+// Descriptors beyond the connections: the listening socket, the database and its -wal and -shm
+// (writer and readers), checkpoint and upload files, the listener's wake pipe, stdio.
+constexpr rlim_t k_descriptors_besides_connections = 128;
+
+// Raises the soft open-files limit far enough for --max-connections (up to the hard limit);
+// refuses to start when even the hard limit is too low, rather than failing accept() later.
+void ensure_descriptors_for(std::size_t max_connections) {
+  rlimit limit{};
+  if (::getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
+  const rlim_t needed = static_cast<rlim_t>(max_connections) + k_descriptors_besides_connections;
+  if (limit.rlim_cur == RLIM_INFINITY || limit.rlim_cur >= needed) return;
+  if (limit.rlim_max != RLIM_INFINITY && limit.rlim_max < needed) {
+    throw std::runtime_error("--max-connections " + std::to_string(max_connections) + " needs " +
+                             std::to_string(needed) + " open files, and this process may open at most " +
+                             std::to_string(limit.rlim_max) + " (ulimit -Hn): lower --max-connections to at most " +
+                             std::to_string(limit.rlim_max > k_descriptors_besides_connections
+                                                ? limit.rlim_max - k_descriptors_besides_connections
+                                                : 0));
+  }
+  limit.rlim_cur = needed;
+  if (::setrlimit(RLIMIT_NOFILE, &limit) != 0) {
+    throw std::runtime_error("cannot raise the open-files limit to " + std::to_string(needed) +
+                             " for --max-connections " + std::to_string(max_connections));
+  }
+}
+
+}  // namespace
 
 int run(int argc, char** argv) {
   CLI::App app{"jamflow-server: the HTTP API over the jamflow job store (docs/api.md, docs/security.md)"};
@@ -38,6 +70,11 @@ int run(int argc, char** argv) {
                  "(0: no cap)")
       ->capture_default_str()
       ->check(CLI::Range(std::int64_t{0}, std::int64_t{1'000'000'000}));
+  app.add_option("--max-connections", options.max_connections,
+                 "connections open at once, idle keep-alive ones included (a file descriptor each); more are "
+                 "answered 503: at least the number of workers plus readers")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{16}, std::size_t{65536}));
   app.add_option("--search-poll-ms", poll_ms, "how often the fc_search driver looks for new results")
       ->capture_default_str()
       ->check(CLI::Range(10, 600'000));
@@ -56,6 +93,7 @@ int run(int argc, char** argv) {
     if (options.bind.empty()) {
       throw std::runtime_error("--bind must be an IP address or a host name (127.0.0.1, ::1, 0.0.0.0, ...), got ''");
     }
+    ensure_descriptors_for(options.max_connections);
     if (!token_file.empty()) {
       const common::TokenFile token = common::read_token_file(token_file);
       if (token.warning) common::log_warn("jamflow-server: warning: %s", token.warning->c_str());

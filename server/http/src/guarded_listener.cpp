@@ -490,6 +490,11 @@ bool GuardedServer::serve_one(httplib::Stream& stream, bool close_connection, bo
   return process_request(stream, close_connection, connection_closed, nullptr);
 }
 
+void GuardedServer::widen_accept_backlog() {
+  const socket_t sock = svr_sock_.load();
+  if (sock != INVALID_SOCKET) ::listen(sock, SOMAXCONN);  // failing leaves cpp-httplib's backlog
+}
+
 std::optional<BoundAddress> GuardedServer::bound_address() const {
   const socket_t sock = svr_sock_.load();
   if (sock == INVALID_SOCKET) return std::nullopt;

@@ -50,6 +50,10 @@ class GuardedServer : public httplib::Server {
 
   // The address actually bound (after bind_to_port / bind_to_any_port); nullopt before.
   std::optional<BoundAddress> bound_address() const;
+  // Raises the bound socket's accept backlog to SOMAXCONN (cpp-httplib 0.11 listens with 5: on a
+  // loaded machine a burst of connections overflows it, and each dropped SYN costs the client a
+  // 1 s retransmission). Linux takes a second listen() on a listening socket as the new backlog.
+  void widen_accept_backlog();
 
   class Gate;
 

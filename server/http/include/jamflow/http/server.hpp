@@ -41,6 +41,9 @@ struct ServerOptions {
   // sends every read through the writer's connection, serialised with the writes.
   int read_connections = 16;
   int reserved_threads = 2;  // threads only /healthz and /v1/leases/... use
+  // Connections open at once (idle keep-alive ones included; each is a file descriptor); more
+  // are answered 503 and closed (docs/security.md).
+  std::size_t max_connections = 256;
   // From a request's first byte to its last (headers and body); past it the answer is 408.
   std::chrono::milliseconds request_deadline{10000};
 };
