@@ -71,7 +71,7 @@ struct Load {
 // What one round varies: the server's read connections and the workers' connection reuse.
 struct Mode {
   int read_connections = 16;
-  bool keep_alive = true;
+  bool keep_alive = false;
   std::string describe() const {
     return "read_connections " + std::to_string(read_connections) +
            (read_connections == 0 ? " (reads share the writer's connection)" : " (readers have their own connections)") +
@@ -268,7 +268,7 @@ int main(int argc, char** argv) {
   Load load;
   int rounds = 2, read_connections = 16;
   bool ab = false, ab_connections = false;
-  std::string connections = "keep-alive";
+  std::string connections = "per-request";
   app.add_option("--workers", load.workers, "simulated workers (threads)")->check(CLI::Range(1, 5000))->capture_default_str();
   app.add_option("--jobs", load.jobs, "jobs in the sweep")->check(CLI::Range(1, 1000000))->capture_default_str();
   app.add_option("--job-min", load.job_min_s, "shortest simulated job, s")->check(CLI::Range(0.0, 3600.0))->capture_default_str();

@@ -1,6 +1,6 @@
-// JobQueue over HTTP (see http_queue.hpp). Each request borrows an httplib::Client (one
-// connection) from a small pool and hands it back when done, so concurrent callers (the run
-// and the heartbeat thread) never share a connection and a thread's next request reuses one.
+// JobQueue over HTTP (see http_queue.hpp). Each request takes an httplib::Client (one
+// connection) of its own, so concurrent callers (the run and the heartbeat thread) never share
+// a connection; with keep_alive it comes from, and goes back to, a small pool.
 #include "http_queue.hpp"
 
 #include <httplib.h>

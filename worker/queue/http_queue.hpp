@@ -13,14 +13,17 @@
 
 namespace jamflow::worker {
 
-// How the queue uses connections. keep_alive: a connection is kept open after a request and
-// reused by the next one made within reuse_within of it (one connection per calling thread at a
-// time: the run and the heartbeat thread never share one); an older idle one is closed instead,
-// before the server's own idle limit (5 s, guarded_listener) can close it under a request being
-// written. A connection that failed is never reused. Without keep_alive: one connection per
-// request.
+// How the queue uses connections. Default: one connection per request. keep_alive: a
+// connection is kept open after a request and reused by the next one made within reuse_within of
+// it (one connection per calling thread at a time: the run and the heartbeat thread never share
+// one); an older idle one is closed instead, before the server's own idle limit (5 s,
+// guarded_listener) can close it under a request being written. A connection that failed is
+// never reused. Off by default: a kept connection counts against the server's --max-connections
+// while idle, so workers beyond the cap are refused until a holder lets go (bench/lease-load, 500
+// workers against the default 256: 503s throughout and leases expired); with the cap above the
+// worker count it measured no faster than one connection per request (docs/cluster.md).
 struct HttpQueueOptions {
-  bool keep_alive = true;
+  bool keep_alive = false;
   std::chrono::milliseconds reuse_within{2000};
 };
 
