@@ -28,12 +28,13 @@ void ensure_descriptors_for(std::size_t max_connections) {
   const rlim_t needed = static_cast<rlim_t>(max_connections) + k_descriptors_besides_connections;
   if (limit.rlim_cur == RLIM_INFINITY || limit.rlim_cur >= needed) return;
   if (limit.rlim_max != RLIM_INFINITY && limit.rlim_max < needed) {
+    const rlim_t fits = limit.rlim_max > k_descriptors_besides_connections
+                            ? limit.rlim_max - k_descriptors_besides_connections
+                            : 0;
     throw std::runtime_error("--max-connections " + std::to_string(max_connections) + " needs " +
                              std::to_string(needed) + " open files, and this process may open at most " +
-                             std::to_string(limit.rlim_max) + " (ulimit -Hn): lower --max-connections to at most " +
-                             std::to_string(limit.rlim_max > k_descriptors_besides_connections
-                                                ? limit.rlim_max - k_descriptors_besides_connections
-                                                : 0));
+                             std::to_string(limit.rlim_max) + " (ulimit -Hn): raise that limit" +
+                             (fits >= 16 ? " or lower --max-connections to at most " + std::to_string(fits) : ""));
   }
   limit.rlim_cur = needed;
   if (::setrlimit(RLIMIT_NOFILE, &limit) != 0) {
