@@ -271,8 +271,22 @@ def costs(args, index):
                 "sim_time": result.get("sim_time"), "steps": result.get("steps"),
                 "particle_steps": result.get("particle_steps"), "wall_seconds": result.get("wall_seconds"),
                 "particle_steps_per_s": result.get("particle_steps_per_s"),
-                "cpu": (result.get("provenance") or {}).get("cpu")}
+                "cpu": (result.get("provenance") or {}).get("cpu") or pipeline_host_cpu()}
     write_json(os.path.join(args.out, "costs.json"), {"jobs": sorted(rows.values(), key=lambda r: r["job_id"])})
+
+
+def pipeline_host_cpu():
+    """The CPU of the machine this pipeline runs on (results do not record theirs): scripts/reproduce
+    runs its workers on this machine, so its rates come from this CPU."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as lines:
+            fields = dict(line.split(":", 1) for line in lines if ":" in line and line.split(":", 1)[0].strip()
+                          in ("model name", "cpu family", "model"))
+    except OSError:
+        return None
+    named = {k.strip(): v.strip() for k, v in fields.items()}
+    return (f"{named.get('model name', 'unknown')} (family {named.get('cpu family', '?')} model {named.get('model', '?')}), "
+            "this pipeline's host")
 
 
 def load_json(path):

@@ -84,6 +84,8 @@ def verdict(value, err, paper, err_name="standard errors"):
         return "not measured"
     if not err:
         return f"{fmt(value)} against {fmt(paper)} (no error estimate)"
+    if err >= abs(value):
+        return "undetermined: the error is as large as the value"
     sigmas = abs(value - paper) / err
     return f"yes (within 2 {err_name})" if sigmas <= 2 else f"no: {sigmas:.1f} {err_name} away"
 
