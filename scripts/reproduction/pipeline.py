@@ -13,6 +13,7 @@ Usage: pipeline.py submit|wait|fetch --server URL --sweeps DIR --out DIR --jamfl
 import argparse
 import glob
 import json
+import math
 import os
 import subprocess
 import sys
@@ -220,9 +221,28 @@ def profile_summary(result):
         return None
     plug = [zi for zi, ui in zip(z, u) if ui >= 0.99 * U_M]
     H = result["scene"]["H"]
-    return {"U_M": U_M, "slip_fraction": 0.5 * (u[0] + u[-1]) / U_M,
-            "plug_half_width_over_H": 0.5 * (max(plug) - min(plug)) / H if plug else 0.0,
-            "u_centre": u[centre]}
+    plug_half_width = 0.5 * (max(plug) - min(plug)) if plug else 0.0
+    slip = 0.5 * (u[0] + u[-1]) / U_M
+    return {"U_M": U_M, "slip_fraction": slip, "plug_half_width_over_H": plug_half_width / H,
+            "u_centre": u[centre], "eq_u_rms": eq_u_rms(z, u, U_M, H, plug_half_width, 0.0),
+            "eq_u_rms_with_slip": eq_u_rms(z, u, U_M, H, plug_half_width, slip)}
+
+
+def eq_u_rms(z, u, U_M, H, plug_half_width, slip):
+    """rms over the sheared layers of (u - u_model)/U_M for the paper's Eq:u with the measured plug:
+    u_model = U_M (1 - zeta^2), zeta = (|z| - H/2 + l)/l, l = H/2 - plug half-width; with slip > 0
+    the layers run from slip U_M at the plates instead of 0 (u_model = U_M (slip + (1 - slip)(1 - zeta^2)))."""
+    layer = H / 2 - plug_half_width
+    if layer <= 0:
+        return None
+    residuals = []
+    for zi, ui in zip(z, u):
+        zeta = (abs(zi) - H / 2 + layer) / layer
+        if zeta <= 0:
+            continue
+        model = U_M * (slip + (1 - slip) * (1 - zeta * zeta))
+        residuals.append((ui - model) / U_M)
+    return math.sqrt(sum(r * r for r in residuals) / len(residuals)) if residuals else None
 
 
 def profiles(args, index):

@@ -190,8 +190,10 @@ def claims_table(out, by_role):
         ps = [p for p in profile["profiles"] if p["H"] == largest_H]
         plug = sum(p["plug_half_width_over_H"] for p in ps) / len(ps)
         slip = sum(p["slip_fraction"] for p in ps) / len(ps)
+        shape = [p["eq_u_rms_with_slip"] for p in ps if p.get("eq_u_rms_with_slip") is not None]
+        shape_text = f"; Eq:u's parabolic layers (with the measured slip) within rms {fmt(sum(shape) / len(shape), 2)} U_M" if shape else ""
         rows.append(["just above f_c a plug flows between two sheared layers, no slip at the plates (Eq:u)",
-                     f"H = {largest_H:g}: plug half-width/H {fmt(plug, 2)}, slip u(plates)/U_M {fmt(slip, 2)}",
+                     f"H = {largest_H:g}: plug half-width/H {fmt(plug, 2)}, slip u(plates)/U_M {fmt(slip, 2)}{shape_text}",
                      ("plug: yes" if plug > 0.05 else "plug: no (u peaks without a flat centre)") + "; " +
                      ("no slip: yes" if slip < 0.05 else f"no slip: no (the plates slip at {fmt(slip, 2)} U_M)")])
     for entry in by_role.get("flux", [])[-1:]:
@@ -382,9 +384,15 @@ def main():
         w("")
     profile = load(out, "profile.json")
     if profile:
+        w("Against Eq:u (u = U_M (1 - zeta^2) in the sheared layers, zeta = (|z| - H/2 + l)/l, a plug of "
+          "half-width H/2 - l, u = 0 at the plates), with l taken from the measured plug: the rms of "
+          "(u - u_Eq:u)/U_M over the layers, once with the paper's no-slip boundary and once with the layers "
+          "starting from the measured slip velocity.\n")
         w(table(["phi0", "H", "f", "f/f_c", "U_M (centre)", "u at the plates / U_M (slip)", "plug half-width / H",
-                 "source job"], [[fmt(p["phi0"]), fmt(p["H"]), fmt(p["f"]), fmt(p.get("f_over_fc")), fmt(p["U_M"]),
-                                  fmt(p["slip_fraction"]), fmt(p["plug_half_width_over_H"]), p["job_id"]] for p in profile["profiles"]]))
+                 "Eq:u rms (no slip)", "Eq:u rms (measured slip)", "source job"],
+                [[fmt(p["phi0"]), fmt(p["H"]), fmt(p["f"]), fmt(p.get("f_over_fc")), fmt(p["U_M"]),
+                  fmt(p["slip_fraction"]), fmt(p["plug_half_width_over_H"]), fmt(p.get("eq_u_rms"), 2),
+                  fmt(p.get("eq_u_rms_with_slip"), 2), p["job_id"]] for p in profile["profiles"]]))
         w("")
 
     # ---- continuum ----
