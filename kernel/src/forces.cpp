@@ -24,8 +24,6 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
   };
   static thread_local std::vector<DiskRecord> disk_records;
   disk_records.resize(state.size());
-  static thread_local std::vector<double> pair_force_records;
-  pair_force_records.resize(2 * (list.pairs() + 1));
   const std::size_t near_count = list.near_plates().size();
   plate_received_x.resize(near_count);
   plate_received_z.resize(near_count);
@@ -52,13 +50,11 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
   arrays.chunk_width = list.chunk_width().data();
   arrays.near_plates = list.near_plates().data();
   arrays.chunk_near_begin = list.chunk_near_plates_begin().data();
-  arrays.pair_fx = list.pair_force_x();
-  arrays.pair_fz = list.pair_force_z();
   arrays.plate_received_x = plate_received_x.data();
   arrays.plate_received_z = plate_received_z.data();
   arrays.plate_is_top = plate_is_top.data();
   arrays.disk_records = disk_records.empty() ? nullptr : disk_records.data()->values;
-  arrays.pair_force_records = pair_force_records.data();
+  arrays.pair_force_records = list.pair_force_records();
   arrays.L = state.channel.L;
   arrays.half_height = state.channel.half_height();
   arrays.k = law.k;

@@ -364,8 +364,7 @@ void VerletList::build_pairs(const State& state, bool in_cell_order) {
     const std::uint32_t j = m_pair_second[p];
     m_slot_pair[slot(j, m_second_cursor[j]++)] = static_cast<std::uint32_t>(p) | k_second;
   }
-  m_pair_force_x.assign(total + 1, 0.0);
-  m_pair_force_z.assign(total + 1, 0.0);
+  m_pair_force_records.assign(2 * (total + 1), 0.0);
 
   m_near_plates.clear();
   const double half_height = channel.half_height();

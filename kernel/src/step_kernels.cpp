@@ -37,16 +37,18 @@ using Lanes = double __attribute__((vector_size(k_lanes * sizeof(double))));
 inline std::size_t smaller(std::size_t a, std::size_t b) { return a < b ? a : b; }
 
 #if !defined(__AVX512F__) && !defined(__AVX2__)
-// Adds to the lanes the pair forces their slots name (see VerletList): entry slot & ~k_second
-// of the buffers, negated when k_second is set; `width` slots of 8 lanes each.
-inline void add_slots(const double* pair_fx, const double* pair_fz, const std::uint32_t* slots, std::uint32_t width,
-                      Lanes& sum_x, Lanes& sum_z) {
+// Adds to the lanes the pair forces their slots name (see VerletList): record slot & ~k_second,
+// negated when k_second is set; `width` slots of 8 lanes each.
+inline void add_slot_records(const double* pair_forces, const std::uint32_t* slots, std::uint32_t width,
+                             Lanes& sum_x, Lanes& sum_z) {
   for (std::uint32_t s = 0; s < width; ++s, slots += k_lanes) {
     for (std::uint32_t l = 0; l < k_lanes; ++l) {
       const std::uint32_t entry = slots[l] & ~k_second;
       const bool second = (slots[l] & k_second) != 0;
-      sum_x[l] += second ? -pair_fx[entry] : pair_fx[entry];
-      sum_z[l] += second ? -pair_fz[entry] : pair_fz[entry];
+      const double force_x = pair_forces[2 * static_cast<std::size_t>(entry)];
+      const double force_z = pair_forces[2 * static_cast<std::size_t>(entry) + 1];
+      sum_x[l] += second ? -force_x : force_x;
+      sum_z[l] += second ? -force_z : force_z;
     }
   }
 }
@@ -54,11 +56,11 @@ inline void add_slots(const double* pair_fx, const double* pair_fz, const std::u
 
 #if defined(__AVX512F__)
 // The record layout (the AVX-512 and AVX2 paths): the pair loop reads each disk's x, z, vx, vz
-// as one 32-byte record (ForceArrays::disk_records, packed at the start of the force pass) and
-// stores each pair force as one 16-byte (fx, fz) record (ForceArrays::pair_force_records),
-// which the slot sums read back; contiguous loads and shuffles instead of the hardware
-// gathers, which cost more than the arithmetic on both Intel and AMD (docs/performance.md).
-// The arithmetic is the scalar loop's, in double.
+// as one 32-byte record (ForceArrays::disk_records, packed at the start of the force pass);
+// every path stores each pair force as one 16-byte (fx, fz) record
+// (ForceArrays::pair_force_records), which the slot sums read back. Contiguous loads and
+// shuffles instead of the hardware gathers, which on the AMD Zen 5 measured cost more than the
+// arithmetic (docs/performance.md). The arithmetic is the scalar loop's, in double.
 
 // The 8 records (x, z, vx, vz) at records + 4 index[l] as four vectors x, z, vx, vz of 8 lanes:
 // two 256-bit loads per 512-bit register, then unpack and a two-source permute.
@@ -350,11 +352,8 @@ ForceMaxima contact_forces(const ForceArrays& a) {
   const double eta = a.eta;
   const double body_force = a.body_force;
   const int threads = a.threads;
-  // The force of pair p on its first disk goes to entry p; entry `pairs` stays 0.
-#if !defined(__AVX512F__) && !defined(__AVX2__)
-  double* pair_fx = a.pair_fx;
-  double* pair_fz = a.pair_fz;
-#endif
+  // The force of pair p on its first disk goes to record p; record `pairs` stays 0.
+  double* pair_forces = a.pair_force_records;
   double max_overlap_fraction = 0.0;
   double plate_overlap_fraction = 0.0;
   const std::uint32_t* near = a.near_plates;
@@ -363,17 +362,12 @@ ForceMaxima contact_forces(const ForceArrays& a) {
   double* received_z_of = a.plate_received_z;
   std::uint8_t* is_top_of = a.plate_is_top;
 
-#if defined(__AVX512F__) || defined(__AVX2__)
-  a.pair_force_records[2 * pairs] = 0.0;  // the entry padding slots name
-  a.pair_force_records[2 * pairs + 1] = 0.0;
-#endif
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
 #if defined(__AVX512F__) || defined(__AVX2__)
-    // Each pair once (the half list), 8 pairs at a time (two blocks of 4 on AVX2), its inputs read as one 32-byte record
-    // per disk (pack_records) instead of eight gathers.
+    // Each pair once (the half list), 8 pairs at a time (two blocks of 4 on AVX2), its inputs
+    // read as one 32-byte record per disk, packed here, instead of eight gathers.
     double* records = a.disk_records;
-    double* pair_forces = a.pair_force_records;
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       records[4 * i + 0] = x[i];
@@ -411,8 +405,8 @@ ForceMaxima contact_forces(const ForceArrays& a) {
       const double magnitude = -(k * (r - contact) + eta * normal_velocity);
       const double force_x = touching ? magnitude * nx : 0.0;
       const double force_z = touching ? magnitude * nz : 0.0;
-      pair_fx[p] = force_x;
-      pair_fz[p] = force_z;
+      pair_forces[2 * p] = force_x;
+      pair_forces[2 * p + 1] = force_z;
       const double overlap_per_distance = touching ? (contact - r) * inv_r : 0.0;
       max_overlap_fraction = max_overlap_fraction > overlap_per_distance ? max_overlap_fraction : overlap_per_distance;
     }
@@ -428,11 +422,7 @@ ForceMaxima contact_forces(const ForceArrays& a) {
       const std::size_t valid = smaller(lanes, n - base);
       Lanes sum_x{}, sum_z{};
       for (std::size_t l = 0; l < valid; ++l) sum_x[l] = mass[base + l] * body_force;
-#if defined(__AVX512F__) || defined(__AVX2__)
       add_slot_records(pair_forces, slot_pair + chunk_offset[c], chunk_width[c], sum_x, sum_z);
-#else
-      add_slots(pair_fx, pair_fz, slot_pair + chunk_offset[c], chunk_width[c], sum_x, sum_z);
-#endif
       for (std::size_t l = 0; l < valid; ++l) {
         fx[base + l] = sum_x[l];
         fz[base + l] = sum_z[l];

@@ -20,12 +20,11 @@ struct ForceArrays {
   const double* pair_contact = nullptr;
   const std::uint32_t *slot_pair = nullptr, *chunk_offset = nullptr, *chunk_width = nullptr;
   const std::uint32_t *near_plates = nullptr, *chunk_near_begin = nullptr;
-  double *pair_fx = nullptr, *pair_fz = nullptr;  // pairs + 1 entries, the last one 0
   // Scratch of 4 n doubles, 64-byte aligned: a path that reads the pair loop's inputs as one
   // record per disk (x, z, vx, vz) packs them here first; the others leave it alone.
   double* disk_records = nullptr;
-  // Scratch of 2 (pairs + 1) doubles, 16-byte aligned: a path that stores each pair force as
-  // one (fx, fz) record keeps them here instead of in pair_fx, pair_fz (entry `pairs` is 0).
+  // Each pair's force on its first disk as one (fx, fz) record: 2 (pairs + 1) doubles, 16-byte
+  // aligned, entry `pairs` 0 (VerletList::pair_force_records).
   double* pair_force_records = nullptr;
   // Per near-plate disk (in near_plates order): the force its plate contacts gave it, and
   // whether that plate is the top one.

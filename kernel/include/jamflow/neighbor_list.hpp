@@ -92,10 +92,10 @@ class VerletList {
   // rebuild criterion (one row of all disks when they are not in cell order).
   const std::vector<std::uint32_t>& row_start() const { return m_row_start; }
 
-  // The pair-force buffers (x and z) of pairs() + 1 entries, the last one 0. Scratch of the
-  // force loop, owned here so that simulations on different threads never share one.
-  double* pair_force_x() const { return m_pair_force_x.data(); }
-  double* pair_force_z() const { return m_pair_force_z.data(); }
+  // The pair forces as (fx, fz) records of pairs() + 1 entries, the last one 0 (the entry the
+  // slots' padding names). Scratch of the force loop, owned here so that simulations on
+  // different threads never share one.
+  double* pair_force_records() const { return m_pair_force_records.data(); }
 
   std::vector<double> x_reference, z_reference;
 
@@ -115,7 +115,7 @@ class VerletList {
   std::vector<std::uint32_t> m_near_plates;
   std::vector<std::uint32_t> m_chunk_near_begin;
   std::vector<std::uint32_t> m_row_start;
-  mutable std::vector<double> m_pair_force_x, m_pair_force_z;
+  mutable std::vector<double> m_pair_force_records;
   // Scratch for the build, kept to avoid reallocating at every build.
   std::vector<std::uint32_t> m_cell_of, m_cell_start, m_cell_members, m_member_position;
   std::vector<std::uint32_t> m_first_count, m_second_count, m_second_cursor;
