@@ -23,6 +23,7 @@
 
 #include "jamflow/analysis/analysis.hpp"
 #include "jamflow/http/server.hpp"
+#include "jamflow/http/sweep_request.hpp"
 #include "jamflow/scene.hpp"
 #include "jamflow/simulation.hpp"
 #include "jamflow/store/job_store.hpp"
@@ -31,6 +32,7 @@ namespace {
 
 using nlohmann::json;
 namespace ja = jamflow::analysis;
+namespace jh = jamflow::http;
 namespace fs = std::filesystem;
 
 // The synthetic material: Pi = B (phi0 - phi_c), f_c from Eq:fc with mu_s, and
@@ -1066,6 +1068,56 @@ TEST_F(ServerFixture, FcSearchOnsetProbesRunToTheSteadyRuleAndPlaceForcesInItsIn
                            "application/json");
   EXPECT_EQ(res->status, 400);
   EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.onset");
+}
+
+// The search reads only Pi(phi0) from its f = 0 job: the FIRE-relaxed pressure of the family's
+// preparation. By default (pi_job relaxation) that job stops after 1 time unit of production; it
+// is still flowing from the preparation then, so /pressure leaves it out while the search takes
+// its Pi. pi_job static_run keeps the f = 0 run to arrest; anything else is refused by name.
+TEST_F(ServerFixture, FcSearchPiJobStopsAfterThePreparationAndStaysOutOfThePressureFit) {
+  start();
+  auto f0_scene = [&](std::int64_t sweep_id) {
+    const auto jobs = store().sweep_jobs(sweep_id);
+    EXPECT_EQ(jobs.size(), 1u);
+    const json scene = json::parse(jobs.at(0).scene_json);
+    EXPECT_EQ(scene.at("f"), 0.0);
+    return scene;
+  };
+  const auto relaxation = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", json::object()}});
+  const json quick = f0_scene(relaxation);
+  EXPECT_EQ(quick.at("stop"), json({{"rule", "fixed"}, {"time", jh::k_pi_job_production_time}}));
+  const auto static_run = post_sweep({{"phi0", {0.86}}, {"H", {100}}, {"fc_search", {{"pi_job", "static_run"}}}});
+  EXPECT_EQ(f0_scene(static_run).at("stop").at("rule"), "steady");
+
+  // The relaxation job's result: still flowing at f = 0 (Q above Q_th), the family's Pi relaxed.
+  const auto worker = store().register_worker("test", ::getpid());
+  const double Pi = model_Pi(0.85);
+  while (auto lease = store().claim(worker, 60.0)) {
+    const json scene = json::parse(lease->scene_json);
+    json result = synthetic_result(scene);
+    if (scene.at("phi0") == 0.85) {
+      result["status"] = "flowing";
+      result["stop_reason"] = "fixed_time";
+      result["Q"] = 40.0 * ja::flux_threshold(100.0);
+      result["plate_pressure"] = 3.0 * Pi;  // the preparation flow's pressure, not Pi
+    }
+    store().complete(lease->job_id, lease->token, result.dump());
+  }
+  const json pressure = get_json("/v1/sweeps/" + std::to_string(relaxation) + "/pressure");
+  EXPECT_TRUE(pressure.at("series").empty()) << pressure.dump();
+  EXPECT_EQ(get_json("/v1/sweeps/" + std::to_string(static_run) + "/pressure").at("series").size(), 1u);
+  const json search = get_json("/v1/sweeps/" + std::to_string(relaxation) + "/fc").at("search");
+  EXPECT_EQ(search.at("pi_job"), "relaxation");
+  EXPECT_NEAR(search.at("series").at(0).at("Pi").get<double>(), Pi, 1e-15);
+  EXPECT_EQ(search.at("series").at(0).at("state"), "run");  // its first bracket comes from that Pi
+  EXPECT_EQ(get_json("/v1/sweeps/" + std::to_string(static_run) + "/fc").at("search").at("pi_job"), "static_run");
+
+  auto res = client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"pi_job", "fast"}}}}).dump(),
+                           "application/json");
+  EXPECT_EQ(res->status, 400);
+  const json error = json::parse(res->body);
+  EXPECT_EQ(error.at("field"), "fc_search.pi_job");
+  EXPECT_NE(error.at("error").get<std::string>().find("\"relaxation\" or \"static_run\""), std::string::npos) << error.dump();
 }
 
 TEST_F(ServerFixture, UnsettledBracketsAreMarkedAndClassifiedRunsStayOutOfTheFluxCollapse) {

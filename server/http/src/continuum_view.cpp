@@ -162,7 +162,7 @@ SweepFitData prepare(const std::vector<store::JobInfo>& jobs, const ContinuumQue
       relaxed[key].first += *m.Pi;
       relaxed[key].second += 1;
     }
-    if (m.f == 0.0 && std::isfinite(m.plate_pressure)) {
+    if (m.f == 0.0 && std::isfinite(m.plate_pressure) && m.status != "flowing") {  // a transient is not Pi
       static_runs[key].first += m.plate_pressure;
       static_runs[key].second += 1;
       pressure_points.push_back({m.phi0, m.plate_pressure, 0.0});

@@ -262,6 +262,7 @@ nlohmann::json search_json(const SearchState& state) {
           {"mu_s", state.request.mu_s},
           {"classify", state.request.classify},
           {"onset", state.request.onset},
+          {"pi_job", state.request.pi_job == FcSearchRequest::PiJob::relaxation ? "relaxation" : "static_run"},
           {"mu_s_learned", opt(state.mu_s_learned)},
           {"forces_per_round", state.request.forces_per_round ? nlohmann::json(*state.request.forces_per_round)
                                                               : nlohmann::json(nullptr)},

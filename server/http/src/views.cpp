@@ -66,7 +66,12 @@ std::vector<ja::FluxPoint> to_flux(const std::vector<const JobPoint*>& series) {
 std::vector<const JobPoint*> pressure_points(const std::vector<JobPoint>& points) {
   std::vector<const JobPoint*> out;
   for (const auto& p : points) {
-    if (p.f == 0.0 && p.has_result && p.state == store::JobState::done && p.status != "unstable") out.push_back(&p);
+    // A run at f = 0 still flowing above Q_th is a transient (e.g. an fc_search's f = 0 job under
+    // pi_job relaxation, stopped right after the preparation flow): its plate pressure is not Pi.
+    if (p.f == 0.0 && p.has_result && p.state == store::JobState::done && p.status != "unstable" &&
+        p.status != "flowing") {
+      out.push_back(&p);
+    }
   }
   std::sort(out.begin(), out.end(), [](const JobPoint* a, const JobPoint* b) {
     return std::tuple(a->H, a->phi0, a->seed) < std::tuple(b->H, b->phi0, b->seed);

@@ -25,7 +25,19 @@ struct FcSearchRequest {
   // bracket and place a round's forces inside the fit's interval when it cuts the bracket.
   // Off by default until it is shown to pay (docs/time-to-answer.md); false: plain P-section.
   bool onset = false;
+  // What the search's f = 0 job runs. The search reads only Pi(phi0) from it: the FIRE-relaxed
+  // plate pressure (relaxed.plate_pressure) that the family's preparation computes before any
+  // flow. relaxation: the job stops after k_pi_job_production_time of production, so Pi costs
+  // the preparation alone; static_run: it runs at f = 0 until the jammed rule fires (its static
+  // plate pressure then also enters /pressure), which at H = 100 was 10 % of a search's
+  // particle-steps and its first two minutes (docs/time-to-answer.md).
+  enum class PiJob { relaxation, static_run };
+  PiJob pi_job = PiJob::relaxation;
 };
+
+// Production time of the search's f = 0 job under pi_job relaxation: one step is enough (its
+// result carries relaxed.plate_pressure); a few keep its result's averages defined.
+inline constexpr double k_pi_job_production_time = 1.0;
 
 struct SweepPlan {
   std::string name = "sweep";
