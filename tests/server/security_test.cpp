@@ -99,6 +99,29 @@ TEST_F(Security, BusyPortRefusesASecondServer) {
   }
 }
 
+// Two servers on one store each drove every fc_search (and counted each other's workers as
+// free). The second is refused, naming the first's pid; the lock dies with the first, even by
+// kill -9, and a server started then serves the same store with what the first stored.
+TEST_F(Security, ASecondServerOnTheSameStoreIsRefusedUntilTheFirstIsGone) {
+  ServerProcess& first = start("store");
+  const int port = first.wait_listening();
+  ASSERT_GT(port, 0) << first.stderr_text();
+  EXPECT_EQ(status_of(raw_request(port, post_head(port, "Content-Type: application/json\r\n"), k_sweep)), 201);
+  ServerProcess& second = start("store");  // the same --db, another port
+  ASSERT_TRUE(second.wait_exit(10.0)) << "a second server started on the same store";
+  EXPECT_EQ(second.exit_code(), 1);
+  const std::string refusal = second.stderr_text();
+  EXPECT_NE(refusal.find("is locked by pid "), std::string::npos) << refusal;
+  EXPECT_NE(refusal.find("another --db"), std::string::npos) << refusal;
+  EXPECT_EQ(sweep_count(port), 1u);  // the first one still serves, unharmed
+  first.signal(SIGKILL);
+  ASSERT_TRUE(first.wait_exit(5.0));
+  ServerProcess& third = start("store");
+  const int third_port = third.wait_listening();
+  ASSERT_GT(third_port, 0) << third.stderr_text();
+  EXPECT_EQ(sweep_count(third_port), 1u);
+}
+
 // Finding 2: a browser sends these without a preflight; they must not create anything.
 TEST_F(Security, CrossSiteRequestsAndForeignHostsAreRefused) {
   ServerProcess& server = start("xsite");

@@ -1098,6 +1098,7 @@ TEST_F(ServerFixture, FcSearchPiJobStopsAfterThePreparationAndStaysOutOfThePress
     if (scene.at("phi0") == 0.85) {
       result["status"] = "flowing";
       result["stop_reason"] = "fixed_time";
+      result["production_time"] = jh::k_pi_job_production_time;
       result["Q"] = 40.0 * ja::flux_threshold(100.0);
       result["plate_pressure"] = 3.0 * Pi;  // the preparation flow's pressure, not Pi
     }

@@ -20,6 +20,7 @@
 #include "dashboard.hpp"
 #include "fc_search.hpp"
 #include "guarded_listener.hpp"
+#include "jamflow/common/exclusive_lock.hpp"
 #include "jamflow/common/file_identity.hpp"
 #include "jamflow/http/request_error.hpp"
 #include "jamflow/http/sweep_request.hpp"
@@ -207,6 +208,10 @@ std::vector<Route> make_routes() {
 
 struct ApiServer::Impl {
   ServerOptions options;
+  // One server per store: two would each drive every fc_search (and count each other's workers
+  // as free, so a search's P-section doubled), and each would answer leases for the same jobs.
+  // Taken before the store opens; dropped by the kernel when this process dies.
+  common::ExclusiveLock server_lock;
   store::JobStore store;
   FcSearchDriver driver;
   common::FileIdentity db_identity;  // the file opened at start-up, compared in /healthz and before writes
@@ -218,6 +223,8 @@ struct ApiServer::Impl {
 
   explicit Impl(ServerOptions opts)
       : options(std::move(opts)),
+        server_lock(options.db_path + ".server-lock", "the job store " + options.db_path,
+                    "another jamflow-server serves it; stop that one, or give this one another --db"),
         store(store::JobStore::open(options.db_path, 10000, options.read_connections)),
         driver(store, options.search_poll), db_identity(options.db_path), startup_check(store.quick_check()),
         guard{options.allowed_hosts, options.allowed_origins, options.token}, server(listener_limits(options)),

@@ -10,6 +10,7 @@
 
 #include "jamflow/analysis/analysis.hpp"
 #include "jamflow/http/request_error.hpp"
+#include "jamflow/http/sweep_request.hpp"
 
 namespace jamflow::http {
 
@@ -75,6 +76,7 @@ struct Measured {
   std::int64_t job_id = 0;
   double phi0_requested = 0.0, phi0 = 0.0, H = 0.0, f = 0.0;
   double Q = 0.0, Q_err = 0.0, plate_pressure = 0.0;
+  double production_time = std::nan("");  // NaN when the result does not say
   std::optional<double> Pi;
   std::string status;
   double u_wall = 0.0;  // mean u of the bins next to the plates
@@ -127,6 +129,7 @@ std::vector<Measured> measured_of(const std::vector<store::JobInfo>& jobs) {
     m.Q = number_in(result, "Q", std::nan(""));
     m.Q_err = number_in(result, "Q_err", 0.0);
     m.plate_pressure = number_in(result, "plate_pressure", std::nan(""));
+    m.production_time = number_in(result, "production_time", std::nan(""));
     if (result.contains("relaxed") && result.at("relaxed").is_object()) {
       const double pi = number_in(result.at("relaxed"), "plate_pressure", std::nan(""));
       if (std::isfinite(pi) && pi > 0.0) m.Pi = pi;
@@ -162,7 +165,7 @@ SweepFitData prepare(const std::vector<store::JobInfo>& jobs, const ContinuumQue
       relaxed[key].first += *m.Pi;
       relaxed[key].second += 1;
     }
-    if (m.f == 0.0 && std::isfinite(m.plate_pressure) && m.status != "flowing") {  // a transient is not Pi
+    if (m.f == 0.0 && std::isfinite(m.plate_pressure) && !ended_at_the_switch(m.f, m.production_time)) {
       static_runs[key].first += m.plate_pressure;
       static_runs[key].second += 1;
       pressure_points.push_back({m.phi0, m.plate_pressure, 0.0});

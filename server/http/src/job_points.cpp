@@ -69,6 +69,7 @@ JobPoint to_point(const store::JobInfo& job) {
   p.Q_err = number_or(result, "Q_err", 0.0);
   p.P = number_or(result, "plate_pressure", 0.0);
   p.P_err = number_or(result, "plate_pressure_err", 0.0);
+  p.production_time = number_or(result, "production_time", std::nan(""));
   p.particle_steps = static_cast<std::int64_t>(number_or(result, "particle_steps", 0.0));
   if (result.contains("relaxed") && result.at("relaxed").is_object()) {
     const auto& relaxed = result.at("relaxed");

@@ -1,6 +1,7 @@
 // The jobs of a sweep (and of the sweeps an fc_search made for it) as analysis-ready points.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -33,6 +34,7 @@ struct JobPoint {
   double threshold_Q() const { return status == "jammed" ? 0.0 : Q; }
   double Q = 0.0, Q_err = 0.0;
   double P = 0.0, P_err = 0.0;  // plate_pressure of the production run
+  double production_time = std::nan("");  // the result's; NaN when it does not say
   std::optional<double> Pi;     // relaxed.plate_pressure: Pi(phi0) of the family
   std::int64_t particle_steps = 0;
   std::string last_error;

@@ -12,6 +12,7 @@
 
 #include "jamflow/analysis/analysis.hpp"
 #include "jamflow/http/request_error.hpp"
+#include "jamflow/http/sweep_request.hpp"
 
 namespace jamflow::http {
 
@@ -66,10 +67,8 @@ std::vector<ja::FluxPoint> to_flux(const std::vector<const JobPoint*>& series) {
 std::vector<const JobPoint*> pressure_points(const std::vector<JobPoint>& points) {
   std::vector<const JobPoint*> out;
   for (const auto& p : points) {
-    // A run at f = 0 still flowing above Q_th is a transient (e.g. an fc_search's f = 0 job under
-    // pi_job relaxation, stopped right after the preparation flow): its plate pressure is not Pi.
     if (p.f == 0.0 && p.has_result && p.state == store::JobState::done && p.status != "unstable" &&
-        p.status != "flowing") {
+        !ended_at_the_switch(p.f, p.production_time)) {
       out.push_back(&p);
     }
   }

@@ -39,6 +39,14 @@ struct FcSearchRequest {
 // result carries relaxed.plate_pressure); a few keep its result's averages defined.
 inline constexpr double k_pi_job_production_time = 1.0;
 
+// An f = 0 run that ended within k_pi_job_production_time of the switch (an fc_search's f = 0
+// job under pi_job relaxation) measured the preparation flow, not the packing at rest: /pressure
+// and the continuum fit leave its plate pressure out (its relaxed.plate_pressure is still Pi).
+// False for a NaN production_time (a result that does not say).
+inline bool ended_at_the_switch(double f, double production_time) {
+  return f == 0.0 && production_time <= k_pi_job_production_time;
+}
+
 struct SweepPlan {
   std::string name = "sweep";
   int priority = 0;

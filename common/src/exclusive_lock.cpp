@@ -1,0 +1,55 @@
+// An exclusive flock(2) on a lock file, RAII (exclusive_lock.hpp).
+#include "jamflow/common/exclusive_lock.hpp"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+#include <utility>
+
+namespace jamflow::common {
+
+namespace {
+
+// The pid the holder wrote into the file, as text; "an unknown process" when unreadable.
+std::string holder_of(int fd) {
+  char buffer[32] = {};
+  const ssize_t n = ::pread(fd, buffer, sizeof buffer - 1, 0);
+  std::string text = n > 0 ? std::string(buffer, static_cast<std::size_t>(n)) : std::string();
+  while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+  if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos) return "an unknown process";
+  return "pid " + text;
+}
+
+}  // namespace
+
+ExclusiveLock::ExclusiveLock(std::string lock_path, const std::string& what, const std::string& remedy)
+    : m_path(std::move(lock_path)) {
+  m_fd = ::open(m_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0600);
+  if (m_fd < 0) {
+    throw std::runtime_error("cannot open the lock file " + m_path + " for " + what + ": " + std::strerror(errno));
+  }
+  if (::flock(m_fd, LOCK_EX | LOCK_NB) != 0) {
+    const int error = errno;
+    const std::string holder = holder_of(m_fd);
+    ::close(m_fd);
+    m_fd = -1;
+    if (error == EWOULDBLOCK) {
+      throw std::runtime_error(what + " is locked by " + holder + " (lock file " + m_path + "): " + remedy);
+    }
+    throw std::runtime_error("cannot lock " + m_path + " for " + what + ": " + std::strerror(error));
+  }
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(m_fd, 0) != 0 || ::pwrite(m_fd, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
+    // The lock holds without the pid; only a refused neighbour's message is poorer.
+  }
+}
+
+ExclusiveLock::~ExclusiveLock() {
+  if (m_fd >= 0) ::close(m_fd);  // closing the last descriptor drops the flock
+}
+
+}  // namespace jamflow::common
