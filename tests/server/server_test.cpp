@@ -911,21 +911,37 @@ TEST_F(ServerFixture, FcSearchStopsWhenCancelledAndFailsBelowJamming) {
 
 TEST_F(ServerFixture, FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
   start();  // passes by hand
-  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"rel_tol", 0.01}}}});
+  // Rounds after the first bracket (its two ends), until the search submits nothing more: the
+  // widest round.
+  auto widest_round_after_the_first = [&] {
+    std::int64_t widest = 0;
+    for (int round = 0; round < 40; ++round) {
+      const auto submitted = m_server->search_pass();
+      if (submitted == 0) break;
+      if (round > 0) widest = std::max(widest, submitted);
+      work_all();
+    }
+    return widest;
+  };
+  // forces_per_round 0: the free workers within a series (P-section).
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"rel_tol", 0.01}, {"forces_per_round", 0}}}});
   work_all();                                  // the f = 0 job (one worker registered)
   store().register_worker("second", ::getpid());  // two workers alive, both free
-  std::int64_t widest_after_first = 0;  // the first round always brackets with two forces
-  for (int round = 0; round < 20; ++round) {
-    const auto submitted = m_server->search_pass();
-    if (submitted == 0) break;
-    if (round > 0) widest_after_first = std::max(widest_after_first, submitted);
-    work_all();
-  }
+  EXPECT_EQ(widest_round_after_the_first(), 2);  // two free workers: two forces per round, never more
   const auto search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
   ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
   EXPECT_EQ(search.at("classify"), true);
-  EXPECT_TRUE(search.at("forces_per_round").is_null());
-  EXPECT_EQ(widest_after_first, 2);  // two free workers: two forces per round (P-section), never more
+  EXPECT_EQ(search.at("forces_per_round"), 0);
+  // By default one force per series and round (bisection), so two series keep both workers busy.
+  const auto two = post_sweep({{"phi0", {0.85, 0.86}}, {"H", {50}}, {"fc_search", {{"rel_tol", 0.01}}}});
+  work_all();
+  EXPECT_EQ(widest_round_after_the_first(), 2);
+  const auto two_search = get_json("/v1/sweeps/" + std::to_string(two) + "/fc").at("search");
+  ASSERT_EQ(two_search.at("state"), "converged") << two_search.dump(2);
+  EXPECT_TRUE(two_search.at("forces_per_round").is_null());
+  const auto one = post_sweep({{"phi0", {0.87}}, {"H", {50}}, {"fc_search", {{"rel_tol", 0.01}}}});
+  work_all();
+  EXPECT_EQ(widest_round_after_the_first(), 1);  // one series: bisection, whatever the free workers
   // The scenes a search submits, from its child sweeps. The sweep document is held by name: a
   // range-for over get_json(...).at("children") would walk a temporary already destroyed.
   auto child_scenes = [&](std::int64_t sweep_id) {

@@ -68,12 +68,13 @@ std::optional<FcSearchRequest> search_request(const nlohmann::json& request) {
 
 std::vector<int> forces_per_series(const FcSearchRequest& request, std::size_t running, std::int64_t free_workers) {
   std::vector<int> out(running, 1);
-  if (running == 0) return out;
-  if (request.forces_per_round) {
+  if (running == 0 || !request.forces_per_round) return out;
+  if (*request.forces_per_round > 0) {
     std::fill(out.begin(), out.end(), *request.forces_per_round);
     return out;
   }
-  // Share the free workers out: every series at least one force, the rest round-robin.
+  // forces_per_round 0: share the free workers out, every series at least one force, the rest
+  // round-robin (P-section within a series).
   std::int64_t spare = free_workers - static_cast<std::int64_t>(running);
   for (std::size_t k = 0; spare > 0; k = (k + 1) % running, --spare) {
     if (out[k] >= 16) break;

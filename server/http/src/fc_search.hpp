@@ -53,12 +53,14 @@ struct SearchState {
 // The fc_search options stored in a sweep's request; nullopt when it is not an fc_search.
 std::optional<FcSearchRequest> search_request(const nlohmann::json& request);
 // Pure: the state of every (phi0, H) series of a search from its jobs. `free_workers`: workers
-// alive and not busy with a queued or running job; a round gives each series that runs a share
-// of them (at least one force each; all of them when forces_per_round is unset).
+// alive and not busy with a queued or running job; a round gives each series that runs its
+// forces (forces_per_series).
 SearchState evaluate_search(const FcSearchRequest& request, const std::vector<JobPoint>& points, bool cancelled,
                             std::int64_t free_workers = 1);
 // The forces per round for each of `running` series that run now, given the free workers:
-// forces_per_round when set; else the free workers shared out, at least one each.
+// one each by default (bisection: every series' rounds run side by side, so a sweep of series
+// keeps every worker busy); forces_per_round P >= 1: P each; forces_per_round 0: the free
+// workers shared out, at least one each (P-section within a series).
 std::vector<int> forces_per_series(const FcSearchRequest& request, std::size_t running, std::int64_t free_workers);
 // The forces (f_low, f_high) of a bracket that rest on an unsettled run.
 std::vector<double> unsettled_bracket_ends(const std::vector<const JobPoint*>& series, std::optional<double> f_low,

@@ -175,7 +175,7 @@ FcSearchRequest parse_fc_search(const json& doc) {
   }
   if (doc.contains("forces_per_round")) {
     out.forces_per_round =
-        static_cast<int>(read_integer(doc, "forces_per_round", "fc_search.forces_per_round", 1, 16));
+        static_cast<int>(read_integer(doc, "forces_per_round", "fc_search.forces_per_round", 0, 16));
   }
   if (doc.contains("pi_job")) {
     const json& pi_job = doc.at("pi_job");

@@ -19,7 +19,10 @@ struct FcSearchRequest {
   // Search jobs run with the classify stop rule (stop once the side of Q_th is settled; their
   // Q never enters the flux collapse); false: the full steady rule.
   bool classify = true;
-  // Forces submitted per round; nullopt: as many as there are free workers (at least one).
+  // Forces submitted per round and series; nullopt: one (bisection in log f, the forces the
+  // plain search tries as long as the runs' sides agree; docs/time-to-answer.md measured
+  // P-section within a series to cost particle-steps and to move f_c to another crossing where
+  // Q(f) is not monotone); 0: as many as there are free workers, shared among the series.
   std::optional<int> forces_per_round;
   // Onset extrapolation (analysis::extrapolate_onset): run up to two steady-rule probes well above the
   // bracket and place a round's forces inside the fit's interval when it cuts the bracket.
