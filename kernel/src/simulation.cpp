@@ -20,7 +20,7 @@ constexpr std::int64_t k_fire_iterations_per_hook = 100;
 constexpr std::int64_t k_fire_max_iterations = 200000;
 constexpr std::size_t k_max_chunks = 64;
 // The x-momentum balance |<F_plates,x> + M f|/(M f) a window must close to before the threshold
-// classifier may answer on it (stop_rules.hpp, Simulation::classify_on_windows).
+// classifier may answer on it (stop_rules.hpp).
 constexpr double k_classify_force_balance = 0.05;
 
 double seconds_since(Clock::time_point start) {
@@ -297,10 +297,23 @@ void Simulation::take_sample(double virial) {
         finish(StopReason::steady);
         return;
       }
-      if (m_classified_side == ThresholdSide::undecided && classify_on_windows(flux, production_time) &&
-          m_scene.stop.rule == StopRuleKind::classify) {
-        finish(StopReason::classified);
-        return;
+      // The classifier trusts a window only once the plates carry the body force: a flow still
+      // slowing down after the switch from prep_force (Q far above Q_th and falling, e.g. a
+      // packing on its way to arrest) fails this, whatever its Q.
+      if (m_classified_side == ThresholdSide::undecided && window_force_balance(begin) < k_classify_force_balance) {
+        // One stored sample stands for m_sample_span raw ones.
+        const double interval = static_cast<double>(m_sample_every * m_sample_span) * m_scene.dt;
+        m_classified_side = classify_against_threshold(window, static_cast<double>(begin) * interval,
+                                                       static_cast<double>(flux.size()) * interval, m_scene.max_time,
+                                                       flux_threshold(m_scene.H), m_scene.stop.rel_tol);
+        if (m_classified_side != ThresholdSide::undecided) {
+          m_classified_time = production_time;
+          m_classified_particle_steps = m_particle_steps;
+          if (m_scene.stop.rule == StopRuleKind::classify) {
+            finish(StopReason::classified);
+            return;
+          }
+        }
       }
     }
   }
@@ -370,61 +383,11 @@ nlohmann::json Simulation::flux_trace_json() const {
   return {{"t", t}, {"Q", Q}, {"block", block * static_cast<std::size_t>(m_sample_span)}};
 }
 
-std::size_t Simulation::window_begin() const { return chunk_start(window_first_chunk()); }
-
-// In raw samples a multiple of the chunk length, itself a multiple of the span (both powers of
-// two, chunks of at least 16 raw samples and at most 64 chunks against 2^13 stored samples).
-std::size_t Simulation::chunk_start(std::size_t chunk) const {
-  return chunk * static_cast<std::size_t>(m_chunk_length) / static_cast<std::size_t>(m_sample_span);
-}
-
-double Simulation::chunk_duration() const {
-  return static_cast<double>(m_chunk_length * m_sample_every) * m_scene.dt;
-}
-
-// The second half of the complete chunks; for a run the classify rule ended on a later window
-// (classify_on_windows), that window: its result reports what the classifier saw.
-std::size_t Simulation::window_first_chunk() const {
-  if (m_stop_reason == StopReason::classified && m_classified_window_start > 0.0) {
-    const auto chunk = static_cast<std::size_t>(std::llround(m_classified_window_start / chunk_duration()));
-    return std::min(chunk, m_chunks.size());
-  }
-  return m_chunks.size() / 2;
-}
-
-// The classifier's looks at a completed chunk (stop_rules.hpp): first the averaging window (the
-// second half of production), then two later windows, from 5/8 and 3/4 of the complete chunks.
-// A window counts only once the plates carry the body force on it (k_classify_force_balance):
-// a flow still slowing down after the switch from prep_force (Q far above Q_th and falling, e.g.
-// a packing on its way to arrest) fails this, whatever its Q. The later windows start after
-// more of that transient has passed, but they may only answer "below": a flow that has already
-// slowed below Q_th while the plates hold the body force is settled, whereas a flow above Q_th
-// near f_c may still arrest long after it looked steady (the premature "above" answers measured
-// in docs/time-to-answer.md), so "above" keeps the full half-window. Returns whether it settled.
-bool Simulation::classify_on_windows(const std::vector<double>& flux, double production_time) {
+std::size_t Simulation::window_begin() const {
+  // In raw samples a multiple of the chunk length, itself a multiple of the span (both powers
+  // of two, chunks of at least 16 raw samples and at most 64 chunks against 2^13 stored samples).
   const std::size_t complete = m_chunks.size();
-  std::vector<std::size_t> firsts = {complete / 2};
-  for (const std::size_t later : {(5 * complete + 7) / 8, (3 * complete + 3) / 4}) {
-    if (later > firsts.back() && later < complete) firsts.push_back(later);
-  }
-  // One stored sample stands for m_sample_span raw ones.
-  const double interval = static_cast<double>(m_sample_every * m_sample_span) * m_scene.dt;
-  for (std::size_t k = 0; k < firsts.size(); ++k) {
-    const std::size_t begin = chunk_start(firsts[k]);
-    if (!(window_force_balance(begin) < k_classify_force_balance)) continue;
-    const SeriesStatistics window = block_statistics(flux, begin, flux.size());
-    ThresholdSide side = classify_against_threshold(window, static_cast<double>(begin) * interval,
-                                                    static_cast<double>(flux.size()) * interval, m_scene.max_time,
-                                                    flux_threshold(m_scene.H), m_scene.stop.rel_tol);
-    if (k > 0 && side == ThresholdSide::above) side = ThresholdSide::undecided;
-    if (side == ThresholdSide::undecided) continue;
-    m_classified_side = side;
-    m_classified_time = production_time;
-    m_classified_particle_steps = m_particle_steps;
-    m_classified_window_start = static_cast<double>(firsts[k]) * chunk_duration();
-    return true;
-  }
-  return false;
+  return (complete / 2) * static_cast<std::size_t>(m_chunk_length) / static_cast<std::size_t>(m_sample_span);
 }
 
 void Simulation::fail(const std::string& quantity, double value, double limit) {
@@ -513,7 +476,6 @@ nlohmann::json Simulation::result() const {
   } else {
     out["classification"] = {{"side", threshold_side_name(m_classified_side)},
                              {"production_time", m_classified_time},
-                             {"window_start", m_classified_window_start},
                              {"particle_steps", m_classified_particle_steps}};
   }
   out["N"] = n;
@@ -531,7 +493,7 @@ nlohmann::json Simulation::result() const {
   // z-profiles over the same window (the profile chunks of the window plus the one in progress).
   ProfileSums window;
   window.resize(m_binning.bins());
-  for (std::size_t c = window_first_chunk(); c < m_chunks.size(); ++c) window.add(m_chunks[c]);
+  for (std::size_t c = m_chunks.size() / 2; c < m_chunks.size(); ++c) window.add(m_chunks[c]);
   window.add(m_current_chunk);
   const double samples = static_cast<double>(std::max<std::int64_t>(1, window.samples));
   const double bin_area = L * m_binning.width();
@@ -670,7 +632,6 @@ void Simulation::visit_fields(Io& io) {
   io.field(m_classified_side);
   io.field(m_classified_time);
   io.field(m_classified_particle_steps);
-  io.field(m_classified_window_start);
 }
 
 bool Simulation::prepared() const {

@@ -187,27 +187,6 @@ TEST(RunStatus, TheClassifyRuleStopsWhereTheFullRunRecordsItsClassification) {
   EXPECT_LT(early.at("particle_steps").get<std::int64_t>(), full.at("particle_steps").get<std::int64_t>());
 }
 
-TEST(RunStatus, ABelowAnswerMayComeFromALaterWindowWhichTheResultReports) {
-  // After the switch from prep_force the flow slows down for hundreds of time units; the
-  // second half of production still holds that deceleration when a window from 3/4 of it
-  // already lies below Q_th with the plates holding the body force. The classify rule ends the
-  // run there, and its Q, window and profiles are that window's; the full run records the same
-  // answer and ends below Q_th too (here the jammed rule fires later).
-  const std::string scene = R"({"phi0": 0.85, "H": 10, "L": 20, "f": 2e-4, "seed": 2, "stop": {"rule": ")";
-  const nlohmann::json early = run_to_end(scene + R"(classify"}})");
-  const nlohmann::json full = run_to_end(scene + R"(steady"}})");
-  ASSERT_EQ(early.at("stop_reason"), "classified");
-  EXPECT_EQ(early.at("status"), "below_threshold");
-  const auto& record = early.at("classification");
-  EXPECT_EQ(record.at("side"), "below");
-  EXPECT_GT(record.at("window_start").get<double>(), 0.5 * early.at("production_time").get<double>());
-  EXPECT_EQ(early.at("window").at("start_time"), record.at("window_start"));
-  EXPECT_LT(early.at("Q").get<double>(), early.at("Q_threshold").get<double>());
-  EXPECT_EQ(full.at("classification"), record);
-  EXPECT_TRUE(full.at("status") == "jammed" || full.at("status") == "below_threshold") << full.at("status");
-  EXPECT_LT(early.at("particle_steps").get<std::int64_t>(), full.at("particle_steps").get<std::int64_t>());
-}
-
 TEST(RunStatus, APackingOnItsWayToArrestIsNeverClassifiedAbove) {
   // After the preparation flow at prep_force = 5e-3 the switch to f = 1e-6 leaves Q far above
   // Q_th and falling until the packing arrests; the plates then take out far more momentum

@@ -16,15 +16,10 @@
 //              Q_err than under 1. Shorter runs give results bit-identical to version 1.
 //              The steady rule's force balance closes to stop.balance_tol (default 1e-2)
 //              instead of rel_tol (default 2e-2): steady runs may stop later.
-//          3 = the classify rule also looks at two later windows (from 5/8 and 3/4 of the
-//              complete chunks) for a "below" answer, and a run it ends on such a window
-//              reports that window's Q, profiles and pressures; the classification record
-//              names its window_start. Runs under the steady and fixed rules compute what they
-//              did under 2 (their classification record may settle earlier, on "below").
 #pragma once
 
 namespace jamflow {
 
-inline constexpr int k_physics_version = 3;
+inline constexpr int k_physics_version = 2;
 
 }  // namespace jamflow

@@ -127,10 +127,6 @@ class Simulation {
   void finish(StopReason reason);
   void fail(const std::string& quantity, double value, double limit);
   std::size_t window_begin() const;
-  std::size_t window_first_chunk() const;
-  std::size_t chunk_start(std::size_t chunk) const;
-  double chunk_duration() const;
-  bool classify_on_windows(const std::vector<double>& flux, double production_time);
   double window_force_balance(std::size_t begin) const;
   double body_force() const;
   template <class Io> void visit_fields(Io& io);
@@ -175,7 +171,6 @@ class Simulation {
   ThresholdSide m_classified_side = ThresholdSide::undecided;
   double m_classified_time = 0.0;
   std::int64_t m_classified_particle_steps = 0;
-  double m_classified_window_start = 0.0;  // production time where the window that settled began
   Instability m_instability;
   double m_production_wall_seconds = 0.0;
   double m_total_wall_seconds = 0.0;

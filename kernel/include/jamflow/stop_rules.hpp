@@ -60,12 +60,6 @@ bool is_drifting(const SeriesStatistics& statistics, double rel_tol);
 //      plates take out far more than M f), and a packing on its way to arrest shows Q far
 //      above Q_th falling in a way no power law extrapolates (measured: without this check,
 //      at H = 20 every force down to 1e-9 was classified above at t = 112).
-//   5. (in the simulation) the looks at each completed chunk: the averaging window (second
-//      half of production) first; then, for a "below" answer only, the windows from 5/8 and
-//      3/4 of the complete chunks, which leave more of the slow deceleration after the switch
-//      out (at H = 100 it lasts 1-2e4 time units, so the half-window settles only at about
-//      twice that). "Above" keeps the half-window: flows above Q_th near f_c can arrest long
-//      after they look steady.
 enum class ThresholdSide : std::int32_t { undecided = 0, above = 1, below = 2 };
 const char* threshold_side_name(ThresholdSide side);
 inline constexpr double k_classify_sigmas = 4.0;
