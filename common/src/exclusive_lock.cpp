@@ -8,7 +8,6 @@
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
-#include <utility>
 
 namespace jamflow::common {
 
@@ -26,11 +25,10 @@ std::string holder_of(int fd) {
 
 }  // namespace
 
-ExclusiveLock::ExclusiveLock(std::string lock_path, const std::string& what, const std::string& remedy)
-    : m_path(std::move(lock_path)) {
-  m_fd = ::open(m_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0600);
+ExclusiveLock::ExclusiveLock(const std::string& lock_path, const std::string& what, const std::string& remedy) {
+  m_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0600);
   if (m_fd < 0) {
-    throw std::runtime_error("cannot open the lock file " + m_path + " for " + what + ": " + std::strerror(errno));
+    throw std::runtime_error("cannot open the lock file " + lock_path + " for " + what + ": " + std::strerror(errno));
   }
   if (::flock(m_fd, LOCK_EX | LOCK_NB) != 0) {
     const int error = errno;
@@ -38,14 +36,16 @@ ExclusiveLock::ExclusiveLock(std::string lock_path, const std::string& what, con
     ::close(m_fd);
     m_fd = -1;
     if (error == EWOULDBLOCK) {
-      throw std::runtime_error(what + " is locked by " + holder + " (lock file " + m_path + "): " + remedy);
+      throw std::runtime_error(what + " is locked by " + holder + " (lock file " + lock_path + "): " + remedy);
     }
-    throw std::runtime_error("cannot lock " + m_path + " for " + what + ": " + std::strerror(error));
+    throw std::runtime_error("cannot lock " + lock_path + " for " + what + ": " + std::strerror(error));
   }
+  // The holder's pid for a refused neighbour's message; when this write fails the lock holds
+  // all the same and that message says "an unknown process".
   const std::string pid = std::to_string(::getpid()) + "\n";
-  if (::ftruncate(m_fd, 0) != 0 || ::pwrite(m_fd, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
-    // The lock holds without the pid; only a refused neighbour's message is poorer.
-  }
+  const bool written =
+      ::ftruncate(m_fd, 0) == 0 && ::pwrite(m_fd, pid.data(), pid.size(), 0) == static_cast<ssize_t>(pid.size());
+  (void)written;
 }
 
 ExclusiveLock::~ExclusiveLock() {

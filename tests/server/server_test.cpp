@@ -939,7 +939,7 @@ TEST_F(ServerFixture, FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
   const auto two_search = get_json("/v1/sweeps/" + std::to_string(two) + "/fc").at("search");
   ASSERT_EQ(two_search.at("state"), "converged") << two_search.dump(2);
   EXPECT_TRUE(two_search.at("forces_per_round").is_null());
-  const auto one = post_sweep({{"phi0", {0.87}}, {"H", {50}}, {"fc_search", {{"rel_tol", 0.01}}}});
+  post_sweep({{"phi0", {0.87}}, {"H", {50}}, {"fc_search", {{"rel_tol", 0.01}}}});
   work_all();
   EXPECT_EQ(widest_round_after_the_first(), 1);  // one series: bisection, whatever the free workers
   // The scenes a search submits, from its child sweeps. The sweep document is held by name: a

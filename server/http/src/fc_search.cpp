@@ -263,7 +263,7 @@ nlohmann::json search_json(const SearchState& state) {
           {"mu_s", state.request.mu_s},
           {"classify", state.request.classify},
           {"onset", state.request.onset},
-          {"pi_job", state.request.pi_job == FcSearchRequest::PiJob::relaxation ? "relaxation" : "static_run"},
+          {"pi_job", pi_job_name(state.request.pi_job)},
           {"mu_s_learned", opt(state.mu_s_learned)},
           {"forces_per_round", state.request.forces_per_round ? nlohmann::json(*state.request.forces_per_round)
                                                               : nlohmann::json(nullptr)},

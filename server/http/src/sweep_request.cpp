@@ -180,10 +180,11 @@ FcSearchRequest parse_fc_search(const json& doc) {
   if (doc.contains("pi_job")) {
     const json& pi_job = doc.at("pi_job");
     const std::string text = pi_job.is_string() ? pi_job.get<std::string>() : std::string();
-    if (text == "relaxation") {
-      out.pi_job = FcSearchRequest::PiJob::relaxation;
-    } else if (text == "static_run") {
-      out.pi_job = FcSearchRequest::PiJob::static_run;
+    using PiJob = FcSearchRequest::PiJob;
+    if (text == pi_job_name(PiJob::relaxation)) {
+      out.pi_job = PiJob::relaxation;
+    } else if (text == pi_job_name(PiJob::static_run)) {
+      out.pi_job = PiJob::static_run;
     } else {
       refuse("fc_search.pi_job", "fc_search.pi_job must be \"relaxation\" or \"static_run\"");
     }
@@ -262,9 +263,9 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   const Axis forces = plan.fc_search ? Axis{{json(0.0)}, {"fc_search"}} : parse_forces(request);
   // The search's f = 0 job measures Pi(phi0); under pi_job relaxation it stops right after the
   // family's preparation (FcSearchRequest::pi_job).
-  json f0_defaults = plan.defaults;
+  json scene_defaults = plan.defaults;
   if (plan.fc_search && plan.fc_search->pi_job == FcSearchRequest::PiJob::relaxation) {
-    f0_defaults["stop"] = {{"rule", "fixed"}, {"time", k_pi_job_production_time}};
+    scene_defaults["stop"] = {{"rule", "fixed"}, {"time", k_pi_job_production_time}};
   }
   const auto series = static_cast<std::int64_t>(phi0s.values.size() * Hs.values.size());
   const std::int64_t jobs = series * static_cast<std::int64_t>(forces.values.size() * seeds.size());
@@ -294,8 +295,8 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
       for (std::size_t k = 0; k < forces.values.size(); ++k) {
         for (std::size_t l = 0; l < seeds.size(); ++l) {
           try {
-            plan.scenes.push_back(make_scene(plan.fc_search ? f0_defaults : plan.defaults, phi0s.values[i],
-                                             Hs.values[j], forces.values[k], seeds[l]));
+            plan.scenes.push_back(
+                make_scene(scene_defaults, phi0s.values[i], Hs.values[j], forces.values[k], seeds[l]));
           } catch (const SceneError& e) {
             refuse(request_field(e.field(), phi0s, i, Hs, j, forces, k, l), e.what());
           }

@@ -11,14 +11,12 @@ class ExclusiveLock {
  public:
   // Takes the lock on `lock_path` (created 0600 if missing) or throws std::runtime_error naming
   // the holder's pid as written in the file: "<what> is locked by pid N (lock file P): <remedy>".
-  ExclusiveLock(std::string lock_path, const std::string& what, const std::string& remedy);
+  ExclusiveLock(const std::string& lock_path, const std::string& what, const std::string& remedy);
   ~ExclusiveLock();
   ExclusiveLock(const ExclusiveLock&) = delete;
   ExclusiveLock& operator=(const ExclusiveLock&) = delete;
-  const std::string& path() const { return m_path; }
 
  private:
-  std::string m_path;
   int m_fd = -1;
 };
 

@@ -38,6 +38,11 @@ struct FcSearchRequest {
   PiJob pi_job = PiJob::relaxation;
 };
 
+// The API's name of a PiJob: "relaxation" or "static_run".
+inline const char* pi_job_name(FcSearchRequest::PiJob job) {
+  return job == FcSearchRequest::PiJob::relaxation ? "relaxation" : "static_run";
+}
+
 // Production time of the search's f = 0 job under pi_job relaxation: one step is enough (its
 // result carries relaxed.plate_pressure); a few keep its result's averages defined.
 inline constexpr double k_pi_job_production_time = 1.0;
