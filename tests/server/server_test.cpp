@@ -1042,13 +1042,19 @@ TEST_F(ServerFixture, FcSearchOnsetProbesRunToTheSteadyRuleAndPlaceForcesInItsIn
   store().register_worker("second", ::getpid());
   int probes = 0;
   bool placed = false;
+  std::set<double> classified_f;
   auto work = [&] {
     while (auto lease = store().claim(worker, 60.0)) {
       const json scene = json::parse(lease->scene_json);
       json result = synthetic_result(scene);
       const std::string rule = scene.contains("stop") ? scene.at("stop").at("rule").get<std::string>() : "steady";
-      if (rule == "classify") result["stop_reason"] = "classified";
-      if (rule == "steady" && scene.at("f").get<double>() > 0.0) ++probes;
+      const double f = scene.at("f").get<double>();
+      if (rule == "classify") {
+        result["stop_reason"] = "classified";
+        classified_f.insert(f);
+      }
+      // A steady run at a force already classified is the confirmation of f_c, not a probe.
+      if (rule == "steady" && f > 0.0 && !classified_f.contains(f)) ++probes;
       store().complete(lease->job_id, lease->token, result.dump());
     }
   };
@@ -1084,6 +1090,89 @@ TEST_F(ServerFixture, FcSearchOnsetProbesRunToTheSteadyRuleAndPlaceForcesInItsIn
                            "application/json");
   EXPECT_EQ(res->status, 400);
   EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.onset");
+}
+
+// Every misclassification measured was an early "above" on a run that arrested later. Here the
+// classify rule says "above" from F0 up while the full steady rule arrests up to 1.3 F0: with
+// confirm_f_c (the default) each converged f_high the classify rule answered runs once more to
+// the steady rule, and the search goes on from that side until its bracket holds the full
+// rule's crossing; without it, f_c rests on the early answers and lies below 1.3 F0.
+TEST_F(ServerFixture, FcSearchConfirmsAClassifiedFcWithTheFullRule) {
+  start();
+  const double H = 100.0, F0 = 1.2 * model_fc(0.85, H), full_crossing = 1.3 * F0;
+  const double Q_th = ja::flux_threshold(H);
+  const auto worker = store().register_worker("test", ::getpid());
+  auto work = [&] {
+    while (auto lease = store().claim(worker, 60.0)) {
+      const json scene = json::parse(lease->scene_json);
+      json result = synthetic_result(scene);
+      const double f = scene.at("f").get<double>();
+      const std::string rule = scene.contains("stop") ? scene.at("stop").at("rule").get<std::string>() : "steady";
+      if (f > 0.0 && rule == "classify") {
+        const bool above = f > F0;
+        result["stop_reason"] = "classified";
+        result["status"] = above ? "flowing" : "below_threshold";
+        result["Q"] = above ? 3.0 * Q_th : 0.5 * Q_th;
+      } else if (f > 0.0) {
+        const bool above = f > full_crossing;
+        result["stop_reason"] = above ? "steady" : "jammed";
+        result["status"] = above ? "flowing" : "jammed";
+        result["Q"] = above ? 3.0 * Q_th : 0.0;
+      }
+      store().complete(lease->job_id, lease->token, result.dump());
+    }
+  };
+  auto search_to_the_end = [&](std::int64_t id, int& confirmations) {
+    work();
+    json search;
+    for (int round = 0; round < 60; ++round) {
+      search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+      if (!search.at("series").at(0).at("confirming").empty()) ++confirmations;
+      if (m_server->search_pass() == 0) break;
+      work();
+    }
+    return get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+  };
+  int confirmations = 0;
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {H}}, {"fc_search", {{"rel_tol", 0.05}}}});
+  const json search = search_to_the_end(id, confirmations);
+  ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
+  EXPECT_EQ(search.at("confirm_f_c"), true);
+  const auto& s = search.at("series").at(0);
+  EXPECT_TRUE(s.at("confirming").empty());
+  const double lo = s.at("f_low"), hi = s.at("f_high");
+  EXPECT_LE(lo, full_crossing);  // the full rule's crossing, not the classify rule's
+  EXPECT_GT(hi, full_crossing);
+  EXPECT_LE(hi / lo, 1.05 + 1e-12);
+  EXPECT_GE(confirmations, 1);
+  // f_c rests on a steady-rule run at f_high.
+  bool f_high_ran_steady = false;
+  const json sweep = get_json("/v1/sweeps/" + std::to_string(id));
+  for (const auto& child : sweep.at("children")) {
+    for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) {
+      const json scene = json::parse(job.scene_json);
+      if (scene.at("f").get<double>() == hi && scene.at("stop").at("rule") == "steady") f_high_ran_steady = true;
+    }
+  }
+  EXPECT_TRUE(f_high_ran_steady);
+
+  // confirm_f_c false (another seed, so no scene is shared): f_c rests on the early answers,
+  // the classify rule's crossing below 1.3 F0.
+  int none = 0;
+  const auto trusting = post_sweep(
+      {{"phi0", {0.85}}, {"H", {H}}, {"seeds", {2}}, {"fc_search", {{"rel_tol", 0.05}, {"confirm_f_c", false}}}});
+  const json trusted = search_to_the_end(trusting, none);
+  ASSERT_EQ(trusted.at("state"), "converged") << trusted.dump(2);
+  EXPECT_EQ(trusted.at("confirm_f_c"), false);
+  EXPECT_EQ(none, 0);
+  const double trusted_hi = trusted.at("series").at(0).at("f_high");
+  EXPECT_GT(trusted_hi, F0);
+  EXPECT_LT(trusted_hi, full_crossing);
+  auto res = client().Post("/v1/sweeps",
+                           json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"confirm_f_c", 1}}}}).dump(),
+                           "application/json");
+  EXPECT_EQ(res->status, 400);
+  EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.confirm_f_c");
 }
 
 // The search reads only Pi(phi0) from its f = 0 job: the FIRE-relaxed pressure of the family's

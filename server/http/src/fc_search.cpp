@@ -6,11 +6,17 @@
 #include <cmath>
 #include <iostream>
 #include <map>
+#include <set>
 #include <utility>
 
 namespace jamflow::http {
 
 namespace {
+
+// A job whose result gives its force a side of Q_th (a measurement or a classification).
+bool answered(const JobPoint& p) {
+  return p.state == store::JobState::done && p.has_result && p.status != "unstable";
+}
 
 nlohmann::json opt(const std::optional<double>& value) {
   return value ? nlohmann::json(*value) : nlohmann::json(nullptr);
@@ -43,8 +49,9 @@ nlohmann::json onset_json(const analysis::OnsetExtrapolation& fit) {
           {"reason", fit.reason}};
 }
 
-// An onset probe's stop rule: the steady rule with the request's rel_tol (its Q must be a
-// measurement); a fixed rule the request asked for is kept.
+// The stop rule of an onset probe and of a confirmation: the steady rule with the request's
+// rel_tol (its Q must be a measurement; a confirmation is the job the plain search runs at that
+// force); a fixed rule the request asked for is kept.
 nlohmann::json steady_stop(const nlohmann::json& defaults) {
   nlohmann::json stop = {{"rule", "steady"}};
   if (defaults.contains("stop") && defaults.at("stop").is_object()) {
@@ -121,6 +128,11 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     std::vector<analysis::FluxPoint> settled;  // Q measured by the steady rule: the onset fit's input
     bool pending = false;
     std::string failure;
+    // A force with a full-rule answer (a confirmation) reads that answer, not the classified one.
+    std::set<double> full_answer_f;
+    for (const auto* p : jobs) {
+      if (p->f > 0.0 && answered(*p) && !p->classified()) full_answer_f.insert(p->f);
+    }
     for (const auto* p : jobs) {
       if (p->pending()) pending = true;
       if (p->f == 0.0) {
@@ -132,7 +144,8 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         continue;
       }
       ++s.jobs;
-      if (p->state == store::JobState::done && p->has_result && p->status != "unstable") {
+      if (answered(*p)) {
+        if (p->classified() && full_answer_f.contains(p->f)) continue;  // superseded
         flux.push_back({p->f, p->threshold_Q(), p->Q_err});
         if (p->status == "flowing" && p->stop_reason == "steady") settled.push_back({p->f, p->Q, p->Q_err});
         done_points.push_back(p);
@@ -218,12 +231,28 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     s.reason = s.step.reason;
     s.unsettled = unsettled_bracket_ends(series_done[running[r]], s.step.f_low, s.step.f_high);
   }
+  // Confirmation (confirm_f_c): a converged bracket whose f_high rests on a classified "above"
+  // runs that force to the full steady rule before it is the answer.
+  for (std::size_t k = 0; k < out.series.size() && request.classify && request.confirm_f_c; ++k) {
+    SeriesSearch& s = out.series[k];
+    if (s.state != "converged" || !s.step.f_high) continue;
+    for (const auto* p : series_done[k]) {
+      if (p->f != *s.step.f_high || !p->classified()) continue;
+      s.state = "run";
+      s.confirm_f = {p->f};
+      s.step.next_f.clear();
+      s.reason = "the bracket converged on f_high = " + std::to_string(p->f) + ", whose side the classify rule " +
+                 "answered (job " + std::to_string(p->id) + "): it runs once more to the full steady rule";
+      any_running = true;
+      break;
+    }
+  }
   // Onset probes for the series that run on a bracket: steady-rule runs well above it, counted
   // by their rule (a search's other runs take the classify rule; in a steady search every run
   // above the bracket counts, and is settled anyway).
   for (std::size_t k = 0; k < out.series.size() && request.onset; ++k) {
     SeriesSearch& s = out.series[k];
-    if (s.state != "run" || !s.step.f_low || !s.step.f_high) continue;
+    if (s.state != "run" || !s.step.f_low || !s.step.f_high || !s.confirm_f.empty()) continue;
     int probes_done = 0;
     for (const auto* p : by_series[{s.phi0, s.H}]) {
       if (p->f > *s.step.f_high && p->stop_rule == "steady") ++probes_done;
@@ -249,7 +278,7 @@ nlohmann::json search_json(const SearchState& state) {
                       {"f_c", s.state == "converged" ? opt(s.step.f_c) : opt(s.step.f_high)}, {"jobs", s.jobs},
                       {"unsettled", s.unsettled}, {"mu_s_source", s.mu_s_source}, {"reason", s.reason},
                       {"onset", onset_json(s.onset)}, {"onset_placed", s.step.onset_placed},
-                      {"onset_probes", s.probe_f}});
+                      {"onset_probes", s.probe_f}, {"confirming", s.confirm_f}});
   }
   const std::int64_t grid_jobs =
       analysis::uniform_grid_jobs(state.request.options) * static_cast<std::int64_t>(state.series.size());
@@ -262,6 +291,7 @@ nlohmann::json search_json(const SearchState& state) {
           {"rel_tol", state.request.options.rel_tol},
           {"mu_s", state.request.mu_s},
           {"classify", state.request.classify},
+          {"confirm_f_c", state.request.confirm_f_c},
           {"onset", state.request.onset},
           {"pi_job", pi_job_name(state.request.pi_job)},
           {"mu_s_learned", opt(state.mu_s_learned)},
@@ -346,6 +376,10 @@ std::int64_t FcSearchDriver::pass() {
       for (double f : s.probe_f) {
         next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
         forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"onset_probe", true}});
+      }
+      for (double f : s.confirm_f) {
+        next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
+        forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"confirm", true}});
       }
     }
     if (next.scenes.empty()) continue;

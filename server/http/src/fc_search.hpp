@@ -36,6 +36,9 @@ struct SeriesSearch {
   analysis::OnsetExtrapolation onset;
   // Forces above the bracket this round runs to the steady rule for the onset fit (probes).
   std::vector<double> probe_f;
+  // The converged f_high this round runs to the full steady rule, because the classify rule
+  // answered it (FcSearchRequest::confirm_f_c); empty otherwise.
+  std::vector<double> confirm_f;
 };
 
 struct SearchState {

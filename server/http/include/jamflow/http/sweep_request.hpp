@@ -19,6 +19,13 @@ struct FcSearchRequest {
   // Search jobs run with the classify stop rule (stop once the side of Q_th is settled; their
   // Q never enters the flux collapse); false: the full steady rule.
   bool classify = true;
+  // With classify: when the search converges on a force f_high (f_c) whose side the classify
+  // rule answered "above", that force runs once more to the full steady rule (the job the plain
+  // search runs there) and the search goes on from that run's side. Every misclassification
+  // measured was an early "above" on a run that arrested later (docs/time-to-answer.md), so
+  // f_c rests on a full run; a "below" answer at f_low is trusted (none was wrong). false: f_c
+  // may rest on a classified run.
+  bool confirm_f_c = true;
   // Forces submitted per round and series; nullopt: one (bisection in log f, the forces the
   // plain search tries as long as the runs' sides agree; docs/time-to-answer.md measured
   // P-section within a series to cost particle-steps and to move f_c to another crossing where
