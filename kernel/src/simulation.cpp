@@ -533,6 +533,9 @@ nlohmann::json Simulation::result() const {
                    {"samples", flux.size() * static_cast<std::size_t>(m_sample_span)}};
   out["flux_trace"] = flux_trace_json();
   out["particle_steps"] = m_particle_steps;
+  // The steps up to the switch to f: the family's preparation, which jobs of a family share (a
+  // worker computes it once and starts every job of the family from it).
+  out["preparation_particle_steps"] = m_particle_steps - m_production_particle_steps;
   out["wall_seconds"] = m_total_wall_seconds;
   out["particle_steps_per_s"] = m_production_wall_seconds > 0
                                     ? static_cast<double>(m_production_particle_steps) / m_production_wall_seconds

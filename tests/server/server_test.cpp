@@ -884,6 +884,24 @@ TEST_F(ServerFixture, FcSearchConvergesOnARealSmallScene) {
   EXPECT_GT(hi, 3e-5);
   EXPECT_LT(hi, 3e-3);
   EXPECT_LT(search.at("jobs_used").get<int>(), search.at("uniform_grid_jobs").get<int>());
+  // particle_steps_used counts the family's preparation once: every job of the search is of one
+  // family and its result counts the preparation it started from (preparation_particle_steps:
+  // the steps before the switch, N (steps - production steps)).
+  std::int64_t after_switch = 0, preparation = -1, summed = 0;
+  const json listing = get_json("/v1/sweeps/" + id + "/jobs");  // by name: the loop walks it
+  for (const auto& row : listing.at("jobs")) {
+    const json result = get_json("/v1/jobs/" + std::to_string(row.at("job_id").get<std::int64_t>())).at("result");
+    const std::int64_t steps = result.at("particle_steps"), prep = result.at("preparation_particle_steps");
+    const double production_steps = result.at("production_time").get<double>() / 0.05;
+    EXPECT_NEAR(static_cast<double>(steps - prep), result.at("N").get<double>() * production_steps, 1.0);
+    if (preparation >= 0) EXPECT_EQ(prep, preparation);  // one family, one preparation
+    preparation = prep;
+    after_switch += steps - prep;
+    summed += steps;
+  }
+  EXPECT_GT(preparation, 0);
+  EXPECT_EQ(search.at("particle_steps_used").get<std::int64_t>(), after_switch + preparation);
+  EXPECT_LT(search.at("particle_steps_used").get<std::int64_t>(), summed);
 }
 
 TEST_F(ServerFixture, FcSearchStopsWhenCancelledAndFailsBelowJamming) {

@@ -110,11 +110,17 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
   SearchState out;
   out.request = request;
   std::map<std::pair<double, double>, std::vector<const JobPoint*>> by_series;
+  // The particle-steps computed: each job's own after the switch, and each family's
+  // preparation once (every job's result counts the preparation it started from).
+  std::map<std::string, std::int64_t> preparation_of_family;
   for (const auto& p : points) {
     by_series[{p.phi0, p.H}].push_back(&p);
     ++out.jobs_used;
-    out.particle_steps_used += p.particle_steps;
+    out.particle_steps_used += p.particle_steps - p.preparation_particle_steps;
+    if (p.preparation_particle_steps > 0) preparation_of_family[p.family_hash] = p.preparation_particle_steps;
   }
+  for (const auto& [family, steps] : preparation_of_family) out.preparation_particle_steps += steps;
+  out.particle_steps_used += out.preparation_particle_steps;
   bool any_running = false, any_failed = false;
   std::vector<std::vector<analysis::FluxPoint>> series_flux;
   std::vector<std::vector<const JobPoint*>> series_done;
@@ -150,7 +156,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         if (p->status == "flowing" && p->stop_reason == "steady") settled.push_back({p->f, p->Q, p->Q_err});
         done_points.push_back(p);
         ++out.forced_done;
-        out.forced_particle_steps += p->particle_steps;
+        out.forced_particle_steps += p->particle_steps - p->preparation_particle_steps;
       } else if (!p->pending()) {
         failure = "the job " + std::to_string(p->id) + " at f = " + std::to_string(p->f) + " did not finish: " +
                   (p->last_error.empty() ? store::job_state_name(p->state) : p->last_error);
@@ -285,7 +291,8 @@ nlohmann::json search_json(const SearchState& state) {
   nlohmann::json grid_steps = nullptr;
   if (state.forced_done > 0) {
     grid_steps = static_cast<double>(grid_jobs) * static_cast<double>(state.forced_particle_steps) /
-                 static_cast<double>(state.forced_done);
+                     static_cast<double>(state.forced_done) +
+                 static_cast<double>(state.preparation_particle_steps);
   }
   return {{"state", state.state},
           {"rel_tol", state.request.options.rel_tol},

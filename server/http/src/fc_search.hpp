@@ -46,9 +46,11 @@ struct SearchState {
   FcSearchRequest request;
   std::vector<SeriesSearch> series;
   std::int64_t jobs_used = 0;
+  // Each job's particle-steps after the switch, plus each family's preparation once.
   std::int64_t particle_steps_used = 0;
+  std::int64_t preparation_particle_steps = 0;  // the families' preparations, once each
   std::int64_t forced_done = 0;
-  std::int64_t forced_particle_steps = 0;
+  std::int64_t forced_particle_steps = 0;  // after the switch, over the forced jobs done
   // mu_s = f_c rho_s phi0 H/(2 Pi) (Eq:fc) averaged over the converged series; nullopt if none.
   std::optional<double> mu_s_learned;
 };

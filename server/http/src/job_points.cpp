@@ -42,6 +42,7 @@ JobPoint to_point(const store::JobInfo& job) {
   p.id = job.id;
   p.state = job.state;
   p.last_error = job.last_error;
+  p.family_hash = job.family_hash;
   const auto scene = nlohmann::json::parse(job.scene_json, nullptr, false);
   p.phi0 = number_or(scene, "phi0", 0.0);
   p.phi0_realised = p.phi0;
@@ -71,6 +72,7 @@ JobPoint to_point(const store::JobInfo& job) {
   p.P_err = number_or(result, "plate_pressure_err", 0.0);
   p.production_time = number_or(result, "production_time", std::nan(""));
   p.particle_steps = static_cast<std::int64_t>(number_or(result, "particle_steps", 0.0));
+  p.preparation_particle_steps = static_cast<std::int64_t>(number_or(result, "preparation_particle_steps", 0.0));
   if (result.contains("relaxed") && result.at("relaxed").is_object()) {
     const auto& relaxed = result.at("relaxed");
     if (relaxed.contains("plate_pressure") && relaxed.at("plate_pressure").is_number()) {

@@ -37,6 +37,10 @@ struct JobPoint {
   double production_time = std::nan("");  // the result's; NaN when it does not say
   std::optional<double> Pi;     // relaxed.plate_pressure: Pi(phi0) of the family
   std::int64_t particle_steps = 0;
+  // The part of particle_steps before the switch (the family's preparation, shared by the jobs
+  // of the family: family_hash); 0 when the result does not say.
+  std::int64_t preparation_particle_steps = 0;
+  std::string family_hash;
   std::string last_error;
   bool pending() const { return state == store::JobState::queued || state == store::JobState::running; }
 };
