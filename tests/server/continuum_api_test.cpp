@@ -19,6 +19,7 @@
 #include "jamflow/analysis/analysis.hpp"
 #include "jamflow/http/server.hpp"
 #include "jamflow/store/job_store.hpp"
+#include "in_process_server.hpp"
 
 namespace {
 
@@ -80,33 +81,12 @@ json model_result(const json& scene, std::mt19937& rng, double slip_fraction = 0
 class ContinuumApi : public ::testing::Test {
  protected:
   void SetUp() override {
-    static std::atomic<int> counter{0};
-    m_dir = fs::temp_directory_path() / ("jamflow_continuum_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(m_dir);
-    fs::create_directories(m_dir);
-    jamflow::http::ServerOptions options;
-    options.db_path = (m_dir / "jobs.sqlite").string();
-    options.data_dir = (m_dir / "data").string();
-    options.search_poll = std::chrono::milliseconds(0);
-    m_server = std::make_unique<jamflow::http::ApiServer>(options);
-    m_port = m_server->bind_to_any_port();
-    ASSERT_GT(m_port, 0);
-    m_thread = std::thread([this] { m_server->listen_after_bind(); });
-    for (int i = 0; i < 500 && !m_server->is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    ASSERT_TRUE(m_server->is_running());
+    m_instance = std::make_unique<jamflow::test::InProcessServer>(
+        "jamflow_continuum_test", [](jamflow::http::ServerOptions& options) { options.search_poll = std::chrono::milliseconds(0); });
+    m_server = &m_instance->server();
   }
-  void TearDown() override {
-    m_server->stop();
-    if (m_thread.joinable()) m_thread.join();
-    m_server.reset();
-    std::error_code ec;
-    fs::remove_all(m_dir, ec);
-  }
-  httplib::Client client() const {
-    httplib::Client c("127.0.0.1", m_port);
-    c.set_read_timeout(60, 0);
-    return c;
-  }
+  void TearDown() override { m_instance.reset(); }
+  httplib::Client client() const { return m_instance->client(60); }
   std::pair<int, json> post(const std::string& path, const std::string& body) {
     auto res = client().Post(path.c_str(), body, "application/json");
     EXPECT_TRUE(res);
@@ -128,10 +108,8 @@ class ContinuumApi : public ::testing::Test {
       EXPECT_EQ(s.complete(lease->job_id, lease->token, result.dump()), jamflow::store::WriteOutcome::applied);
     }
   }
-  fs::path m_dir;
-  std::unique_ptr<jamflow::http::ApiServer> m_server;
-  std::thread m_thread;
-  int m_port = 0;
+  std::unique_ptr<jamflow::test::InProcessServer> m_instance;
+  jamflow::http::ApiServer* m_server = nullptr;  // m_instance's
 };
 
 json paper_model(double f) {

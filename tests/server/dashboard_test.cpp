@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "dashboard_assets.hpp"
+#include "in_process_server.hpp"
 #include "jamflow/http/server.hpp"
 
 namespace {
@@ -22,33 +23,14 @@ namespace fs = std::filesystem;
 class DashboardRoutes : public ::testing::Test {
  protected:
   void SetUp() override {
-    static std::atomic<int> counter{0};
-    m_dir = fs::temp_directory_path() / ("jamflow_dashboard_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(m_dir);
-    fs::create_directories(m_dir);
-    jamflow::http::ServerOptions options;
-    options.db_path = (m_dir / "jobs.sqlite").string();
-    options.data_dir = (m_dir / "data").string();
-    options.token = "secret";
-    m_server = std::make_unique<jamflow::http::ApiServer>(options);
-    m_port = m_server->bind_to_any_port();
-    ASSERT_GT(m_port, 0);
-    m_thread = std::thread([this] { m_server->listen_after_bind(); });
-    for (int i = 0; i < 500 && !m_server->is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    ASSERT_TRUE(m_server->is_running());
+    m_instance = std::make_unique<jamflow::test::InProcessServer>(
+        "jamflow_dashboard_test", [](jamflow::http::ServerOptions& options) { options.token = "secret"; });
+    m_port = m_instance->port();
   }
-  void TearDown() override {
-    m_server->stop();
-    if (m_thread.joinable()) m_thread.join();
-    m_server.reset();
-    std::error_code ec;
-    fs::remove_all(m_dir, ec);
-  }
+  void TearDown() override { m_instance.reset(); }
   httplib::Client client() const { return httplib::Client("127.0.0.1", m_port); }
 
-  fs::path m_dir;
-  std::unique_ptr<jamflow::http::ApiServer> m_server;
-  std::thread m_thread;
+  std::unique_ptr<jamflow::test::InProcessServer> m_instance;
   int m_port = 0;
 };
 

@@ -27,6 +27,7 @@
 #include "jamflow/scene.hpp"
 #include "jamflow/simulation.hpp"
 #include "jamflow/store/job_store.hpp"
+#include "in_process_server.hpp"
 
 namespace {
 
@@ -63,37 +64,16 @@ class ServerFixture : public ::testing::Test {
  protected:
   void start(std::optional<std::string> token = std::nullopt, std::int64_t max_jobs = 10000,
              std::chrono::milliseconds poll = std::chrono::milliseconds(0)) {
-    static std::atomic<int> counter{0};
-    m_dir = fs::temp_directory_path() / ("jamflow_server_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(m_dir);
-    fs::create_directories(m_dir);
-    jamflow::http::ServerOptions options;
-    options.db_path = (m_dir / "jobs.sqlite").string();
-    options.data_dir = (m_dir / "data").string();
-    options.token = std::move(token);
-    options.max_jobs_per_sweep = max_jobs;
-    options.search_poll = poll;
-    m_server = std::make_unique<jamflow::http::ApiServer>(options);
-    m_port = m_server->bind_to_any_port();
-    ASSERT_GT(m_port, 0);
-    m_thread = std::thread([this] { m_server->listen_after_bind(); });
-    for (int i = 0; i < 500 && !m_server->is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    ASSERT_TRUE(m_server->is_running());
+    m_instance = std::make_unique<jamflow::test::InProcessServer>("jamflow_server_test", [&](jh::ServerOptions& options) {
+      options.token = std::move(token);
+      options.max_jobs_per_sweep = max_jobs;
+      options.search_poll = poll;
+    });
+    m_server = &m_instance->server();
+    m_port = m_instance->port();
   }
-  void TearDown() override {
-    if (m_server) {
-      m_server->stop();
-      if (m_thread.joinable()) m_thread.join();
-      m_server.reset();
-    }
-    std::error_code ec;
-    fs::remove_all(m_dir, ec);
-  }
-  httplib::Client client() const {
-    httplib::Client c("127.0.0.1", m_port);
-    c.set_read_timeout(30, 0);
-    return c;
-  }
+  void TearDown() override { m_instance.reset(); }
+  httplib::Client client() const { return m_instance->client(); }
   jamflow::store::JobStore& store() { return m_server->job_store(); }
 
   // Completes every queued job with the synthetic model; returns how many.
@@ -145,9 +125,8 @@ class ServerFixture : public ::testing::Test {
     return json::parse(res->body);
   }
 
-  fs::path m_dir;
-  std::unique_ptr<jamflow::http::ApiServer> m_server;
-  std::thread m_thread;
+  std::unique_ptr<jamflow::test::InProcessServer> m_instance;
+  jamflow::http::ApiServer* m_server = nullptr;  // m_instance's
   int m_port = 0;
   std::int64_t m_worker = 0;
 };
