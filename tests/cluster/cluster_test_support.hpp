@@ -22,57 +22,12 @@ namespace jamflow::cluster_testing {
 using store::testing::read_text;
 using store::testing::wait_until;
 
-// A child process running `argv` (argv[0] a path); output to log_path. SIGKILLed and reaped by
-// the destructor when it still runs.
-class Child {
+// A child process running `argv` (argv[0] a path) in its own process group, output to log_path
+// (store::testing::ChildProcess): kill_group() ends it with every process it forked.
+class Child : public store::testing::ChildProcess {
  public:
-  Child(std::vector<std::string> argv, const std::string& log_path) {
-    m_pid = ::fork();
-    if (m_pid < 0) throw std::runtime_error("fork failed");
-    if (m_pid == 0) {
-      ::setpgid(0, 0);  // its own process group: kill_group() ends it with every process it forked
-      const int fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-      if (fd >= 0) {
-        ::dup2(fd, STDOUT_FILENO);
-        ::dup2(fd, STDERR_FILENO);
-      }
-      std::vector<char*> args;
-      for (std::string& arg : argv) args.push_back(arg.data());
-      args.push_back(nullptr);
-      ::execv(args[0], args.data());
-      ::_exit(127);
-    }
-  }
-  ~Child() {
-    if (m_pid > 0 && !m_status) {
-      ::kill(m_pid, SIGKILL);
-      int status = 0;
-      ::waitpid(m_pid, &status, 0);
-    }
-  }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-  pid_t pid() const { return m_pid; }
-  void signal(int number) const { ::kill(m_pid, number); }
-  // SIGKILL to the whole process group at once (a node lost: no process gets to clean up).
-  void kill_group() const { ::kill(-m_pid, SIGKILL); }
-  std::optional<int> wait(double timeout_s) {
-    if (m_status) return m_status;
-    wait_until([&] {
-      int status = 0;
-      if (::waitpid(m_pid, &status, WNOHANG) == m_pid) m_status = status;
-      return m_status.has_value();
-    }, timeout_s);
-    return m_status;
-  }
-  bool exited_cleanly(double timeout_s) {
-    const std::optional<int> status = wait(timeout_s);
-    return status && WIFEXITED(*status) && WEXITSTATUS(*status) == 0;
-  }
-
- private:
-  pid_t m_pid = -1;
-  std::optional<int> m_status;
+  Child(std::vector<std::string> argv, const std::string& log_path)
+      : ChildProcess(std::move(argv), log_path, /*own_process_group=*/true) {}
 };
 
 // The port a jamflow-server printed in its log ("listening on http://ADDR:PORT"), once it did.

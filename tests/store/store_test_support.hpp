@@ -85,40 +85,42 @@ inline nlohmann::json physics_of(const std::string& result_json) {
   return result;
 }
 
-// A child process running the built jamflow-worker; stderr (and stdout) go to `log_path`.
-// The destructor kills (SIGKILL) and reaps it if it still runs.
-class Process {
+// A child process running argv (argv[0] a path), stdout and stderr appended to log_path. The
+// destructor kills (SIGKILL) and reaps it if it still runs. own_process_group: it leads its own
+// process group, so kill_group() ends it with every process it forked (a node lost at once).
+class ChildProcess {
  public:
-  Process(const std::vector<std::string>& args, const std::string& log_path) {
-    std::vector<std::string> argv_storage = args;
-    argv_storage.insert(argv_storage.begin(), JAMFLOW_WORKER_BINARY);
+  ChildProcess(std::vector<std::string> argv, const std::string& log_path, bool own_process_group = false) {
     m_pid = ::fork();
     if (m_pid < 0) throw std::runtime_error("fork failed");
     if (m_pid == 0) {
+      if (own_process_group) ::setpgid(0, 0);
       const int fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
       if (fd >= 0) {
         ::dup2(fd, STDOUT_FILENO);
         ::dup2(fd, STDERR_FILENO);
       }
-      std::vector<char*> argv;
-      for (std::string& arg : argv_storage) argv.push_back(arg.data());
-      argv.push_back(nullptr);
-      ::execv(argv[0], argv.data());
+      std::vector<char*> args;
+      for (std::string& arg : argv) args.push_back(arg.data());
+      args.push_back(nullptr);
+      ::execv(args[0], args.data());
       ::_exit(127);
     }
   }
-  ~Process() {
+  ~ChildProcess() {
     if (m_pid > 0 && !m_status) {
       ::kill(m_pid, SIGKILL);
       int status = 0;
       ::waitpid(m_pid, &status, 0);
     }
   }
-  Process(const Process&) = delete;
-  Process& operator=(const Process&) = delete;
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
 
   pid_t pid() const { return m_pid; }
   void signal(int number) const { ::kill(m_pid, number); }
+  // SIGKILL to its whole process group at once (with own_process_group).
+  void kill_group() const { ::kill(-m_pid, SIGKILL); }
   // The wait status once the process ended within timeout_s; nullopt if it still runs.
   std::optional<int> wait(double timeout_s) {
     if (m_status) return m_status;
@@ -138,6 +140,19 @@ class Process {
  private:
   pid_t m_pid = -1;
   std::optional<int> m_status;
+};
+
+// The built jamflow-worker with `args`.
+class Process : public ChildProcess {
+ public:
+  Process(const std::vector<std::string>& args, const std::string& log_path)
+      : ChildProcess(with_worker_binary(args), log_path) {}
+
+ private:
+  static std::vector<std::string> with_worker_binary(std::vector<std::string> args) {
+    args.insert(args.begin(), JAMFLOW_WORKER_BINARY);
+    return args;
+  }
 };
 
 }  // namespace jamflow::store::testing
