@@ -40,13 +40,20 @@ def f_high_full(r):
 
 
 out = []
-confirmed = [r for d in ["var/tta-confirm"] + sorted(glob.glob("var/tta-h100s-confirm*"))
-             for r in rows(d + "/results.jsonl") if r["method"] == "c"]
+unconfirmed = [r for r in rows("var/tta-final/results.jsonl") + rows("var/tta-h100s/results.jsonl") if r["method"] == "c"]
+confirmed = [r for r in rows("var/tta-confirm/results.jsonl") if r["method"] == "c"]
+for d in sorted(glob.glob("var/tta-h100s-confirm*")):
+    for r in rows(d + "/results.jsonl"):
+        if r["method"] != "c":
+            continue
+        # Only the confirmation ran here; the wall time of the search is (cu)'s plus it.
+        cu = next(u for u in unconfirmed if key(u) == key(r))
+        confirmed.append(dict(r, wall_seconds=cu["wall_seconds"] + r["wall_seconds"],
+                              note=f"(cu)'s jobs answered from a copy of its store; wall seconds: (cu)'s "
+                                   f"{cu['wall_seconds']:.0f} + the confirmation's {r['wall_seconds']:.0f}"))
 confirmed_keys = {key(r) for r in confirmed}
 out += confirmed
-for r in rows("var/tta-final/results.jsonl") + rows("var/tta-h100s/results.jsonl"):
-    if r["method"] != "c":
-        continue
+for r in unconfirmed:
     out.append(dict(r, method="cu"))
     if key(r) not in confirmed_keys and f_high_full(r):
         out.append(dict(r, method="c", note="the (cu) run: its f_high ran to a full rule, so confirm_f_c asks "
