@@ -873,7 +873,9 @@ TEST_F(ServerFixture, FcSearchConvergesOnARealSmallScene) {
     const std::int64_t steps = result.at("particle_steps"), prep = result.at("preparation_particle_steps");
     const double production_steps = result.at("production_time").get<double>() / 0.05;
     EXPECT_NEAR(static_cast<double>(steps - prep), result.at("N").get<double>() * production_steps, 1.0);
-    if (preparation >= 0) EXPECT_EQ(prep, preparation);  // one family, one preparation
+    if (preparation >= 0) {
+      EXPECT_EQ(prep, preparation);  // one family, one preparation
+    }
     preparation = prep;
     after_switch += steps - prep;
     summed += steps;
