@@ -10,7 +10,10 @@ Sources (bench/time-to-answer --var DIR ...):
   var/tta-h100s        (c) before confirm_f_c at H = 100 seeds 2-3 (main 5a43a78): (cu)
   var/tta-h100s-b*     (b) at H = 100 seeds 2-3
   var/tta-confirm      (c) with confirm_f_c at H = 50 seeds 1-3
-  var/tta-h100s-confirm*  (c) with confirm_f_c at H = 100 where (cu) ended on a classified f_high:
+  var/tta-idle         (c) with confirm_f_c at (0.85, 100, 100) seed 3 from scratch, alone on the
+                       idle host (2026-12-20 02:56-03:18 UTC): its wall time is comparable
+  var/tta-h100s-confirm*  (c) with confirm_f_c at H = 100 where (cu) ended on a classified f_high
+                       (used where var/tta-idle has no row; the same particle-steps):
                        a copy of var/tta-h100s's store, so (cu)'s finished jobs were answered
                        from it at once and only the confirmation (and what followed) ran.
 Where (cu)'s f_high ran to the steady rule (a full-rule answer), the confirmation asks nothing
@@ -41,10 +44,10 @@ def f_high_full(r):
 
 out = []
 unconfirmed = [r for r in rows("var/tta-final/results.jsonl") + rows("var/tta-h100s/results.jsonl") if r["method"] == "c"]
-confirmed = [r for r in rows("var/tta-confirm/results.jsonl") if r["method"] == "c"]
+confirmed = [r for d in ("var/tta-confirm", "var/tta-idle") for r in rows(d + "/results.jsonl") if r["method"] == "c"]
 for d in sorted(glob.glob("var/tta-h100s-confirm*")):
     for r in rows(d + "/results.jsonl"):
-        if r["method"] != "c":
+        if r["method"] != "c" or key(r) in {key(c) for c in confirmed}:
             continue
         # Only the confirmation ran here; the wall time of the search is (cu)'s plus it.
         cu = next(u for u in unconfirmed if key(u) == key(r))
