@@ -2,12 +2,11 @@
 // jamflow-worker processes leasing over HTTP, and the exactly-once check on the store's history.
 #pragma once
 
-#include <fcntl.h>
 #include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <optional>
+#include <utility>
 #include <regex>
 #include <string>
 #include <vector>

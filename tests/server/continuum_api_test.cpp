@@ -4,14 +4,11 @@
 
 #include <httplib.h>
 
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <filesystem>
 #include <fstream>
 #include <random>
 #include <set>
-#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -25,7 +22,6 @@ namespace {
 
 using nlohmann::json;
 namespace ja = jamflow::analysis;
-namespace fs = std::filesystem;
 
 // The synthetic material: the continuum model itself with these parameters, Pi measured.
 ja::ContinuumParams material() {

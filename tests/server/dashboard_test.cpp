@@ -3,11 +3,8 @@
 // untouched. Works whether or not the dashboard was embedded (then / says how to build it).
 #include <httplib.h>
 
-#include <atomic>
-#include <chrono>
-#include <filesystem>
+#include <memory>
 #include <string>
-#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -17,8 +14,6 @@
 #include "jamflow/http/server.hpp"
 
 namespace {
-
-namespace fs = std::filesystem;
 
 class DashboardRoutes : public ::testing::Test {
  protected:
