@@ -117,11 +117,23 @@ StopRule parse_stop(const json& doc) {
   if (!rule.is_string()) refuse("stop.rule", "stop.rule must be \"steady\", \"fixed\" or \"classify\"");
   StopRule stop;
   if (rule.get<std::string>() == "steady" || rule.get<std::string>() == "classify") {
-    refuse_unknown_keys(doc, {"rule", "rel_tol", "balance_tol"}, "stop.");
     stop.rule = rule.get<std::string>() == "steady" ? StopRuleKind::steady : StopRuleKind::classify;
+    if (stop.rule == StopRuleKind::classify) {
+      refuse_unknown_keys(doc, {"rule", "rel_tol", "balance_tol", "stop_on"}, "stop.");
+    } else {
+      refuse_unknown_keys(doc, {"rule", "rel_tol", "balance_tol"}, "stop.");
+    }
     if (doc.contains("rel_tol")) stop.rel_tol = read_in_range(doc, "rel_tol", "stop.rel_tol", 1e-4, 0.5, false);
     if (doc.contains("balance_tol")) {
       stop.balance_tol = read_in_range(doc, "balance_tol", "stop.balance_tol", 1e-4, 0.5, false);
+    }
+    if (doc.contains("stop_on")) {
+      const json& sides = doc.at("stop_on");
+      if (!sides.is_string() || (sides != "either" && sides != "below")) {
+        refuse("stop.stop_on", "stop.stop_on must be \"either\" (the default: a settled \"above\" or \"below\" ends "
+                               "the run) or \"below\" (only a settled \"below\" does)");
+      }
+      stop.stop_on_below_only = sides == "below";
     }
   } else if (rule.get<std::string>() == "fixed") {
     refuse_unknown_keys(doc, {"rule", "time"}, "stop.");
@@ -244,6 +256,8 @@ json canonical_json(const Scene& scene) {
   if (scene.stop.rule != StopRuleKind::fixed) {
     stop["rel_tol"] = canonical_number(scene.stop.rel_tol);
     stop["balance_tol"] = canonical_number(scene.stop.balance_tol);
+    // Written only when not the default, so the identity of every earlier classify scene stays.
+    if (scene.stop.stop_on_below_only) stop["stop_on"] = "below";
   } else {
     stop["time"] = canonical_number(scene.stop.time);
   }

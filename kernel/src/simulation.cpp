@@ -95,6 +95,11 @@ void Simulation::start_phase(Phase phase) {
   }
 }
 
+void Simulation::set_threads(int threads) {
+  m_scene.threads = std::clamp(threads, 1, SceneLimits::threads_max);
+  m_list.set_threads(m_scene.threads);
+}
+
 bool Simulation::run(const ProgressHook& hook) {
   const auto start = Clock::now();
   if (m_session_first_step < 0) {
@@ -309,7 +314,10 @@ void Simulation::take_sample(double virial) {
         if (m_classified_side != ThresholdSide::undecided) {
           m_classified_time = production_time;
           m_classified_particle_steps = m_particle_steps;
-          if (m_scene.stop.rule == StopRuleKind::classify) {
+          // stop_on "below": an "above" verdict is only recorded; the steady rule ends the run.
+          const bool ends_run = m_scene.stop.rule == StopRuleKind::classify &&
+                                (!m_scene.stop.stop_on_below_only || m_classified_side == ThresholdSide::below);
+          if (ends_run) {
             finish(StopReason::classified);
             return;
           }

@@ -233,6 +233,35 @@ TEST(FcSearch, ConvergesOnSyntheticModel) {
   EXPECT_LT(static_cast<std::int64_t>(points.size()), ja::uniform_grid_jobs(options));
 }
 
+TEST(FcSearch, OnlyTheRoundThatClosesTheBracketIsFinal) {
+  // final_round marks the forces one of which becomes f_high whatever their runs answer: in a
+  // bisection exactly the last round, and no round before it.
+  const double phi0 = 0.85, H = 400.0;
+  ja::FcSearchOptions options;
+  options.rel_tol = 0.02;
+  for (int forces : {1, 2}) {
+    std::vector<ja::FluxPoint> points;
+    std::vector<bool> finals;
+    ja::FcSearchStep step;
+    for (int round = 0; round < 50; ++round) {
+      step = ja::fc_search_step(options, H, 1.3 * model_fc(phi0, H), points, forces);
+      if (step.state != "run") break;
+      finals.push_back(step.final_round);
+      for (double f : step.next_f) {
+        points.push_back({f, model_Q(phi0, H, f) > ja::flux_threshold(H) ? model_Q(phi0, H, f) : 0.0, 0.0});
+      }
+    }
+    ASSERT_EQ(step.state, "converged") << forces;
+    ASSERT_GE(finals.size(), 3u);
+    EXPECT_TRUE(finals.back()) << forces;
+    for (std::size_t k = 0; k + 1 < finals.size(); ++k) EXPECT_FALSE(finals[k]) << forces << " round " << k;
+  }
+  // A bracket 3 % wide at rel_tol 0.02: its midpoint leaves halves of 1.5 %, both converged.
+  EXPECT_TRUE(ja::fc_search_step(options, H, 1e-5, {{1e-5, 0.0, 0.0}, {1.03e-5, 1000.0, 0.0}}).final_round);
+  // 5 % wide: halves of 2.5 %, not yet.
+  EXPECT_FALSE(ja::fc_search_step(options, H, 1e-5, {{1e-5, 0.0, 0.0}, {1.05e-5, 1000.0, 0.0}}).final_round);
+}
+
 TEST(FcSearch, PSectionTakesFewerRoundsToTheSameBracket) {
   // Two forces per round (two free workers) against one: the same model, the same rel_tol;
   // P-section in log f needs fewer rounds (wall time with two workers) and brackets the same

@@ -104,6 +104,23 @@ TEST(Scene, TheClassifyRuleIsItsOwnComputationInTheSameFamily) {
   EXPECT_EQ(canonical_text(parse_scene(canonical_json(classify))), canonical_text(classify));
   EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "classify", "time": 5}})").substr(0, 10),
             "stop.time:");
+  // stop_on: "either" is the default and leaves the identity as it was; "below" is another
+  // computation of the same family; anything else is refused with the field named.
+  const Scene either =
+      parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4, "stop": {"rule": "classify", "stop_on": "either"}})");
+  const Scene only_below =
+      parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4, "stop": {"rule": "classify", "stop_on": "below"}})");
+  EXPECT_EQ(scene_hash(either), scene_hash(classify));
+  EXPECT_FALSE(canonical_json(classify).at("stop").contains("stop_on"));
+  EXPECT_NE(scene_hash(only_below), scene_hash(classify));
+  EXPECT_EQ(family_hash(only_below), family_hash(classify));
+  EXPECT_EQ(canonical_text(parse_scene(canonical_json(only_below))), canonical_text(only_below));
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 1e-4, "stop": {"rule": "classify", "stop_on": "above"}})")
+                .substr(0, 13),
+            "stop.stop_on:");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 1e-4, "stop": {"rule": "steady", "stop_on": "below"}})")
+                .substr(0, 13),
+            "stop.stop_on:");
 }
 
 // The scene that once aborted a worker with std::bad_alloc (43,014 disks, a 3 GB cell grid) is

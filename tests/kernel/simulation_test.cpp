@@ -187,6 +187,29 @@ TEST(RunStatus, TheClassifyRuleStopsWhereTheFullRunRecordsItsClassification) {
   EXPECT_LT(early.at("particle_steps").get<std::int64_t>(), full.at("particle_steps").get<std::int64_t>());
 }
 
+TEST(RunStatus, StopOnBelowEndsOnABelowVerdictAndLeavesAnAboveToTheSteadyRule) {
+  // stop_on "below": a settled "above" is recorded and the run goes on, so it ends exactly as
+  // the steady-rule run of the same scene (same stop, Q and particle-steps); a settled "below"
+  // ends it where the plain classify rule stops.
+  const std::string above = R"({"phi0": 0.85, "H": 10, "L": 20, "f": 1e-3, "seed": 2, "stop": {"rule": ")";
+  const nlohmann::json full = run_to_end(above + R"(steady"}})");
+  const nlohmann::json kept = run_to_end(above + R"(classify", "stop_on": "below"}})");
+  ASSERT_EQ(full.at("classification").at("side"), "above");
+  EXPECT_EQ(kept.at("classification"), full.at("classification"));
+  EXPECT_EQ(kept.at("stop_reason"), "steady");
+  EXPECT_EQ(kept.at("Q"), full.at("Q"));
+  EXPECT_EQ(kept.at("particle_steps"), full.at("particle_steps"));
+
+  const std::string below = R"({"phi0": 0.85, "H": 10, "L": 20, "f": 4e-4, "seed": 2, "stop": {"rule": "classify")";
+  const nlohmann::json plain = run_to_end(below + "}}");
+  const nlohmann::json only_below = run_to_end(below + R"(, "stop_on": "below"}})");
+  ASSERT_EQ(plain.at("stop_reason"), "classified") << plain.at("status") << " Q " << plain.at("Q");
+  ASSERT_EQ(plain.at("classification").at("side"), "below");
+  EXPECT_EQ(only_below.at("stop_reason"), "classified");
+  EXPECT_EQ(only_below.at("production_time"), plain.at("production_time"));
+  EXPECT_EQ(only_below.at("particle_steps"), plain.at("particle_steps"));
+}
+
 TEST(RunStatus, APackingOnItsWayToArrestIsNeverClassifiedAbove) {
   // After the preparation flow at prep_force = 5e-3 the switch to f = 1e-6 leaves Q far above
   // Q_th and falling until the packing arrests; the plates then take out far more momentum

@@ -1107,7 +1107,10 @@ TEST_F(ServerFixture, FcSearchConfirmsAClassifiedFcWithTheFullRule) {
       json result = synthetic_result(scene);
       const double f = scene.at("f").get<double>();
       const std::string rule = scene.contains("stop") ? scene.at("stop").at("rule").get<std::string>() : "steady";
-      if (f > 0.0 && rule == "classify") {
+      // stop_on "below" (the round that closes the bracket): an early "above" is not an
+      // answer; the run goes on to the full rule.
+      const bool below_only = rule == "classify" && scene.at("stop").value("stop_on", std::string()) == "below";
+      if (f > 0.0 && rule == "classify" && !(below_only && f > F0)) {
         const bool above = f > F0;
         result["stop_reason"] = "classified";
         result["status"] = above ? "flowing" : "below_threshold";
@@ -1144,16 +1147,23 @@ TEST_F(ServerFixture, FcSearchConfirmsAClassifiedFcWithTheFullRule) {
   EXPECT_GT(hi, full_crossing);
   EXPECT_LE(hi / lo, 1.05 + 1e-12);
   EXPECT_GE(confirmations, 1);
-  // f_c rests on a steady-rule run at f_high.
-  bool f_high_ran_steady = false;
+  // f_c rests on a full-rule run at f_high: a confirmation (steady rule) or a run of the round
+  // that closed the bracket (classify with stop_on "below", which an "above" does not end).
+  bool f_high_ran_full = false;
+  int final_round_jobs = 0;
+  auto stop_on_below = [](const json& scene) { return scene.at("stop").value("stop_on", std::string()) == "below"; };
   const json sweep = get_json("/v1/sweeps/" + std::to_string(id));
   for (const auto& child : sweep.at("children")) {
     for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) {
       const json scene = json::parse(job.scene_json);
-      if (scene.at("f").get<double>() == hi && scene.at("stop").at("rule") == "steady") f_high_ran_steady = true;
+      if (stop_on_below(scene)) ++final_round_jobs;
+      const bool full_rule = scene.at("stop").at("rule") == "steady" ||
+                             (stop_on_below(scene) && json::parse(job.result_json).at("stop_reason") != "classified");
+      if (scene.at("f").get<double>() == hi && full_rule) f_high_ran_full = true;
     }
   }
-  EXPECT_TRUE(f_high_ran_steady);
+  EXPECT_TRUE(f_high_ran_full);
+  EXPECT_GE(final_round_jobs, 1);
 
   // confirm_f_c false (another seed, so no scene is shared): f_c rests on the early answers,
   // the classify rule's crossing below 1.3 F0.
@@ -1167,6 +1177,11 @@ TEST_F(ServerFixture, FcSearchConfirmsAClassifiedFcWithTheFullRule) {
   const double trusted_hi = trusted.at("series").at(0).at("f_high");
   EXPECT_GT(trusted_hi, F0);
   EXPECT_LT(trusted_hi, full_crossing);
+  for (const auto& child : get_json("/v1/sweeps/" + std::to_string(trusting)).at("children")) {
+    for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) {
+      EXPECT_FALSE(stop_on_below(json::parse(job.scene_json))) << job.scene_json;  // nothing to confirm
+    }
+  }
   auto res = client().Post("/v1/sweeps",
                            json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"confirm_f_c", 1}}}}).dump(),
                            "application/json");

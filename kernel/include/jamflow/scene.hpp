@@ -35,6 +35,12 @@ struct StopRule {
   // (docs/accuracy.md, "Force balance of the steady rule").
   double balance_tol = 0.01;
   double time = 0.0;      // fixed: production time to run
+  // classify: the settled sides that end the run. false: either ("above" or "below"); true:
+  // only "below" (stop.stop_on "below"): an "above" verdict is recorded (the result's
+  // classification) and the run goes on to the steady rule, as a steady-rule run of the same
+  // scene would. The f_c search asks for it on the force whose answer ends its bisection, so
+  // that an "above" there is a full-rule answer at once (docs/analysis.md).
+  bool stop_on_below_only = false;
 };
 
 // Limits the validator enforces, exposed so error messages, schema and docs agree.

@@ -89,6 +89,9 @@ class Simulation {
   Progress progress() const;
   const State& state() const { return m_state; }
   const Scene& scene() const { return m_scene; }
+  // The kernel's threads from the next step on (at least 1). Results do not depend on it
+  // (Checkpoint.ThreadCountDoesNotChangeTheResult), so a worker may change it mid-run.
+  void set_threads(int threads);
   // Stored samples of the production series (at most k_max_stored_samples), and how many raw
   // samples each stands for.
   std::size_t stored_samples() const { return m_samples.size(); }

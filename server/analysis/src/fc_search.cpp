@@ -88,6 +88,16 @@ FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_e
     for (int k = 1; k <= p && !step.onset_placed; ++k) {
       step.next_f.push_back(lo * std::pow(hi / lo, static_cast<double>(k) / static_cast<double>(p + 1)));
     }
+    // Final when every bracket these forces can leave, a neighbouring pair of {lo, next_f, hi},
+    // meets the convergence test above.
+    std::vector<double> ends = step.next_f;
+    ends.push_back(lo);
+    ends.push_back(hi);
+    std::sort(ends.begin(), ends.end());
+    step.final_round = true;
+    for (std::size_t k = 0; k + 1 < ends.size(); ++k) {
+      if (!((ends[k + 1] - ends[k]) / ends[k + 1] < options.rel_tol)) step.final_round = false;
+    }
   } else if (crossing.state == "empty") {
     if (!(f_estimate > 0.0) || !std::isfinite(f_estimate)) return fail("no positive continuum estimate of f_c");
     const double lo = clamp(f_estimate / options.bracket_factor), hi = clamp(f_estimate * options.bracket_factor);

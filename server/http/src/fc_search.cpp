@@ -284,7 +284,8 @@ nlohmann::json search_json(const SearchState& state) {
                       {"f_c", s.state == "converged" ? opt(s.step.f_c) : opt(s.step.f_high)}, {"jobs", s.jobs},
                       {"unsettled", s.unsettled}, {"mu_s_source", s.mu_s_source}, {"reason", s.reason},
                       {"onset", onset_json(s.onset)}, {"onset_placed", s.step.onset_placed},
-                      {"onset_probes", s.probe_f}, {"confirming", s.confirm_f}});
+                      {"onset_probes", s.probe_f}, {"confirming", s.confirm_f},
+                      {"final_round", s.state == "run" && s.step.final_round}});
   }
   const std::int64_t grid_jobs =
       analysis::uniform_grid_jobs(state.request.options) * static_cast<std::int64_t>(state.series.size());
@@ -374,11 +375,20 @@ std::int64_t FcSearchDriver::pass() {
     const nlohmann::json seed = request_doc.contains("seeds") ? request_doc.at("seeds").at(0) : nlohmann::json(1);
     nlohmann::json probe_defaults = request_doc.value("defaults", nlohmann::json::object());
     probe_defaults["stop"] = steady_stop(probe_defaults);
+    // The round that closes the bracket: its "above" would be confirmed by a second, full run,
+    // so the classifier may end such a run only on "below" (stop_on, FcSearchStep::final_round).
+    nlohmann::json final_defaults = defaults;
+    const bool classified_final = request->classify && request->confirm_f_c &&
+                                  defaults.at("stop").value("rule", std::string()) == "classify";
+    if (classified_final) final_defaults["stop"]["stop_on"] = "below";
     for (const auto& s : state.series) {
       if (s.state != "run") continue;
+      const bool final_round = classified_final && s.step.final_round;
       for (double f : s.step.next_f) {
-        next.scenes.push_back(make_scene(defaults, s.phi0, s.H, f, seed));
-        forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}});
+        next.scenes.push_back(make_scene(final_round ? final_defaults : defaults, s.phi0, s.H, f, seed));
+        nlohmann::json force = {{"phi0", s.phi0}, {"H", s.H}, {"f", f}};
+        if (final_round) force["final_round"] = true;
+        forces.push_back(std::move(force));
       }
       for (double f : s.probe_f) {
         next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));

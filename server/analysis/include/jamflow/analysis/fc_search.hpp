@@ -39,6 +39,11 @@ struct FcSearchStep {
   std::optional<double> f_c;
   std::string reason;
   bool onset_placed = false;  // next_f lies in the onset fit's interval (see below)
+  // Bisecting (state run on a bracket): whatever sides next_f's runs answer, the bracket then
+  // meets rel_tol, so one of these forces becomes f_high. The server runs them with the classify
+  // rule's stop_on "below": an "above" there goes on to the full steady rule at once, where
+  // confirm_f_c would otherwise run that force a second time.
+  bool final_round = false;
 };
 // `forces`: how many forces this round may submit (the free workers given to this series).
 // With forces = P > 1 a bracket is cut by P-section in log f (P forces equally spaced in
