@@ -19,7 +19,7 @@ if(TARGET jamflow_store)
   target_include_directories(jamflow_job_queue PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(jamflow_job_queue PUBLIC jamflow_kernel jamflow_common PRIVATE jamflow_store PkgConfig::WORKER_HTTPLIB
     nlohmann_json::nlohmann_json Threads::Threads)
-  target_sources(jamflow_worker_lib PRIVATE work_command.cpp lease_keeper.cpp result_spool.cpp backoff.cpp
+  target_sources(jamflow_worker_lib PRIVATE work_command.cpp core_share.cpp lease_keeper.cpp result_spool.cpp backoff.cpp
     log_line.cpp environment_fault.cpp)
   target_link_libraries(jamflow_worker_lib PUBLIC jamflow_job_queue Threads::Threads)
 else()

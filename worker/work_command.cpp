@@ -40,6 +40,7 @@
 #include <nlohmann/json.hpp>
 
 #include "backoff.hpp"
+#include "core_share.hpp"
 #include "environment_fault.hpp"
 #include "jamflow/checkpoint.hpp"
 #include "jamflow/scene.hpp"
@@ -64,7 +65,8 @@ struct WorkOptions {
   std::string token_file;
   std::string data_dir;
   int procs = 0;  // 0: the number of cores
-  int threads = 1;
+  int threads = 1;  // per core the process holds (its own, and the idle siblings' it borrows)
+  bool lend_cores = true;  // a running job borrows the cores of sibling processes without a job
   bool idle_exit = false;
   bool create = false;  // create the database when missing (otherwise only the server does)
   double max_hours = 0.0;  // 0: no walltime
@@ -75,6 +77,8 @@ struct WorkOptions {
 };
 
 WorkOptions g_options;
+// The supervisor's table of lent cores, mapped before the first fork (null with --no-core-lending).
+CoreShare* g_cores = nullptr;
 // With --db: the database the supervisor found (or created) and pinned; every worker process
 // opens its queue from it.
 std::optional<SqliteQueueSource> g_sqlite_source;
@@ -185,8 +189,14 @@ enum class Interruption { none, shutdown, lease_lost, cancelled };
 // Runs one claimed job to its end, or until shutdown, a lost lease or a cancellation.
 class JobRunner {
  public:
-  JobRunner(JobQueue& queue, ResultSpool& spool, std::int64_t worker_id, const WorkOptions& options, JobLease lease)
-      : m_queue(queue), m_spool(spool), m_worker_id(worker_id), m_options(options), m_lease(std::move(lease)) {
+  JobRunner(JobQueue& queue, ResultSpool& spool, std::int64_t worker_id, const WorkOptions& options, JobLease lease,
+            int slot)
+      : m_queue(queue),
+        m_spool(spool),
+        m_worker_id(worker_id),
+        m_options(options),
+        m_lease(std::move(lease)),
+        m_slot(slot) {
     m_scene = parse_scene_text(m_lease.scene_json);
     m_scene.threads = m_options.threads;
   }
@@ -210,6 +220,7 @@ class JobRunner {
       if (m_interruption == Interruption::none && !simulation->done()) simulation->run(hook());
       m_current = nullptr;
     }
+    if (g_cores != nullptr) g_cores->return_borrowed(m_slot);  // before the delivery, which may wait
     m_keeper = nullptr;
     finish(simulation);
   }
@@ -244,9 +255,24 @@ class JobRunner {
       m_last_publish = Clock::now();
     }
     if (seconds_since(m_last_progress_log) >= m_options.log_every_s) log_progress(progress);
+    if (g_cores != nullptr && m_current && seconds_since(m_last_rebalance) >= k_rebalance_every_s) rebalance_cores();
     if (!lease_holds()) return false;
     if (m_current && seconds_since(m_last_checkpoint) >= m_options.checkpoint_every_s) save_checkpoint(*m_current);
     return true;
+  }
+
+  // Borrows idle sibling cores and hands back the ones their owners want (CoreShare); the
+  // kernel's threads follow from the next step on, without changing the result.
+  void rebalance_cores() {
+    m_last_rebalance = Clock::now();
+    const int cores = g_cores->rebalance(m_slot);
+    const int threads = std::min(cores * m_options.threads, 256);
+    if (m_current->scene().threads != threads) m_current->set_threads(threads);
+    if (cores != m_cores_logged) {
+      log_line("worker=%lld job=%lld hash=%s: %d thread%s on %d core%s (%d lent by idle sibling processes)", worker(),
+               job(), m_lease.hash.c_str(), threads, threads == 1 ? "" : "s", cores, cores == 1 ? "" : "s", cores - 1);
+      m_cores_logged = cores;
+    }
   }
 
   // Every --log-every seconds: where the run is. drift is the relative change of the window's
@@ -485,6 +511,12 @@ class JobRunner {
   // The progress the next heartbeat sends is refreshed this often (a JSON dump per tick would
   // cost more than the steps of a small scene).
   static constexpr double k_publish_every_s = 0.05;
+  // How often a running job looks at the core table: the longest a sibling that claimed a job
+  // waits for its core.
+  static constexpr double k_rebalance_every_s = 0.2;
+  int m_slot;  // this process's index under the supervisor: its own core in g_cores
+  int m_cores_logged = 1;
+  Clock::time_point m_last_rebalance{};
   Clock::time_point m_last_checkpoint;
   Clock::time_point m_last_publish{};
   Clock::time_point m_last_progress_log{};
@@ -553,7 +585,9 @@ int worker_process(const WorkOptions& options, int slot) {
     const JobLease held = *lease;
     const long long job = static_cast<long long>(held.job_id);
     try {
-      JobRunner(*queue, spool, worker_id, options, std::move(*lease)).run();
+      // Its own core back first (a sibling may have borrowed it while this process waited).
+      const CoreLease own_core(g_cores, slot, std::chrono::milliseconds(5000));
+      JobRunner(*queue, spool, worker_id, options, std::move(*lease), slot).run();
       environment_backoff.reset();
     } catch (const SceneError& error) {
       until_answered("fail", id, [&] { return queue->fail(held, std::string("invalid scene: ") + error.what(), false); });
@@ -633,6 +667,11 @@ int supervise(WorkOptions options) {
     bool finished = false;
   };
   std::vector<Slot> slots(static_cast<std::size_t>(options.procs));
+  std::optional<CoreShare> cores;
+  if (options.lend_cores && options.procs > 1) {
+    cores.emplace(options.procs);
+    g_cores = &*cores;  // inherited by every fork
+  }
   for (int i = 0; i < options.procs; ++i) {
     slots[i].pid = spawn_worker(options, i);
     slots[i].started = Clock::now();
@@ -661,6 +700,7 @@ int supervise(WorkOptions options) {
         Slot& slot = slots[i];
         if (slot.pid != ended) continue;
         slot.pid = 0;
+        if (cores) cores->forget(static_cast<int>(i));  // what a dead process held is free
         const bool clean = WIFEXITED(status) && WEXITSTATUS(status) == k_exit_ok;
         if (clean || forwarded) {
           slot.finished = true;
@@ -691,6 +731,7 @@ int supervise(WorkOptions options) {
     if (ended <= 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   log_line("supervisor: all worker processes ended");
+  g_cores = nullptr;
   return k_exit_ok;
 }
 
@@ -712,7 +753,12 @@ void add_work_command(CLI::App& app) {
       ->required();
   g_verb->add_option("--procs", g_options.procs, "worker processes (default: the number of cores)")
       ->check(CLI::Range(1, 1024));
-  g_verb->add_option("--threads", g_options.threads, "threads per worker process")->check(CLI::Range(1, 256));
+  g_verb->add_option("--threads", g_options.threads,
+                     "kernel threads per core a worker process holds: its own, and those of idle sibling processes "
+                     "it borrows")
+      ->check(CLI::Range(1, 256));
+  g_verb->add_flag("!--no-core-lending", g_options.lend_cores,
+                   "one core per worker process, never more: no borrowing of the cores of idle siblings");
   g_verb->add_flag("--idle-exit", g_options.idle_exit, "exit when nothing is left to claim");
   g_verb->add_flag("--create", g_options.create, "create the job database when it does not exist (else an error)")
       ->needs(db);

@@ -162,6 +162,40 @@ TEST_F(WorkerTest, KillNineMidJobResumesFromCheckpointBitIdentical) {
   EXPECT_FALSE(std::filesystem::exists(checkpoint)) << "a done job's checkpoint is removed";
 }
 
+// Core lending: the only running job of a two-process worker borrows the idle sibling's core
+// (two kernel threads) and hands it back when the sibling claims a job; the results are those of
+// one-thread standalone runs, bit for bit.
+TEST_F(WorkerTest, ARunningJobBorrowsTheIdleSiblingsCoreAndHandsItBack) {
+  const std::string first_scene = tiny_scene(0.01, 21, k_long_stop_time);
+  const std::string second_scene = tiny_scene(0.01, 22, 200.0);
+  std::unique_ptr<Process> first_reference = start_reference(first_scene, "first");
+  std::unique_ptr<Process> second_reference = start_reference(second_scene, "second");
+  JobStore store = JobStore::open(db());
+  const std::int64_t first = store.submit_sweep({"lend", "{}", 0, 3, {first_scene}}).job_ids[0];
+  std::unique_ptr<Process> worker = start_worker(2, {"--idle-exit"});
+  const std::regex borrowed("job=" + std::to_string(first) + " hash=[0-9a-f]+: 2 threads on 2 cores");
+  ASSERT_TRUE(wait_until([&] { return std::regex_search(log_text(), borrowed); }, 30.0)) << log_text();
+  const std::int64_t second = store.submit_sweep({"lend-2", "{}", 0, 3, {second_scene}}).job_ids[0];
+  ASSERT_TRUE(wait_until([&] { return store.get_job(second)->job.state == JobState::done; }, 60.0)) << log_text();
+  ASSERT_TRUE(wait_until([&] { return store.get_job(first)->job.state == JobState::done; }, 90.0)) << log_text();
+  ASSERT_TRUE(worker->exited_cleanly(20.0)) << log_text();
+  // The first job went back to one thread for the second (whose claim line comes once its core
+  // is back), before it ended.
+  const std::string text = log_text();
+  std::smatch lent, returned;
+  ASSERT_TRUE(std::regex_search(text, lent, borrowed)) << text;
+  const std::string after = text.substr(static_cast<std::size_t>(lent.position(0)));
+  ASSERT_TRUE(std::regex_search(after, returned,
+                                std::regex("job=" + std::to_string(first) + " hash=[0-9a-f]+: 1 thread on 1 core")))
+      << text;
+  const std::size_t first_done = after.find("done job=" + std::to_string(first));
+  ASSERT_NE(first_done, std::string::npos) << text;
+  EXPECT_LT(static_cast<std::size_t>(returned.position(0)), first_done) << text;
+  EXPECT_LT(after.find("claim job=" + std::to_string(second)), first_done) << text;
+  EXPECT_EQ(physics_of(store.get_job(first)->job.result_json), reference_result(*first_reference, "first"));
+  EXPECT_EQ(physics_of(store.get_job(second)->job.result_json), reference_result(*second_reference, "second"));
+}
+
 // SIGTERM: the worker checkpoints and releases its job at once, without spending an attempt.
 TEST_F(WorkerTest, SigtermReleasesAtOnceWithoutCountingAnAttempt) {
   const std::string scene = tiny_scene(0.01, 8, k_long_stop_time);
