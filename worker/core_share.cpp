@@ -94,12 +94,10 @@ void CoreShare::release_all(int slot) {
     std::int32_t expected = slot;
     m_table->holder[k].compare_exchange_strong(expected, k_free);
   }
+  m_table->wanted[slot].store(0);  // without a job it asks for nothing (take_own ran out of patience)
 }
 
-void CoreShare::forget(int slot) {
-  release_all(slot);
-  m_table->wanted[slot].store(0);
-}
+void CoreShare::forget(int slot) { release_all(slot); }
 
 int CoreShare::holder(int core) const { return m_table->holder[core].load(); }
 

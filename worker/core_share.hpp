@@ -40,7 +40,8 @@ class CoreShare {
   int rebalance(int slot);
   // The job's run is over: every borrowed core goes back, the own core stays.
   void return_borrowed(int slot);
-  // The process has no job: every core it holds goes back, its own included.
+  // The process has no job: every core it holds goes back, its own included, and it no longer
+  // asks for its core.
   void release_all(int slot);
   // The supervisor reaped process `slot`: what it held is free, and it asks for nothing.
   void forget(int slot);

@@ -67,6 +67,9 @@ struct WorkOptions {
   int procs = 0;  // 0: the number of cores
   int threads = 1;  // per core the process holds (its own, and the idle siblings' it borrows)
   bool lend_cores = true;  // a running job borrows the cores of sibling processes without a job
+  // Lending only to scenes of at least this many disks: below a few thousand the kernel's
+  // barriers eat the second thread (docs/performance.md: 1.02x at 1,828 disks, 1.38x at 7,312).
+  std::int64_t lend_min_disks = 4000;
   bool idle_exit = false;
   bool create = false;  // create the database when missing (otherwise only the server does)
   double max_hours = 0.0;  // 0: no walltime
@@ -199,6 +202,7 @@ class JobRunner {
         m_slot(slot) {
     m_scene = parse_scene_text(m_lease.scene_json);
     m_scene.threads = m_options.threads;
+    m_lends = g_cores != nullptr && particle_count(m_scene) >= m_options.lend_min_disks;
   }
 
   void run() {
@@ -255,7 +259,7 @@ class JobRunner {
       m_last_publish = Clock::now();
     }
     if (seconds_since(m_last_progress_log) >= m_options.log_every_s) log_progress(progress);
-    if (g_cores != nullptr && m_current && seconds_since(m_last_rebalance) >= k_rebalance_every_s) rebalance_cores();
+    if (m_lends && m_current && seconds_since(m_last_rebalance) >= k_rebalance_every_s) rebalance_cores();
     if (!lease_holds()) return false;
     if (m_current && seconds_since(m_last_checkpoint) >= m_options.checkpoint_every_s) save_checkpoint(*m_current);
     return true;
@@ -266,7 +270,9 @@ class JobRunner {
   void rebalance_cores() {
     m_last_rebalance = Clock::now();
     const int cores = g_cores->rebalance(m_slot);
-    const int threads = std::min(cores * m_options.threads, 256);
+    // Never more threads than the machine has cores (more processes than cores: no gain).
+    const int machine = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    const int threads = std::max(m_options.threads, std::min({cores * m_options.threads, machine, 256}));
     if (m_current->scene().threads != threads) m_current->set_threads(threads);
     if (cores != m_cores_logged) {
       log_line("worker=%lld job=%lld hash=%s: %d thread%s on %d core%s (%d lent by idle sibling processes)", worker(),
@@ -515,6 +521,7 @@ class JobRunner {
   // waits for its core.
   static constexpr double k_rebalance_every_s = 0.2;
   int m_slot;  // this process's index under the supervisor: its own core in g_cores
+  bool m_lends = false;  // this job borrows idle cores (lending on, and the scene large enough)
   int m_cores_logged = 1;
   Clock::time_point m_last_rebalance{};
   Clock::time_point m_last_checkpoint;
@@ -585,8 +592,11 @@ int worker_process(const WorkOptions& options, int slot) {
     const JobLease held = *lease;
     const long long job = static_cast<long long>(held.job_id);
     try {
-      // Its own core back first (a sibling may have borrowed it while this process waited).
-      const CoreLease own_core(g_cores, slot, std::chrono::milliseconds(5000));
+      // Its own core back first (a sibling may have borrowed it while this process waited): at
+      // most a quarter lease (no heartbeat goes out yet) and 5 s; then it starts on one thread.
+      const CoreLease own_core(g_cores, slot,
+                               std::chrono::milliseconds(static_cast<long long>(
+                                   1000.0 * std::min(5.0, options.lease_seconds / 4.0))));
       JobRunner(*queue, spool, worker_id, options, std::move(*lease), slot).run();
       environment_backoff.reset();
     } catch (const SceneError& error) {
@@ -672,6 +682,9 @@ int supervise(WorkOptions options) {
     cores.emplace(options.procs);
     g_cores = &*cores;  // inherited by every fork
   }
+  struct ForgetCores {
+    ~ForgetCores() { g_cores = nullptr; }  // the table is unmapped with `cores`, also on a throw
+  } forget_cores;
   for (int i = 0; i < options.procs; ++i) {
     slots[i].pid = spawn_worker(options, i);
     slots[i].started = Clock::now();
@@ -731,7 +744,6 @@ int supervise(WorkOptions options) {
     if (ended <= 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   log_line("supervisor: all worker processes ended");
-  g_cores = nullptr;
   return k_exit_ok;
 }
 
@@ -759,6 +771,10 @@ void add_work_command(CLI::App& app) {
       ->check(CLI::Range(1, 256));
   g_verb->add_flag("!--no-core-lending", g_options.lend_cores,
                    "one core per worker process, never more: no borrowing of the cores of idle siblings");
+  g_verb->add_option("--lend-min-disks", g_options.lend_min_disks,
+                     "lend idle cores only to jobs of at least this many disks (smaller scenes gain nothing)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));
   g_verb->add_flag("--idle-exit", g_options.idle_exit, "exit when nothing is left to claim");
   g_verb->add_flag("--create", g_options.create, "create the job database when it does not exist (else an error)")
       ->needs(db);

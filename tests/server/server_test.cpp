@@ -1164,6 +1164,21 @@ TEST_F(ServerFixture, FcSearchConfirmsAClassifiedFcWithTheFullRule) {
   }
   EXPECT_TRUE(f_high_ran_full);
   EXPECT_GE(final_round_jobs, 1);
+  // A force whose closing-round run the steady rule ended is never confirmed: no second,
+  // steady-rule job at it.
+  std::set<double> full_in_closing_round, confirmed;
+  for (const auto& child : sweep.at("children")) {
+    for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) {
+      const json scene = json::parse(job.scene_json);
+      const double f = scene.at("f").get<double>();
+      if (stop_on_below(scene) && json::parse(job.result_json).at("stop_reason") != "classified") {
+        full_in_closing_round.insert(f);
+      }
+      if (f > 0.0 && scene.at("stop").at("rule") == "steady") confirmed.insert(f);
+    }
+  }
+  EXPECT_FALSE(full_in_closing_round.empty());
+  for (double f : full_in_closing_round) EXPECT_FALSE(confirmed.contains(f)) << f;
 
   // confirm_f_c false (another seed, so no scene is shared): f_c rests on the early answers,
   // the classify rule's crossing below 1.3 F0.

@@ -166,13 +166,16 @@ TEST_F(WorkerTest, KillNineMidJobResumesFromCheckpointBitIdentical) {
 // (two kernel threads) and hands it back when the sibling claims a job; the results are those of
 // one-thread standalone runs, bit for bit.
 TEST_F(WorkerTest, ARunningJobBorrowsTheIdleSiblingsCoreAndHandsItBack) {
-  const std::string first_scene = tiny_scene(0.01, 21, k_long_stop_time);
+  // Half the long job: still running when the second is claimed, short on two threads of a
+  // loaded host (a second thread on 24 disks only adds barrier waits).
+  const std::string first_scene = tiny_scene(0.01, 21, k_long_stop_time / 2.0);
   const std::string second_scene = tiny_scene(0.01, 22, 200.0);
   std::unique_ptr<Process> first_reference = start_reference(first_scene, "first");
   std::unique_ptr<Process> second_reference = start_reference(second_scene, "second");
   JobStore store = JobStore::open(db());
   const std::int64_t first = store.submit_sweep({"lend", "{}", 0, 3, {first_scene}}).job_ids[0];
-  std::unique_ptr<Process> worker = start_worker(2, {"--idle-exit"});
+  // 24 disks: far below the default size from which lending pays, so the test lowers it.
+  std::unique_ptr<Process> worker = start_worker(2, {"--idle-exit", "--lend-min-disks", "1"});
   const std::regex borrowed("job=" + std::to_string(first) + " hash=[0-9a-f]+: 2 threads on 2 cores");
   ASSERT_TRUE(wait_until([&] { return std::regex_search(log_text(), borrowed); }, 30.0)) << log_text();
   const std::int64_t second = store.submit_sweep({"lend-2", "{}", 0, 3, {second_scene}}).job_ids[0];

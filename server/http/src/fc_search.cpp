@@ -285,7 +285,8 @@ nlohmann::json search_json(const SearchState& state) {
                       {"unsettled", s.unsettled}, {"mu_s_source", s.mu_s_source}, {"reason", s.reason},
                       {"onset", onset_json(s.onset)}, {"onset_placed", s.step.onset_placed},
                       {"onset_probes", s.probe_f}, {"confirming", s.confirm_f},
-                      {"final_round", s.state == "run" && s.step.final_round}});
+                      {"final_round", s.state == "run" && s.step.final_round && state.request.classify &&
+                                          state.request.confirm_f_c}});
   }
   const std::int64_t grid_jobs =
       analysis::uniform_grid_jobs(state.request.options) * static_cast<std::int64_t>(state.series.size());

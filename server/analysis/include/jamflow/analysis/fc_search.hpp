@@ -40,9 +40,10 @@ struct FcSearchStep {
   std::string reason;
   bool onset_placed = false;  // next_f lies in the onset fit's interval (see below)
   // Bisecting (state run on a bracket): whatever sides next_f's runs answer, the bracket then
-  // meets rel_tol, so one of these forces becomes f_high. The server runs them with the classify
-  // rule's stop_on "below": an "above" there goes on to the full steady rule at once, where
-  // confirm_f_c would otherwise run that force a second time.
+  // meets rel_tol, so f_high is one of these forces or, when all answer "below", the old f_high.
+  // The server runs them with the classify rule's stop_on "below": an "above" there goes on to
+  // the full steady rule at once, where confirm_f_c would otherwise run that force a second time
+  // (with P > 1 forces every "above" among them runs to the steady rule, not only the lowest).
   bool final_round = false;
 };
 // `forces`: how many forces this round may submit (the free workers given to this series).
