@@ -1192,7 +1192,8 @@ TEST_F(ServerFixture, FcSearchConfirmsAClassifiedFcWithTheFullRule) {
   const double trusted_hi = trusted.at("series").at(0).at("f_high");
   EXPECT_GT(trusted_hi, F0);
   EXPECT_LT(trusted_hi, full_crossing);
-  for (const auto& child : get_json("/v1/sweeps/" + std::to_string(trusting)).at("children")) {
+  const json trusting_sweep = get_json("/v1/sweeps/" + std::to_string(trusting));
+  for (const auto& child : trusting_sweep.at("children")) {
     for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) {
       EXPECT_FALSE(stop_on_below(json::parse(job.scene_json))) << job.scene_json;  // nothing to confirm
     }
