@@ -417,6 +417,34 @@ TEST(JobStore, PreparationLockIsExclusiveUntilItExpires) {
   EXPECT_EQ(store.claim_preparation(family, scene, one, 30.0), PreparationClaim::yours);
 }
 
+// Two done jobs of one family: each result counts the preparation it started from, which was
+// computed once; the group's computed particle-steps count it once, the raw sum twice.
+TEST(JobStore, ComputedParticleStepsCountAFamilysPreparationOnce) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  const std::string first = tiny_scene(0.01), second = tiny_scene(0.02);
+  const std::string family = family_hash(parse_scene_text(first));
+  ASSERT_EQ(family, family_hash(parse_scene_text(second)));
+  const SubmitResult sweep = store.submit_sweep({"family", "{}", 0, 3, {first, second}});
+  const std::int64_t worker = store.register_worker("host", 1);
+  ASSERT_EQ(store.claim_preparation(family, first, worker, 30.0), PreparationClaim::yours);
+  store.finish_preparation(family, worker, "/data/prepared.ckpt", 400);
+  for (int k = 0; k < 2; ++k) {
+    const std::optional<Lease> lease = store.claim(worker, 30.0);
+    ASSERT_TRUE(lease);
+    ASSERT_EQ(store.complete(lease->job_id, lease->token, fake_result("flowing")), WriteOutcome::applied);
+  }
+  EXPECT_EQ(store.get_sweep(sweep.sweep_id)->particle_steps_done, 2000);  // 1000 per result
+  EXPECT_EQ(store.computed_particle_steps(sweep.sweep_id), 2 * (1000 - 400) + 400);
+  // A family whose preparation was never published counts in full for each job.
+  const SubmitResult other = store.submit_sweep({"other", "{}", 0, 3, {tiny_scene(0.01, 2)}});
+  const std::optional<Lease> lease = store.claim(worker, 30.0);
+  ASSERT_TRUE(lease);
+  ASSERT_EQ(store.complete(lease->job_id, lease->token, fake_result("flowing")), WriteOutcome::applied);
+  EXPECT_EQ(store.computed_particle_steps(other.sweep_id), 1000);
+  EXPECT_EQ(store.computed_particle_steps(99999), 0);
+}
+
 TEST(JobStore, ConcurrentClaimsFromManyConnectionsNeverShareAJob) {
   TempDir dir;
   const std::string path = dir.file("queue.db");

@@ -436,12 +436,15 @@ struct ApiServer::Impl {
       const double now = now_seconds();
       for (const auto& sweep : store.list_sweeps()) {
         if (parent_of(sweep)) continue;
-        if (auto group = load_group(store, sweep.id)) sweeps.push_back(sweep_json(*group, now));
+        if (auto group = load_group(store, sweep.id)) {
+          sweeps.push_back(sweep_json(*group, now, store.computed_particle_steps(sweep.id)));
+        }
       }
       write_json(res, 200, {{"sweeps", sweeps}});
     }));
     server.Get(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      write_json(res, 200, sweep_json(group_or_404(req.matches[1]), now_seconds()));
+      const SweepGroup group = group_or_404(req.matches[1]);
+      write_json(res, 200, sweep_json(group, now_seconds(), store.computed_particle_steps(group.root.id)));
     }));
     server.Delete(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const SweepGroup group = group_or_404(req.matches[1]);

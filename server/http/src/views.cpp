@@ -109,9 +109,9 @@ json per_H_json(const std::map<double, double>& phi_c_per_H, bool requested) {
 
 }  // namespace
 
-json sweep_json(const SweepGroup& group, double now) {
+json sweep_json(const SweepGroup& group, double now, std::int64_t computed_steps) {
   store::StateCounts counts = group.root.counts;
-  std::int64_t steps_done = group.root.particle_steps_done;
+  const std::int64_t steps_done = computed_steps;
   double rate = group.root.particle_steps_per_s;
   json children = json::array();
   for (const auto& child : group.children) {
@@ -120,7 +120,6 @@ json sweep_json(const SweepGroup& group, double now) {
     counts.done += child.counts.done;
     counts.failed += child.counts.failed;
     counts.cancelled += child.counts.cancelled;
-    steps_done += child.particle_steps_done;
     rate += child.particle_steps_per_s;
     children.push_back(child.id);
   }

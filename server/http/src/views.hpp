@@ -13,7 +13,9 @@
 
 namespace jamflow::http {
 
-nlohmann::json sweep_json(const SweepGroup& group, double now);
+// `computed_steps`: JobStore::computed_particle_steps of the group (each family's preparation
+// once), its particle_steps_done and the base of its ETA.
+nlohmann::json sweep_json(const SweepGroup& group, double now, std::int64_t computed_steps);
 nlohmann::json flux_json(std::int64_t sweep_id, const std::vector<JobPoint>& points);
 // search: the fc_search section (null for a grid sweep).
 nlohmann::json fc_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, nlohmann::json search);

@@ -592,19 +592,39 @@ std::vector<JobInfo> JobStore::sweep_jobs(std::int64_t sweep_id) {
   return out;
 }
 
+// The sweep ?1 and its fc_search children, found as the server's sweep groups find them (the
+// child's request names its parent in "fc_search_parent"); CASE keeps json_* away from text
+// that is not JSON.
+constexpr const char* k_group_members =
+    "WITH member(sweep_id) AS ("
+    " SELECT id FROM sweeps WHERE id = ?1"
+    " UNION"
+    " SELECT c.id FROM sweeps c JOIN sweeps p ON p.id = ?1"
+    " WHERE (CASE WHEN json_valid(p.request_json) THEN json_type(p.request_json, '$.fc_search') END) IS NOT NULL"
+    " AND (CASE WHEN json_valid(c.request_json) THEN json_type(c.request_json, '$.fc_search_parent') END) = 'integer'"
+    " AND (CASE WHEN json_valid(c.request_json) THEN json_extract(c.request_json, '$.fc_search_parent') END) = ?1)";
+
+std::int64_t JobStore::computed_particle_steps(std::int64_t sweep_id) {
+  const std::string sql =
+      std::string(k_group_members) +
+      ", done AS (SELECT j.id, j.family_hash, COALESCE(j.particle_steps, 0) AS steps FROM jobs j"
+      " WHERE j.state = 'done' AND j.id IN (SELECT sj.job_id FROM sweep_jobs sj"
+      " WHERE sj.sweep_id IN (SELECT sweep_id FROM member)))"
+      " SELECT COALESCE((SELECT SUM(MAX(d.steps - COALESCE(f.preparation_particle_steps, 0), 0)) FROM done d"
+      " LEFT JOIN families f ON f.family_hash = d.family_hash), 0)"
+      " + COALESCE((SELECT SUM(f.preparation_particle_steps) FROM families f"
+      " WHERE f.family_hash IN (SELECT family_hash FROM done)), 0)";
+  Impl::Reading reading(*m_impl);
+  Statement select = reading.db().prepare(sql);
+  select.bind(1, sweep_id);
+  return select.step() ? select.int64(0) : 0;
+}
+
 std::vector<SweepJobRow> JobStore::list_sweep_jobs(std::int64_t sweep_id, const std::vector<JobState>& states) {
-  // The sweep and its fc_search children, found as the server's sweep groups find them (the
-  // child's request names its parent in "fc_search_parent"). CASE keeps json_* away from text
-  // that is not JSON; numbers are taken only when the result holds numbers there.
+  // Numbers are taken only when the result holds numbers there.
   std::string sql =
-      "WITH member(sweep_id) AS ("
-      " SELECT id FROM sweeps WHERE id = ?1"
-      " UNION"
-      " SELECT c.id FROM sweeps c JOIN sweeps p ON p.id = ?1"
-      " WHERE (CASE WHEN json_valid(p.request_json) THEN json_type(p.request_json, '$.fc_search') END) IS NOT NULL"
-      " AND (CASE WHEN json_valid(c.request_json) THEN json_type(c.request_json, '$.fc_search_parent') END) = 'integer'"
-      " AND (CASE WHEN json_valid(c.request_json) THEN json_extract(c.request_json, '$.fc_search_parent') END) = ?1),"
-      " listed AS (SELECT j.*, CASE WHEN json_valid(r.result_json) THEN r.result_json END AS result, r.status AS status"
+      std::string(k_group_members) +
+      ", listed AS (SELECT j.*, CASE WHEN json_valid(r.result_json) THEN r.result_json END AS result, r.status AS status"
       " FROM jobs j LEFT JOIN results r ON r.job_id = j.id"
       " WHERE j.id IN (SELECT sj.job_id FROM sweep_jobs sj WHERE sj.sweep_id IN (SELECT sweep_id FROM member)))"
       " SELECT id, state, json_extract(scene_json, '$.phi0'), json_extract(scene_json, '$.H'),"

@@ -276,6 +276,12 @@ class JobStore {
   // its child sweeps (those whose request's "fc_search_parent" is sweep_id), each job once, by
   // job id. Only the given states when `states` is not empty. Empty for an unknown sweep.
   std::vector<SweepJobRow> list_sweep_jobs(std::int64_t sweep_id, const std::vector<JobState>& states = {});
+  // The particle-steps the done jobs of the same group (the sweep and its fc_search children,
+  // each job once) computed: each job's own after its family's preparation, plus each family's
+  // preparation once (FamilyInfo::preparation_particle_steps; every job's result counts the
+  // preparation it started from, which a worker computes once per family). A family whose
+  // preparation was never published counts in full for each job. 0 for an unknown sweep.
+  std::int64_t computed_particle_steps(std::int64_t sweep_id);
   // Marks the sweep cancelled; cancels its queued jobs that no other live (not cancelled)
   // sweep links; marks such running jobs stop_requested. nullopt for an unknown sweep.
   // Cancelling twice is harmless (the second call finds nothing left to cancel).
