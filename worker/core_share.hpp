@@ -12,7 +12,6 @@
 // dies holding cores is forgotten by the supervisor, which reaps it.
 #pragma once
 
-#include <atomic>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>

@@ -272,7 +272,7 @@ class JobRunner {
     const int cores = g_cores->rebalance(m_slot);
     // Never more threads than the machine has cores (more processes than cores: no gain).
     const int machine = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    const int threads = std::max(m_options.threads, std::min({cores * m_options.threads, machine, 256}));
+    const int threads = std::max(m_options.threads, std::min(cores * m_options.threads, machine));
     if (m_current->scene().threads != threads) m_current->set_threads(threads);
     if (cores != m_cores_logged) {
       log_line("worker=%lld job=%lld hash=%s: %d thread%s on %d core%s (%d lent by idle sibling processes)", worker(),

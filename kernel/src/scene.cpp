@@ -118,11 +118,9 @@ StopRule parse_stop(const json& doc) {
   StopRule stop;
   if (rule.get<std::string>() == "steady" || rule.get<std::string>() == "classify") {
     stop.rule = rule.get<std::string>() == "steady" ? StopRuleKind::steady : StopRuleKind::classify;
-    if (stop.rule == StopRuleKind::classify) {
-      refuse_unknown_keys(doc, {"rule", "rel_tol", "balance_tol", "stop_on"}, "stop.");
-    } else {
-      refuse_unknown_keys(doc, {"rule", "rel_tol", "balance_tol"}, "stop.");
-    }
+    std::set<std::string> allowed = {"rule", "rel_tol", "balance_tol"};
+    if (stop.rule == StopRuleKind::classify) allowed.insert("stop_on");
+    refuse_unknown_keys(doc, allowed, "stop.");
     if (doc.contains("rel_tol")) stop.rel_tol = read_in_range(doc, "rel_tol", "stop.rel_tol", 1e-4, 0.5, false);
     if (doc.contains("balance_tol")) {
       stop.balance_tol = read_in_range(doc, "balance_tol", "stop.balance_tol", 1e-4, 0.5, false);

@@ -109,7 +109,9 @@ struct SweepInfo {
   double created_at = 0.0;
   std::optional<double> cancelled_at;  // set once cancel_sweep ran
   StateCounts counts;                  // its jobs by state
-  std::int64_t particle_steps_done = 0;  // sum of result particle_steps over its done jobs
+  // Sum of result particle_steps over its done jobs: each job's family preparation counted once
+  // per job. /v1/sweeps shows computed_particle_steps instead.
+  std::int64_t particle_steps_done = 0;
   double particle_steps_per_s = 0.0;     // sum of its running jobs' last heartbeat rates
 };
 
