@@ -234,11 +234,12 @@ TEST(FcSearch, ConvergesOnSyntheticModel) {
 }
 
 TEST(FcSearch, OnlyTheRoundThatClosesTheBracketIsFinal) {
-  // final_round marks the forces one of which becomes f_high whatever their runs answer: in a
-  // bisection exactly the last round, and no round before it.
+  // final_round marks the forces whose "above" closes the bracket: in a bisection exactly the
+  // last round (whatever its runs answer, the bracket then meets rel_tol), and no round before it.
   const double phi0 = 0.85, H = 400.0;
   ja::FcSearchOptions options;
   options.rel_tol = 0.02;
+  options.placement = ja::FcPlacement::bisect;
   for (int forces : {1, 2}) {
     std::vector<ja::FluxPoint> points;
     std::vector<bool> finals;
@@ -260,6 +261,128 @@ TEST(FcSearch, OnlyTheRoundThatClosesTheBracketIsFinal) {
   EXPECT_TRUE(ja::fc_search_step(options, H, 1e-5, {{1e-5, 0.0, 0.0}, {1.03e-5, 1000.0, 0.0}}).final_round);
   // 5 % wide: halves of 2.5 %, not yet.
   EXPECT_FALSE(ja::fc_search_step(options, H, 1e-5, {{1e-5, 0.0, 0.0}, {1.05e-5, 1000.0, 0.0}}).final_round);
+}
+
+namespace {
+
+// A one-force search from a continuum estimate `estimate_error` x model_fc on the flux Q(f):
+// every round's force, in order, and the last step.
+template <class Flux>
+ja::FcSearchStep search_flux(ja::FcPlacement placement, double phi0, double H, double estimate_error, Flux flux,
+                             std::vector<double>& forces) {
+  ja::FcSearchOptions options;
+  options.placement = placement;
+  std::vector<ja::FluxPoint> points;
+  ja::FcSearchStep step;
+  for (int round = 0; round < 50; ++round) {
+    step = ja::fc_search_step(options, H, estimate_error * model_fc(phi0, H), points);
+    if (step.state != "run") break;
+    for (double f : step.next_f) {
+      forces.push_back(f);
+      points.push_back({f, flux(f), 0.0});
+    }
+  }
+  return step;
+}
+
+}  // namespace
+
+TEST(FcSearch, InterpolationEndsOnTheBisectionsBracketAndSavesRoundsOnSlowFlows) {
+  // Both placements try only the bisection's lattice f_first_low r^k (factor 2, rel_tol 0.05:
+  // r = 4^(1/32) = 1.044 meets it, 4^(1/16) does not), so both end on the same cell: the same
+  // f_low and f_high up to rounding. Two fluxes:
+  // - the model's onset law, read as a jammed run reads below Q_th (Q = 0): sqrt(Q) is linear in
+  //   f above the onset, but every force below Q_th reads the same, so the first guesses land
+  //   below and interpolation saves nothing; it must not cost rounds either;
+  // - slow flows through Q_th as measured at H = 100 (docs/time-to-answer.md: Q ~ f^3.5 from
+  //   0.9 to 1.3 f_c, arrest at half f_c): interpolation saves rounds.
+  const double r = std::pow(4.0, 1.0 / 32.0);
+  int rounds_saved = 0;
+  for (double phi0 : {0.85, 0.86}) {
+    for (double H : {50.0, 100.0, 400.0}) {
+      const double Q_th = ja::flux_threshold(H);
+      auto jammed_below = [&](double f) { return model_Q(phi0, H, f) > Q_th ? model_Q(phi0, H, f) : 0.0; };
+      const double f_th = 1.2 * model_fc(phi0, H);
+      auto slow_flows = [&](double f) { return f > 0.5 * f_th ? Q_th * std::pow(f / f_th, 3.5) : 0.0; };
+      for (double estimate_error : {0.7, 1.0, 1.6}) {
+        for (int flux = 0; flux < 2; ++flux) {
+          std::vector<double> bisected, interpolated;
+          const auto b = flux == 0 ? search_flux(ja::FcPlacement::bisect, phi0, H, estimate_error, jammed_below, bisected)
+                                   : search_flux(ja::FcPlacement::bisect, phi0, H, estimate_error, slow_flows, bisected);
+          const auto i = flux == 0
+                             ? search_flux(ja::FcPlacement::interpolate, phi0, H, estimate_error, jammed_below, interpolated)
+                             : search_flux(ja::FcPlacement::interpolate, phi0, H, estimate_error, slow_flows, interpolated);
+          const std::string where = std::to_string(phi0) + " " + std::to_string(H) + " " +
+                                    std::to_string(estimate_error) + " flux " + std::to_string(flux);
+          ASSERT_EQ(b.state, "converged") << where;
+          ASSERT_EQ(i.state, "converged") << where;
+          EXPECT_NEAR(*i.f_low / *b.f_low, 1.0, 1e-12) << where;
+          EXPECT_NEAR(*i.f_high / *b.f_high, 1.0, 1e-12) << where;
+          EXPECT_LE(interpolated.size(), bisected.size()) << where;
+          if (flux == 1) {
+            EXPECT_LT(interpolated.size(), bisected.size()) << where;
+            rounds_saved += static_cast<int>(bisected.size() - interpolated.size());
+          }
+          // Every interpolated force lies on the lattice of the first bracket's lower end.
+          const double first_low = interpolated.front();
+          for (double f : interpolated) {
+            const double k = std::log(f / first_low) / std::log(r);
+            EXPECT_NEAR(k, std::round(k), 1e-9) << f;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GE(rounds_saved, 18);  // at least one round in each of the 18 slow-flow searches
+}
+
+TEST(FcSearch, InterpolationPlacesTheZeroOfSqrtQOnTheLatticeAndKeepsToTheBracket) {
+  ja::FcSearchOptions options;
+  const double H = 100.0;  // Q_th = 1, sqrt(Q_th) = 1
+  const double r = std::pow(4.0, 1.0 / 32.0);
+  const double lo = 1e-5, hi = lo * std::pow(r, 16);  // 16 cells
+  // sqrt(Q) from 0 at lo to 3 at hi: the zero of sqrt(Q) - 1 lies a third of the way in f.
+  const auto step = ja::fc_search_step(options, H, 1e-5, {{lo, 0.0, 0.0}, {hi, 9.0, 0.0}});
+  ASSERT_EQ(step.next_f.size(), 1u);
+  EXPECT_TRUE(step.interpolated);
+  const double k = std::round(std::log((lo + (hi - lo) / 3.0) / lo) / std::log(r));
+  EXPECT_NEAR(step.next_f[0] / (lo * std::pow(r, k)), 1.0, 1e-12);
+  EXPECT_FALSE(step.final_round);  // k > 1: an "above" there leaves more than one cell
+  // A zero next to an end is moved one cell inside; one cell above f_low, an "above" closes the bracket.
+  const auto near_low = ja::fc_search_step(options, H, 1e-5, {{lo, 0.99, 0.0}, {hi, 1e4, 0.0}});
+  ASSERT_EQ(near_low.next_f.size(), 1u);
+  EXPECT_NEAR(near_low.next_f[0] / (lo * r), 1.0, 1e-12);
+  EXPECT_TRUE(near_low.final_round);
+  const auto near_high = ja::fc_search_step(options, H, 1e-5, {{lo, 0.0, 0.0}, {hi, 1.0001, 0.0}});
+  EXPECT_NEAR(near_high.next_f[0] / (lo * std::pow(r, 15)), 1.0, 1e-12);
+  EXPECT_FALSE(near_high.final_round);
+  // A bracket that is not a whole number of cells (here 1.7 wide) is bisected in log f.
+  const auto off = ja::fc_search_step(options, H, 1e-5, {{1e-5, 0.0, 0.0}, {1.7e-5, 9.0, 0.0}});
+  EXPECT_FALSE(off.interpolated);
+  EXPECT_NEAR(off.next_f[0], std::sqrt(1.7e-10), 1e-18);
+}
+
+TEST(FcSearch, IllinoisHalvesTheEndThatSurvivedTwoRounds) {
+  // The same bracket [lo r^4, hi] with the same Q at its ends, reached two ways: with the lower
+  // end moved in the last two rounds (lo r^2, then lo r^4, both below), the upper end counts
+  // half, so the force moves up towards it; reached in one round, no weight.
+  ja::FcSearchOptions options;
+  const double H = 100.0;
+  const double r = std::pow(4.0, 1.0 / 32.0);
+  const double lo = 1e-5, hi = lo * std::pow(r, 16);
+  const std::vector<ja::FluxPoint> crept = {{lo, 0.0, 0.0}, {hi, 16.0, 0.0}, {lo * r * r, 0.0, 0.0},
+                                            {lo * std::pow(r, 4), 0.0, 0.0}};
+  const std::vector<ja::FluxPoint> direct = {{lo * std::pow(r, 4), 0.0, 0.0}, {hi, 16.0, 0.0}};
+  const auto weighted = ja::fc_search_step(options, H, 1e-5, crept);
+  const auto plain = ja::fc_search_step(options, H, 1e-5, direct);
+  ASSERT_TRUE(weighted.interpolated && plain.interpolated);
+  const double a = lo * std::pow(r, 4);
+  auto cell = [&](double f) { return std::round(std::log(f / a) / std::log(r)); };
+  // sqrt(Q) - 1 from -1 to 3 (plain: zero at a quarter of the way in f), with the upper end
+  // halved to 1.5 (zero at 0.4 of the way).
+  EXPECT_EQ(cell(plain.next_f[0]), std::round(std::log((a + (hi - a) / 4.0) / a) / std::log(r)));
+  EXPECT_EQ(cell(weighted.next_f[0]), std::round(std::log((a + (hi - a) * 0.4) / a) / std::log(r)));
+  EXPECT_GT(weighted.next_f[0], plain.next_f[0]);
 }
 
 TEST(FcSearch, PSectionTakesFewerRoundsToTheSameBracket) {
@@ -433,7 +556,8 @@ TEST(FcSearch, OnsetIntervalPlacesTheNextForcesInsideTheBracket) {
   EXPECT_DOUBLE_EQ(cut.next_f[0], 1.4e-5);
   EXPECT_NEAR(cut.next_f[1], std::sqrt(1.4e-5 * 2e-5), 1e-18);
   // An interval that does not narrow the bracket, or misses it, or a fit that is not ok:
-  // plain bisection.
+  // plain bisection (with placement bisect; interpolate is tested below).
+  options.placement = ja::FcPlacement::bisect;
   for (auto [low, high, ok] : {std::tuple{0.5e-5, 3e-5, true}, std::tuple{3e-5, 4e-5, true}, std::tuple{1.4e-5, 1.5e-5, false}}) {
     onset.f_low = low;
     onset.f_high = high;

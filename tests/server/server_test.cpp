@@ -798,10 +798,12 @@ TEST_F(ServerFixture, FcSearchConvergesOnSyntheticModel) {
     if (search.at("state") != "running") break;
   }
   ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
+  EXPECT_EQ(search.at("placement"), "interpolate");  // the default
   ASSERT_EQ(search.at("series").size(), 4u);
   for (const auto& s : search.at("series")) {
     const double phi0 = s.at("phi0"), H = s.at("H");
     const double lo = s.at("f_low"), hi = s.at("f_high");
+    EXPECT_FALSE(s.at("interpolated").get<bool>());  // converged: no round to place
     EXPECT_LT((hi - lo) / hi, 0.03);
     EXPECT_LE(model_Q(phi0, H, lo), 1e-4 * H * H);
     EXPECT_GT(model_Q(phi0, H, hi), 1e-4 * H * H);
@@ -977,6 +979,13 @@ TEST_F(ServerFixture, FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
   res = client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"classify", 1}}}}).dump(),
                       "application/json");
   EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.classify");
+  res = client().Post("/v1/sweeps",
+                      json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"placement", "golden"}}}}).dump(),
+                      "application/json");
+  EXPECT_EQ(res->status, 400);
+  const auto refused = json::parse(res->body);
+  EXPECT_EQ(refused.at("field"), "fc_search.placement");
+  EXPECT_NE(refused.at("error").get<std::string>().find("\"interpolate\" or \"bisect\""), std::string::npos);
 }
 
 TEST_F(ServerFixture, FcSearchLearnsMuSFromASeriesThatConverged) {

@@ -1,12 +1,22 @@
-// Step logic of the adaptive f_c search: bracket from the continuum estimate, then bisect in log f.
+// Step logic of the adaptive f_c search: bracket from the continuum estimate, then narrow it on
+// the bisection's lattice (regula falsi on sqrt(Q), or bisection in log f).
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
 #include "jamflow/analysis/fc_search.hpp"
 
 namespace jamflow::analysis {
+
+const char* fc_placement_name(FcPlacement placement) {
+  switch (placement) {
+    case FcPlacement::bisect: return "bisect";
+    case FcPlacement::interpolate: return "interpolate";
+  }
+  return "unknown";
+}
 
 double continuum_fc(double mu_s, double Pi, double phi0, double H) {
   if (!(phi0 > 0.0) || !(H > 0.0)) throw std::invalid_argument("phi0 and H must be > 0");
@@ -48,6 +58,76 @@ std::vector<double> forces_in_onset_interval(const OnsetExtrapolation& onset, do
   return out;
 }
 
+// The cell ratio of the bisection's lattice: bisecting the first bracket [f/factor, f factor]
+// n times leaves cells of factor^(2/2^n); the first n whose cell meets the convergence test
+// (1 - 1/r < rel_tol). Expansions step by factor, a multiple of the cell, so they stay on it.
+double lattice_cell_ratio(const FcSearchOptions& options) {
+  double r = options.bracket_factor * options.bracket_factor;
+  while (!(1.0 - 1.0 / r < options.rel_tol)) r = std::sqrt(r);
+  return r;
+}
+
+// One force inside the bracket (lo, hi) of `forced` (answered forces in the order their jobs
+// were submitted), on the lattice lo r^k with 0 < k < cells, where g(f) = sqrt(max(Q, 0)) -
+// sqrt(Q_th) is estimated to cross zero:
+//   1. the onset line: the secant of g through the two smallest forces above Q_th (the bracket's
+//      f_high and the next), extrapolated down; used when its zero rounds to a cell strictly
+//      inside the bracket. Exact for the onset law; below the onset sqrt(Q) is not on that line.
+//   2. otherwise regula falsi between the bracket's ends, with the Illinois rule: an end that
+//      survived the last s >= 2 rounds (the other end moved s times in a row) counts with
+//      weight 2^-(s-1).
+// Empty when the bracket is not a whole number of at least two cells, or g does not change sign.
+std::optional<double> interpolated_force(const FcSearchOptions& options, double H, const std::vector<FluxPoint>& forced,
+                                         double lo, double hi) {
+  const double r = lattice_cell_ratio(options);
+  const double cells_exact = std::log(hi / lo) / std::log(r);
+  const double cells = std::round(cells_exact);
+  if (!(std::abs(cells_exact - cells) < 1e-6 * std::max(1.0, cells)) || cells < 2.0) return std::nullopt;
+  const double root_threshold = std::sqrt(flux_threshold(H));
+  auto g = [&](const FluxPoint& p) { return std::sqrt(std::max(p.Q, 0.0)) - root_threshold; };
+  double g_lo = 0.0, g_hi = 0.0;
+  std::vector<FluxPoint> above;  // f >= hi with Q > Q_th
+  for (const auto& p : forced) {
+    if (p.f == lo) g_lo = g(p);
+    if (p.f == hi) g_hi = g(p);
+    if (p.f >= hi && g(p) > 0.0) above.push_back(p);
+  }
+  if (!(g_lo <= 0.0 && g_hi > 0.0)) return std::nullopt;
+  auto cell_of = [&](double f) { return std::round(std::log(f / lo) / std::log(r)); };
+  std::sort(above.begin(), above.end(), [](const FluxPoint& a, const FluxPoint& b) { return a.f < b.f; });
+  if (above.size() >= 2 && above[1].f > above[0].f && g(above[1]) > g(above[0])) {
+    const double f_line = above[0].f - g(above[0]) * (above[1].f - above[0].f) / (g(above[1]) - g(above[0]));
+    if (f_line > lo && f_line < hi) {
+      const double k = cell_of(f_line);
+      if (k >= 1.0 && k <= cells - 1.0) return lo * std::pow(r, k);
+    }
+  }
+  // Replay the bracket round by round: which end did each answered force move?
+  std::vector<FluxPoint> so_far;
+  std::optional<double> last_below, last_above;
+  int streak = 0;
+  bool streak_moves_below = false;
+  for (const auto& p : forced) {
+    so_far.push_back(p);
+    const Crossing c = critical_force(H, so_far);
+    if (c.state != "bracketed") continue;
+    const bool below_moved = last_below && c.below != last_below;
+    const bool above_moved = last_above && c.above != last_above;
+    if (below_moved != above_moved) {
+      streak = (streak > 0 && streak_moves_below == below_moved) ? streak + 1 : 1;
+      streak_moves_below = below_moved;
+    } else if (below_moved && above_moved) {
+      streak = 0;
+    }
+    last_below = c.below;
+    last_above = c.above;
+  }
+  const double weight = streak >= 2 ? std::pow(0.5, streak - 1) : 1.0;
+  if (streak >= 2) (streak_moves_below ? g_hi : g_lo) *= weight;
+  const double f_zero = lo + (hi - lo) * (-g_lo) / (g_hi - g_lo);
+  return lo * std::pow(r, std::clamp(cell_of(f_zero), 1.0, cells - 1.0));
+}
+
 }  // namespace
 
 FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_estimate,
@@ -85,14 +165,21 @@ FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_e
     const int p = std::clamp(static_cast<int>(needed_parts) - 1, 1, forces);
     if (onset && onset->ok) step.next_f = forces_in_onset_interval(*onset, lo, hi, p);
     step.onset_placed = !step.next_f.empty();
-    for (int k = 1; k <= p && !step.onset_placed; ++k) {
-      step.next_f.push_back(lo * std::pow(hi / lo, static_cast<double>(k) / static_cast<double>(p + 1)));
+    if (!step.onset_placed && p == 1 && options.placement == FcPlacement::interpolate) {
+      if (const auto f = interpolated_force(options, H, forced, lo, hi)) {
+        step.next_f.push_back(*f);
+        step.interpolated = true;
+      }
     }
-    // Final when every bracket these forces can leave, a neighbouring pair of {lo, next_f, hi},
-    // meets the convergence test above.
+    if (step.next_f.empty()) {
+      for (int k = 1; k <= p; ++k) {
+        step.next_f.push_back(lo * std::pow(hi / lo, static_cast<double>(k) / static_cast<double>(p + 1)));
+      }
+    }
+    // An "above" answer closes the bracket when every force and its lower neighbour among
+    // {lo, next_f} meet the convergence test above.
     std::vector<double> ends = step.next_f;
     ends.push_back(lo);
-    ends.push_back(hi);
     std::sort(ends.begin(), ends.end());
     step.final_round = true;
     for (std::size_t k = 0; k + 1 < ends.size(); ++k) {

@@ -285,6 +285,7 @@ nlohmann::json search_json(const SearchState& state) {
                       {"unsettled", s.unsettled}, {"mu_s_source", s.mu_s_source}, {"reason", s.reason},
                       {"onset", onset_json(s.onset)}, {"onset_placed", s.step.onset_placed},
                       {"onset_probes", s.probe_f}, {"confirming", s.confirm_f},
+                      {"interpolated", s.state == "run" && s.step.interpolated},
                       {"final_round", s.state == "run" && s.step.final_round && state.request.classify &&
                                           state.request.confirm_f_c}});
   }
@@ -303,6 +304,7 @@ nlohmann::json search_json(const SearchState& state) {
           {"confirm_f_c", state.request.confirm_f_c},
           {"onset", state.request.onset},
           {"pi_job", pi_job_name(state.request.pi_job)},
+          {"placement", analysis::fc_placement_name(state.request.options.placement)},
           {"mu_s_learned", opt(state.mu_s_learned)},
           {"forces_per_round", state.request.forces_per_round ? nlohmann::json(*state.request.forces_per_round)
                                                               : nlohmann::json(nullptr)},

@@ -149,7 +149,7 @@ std::string request_field(const std::string& scene_field, const Axis& phi0, std:
 FcSearchRequest parse_fc_search(const json& doc) {
   if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"rel_tol\": 0.05}");
   refuse_unknown_keys(doc, {"rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs", "classify",
-                            "confirm_f_c", "forces_per_round", "onset", "pi_job"},
+                            "confirm_f_c", "forces_per_round", "onset", "pi_job", "placement"},
                       "fc_search.");
   FcSearchRequest out;
   auto& o = out.options;
@@ -180,6 +180,18 @@ FcSearchRequest parse_fc_search(const json& doc) {
   if (doc.contains("forces_per_round")) {
     out.forces_per_round =
         static_cast<int>(read_integer(doc, "forces_per_round", "fc_search.forces_per_round", 0, 16));
+  }
+  if (doc.contains("placement")) {
+    const json& placement = doc.at("placement");
+    const std::string text = placement.is_string() ? placement.get<std::string>() : std::string();
+    using analysis::FcPlacement;
+    if (text == analysis::fc_placement_name(FcPlacement::interpolate)) {
+      o.placement = FcPlacement::interpolate;
+    } else if (text == analysis::fc_placement_name(FcPlacement::bisect)) {
+      o.placement = FcPlacement::bisect;
+    } else {
+      refuse("fc_search.placement", "fc_search.placement must be \"interpolate\" or \"bisect\"");
+    }
   }
   if (doc.contains("pi_job")) {
     const json& pi_job = doc.at("pi_job");
