@@ -290,7 +290,7 @@ ja::FcSearchStep search_flux(ja::FcPlacement placement, double phi0, double H, d
 TEST(FcSearch, InterpolationEndsOnTheBisectionsBracketAndSavesRoundsOnSlowFlows) {
   // Both placements try only the bisection's lattice f_first_low r^k (factor 2, rel_tol 0.05:
   // r = 4^(1/32) = 1.044 meets it, 4^(1/16) does not), so both end on the same cell: the same
-  // f_low and f_high up to rounding. Two fluxes:
+  // f_low and f_high, bit for bit. Two fluxes:
   // - the model's onset law, read as a jammed run reads below Q_th (Q = 0): sqrt(Q) is linear in
   //   f above the onset, but every force below Q_th reads the same, so the first guesses land
   //   below and interpolation saves nothing; it must not cost rounds either;
@@ -316,8 +316,9 @@ TEST(FcSearch, InterpolationEndsOnTheBisectionsBracketAndSavesRoundsOnSlowFlows)
                                     std::to_string(estimate_error) + " flux " + std::to_string(flux);
           ASSERT_EQ(b.state, "converged") << where;
           ASSERT_EQ(i.state, "converged") << where;
-          EXPECT_NEAR(*i.f_low / *b.f_low, 1.0, 1e-12) << where;
-          EXPECT_NEAR(*i.f_high / *b.f_high, 1.0, 1e-12) << where;
+          // To the last bit: a lattice point is computed as bisection computes it.
+          EXPECT_EQ(*i.f_low, *b.f_low) << where;
+          EXPECT_EQ(*i.f_high, *b.f_high) << where;
           EXPECT_LE(interpolated.size(), bisected.size()) << where;
           if (flux == 1) {
             EXPECT_LT(interpolated.size(), bisected.size()) << where;
@@ -356,23 +357,28 @@ TEST(FcSearch, InterpolationPlacesTheZeroOfSqrtQOnTheLatticeAndKeepsToTheBracket
   const auto near_high = ja::fc_search_step(options, H, 1e-5, {{lo, 0.0, 0.0}, {hi, 1.0001, 0.0}});
   EXPECT_NEAR(near_high.next_f[0] / (lo * std::pow(r, 15)), 1.0, 1e-12);
   EXPECT_FALSE(near_high.final_round);
-  // A bracket that is not a whole number of cells (here 1.7 wide) is bisected in log f.
-  const auto off = ja::fc_search_step(options, H, 1e-5, {{1e-5, 0.0, 0.0}, {1.7e-5, 9.0, 0.0}});
+  // A bracket end off the first bracket's lattice (1.7e-5 in [1e-5, 2e-5], e.g. from a P-section
+  // round) is bisected in log f.
+  const auto off = ja::fc_search_step(options, H, 1e-5, {{1e-5, 0.0, 0.0}, {2e-5, 9.0, 0.0}, {1.7e-5, 9.0, 0.0}});
   EXPECT_FALSE(off.interpolated);
   EXPECT_NEAR(off.next_f[0], std::sqrt(1.7e-10), 1e-18);
+  // Neighbours on the lattice leave nothing to place: converged (rel_tol 0.05, one cell 4.4 %).
+  EXPECT_EQ(ja::fc_search_step(options, H, 1e-5, {{lo, 0.0, 0.0}, {hi, 9.0, 0.0}, {lo * r, 9.0, 0.0}}).state,
+            "converged");
 }
 
 TEST(FcSearch, IllinoisHalvesTheEndThatSurvivedTwoRounds) {
-  // The same bracket [lo r^4, hi] with the same Q at its ends, reached two ways: with the lower
-  // end moved in the last two rounds (lo r^2, then lo r^4, both below), the upper end counts
-  // half, so the force moves up towards it; reached in one round, no weight.
+  // The same bracket [lo r^4, hi] of the same first bracket [lo, hi], with the same Q at its
+  // ends, reached two ways: with the lower end moved in the last two rounds (lo r^2, then
+  // lo r^4, both below), the upper end counts half, so the force moves up towards it; moved
+  // once, no weight.
   ja::FcSearchOptions options;
   const double H = 100.0;
   const double r = std::pow(4.0, 1.0 / 32.0);
   const double lo = 1e-5, hi = lo * std::pow(r, 16);
   const std::vector<ja::FluxPoint> crept = {{lo, 0.0, 0.0}, {hi, 16.0, 0.0}, {lo * r * r, 0.0, 0.0},
                                             {lo * std::pow(r, 4), 0.0, 0.0}};
-  const std::vector<ja::FluxPoint> direct = {{lo * std::pow(r, 4), 0.0, 0.0}, {hi, 16.0, 0.0}};
+  const std::vector<ja::FluxPoint> direct = {{lo, 0.0, 0.0}, {hi, 16.0, 0.0}, {lo * std::pow(r, 4), 0.0, 0.0}};
   const auto weighted = ja::fc_search_step(options, H, 1e-5, crept);
   const auto plain = ja::fc_search_step(options, H, 1e-5, direct);
   ASSERT_TRUE(weighted.interpolated && plain.interpolated);

@@ -2,6 +2,7 @@
 // the bisection's lattice (regula falsi on sqrt(Q), or bisection in log f).
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -58,59 +59,78 @@ std::vector<double> forces_in_onset_interval(const OnsetExtrapolation& onset, do
   return out;
 }
 
-// The cell ratio of the bisection's lattice: bisecting the first bracket [f/factor, f factor]
-// n times leaves cells of factor^(2/2^n); the first n whose cell meets the convergence test
-// (1 - 1/r < rel_tol). Expansions step by factor, a multiple of the cell, so they stay on it.
-double lattice_cell_ratio(const FcSearchOptions& options) {
-  double r = options.bracket_factor * options.bracket_factor;
-  while (!(1.0 - 1.0 / r < options.rel_tol)) r = std::sqrt(r);
-  return r;
+// The bisection's lattice: the dyadic tree of the first bracket [A, B] (the first pair of forces
+// that bracketed f_c), depth levels deep, where depth is the first whose cells meet the
+// convergence test. Point k of 2^depth has the value bisection computes for it, lo *
+// pow(hi / lo, 0.5) of its parent cell's ends, to the last bit: the same force is the same job
+// and the same run (near f_c a run's side can change with the last bit of f; the dynamics are
+// chaotic).
+struct BisectionLattice {
+  double A = 0.0, B = 0.0;
+  int depth = 0;
+  std::int64_t cells() const { return std::int64_t{1} << depth; }
+  // The index of f on the lattice, or nullopt when f is not (to 1e-6 of a cell) a lattice point.
+  std::optional<std::int64_t> index(double f) const {
+    const double exact = std::log(f / A) / std::log(B / A) * static_cast<double>(cells());
+    const double k = std::round(exact);
+    if (!(std::abs(exact - k) < 1e-6) || k < 0.0 || k > static_cast<double>(cells())) return std::nullopt;
+    return static_cast<std::int64_t>(k);
+  }
+  double value(std::int64_t k) const {
+    double lo = A, hi = B;
+    std::int64_t k_lo = 0, k_hi = cells();
+    while (true) {
+      if (k == k_lo) return lo;
+      if (k == k_hi) return hi;
+      const std::int64_t k_mid = (k_lo + k_hi) / 2;
+      const double mid = lo * std::pow(hi / lo, 0.5);
+      if (k == k_mid) return mid;
+      if (k < k_mid) {
+        hi = mid;
+        k_hi = k_mid;
+      } else {
+        lo = mid;
+        k_lo = k_mid;
+      }
+    }
+  }
+};
+
+std::optional<BisectionLattice> bisection_lattice(const FcSearchOptions& options, double A, double B) {
+  BisectionLattice lattice{A, B, 0};
+  while (!(1.0 - std::pow(A / B, 1.0 / static_cast<double>(lattice.cells())) < options.rel_tol)) {
+    if (++lattice.depth > 40) return std::nullopt;
+  }
+  return lattice;
 }
 
 // One force inside the bracket (lo, hi) of `forced` (answered forces in the order their jobs
-// were submitted), on the lattice lo r^k with 0 < k < cells, where g(f) = sqrt(max(Q, 0)) -
-// sqrt(Q_th) is estimated to cross zero:
+// were submitted), a point of the bisection's lattice strictly inside the bracket, where
+// g(f) = sqrt(max(Q, 0)) - sqrt(Q_th) is estimated to cross zero:
 //   1. the onset line: the secant of g through the two smallest forces above Q_th (the bracket's
-//      f_high and the next), extrapolated down; used when its zero rounds to a cell strictly
+//      f_high and the next), extrapolated down; used when its zero rounds to a point strictly
 //      inside the bracket. Exact for the onset law; below the onset sqrt(Q) is not on that line.
 //   2. otherwise regula falsi between the bracket's ends, with the Illinois rule: an end that
 //      survived the last s >= 2 rounds (the other end moved s times in a row) counts with
 //      weight 2^-(s-1).
-// Empty when the bracket is not a whole number of at least two cells, or g does not change sign.
+// Empty (the caller bisects) when the bracket's ends are not lattice points or are neighbours,
+// or g does not change sign across the bracket.
 std::optional<double> interpolated_force(const FcSearchOptions& options, double H, const std::vector<FluxPoint>& forced,
                                          double lo, double hi) {
-  const double r = lattice_cell_ratio(options);
-  const double cells_exact = std::log(hi / lo) / std::log(r);
-  const double cells = std::round(cells_exact);
-  if (!(std::abs(cells_exact - cells) < 1e-6 * std::max(1.0, cells)) || cells < 2.0) return std::nullopt;
-  const double root_threshold = std::sqrt(flux_threshold(H));
-  auto g = [&](const FluxPoint& p) { return std::sqrt(std::max(p.Q, 0.0)) - root_threshold; };
-  double g_lo = 0.0, g_hi = 0.0;
-  std::vector<FluxPoint> above;  // f >= hi with Q > Q_th
-  for (const auto& p : forced) {
-    if (p.f == lo) g_lo = g(p);
-    if (p.f == hi) g_hi = g(p);
-    if (p.f >= hi && g(p) > 0.0) above.push_back(p);
-  }
-  if (!(g_lo <= 0.0 && g_hi > 0.0)) return std::nullopt;
-  auto cell_of = [&](double f) { return std::round(std::log(f / lo) / std::log(r)); };
-  std::sort(above.begin(), above.end(), [](const FluxPoint& a, const FluxPoint& b) { return a.f < b.f; });
-  if (above.size() >= 2 && above[1].f > above[0].f && g(above[1]) > g(above[0])) {
-    const double f_line = above[0].f - g(above[0]) * (above[1].f - above[0].f) / (g(above[1]) - g(above[0]));
-    if (f_line > lo && f_line < hi) {
-      const double k = cell_of(f_line);
-      if (k >= 1.0 && k <= cells - 1.0) return lo * std::pow(r, k);
-    }
-  }
-  // Replay the bracket round by round: which end did each answered force move?
+  // Replay the bracket round by round: its first pair (the lattice's root), and which end the
+  // last rounds moved.
   std::vector<FluxPoint> so_far;
-  std::optional<double> last_below, last_above;
+  std::optional<double> root_low, root_high, last_below, last_above;
   int streak = 0;
   bool streak_moves_below = false;
   for (const auto& p : forced) {
     so_far.push_back(p);
     const Crossing c = critical_force(H, so_far);
     if (c.state != "bracketed") continue;
+    if (!root_low) {
+      root_low = c.below;
+      root_high = c.above;
+    }
     const bool below_moved = last_below && c.below != last_below;
     const bool above_moved = last_above && c.above != last_above;
     if (below_moved != above_moved) {
@@ -122,10 +142,39 @@ std::optional<double> interpolated_force(const FcSearchOptions& options, double 
     last_below = c.below;
     last_above = c.above;
   }
-  const double weight = streak >= 2 ? std::pow(0.5, streak - 1) : 1.0;
-  if (streak >= 2) (streak_moves_below ? g_hi : g_lo) *= weight;
+  if (!root_low || !(*root_low < *root_high)) return std::nullopt;
+  const auto lattice = bisection_lattice(options, *root_low, *root_high);
+  if (!lattice) return std::nullopt;
+  const auto k_lo = lattice->index(lo), k_hi = lattice->index(hi);
+  if (!k_lo || !k_hi || *k_hi - *k_lo < 2) return std::nullopt;
+
+  const double root_threshold = std::sqrt(flux_threshold(H));
+  auto g = [&](const FluxPoint& p) { return std::sqrt(std::max(p.Q, 0.0)) - root_threshold; };
+  double g_lo = 0.0, g_hi = 0.0;
+  std::vector<FluxPoint> above;  // f >= hi with Q > Q_th
+  for (const auto& p : forced) {
+    if (p.f == lo) g_lo = g(p);
+    if (p.f == hi) g_hi = g(p);
+    if (p.f >= hi && g(p) > 0.0) above.push_back(p);
+  }
+  if (!(g_lo <= 0.0 && g_hi > 0.0)) return std::nullopt;
+  // The nearest lattice index to f (in ln f), as a real number; inside (k_lo, k_hi) or not.
+  auto index_of = [&](double f) {
+    return std::round(std::log(f / lattice->A) / std::log(lattice->B / lattice->A) *
+                      static_cast<double>(lattice->cells()));
+  };
+  const double first = static_cast<double>(*k_lo + 1), last = static_cast<double>(*k_hi - 1);
+  std::sort(above.begin(), above.end(), [](const FluxPoint& a, const FluxPoint& b) { return a.f < b.f; });
+  if (above.size() >= 2 && above[1].f > above[0].f && g(above[1]) > g(above[0])) {
+    const double f_line = above[0].f - g(above[0]) * (above[1].f - above[0].f) / (g(above[1]) - g(above[0]));
+    if (f_line > lo && f_line < hi) {
+      const double k = index_of(f_line);
+      if (k >= first && k <= last) return lattice->value(static_cast<std::int64_t>(k));
+    }
+  }
+  if (streak >= 2) (streak_moves_below ? g_hi : g_lo) *= std::pow(0.5, streak - 1);
   const double f_zero = lo + (hi - lo) * (-g_lo) / (g_hi - g_lo);
-  return lo * std::pow(r, std::clamp(cell_of(f_zero), 1.0, cells - 1.0));
+  return lattice->value(static_cast<std::int64_t>(std::clamp(index_of(f_zero), first, last)));
 }
 
 }  // namespace

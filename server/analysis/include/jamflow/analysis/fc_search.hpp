@@ -29,10 +29,11 @@ enum class FcPlacement {
   // bracket's ends with the Illinois rule (Dowell & Jarratt, BIT 11, 168 (1971)), which halves
   // the weight of an end that survived the last two rounds so the search does not creep
   // towards it one cell at a time. The estimate is rounded to the nearest of the forces a
-  // bisection of the first bracket could reach (f_low r^k, r the cell ratio that meets
-  // rel_tol), strictly inside the bracket. Every force is one bisection could try (the same
-  // job, the same run), and the bracket is decided by runs alone: a poor guess costs rounds,
-  // never a wrong f_c.
+  // bisection of the first bracket could reach (its dyadic tree down to the cells that meet
+  // rel_tol, each point computed as bisection computes it, to the last bit), strictly inside
+  // the bracket. Every force is one bisection could try (the same job, the same run), and the
+  // bracket is decided by runs alone: a poor guess costs rounds, never a wrong f_c; where runs'
+  // sides are not monotone in f (near f_c at small H) other forces can end on another crossing.
   interpolate,
 };
 const char* fc_placement_name(FcPlacement placement);
