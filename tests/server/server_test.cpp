@@ -6,6 +6,7 @@
 
 #include <httplib.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -13,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <random>
 #include <set>
 #include <thread>
@@ -812,6 +814,26 @@ TEST_F(ServerFixture, FcSearchConvergesOnSyntheticModel) {
   }
   EXPECT_LT(search.at("jobs_used").get<int>(), search.at("uniform_grid_jobs").get<int>());
   EXPECT_GT(search.at("particle_steps_used").get<int>(), 0);
+  // Interpolated or not, every force lies on the bisection's lattice of the series' first
+  // bracket [A, B] (its first two forced jobs): A (B/A)^(j/64), j whole (factor 2, rel_tol 0.03:
+  // cells of 4^(1/64)); expansions step by the factor, 32 cells.
+  std::map<std::pair<double, double>, std::vector<std::pair<std::int64_t, double>>> forced_jobs;
+  const json all_jobs = get_json("/v1/sweeps/" + id + "/jobs");  // by name: the loop walks it
+  for (const auto& job : all_jobs.at("jobs")) {
+    if (job.at("f").get<double>() > 0.0) {
+      forced_jobs[{job.at("phi0").get<double>(), job.at("H").get<double>()}].emplace_back(job.at("job_id"), job.at("f"));
+    }
+  }
+  ASSERT_EQ(forced_jobs.size(), 4u);
+  for (auto& [series, jobs] : forced_jobs) {
+    std::sort(jobs.begin(), jobs.end());
+    ASSERT_GE(jobs.size(), 3u);
+    const double A = std::min(jobs[0].second, jobs[1].second), B = std::max(jobs[0].second, jobs[1].second);
+    for (const auto& [job_id, f] : jobs) {
+      const double j = std::log(f / A) / std::log(B / A) * 64.0;
+      EXPECT_NEAR(j, std::round(j), 1e-6) << "job " << job_id << " f " << f << " of " << series.first << ", " << series.second;
+    }
+  }
   // The parent sweep counts its children's jobs; the list shows the parent only.
   const auto sweep = get_json("/v1/sweeps/" + id);
   EXPECT_EQ(sweep.at("kind"), "fc_search");

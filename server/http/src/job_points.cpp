@@ -1,4 +1,5 @@
 // Loading a sweep group's jobs and reading the result fields the analysis needs.
+#include <algorithm>
 #include "job_points.hpp"
 
 #include <set>
@@ -92,6 +93,8 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
   };
   add(group.root.id);
   for (const auto& child : group.children) add(child.id);
+  // In the order the jobs were submitted (the search's interpolation replays its rounds).
+  std::sort(points.begin(), points.end(), [](const JobPoint& a, const JobPoint& b) { return a.id < b.id; });
   return points;
 }
 

@@ -58,7 +58,7 @@ struct SweepGroup {
 std::optional<std::int64_t> parent_of(const store::SweepInfo& sweep);
 // nullopt for an unknown id.
 std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_id);
-// Every job of the group, each once, with its point.
+// Every job of the group, each once, with its point, in job id order (the order of submission).
 std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group);
 JobPoint to_point(const store::JobInfo& job);
 
