@@ -239,7 +239,6 @@ TEST(FcSearch, OnlyTheRoundThatClosesTheBracketIsFinal) {
   const double phi0 = 0.85, H = 400.0;
   ja::FcSearchOptions options;
   options.rel_tol = 0.02;
-  options.placement = ja::FcPlacement::bisect;
   for (int forces : {1, 2}) {
     std::vector<ja::FluxPoint> points;
     std::vector<bool> finals;
@@ -339,6 +338,7 @@ TEST(FcSearch, InterpolationEndsOnTheBisectionsBracketAndSavesRoundsOnSlowFlows)
 
 TEST(FcSearch, InterpolationPlacesTheZeroOfSqrtQOnTheLatticeAndKeepsToTheBracket) {
   ja::FcSearchOptions options;
+  options.placement = ja::FcPlacement::interpolate;
   const double H = 100.0;  // Q_th = 1, sqrt(Q_th) = 1
   const double r = std::pow(4.0, 1.0 / 32.0);
   const double lo = 1e-5, hi = lo * std::pow(r, 16);  // 16 cells
@@ -373,6 +373,7 @@ TEST(FcSearch, IllinoisHalvesTheEndThatSurvivedTwoRounds) {
   // lo r^4, both below), the upper end counts half, so the force moves up towards it; moved
   // once, no weight.
   ja::FcSearchOptions options;
+  options.placement = ja::FcPlacement::interpolate;
   const double H = 100.0;
   const double r = std::pow(4.0, 1.0 / 32.0);
   const double lo = 1e-5, hi = lo * std::pow(r, 16);
@@ -562,8 +563,7 @@ TEST(FcSearch, OnsetIntervalPlacesTheNextForcesInsideTheBracket) {
   EXPECT_DOUBLE_EQ(cut.next_f[0], 1.4e-5);
   EXPECT_NEAR(cut.next_f[1], std::sqrt(1.4e-5 * 2e-5), 1e-18);
   // An interval that does not narrow the bracket, or misses it, or a fit that is not ok:
-  // plain bisection (with placement bisect; interpolate is tested below).
-  options.placement = ja::FcPlacement::bisect;
+  // plain bisection (placement bisect, the default; interpolate is tested above).
   for (auto [low, high, ok] : {std::tuple{0.5e-5, 3e-5, true}, std::tuple{3e-5, 4e-5, true}, std::tuple{1.4e-5, 1.5e-5, false}}) {
     onset.f_low = low;
     onset.f_high = high;

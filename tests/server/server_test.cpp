@@ -783,7 +783,8 @@ TEST_F(ServerFixture, ConcurrentOverlappingSubmissionsLoseAndDuplicateNothing) {
 TEST_F(ServerFixture, FcSearchConvergesOnSyntheticModel) {
   start(std::nullopt, 10000, std::chrono::milliseconds(20));
   const json request = {{"name", "search"}, {"phi0", {0.85, 0.86}}, {"H", {100, 200}},
-                        {"fc_search", {{"rel_tol", 0.03}, {"mu_s", 0.15}}}, {"defaults", {{"L", 20}}}};
+                        {"fc_search", {{"rel_tol", 0.03}, {"mu_s", 0.15}, {"placement", "interpolate"}}},
+                        {"defaults", {{"L", 20}}}};
   auto res = client().Post("/v1/sweeps", request.dump(), "application/json");
   ASSERT_EQ(res->status, 201) << res->body;
   const auto body = json::parse(res->body);
@@ -800,7 +801,7 @@ TEST_F(ServerFixture, FcSearchConvergesOnSyntheticModel) {
     if (search.at("state") != "running") break;
   }
   ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
-  EXPECT_EQ(search.at("placement"), "interpolate");  // the default
+  EXPECT_EQ(search.at("placement"), "interpolate");
   ASSERT_EQ(search.at("series").size(), 4u);
   for (const auto& s : search.at("series")) {
     const double phi0 = s.at("phi0"), H = s.at("H");

@@ -44,7 +44,10 @@ struct FcSearchOptions {
   double f_min = 1e-9;            // the search never goes outside [f_min, f_max]
   double f_max = 10.0;
   int max_jobs = 40;              // per (phi0, H), the f = 0 pressure job not counted
-  FcPlacement placement = FcPlacement::interpolate;  // one-force rounds on a bracket
+  // One-force rounds on a bracket. Bisection by default: interpolation saves runs but, where
+  // the runs' sides are not monotone in f near f_c (measured at H = 50 and 100,
+  // docs/time-to-answer.md), ends on another crossing than the bisection of the same runs.
+  FcPlacement placement = FcPlacement::bisect;
 };
 // Throws std::invalid_argument naming the field when an option is out of range.
 void validate(const FcSearchOptions& options);
