@@ -16,6 +16,10 @@ ulp.jsonl
   (the same binaries, (b)'s rule, the default steady rule):
         bench/time-to-answer --build var/bin-interp --var var/tta-interp \\
             --scenes 0.85,50,50 --seeds 1,2,3 --methods ci --ulp 3
+  and at (0.85, 100, 100) with f moved up by 1 unit (2026-12-22 about 10:25-10:52 UTC, beside a
+  fresh-clone .ci/run for its first 25 minutes: timing-independent):
+        bench/time-to-answer --build var/bin-interp --var var/tta-interp \
+            --scenes 0.85,100,100 --seeds 1,2,3 --methods ci --ulp 1
 """
 import json
 
