@@ -91,10 +91,14 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
       if (seen.insert(job.id).second) points.push_back(to_point(job));
     }
   };
+  // Round by round, as the search submitted them (its interpolation replays its rounds): the
+  // root, then each child sweep (one round) in the order it was made. Not by job id: a job
+  // reused from an earlier sweep of the same scene keeps its older id.
   add(group.root.id);
-  for (const auto& child : group.children) add(child.id);
-  // In the order the jobs were submitted (the search's interpolation replays its rounds).
-  std::sort(points.begin(), points.end(), [](const JobPoint& a, const JobPoint& b) { return a.id < b.id; });
+  std::vector<std::int64_t> child_ids;
+  for (const auto& child : group.children) child_ids.push_back(child.id);
+  std::sort(child_ids.begin(), child_ids.end());
+  for (std::int64_t child_id : child_ids) add(child_id);
   return points;
 }
 

@@ -58,7 +58,8 @@ struct SweepGroup {
 std::optional<std::int64_t> parent_of(const store::SweepInfo& sweep);
 // nullopt for an unknown id.
 std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_id);
-// Every job of the group, each once, with its point, in job id order (the order of submission).
+// Every job of the group, each once, with its point, round by round as the search submitted
+// them: the root sweep, then its children in the order they were made, each in its own order.
 std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group);
 JobPoint to_point(const store::JobInfo& job);
 

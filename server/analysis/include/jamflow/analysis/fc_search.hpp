@@ -31,7 +31,8 @@ enum class FcPlacement {
   // towards it one cell at a time. The estimate is rounded to the nearest of the forces a
   // bisection of the first bracket could reach (its dyadic tree down to the cells that meet
   // rel_tol, each point computed as bisection computes it, to the last bit), strictly inside
-  // the bracket. Every force is one bisection could try (the same job, the same run), and the
+  // the bracket. Every force is one bisection could try (the same trajectory; the stop rule can differ
+  // when only one of the two reaches it in its closing round, final_round), and the
   // bracket is decided by runs alone: a poor guess costs rounds, never a wrong f_c; where runs'
   // sides are not monotone in f (near f_c at small H) other forces can end on another crossing.
   interpolate,
