@@ -6,6 +6,7 @@ add_library(jamflow_analysis STATIC
   src/collapse.cpp
   src/fc_search.cpp
   src/onset_extrapolation.cpp
+  src/replicas.cpp
   src/continuum_model.cpp
   src/continuum_fit.cpp
 )

@@ -638,3 +638,23 @@ TEST(FcSearch, OnsetExtrapolationReachesTheSameBracketWithFewerRunsNearFc) {
   EXPECT_GE(*onset.f_high, f_th);
   EXPECT_LT(near_onset, near_plain) << near_onset << " vs " << near_plain;
 }
+
+// Wilson score interval (Wilson 1927): 5 of 10 gives [0.2366, 0.7634]; 0 of 3 gives
+// [0, z^2/(n + z^2)] = [0, 0.5615], not the empty interval of the normal approximation.
+TEST(Replicas, FlowingFractionHasTheWilsonInterval) {
+  const auto half = ja::flowing_fraction(5, 10);
+  EXPECT_DOUBLE_EQ(half.fraction, 0.5);
+  EXPECT_NEAR(half.low, 0.23659, 1e-5);
+  EXPECT_NEAR(half.high, 0.76341, 1e-5);
+  const auto none = ja::flowing_fraction(0, 3);
+  EXPECT_EQ(none.low, 0.0);
+  EXPECT_NEAR(none.high, 1.96 * 1.96 / (3.0 + 1.96 * 1.96), 1e-12);
+  const auto all = ja::flowing_fraction(3, 3);
+  EXPECT_NEAR(all.low, 1.0 - none.high, 1e-12);  // symmetric
+  EXPECT_EQ(all.high, 1.0);
+  const auto empty = ja::flowing_fraction(0, 0);
+  EXPECT_EQ(empty.low, 0.0);
+  EXPECT_EQ(empty.high, 1.0);
+  EXPECT_THROW(ja::flowing_fraction(4, 3), std::invalid_argument);
+  EXPECT_THROW(ja::flowing_fraction(-1, 3), std::invalid_argument);
+}

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <random>
 #include <set>
@@ -1235,6 +1236,79 @@ TEST_F(ServerFixture, FcSearchConfirmsAClassifiedFcWithTheFullRule) {
                            "application/json");
   EXPECT_EQ(res->status, 400);
   EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.confirm_f_c");
+}
+
+// replicas K: once the bracket converged, each end runs K more times to the full steady rule
+// with f moved up by 1..K units in the last place, and /fc reports the flowing fraction at each
+// end (its own run first) with its Wilson interval. The replicas never move the bracket: here one
+// replica of f_high is made to answer "below" (a coin flip, as at H = 50-100 near f_c).
+TEST_F(ServerFixture, FcSearchReplicasReportTheFlowingFractionAtEachEndAndLeaveTheBracket) {
+  start();  // passes by hand
+  const auto plain = post_sweep({{"phi0", {0.86}}, {"H", {50}}, {"fc_search", {{"rel_tol", 0.03}}}});
+  const auto id =
+      post_sweep({{"phi0", {0.86}}, {"H", {50}}, {"seeds", {2}}, {"fc_search", {{"rel_tol", 0.03}, {"replicas", 2}}}});
+  json series;
+  for (int round = 0; round < 60; ++round) {
+    work_all();
+    m_server->search_pass();
+    series = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search").at("series").at(0);
+    if (!series.at("replicating").empty()) break;
+  }
+  ASSERT_EQ(series.at("replicating").size(), 4u) << series.dump(2);
+  EXPECT_EQ(series.at("state"), "waiting");  // the replicas are queued, and /fc says so
+  EXPECT_TRUE(series.at("replicas").is_null());
+  const double f_low = series.at("f_low"), f_high = series.at("f_high");
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<double> expected = {std::nextafter(f_low, inf), std::nextafter(std::nextafter(f_low, inf), inf),
+                                        std::nextafter(f_high, inf), std::nextafter(std::nextafter(f_high, inf), inf)};
+  std::vector<double> replicating = series.at("replicating").get<std::vector<double>>();
+  std::sort(replicating.begin(), replicating.end());
+  EXPECT_EQ(replicating, expected);
+  // The replicas run: every one to the full steady rule; the first above f_high answers "below".
+  auto& s = store();
+  int replicas = 0;
+  while (auto lease = s.claim(m_worker, 60.0)) {
+    const json scene = json::parse(lease->scene_json);
+    EXPECT_EQ(scene.at("stop").at("rule"), "steady") << lease->scene_json;
+    json result = synthetic_result(scene);
+    if (scene.at("f").get<double>() == expected[2]) result["Q"] = 0.0;
+    EXPECT_EQ(s.complete(lease->job_id, lease->token, result.dump()), jamflow::store::WriteOutcome::applied);
+    ++replicas;
+  }
+  EXPECT_EQ(replicas, 4);
+  EXPECT_EQ(m_server->search_pass(), 0);  // nothing more: the replicas were all it ran
+  const json search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+  ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
+  EXPECT_EQ(search.at("replicas"), 2);
+  const json& done = search.at("series").at(0);
+  EXPECT_EQ(done.at("f_low"), f_low);  // the bracket is the search's own
+  EXPECT_EQ(done.at("f_high"), f_high);
+  EXPECT_TRUE(done.at("replicating").empty());
+  const json& low = done.at("replicas").at("f_low");
+  const json& high = done.at("replicas").at("f_high");
+  EXPECT_EQ(low.at("f"), f_low);
+  EXPECT_EQ(low.at("runs"), 3);
+  EXPECT_EQ(low.at("flowing"), 0);
+  EXPECT_EQ(high.at("runs"), 3);
+  EXPECT_EQ(high.at("flowing"), 2);
+  EXPECT_NEAR(high.at("fraction").get<double>(), 2.0 / 3.0, 1e-15);
+  EXPECT_LT(high.at("interval").at(0).get<double>(), 2.0 / 3.0);
+  EXPECT_GT(high.at("interval").at(1).get<double>(), 2.0 / 3.0);
+  EXPECT_EQ(done.at("replicas").at("agree"), false);
+  // The same search without replicas (another seed: the synthetic Q ignores it) ends on the
+  // same bracket, with no replica job and replicas null.
+  while (m_server->search_pass() > 0) work_all();
+  const json plain_series = get_json("/v1/sweeps/" + std::to_string(plain) + "/fc").at("search").at("series").at(0);
+  EXPECT_EQ(plain_series.at("f_low"), f_low);
+  EXPECT_EQ(plain_series.at("f_high"), f_high);
+  EXPECT_TRUE(plain_series.at("replicas").is_null());
+  auto res = client().Post("/v1/sweeps",
+                           json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"replicas", 9}}}}).dump(),
+                           "application/json");
+  EXPECT_EQ(res->status, 400);
+  const json refused = json::parse(res->body);
+  EXPECT_EQ(refused.at("field"), "fc_search.replicas");
+  EXPECT_NE(refused.at("error").get<std::string>().find("8"), std::string::npos) << refused.dump();
 }
 
 // The search reads only Pi(phi0) from its f = 0 job: the FIRE-relaxed pressure of the family's

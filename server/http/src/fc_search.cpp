@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <set>
 #include <utility>
@@ -60,6 +61,23 @@ nlohmann::json steady_stop(const nlohmann::json& defaults) {
     if (given.contains("rel_tol")) stop["rel_tol"] = given.at("rel_tol");
   }
   return stop;
+}
+
+nlohmann::json fraction_json(double f, const analysis::FlowingFraction& fraction) {
+  return {{"f", f},
+          {"runs", fraction.runs},
+          {"flowing", fraction.flowing},
+          {"fraction", fraction.fraction},
+          {"interval", {fraction.low, fraction.high}}};
+}
+
+// The replicas of a converged series' ends; null until they are done (or when none were asked).
+nlohmann::json replicas_json(const SeriesSearch& s) {
+  if (!s.replicas_low || !s.replicas_high || !s.step.f_low || !s.step.f_high) return nullptr;
+  const bool agree = s.replicas_low->flowing == 0 && s.replicas_high->flowing == s.replicas_high->runs;
+  return {{"f_low", fraction_json(*s.step.f_low, *s.replicas_low)},
+          {"f_high", fraction_json(*s.step.f_high, *s.replicas_high)},
+          {"agree", agree}};
 }
 
 }  // namespace
@@ -137,7 +155,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     // A force with a full-rule answer (a confirmation) reads that answer, not the classified one.
     std::set<double> full_answer_f;
     for (const auto* p : jobs) {
-      if (p->f > 0.0 && answered(*p) && !p->classified()) full_answer_f.insert(p->f);
+      if (p->f > 0.0 && answered(*p) && !p->classified() && !p->replica) full_answer_f.insert(p->f);
     }
     for (const auto* p : jobs) {
       if (p->pending()) pending = true;
@@ -150,6 +168,14 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         continue;
       }
       ++s.jobs;
+      if (p->replica) {
+        if (p->pending()) s.replica_f.push_back(p->f);  // reported while in flight
+        if (!answered(*p) && !p->pending()) {
+          failure = "the replica job " + std::to_string(p->id) + " at f = " + std::to_string(p->f) +
+                    " did not finish: " + (p->last_error.empty() ? store::job_state_name(p->state) : p->last_error);
+        }
+        continue;  // never in the bracket: read after it converged (below)
+      }
       if (answered(*p)) {
         if (p->classified() && full_answer_f.contains(p->f)) continue;  // superseded
         flux.push_back({p->f, p->threshold_Q(), p->Q_err});
@@ -174,6 +200,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     } else if (pending) {
       s.state = "waiting";
       s.reason = "jobs of this series are queued or running";
+      if (!s.replica_f.empty()) s.reason += " (replicas of the converged bracket's ends among them)";
     } else if (!s.Pi) {
       s.state = "failed";
       s.reason = "the f = 0 result has no relaxed.plate_pressure";
@@ -253,12 +280,58 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       break;
     }
   }
+  // Replicas (replicas K): a converged bracket's ends run K more times to the full steady rule
+  // with f moved up by 1..K units in the last place; then each end's flowing fraction, its own
+  // run first. The bracket stays the search's.
+  for (std::size_t k = 0; k < out.series.size() && request.replicas > 0; ++k) {
+    SeriesSearch& s = out.series[k];
+    if (s.state != "converged" || !s.step.f_low || !s.step.f_high) continue;
+    const double threshold = analysis::flux_threshold(s.H);
+    std::map<double, const JobPoint*> replica_at;
+    for (const auto* p : by_series[{s.phi0, s.H}]) {
+      if (p->replica && answered(*p)) replica_at[p->f] = p;
+    }
+    auto end_fraction = [&](double end) {
+      int runs = 0, flowing = 0;
+      for (const auto* p : series_done[k]) {  // a classified run a confirmation superseded is not here
+        if (p->f != end) continue;
+        runs = 1;
+        flowing = p->threshold_Q() > threshold ? 1 : 0;
+        break;
+      }
+      double f = end;
+      for (int r = 1; r <= request.replicas; ++r) {
+        f = std::nextafter(f, std::numeric_limits<double>::infinity());
+        const auto it = replica_at.find(f);
+        if (it == replica_at.end()) {
+          s.replica_f.push_back(f);
+          continue;
+        }
+        ++runs;
+        if (it->second->threshold_Q() > threshold) ++flowing;
+      }
+      return analysis::flowing_fraction(flowing, runs);
+    };
+    const auto low = end_fraction(*s.step.f_low);
+    const auto high = end_fraction(*s.step.f_high);
+    if (!s.replica_f.empty()) {
+      s.state = "run";
+      s.step.next_f.clear();
+      s.reason = "the bracket converged: its ends run " + std::to_string(request.replicas) +
+                 " more times to the full steady rule, f moved up by 1.." + std::to_string(request.replicas) +
+                 " units in the last place (replicas)";
+      any_running = true;
+      continue;
+    }
+    s.replicas_low = low;
+    s.replicas_high = high;
+  }
   // Onset probes for the series that run on a bracket: steady-rule runs well above it, counted
   // by their rule (a search's other runs take the classify rule; in a steady search every run
   // above the bracket counts, and is settled anyway).
   for (std::size_t k = 0; k < out.series.size() && request.onset; ++k) {
     SeriesSearch& s = out.series[k];
-    if (s.state != "run" || !s.step.f_low || !s.step.f_high || !s.confirm_f.empty()) continue;
+    if (s.state != "run" || !s.step.f_low || !s.step.f_high || !s.confirm_f.empty() || !s.replica_f.empty()) continue;
     int probes_done = 0;
     for (const auto* p : by_series[{s.phi0, s.H}]) {
       if (p->f > *s.step.f_high && p->stop_rule == "steady") ++probes_done;
@@ -285,6 +358,8 @@ nlohmann::json search_json(const SearchState& state) {
                       {"unsettled", s.unsettled}, {"mu_s_source", s.mu_s_source}, {"reason", s.reason},
                       {"onset", onset_json(s.onset)}, {"onset_placed", s.step.onset_placed},
                       {"onset_probes", s.probe_f}, {"confirming", s.confirm_f},
+                      {"replicating", s.replica_f},
+                      {"replicas", replicas_json(s)},
                       {"interpolated", s.state == "run" && s.step.interpolated},
                       {"final_round", s.state == "run" && s.step.final_round && state.request.classify &&
                                           state.request.confirm_f_c}});
@@ -302,6 +377,7 @@ nlohmann::json search_json(const SearchState& state) {
           {"mu_s", state.request.mu_s},
           {"classify", state.request.classify},
           {"confirm_f_c", state.request.confirm_f_c},
+          {"replicas", state.request.replicas},
           {"onset", state.request.onset},
           {"pi_job", pi_job_name(state.request.pi_job)},
           {"placement", analysis::fc_placement_name(state.request.options.placement)},
@@ -400,6 +476,10 @@ std::int64_t FcSearchDriver::pass() {
       for (double f : s.confirm_f) {
         next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
         forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"confirm", true}});
+      }
+      for (double f : s.replica_f) {
+        next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
+        forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"replica", true}});
       }
     }
     if (next.scenes.empty()) continue;

@@ -39,6 +39,11 @@ struct SeriesSearch {
   // The converged f_high this round runs to the full steady rule, because the classify rule
   // answered it (FcSearchRequest::confirm_f_c); empty otherwise.
   std::vector<double> confirm_f;
+  // Replicas (FcSearchRequest::replicas) of a converged bracket's ends: the forces this round
+  // runs (f moved up by 1..K units in the last place), and once they are done the flowing
+  // fraction at each end, the end's own run counted as the first.
+  std::vector<double> replica_f;
+  std::optional<analysis::FlowingFraction> replicas_low, replicas_high;
 };
 
 struct SearchState {

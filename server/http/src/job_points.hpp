@@ -43,6 +43,9 @@ struct JobPoint {
   std::string family_hash;
   std::string last_error;
   bool pending() const { return state == store::JobState::queued || state == store::JobState::running; }
+  // A replica of a converged bracket's end (fc_search.replicas): its child sweep's force says
+  // so. It never enters the bracket.
+  bool replica = false;
 };
 
 // A sweep as the client sees it: the sweep itself and, for an fc_search, its child sweeps.

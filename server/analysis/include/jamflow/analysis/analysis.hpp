@@ -25,4 +25,5 @@
 #include "jamflow/analysis/fc_search.hpp"
 #include "jamflow/analysis/onset_extrapolation.hpp"
 #include "jamflow/analysis/pressure_fit.hpp"
+#include "jamflow/analysis/replicas.hpp"
 #include "jamflow/analysis/threshold.hpp"

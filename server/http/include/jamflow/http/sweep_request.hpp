@@ -26,6 +26,12 @@ struct FcSearchRequest {
   // f_c rests on a full run; a "below" answer at f_low is trusted (none was wrong). false: f_c
   // may rest on a classified run.
   bool confirm_f_c = true;
+  // Replicas of the converged bracket's ends: K more full steady-rule runs at each of f_low and
+  // f_high, with f moved up by 1..K units in the last place (the same physics; another sample of
+  // the chaotic trajectory), whose flowing fraction /fc reports beside the bracket. Near f_c a
+  // bracket end is a coin flip at H = 50-100 (docs/time-to-answer.md): this is what it costs to
+  // know. 0 (the default): none. They never move the bracket.
+  int replicas = 0;
   // Forces submitted per round and series; nullopt: one (bisection in log f, the forces the
   // plain search tries as long as the runs' sides agree; docs/time-to-answer.md measured
   // P-section within a series to cost particle-steps and to move f_c to another crossing where
@@ -61,6 +67,9 @@ inline constexpr double k_pi_job_production_time = 1.0;
 inline bool ended_at_the_switch(double f, double production_time) {
   return f == 0.0 && production_time <= k_pi_job_production_time;
 }
+
+// fc_search.replicas is at most this: each replica is a full run near f_c, the costliest kind.
+inline constexpr int k_max_replicas = 8;
 
 struct SweepPlan {
   std::string name = "sweep";
