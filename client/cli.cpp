@@ -618,6 +618,10 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   submit_verb->add_flag("--fc-search", v.sweep_flags.fc_search, "search f_c adaptively instead of a force grid");
   submit_verb->add_option("--rel-tol", v.sweep_flags.rel_tol, "relative bracket width the f_c search stops at")
       ->check(CLI::PositiveNumber);
+  submit_verb->add_option("--replicas", v.sweep_flags.replicas,
+                          "f_c search: rerun each end of the converged bracket K more times, f moved by 1..K ulps "
+                          "(0..8); `jamflow fc` then shows how many runs flowed at each end")
+      ->check(CLI::Range(0, 8));
   submit_verb->add_option("--mu-s-from", v.mu_s_from, "f_c search: first bracket from this sweep's fitted continuum model");
   submit_verb->add_option("--set", v.sweep_flags.settings, "scene default FIELD=VALUE, repeatable: --set L=20");
   submit_verb->add_option("--name", v.name_text, "sweep name");

@@ -129,8 +129,11 @@ nlohmann::json sweep_request_from_flags(const SweepFlags& flags) {
   if (flags.fc_search) {
     nlohmann::json search = nlohmann::json::object();
     if (flags.rel_tol) search["rel_tol"] = *flags.rel_tol;
+    if (flags.replicas) search["replicas"] = *flags.replicas;
     request["fc_search"] = search;
     if (flags.f) throw CliError(k_exit_usage, "--f and --fc-search exclude each other");
+  } else if (flags.replicas) {
+    throw CliError(k_exit_usage, "--replicas needs --fc-search (it reruns the ends of a converged f_c bracket)");
   } else if (flags.f) {
     if (const auto range = parse_range(*flags.f, "--f")) {
       request["f_range"] = *range;

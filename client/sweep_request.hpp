@@ -18,6 +18,7 @@ struct SweepFlags {
   std::optional<std::string> f;  // "0,1e-4" or "1e-5:1e-3:12log" or a mix of both
   bool fc_search = false;
   std::optional<double> rel_tol;      // for --fc-search
+  std::optional<int> replicas;        // for --fc-search: fc_search.replicas (the server checks 0..8)
   std::vector<std::string> settings;  // "key=value" scene defaults (--set L=20)
   std::optional<std::string> seeds;   // "1,2,3"
   std::optional<int> priority;

@@ -137,6 +137,8 @@ TEST(SweepFlags, FcSearchSendsItsTolerance) {
   const auto request = sweep_request_from_flags(flags);
   EXPECT_EQ(request["fc_search"], nlohmann::json::parse(R"({"rel_tol": 0.1})"));
   EXPECT_FALSE(request.contains("f"));
+  flags.replicas = 3;
+  EXPECT_EQ(sweep_request_from_flags(flags)["fc_search"], nlohmann::json::parse(R"({"rel_tol": 0.1, "replicas": 3})"));
 }
 
 TEST(SweepFlags, BadInputIsAUsageError) {
@@ -162,6 +164,9 @@ TEST(SweepFlags, BadInputIsAUsageError) {
   flags.fc_search = true;
   EXPECT_EQ(code_of(flags), k_exit_usage);  // both
   flags.fc_search = false;
+  flags.replicas = 2;
+  EXPECT_EQ(code_of(flags), k_exit_usage);  // replicas of a bracket only a search makes
+  flags.replicas.reset();
   flags.settings = {"L"};
   EXPECT_EQ(code_of(flags), k_exit_usage);
 }
