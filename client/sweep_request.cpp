@@ -132,7 +132,7 @@ nlohmann::json sweep_request_from_flags(const SweepFlags& flags) {
     if (flags.replicas) search["replicas"] = *flags.replicas;
     request["fc_search"] = search;
     if (flags.f) throw CliError(k_exit_usage, "--f and --fc-search exclude each other");
-  } else if (flags.replicas) {
+  } else if (flags.replicas && *flags.replicas > 0) {
     throw CliError(k_exit_usage, "--replicas needs --fc-search (it reruns the ends of a converged f_c bracket)");
   } else if (flags.f) {
     if (const auto range = parse_range(*flags.f, "--f")) {

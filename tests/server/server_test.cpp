@@ -1272,6 +1272,7 @@ TEST_F(ServerFixture, FcSearchReplicasReportTheFlowingFractionAtEachEndAndLeaveT
     EXPECT_EQ(scene.at("stop").at("rule"), "steady") << lease->scene_json;
     json result = synthetic_result(scene);
     if (scene.at("f").get<double>() == expected[2]) result["Q"] = 0.0;
+    if (scene.at("f").get<double>() == expected[3]) result["status"] = "unstable";  // no answer
     EXPECT_EQ(s.complete(lease->job_id, lease->token, result.dump()), jamflow::store::WriteOutcome::applied);
     ++replicas;
   }
@@ -1289,12 +1290,22 @@ TEST_F(ServerFixture, FcSearchReplicasReportTheFlowingFractionAtEachEndAndLeaveT
   EXPECT_EQ(low.at("f"), f_low);
   EXPECT_EQ(low.at("runs"), 3);
   EXPECT_EQ(low.at("flowing"), 0);
-  EXPECT_EQ(high.at("runs"), 3);
-  EXPECT_EQ(high.at("flowing"), 2);
-  EXPECT_NEAR(high.at("fraction").get<double>(), 2.0 / 3.0, 1e-15);
-  EXPECT_LT(high.at("interval").at(0).get<double>(), 2.0 / 3.0);
-  EXPECT_GT(high.at("interval").at(1).get<double>(), 2.0 / 3.0);
+  EXPECT_EQ(high.at("runs"), 2);  // its own run and the one replica that answered
+  EXPECT_EQ(high.at("flowing"), 1);
+  EXPECT_EQ(high.at("fraction"), 0.5);
+  EXPECT_LT(high.at("interval").at(0).get<double>(), 0.5);
+  EXPECT_GT(high.at("interval").at(1).get<double>(), 0.5);
   EXPECT_EQ(done.at("replicas").at("agree"), false);
+  // The unstable replica is named, with its force to every digit, and undoes nothing.
+  const std::string reason = done.at("reason");
+  EXPECT_NE(reason.find("unstable"), std::string::npos) << reason;
+  char exact[32];
+  std::snprintf(exact, sizeof exact, "%.17g", expected[3]);
+  EXPECT_NE(reason.find(exact), std::string::npos) << reason;
+  // The f_c table and the collapse outside the search read the bracket, not the replicas.
+  const json table = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("series").at(0);
+  EXPECT_EQ(table.at("f_low"), f_low);
+  EXPECT_EQ(table.at("f_high"), f_high);
   // The same search without replicas (another seed: the synthetic Q ignores it) ends on the
   // same bracket, with no replica job and replicas null.
   while (m_server->search_pass() > 0) work_all();

@@ -333,8 +333,18 @@ ContinuumQuery continuum_query(const httplib::Request& req) {
 std::vector<store::JobInfo> group_jobs(store::JobStore& store, const SweepGroup& group) {
   std::vector<store::JobInfo> jobs;
   std::set<std::int64_t> seen;
+  // Replicas of a converged search's bracket ends (fc_search.replicas) stay out: near-duplicate
+  // runs one unit in the last place apart, which would move the measured f_c off the search's.
+  const auto replicas = replica_forces(group);
+  auto is_replica = [&](const store::JobInfo& job) {
+    if (replicas.empty()) return false;
+    const json scene = json::parse(job.scene_json, nullptr, false);
+    if (!scene.is_object()) return false;
+    return replicas.contains({number_in(scene, "phi0", 0.0), number_in(scene, "H", 0.0), number_in(scene, "f", 0.0)});
+  };
   auto add = [&](std::int64_t sweep_id) {
     for (auto& job : store.sweep_jobs(sweep_id)) {
+      if (is_replica(job)) continue;
       if (seen.insert(job.id).second) jobs.push_back(std::move(job));
     }
   };

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -17,6 +18,13 @@ namespace {
 // A job whose result gives its force a side of Q_th (a measurement or a classification).
 bool answered(const JobPoint& p) {
   return p.state == store::JobState::done && p.has_result && p.status != "unstable";
+}
+
+// Every digit a double holds: replicas one unit in the last place apart stay apart.
+std::string exact_number(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.17g", x);
+  return text;
 }
 
 nlohmann::json opt(const std::optional<double>& value) {
@@ -169,12 +177,10 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       }
       ++s.jobs;
       if (p->replica) {
+        // Never in the bracket, read after it converged (below); a replica that failed is
+        // reported there, it does not undo the answer.
         if (p->pending()) s.replica_f.push_back(p->f);  // reported while in flight
-        if (!answered(*p) && !p->pending()) {
-          failure = "the replica job " + std::to_string(p->id) + " at f = " + std::to_string(p->f) +
-                    " did not finish: " + (p->last_error.empty() ? store::job_state_name(p->state) : p->last_error);
-        }
-        continue;  // never in the bracket: read after it converged (below)
+        continue;
       }
       if (answered(*p)) {
         if (p->classified() && full_answer_f.contains(p->f)) continue;  // superseded
@@ -287,28 +293,42 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     SeriesSearch& s = out.series[k];
     if (s.state != "converged" || !s.step.f_low || !s.step.f_high) continue;
     const double threshold = analysis::flux_threshold(s.H);
-    std::map<double, const JobPoint*> replica_at;
+    std::map<double, const JobPoint*> replica_at;  // every replica job of the series, any state
     for (const auto* p : by_series[{s.phi0, s.H}]) {
-      if (p->replica && answered(*p)) replica_at[p->f] = p;
+      if (p->replica) replica_at[p->f] = p;
     }
+    std::string unanswered;
     auto end_fraction = [&](double end) {
       int runs = 0, flowing = 0;
-      for (const auto* p : series_done[k]) {  // a classified run a confirmation superseded is not here
+      // The end's own run: the one the bracket rests on (classified or full; a classified run a
+      // confirmation superseded is not in series_done).
+      for (const auto* p : series_done[k]) {
         if (p->f != end) continue;
         runs = 1;
         flowing = p->threshold_Q() > threshold ? 1 : 0;
         break;
       }
+      // Up by 1..K units in the last place; down from an end at f_max (a scene refuses more).
+      const double up = std::numeric_limits<double>::infinity();
+      const double direction = std::nextafter(end, up) <= request.options.f_max ? up : 0.0;
       double f = end;
       for (int r = 1; r <= request.replicas; ++r) {
-        f = std::nextafter(f, std::numeric_limits<double>::infinity());
+        f = std::nextafter(f, direction);
         const auto it = replica_at.find(f);
         if (it == replica_at.end()) {
           s.replica_f.push_back(f);
           continue;
         }
+        const JobPoint& p = *it->second;
+        if (!answered(p)) {  // failed, cancelled or unstable: reported, not counted
+          unanswered += (unanswered.empty() ? "" : "; ") + std::string("job ") + std::to_string(p.id) + " at f = " +
+                        exact_number(f) + ": " +
+                        (p.status == "unstable" ? std::string("unstable")
+                                                : (p.last_error.empty() ? store::job_state_name(p.state) : p.last_error));
+          continue;
+        }
         ++runs;
-        if (it->second->threshold_Q() > threshold) ++flowing;
+        if (p.threshold_Q() > threshold) ++flowing;
       }
       return analysis::flowing_fraction(flowing, runs);
     };
@@ -325,6 +345,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     }
     s.replicas_low = low;
     s.replicas_high = high;
+    if (!unanswered.empty()) s.reason += "; replicas without an answer, left out of the fractions: " + unanswered;
   }
   // Onset probes for the series that run on a bracket: steady-rule runs well above it, counted
   // by their rule (a search's other runs take the classify rule; in a steady search every run
@@ -421,72 +442,85 @@ void FcSearchDriver::loop() {
   }
 }
 
+// One step of one search sweep: evaluate it, submit its next round as a child sweep; returns
+// the scenes submitted.
+std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
+  const auto request_doc = nlohmann::json::parse(sweep.request_json, nullptr, false);
+  const auto request = search_request(request_doc);
+  if (!request) {
+    m_finished.insert(sweep.id);  // not a search
+    return 0;
+  }
+  const auto group = load_group(m_store, sweep.id);
+  if (!group) return 0;
+  // Workers alive and not busy: the forces this round may submit (all searches share them).
+  const store::Metrics metrics = m_store.metrics();
+  const std::int64_t free_workers =
+      std::max<std::int64_t>(1, metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued);
+  const SearchState state =
+      evaluate_search(*request, load_points(m_store, *group), sweep.cancelled_at.has_value(), free_workers);
+  if (state.state != "running") {
+    m_finished.insert(sweep.id);
+    return 0;
+  }
+  store::SweepSubmission next;
+  next.name = sweep.name + "/fc_search";
+  next.priority = sweep.priority;
+  if (request_doc.contains("max_attempts")) next.max_attempts = request_doc.at("max_attempts").get<int>();
+  nlohmann::json forces = nlohmann::json::array();
+  nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
+  if (request->classify) defaults["stop"] = classify_stop(defaults);
+  const nlohmann::json seed = request_doc.contains("seeds") ? request_doc.at("seeds").at(0) : nlohmann::json(1);
+  nlohmann::json probe_defaults = request_doc.value("defaults", nlohmann::json::object());
+  probe_defaults["stop"] = steady_stop(probe_defaults);
+  // The round that closes the bracket: its "above" would be confirmed by a second, full run,
+  // so the classifier may end such a run only on "below" (stop_on, FcSearchStep::final_round).
+  nlohmann::json final_defaults = defaults;
+  const bool classified_final = request->classify && request->confirm_f_c &&
+                                defaults.at("stop").value("rule", std::string()) == "classify";
+  if (classified_final) final_defaults["stop"]["stop_on"] = "below";
+  for (const auto& s : state.series) {
+    if (s.state != "run") continue;
+    const bool final_round = classified_final && s.step.final_round;
+    for (double f : s.step.next_f) {
+      next.scenes.push_back(make_scene(final_round ? final_defaults : defaults, s.phi0, s.H, f, seed));
+      nlohmann::json force = {{"phi0", s.phi0}, {"H", s.H}, {"f", f}};
+      if (final_round) force["final_round"] = true;
+      forces.push_back(std::move(force));
+    }
+    for (double f : s.probe_f) {
+      next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
+      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"onset_probe", true}});
+    }
+    for (double f : s.confirm_f) {
+      next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
+      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"confirm", true}});
+    }
+    for (double f : s.replica_f) {
+      next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
+      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"replica", true}});
+    }
+  }
+  if (next.scenes.empty()) return 0;
+  next.request_json = nlohmann::json{{"fc_search_parent", sweep.id}, {"forces", forces}}.dump();
+  const auto result = m_store.submit_sweep(next);
+  (void)result;
+  return static_cast<std::int64_t>(next.scenes.size());
+}
+
 std::int64_t FcSearchDriver::pass() {
   std::lock_guard guard(m_pass_mutex);
   std::int64_t submitted = 0;
   for (const auto& sweep : m_store.list_sweeps()) {
     if (m_finished.contains(sweep.id) || parent_of(sweep)) continue;
-    const auto request_doc = nlohmann::json::parse(sweep.request_json, nullptr, false);
-    const auto request = search_request(request_doc);
-    if (!request) {
-      m_finished.insert(sweep.id);  // not a search
-      continue;
+    // One search that cannot advance (a scene its step made refused, a damaged row) is logged
+    // and tried again on the next pass; the searches after it still advance.
+    try {
+      submitted += advance(sweep);
+    } catch (const std::exception& e) {
+      common::log_error("jamflow-server: fc_search sweep %lld could not advance: %s",
+                        static_cast<long long>(sweep.id), e.what());
     }
-    const auto group = load_group(m_store, sweep.id);
-    if (!group) continue;
-    // Workers alive and not busy: the forces this round may submit (all searches share them).
-    const store::Metrics metrics = m_store.metrics();
-    const std::int64_t free_workers =
-        std::max<std::int64_t>(1, metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued);
-    const SearchState state =
-        evaluate_search(*request, load_points(m_store, *group), sweep.cancelled_at.has_value(), free_workers);
-    if (state.state != "running") {
-      m_finished.insert(sweep.id);
-      continue;
-    }
-    store::SweepSubmission next;
-    next.name = sweep.name + "/fc_search";
-    next.priority = sweep.priority;
-    if (request_doc.contains("max_attempts")) next.max_attempts = request_doc.at("max_attempts").get<int>();
-    nlohmann::json forces = nlohmann::json::array();
-    nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
-    if (request->classify) defaults["stop"] = classify_stop(defaults);
-    const nlohmann::json seed = request_doc.contains("seeds") ? request_doc.at("seeds").at(0) : nlohmann::json(1);
-    nlohmann::json probe_defaults = request_doc.value("defaults", nlohmann::json::object());
-    probe_defaults["stop"] = steady_stop(probe_defaults);
-    // The round that closes the bracket: its "above" would be confirmed by a second, full run,
-    // so the classifier may end such a run only on "below" (stop_on, FcSearchStep::final_round).
-    nlohmann::json final_defaults = defaults;
-    const bool classified_final = request->classify && request->confirm_f_c &&
-                                  defaults.at("stop").value("rule", std::string()) == "classify";
-    if (classified_final) final_defaults["stop"]["stop_on"] = "below";
-    for (const auto& s : state.series) {
-      if (s.state != "run") continue;
-      const bool final_round = classified_final && s.step.final_round;
-      for (double f : s.step.next_f) {
-        next.scenes.push_back(make_scene(final_round ? final_defaults : defaults, s.phi0, s.H, f, seed));
-        nlohmann::json force = {{"phi0", s.phi0}, {"H", s.H}, {"f", f}};
-        if (final_round) force["final_round"] = true;
-        forces.push_back(std::move(force));
-      }
-      for (double f : s.probe_f) {
-        next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
-        forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"onset_probe", true}});
-      }
-      for (double f : s.confirm_f) {
-        next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
-        forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"confirm", true}});
-      }
-      for (double f : s.replica_f) {
-        next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
-        forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"replica", true}});
-      }
-    }
-    if (next.scenes.empty()) continue;
-    next.request_json = nlohmann::json{{"fc_search_parent", sweep.id}, {"forces", forces}}.dump();
-    const auto result = m_store.submit_sweep(next);
-    submitted += static_cast<std::int64_t>(next.scenes.size());
-    (void)result;
   }
   return submitted;
 }

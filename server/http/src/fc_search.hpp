@@ -98,6 +98,7 @@ class FcSearchDriver {
   }
 
  private:
+  std::int64_t advance(const store::SweepInfo& sweep);
   void loop();
   store::JobStore& m_store;
   std::chrono::milliseconds m_poll;

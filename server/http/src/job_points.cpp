@@ -84,6 +84,21 @@ JobPoint to_point(const store::JobInfo& job) {
   return p;
 }
 
+std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& group) {
+  // The scene's phi0, H and f are the numbers the force entry names, bit for bit (both written
+  // from the same doubles; canonical numbers round-trip).
+  std::set<std::tuple<double, double, double>> out;
+  for (const auto& child : group.children) {
+    const auto request = nlohmann::json::parse(child.request_json, nullptr, false);
+    if (!request.is_object() || !request.contains("forces") || !request.at("forces").is_array()) continue;
+    for (const auto& force : request.at("forces")) {
+      if (!force.is_object() || !force.contains("replica") || force.at("replica") != true) continue;
+      out.insert({number_or(force, "phi0", 0.0), number_or(force, "H", 0.0), number_or(force, "f", 0.0)});
+    }
+  }
+  return out;
+}
+
 std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group) {
   std::vector<JobPoint> points;
   std::set<std::int64_t> seen;
@@ -100,18 +115,8 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
   for (const auto& child : group.children) child_ids.push_back(child.id);
   std::sort(child_ids.begin(), child_ids.end());
   for (std::int64_t child_id : child_ids) add(child_id);
-  // Replicas: the forces a child sweep names with "replica": true (one child sweep holds one
-  // round, so a force appears in it once per series).
-  std::set<std::tuple<double, double, double>> replica_forces;
-  for (const auto& child : group.children) {
-    const auto request = nlohmann::json::parse(child.request_json, nullptr, false);
-    if (!request.is_object() || !request.contains("forces") || !request.at("forces").is_array()) continue;
-    for (const auto& force : request.at("forces")) {
-      if (!force.is_object() || !force.value("replica", false)) continue;
-      replica_forces.insert({number_or(force, "phi0", 0.0), number_or(force, "H", 0.0), number_or(force, "f", 0.0)});
-    }
-  }
-  for (auto& p : points) p.replica = replica_forces.contains({p.phi0, p.H, p.f});
+  const auto replicas = replica_forces(group);
+  for (auto& p : points) p.replica = replicas.contains({p.phi0, p.H, p.f});
   return points;
 }
 

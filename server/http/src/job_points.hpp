@@ -4,7 +4,9 @@
 #include <cmath>
 #include <cstdint>
 #include <optional>
+#include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -65,5 +67,8 @@ std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_
 // them: the root sweep, then its children in the order they were made, each in its own order.
 std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group);
 JobPoint to_point(const store::JobInfo& job);
+// The (phi0, H, f) of every replica an fc_search's child sweeps submitted (their request's
+// forces with "replica": true; fc_search.replicas): runs that never enter an f_c bracket.
+std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& group);
 
 }  // namespace jamflow::http

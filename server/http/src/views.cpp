@@ -57,10 +57,13 @@ std::map<std::pair<double, double>, std::vector<const JobPoint*>> flux_series(co
 }
 
 // The points the f_c rule reads: a jammed run counts with Q = 0 (its window mean may still
-// hold the decay before the arrest).
+// hold the decay before the arrest); a replica of a converged search's bracket end
+// (fc_search.replicas) does not count: it is a statement about the bracket, not a point of it.
 std::vector<ja::FluxPoint> to_flux(const std::vector<const JobPoint*>& series) {
   std::vector<ja::FluxPoint> out;
-  for (const auto* p : series) out.push_back({p->f, p->threshold_Q(), p->Q_err});
+  for (const auto* p : series) {
+    if (!p->replica) out.push_back({p->f, p->threshold_Q(), p->Q_err});
+  }
   return out;
 }
 
