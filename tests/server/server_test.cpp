@@ -1313,6 +1313,28 @@ TEST_F(ServerFixture, FcSearchReplicasReportTheFlowingFractionAtEachEndAndLeaveT
   EXPECT_EQ(plain_series.at("f_low"), f_low);
   EXPECT_EQ(plain_series.at("f_high"), f_high);
   EXPECT_TRUE(plain_series.at("replicas").is_null());
+  // An end at f_max takes its replicas downwards: a scene above f_max would be refused.
+  // The synthetic Q reaches Q_th = 1e-4 H^2 at f = model_fc (1 + sqrt(1e-4/(alpha sqrt(dphi)))):
+  // the cap just above that makes f_high = f_max.
+  const double threshold_force = model_fc(0.86, 50) * (1.0 + std::sqrt(1e-4 / (k_alpha * std::sqrt(0.86 - k_phi_c))));
+  const double f_max = threshold_force * 1.001;
+  const auto capped = post_sweep({{"phi0", {0.86}},
+                                  {"H", {50}},
+                                  {"seeds", {3}},
+                                  {"fc_search", {{"rel_tol", 0.03}, {"f_max", f_max}, {"replicas", 1}}}});
+  work_all();  // its f = 0 job
+  while (m_server->search_pass() > 0) work_all();
+  const json capped_series = get_json("/v1/sweeps/" + std::to_string(capped) + "/fc").at("search").at("series").at(0);
+  ASSERT_EQ(capped_series.at("state"), "converged") << capped_series.dump(2);
+  ASSERT_EQ(capped_series.at("f_high").get<double>(), f_max);
+  EXPECT_EQ(capped_series.at("replicas").at("f_high").at("runs"), 2);
+  bool below_the_cap = false;
+  const json capped_jobs = get_json("/v1/sweeps/" + std::to_string(capped) + "/jobs");
+  for (const auto& job : capped_jobs.at("jobs")) {
+    EXPECT_LE(job.at("f").get<double>(), f_max);
+    below_the_cap = below_the_cap || job.at("f").get<double>() == std::nextafter(f_max, 0.0);
+  }
+  EXPECT_TRUE(below_the_cap);
   auto res = client().Post("/v1/sweeps",
                            json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"replicas", 9}}}}).dump(),
                            "application/json");
