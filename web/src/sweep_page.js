@@ -6,7 +6,7 @@ import { figure } from './plot.js';
 import { poll } from './poller.js';
 import { progressBar, sweepRate, sweepState } from './sweep_list.js';
 import {
-  bracketFigure, fcCollapseFigure, fcFigure, fluxCollapseFigure, fluxFigure, pairColours, pressureFigure,
+  bracketFigure, replicaTest, fcCollapseFigure, fcFigure, fluxCollapseFigure, fluxFigure, pairColours, pressureFigure,
 } from './sweep_plots.js';
 
 const k_period_ms = 4000;
@@ -110,10 +110,19 @@ export function sweepPage(main, id) {
           empty: `No collapse yet: ${collapseError}`, sources: [{ href: `/v1/sweeps/${id}/collapse${query}`, label: 'JSON /collapse' }] });
       }
     }
-    figures.push(bracketFigure(id, jobs.jobs, colourOf));
+    figures.push(bracketFigure(id, jobs.jobs, colourOf, replicaTest(fc.search)));
     plots.replaceChildren(...figures.map(figure));
     searchState = fc.search?.state ?? null;
     renderSearch(fc.search);
+  }
+
+  // fc_search.replicas: the runs that flowed at each end, e.g. "f_low 2/4, f_high 4/4 (did not hold)".
+  function replicaText(r) {
+    if (r.replicas) {
+      const { f_low: lo, f_high: hi, agree } = r.replicas;
+      return `f_low ${lo.flowing}/${lo.runs}, f_high ${hi.flowing}/${hi.runs} flow${agree ? '' : ' (did not hold)'}`;
+    }
+    return r.replicating?.length ? `${r.replicating.length} running` : '–';
   }
 
   function renderSearch(s) {
@@ -121,12 +130,12 @@ export function sweepPage(main, id) {
     search.replaceChildren(el('h2', {}, `f_c search: ${s.state}`),
       el('p', {}, `rel_tol ${num(s.rel_tol)}, μ_s ${num(s.mu_s)}; ${s.jobs_used} jobs used, a uniform grid of the same resolution would need ${s.uniform_grid_jobs}.`),
       el('div', { className: 'scroll' }, el('table', { className: 'search-series' },
-        el('thead', {}, el('tr', {}, ['φ0', 'H', 'state', 'f estimate', 'f_low', 'f_high', 'f_c', 'jobs', 'reason'].map((h) => el('th', { scope: 'col' }, h)))),
+        el('thead', {}, el('tr', {}, ['φ0', 'H', 'state', 'f estimate', 'f_low', 'f_high', 'f_c', 'jobs', 'replicas', 'reason'].map((h) => el('th', { scope: 'col' }, h)))),
         el('tbody', {}, ...s.series.map((r) => el('tr', {},
           el('td', { className: 'num' }, num(r.phi0)), el('td', { className: 'num' }, num(r.H)), el('td', {}, r.state),
           el('td', { className: 'num' }, num(r.f_estimate)), el('td', { className: 'num' }, num(r.f_low)),
           el('td', { className: 'num' }, num(r.f_high)), el('td', { className: 'num' }, num(r.f_c)),
-          el('td', { className: 'num' }, r.jobs), el('td', {}, r.reason ?? '')))))));
+          el('td', { className: 'num' }, r.jobs), el('td', {}, replicaText(r)), el('td', {}, r.reason ?? '')))))));
   }
 
   function renderSummary(sweep) {
