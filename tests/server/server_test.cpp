@@ -1238,6 +1238,54 @@ TEST_F(ServerFixture, FcSearchConfirmsAClassifiedFcWithTheFullRule) {
   EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.confirm_f_c");
 }
 
+// /fc says how the round in flight was placed: interpolated and final_round come from the child
+// sweep's force entries of the queued forces, so a poll between rounds (state waiting) sees
+// them, not only the instant of placement (state run).
+TEST_F(ServerFixture, FcSearchReportsHowTheRoundInFlightWasPlaced) {
+  start();  // passes by hand
+  struct Rounds {
+    int all = 0, interpolated = 0, final = 0;
+  };
+  auto run = [&](double phi0, const char* placement) {
+    const auto id = post_sweep(
+        {{"phi0", {phi0}}, {"H", {50}}, {"fc_search", {{"rel_tol", 0.01}, {"placement", placement}}}});
+    Rounds rounds;
+    work_all();  // the f = 0 job
+    while (m_server->search_pass() > 0) {
+      ++rounds.all;
+      const json series = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search").at("series").at(0);
+      EXPECT_EQ(series.at("state"), "waiting");
+      if (series.at("interpolated").get<bool>()) ++rounds.interpolated;
+      if (series.at("final_round").get<bool>()) {
+        ++rounds.final;
+        // The closing round's queued jobs are the ones that run with stop_on "below".
+        int closing = 0;
+        const json sweep = get_json("/v1/sweeps/" + std::to_string(id));  // by name: the loop walks it
+        for (const auto& child : sweep.at("children")) {
+          for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) {
+            if (job.state != jamflow::store::JobState::queued) continue;
+            if (json::parse(job.scene_json).at("stop").value("stop_on", std::string()) == "below") ++closing;
+          }
+        }
+        EXPECT_GT(closing, 0);
+      }
+      work_all();
+    }
+    const json search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+    EXPECT_EQ(search.at("state"), "converged") << search.dump(2);
+    EXPECT_FALSE(search.at("series").at(0).at("interpolated").get<bool>());  // converged: nothing in flight
+    EXPECT_FALSE(search.at("series").at(0).at("final_round").get<bool>());
+    return rounds;
+  };
+  const Rounds interpolated = run(0.86, "interpolate");
+  EXPECT_GT(interpolated.all, 2);
+  EXPECT_GT(interpolated.interpolated, 0);  // the synthetic onset law puts the secant inside the bracket
+  EXPECT_LT(interpolated.interpolated, interpolated.all);  // the first bracket is no interpolation
+  const Rounds bisected = run(0.87, "bisect");
+  EXPECT_EQ(bisected.interpolated, 0);
+  EXPECT_GT(bisected.final, 0);  // the last bisection round closes the bracket on an "above"
+}
+
 // replicas K: once the bracket converged, each end runs K more times to the full steady rule
 // with f moved up by 1..K units in the last place, and /fc reports the flowing fraction at each
 // end (its own run first) with its Wilson interval. The replicas never move the bracket: here one

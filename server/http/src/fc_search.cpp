@@ -166,7 +166,11 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       if (p->f > 0.0 && answered(*p) && !p->classified() && !p->replica) full_answer_f.insert(p->f);
     }
     for (const auto* p : jobs) {
-      if (p->pending()) pending = true;
+      if (p->pending()) {
+        pending = true;
+        s.in_flight_interpolated = s.in_flight_interpolated || p->interpolated;
+        s.in_flight_final_round = s.in_flight_final_round || p->final_round;
+      }
       if (p->f == 0.0) {
         if (p->state == store::JobState::done && p->Pi) s.Pi = p->Pi;
         if (p->state == store::JobState::failed || p->state == store::JobState::cancelled) {
@@ -381,9 +385,10 @@ nlohmann::json search_json(const SearchState& state) {
                       {"onset_probes", s.probe_f}, {"confirming", s.confirm_f},
                       {"replicating", s.replica_f},
                       {"replicas", replicas_json(s)},
-                      {"interpolated", s.state == "run" && s.step.interpolated},
-                      {"final_round", s.state == "run" && s.step.final_round && state.request.classify &&
-                                          state.request.confirm_f_c}});
+                      {"interpolated", s.state == "run" ? s.step.interpolated : s.in_flight_interpolated},
+                      {"final_round", s.state == "run" ? s.step.final_round && state.request.classify &&
+                                                             state.request.confirm_f_c
+                                                       : s.in_flight_final_round}});
   }
   const std::int64_t grid_jobs =
       analysis::uniform_grid_jobs(state.request.options) * static_cast<std::int64_t>(state.series.size());
@@ -486,6 +491,7 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
       next.scenes.push_back(make_scene(final_round ? final_defaults : defaults, s.phi0, s.H, f, seed));
       nlohmann::json force = {{"phi0", s.phi0}, {"H", s.H}, {"f", f}};
       if (final_round) force["final_round"] = true;
+      if (s.step.interpolated) force["interpolated"] = true;
       forces.push_back(std::move(force));
     }
     for (double f : s.probe_f) {

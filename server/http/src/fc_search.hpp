@@ -44,6 +44,10 @@ struct SeriesSearch {
   // fraction at each end, the end's own run counted as the first.
   std::vector<double> replica_f;
   std::optional<analysis::FlowingFraction> replicas_low, replicas_high;
+  // The round in flight (state waiting): placed by interpolation, and the closing round; read
+  // from the child sweep's force entries of the queued or running forces.
+  bool in_flight_interpolated = false;
+  bool in_flight_final_round = false;
 };
 
 struct SearchState {

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include "job_points.hpp"
 
+#include <map>
 #include <set>
 #include <tuple>
 
@@ -12,6 +13,10 @@ namespace {
 double number_or(const nlohmann::json& doc, const char* key, double fallback) {
   if (doc.is_object() && doc.contains(key) && doc.at(key).is_number()) return doc.at(key).get<double>();
   return fallback;
+}
+
+bool flag(const nlohmann::json& doc, const char* key) {
+  return doc.contains(key) && doc.at(key).is_boolean() && doc.at(key).get<bool>();
 }
 
 }  // namespace
@@ -84,7 +89,7 @@ JobPoint to_point(const store::JobInfo& job) {
   return p;
 }
 
-std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& group) {
+std::set<std::tuple<double, double, double>> tagged_forces(const SweepGroup& group, const char* tag) {
   // The scene's phi0, H and f are the numbers the force entry names, bit for bit (both written
   // from the same doubles; canonical numbers round-trip).
   std::set<std::tuple<double, double, double>> out;
@@ -92,7 +97,7 @@ std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& gr
     const auto request = nlohmann::json::parse(child.request_json, nullptr, false);
     if (!request.is_object() || !request.contains("forces") || !request.at("forces").is_array()) continue;
     for (const auto& force : request.at("forces")) {
-      if (!force.is_object() || !force.contains("replica") || force.at("replica") != true) continue;
+      if (!force.is_object() || !flag(force, tag)) continue;
       out.insert({number_or(force, "phi0", 0.0), number_or(force, "H", 0.0), number_or(force, "f", 0.0)});
     }
   }
@@ -101,22 +106,38 @@ std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& gr
 
 std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group) {
   std::vector<JobPoint> points;
-  std::set<std::int64_t> seen;
-  auto add = [&](std::int64_t sweep_id) {
+  std::map<std::int64_t, std::size_t> index_of;  // job id -> its point
+  // A child sweep's force entries say how the search placed them (replica, interpolated,
+  // final_round); they name the jobs of that child sweep, matched by (phi0, H, f): a force of
+  // one round is one job per series.
+  auto add = [&](std::int64_t sweep_id, const nlohmann::json& forces) {
     for (const auto& job : store.sweep_jobs(sweep_id)) {
-      if (seen.insert(job.id).second) points.push_back(to_point(job));
+      auto [it, fresh] = index_of.try_emplace(job.id, points.size());
+      if (fresh) points.push_back(to_point(job));
+      JobPoint& p = points[it->second];
+      if (!forces.is_array()) continue;
+      for (const auto& force : forces) {
+        if (!force.is_object() || number_or(force, "phi0", -1.0) != p.phi0 || number_or(force, "H", -1.0) != p.H ||
+            number_or(force, "f", -1.0) != p.f) {
+          continue;
+        }
+        p.replica = p.replica || flag(force, "replica");
+        p.interpolated = p.interpolated || flag(force, "interpolated");
+        p.final_round = p.final_round || flag(force, "final_round");
+      }
     }
   };
   // Round by round, as the search submitted them (its interpolation replays its rounds): the
   // root, then each child sweep (one round) in the order it was made. Not by job id: a job
   // reused from an earlier sweep of the same scene keeps its older id.
-  add(group.root.id);
-  std::vector<std::int64_t> child_ids;
-  for (const auto& child : group.children) child_ids.push_back(child.id);
-  std::sort(child_ids.begin(), child_ids.end());
-  for (std::int64_t child_id : child_ids) add(child_id);
-  const auto replicas = replica_forces(group);
-  for (auto& p : points) p.replica = replicas.contains({p.phi0, p.H, p.f});
+  add(group.root.id, nullptr);
+  std::vector<const store::SweepInfo*> children;
+  for (const auto& child : group.children) children.push_back(&child);
+  std::sort(children.begin(), children.end(), [](const auto* a, const auto* b) { return a->id < b->id; });
+  for (const auto* child : children) {
+    const auto request = nlohmann::json::parse(child->request_json, nullptr, false);
+    add(child->id, request.is_object() && request.contains("forces") ? request.at("forces") : nlohmann::json());
+  }
   return points;
 }
 

@@ -48,6 +48,10 @@ struct JobPoint {
   // A replica of a converged bracket's end (fc_search.replicas): its child sweep's force says
   // so. It never enters the bracket.
   bool replica = false;
+  // How the search placed this force (its child sweep's force entry): by interpolation
+  // (placement interpolate), and in the round whose "above" closes the bracket (final_round).
+  bool interpolated = false;
+  bool final_round = false;
 };
 
 // A sweep as the client sees it: the sweep itself and, for an fc_search, its child sweeps.
@@ -67,8 +71,12 @@ std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_
 // them: the root sweep, then its children in the order they were made, each in its own order.
 std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group);
 JobPoint to_point(const store::JobInfo& job);
-// The (phi0, H, f) of every replica an fc_search's child sweeps submitted (their request's
-// forces with "replica": true; fc_search.replicas): runs that never enter an f_c bracket.
-std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& group);
+// The (phi0, H, f) of every force an fc_search's child sweeps submitted with `tag` true in
+// their request's forces: "replica" (fc_search.replicas: runs that never enter an f_c
+// bracket), "interpolated", "final_round".
+std::set<std::tuple<double, double, double>> tagged_forces(const SweepGroup& group, const char* tag);
+inline std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& group) {
+  return tagged_forces(group, "replica");
+}
 
 }  // namespace jamflow::http
