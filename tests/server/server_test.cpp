@@ -1260,7 +1260,8 @@ TEST_F(ServerFixture, FcSearchReportsHowTheRoundInFlightWasPlaced) {
         ++rounds.final;
         // The closing round's queued jobs are the ones that run with stop_on "below".
         int closing = 0;
-        const json sweep = get_json("/v1/sweeps/" + std::to_string(id));  // by name: the loop walks it
+        // Held in a local: a range-for over get_json(...).at("children") would walk a destroyed temporary.
+        const json sweep = get_json("/v1/sweeps/" + std::to_string(id));
         for (const auto& child : sweep.at("children")) {
           for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) {
             if (job.state != jamflow::store::JobState::queued) continue;

@@ -314,7 +314,9 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       }
       // Up by 1..K units in the last place; down from an end at f_max (a scene refuses more).
       const double up = std::numeric_limits<double>::infinity();
-      const double direction = std::nextafter(end, up) <= request.options.f_max ? up : 0.0;
+      double top = end;
+      for (int r = 0; r < request.replicas; ++r) top = std::nextafter(top, up);
+      const double direction = top <= request.options.f_max ? up : 0.0;
       double f = end;
       for (int r = 1; r <= request.replicas; ++r) {
         f = std::nextafter(f, direction);
@@ -385,10 +387,11 @@ nlohmann::json search_json(const SearchState& state) {
                       {"onset_probes", s.probe_f}, {"confirming", s.confirm_f},
                       {"replicating", s.replica_f},
                       {"replicas", replicas_json(s)},
-                      {"interpolated", s.state == "run" ? s.step.interpolated : s.in_flight_interpolated},
+                      {"interpolated", s.state == "run" ? s.step.interpolated
+                                                        : s.state == "waiting" && s.in_flight_interpolated},
                       {"final_round", s.state == "run" ? s.step.final_round && state.request.classify &&
                                                              state.request.confirm_f_c
-                                                       : s.in_flight_final_round}});
+                                                       : s.state == "waiting" && s.in_flight_final_round}});
   }
   const std::int64_t grid_jobs =
       analysis::uniform_grid_jobs(state.request.options) * static_cast<std::int64_t>(state.series.size());
@@ -523,9 +526,15 @@ std::int64_t FcSearchDriver::pass() {
     // and tried again on the next pass; the searches after it still advance.
     try {
       submitted += advance(sweep);
+      m_last_error.erase(sweep.id);
     } catch (const std::exception& e) {
-      common::log_error("jamflow-server: fc_search sweep %lld could not advance: %s",
-                        static_cast<long long>(sweep.id), e.what());
+      // Logged when it first happens or changes, not on every poll.
+      std::string& last = m_last_error[sweep.id];
+      if (last != e.what()) {
+        last = e.what();
+        common::log_error("jamflow-server: fc_search sweep %lld could not advance (tried again every pass): %s",
+                          static_cast<long long>(sweep.id), e.what());
+      }
     }
   }
   return submitted;

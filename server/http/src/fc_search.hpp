@@ -6,6 +6,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <set>
@@ -108,6 +109,7 @@ class FcSearchDriver {
   std::chrono::milliseconds m_poll;
   std::mutex m_pass_mutex;
   std::set<std::int64_t> m_finished;  // searches no longer running; guarded by m_pass_mutex
+  std::map<std::int64_t, std::string> m_last_error;  // per search that could not advance; guarded by m_pass_mutex
   std::mutex m_wake_mutex;
   std::condition_variable m_wake;
   bool m_stopping = false;

@@ -111,20 +111,28 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
   // final_round); they name the jobs of that child sweep, matched by (phi0, H, f): a force of
   // one round is one job per series.
   auto add = [&](std::int64_t sweep_id, const nlohmann::json& forces) {
+    struct Tags {
+      bool replica = false, interpolated = false, final_round = false;
+    };
+    std::map<std::tuple<double, double, double>, Tags> tags;
+    if (forces.is_array()) {
+      for (const auto& force : forces) {
+        if (!force.is_object()) continue;
+        Tags& t = tags[{number_or(force, "phi0", -1.0), number_or(force, "H", -1.0), number_or(force, "f", -1.0)}];
+        t.replica = t.replica || flag(force, "replica");
+        t.interpolated = t.interpolated || flag(force, "interpolated");
+        t.final_round = t.final_round || flag(force, "final_round");
+      }
+    }
     for (const auto& job : store.sweep_jobs(sweep_id)) {
       auto [it, fresh] = index_of.try_emplace(job.id, points.size());
       if (fresh) points.push_back(to_point(job));
       JobPoint& p = points[it->second];
-      if (!forces.is_array()) continue;
-      for (const auto& force : forces) {
-        if (!force.is_object() || number_or(force, "phi0", -1.0) != p.phi0 || number_or(force, "H", -1.0) != p.H ||
-            number_or(force, "f", -1.0) != p.f) {
-          continue;
-        }
-        p.replica = p.replica || flag(force, "replica");
-        p.interpolated = p.interpolated || flag(force, "interpolated");
-        p.final_round = p.final_round || flag(force, "final_round");
-      }
+      const auto found = tags.find({p.phi0, p.H, p.f});
+      if (found == tags.end()) continue;
+      p.replica = p.replica || found->second.replica;
+      p.interpolated = p.interpolated || found->second.interpolated;
+      p.final_round = p.final_round || found->second.final_round;
     }
   };
   // Round by round, as the search submitted them (its interpolation replays its rounds): the
@@ -136,7 +144,8 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
   std::sort(children.begin(), children.end(), [](const auto* a, const auto* b) { return a->id < b->id; });
   for (const auto* child : children) {
     const auto request = nlohmann::json::parse(child->request_json, nullptr, false);
-    add(child->id, request.is_object() && request.contains("forces") ? request.at("forces") : nlohmann::json());
+    static const nlohmann::json no_forces;
+    add(child->id, request.is_object() && request.contains("forces") ? request.at("forces") : no_forces);
   }
   return points;
 }
