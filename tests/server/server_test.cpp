@@ -1238,6 +1238,85 @@ TEST_F(ServerFixture, FcSearchConfirmsAClassifiedFcWithTheFullRule) {
   EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.confirm_f_c");
 }
 
+// extend_unsettled (the default): a converged bracket end resting on an unsettled run (max_time
+// while Q still drifted) runs on as the same scene to twice its max_time with the full steady
+// rule, and that answer replaces the unsettled one. Here the runs within 6 % above the
+// synthetic threshold force drift at max_time = 1e5; run longer they settle (flowing) in the
+// first search and arrest in the second, which moves its bracket up past them.
+TEST_F(ServerFixture, FcSearchExtendsAnUnsettledBracketEnd) {
+  start();  // passes by hand
+  auto threshold_force = [](double phi0, double H) {
+    return model_fc(phi0, H) * (1.0 + std::sqrt(1e-4 / (k_alpha * std::sqrt(phi0 - k_phi_c))));
+  };
+  auto run = [&](double phi0, bool arrests_when_longer) {
+    const auto id = post_sweep({{"phi0", {phi0}}, {"H", {50}}, {"fc_search", {{"rel_tol", 0.01}}}});
+    const double window_low = threshold_force(phi0, 50), window_high = 1.06 * window_low;
+    auto& s = store();
+    if (m_worker == 0) m_worker = s.register_worker("test", ::getpid());
+    int extensions = 0;
+    bool saw_extending = false;
+    auto finish_all = [&] {
+      while (auto lease = s.claim(m_worker, 60.0)) {
+        const json scene = json::parse(lease->scene_json);
+        json result = synthetic_result(scene);
+        const double f = scene.at("f"), max_time = scene.at("max_time");
+        result["production_time"] = 5000.0;
+        if (f > window_low && f < window_high) {
+          if (max_time <= 1e5) {
+            result["status"] = "unsettled";
+            result["stop_reason"] = "max_time";
+            result["drift"] = 0.2;
+            result["production_time"] = max_time;
+          } else {
+            ++extensions;
+            EXPECT_EQ(max_time, 2e5);
+            EXPECT_EQ(scene.at("stop").at("rule"), "steady");
+            result["production_time"] = 1.5e5;
+            if (arrests_when_longer) {
+              result["Q"] = 0.0;
+              result["status"] = "jammed";
+              result["stop_reason"] = "jammed";
+            }
+          }
+        }
+        EXPECT_EQ(s.complete(lease->job_id, lease->token, result.dump()), jamflow::store::WriteOutcome::applied);
+      }
+    };
+    finish_all();  // the f = 0 job
+    while (m_server->search_pass() > 0) {
+      const json series = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search").at("series").at(0);
+      if (!series.at("extending").empty()) {
+        saw_extending = true;
+        EXPECT_EQ(series.at("state"), "waiting");
+        EXPECT_EQ(series.at("extending").at(0).at("max_time"), 2e5);
+      }
+      finish_all();
+    }
+    const json search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+    EXPECT_EQ(search.at("extend_unsettled"), true);
+    EXPECT_TRUE(saw_extending);
+    EXPECT_GT(extensions, 0);
+    return search.at("series").at(0);
+  };
+  const json settled = run(0.86, false);
+  ASSERT_EQ(settled.at("state"), "converged") << settled.dump(2);
+  EXPECT_TRUE(settled.at("unsettled").empty()) << settled.dump(2);  // the extension answers f_high now
+  EXPECT_GT(settled.at("f_high").get<double>(), threshold_force(0.86, 50));
+  EXPECT_LT(settled.at("f_high").get<double>(), 1.06 * threshold_force(0.86, 50));
+  const json moved = run(0.87, true);
+  ASSERT_EQ(moved.at("state"), "converged") << moved.dump(2);
+  EXPECT_TRUE(moved.at("unsettled").empty()) << moved.dump(2);
+  // Every force of the drifting band arrested when run longer: f_c is past it.
+  EXPECT_GE(moved.at("f_high").get<double>(), 1.06 * threshold_force(0.87, 50));
+  EXPECT_GT(moved.at("f_low").get<double>(), threshold_force(0.87, 50));
+
+  auto res = client().Post("/v1/sweeps",
+                           json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"extend_unsettled", 0}}}}).dump(),
+                           "application/json");
+  EXPECT_EQ(res->status, 400);
+  EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.extend_unsettled");
+}
+
 // /fc says how the round in flight was placed: interpolated and final_round come from the child
 // sweep's force entries of the queued forces, so a poll between rounds (state waiting) sees
 // them, not only the instant of placement (state run).

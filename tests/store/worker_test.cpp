@@ -407,7 +407,9 @@ TEST_F(WorkerTest, UnwritableDataFolderReleasesJobsWithoutSpendingAttempts) {
     }
     return count;
   };
-  ASSERT_TRUE(wait_until([&] { return releases() >= 2; }, 30.0)) << log_text();
+  // A deadline, not a timing: the releases back off, and on a loaded host (a sanitizer build
+  // beside the suite) two of them took 30 s.
+  ASSERT_TRUE(wait_until([&] { return releases() >= 2; }, 90.0)) << log_text();
   for (std::int64_t id : sweep.job_ids) {
     const JobDetail detail = *store.get_job(id);
     EXPECT_NE(detail.job.state, JobState::failed) << events_text(detail);

@@ -11,6 +11,8 @@
 #include <set>
 #include <utility>
 
+#include "jamflow/scene.hpp"
+
 namespace jamflow::http {
 
 namespace {
@@ -79,6 +81,13 @@ nlohmann::json fraction_json(double f, const analysis::FlowingFraction& fraction
           {"interval", {fraction.low, fraction.high}}};
 }
 
+// The unsettled bracket ends that run on: [{f, max_time}].
+nlohmann::json extending_json(const SeriesSearch& s) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& [f, time] : s.extend) out.push_back({{"f", f}, {"max_time", time}});
+  return out;
+}
+
 // The replicas of a converged series' ends; null until they are done (or when none were asked).
 nlohmann::json replicas_json(const SeriesSearch& s) {
   if (!s.replicas_low || !s.replicas_high || !s.step.f_low || !s.step.f_high) return nullptr;
@@ -93,7 +102,12 @@ nlohmann::json replicas_json(const SeriesSearch& s) {
 std::optional<FcSearchRequest> search_request(const nlohmann::json& request) {
   if (!request.is_object() || !request.contains("fc_search")) return std::nullopt;
   try {
-    return parse_fc_search(request.at("fc_search"));  // validated at submit; read again
+    FcSearchRequest out = parse_fc_search(request.at("fc_search"));  // validated at submit; read again
+    if (request.contains("defaults") && request.at("defaults").is_object() &&
+        request.at("defaults").contains("max_time") && request.at("defaults").at("max_time").is_number()) {
+      out.max_time = request.at("defaults").at("max_time").get<double>();
+    }
+    return out;
   } catch (const std::exception&) {
     return std::nullopt;
   }
@@ -160,10 +174,19 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     std::vector<analysis::FluxPoint> settled;  // Q measured by the steady rule: the onset fit's input
     bool pending = false;
     std::string failure;
-    // A force with a full-rule answer (a confirmation) reads that answer, not the classified one.
-    std::set<double> full_answer_f;
+    // The answer at a force: a full-rule run's (a confirmation's) before a classified one; of
+    // several full-rule runs (an unsettled run and its extension: the same trajectory, longer)
+    // the one that ran longest.
+    std::map<double, const JobPoint*> full_answer;
+    auto longer = [](const JobPoint* a, const JobPoint* b) {
+      const double ta = std::isnan(a->production_time) ? -1.0 : a->production_time;
+      const double tb = std::isnan(b->production_time) ? -1.0 : b->production_time;
+      return ta > tb;
+    };
     for (const auto* p : jobs) {
-      if (p->f > 0.0 && answered(*p) && !p->classified() && !p->replica) full_answer_f.insert(p->f);
+      if (!(p->f > 0.0) || !answered(*p) || p->classified() || p->replica) continue;
+      auto [it, fresh] = full_answer.try_emplace(p->f, p);
+      if (!fresh && longer(p, it->second)) it->second = p;
     }
     for (const auto* p : jobs) {
       if (p->pending()) {
@@ -186,8 +209,10 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         if (p->pending()) s.replica_f.push_back(p->f);  // reported while in flight
         continue;
       }
+      if (p->extension && p->pending()) s.extend.push_back({p->f, p->max_time});  // reported while in flight
       if (answered(*p)) {
-        if (p->classified() && full_answer_f.contains(p->f)) continue;  // superseded
+        const auto full = full_answer.find(p->f);
+        if (full != full_answer.end() && full->second != p) continue;  // superseded
         flux.push_back({p->f, p->threshold_Q(), p->Q_err});
         if (p->status == "flowing" && p->stop_reason == "steady") settled.push_back({p->f, p->Q, p->Q_err});
         done_points.push_back(p);
@@ -290,6 +315,35 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       break;
     }
   }
+  // Extension (extend_unsettled): a converged bracket end whose answer is an unsettled run (it
+  // stopped by max_time while Q still drifted) runs on, as the same scene with twice its
+  // max_time and the full steady rule, up to k_max_extension x the request's max_time; its
+  // answer then replaces the unsettled one (the longest full run at a force is its answer).
+  for (std::size_t k = 0; k < out.series.size() && request.extend_unsettled; ++k) {
+    SeriesSearch& s = out.series[k];
+    if (s.state != "converged" || !s.step.f_low || !s.step.f_high) continue;
+    for (double end : unsettled_bracket_ends(series_done[k], s.step.f_low, s.step.f_high)) {
+      for (const auto* p : series_done[k]) {
+        if (p->f != end || !p->unsettled()) continue;
+        const double longer_time = 2.0 * p->max_time;
+        if (longer_time <= k_max_extension * request.max_time * (1.0 + 1e-12) &&
+            longer_time <= jamflow::SceneLimits::time_max) {
+          s.extend.push_back({end, longer_time});
+        }
+        break;
+      }
+    }
+    if (s.extend.empty()) continue;
+    s.state = "run";
+    s.step.next_f.clear();
+    s.reason = "the bracket converged, but";
+    for (const auto& [f, time] : s.extend) {
+      s.reason += " f = " + exact_number(f) + " rests on a run stopped by max_time while Q still drifted: it runs on "
+                  "to max_time " + exact_number(time) + " (extend_unsettled);";
+    }
+    s.reason.pop_back();
+    any_running = true;
+  }
   // Replicas (replicas K): a converged bracket's ends run K more times to the full steady rule
   // with f moved up by 1..K units in the last place; then each end's flowing fraction, its own
   // run first. The bracket stays the search's.
@@ -386,6 +440,7 @@ nlohmann::json search_json(const SearchState& state) {
                       {"onset", onset_json(s.onset)}, {"onset_placed", s.step.onset_placed},
                       {"onset_probes", s.probe_f}, {"confirming", s.confirm_f},
                       {"replicating", s.replica_f},
+                      {"extending", extending_json(s)},
                       {"replicas", replicas_json(s)},
                       {"interpolated", s.state == "run" ? s.step.interpolated
                                                         : s.state == "waiting" && s.in_flight_interpolated},
@@ -407,6 +462,7 @@ nlohmann::json search_json(const SearchState& state) {
           {"classify", state.request.classify},
           {"confirm_f_c", state.request.confirm_f_c},
           {"replicas", state.request.replicas},
+          {"extend_unsettled", state.request.extend_unsettled},
           {"onset", state.request.onset},
           {"pi_job", pi_job_name(state.request.pi_job)},
           {"placement", analysis::fc_placement_name(state.request.options.placement)},
@@ -508,6 +564,12 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
     for (double f : s.replica_f) {
       next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
       forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"replica", true}});
+    }
+    for (const auto& [f, time] : s.extend) {
+      nlohmann::json extend_defaults = probe_defaults;
+      extend_defaults["max_time"] = time;
+      next.scenes.push_back(make_scene(extend_defaults, s.phi0, s.H, f, seed));
+      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"extend", true}, {"max_time", time}});
     }
   }
   if (next.scenes.empty()) return 0;

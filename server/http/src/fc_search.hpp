@@ -45,6 +45,9 @@ struct SeriesSearch {
   // fraction at each end, the end's own run counted as the first.
   std::vector<double> replica_f;
   std::optional<analysis::FlowingFraction> replicas_low, replicas_high;
+  // Unsettled bracket ends this round runs on (extend_unsettled): (f, the longer max_time);
+  // while they run, their forces (state waiting).
+  std::vector<std::pair<double, double>> extend;
   // The round in flight (state waiting): placed by interpolation, and the closing round; read
   // from the child sweep's force entries of the queued or running forces.
   bool in_flight_interpolated = false;

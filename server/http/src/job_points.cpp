@@ -55,6 +55,7 @@ JobPoint to_point(const store::JobInfo& job) {
   p.phi0_realised = p.phi0;
   p.H = number_or(scene, "H", 0.0);
   p.f = number_or(scene, "f", 0.0);
+  p.max_time = number_or(scene, "max_time", 1e5);
   if (scene.is_object() && scene.contains("seed") && scene.at("seed").is_number_unsigned()) {
     p.seed = scene.at("seed").get<std::uint64_t>();
   }
@@ -112,7 +113,7 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
   // one round is one job per series.
   auto add = [&](std::int64_t sweep_id, const nlohmann::json& forces) {
     struct Tags {
-      bool replica = false, interpolated = false, final_round = false;
+      bool replica = false, interpolated = false, final_round = false, extension = false;
     };
     std::map<std::tuple<double, double, double>, Tags> tags;
     if (forces.is_array()) {
@@ -122,6 +123,7 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
         t.replica = t.replica || flag(force, "replica");
         t.interpolated = t.interpolated || flag(force, "interpolated");
         t.final_round = t.final_round || flag(force, "final_round");
+        t.extension = t.extension || flag(force, "extend");
       }
     }
     for (const auto& job : store.sweep_jobs(sweep_id)) {
@@ -133,6 +135,7 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
       p.replica = p.replica || found->second.replica;
       p.interpolated = p.interpolated || found->second.interpolated;
       p.final_round = p.final_round || found->second.final_round;
+      p.extension = p.extension || found->second.extension;
     }
   };
   // Round by round, as the search submitted them (its interpolation replays its rounds): the

@@ -52,6 +52,10 @@ struct JobPoint {
   // (placement interpolate), and in the round whose "above" closes the bracket (final_round).
   bool interpolated = false;
   bool final_round = false;
+  // An extension of an unsettled bracket end (fc_search.extend_unsettled): the same scene run
+  // to a longer max_time.
+  bool extension = false;
+  double max_time = 1e5;  // the scene's production-time cap
 };
 
 // A sweep as the client sees it: the sweep itself and, for an fc_search, its child sweeps.

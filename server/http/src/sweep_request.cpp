@@ -149,7 +149,7 @@ std::string request_field(const std::string& scene_field, const Axis& phi0, std:
 FcSearchRequest parse_fc_search(const json& doc) {
   if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"rel_tol\": 0.05}");
   refuse_unknown_keys(doc, {"rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs", "classify",
-                            "confirm_f_c", "forces_per_round", "onset", "pi_job", "placement", "replicas"},
+                            "confirm_f_c", "extend_unsettled", "forces_per_round", "onset", "pi_job", "placement", "replicas"},
                       "fc_search.");
   FcSearchRequest out;
   auto& o = out.options;
@@ -172,6 +172,12 @@ FcSearchRequest parse_fc_search(const json& doc) {
   if (doc.contains("confirm_f_c")) {
     if (!doc.at("confirm_f_c").is_boolean()) refuse("fc_search.confirm_f_c", "fc_search.confirm_f_c must be true or false");
     out.confirm_f_c = doc.at("confirm_f_c").get<bool>();
+  }
+  if (doc.contains("extend_unsettled")) {
+    if (!doc.at("extend_unsettled").is_boolean()) {
+      refuse("fc_search.extend_unsettled", "fc_search.extend_unsettled must be true or false");
+    }
+    out.extend_unsettled = doc.at("extend_unsettled").get<bool>();
   }
   if (doc.contains("replicas")) {
     out.replicas = static_cast<int>(read_integer(doc, "replicas", "fc_search.replicas", 0, k_max_replicas));

@@ -32,6 +32,15 @@ struct FcSearchRequest {
   // bracket end is a coin flip at H = 50-100 (docs/time-to-answer.md): this is what it costs to
   // know. 0 (the default): none. They never move the bracket.
   int replicas = 0;
+  // A converged bracket end resting on an unsettled run (stopped by max_time while Q still
+  // drifted) is not trusted: that scene runs on, from the start, to twice its max_time with the
+  // full steady rule (the same trajectory, longer), at most up to k_max_extension x the
+  // request's max_time, and its answer replaces the unsettled one. false: the bracket is only
+  // marked (series.unsettled).
+  bool extend_unsettled = true;
+  // The request's production-time cap (defaults.max_time, else the scene default 1e5): the
+  // base of the extensions. Read from the request, not an option.
+  double max_time = 1e5;
   // Forces submitted per round and series; nullopt: one (bisection in log f, the forces the
   // plain search tries as long as the runs' sides agree; docs/time-to-answer.md measured
   // P-section within a series to cost particle-steps and to move f_c to another crossing where
@@ -70,6 +79,8 @@ inline bool ended_at_the_switch(double f, double production_time) {
 
 // fc_search.replicas is at most this: each replica is a full run near f_c, the costliest kind.
 inline constexpr int k_max_replicas = 8;
+// An unsettled bracket end runs on to at most this multiple of the request's max_time.
+inline constexpr double k_max_extension = 4.0;
 
 struct SweepPlan {
   std::string name = "sweep";
