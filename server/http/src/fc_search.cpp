@@ -412,7 +412,10 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
   // above the bracket counts, and is settled anyway).
   for (std::size_t k = 0; k < out.series.size() && request.onset; ++k) {
     SeriesSearch& s = out.series[k];
-    if (s.state != "run" || !s.step.f_low || !s.step.f_high || !s.confirm_f.empty() || !s.replica_f.empty()) continue;
+    if (s.state != "run" || !s.step.f_low || !s.step.f_high || !s.confirm_f.empty() || !s.replica_f.empty() ||
+        !s.extend.empty()) {
+      continue;
+    }
     int probes_done = 0;
     for (const auto* p : by_series[{s.phi0, s.H}]) {
       if (p->f > *s.step.f_high && p->stop_rule == "steady") ++probes_done;
