@@ -1283,7 +1283,8 @@ TEST_F(ServerFixture, FcSearchExtendsAnUnsettledBracketEnd) {
       }
     };
     finish_all();  // the f = 0 job
-    while (m_server->search_pass() > 0) {
+    int passes = 0;
+    for (; passes < 100 && m_server->search_pass() > 0; ++passes) {
       const json series = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search").at("series").at(0);
       if (!series.at("extending").empty()) {
         saw_extending = true;
@@ -1292,10 +1293,18 @@ TEST_F(ServerFixture, FcSearchExtendsAnUnsettledBracketEnd) {
       }
       finish_all();
     }
-    const json search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+    EXPECT_LT(passes, 100) << "the search kept submitting";
+    const json fc = get_json("/v1/sweeps/" + std::to_string(id) + "/fc");
+    const json& search = fc.at("search");
     EXPECT_EQ(search.at("extend_unsettled"), true);
     EXPECT_TRUE(saw_extending);
     EXPECT_GT(extensions, 0);
+    // The f_c table outside the search reads the same answers: the extension, not the
+    // unsettled run it ran on.
+    const json& table = fc.at("series").at(0);
+    EXPECT_EQ(table.at("f_low"), search.at("series").at(0).at("f_low"));
+    EXPECT_EQ(table.at("f_high"), search.at("series").at(0).at("f_high"));
+    EXPECT_TRUE(table.at("unsettled").empty()) << table.dump();
     return search.at("series").at(0);
   };
   const json settled = run(0.86, false);

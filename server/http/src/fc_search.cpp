@@ -175,19 +175,9 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     bool pending = false;
     std::string failure;
     // The answer at a force: a full-rule run's (a confirmation's) before a classified one; of
-    // several full-rule runs (an unsettled run and its extension: the same trajectory, longer)
-    // the one that ran longest.
-    std::map<double, const JobPoint*> full_answer;
-    auto longer = [](const JobPoint* a, const JobPoint* b) {
-      const double ta = std::isnan(a->production_time) ? -1.0 : a->production_time;
-      const double tb = std::isnan(b->production_time) ? -1.0 : b->production_time;
-      return ta > tb;
-    };
-    for (const auto* p : jobs) {
-      if (!(p->f > 0.0) || !answered(*p) || p->classified() || p->replica) continue;
-      auto [it, fresh] = full_answer.try_emplace(p->f, p);
-      if (!fresh && longer(p, it->second)) it->second = p;
-    }
+    // several full-rule runs (an unsettled run and its extension) the longest (superseded_points).
+    const std::set<const JobPoint*> superseded = superseded_points(jobs);
+    std::string extension_trouble;  // an extension that failed: reported, it undoes nothing
     for (const auto* p : jobs) {
       if (p->pending()) {
         pending = true;
@@ -210,9 +200,17 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         continue;
       }
       if (p->extension && p->pending()) s.extend.push_back({p->f, p->max_time});  // reported while in flight
+      if (p->extension && !p->pending() && !answered(*p)) {
+        extension_trouble += " The extension job " + std::to_string(p->id) + " at f = " + exact_number(p->f) +
+                             " to max_time " + exact_number(p->max_time) + " did not answer (" +
+                             (p->status == "unstable" ? std::string("unstable")
+                                                      : (p->last_error.empty() ? store::job_state_name(p->state)
+                                                                               : p->last_error)) +
+                             "): the end stays unsettled.";
+        continue;
+      }
       if (answered(*p)) {
-        const auto full = full_answer.find(p->f);
-        if (full != full_answer.end() && full->second != p) continue;  // superseded
+        if (superseded.contains(p)) continue;
         flux.push_back({p->f, p->threshold_Q(), p->Q_err});
         if (p->status == "flowing" && p->stop_reason == "steady") settled.push_back({p->f, p->Q, p->Q_err});
         done_points.push_back(p);
@@ -260,6 +258,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       }
     }
     s.unsettled = unsettled_bracket_ends(done_points, s.step.f_low, s.step.f_high);
+    s.reason += extension_trouble;
     out.series.push_back(std::move(s));
     series_flux.push_back(std::move(flux));
     series_done.push_back(std::move(done_points));
@@ -326,7 +325,10 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       for (const auto* p : series_done[k]) {
         if (p->f != end || !p->unsettled()) continue;
         const double longer_time = 2.0 * p->max_time;
-        if (longer_time <= k_max_extension * request.max_time * (1.0 + 1e-12) &&
+        // Tried already (a run there at least that long exists, e.g. one that failed): not again.
+        const bool tried = std::any_of(by_series[{s.phi0, s.H}].begin(), by_series[{s.phi0, s.H}].end(),
+                                       [&](const JobPoint* q) { return q->f == end && q->max_time >= longer_time; });
+        if (!tried && longer_time <= k_max_extension * request.max_time * (1.0 + 1e-12) &&
             longer_time <= jamflow::SceneLimits::time_max) {
           s.extend.push_back({end, longer_time});
         }

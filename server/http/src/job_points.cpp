@@ -2,6 +2,7 @@
 #include <algorithm>
 #include "job_points.hpp"
 
+#include <cmath>
 #include <map>
 #include <set>
 #include <tuple>
@@ -88,6 +89,33 @@ JobPoint to_point(const store::JobInfo& job) {
     }
   }
   return p;
+}
+
+std::set<const JobPoint*> superseded_points(const std::vector<const JobPoint*>& series) {
+  auto finished = [](const JobPoint* p) {
+    return p->f > 0.0 && p->state == store::JobState::done && p->has_result && p->status != "unstable" && !p->replica;
+  };
+  auto time_of = [](const JobPoint* p) { return std::isnan(p->production_time) ? -1.0 : p->production_time; };
+  auto ranks_above = [&](const JobPoint* a, const JobPoint* b) {
+    if (a->classified() != b->classified()) return !a->classified();
+    if (a->max_time != b->max_time) return a->max_time > b->max_time;
+    return time_of(a) > time_of(b);
+  };
+  std::map<std::pair<double, std::uint64_t>, const JobPoint*> answer;  // by (f, seed)
+  for (const auto* p : series) {
+    if (!finished(p)) continue;
+    auto [it, fresh] = answer.try_emplace({p->f, p->seed}, p);
+    if (!fresh && ranks_above(p, it->second)) it->second = p;
+  }
+  std::set<const JobPoint*> out;
+  for (const auto* p : series) {
+    if (!finished(p)) continue;
+    const JobPoint* best = answer.at({p->f, p->seed});
+    // Classified runs at a force without a full-rule run all answer (as before: one per force
+    // in a search); a full-rule answer supersedes every other run there.
+    if (best != p && !(best->classified() && p->classified())) out.insert(p);
+  }
+  return out;
 }
 
 std::set<std::tuple<double, double, double>> tagged_forces(const SweepGroup& group, const char* tag) {

@@ -75,6 +75,13 @@ std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_
 // them: the root sweep, then its children in the order they were made, each in its own order.
 std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group);
 JobPoint to_point(const store::JobInfo& job);
+// The finished points of one series that do not answer at their force (and seed), because
+// another run there does: a full-rule run's answer comes before a classified one's, and of
+// several full-rule runs (an unsettled run and its extension, fc_search.extend_unsettled: the
+// same trajectory run on) the one with the longest max_time, then the longest production time.
+// Replicas (fc_search.replicas) are left out of the ranking; callers skip them anyway.
+std::set<const JobPoint*> superseded_points(const std::vector<const JobPoint*>& series);
+
 // The (phi0, H, f) of every force an fc_search's child sweeps submitted with `tag` true in
 // their request's forces: "replica" (fc_search.replicas: runs that never enter an f_c
 // bracket), "interpolated", "final_round".

@@ -56,14 +56,24 @@ std::map<std::pair<double, double>, std::vector<const JobPoint*>> flux_series(co
   return out;
 }
 
+// The points that answer at their force: no replica, nothing superseded (a classified run where
+// a full-rule one ran, an unsettled run its extension ran on; superseded_points), as the f_c
+// search reads them.
+std::vector<const JobPoint*> answering(const std::vector<const JobPoint*>& series) {
+  const auto superseded = superseded_points(series);
+  std::vector<const JobPoint*> out;
+  for (const auto* p : series) {
+    if (!p->replica && !superseded.contains(p)) out.push_back(p);
+  }
+  return out;
+}
+
 // The points the f_c rule reads: a jammed run counts with Q = 0 (its window mean may still
 // hold the decay before the arrest); a replica of a converged search's bracket end
 // (fc_search.replicas) does not count: it is a statement about the bracket, not a point of it.
 std::vector<ja::FluxPoint> to_flux(const std::vector<const JobPoint*>& series) {
   std::vector<ja::FluxPoint> out;
-  for (const auto* p : series) {
-    if (!p->replica) out.push_back({p->f, p->threshold_Q(), p->Q_err});
-  }
+  for (const auto* p : answering(series)) out.push_back({p->f, p->threshold_Q(), p->Q_err});
   return out;
 }
 
@@ -180,7 +190,8 @@ json fc_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, json se
     // A bracket end resting on a run that hit max_time while Q still drifted is not settled.
     series.push_back({{"phi0", key.first}, {"H", key.second}, {"Q_threshold", c.threshold}, {"state", c.state},
                       {"f_c", opt(c.crossing)}, {"f_low", opt(c.below)}, {"f_high", opt(c.above)},
-                      {"unsettled", unsettled_bracket_ends(list, c.below, c.above)}, {"points", list.size()}});
+                      {"unsettled", unsettled_bracket_ends(answering(list), c.below, c.above)},
+                      {"points", list.size()}});
   }
   return {{"sweep_id", sweep_id},
           {"rule", "f_c is the smallest f at which Q > Q_th = 1e-4 (H/d0)^2 Q0; f_low is the largest f below f_c "
