@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <functional>
 #include <limits>
 #include <map>
 #include <random>
@@ -81,11 +82,17 @@ class ServerFixture : public ::testing::Test {
 
   // Completes every queued job with the synthetic model; returns how many.
   int work_all() {
+    return work_all_with([](const json&, json&) {});
+  }
+  // The same, with `edit(scene, result)` changing each synthetic result before it is stored.
+  int work_all_with(const std::function<void(const json& scene, json& result)>& edit) {
     auto& s = store();
     if (m_worker == 0) m_worker = s.register_worker("test", ::getpid());
     int n = 0;
     while (auto lease = s.claim(m_worker, 60.0)) {
-      const json result = synthetic_result(json::parse(lease->scene_json));
+      const json scene = json::parse(lease->scene_json);
+      json result = synthetic_result(scene);
+      edit(scene, result);
       EXPECT_EQ(s.complete(lease->job_id, lease->token, result.dump()), jamflow::store::WriteOutcome::applied);
       ++n;
     }
@@ -1251,14 +1258,10 @@ TEST_F(ServerFixture, FcSearchExtendsAnUnsettledBracketEnd) {
   auto run = [&](double phi0, bool arrests_when_longer) {
     const auto id = post_sweep({{"phi0", {phi0}}, {"H", {50}}, {"fc_search", {{"rel_tol", 0.01}}}});
     const double window_low = threshold_force(phi0, 50), window_high = 1.06 * window_low;
-    auto& s = store();
-    if (m_worker == 0) m_worker = s.register_worker("test", ::getpid());
     int extensions = 0;
     bool saw_extending = false;
     auto finish_all = [&] {
-      while (auto lease = s.claim(m_worker, 60.0)) {
-        const json scene = json::parse(lease->scene_json);
-        json result = synthetic_result(scene);
+      work_all_with([&](const json& scene, json& result) {
         const double f = scene.at("f"), max_time = scene.at("max_time");
         result["production_time"] = 5000.0;
         if (f > window_low && f < window_high) {
@@ -1279,8 +1282,7 @@ TEST_F(ServerFixture, FcSearchExtendsAnUnsettledBracketEnd) {
             }
           }
         }
-        EXPECT_EQ(s.complete(lease->job_id, lease->token, result.dump()), jamflow::store::WriteOutcome::applied);
-      }
+      });
     };
     finish_all();  // the f = 0 job
     int passes = 0;
@@ -1402,17 +1404,11 @@ TEST_F(ServerFixture, FcSearchReplicasReportTheFlowingFractionAtEachEndAndLeaveT
   std::sort(replicating.begin(), replicating.end());
   EXPECT_EQ(replicating, expected);
   // The replicas run: every one to the full steady rule; the first above f_high answers "below".
-  auto& s = store();
-  int replicas = 0;
-  while (auto lease = s.claim(m_worker, 60.0)) {
-    const json scene = json::parse(lease->scene_json);
-    EXPECT_EQ(scene.at("stop").at("rule"), "steady") << lease->scene_json;
-    json result = synthetic_result(scene);
+  const int replicas = work_all_with([&](const json& scene, json& result) {
+    EXPECT_EQ(scene.at("stop").at("rule"), "steady") << scene.dump();
     if (scene.at("f").get<double>() == expected[2]) result["Q"] = 0.0;
     if (scene.at("f").get<double>() == expected[3]) result["status"] = "unstable";  // no answer
-    EXPECT_EQ(s.complete(lease->job_id, lease->token, result.dump()), jamflow::store::WriteOutcome::applied);
-    ++replicas;
-  }
+  });
   EXPECT_EQ(replicas, 4);
   EXPECT_EQ(m_server->search_pass(), 0);  // nothing more: the replicas were all it ran
   const json search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");

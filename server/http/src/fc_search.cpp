@@ -18,8 +18,10 @@ namespace jamflow::http {
 namespace {
 
 // A job whose result gives its force a side of Q_th (a measurement or a classification).
-bool answered(const JobPoint& p) {
-  return p.state == store::JobState::done && p.has_result && p.status != "unstable";
+// Why a finished run gave no answer: unstable, or its state and last error.
+std::string why_unanswered(const JobPoint& p) {
+  if (p.status == "unstable") return "unstable";
+  return p.last_error.empty() ? store::job_state_name(p.state) : p.last_error;
 }
 
 // Every digit a double holds: replicas one unit in the last place apart stay apart.
@@ -200,16 +202,13 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         continue;
       }
       if (p->extension && p->pending()) s.extend.push_back({p->f, p->max_time});  // reported while in flight
-      if (p->extension && !p->pending() && !answered(*p)) {
+      if (p->extension && !p->pending() && !p->answered()) {
         extension_trouble += " The extension job " + std::to_string(p->id) + " at f = " + exact_number(p->f) +
-                             " to max_time " + exact_number(p->max_time) + " did not answer (" +
-                             (p->status == "unstable" ? std::string("unstable")
-                                                      : (p->last_error.empty() ? store::job_state_name(p->state)
-                                                                               : p->last_error)) +
+                             " to max_time " + exact_number(p->max_time) + " did not answer (" + why_unanswered(*p) +
                              "): the end stays unsettled.";
         continue;
       }
-      if (answered(*p)) {
+      if (p->answered()) {
         if (superseded.contains(p)) continue;
         flux.push_back({p->f, p->threshold_Q(), p->Q_err});
         if (p->status == "flowing" && p->stop_reason == "steady") settled.push_back({p->f, p->Q, p->Q_err});
@@ -382,11 +381,9 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
           continue;
         }
         const JobPoint& p = *it->second;
-        if (!answered(p)) {  // failed, cancelled or unstable: reported, not counted
+        if (!p.answered()) {  // failed, cancelled or unstable: reported, not counted
           unanswered += (unanswered.empty() ? "" : "; ") + std::string("job ") + std::to_string(p.id) + " at f = " +
-                        exact_number(f) + ": " +
-                        (p.status == "unstable" ? std::string("unstable")
-                                                : (p.last_error.empty() ? store::job_state_name(p.state) : p.last_error));
+                        exact_number(f) + ": " + why_unanswered(p);
           continue;
         }
         ++runs;

@@ -92,9 +92,7 @@ JobPoint to_point(const store::JobInfo& job) {
 }
 
 std::set<const JobPoint*> superseded_points(const std::vector<const JobPoint*>& series) {
-  auto finished = [](const JobPoint* p) {
-    return p->f > 0.0 && p->state == store::JobState::done && p->has_result && p->status != "unstable" && !p->replica;
-  };
+  auto finished = [](const JobPoint* p) { return p->f > 0.0 && p->answered() && !p->replica; };
   auto time_of = [](const JobPoint* p) { return std::isnan(p->production_time) ? -1.0 : p->production_time; };
   auto ranks_above = [&](const JobPoint* a, const JobPoint* b) {
     if (a->classified() != b->classified()) return !a->classified();
@@ -118,7 +116,7 @@ std::set<const JobPoint*> superseded_points(const std::vector<const JobPoint*>& 
   return out;
 }
 
-std::set<std::tuple<double, double, double>> tagged_forces(const SweepGroup& group, const char* tag) {
+std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& group) {
   // The scene's phi0, H and f are the numbers the force entry names, bit for bit (both written
   // from the same doubles; canonical numbers round-trip).
   std::set<std::tuple<double, double, double>> out;
@@ -126,7 +124,7 @@ std::set<std::tuple<double, double, double>> tagged_forces(const SweepGroup& gro
     const auto request = nlohmann::json::parse(child.request_json, nullptr, false);
     if (!request.is_object() || !request.contains("forces") || !request.at("forces").is_array()) continue;
     for (const auto& force : request.at("forces")) {
-      if (!force.is_object() || !flag(force, tag)) continue;
+      if (!force.is_object() || !flag(force, "replica")) continue;
       out.insert({number_or(force, "phi0", 0.0), number_or(force, "H", 0.0), number_or(force, "f", 0.0)});
     }
   }

@@ -45,6 +45,8 @@ struct JobPoint {
   std::string family_hash;
   std::string last_error;
   bool pending() const { return state == store::JobState::queued || state == store::JobState::running; }
+  // Finished with a usable result: done, and not unstable.
+  bool answered() const { return state == store::JobState::done && has_result && status != "unstable"; }
   // A replica of a converged bracket's end (fc_search.replicas): its child sweep's force says
   // so. It never enters the bracket.
   bool replica = false;
@@ -82,12 +84,8 @@ JobPoint to_point(const store::JobInfo& job);
 // Replicas (fc_search.replicas) are left out of the ranking; callers skip them anyway.
 std::set<const JobPoint*> superseded_points(const std::vector<const JobPoint*>& series);
 
-// The (phi0, H, f) of every force an fc_search's child sweeps submitted with `tag` true in
-// their request's forces: "replica" (fc_search.replicas: runs that never enter an f_c
-// bracket), "interpolated", "final_round".
-std::set<std::tuple<double, double, double>> tagged_forces(const SweepGroup& group, const char* tag);
-inline std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& group) {
-  return tagged_forces(group, "replica");
-}
+// The (phi0, H, f) of every replica an fc_search's child sweeps submitted (their request's
+// forces with "replica": true; fc_search.replicas): runs that never enter an f_c bracket.
+std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& group);
 
 }  // namespace jamflow::http
