@@ -19,6 +19,7 @@ struct SweepFlags {
   bool fc_search = false;
   std::optional<double> rel_tol;      // for --fc-search
   std::optional<int> replicas;        // for --fc-search: fc_search.replicas (the server checks 0..8)
+  std::optional<double> prep_force_factor;  // for --fc-search: fc_search.prep_force_factor (the server checks 2..1000)
   std::vector<std::string> settings;  // "key=value" scene defaults (--set L=20)
   std::optional<std::string> seeds;   // "1,2,3"
   std::optional<int> priority;

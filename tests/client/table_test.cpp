@@ -139,6 +139,9 @@ TEST(SweepFlags, FcSearchSendsItsTolerance) {
   EXPECT_FALSE(request.contains("f"));
   flags.replicas = 3;
   EXPECT_EQ(sweep_request_from_flags(flags)["fc_search"], nlohmann::json::parse(R"({"rel_tol": 0.1, "replicas": 3})"));
+  flags.prep_force_factor = 4;
+  EXPECT_EQ(sweep_request_from_flags(flags)["fc_search"],
+            nlohmann::json::parse(R"({"rel_tol": 0.1, "replicas": 3, "prep_force_factor": 4.0})"));
 }
 
 TEST(SweepFlags, BadInputIsAUsageError) {
@@ -167,6 +170,9 @@ TEST(SweepFlags, BadInputIsAUsageError) {
   flags.replicas = 2;
   EXPECT_EQ(code_of(flags), k_exit_usage);  // replicas of a bracket only a search makes
   flags.replicas.reset();
+  flags.prep_force_factor = 4;
+  EXPECT_EQ(code_of(flags), k_exit_usage);  // a factor of the estimate only a search makes
+  flags.prep_force_factor.reset();
   flags.settings = {"L"};
   EXPECT_EQ(code_of(flags), k_exit_usage);
 }

@@ -1477,6 +1477,81 @@ TEST_F(ServerFixture, FcSearchReplicasReportTheFlowingFractionAtEachEndAndLeaveT
   EXPECT_NE(refused.at("error").get<std::string>().find("8"), std::string::npos) << refused.dump();
 }
 
+// prep_force_factor K: every forced job of a series prepares at K f_est (Eq:fc with the
+// request's mu_s and the series' Pi), bit for bit, so the series is one family; its f = 0 job
+// only relaxes (prep_time 0), since no forced job starts from its preparation. The bracket is the
+// plain search's (the synthetic Q ignores the preparation). A preparation that turns out not to
+// be well above f_c fails the series by name; a bad factor, or one beside defaults.prep_force,
+// is refused and stores nothing.
+TEST_F(ServerFixture, FcSearchPrepareAtAFactorOfTheEstimateAndFailWhenItIsNotLarge) {
+  start();  // passes by hand
+  const auto plain = post_sweep({{"phi0", {0.86}}, {"H", {50}}, {"fc_search", {{"rel_tol", 0.03}}}});
+  const auto id = post_sweep(
+      {{"phi0", {0.86}}, {"H", {50}}, {"seeds", {2}}, {"fc_search", {{"rel_tol", 0.03}, {"prep_force_factor", 4}}}});
+  const double f_est = ja::continuum_fc(0.1, model_Pi(0.86), 0.86, 50);
+  int pi_jobs = 0, forced_jobs = 0;
+  for (int round = 0; round < 60 && m_server->search_pass() + work_all_with([&](const json& scene, json&) {
+                                     if (scene.at("seed") != 2) return;
+                                     if (scene.at("f").get<double>() == 0.0) {
+                                       ++pi_jobs;
+                                       EXPECT_EQ(scene.at("prep_time").get<double>(), 0.0) << scene.dump();
+                                       return;
+                                     }
+                                     ++forced_jobs;
+                                     EXPECT_EQ(scene.at("prep_force").get<double>(), 4 * f_est) << scene.dump();
+                                     EXPECT_EQ(scene.at("prep_time").get<double>(), 10.0 * 50) << scene.dump();
+                                   }) > 0;
+       ++round) {
+  }
+  EXPECT_EQ(pi_jobs, 1);
+  EXPECT_GE(forced_jobs, 4);
+  const json search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
+  ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
+  EXPECT_EQ(search.at("prep_force_factor"), 4.0);
+  const json& series = search.at("series").at(0);
+  EXPECT_EQ(series.at("prep_force").get<double>(), 4 * f_est);
+  const json plain_series = get_json("/v1/sweeps/" + std::to_string(plain) + "/fc").at("search").at("series").at(0);
+  EXPECT_TRUE(plain_series.at("prep_force").is_null());
+  EXPECT_EQ(series.at("f_low"), plain_series.at("f_low"));
+  EXPECT_EQ(series.at("f_high"), plain_series.at("f_high"));
+
+  // mu_s 0.01 puts f_est ten times below the material's f_c (mu_s 0.1), so a preparation at
+  // 2 f_est lies under f_c: the series climbs, and fails once f_low reaches prep_force/2.
+  const auto low = post_sweep({{"phi0", {0.86}}, {"H", {50}}, {"seeds", {3}},
+                               {"fc_search", {{"mu_s", 0.01}, {"prep_force_factor", 2}}}});
+  for (int round = 0; round < 60 && m_server->search_pass() + work_all() > 0; ++round) {
+  }
+  const json failed = get_json("/v1/sweeps/" + std::to_string(low) + "/fc").at("search");
+  EXPECT_EQ(failed.at("state"), "failed") << failed.dump(2);
+  const std::string reason = failed.at("series").at(0).at("reason");
+  EXPECT_NE(reason.find("fc_search.prep_force_factor"), std::string::npos) << reason;
+  EXPECT_GE(failed.at("series").at(0).at("f_low").get<double>() * 2,
+            failed.at("series").at(0).at("prep_force").get<double>());
+  EXPECT_LT(failed.at("series").at(0).at("f_low").get<double>(), model_fc(0.86, 50));
+  EXPECT_EQ(m_server->search_pass(), 0);  // a failed series submits nothing more
+
+  const auto before = footprint();
+  for (const json& fc_search : {json{{"prep_force_factor", 1.5}}, json{{"prep_force_factor", "4"}},
+                                json{{"prep_force_factor", 1e4}}}) {
+    auto res = client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", fc_search}}).dump(),
+                             "application/json");
+    ASSERT_EQ(res->status, 400) << fc_search.dump();
+    const json refused = json::parse(res->body);
+    EXPECT_EQ(refused.at("field"), "fc_search.prep_force_factor");
+    if (fc_search.at("prep_force_factor").is_number()) {
+      EXPECT_NE(refused.at("error").get<std::string>().find("[2, 1000]"), std::string::npos) << refused.dump();
+    }
+  }
+  auto both = client().Post("/v1/sweeps",
+                            json({{"phi0", {0.85}}, {"H", {100}}, {"defaults", {{"prep_force", 1e-4}}},
+                                  {"fc_search", {{"prep_force_factor", 4}}}})
+                                .dump(),
+                            "application/json");
+  ASSERT_EQ(both->status, 400);
+  EXPECT_EQ(json::parse(both->body).at("field"), "fc_search.prep_force_factor");
+  EXPECT_EQ(footprint(), before);
+}
+
 // The search reads only Pi(phi0) from its f = 0 job: the FIRE-relaxed pressure of the family's
 // preparation. By default (pi_job relaxation) that job stops after 1 time unit of production; it
 // is still flowing from the preparation then, so /pressure leaves it out while the search takes

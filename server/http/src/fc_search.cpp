@@ -75,6 +75,20 @@ nlohmann::json steady_stop(const nlohmann::json& defaults) {
   return stop;
 }
 
+// fc_search.prep_force_factor: a preparation that is not "large enough to generate flow" well
+// above f_c fails the series, once the bracket's lower end has climbed to within
+// k_prep_force_margin of prep_force (or past it): the jobs would no longer switch down to f.
+void fail_if_preparation_too_small(SeriesSearch& s) {
+  if (!s.prep_force || !s.step.f_low || *s.step.f_low * k_prep_force_margin < *s.prep_force) return;
+  if (s.state != "run" && s.state != "converged") return;
+  s.state = "failed";
+  s.reason = "the bracket's lower end f_low = " + exact_number(*s.step.f_low) + " is at or above prep_force/" +
+             exact_number(k_prep_force_margin) + " (prep_force = " + exact_number(*s.prep_force) +
+             " = fc_search.prep_force_factor x f_estimate): the preparation flow is not large enough above f_c; " +
+             "raise fc_search.prep_force_factor (allowed [" + exact_number(k_prep_force_factor_min) + ", " +
+             exact_number(k_prep_force_factor_max) + "])";
+}
+
 nlohmann::json fraction_json(double f, const analysis::FlowingFraction& fraction) {
   return {{"f", f},
           {"runs", fraction.runs},
@@ -221,6 +235,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       }
     }
     if (s.Pi) s.f_estimate = analysis::continuum_fc(request.mu_s, *s.Pi, s.phi0, s.H);
+    if (s.f_estimate && request.prep_force_factor) s.prep_force = *request.prep_force_factor * *s.f_estimate;
     s.onset = analysis::extrapolate_onset(s.H, settled);
     const analysis::OnsetExtrapolation* onset = request.onset ? &s.onset : nullptr;
     if (cancelled) {
@@ -244,6 +259,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       s.state = s.step.state;
       s.reason = s.step.reason;
     }
+    fail_if_preparation_too_small(s);
     if (s.state == "waiting" || s.state == "run") any_running = true;
     if (s.state == "failed") any_failed = true;
     if (s.state != "run" && s.state != "converged") {
@@ -296,6 +312,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     s.state = s.step.state;
     s.reason = s.step.reason;
     s.unsettled = unsettled_bracket_ends(series_done[running[r]], s.step.f_low, s.step.f_high);
+    fail_if_preparation_too_small(s);
   }
   // Confirmation (confirm_f_c): a converged bracket whose f_high rests on a classified "above"
   // runs that force to the full steady rule before it is the answer.
@@ -422,6 +439,11 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     s.probe_f = analysis::onset_probe_forces(s.onset, *s.step.f_low, *s.step.f_high, probes_done,
                                              request.options.rel_tol);
   }
+  // From the series' final states: a series the second look failed no longer runs.
+  any_running = std::any_of(out.series.begin(), out.series.end(),
+                            [](const SeriesSearch& s) { return s.state == "waiting" || s.state == "run"; });
+  any_failed = std::any_of(out.series.begin(), out.series.end(),
+                           [](const SeriesSearch& s) { return s.state == "failed"; });
   if (cancelled) {
     out.state = "cancelled";
   } else if (any_running) {
@@ -436,7 +458,7 @@ nlohmann::json search_json(const SearchState& state) {
   nlohmann::json series = nlohmann::json::array();
   for (const auto& s : state.series) {
     series.push_back({{"phi0", s.phi0}, {"H", s.H}, {"state", s.state}, {"f_estimate", opt(s.f_estimate)},
-                      {"Pi", opt(s.Pi)}, {"f_low", opt(s.step.f_low)}, {"f_high", opt(s.step.f_high)},
+                      {"Pi", opt(s.Pi)}, {"prep_force", opt(s.prep_force)}, {"f_low", opt(s.step.f_low)}, {"f_high", opt(s.step.f_high)},
                       {"f_c", s.state == "converged" ? opt(s.step.f_c) : opt(s.step.f_high)}, {"jobs", s.jobs},
                       {"unsettled", s.unsettled}, {"mu_s_source", s.mu_s_source}, {"reason", s.reason},
                       {"onset", onset_json(s.onset)}, {"onset_placed", s.step.onset_placed},
@@ -467,6 +489,7 @@ nlohmann::json search_json(const SearchState& state) {
           {"extend_unsettled", state.request.extend_unsettled},
           {"onset", state.request.onset},
           {"pi_job", pi_job_name(state.request.pi_job)},
+          {"prep_force_factor", opt(state.request.prep_force_factor)},
           {"placement", analysis::fc_placement_name(state.request.options.placement)},
           {"mu_s_learned", opt(state.mu_s_learned)},
           {"forces_per_round", state.request.forces_per_round ? nlohmann::json(*state.request.forces_per_round)
@@ -547,6 +570,11 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
   if (classified_final) final_defaults["stop"]["stop_on"] = "below";
   for (const auto& s : state.series) {
     if (s.state != "run") continue;
+    // Every forced job of the series prepares at its prep_force (prep_force_factor): one family.
+    auto make_scene = [&s](nlohmann::json scene_defaults, double phi0, double H, double f, const nlohmann::json& seed) {
+      if (s.prep_force) scene_defaults["prep_force"] = *s.prep_force;
+      return http::make_scene(scene_defaults, phi0, H, f, seed);
+    };
     const bool final_round = classified_final && s.step.final_round;
     for (double f : s.step.next_f) {
       next.scenes.push_back(make_scene(final_round ? final_defaults : defaults, s.phi0, s.H, f, seed));

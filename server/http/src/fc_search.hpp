@@ -26,6 +26,9 @@ struct SeriesSearch {
   double phi0 = 0.0, H = 0.0;
   std::string state;  // waiting, run, converged, failed, cancelled
   std::optional<double> Pi, f_estimate;
+  // The forced jobs' preparation flow under FcSearchRequest::prep_force_factor (K f_est with the
+  // request's mu_s); nullopt: the scene's own prep_force.
+  std::optional<double> prep_force;
   analysis::FcSearchStep step;
   int jobs = 0;  // forced jobs (f > 0)
   std::string reason;

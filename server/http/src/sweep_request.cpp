@@ -149,7 +149,7 @@ std::string request_field(const std::string& scene_field, const Axis& phi0, std:
 FcSearchRequest parse_fc_search(const json& doc) {
   if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"rel_tol\": 0.05}");
   refuse_unknown_keys(doc, {"rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs", "classify",
-                            "confirm_f_c", "extend_unsettled", "forces_per_round", "onset", "pi_job", "placement", "replicas"},
+                            "confirm_f_c", "extend_unsettled", "forces_per_round", "onset", "pi_job", "placement", "prep_force_factor", "replicas"},
                       "fc_search.");
   FcSearchRequest out;
   auto& o = out.options;
@@ -201,6 +201,10 @@ FcSearchRequest parse_fc_search(const json& doc) {
     } else {
       refuse("fc_search.placement", "fc_search.placement must be \"interpolate\" or \"bisect\"");
     }
+  }
+  if (doc.contains("prep_force_factor")) {
+    out.prep_force_factor = read_number(doc, "prep_force_factor", "fc_search.prep_force_factor",
+                                        k_prep_force_factor_min, k_prep_force_factor_max, false);
   }
   if (doc.contains("pi_job")) {
     const json& pi_job = doc.at("pi_job");
@@ -283,6 +287,11 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   if (request.contains("fc_search")) {
     plan.fc_search = parse_fc_search(request.at("fc_search"));
     if (seeds.size() != 1) refuse("seeds", "an fc_search takes exactly one seed, got " + std::to_string(seeds.size()));
+    if (plan.fc_search->prep_force_factor && plan.defaults.contains("prep_force")) {
+      refuse("fc_search.prep_force_factor",
+             "fc_search.prep_force_factor sets each series' prep_force from its continuum estimate: give it or "
+             "defaults.prep_force, not both");
+    }
   }
 
   const Axis forces = plan.fc_search ? Axis{{json(0.0)}, {"fc_search"}} : parse_forces(request);
@@ -292,6 +301,9 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   if (plan.fc_search && plan.fc_search->pi_job == FcSearchRequest::PiJob::relaxation) {
     scene_defaults["stop"] = {{"rule", "fixed"}, {"time", k_pi_job_production_time}};
   }
+  // Under prep_force_factor the forced jobs prepare at K f_est, which this job's Pi gives: its
+  // own preparation flow at the scene default would be computed for nothing.
+  if (plan.fc_search && plan.fc_search->prep_force_factor) scene_defaults["prep_time"] = 0.0;
   const auto series = static_cast<std::int64_t>(phi0s.values.size() * Hs.values.size());
   const std::int64_t jobs = series * static_cast<std::int64_t>(forces.values.size() * seeds.size());
   if (jobs > max_jobs) {

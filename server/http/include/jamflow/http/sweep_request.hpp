@@ -58,7 +58,20 @@ struct FcSearchRequest {
   // particle-steps and its first two minutes (docs/time-to-answer.md).
   enum class PiJob { relaxation, static_run };
   PiJob pi_job = PiJob::relaxation;
+  // The preparation flow of the forced jobs, as a multiple K of the series' continuum estimate:
+  // prep_force = K f_est, f_est = 2 mu_s Pi/(rho_s phi0 H) with the request's mu_s (Eq:fc; not
+  // the learned one, so a series' family never changes). nullopt (the default): the scene's
+  // prep_force (0.05/H, some 20 f_c). The paper only asks for "an external force large enough
+  // to generate flow"; a gentler one carries less momentum into the switch, so the deceleration
+  // after it is shorter (docs/time-to-answer.md, "Gentle preparation"). A series whose bracket
+  // climbs to f_low >= prep_force/k_prep_force_margin fails: the preparation was not large.
+  std::optional<double> prep_force_factor;
 };
+
+// fc_search.prep_force_factor's range, and how far above f_c the preparation must stay.
+inline constexpr double k_prep_force_factor_min = 2.0;
+inline constexpr double k_prep_force_factor_max = 1000.0;
+inline constexpr double k_prep_force_margin = 2.0;
 
 // The API's name of a PiJob: "relaxation" or "static_run".
 inline const char* pi_job_name(FcSearchRequest::PiJob job) {
