@@ -187,7 +187,8 @@ TEST_F(LeaseTest, TheLeaseApiIsRefusedOnANonLoopbackAddressWithoutAToken) {
 
 TEST_F(LeaseTest, AJobOfAKilledNodeResumesOnAnotherNodeFromItsUploadedCheckpoint) {
   ASSERT_TRUE(start_server()) << read_text(server_log());
-  const std::string scene = tiny_scene(0.01, 7, 10000.0);
+  // Long enough that node1 is killed in the middle: about 3 s here, at least 10000 time units.
+  const std::string scene = tiny_scene(0.01, 7, store::testing::stop_time_lasting(3.0, 10000.0));
   write_text(m_dir.file("scene.json"), scene);
   Child reference({JAMFLOW_WORKER_BIN, "run", m_dir.file("scene.json"), "--out", m_dir.file("reference.json")},
                   m_dir.file("reference.log"));

@@ -1530,6 +1530,19 @@ TEST_F(ServerFixture, FcSearchPrepareAtAFactorOfTheEstimateAndFailWhenItIsNotLar
   EXPECT_LT(failed.at("series").at(0).at("f_low").get<double>(), model_fc(0.86, 50));
   EXPECT_EQ(m_server->search_pass(), 0);  // a failed series submits nothing more
 
+  // A factor that puts prep_force past the scene's limit (10) fails the series by name at once,
+  // instead of a scene refused on every pass: mu_s 5 at phi0 0.9, H 5 gives f_est 0.04.
+  const auto over = post_sweep({{"phi0", {0.9}}, {"H", {5}}, {"seeds", {4}}, {"defaults", {{"L", 10}}},
+                                {"fc_search", {{"mu_s", 5}, {"prep_force_factor", 1000}}}});
+  for (int round = 0; round < 5 && m_server->search_pass() + work_all() > 0; ++round) {
+  }
+  const json over_search = get_json("/v1/sweeps/" + std::to_string(over) + "/fc").at("search");
+  EXPECT_EQ(over_search.at("state"), "failed") << over_search.dump(2);
+  EXPECT_EQ(over_search.at("jobs_used"), 1);  // the f = 0 job alone
+  const std::string over_reason = over_search.at("series").at(0).at("reason");
+  EXPECT_NE(over_reason.find("exceeds the scene's limit 10"), std::string::npos) << over_reason;
+  EXPECT_NE(over_reason.find("fc_search.prep_force_factor must be at most"), std::string::npos) << over_reason;
+
   const auto before = footprint();
   for (const json& fc_search : {json{{"prep_force_factor", 1.5}}, json{{"prep_force_factor", "4"}},
                                 json{{"prep_force_factor", 1e4}}}) {
@@ -1549,6 +1562,26 @@ TEST_F(ServerFixture, FcSearchPrepareAtAFactorOfTheEstimateAndFailWhenItIsNotLar
                             "application/json");
   ASSERT_EQ(both->status, 400);
   EXPECT_EQ(json::parse(both->body).at("field"), "fc_search.prep_force_factor");
+  // The forced jobs' defaults are checked at submit, though the f = 0 job overrides prep_time
+  // (and stop): a bad one is refused by name, not on every pass later; prep_time 0 would leave
+  // the factor nothing to set.
+  for (const json& defaults : {json{{"prep_time", -5}}, json{{"prep_time", 0}}}) {
+    auto res = client().Post("/v1/sweeps",
+                             json({{"phi0", {0.85}}, {"H", {100}}, {"defaults", defaults},
+                                   {"fc_search", {{"prep_force_factor", 4}}}})
+                                 .dump(),
+                             "application/json");
+    ASSERT_EQ(res->status, 400) << defaults.dump();
+    EXPECT_EQ(json::parse(res->body).at("field"), "defaults.prep_time") << res->body;
+  }
+  auto bad_stop = client().Post(
+      "/v1/sweeps",
+      json({{"phi0", {0.85}}, {"H", {100}}, {"defaults", {{"stop", {{"rule", "steady"}, {"rel_tol", 5}}}}}, {"fc_search", json::object()}})
+          .dump(),
+      "application/json");
+  ASSERT_EQ(bad_stop->status, 400) << bad_stop->body;
+  EXPECT_NE(json::parse(bad_stop->body).at("field").get<std::string>().find("defaults.stop"), std::string::npos)
+      << bad_stop->body;
   EXPECT_EQ(footprint(), before);
 }
 

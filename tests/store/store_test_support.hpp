@@ -6,7 +6,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -19,6 +21,9 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
+#include "jamflow/scene.hpp"
+#include "jamflow/simulation.hpp"
 
 namespace jamflow::store::testing {
 
@@ -50,6 +55,23 @@ inline std::string tiny_scene(double f, int seed = 1, double stop_time = 20.0, d
                           {"f", f},        {"seed", seed},     {"prep_time", 5},
                           {"stop", {{"rule", "fixed"}, {"time", stop_time}}}, {"max_time", 1e6}};
   return scene.dump();
+}
+
+// The fixed-rule stop time after which tiny_scene(0.01) has run for about `seconds` of wall
+// time on this host as loaded now (measured once per process, in process, on a 2000-unit run),
+// and never less than `at_least`. A test that must catch a job in the middle asks for a few
+// seconds: on a quiet fast host the old fixed 12000 units took 0.4 s and the job ended before it
+// could be frozen or killed; on a slow loaded one `at_least` keeps the length it always had.
+inline double stop_time_lasting(double seconds, double at_least) {
+  static const double units_per_second = [] {
+    constexpr double probe = 2000.0;
+    jamflow::Simulation simulation(jamflow::parse_scene_text(tiny_scene(0.01, 1, probe)));
+    const auto start = std::chrono::steady_clock::now();
+    simulation.run();
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return probe / std::max(wall, 1e-3);
+  }();
+  return std::max(at_least, std::round(seconds * units_per_second / 1000.0) * 1000.0);
 }
 
 // Goes unstable within its first production steps (checked with `jamflow-worker run`).

@@ -25,9 +25,10 @@ using testing::TempDir;
 using testing::tiny_scene;
 using testing::wait_until;
 
-// 240k steps of 24 disks (about 15 s at the 4e5 particle-steps/s of a loaded 2-core host, a few
-// seconds on a quiet one): long enough to be caught in the middle; the waits below allow 90 s.
-constexpr double k_long_stop_time = 12000.0;
+// Long enough to be caught in the middle: about 3 s of wall time on this host, at least 240k
+// steps of 24 disks (about 15 s at the 4e5 particle-steps/s of a loaded 2-core host; 0.4 s on a
+// quiet Zen 5, which is why it is measured); the waits below allow 90 s.
+double long_stop_time() { return testing::stop_time_lasting(3.0, 12000.0); }
 
 class WorkerTest : public ::testing::Test {
  protected:
@@ -132,7 +133,7 @@ TEST_F(WorkerTest, FourProcessesRunTwoHundredJobsEachExactlyOnce) {
 // kill -9 of a worker mid-job: the job returns when its lease expires and resumes from its
 // checkpoint to a result bit-identical to an uninterrupted run.
 TEST_F(WorkerTest, KillNineMidJobResumesFromCheckpointBitIdentical) {
-  const std::string scene = tiny_scene(0.01, 7, k_long_stop_time);
+  const std::string scene = tiny_scene(0.01, 7, long_stop_time());
   std::unique_ptr<Process> reference = start_reference(scene, "reference");
   JobStore store = JobStore::open(db());
   const std::int64_t job_id = store.submit_sweep({"kill", "{}", 0, 3, {scene}}).job_ids[0];
@@ -168,7 +169,7 @@ TEST_F(WorkerTest, KillNineMidJobResumesFromCheckpointBitIdentical) {
 TEST_F(WorkerTest, ARunningJobBorrowsTheIdleSiblingsCoreAndHandsItBack) {
   // Half the long job: still running when the second is claimed, short on two threads of a
   // loaded host (a second thread on 24 disks only adds barrier waits).
-  const std::string first_scene = tiny_scene(0.01, 21, k_long_stop_time / 2.0);
+  const std::string first_scene = tiny_scene(0.01, 21, long_stop_time() / 2.0);
   const std::string second_scene = tiny_scene(0.01, 22, 200.0);
   std::unique_ptr<Process> first_reference = start_reference(first_scene, "first");
   std::unique_ptr<Process> second_reference = start_reference(second_scene, "second");
@@ -201,7 +202,7 @@ TEST_F(WorkerTest, ARunningJobBorrowsTheIdleSiblingsCoreAndHandsItBack) {
 
 // SIGTERM: the worker checkpoints and releases its job at once, without spending an attempt.
 TEST_F(WorkerTest, SigtermReleasesAtOnceWithoutCountingAnAttempt) {
-  const std::string scene = tiny_scene(0.01, 8, k_long_stop_time);
+  const std::string scene = tiny_scene(0.01, 8, long_stop_time());
   std::unique_ptr<Process> reference = start_reference(scene, "reference");
   JobStore store = JobStore::open(db());
   const std::int64_t job_id = store.submit_sweep({"term", "{}", 0, 3, {scene}}).job_ids[0];
@@ -272,7 +273,7 @@ TEST_F(WorkerTest, UnstableJobFailsAfterOneAttemptAndTheRestComplete) {
 // A stale worker, with processes: a worker frozen past its lease (SIGSTOP) is taken over; when it
 // wakes up its heartbeat finds the lease lost and it writes nothing.
 TEST_F(WorkerTest, StaleWorkerProcessCannotWriteItsResult) {
-  const std::string scene = tiny_scene(0.01, 9, k_long_stop_time);
+  const std::string scene = tiny_scene(0.01, 9, long_stop_time());
   std::unique_ptr<Process> reference = start_reference(scene, "reference");
   JobStore store = JobStore::open(db());
   const std::int64_t job_id = store.submit_sweep({"stale", "{}", 0, 3, {scene}}).job_ids[0];
@@ -365,7 +366,7 @@ TEST_F(WorkerTest, DamagedCheckpointIsDetectedAndTheJobStillCompletes) {
 // Cancelling a sweep stops its running job at the next heartbeat.
 TEST_F(WorkerTest, CancelStopsARunningJobAtItsNextHeartbeat) {
   JobStore store = JobStore::open(db());
-  const SubmitResult sweep = store.submit_sweep({"cancel", "{}", 0, 3, {tiny_scene(0.01, 11, k_long_stop_time)}});
+  const SubmitResult sweep = store.submit_sweep({"cancel", "{}", 0, 3, {tiny_scene(0.01, 11, long_stop_time())}});
   std::unique_ptr<Process> worker = start_worker(1, {"--idle-exit", "--lease-seconds", "1"});
   ASSERT_TRUE(wait_until([&] { return store.get_job(sweep.job_ids[0])->job.state == JobState::running; }, 20.0));
   EXPECT_EQ(store.cancel_sweep(sweep.sweep_id)->stopping, 1);

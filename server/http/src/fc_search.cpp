@@ -78,13 +78,23 @@ nlohmann::json steady_stop(const nlohmann::json& defaults) {
 // fc_search.prep_force_factor: a preparation that is not "large enough to generate flow" well
 // above f_c fails the series, once the bracket's lower end has climbed to within
 // k_prep_force_margin of prep_force (or past it): the jobs would no longer switch down to f.
-void fail_if_preparation_too_small(SeriesSearch& s) {
-  if (!s.prep_force || !s.step.f_low || *s.step.f_low * k_prep_force_margin < *s.prep_force) return;
-  if (s.state != "run" && s.state != "converged") return;
+// A preparation above the scene's force limit fails the series too: no job could be submitted.
+void fail_if_preparation_too_small(SeriesSearch& s, double factor) {
+  if (!s.prep_force || (s.state != "run" && s.state != "converged")) return;
+  const std::string what = " (prep_force = " + exact_number(*s.prep_force) +
+                           " = fc_search.prep_force_factor x the f_estimate of the request's mu_s)";
+  if (*s.prep_force > SceneLimits::f_max) {
+    s.state = "failed";
+    s.reason = "prep_force exceeds the scene's limit " + exact_number(SceneLimits::f_max) + what +
+               ": fc_search.prep_force_factor must be at most " +
+               exact_number(SceneLimits::f_max / (*s.prep_force / factor)) + " for this series (allowed [" +
+               exact_number(k_prep_force_factor_min) + ", " + exact_number(k_prep_force_factor_max) + "])";
+    return;
+  }
+  if (!s.step.f_low || *s.step.f_low * k_prep_force_margin < *s.prep_force) return;
   s.state = "failed";
   s.reason = "the bracket's lower end f_low = " + exact_number(*s.step.f_low) + " is at or above prep_force/" +
-             exact_number(k_prep_force_margin) + " (prep_force = " + exact_number(*s.prep_force) +
-             " = fc_search.prep_force_factor x f_estimate): the preparation flow is not large enough above f_c; " +
+             exact_number(k_prep_force_margin) + what + ": the preparation flow is not large enough above f_c; " +
              "raise fc_search.prep_force_factor (allowed [" + exact_number(k_prep_force_factor_min) + ", " +
              exact_number(k_prep_force_factor_max) + "])";
 }
@@ -235,7 +245,9 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       }
     }
     if (s.Pi) s.f_estimate = analysis::continuum_fc(request.mu_s, *s.Pi, s.phi0, s.H);
-    if (s.f_estimate && request.prep_force_factor) s.prep_force = *request.prep_force_factor * *s.f_estimate;
+    if (s.f_estimate && *s.Pi > 0.0 && request.prep_force_factor) {
+      s.prep_force = *request.prep_force_factor * *s.f_estimate;
+    }
     s.onset = analysis::extrapolate_onset(s.H, settled);
     const analysis::OnsetExtrapolation* onset = request.onset ? &s.onset : nullptr;
     if (cancelled) {
@@ -259,7 +271,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       s.state = s.step.state;
       s.reason = s.step.reason;
     }
-    fail_if_preparation_too_small(s);
+    fail_if_preparation_too_small(s, request.prep_force_factor.value_or(1.0));
     if (s.state == "waiting" || s.state == "run") any_running = true;
     if (s.state == "failed") any_failed = true;
     if (s.state != "run" && s.state != "converged") {
@@ -307,12 +319,16 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     } else if (shares[r] == 1) {
       continue;
     }
-    s.step = analysis::fc_search_step(request.options, s.H, *s.f_estimate, series_flux[running[r]], shares[r],
-                                      request.onset ? &s.onset : nullptr);
+    auto step = analysis::fc_search_step(request.options, s.H, *s.f_estimate, series_flux[running[r]], shares[r],
+                                         request.onset ? &s.onset : nullptr);
+    // A larger share that fails (its forces would pass max_jobs) keeps the first look's step of
+    // one force: the search goes on with fewer forces, as when the workers are busy.
+    if (step.state == "failed" && !first_bracket) continue;
+    s.step = std::move(step);
     s.state = s.step.state;
     s.reason = s.step.reason;
     s.unsettled = unsettled_bracket_ends(series_done[running[r]], s.step.f_low, s.step.f_high);
-    fail_if_preparation_too_small(s);
+    fail_if_preparation_too_small(s, request.prep_force_factor.value_or(1.0));
   }
   // Confirmation (confirm_f_c): a converged bracket whose f_high rests on a classified "above"
   // runs that force to the full steady rule before it is the answer.

@@ -326,6 +326,26 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
     }
     plan.seeds.push_back(seed.get<std::uint64_t>());
   }
+  // The search's forced jobs take the request's defaults as they are (the f = 0 job's stop and,
+  // under prep_force_factor, its prep_time are the search's own): checked here once per
+  // (phi0, H), at f_max, so a bad default is refused by name now and not on every later pass.
+  if (plan.fc_search) {
+    if (plan.fc_search->prep_force_factor && plan.defaults.contains("prep_time") &&
+        plan.defaults.at("prep_time").is_number() && plan.defaults.at("prep_time").get<double>() == 0.0) {
+      refuse("defaults.prep_time", "defaults.prep_time 0 means no preparation flow, which leaves "
+                                   "fc_search.prep_force_factor nothing to set: give prep_time > 0 or drop the factor");
+    }
+    const Axis forced{{json(plan.fc_search->options.f_max)}, {"fc_search.f_max"}};
+    for (std::size_t i = 0; i < phi0s.values.size(); ++i) {
+      for (std::size_t j = 0; j < Hs.values.size(); ++j) {
+        try {
+          (void)make_scene(plan.defaults, phi0s.values[i], Hs.values[j], forced.values[0], seeds[0]);
+        } catch (const SceneError& e) {
+          refuse(request_field(e.field(), phi0s, i, Hs, j, forced, 0, 0), e.what());
+        }
+      }
+    }
+  }
   plan.scenes.reserve(static_cast<std::size_t>(jobs));
   for (std::size_t i = 0; i < phi0s.values.size(); ++i) {
     for (std::size_t j = 0; j < Hs.values.size(); ++j) {
