@@ -474,7 +474,8 @@ nlohmann::json search_json(const SearchState& state) {
   nlohmann::json series = nlohmann::json::array();
   for (const auto& s : state.series) {
     series.push_back({{"phi0", s.phi0}, {"H", s.H}, {"state", s.state}, {"f_estimate", opt(s.f_estimate)},
-                      {"Pi", opt(s.Pi)}, {"prep_force", opt(s.prep_force)}, {"f_low", opt(s.step.f_low)}, {"f_high", opt(s.step.f_high)},
+                      {"Pi", opt(s.Pi)}, {"prep_force", opt(s.prep_force)}, {"f_low", opt(s.step.f_low)},
+                      {"f_high", opt(s.step.f_high)},
                       {"f_c", s.state == "converged" ? opt(s.step.f_c) : opt(s.step.f_high)}, {"jobs", s.jobs},
                       {"unsettled", s.unsettled}, {"mu_s_source", s.mu_s_source}, {"reason", s.reason},
                       {"onset", onset_json(s.onset)}, {"onset_placed", s.step.onset_placed},
@@ -587,34 +588,35 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
   for (const auto& s : state.series) {
     if (s.state != "run") continue;
     // Every forced job of the series prepares at its prep_force (prep_force_factor): one family.
-    auto make_scene = [&s](nlohmann::json scene_defaults, double phi0, double H, double f, const nlohmann::json& seed) {
+    auto series_scene = [&s](nlohmann::json scene_defaults, double phi0, double H, double f,
+                             const nlohmann::json& seed) {
       if (s.prep_force) scene_defaults["prep_force"] = *s.prep_force;
       return http::make_scene(scene_defaults, phi0, H, f, seed);
     };
     const bool final_round = classified_final && s.step.final_round;
     for (double f : s.step.next_f) {
-      next.scenes.push_back(make_scene(final_round ? final_defaults : defaults, s.phi0, s.H, f, seed));
+      next.scenes.push_back(series_scene(final_round ? final_defaults : defaults, s.phi0, s.H, f, seed));
       nlohmann::json force = {{"phi0", s.phi0}, {"H", s.H}, {"f", f}};
       if (final_round) force["final_round"] = true;
       if (s.step.interpolated) force["interpolated"] = true;
       forces.push_back(std::move(force));
     }
     for (double f : s.probe_f) {
-      next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
+      next.scenes.push_back(series_scene(probe_defaults, s.phi0, s.H, f, seed));
       forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"onset_probe", true}});
     }
     for (double f : s.confirm_f) {
-      next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
+      next.scenes.push_back(series_scene(probe_defaults, s.phi0, s.H, f, seed));
       forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"confirm", true}});
     }
     for (double f : s.replica_f) {
-      next.scenes.push_back(make_scene(probe_defaults, s.phi0, s.H, f, seed));
+      next.scenes.push_back(series_scene(probe_defaults, s.phi0, s.H, f, seed));
       forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"replica", true}});
     }
     for (const auto& [f, time] : s.extend) {
       nlohmann::json extend_defaults = probe_defaults;
       extend_defaults["max_time"] = time;
-      next.scenes.push_back(make_scene(extend_defaults, s.phi0, s.H, f, seed));
+      next.scenes.push_back(series_scene(extend_defaults, s.phi0, s.H, f, seed));
       forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"extend", true}, {"max_time", time}});
     }
   }
