@@ -79,7 +79,7 @@ nlohmann::json steady_stop(const nlohmann::json& defaults) {
 // above f_c fails the series, once the bracket's lower end has climbed to within
 // k_prep_force_margin of prep_force (or past it): the jobs would no longer switch down to f.
 // A preparation above the scene's force limit fails the series too: no job could be submitted.
-void fail_if_preparation_too_small(SeriesSearch& s, double factor) {
+void fail_on_unfit_preparation(SeriesSearch& s, double factor) {
   if (!s.prep_force || (s.state != "run" && s.state != "converged")) return;
   const std::string what = " (prep_force = " + exact_number(*s.prep_force) +
                            " = fc_search.prep_force_factor x the f_estimate of the request's mu_s)";
@@ -187,7 +187,6 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
   }
   for (const auto& [family, steps] : preparation_of_family) out.preparation_particle_steps += steps;
   out.particle_steps_used += out.preparation_particle_steps;
-  bool any_running = false, any_failed = false;
   std::vector<std::vector<analysis::FluxPoint>> series_flux;
   std::vector<std::vector<const JobPoint*>> series_done;
   std::vector<std::vector<analysis::FluxPoint>> series_settled;
@@ -271,9 +270,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       s.state = s.step.state;
       s.reason = s.step.reason;
     }
-    fail_if_preparation_too_small(s, request.prep_force_factor.value_or(1.0));
-    if (s.state == "waiting" || s.state == "run") any_running = true;
-    if (s.state == "failed") any_failed = true;
+    fail_on_unfit_preparation(s, request.prep_force_factor.value_or(1.0));
     if (s.state != "run" && s.state != "converged") {
       // Report the bracket so far even while waiting or after a failure.
       std::vector<analysis::FluxPoint> done = flux;
@@ -328,7 +325,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     s.state = s.step.state;
     s.reason = s.step.reason;
     s.unsettled = unsettled_bracket_ends(series_done[running[r]], s.step.f_low, s.step.f_high);
-    fail_if_preparation_too_small(s, request.prep_force_factor.value_or(1.0));
+    fail_on_unfit_preparation(s, request.prep_force_factor.value_or(1.0));
   }
   // Confirmation (confirm_f_c): a converged bracket whose f_high rests on a classified "above"
   // runs that force to the full steady rule before it is the answer.
@@ -342,7 +339,6 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       s.step.next_f.clear();
       s.reason = "the bracket converged on f_high = " + std::to_string(p->f) + ", whose side the classify rule " +
                  "answered (job " + std::to_string(p->id) + "): it runs once more to the full steady rule";
-      any_running = true;
       break;
     }
   }
@@ -376,7 +372,6 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
                   "to max_time " + exact_number(time) + " (extend_unsettled);";
     }
     s.reason.pop_back();
-    any_running = true;
   }
   // Replicas (replicas K): a converged bracket's ends run K more times to the full steady rule
   // with f moved up by 1..K units in the last place; then each end's flowing fraction, its own
@@ -432,7 +427,6 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       s.reason = "the bracket converged: its ends run " + std::to_string(request.replicas) +
                  " more times to the full steady rule, f moved up by 1.." + std::to_string(request.replicas) +
                  " units in the last place (replicas)";
-      any_running = true;
       continue;
     }
     s.replicas_low = low;
@@ -455,11 +449,12 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     s.probe_f = analysis::onset_probe_forces(s.onset, *s.step.f_low, *s.step.f_high, probes_done,
                                              request.options.rel_tol);
   }
-  // From the series' final states: a series the second look failed no longer runs.
-  any_running = std::any_of(out.series.begin(), out.series.end(),
-                            [](const SeriesSearch& s) { return s.state == "waiting" || s.state == "run"; });
-  any_failed = std::any_of(out.series.begin(), out.series.end(),
-                           [](const SeriesSearch& s) { return s.state == "failed"; });
+  // From the series' final states (confirmation, extension and replicas set "run"; the second
+  // look or the preparation check may have failed one).
+  const bool any_running = std::any_of(out.series.begin(), out.series.end(),
+                                       [](const SeriesSearch& s) { return s.state == "waiting" || s.state == "run"; });
+  const bool any_failed = std::any_of(out.series.begin(), out.series.end(),
+                                      [](const SeriesSearch& s) { return s.state == "failed"; });
   if (cancelled) {
     out.state = "cancelled";
   } else if (any_running) {

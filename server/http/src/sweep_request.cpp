@@ -149,7 +149,8 @@ std::string request_field(const std::string& scene_field, const Axis& phi0, std:
 FcSearchRequest parse_fc_search(const json& doc) {
   if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"rel_tol\": 0.05}");
   refuse_unknown_keys(doc, {"rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs", "classify",
-                            "confirm_f_c", "extend_unsettled", "forces_per_round", "onset", "pi_job", "placement", "prep_force_factor", "replicas"},
+                            "confirm_f_c", "extend_unsettled", "forces_per_round", "onset", "pi_job", "placement",
+                            "prep_force_factor", "replicas"},
                       "fc_search.");
   FcSearchRequest out;
   auto& o = out.options;
