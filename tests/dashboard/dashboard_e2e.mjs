@@ -3,7 +3,8 @@
 // file, a tiny sweep submitted over HTTP, the progress bar watched to 100%, every figure's
 // series and points read from the page (the uPlot charts' own data) and compared with the
 // submitted grid, a CSV download, hover and keyboard read-outs, the jobs filter, one job's
-// profiles, and a running sweep cancelled from the page with the token. Screenshots go to
+// profiles, a tiny f_c search's summary and series table against /fc, and a running sweep
+// cancelled from the page with the token. Screenshots go to
 // --out (CI artifacts). Exit 0 pass, 1 fail, 77 skipped (no Chromium or no playwright-core).
 // Usage: node dashboard_e2e.mjs --server BIN --worker BIN --web DIR --out DIR [--chromium BIN]
 import assert from 'node:assert/strict';
@@ -86,6 +87,9 @@ async function api(base, method, path, body) {
 // The tiny sweep: 3 packing fractions x 1 channel x (f = 0 and 3 forces), seconds of compute.
 const grid = { phi0: [0.8, 0.84, 0.88], H: [10], f: [0, 1e-4, 1e-3, 1e-2] };
 const tiny = { name: 'dashboard e2e', ...grid, defaults: { L: 20, prep_time: 20, stop: { rule: 'fixed', time: 100 } } };
+// A tiny f_c search (one series, a coarse rel_tol, the gentle preparation): seconds of compute.
+const tinySearch = { name: 'dashboard e2e search', phi0: [0.88], H: [10], seeds: [1], defaults: { L: 20, prep_time: 20 },
+  fc_search: { rel_tol: 0.3, prep_force_factor: 4 } };
 // The sweep to cancel: long enough to be running when the page cancels it.
 const long = { name: 'to cancel', phi0: [0.82], H: [20], f: [1e-3, 2e-3, 3e-3, 4e-3], defaults: { L: 40, prep_time: 20, stop: { rule: 'fixed', time: 50000 }, max_time: 50000 } };
 
@@ -263,6 +267,34 @@ try {
   assert.ok(overflow <= 1, `the narrow page does not scroll sideways (${overflow} px)`);
   await page.screenshot({ path: join(args.out, 'dashboard-narrow.png') });
   await page.setViewportSize({ width: 1280, height: 900 });
+
+  // An f_c search: its page names the preparation and shows each series' bracket as /fc has it.
+  const searchId = (await api(base, 'POST', '/v1/sweeps', tinySearch)).id;
+  await page.goto(`${base}/#/sweep/${searchId}`);
+  await page.locator('.search h2', { hasText: 'f_c search: converged' }).waitFor({ timeout: k_compute_ms });
+  await page.waitForSelector('main[data-finished="true"]', { timeout: 20000 });
+  const answer = (await api(base, 'GET', `/v1/sweeps/${searchId}/fc`)).search;
+  assert.equal(answer.state, 'converged');
+  const summaryLine = await page.locator('.search p').first().textContent();
+  assert.match(summaryLine, new RegExp(`rel_tol ${tinySearch.fc_search.rel_tol}\\b`));
+  assert.match(summaryLine, /preparation flow at 4 × f estimate/, 'the summary names the gentle preparation');
+  assert.match(summaryLine, new RegExp(`; ${answer.jobs_used} jobs used, a uniform grid of the same resolution would need ${answer.uniform_grid_jobs}\\.`));
+  const cells = await page.locator('table.search-series tbody tr').evaluateAll((rows) => rows.map((r) => [...r.cells].map((c) => c.textContent)));
+  assert.equal(cells.length, answer.series.length, 'one table row per series');
+  const close = (text, value) => Math.abs(Number(text) - value) <= 1e-3 * Math.abs(value);
+  answer.series.forEach((s, i) => {
+    const [phi0, H, state, fEstimate, fLow, fHigh, fC, jobs] = cells[i];
+    assert.equal(Number(phi0), s.phi0);
+    assert.equal(Number(H), s.H);
+    assert.equal(state, s.state);
+    assert.ok(s.f_low > 0 && s.f_high > s.f_low && s.f_c === s.f_high, `series ${i} converged on a bracket`);
+    for (const [text, value, name] of [[fEstimate, s.f_estimate, 'f estimate'], [fLow, s.f_low, 'f_low'], [fHigh, s.f_high, 'f_high'], [fC, s.f_c, 'f_c']]) {
+      assert.ok(close(text, value), `series ${i}: the page's ${name} ${text} is /fc's ${value}`);
+    }
+    assert.equal(Number(jobs), s.jobs);
+  });
+  log(`search ${searchId}: ${cells.map((c) => c.join(' | ')).join('; ')}`);
+  await page.screenshot({ path: join(args.out, 'dashboard-search.png'), fullPage: true });
 
   // Cancel a running sweep from its page: refused without the token, done with it.
   const longId = (await api(base, 'POST', '/v1/sweeps', long)).id;
