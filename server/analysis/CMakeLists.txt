@@ -7,6 +7,7 @@ add_library(jamflow_analysis STATIC
   src/fc_search.cpp
   src/onset_extrapolation.cpp
   src/replicas.cpp
+  src/flowing_logistic.cpp
   src/continuum_model.cpp
   src/continuum_fit.cpp
 )

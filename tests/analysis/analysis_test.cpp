@@ -658,3 +658,84 @@ TEST(Replicas, FlowingFractionHasTheWilsonInterval) {
   EXPECT_THROW(ja::flowing_fraction(4, 3), std::invalid_argument);
   EXPECT_THROW(ja::flowing_fraction(-1, 3), std::invalid_argument);
 }
+
+namespace {
+// Runs drawn from P(flow | f) = 1/(1 + exp(-(ln f - ln f_50)/w)) at forces uniform in ln f over
+// [f_50/1.4, 1.4 f_50]: the coin flips near f_c with a known answer.
+std::vector<ja::SideSample> logistic_runs(std::mt19937_64& rng, int n, double f_50, double w) {
+  std::uniform_real_distribution<double> x(std::log(f_50 / 1.4), std::log(f_50 * 1.4)), u(0.0, 1.0);
+  std::vector<ja::SideSample> out;
+  for (int i = 0; i < n; ++i) {
+    const double ln_f = x(rng);
+    out.push_back({std::exp(ln_f), u(rng) < 1.0 / (1.0 + std::exp(-(ln_f - std::log(f_50)) / w))});
+  }
+  return out;
+}
+}  // namespace
+
+// Many runs: the fit recovers f_50 and the width it was drawn with.
+TEST(FlowingLogistic, RecoversFHalfAndTheWidthFromManyRuns) {
+  std::mt19937_64 rng(11);
+  const double f_50 = 2.5e-5, w = 0.05;
+  const auto fit = ja::fit_flowing_logistic(logistic_runs(rng, 2000, f_50, w));
+  ASSERT_TRUE(fit.ok) << fit.reason;
+  EXPECT_TRUE(fit.bounded);
+  EXPECT_EQ(fit.runs, 2000);
+  EXPECT_NEAR(fit.f_50 / f_50, 1.0, 0.01);
+  EXPECT_LT(fit.f_low, f_50);
+  EXPECT_GT(fit.f_high, f_50);
+  EXPECT_LT(fit.f_high / fit.f_low, 1.03);  // 2000 runs pin f_50 to about 1 %
+  EXPECT_NEAR(fit.width / w, 1.0, 0.2);
+}
+
+// The 95 % profile interval covers the true f_50 about 95 % of the time with 40 runs a search:
+// 200 searches, at least 180 covered (the binomial 99.9 % lower bound for p = 0.95 is 178).
+TEST(FlowingLogistic, TheIntervalCoversTheTrueFHalfAtItsLevel) {
+  std::mt19937_64 rng(5);
+  const double f_50 = 1e-5, w = 0.08;
+  int covered = 0, fits = 0;
+  for (int search = 0; search < 200; ++search) {
+    const auto fit = ja::fit_flowing_logistic(logistic_runs(rng, 40, f_50, w));
+    if (!fit.ok) continue;
+    ++fits;
+    if (fit.f_low <= f_50 && f_50 <= fit.f_high) ++covered;
+  }
+  EXPECT_EQ(fits, 200);
+  EXPECT_GE(covered, 180) << covered << " of " << fits;
+  EXPECT_LE(covered, 200);
+}
+
+// One run per force and no force answered both ways (a bisection): f_50 inside the bracket,
+// the interval around it and short of the runs beyond (0.8 and 1.25 below and above);
+// all on one side, no runs, or a bad force: no fit, said why.
+TEST(FlowingLogistic, SeparableRunsPutFHalfInTheBracketAndOneSidedOnesGiveNoFit) {
+  std::vector<ja::SideSample> bisection = {{0.5, false}, {0.8, false}, {0.95, false},
+                                           {1.0, true},  {1.25, true}, {2.0, true}};
+  const auto fit = ja::fit_flowing_logistic(bisection);
+  ASSERT_TRUE(fit.ok) << fit.reason;
+  EXPECT_TRUE(fit.bounded);
+  EXPECT_GT(fit.f_50, 0.95);
+  EXPECT_LT(fit.f_50, 1.0);
+  EXPECT_LT(fit.f_low, 0.95);
+  EXPECT_GT(fit.f_high, 1.0);
+  EXPECT_GT(fit.f_low, 0.8);
+  EXPECT_LT(fit.f_high, 1.25);
+  EXPECT_NEAR(fit.width, ja::k_logistic_width_min, 1e-12);
+  // Replicas that answer both ways at the ends widen the transition and the interval.
+  auto replicated = bisection;
+  for (const auto& extra : std::vector<ja::SideSample>{{0.95, true}, {0.95, false}, {1.0, false}, {1.0, true}}) {
+    replicated.push_back(extra);
+  }
+  const auto wider = ja::fit_flowing_logistic(replicated);
+  ASSERT_TRUE(wider.ok);
+  EXPECT_GT(wider.width, 10 * ja::k_logistic_width_min);
+  EXPECT_GT(wider.f_high / wider.f_low, fit.f_high / fit.f_low);
+  EXPECT_EQ(wider.runs, 10);
+  EXPECT_EQ(wider.flowing, 5);
+  const auto below = ja::fit_flowing_logistic({{1.0, false}, {2.0, false}});
+  EXPECT_FALSE(below.ok);
+  EXPECT_NE(below.reason.find("every run stays below"), std::string::npos) << below.reason;
+  EXPECT_FALSE(ja::fit_flowing_logistic({}).ok);
+  EXPECT_THROW(ja::fit_flowing_logistic({{0.0, true}, {1.0, false}}), std::invalid_argument);
+  EXPECT_THROW(ja::fit_flowing_logistic({{std::nan(""), true}}), std::invalid_argument);
+}

@@ -283,7 +283,7 @@ try {
   assert.equal(cells.length, answer.series.length, 'one table row per series');
   const close = (text, value) => Math.abs(Number(text) - value) <= 1e-3 * Math.abs(value);
   answer.series.forEach((s, i) => {
-    const [phi0, H, state, fEstimate, fLow, fHigh, fC, jobs] = cells[i];
+    const [phi0, H, state, fEstimate, fLow, fHigh, fC, fit, jobs] = cells[i];
     assert.equal(Number(phi0), s.phi0);
     assert.equal(Number(H), s.H);
     assert.equal(state, s.state);
@@ -292,6 +292,10 @@ try {
       assert.ok(close(text, value), `series ${i}: the page's ${name} ${text} is /fc's ${value}`);
     }
     assert.equal(Number(jobs), s.jobs);
+    assert.ok(s.flowing_fit.ok, `series ${i} has a logistic fit: ${s.flowing_fit.reason}`);
+    const [f50, lo, hi] = fit.match(/^(\S+) \[(\S+), (\S+)\]$/)?.slice(1) ?? [];
+    assert.ok(close(f50, s.flowing_fit.f_50) && close(lo, s.flowing_fit.interval[0]) && close(hi, s.flowing_fit.interval[1]),
+      `series ${i}: the page's f_50 [95 %] ${fit} is /fc's ${JSON.stringify(s.flowing_fit)}`);
   });
   log(`search ${searchId}: ${cells.map((c) => c.join(' | ')).join('; ')}`);
   await page.screenshot({ path: join(args.out, 'dashboard-search.png'), fullPage: true });

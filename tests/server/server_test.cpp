@@ -1429,6 +1429,19 @@ TEST_F(ServerFixture, FcSearchReplicasReportTheFlowingFractionAtEachEndAndLeaveT
   EXPECT_LT(high.at("interval").at(0).get<double>(), 0.5);
   EXPECT_GT(high.at("interval").at(1).get<double>(), 0.5);
   EXPECT_EQ(done.at("replicas").at("agree"), false);
+  // The logistic fit over every answered run, the replicas included: f_high answered both ways,
+  // so f_50 sits at it, inside its 95 % interval; f_low's three arrests keep the interval above it.
+  const json& fit = done.at("flowing_fit");
+  ASSERT_EQ(fit.at("ok"), true) << fit.dump();
+  EXPECT_EQ(fit.at("bounded"), true);
+  EXPECT_LT(fit.at("runs").get<int>(), done.at("jobs").get<int>());  // the unstable replica is left out
+  EXPECT_GT(fit.at("flowing").get<int>(), 0);
+  EXPECT_LT(fit.at("flowing").get<int>(), fit.at("runs").get<int>());
+  const double f_50 = fit.at("f_50");
+  EXPECT_NEAR(f_50 / f_high, 1.0, 1e-3) << fit.dump();
+  EXPECT_GT(fit.at("interval").at(0).get<double>(), f_low);
+  EXPECT_LT(fit.at("interval").at(0).get<double>(), f_high);
+  EXPECT_GT(fit.at("interval").at(1).get<double>(), f_high);
   // The unstable replica is named, with its force to every digit, and undoes nothing.
   const std::string reason = done.at("reason");
   EXPECT_NE(reason.find("unstable"), std::string::npos) << reason;
@@ -1446,6 +1459,20 @@ TEST_F(ServerFixture, FcSearchReplicasReportTheFlowingFractionAtEachEndAndLeaveT
   EXPECT_EQ(plain_series.at("f_low"), f_low);
   EXPECT_EQ(plain_series.at("f_high"), f_high);
   EXPECT_TRUE(plain_series.at("replicas").is_null());
+  // One run per force, no force both ways: f_50 inside the bracket, the interval around it.
+  const json& plain_fit = plain_series.at("flowing_fit");
+  ASSERT_EQ(plain_fit.at("ok"), true) << plain_fit.dump();
+  EXPECT_GT(plain_fit.at("f_50").get<double>(), f_low);
+  EXPECT_LT(plain_fit.at("f_50").get<double>(), f_high);
+  EXPECT_LT(plain_fit.at("interval").at(0).get<double>(), f_low);
+  EXPECT_GT(plain_fit.at("interval").at(1).get<double>(), f_high);
+  // Every forced force once: a confirmation's answer replaces the classified run's at its force.
+  std::set<double> forces;
+  const json plain_jobs = get_json("/v1/sweeps/" + std::to_string(plain) + "/jobs");
+  for (const auto& job : plain_jobs.at("jobs")) {
+    if (job.at("f").get<double>() > 0.0) forces.insert(job.at("f").get<double>());
+  }
+  EXPECT_EQ(plain_fit.at("runs").get<std::size_t>(), forces.size());
   // An end at f_max takes its replicas downwards: a scene above f_max would be refused.
   // The synthetic Q reaches Q_th = 1e-4 H^2 at f = model_fc (1 + sqrt(1e-4/(alpha sqrt(dphi)))):
   // the cap just above that makes f_high = f_max.

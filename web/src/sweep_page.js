@@ -125,16 +125,28 @@ export function sweepPage(main, id) {
     return r.replicating?.length ? `${r.replicating.length} running` : '–';
   }
 
+  // flowing_fit: f_50 where half the series' runs flow, e.g. "1.62e-5 [1.48e-5, 1.7e-5]".
+  function fitText(fit) {
+    if (!fit?.ok) return '–';
+    return `${num(fit.f_50)} [${num(fit.interval[0])}, ${num(fit.interval[1])}]${fit.bounded ? '' : ' (open)'}`;
+  }
+  function fitTitle(fit) {
+    if (!fit) return '';
+    return fit.ok ? `logistic fit over ${fit.runs} runs, ${fit.flowing} flowing; width ${num(fit.width)} in ln f${fit.reason ? `; ${fit.reason}` : ''}`
+      : fit.reason;
+  }
+
   function renderSearch(s) {
     if (!s) { search.replaceChildren(); return; }
     search.replaceChildren(el('h2', {}, `f_c search: ${s.state}`),
       el('p', {}, `rel_tol ${num(s.rel_tol)}, μ_s ${num(s.mu_s)}${s.prep_force_factor != null ? `, preparation flow at ${num(s.prep_force_factor)} × f estimate` : ''}; ${s.jobs_used} jobs used, a uniform grid of the same resolution would need ${s.uniform_grid_jobs}.`),
       el('div', { className: 'scroll' }, el('table', { className: 'search-series' },
-        el('thead', {}, el('tr', {}, ['φ0', 'H', 'state', 'f estimate', 'f_low', 'f_high', 'f_c', 'jobs', 'replicas', 'reason'].map((h) => el('th', { scope: 'col' }, h)))),
+        el('thead', {}, el('tr', {}, ['φ0', 'H', 'state', 'f estimate', 'f_low', 'f_high', 'f_c', 'f_50 [95 %]', 'jobs', 'replicas', 'reason'].map((h) => el('th', { scope: 'col' }, h)))),
         el('tbody', {}, ...s.series.map((r) => el('tr', {},
           el('td', { className: 'num' }, num(r.phi0)), el('td', { className: 'num' }, num(r.H)), el('td', {}, r.extending?.length ? `${r.state} (extending ${r.extending.length} unsettled)` : r.state),
           el('td', { className: 'num' }, num(r.f_estimate)), el('td', { className: 'num' }, num(r.f_low)),
           el('td', { className: 'num' }, num(r.f_high)), el('td', { className: 'num' }, num(r.f_c)),
+          el('td', { className: 'num', title: fitTitle(r.flowing_fit) }, fitText(r.flowing_fit)),
           el('td', { className: 'num' }, r.jobs), el('td', {}, replicaText(r)), el('td', {}, r.reason ?? '')))))));
   }
 

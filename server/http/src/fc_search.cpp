@@ -114,6 +114,19 @@ nlohmann::json extending_json(const SeriesSearch& s) {
   return out;
 }
 
+// f_50 where half the series' answered runs flow, with its 95 % profile interval.
+nlohmann::json flowing_fit_json(const SeriesSearch& s) {
+  const auto fit = analysis::fit_flowing_logistic(s.sides);
+  return {{"ok", fit.ok},
+          {"reason", fit.reason},
+          {"runs", fit.runs},
+          {"flowing", fit.flowing},
+          {"f_50", fit.ok ? nlohmann::json(fit.f_50) : nlohmann::json(nullptr)},
+          {"interval", fit.ok ? nlohmann::json({fit.f_low, fit.f_high}) : nlohmann::json(nullptr)},
+          {"width", fit.ok ? nlohmann::json(fit.width) : nlohmann::json(nullptr)},
+          {"bounded", fit.ok ? nlohmann::json(fit.bounded) : nlohmann::json(nullptr)}};
+}
+
 // The replicas of a converged series' ends; null until they are done (or when none were asked).
 nlohmann::json replicas_json(const SeriesSearch& s) {
   if (!s.replicas_low || !s.replicas_high || !s.step.f_low || !s.step.f_high) return nullptr;
@@ -222,6 +235,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         // Never in the bracket, read after it converged (below); a replica that failed is
         // reported there, it does not undo the answer.
         if (p->pending()) s.replica_f.push_back(p->f);  // reported while in flight
+        if (p->answered()) s.sides.push_back({p->f, p->threshold_Q() > analysis::flux_threshold(s.H)});
         continue;
       }
       if (p->extension && p->pending()) s.extend.push_back({p->f, p->max_time});  // reported while in flight
@@ -234,6 +248,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       if (p->answered()) {
         if (superseded.contains(p)) continue;
         flux.push_back({p->f, p->threshold_Q(), p->Q_err});
+        s.sides.push_back({p->f, p->threshold_Q() > analysis::flux_threshold(s.H)});
         if (p->status == "flowing" && p->stop_reason == "steady") settled.push_back({p->f, p->Q, p->Q_err});
         done_points.push_back(p);
         ++out.forced_done;
@@ -478,6 +493,7 @@ nlohmann::json search_json(const SearchState& state) {
                       {"replicating", s.replica_f},
                       {"extending", extending_json(s)},
                       {"replicas", replicas_json(s)},
+                      {"flowing_fit", flowing_fit_json(s)},
                       {"interpolated", s.state == "run" ? s.step.interpolated
                                                         : s.state == "waiting" && s.in_flight_interpolated},
                       {"final_round", s.state == "run" ? s.step.final_round && state.request.classify &&

@@ -48,6 +48,10 @@ struct SeriesSearch {
   // fraction at each end, the end's own run counted as the first.
   std::vector<double> replica_f;
   std::optional<analysis::FlowingFraction> replicas_low, replicas_high;
+  // Every answered forced run's side of Q_th as the f_c rule counts it (the bracket's runs, the
+  // onset probes, the replicas; a superseded run's answer is its successor's): the input of the
+  // series' flowing_fit (analysis::fit_flowing_logistic), fitted when /fc is answered.
+  std::vector<analysis::SideSample> sides;
   // Unsettled bracket ends this round runs on (extend_unsettled): (f, the longer max_time);
   // while they run, their forces (state waiting).
   std::vector<std::pair<double, double>> extend;

@@ -23,6 +23,7 @@
 #include "jamflow/analysis/continuum_fit.hpp"
 #include "jamflow/analysis/continuum_model.hpp"
 #include "jamflow/analysis/fc_search.hpp"
+#include "jamflow/analysis/flowing_logistic.hpp"
 #include "jamflow/analysis/onset_extrapolation.hpp"
 #include "jamflow/analysis/pressure_fit.hpp"
 #include "jamflow/analysis/replicas.hpp"
