@@ -23,3 +23,7 @@ endif()
 # physical-limit estimate of bench/vs-lammps.
 add_executable(machine_limits machine_limits.cpp)
 target_link_libraries(machine_limits PRIVATE jamflow_kernel)
+
+# Coverage of the server's flowing_fit interval on runs drawn as a search or a grid draws them.
+add_executable(flowing_fit_coverage flowing_fit_coverage.cpp)
+target_link_libraries(flowing_fit_coverage PRIVATE jamflow_analysis)
