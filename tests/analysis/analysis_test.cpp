@@ -688,9 +688,10 @@ TEST(FlowingLogistic, RecoversFHalfAndTheWidthFromManyRuns) {
   EXPECT_NEAR(fit.width / w, 1.0, 0.2);
 }
 
-// The 95 % profile interval covers the true f_50 about 95 % of the time with 40 runs a search:
-// 200 searches, at least 180 covered (the binomial 99.9 % lower bound for p = 0.95 is 178).
-TEST(FlowingLogistic, TheIntervalCoversTheTrueFHalfAtItsLevel) {
+// The 95 % profile interval covers the true f_50 about 95 % of the time with 40 runs spread over
+// the band: 200 sets, at least 180 covered (the binomial 99.9 % lower bound for p = 0.95 is 178).
+// (A search's runs, bunched at its bracket, cover less: build/bench/flowing_fit_coverage.)
+TEST(FlowingLogistic, TheIntervalCoversTheTrueFHalfOnRunsSpreadOverTheBand) {
   std::mt19937_64 rng(5);
   const double f_50 = 1e-5, w = 0.08;
   int covered = 0, fits = 0;
@@ -732,6 +733,25 @@ TEST(FlowingLogistic, SeparableRunsPutFHalfInTheBracketAndOneSidedOnesGiveNoFit)
   EXPECT_GT(wider.f_high / wider.f_low, fit.f_high / fit.f_low);
   EXPECT_EQ(wider.runs, 10);
   EXPECT_EQ(wider.flowing, 5);
+  // A bracket far narrower than the range's 400th (a bisection to rel_tol 1e-3 from [0.5, 2]):
+  // f_50 still inside it.
+  std::vector<ja::SideSample> fine = {{0.5, false}, {2.0, true}};
+  double low = 0.5, high = 2.0;
+  const double crossing = 1.0137;
+  while ((high - low) / high > 1e-3) {
+    const double mid = std::sqrt(low * high);
+    fine.push_back({mid, mid > crossing});
+    (mid > crossing ? high : low) = mid;
+  }
+  const auto narrow = ja::fit_flowing_logistic(fine);
+  ASSERT_TRUE(narrow.ok);
+  EXPECT_GT(narrow.f_50, low);
+  EXPECT_LT(narrow.f_50, high);
+  EXPECT_LT(narrow.f_low, low);
+  EXPECT_GT(narrow.f_high, high);
+  // Sides that do not follow f (flows below, arrests above) fit only with w at its ceiling: said.
+  const auto reversed = ja::fit_flowing_logistic({{1.0, true}, {1.1, true}, {1.2, false}, {1.3, false}});
+  EXPECT_NE(reversed.reason.find("ceiling"), std::string::npos) << reversed.reason;
   const auto below = ja::fit_flowing_logistic({{1.0, false}, {2.0, false}});
   EXPECT_FALSE(below.ok);
   EXPECT_NE(below.reason.find("every run stays below"), std::string::npos) << below.reason;

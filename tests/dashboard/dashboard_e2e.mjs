@@ -293,7 +293,8 @@ try {
     }
     assert.equal(Number(jobs), s.jobs);
     assert.ok(s.flowing_fit.ok, `series ${i} has a logistic fit: ${s.flowing_fit.reason}`);
-    const [f50, lo, hi] = fit.match(/^(\S+) \[(\S+), (\S+)\]$/)?.slice(1) ?? [];
+    const [f50, lo, hi, open] = fit.match(/^(\S+) \[(\S+), (\S+)\]( \(open\))?$/)?.slice(1) ?? [];
+    assert.equal(Boolean(open), !s.flowing_fit.bounded, `series ${i}: "(open)" exactly when the fit is not bounded (${fit})`);
     assert.ok(close(f50, s.flowing_fit.f_50) && close(lo, s.flowing_fit.interval[0]) && close(hi, s.flowing_fit.interval[1]),
       `series ${i}: the page's f_50 [95 %] ${fit} is /fc's ${JSON.stringify(s.flowing_fit)}`);
   });

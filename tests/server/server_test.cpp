@@ -1187,6 +1187,14 @@ TEST_F(ServerFixture, FcSearchConfirmsAClassifiedFcWithTheFullRule) {
   EXPECT_GT(hi, full_crossing);
   EXPECT_LE(hi / lo, 1.05 + 1e-12);
   EXPECT_GE(confirmations, 1);
+  // flowing_fit reads each force once: a confirmation's answer replaces the classified run's.
+  std::set<double> forced;
+  const json search_jobs = get_json("/v1/sweeps/" + std::to_string(id) + "/jobs");
+  for (const auto& job : search_jobs.at("jobs")) {
+    if (job.at("f").get<double>() > 0.0) forced.insert(job.at("f").get<double>());
+  }
+  EXPECT_LT(forced.size(), search_jobs.at("jobs").size() - 1);  // some force ran twice
+  EXPECT_EQ(s.at("flowing_fit").at("runs").get<std::size_t>(), forced.size()) << s.at("flowing_fit").dump();
   // f_c rests on a full-rule run at f_high: a confirmation (steady rule) or a run of the round
   // that closed the bracket (classify with stop_on "below", which an "above" does not end).
   bool f_high_ran_full = false;
@@ -1434,7 +1442,7 @@ TEST_F(ServerFixture, FcSearchReplicasReportTheFlowingFractionAtEachEndAndLeaveT
   const json& fit = done.at("flowing_fit");
   ASSERT_EQ(fit.at("ok"), true) << fit.dump();
   EXPECT_EQ(fit.at("bounded"), true);
-  EXPECT_LT(fit.at("runs").get<int>(), done.at("jobs").get<int>());  // the unstable replica is left out
+  EXPECT_EQ(fit.at("runs").get<int>(), done.at("jobs").get<int>() - 1);  // the unstable replica is left out
   EXPECT_GT(fit.at("flowing").get<int>(), 0);
   EXPECT_LT(fit.at("flowing").get<int>(), fit.at("runs").get<int>());
   const double f_50 = fit.at("f_50");
@@ -1466,7 +1474,7 @@ TEST_F(ServerFixture, FcSearchReplicasReportTheFlowingFractionAtEachEndAndLeaveT
   EXPECT_LT(plain_fit.at("f_50").get<double>(), f_high);
   EXPECT_LT(plain_fit.at("interval").at(0).get<double>(), f_low);
   EXPECT_GT(plain_fit.at("interval").at(1).get<double>(), f_high);
-  // Every forced force once: a confirmation's answer replaces the classified run's at its force.
+  // Every forced job once (the synthetic runs are all steady-rule ones: nothing is superseded).
   std::set<double> forces;
   const json plain_jobs = get_json("/v1/sweeps/" + std::to_string(plain) + "/jobs");
   for (const auto& job : plain_jobs.at("jobs")) {

@@ -10,10 +10,10 @@
 //
 // by maximum likelihood over (ln f_50, w), and gives f_50's 95 % interval where the profile
 // log-likelihood max_w log L(ln f_50, w) is within chi^2_1(0.95)/2 = 1.92 of its maximum
-// (profile likelihood: D. J. Venzon and S. H. Moolgavkar, Appl. Stat. 37, 87 (1988)). With one
-// run per force and no force answered both ways (separable data) the fit's width w runs to its
-// floor, f_50 lies in the bracket, and the interval reaches about half way to the nearest runs
-// outside it; replicas make w, and the interval, a measure of the coin flips. With a search's
+// (profile likelihood: D. J. Venzon and S. H. Moolgavkar, Appl. Stat. 37, 87 (1988)). When every
+// run below is at a lower f than every run that flows (separable runs: a bisection without
+// replicas) the fit's width w runs to its floor, f_50 lies in the bracket, and the interval
+// reaches about half way to the nearest runs outside it; replicas make w, and the interval, a measure of the coin flips. With a search's
 // few runs the interval is too narrow when the band is wide: build/bench/flowing_fit_coverage
 // measures how often it holds the true f_50 on simulated searches (docs/api.md).
 #pragma once
@@ -43,7 +43,9 @@ struct FlowingLogisticFit {
   bool bounded = true;
 };
 
-// Range of w searched, in ln f: the floor stands for "sharper than the runs can tell".
+// Range of w searched, in ln f: the floor stands for "sharper than the runs can tell"; for
+// separable runs whose gap (the lowest flowing run's ln f less the highest run below's) is under
+// 1e-2, the floor is a tenth of the gap, so that f_50 stays inside it.
 inline constexpr double k_logistic_width_min = 1e-3;
 inline constexpr double k_logistic_width_max = 1.0;
 
