@@ -8,7 +8,8 @@
 //                 in [-0.3, 0.3] (the continuum estimate's scatter), log bisection to
 //                 (f_high - f_low)/f_high <= 0.05, then K replicas of each end (fc_search.replicas);
 //                 trials whose first pair does not bracket are left out, as the search widens them
-//   grid          bench/flowing-fraction's: 8 forces (0.6 .. 1.4) x 3 runs
+//   grid          bench/flowing-fraction's: 8 forces (0.6 .. 1.4 x a reference f_c within 10 % of
+//                 f_50, as (b)'s f_c is a sample of the band) x 3 runs
 // The widths w span what bench/flowing-fraction measured at H = 50-100 (0.04-0.1 in ln f).
 //   build/bench/flowing_fit_coverage [trials]
 #include <cmath>
@@ -35,8 +36,9 @@ int main(int argc, char** argv) {
       for (int trial = 0; trial < trials; ++trial) {
         std::vector<ja::SideSample> runs;
         if (replicas < 0) {
-          for (const double f : {0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.25, 1.4}) {
-            for (int r = 0; r < 3; ++r) runs.push_back({f, flows(f)});
+          const double reference = std::exp(scatter(rng) / 3.0);  // the (b) f_c it is centred on
+          for (const double m : {0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.25, 1.4}) {
+            for (int r = 0; r < 3; ++r) runs.push_back({m * reference, flows(m * reference)});
           }
         } else {
           const double estimate = std::exp(scatter(rng));
