@@ -481,6 +481,29 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
       table = records_table(records, {});
       table.title = "f_c per (phi0, H)";
     }
+    // The search's series: the bracket beside flowing_fit (f_50 where half the series' runs
+    // flow, with its 95 % interval); the rest of a series' fields are --json's.
+    for (auto& table : report.tables) {
+      if (table.title != "search.series") continue;
+      std::vector<Record> records;
+      for (const auto& s : answer.at("search").value("series", nlohmann::json::array())) {
+        Record r;
+        for (const char* key : {"phi0", "H", "state", "f_c", "f_low", "f_high"}) {
+          if (s.contains(key)) r.emplace_back(key, s[key]);
+        }
+        const nlohmann::json fit = s.value("flowing_fit", nlohmann::json::object());
+        const bool fitted = fit.value("ok", false);
+        r.emplace_back("f_50", fitted ? fit.at("f_50") : nlohmann::json(nullptr));
+        r.emplace_back("f_50_low", fitted ? fit.at("interval").at(0) : nlohmann::json(nullptr));
+        r.emplace_back("f_50_high", fitted ? fit.at("interval").at(1) : nlohmann::json(nullptr));
+        r.emplace_back("fit_runs", fit.value("runs", 0));
+        r.emplace_back("jobs", s.value("jobs", 0));
+        r.emplace_back("reason", s.value("reason", std::string()));
+        records.push_back(std::move(r));
+      }
+      table = records_table(records, {});
+      table.title = "f_c search per (phi0, H): bracket and f_50 [95 %] of the logistic fit over its runs";
+    }
   } else if (endpoint == "collapse") {
     report =
         make_report(answer, {"phi0", "phi0_requested", "H", "f", "Q", "phi0_minus_phi_c", "fc_H", "mu_s", "x", "y"},
