@@ -703,7 +703,6 @@ TEST(FlowingLogistic, TheIntervalCoversTheTrueFHalfOnRunsSpreadOverTheBand) {
   }
   EXPECT_EQ(fits, 200);
   EXPECT_GE(covered, 180) << covered << " of " << fits;
-  EXPECT_LE(covered, 200);
 }
 
 // One run per force and no force answered both ways (a bisection): f_50 inside the bracket,

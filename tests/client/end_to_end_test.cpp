@@ -273,7 +273,9 @@ TEST_F(EndToEnd, FcSearchTableShowsTheBracketBesideFHalf) {
   for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
   ASSERT_GE(cells.size(), 11U) << rows[1];
   EXPECT_EQ(cells[2], "converged");
-  const auto near = [](const std::string& text, double value) { return std::abs(std::stod(text) / value - 1.0) < 1e-5; };
+  const auto near = [](const std::string& text, double value) {
+    return std::abs(std::stod(text) / value - 1.0) < 1e-5;
+  };
   EXPECT_TRUE(near(cells[3], series.at("f_c"))) << rows[1];
   EXPECT_TRUE(near(cells[4], series.at("f_low"))) << rows[1];
   EXPECT_TRUE(near(cells[5], series.at("f_high"))) << rows[1];

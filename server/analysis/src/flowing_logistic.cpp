@@ -114,12 +114,9 @@ FlowingLogisticFit fit_flowing_logistic(const std::vector<SideSample>& samples) 
   const auto [lowest, highest] =
       std::minmax_element(points.begin(), points.end(), [](const Point& a, const Point& b) { return a.x < b.x; });
   const double x_min = lowest->x - k_range_pad, x_max = highest->x + k_range_pad;
-  // A coarse scan over the whole range finds the interval; a fine one over it (one coarse step
-  // wider each side) places f_50 and the ends to a 400th of the interval, so that f_50 stays
-  // inside a bracket narrower than the coarse step (rel_tol down to 1e-4).
   // Separable runs (every run below at a lower f than every run that flows) fit best at the
   // width floor, which must stay well under their gap, or the fit leans to the side with more
-  // runs near it and f_50 leaves the gap: a tenth of the gap when that is under 1e-3.
+  // runs near it and f_50 leaves the gap: the floor is a tenth of the gap when that is under 1e-3.
   double highest_below = -std::numeric_limits<double>::infinity();
   double lowest_flowing = std::numeric_limits<double>::infinity();
   for (const auto& p : points) {
@@ -131,6 +128,9 @@ FlowingLogisticFit fit_flowing_logistic(const std::vector<SideSample>& samples) 
   }
   const double gap = lowest_flowing - highest_below;
   const double width_min = gap > 0.0 ? std::min(k_logistic_width_min, 0.1 * gap) : k_logistic_width_min;
+  // A coarse scan over the whole range finds the interval; a fine one over it (one coarse step
+  // wider each side) places f_50 and the ends to a 400th of the interval, so that f_50 stays
+  // inside a bracket narrower than the coarse step (rel_tol down to 1e-4).
   const ProfileScan coarse = scan_profile(points, x_min, x_max, width_min);
   const double step = (x_max - x_min) / (k_centre_points - 1);
   const ProfileScan fine =

@@ -207,6 +207,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     SeriesSearch s;
     s.phi0 = key.first;
     s.H = key.second;
+    const double Q_th = analysis::flux_threshold(s.H);
     std::vector<analysis::FluxPoint> flux;
     std::vector<const JobPoint*> done_points;
     std::vector<analysis::FluxPoint> settled;  // Q measured by the steady rule: the onset fit's input
@@ -235,7 +236,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         // Never in the bracket, read after it converged (below); a replica that failed is
         // reported there, it does not undo the answer.
         if (p->pending()) s.replica_f.push_back(p->f);  // reported while in flight
-        if (p->answered()) s.sides.push_back({p->f, p->threshold_Q() > analysis::flux_threshold(s.H)});
+        if (p->answered()) s.sides.push_back({p->f, p->above_threshold(Q_th)});
         continue;
       }
       if (p->extension && p->pending()) s.extend.push_back({p->f, p->max_time});  // reported while in flight
@@ -248,7 +249,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       if (p->answered()) {
         if (superseded.contains(p)) continue;
         flux.push_back({p->f, p->threshold_Q(), p->Q_err});
-        s.sides.push_back({p->f, p->threshold_Q() > analysis::flux_threshold(s.H)});
+        s.sides.push_back({p->f, p->above_threshold(Q_th)});
         if (p->status == "flowing" && p->stop_reason == "steady") settled.push_back({p->f, p->Q, p->Q_err});
         done_points.push_back(p);
         ++out.forced_done;
@@ -407,7 +408,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
       for (const auto* p : series_done[k]) {
         if (p->f != end) continue;
         runs = 1;
-        flowing = p->threshold_Q() > threshold ? 1 : 0;
+        flowing = p->above_threshold(threshold) ? 1 : 0;
         break;
       }
       // Up by 1..K units in the last place; down from an end at f_max (a scene refuses more).
@@ -430,7 +431,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
           continue;
         }
         ++runs;
-        if (p.threshold_Q() > threshold) ++flowing;
+        if (p.above_threshold(threshold)) ++flowing;
       }
       return analysis::flowing_fraction(flowing, runs);
     };

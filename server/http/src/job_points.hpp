@@ -34,6 +34,9 @@ struct JobPoint {
   // The Q the f_c rule reads: 0 for a jammed run (the jammed rule fired: it arrested, whatever
   // its window mean, which may still hold the flow decaying before the arrest), else Q.
   double threshold_Q() const { return status == "jammed" ? 0.0 : Q; }
+  // The f_c rule's side: above Q_th (flowing), as the bracket, the replicas' fractions and
+  // flowing_fit count it.
+  bool above_threshold(double Q_th) const { return threshold_Q() > Q_th; }
   double Q = 0.0, Q_err = 0.0;
   double P = 0.0, P_err = 0.0;  // plate_pressure of the production run
   double production_time = std::nan("");  // the result's; NaN when it does not say

@@ -13,9 +13,10 @@
 // (profile likelihood: D. J. Venzon and S. H. Moolgavkar, Appl. Stat. 37, 87 (1988)). When every
 // run below is at a lower f than every run that flows (separable runs: a bisection without
 // replicas) the fit's width w runs to its floor, f_50 lies in the bracket, and the interval
-// reaches about half way to the nearest runs outside it; replicas make w, and the interval, a measure of the coin flips. With a search's
-// few runs the interval is too narrow when the band is wide: build/bench/flowing_fit_coverage
-// measures how often it holds the true f_50 on simulated searches (docs/api.md).
+// reaches about half way to the nearest runs outside it; replicas make w, and the interval, a
+// measure of the coin flips. With a search's few runs the interval is too narrow when the band
+// is wide: build/bench/flowing_fit_coverage measures how often it holds the true f_50 on
+// simulated searches (docs/api.md).
 #pragma once
 
 #include <string>
