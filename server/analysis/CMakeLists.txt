@@ -8,6 +8,7 @@ add_library(jamflow_analysis STATIC
   src/onset_extrapolation.cpp
   src/replicas.cpp
   src/flowing_logistic.cpp
+  src/f50_estimate.cpp
   src/continuum_model.cpp
   src/continuum_fit.cpp
 )

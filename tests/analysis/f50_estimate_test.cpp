@@ -1,0 +1,118 @@
+// f_50 and its credible interval (analysis/f50_estimate.hpp) on sides drawn from known bands.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "jamflow/analysis/f50_estimate.hpp"
+
+namespace ja = jamflow::analysis;
+
+namespace {
+
+constexpr double k_f50 = 1e-4;
+
+bool flows(std::mt19937_64& rng, double f, double f50, double w) {
+  return std::uniform_real_distribution<double>(0.0, 1.0)(rng) < 1.0 / (1.0 + std::exp(-std::log(f / f50) / w));
+}
+
+// n runs on fresh seeds, forces log-uniform over f50/2 .. 2 f50.
+std::vector<ja::SampleRun> band(std::mt19937_64& rng, int n, double w) {
+  std::vector<ja::SampleRun> runs;
+  std::uniform_real_distribution<double> ln_f(std::log(k_f50 / 2), std::log(k_f50 * 2));
+  for (int k = 0; k < n; ++k) {
+    const double f = std::exp(ln_f(rng));
+    runs.push_back({f, static_cast<std::uint64_t>(k + 1), flows(rng, f, k_f50, w)});
+  }
+  return runs;
+}
+
+}  // namespace
+
+TEST(F50Estimate, RecoversTheBandFromManyRuns) {
+  std::mt19937_64 rng(7);
+  const auto runs = band(rng, 2000, 0.1);
+  const auto e = ja::estimate_f50(runs, ja::prior_around(k_f50 * 1.3, 1e-9, 10.0));
+  ASSERT_TRUE(e.ok) << e.reason;
+  EXPECT_NEAR(e.f_c / k_f50, 1.0, 0.02);
+  EXPECT_NEAR(e.w / 0.1, 1.0, 0.25);
+  EXPECT_LE(e.ci_low, k_f50);
+  EXPECT_GE(e.ci_high, k_f50);
+  EXPECT_LT(e.half_width, 0.03);
+  EXPECT_TRUE(e.bounded);
+  EXPECT_EQ(e.runs, 2000);
+  EXPECT_EQ(e.seeds, 2000);
+}
+
+TEST(F50Estimate, TheIntervalHoldsTheTrueF50OnFixedDesigns) {
+  // 200 sets of 30 runs at w = 0.1: a 95 % interval should miss about 10 of them.
+  std::mt19937_64 rng(11);
+  int covered = 0;
+  for (int s = 0; s < 200; ++s) {
+    const auto e = ja::estimate_f50(band(rng, 30, 0.1), ja::prior_around(k_f50, 1e-9, 10.0));
+    ASSERT_TRUE(e.ok);
+    covered += e.ci_low <= k_f50 && k_f50 <= e.ci_high;
+  }
+  EXPECT_GE(covered, 180);
+}
+
+TEST(F50Estimate, RunsOfOneSeedCountAsOneSample) {
+  // Each run repeated four times on its own seed says no more than the run once.
+  std::mt19937_64 rng(3);
+  const auto once = band(rng, 20, 0.1);
+  std::vector<ja::SampleRun> repeated;
+  for (const auto& r : once) {
+    for (int k = 0; k < 4; ++k) repeated.push_back(r);
+  }
+  const auto prior = ja::prior_around(k_f50, 1e-9, 10.0);
+  const auto a = ja::estimate_f50(once, prior);
+  const auto b = ja::estimate_f50(repeated, prior);
+  EXPECT_NEAR(b.f_c / a.f_c, 1.0, 1e-9);
+  EXPECT_NEAR(b.ci_low / a.ci_low, 1.0, 1e-9);
+  EXPECT_NEAR(b.ci_high / a.ci_high, 1.0, 1e-9);
+  EXPECT_EQ(b.runs, 80);
+  EXPECT_EQ(b.seeds, 20);
+  // The same 80 runs on 80 seeds are 80 samples: a narrower interval.
+  for (std::size_t k = 0; k < repeated.size(); ++k) repeated[k].seed = k + 1;
+  EXPECT_LT(ja::estimate_f50(repeated, prior).half_width, 0.7 * a.half_width);
+}
+
+TEST(F50Estimate, OneSidedRunsAreNotBounded) {
+  const auto prior = ja::prior_around(k_f50, 1e-9, 10.0);
+  EXPECT_FALSE(ja::estimate_f50({}, prior).ok);
+  const auto all_flow = ja::estimate_f50({{2e-4, 1, true}, {3e-4, 2, true}}, prior);
+  ASSERT_TRUE(all_flow.ok);
+  EXPECT_FALSE(all_flow.bounded);
+  EXPECT_NE(all_flow.reason.find("every run flows"), std::string::npos);
+  EXPECT_LT(all_flow.ci_low, 2e-4);
+  const auto none = ja::estimate_f50({{2e-4, 1, false}}, prior);
+  EXPECT_FALSE(none.bounded);
+  EXPECT_GT(none.ci_high, 2e-4);
+  EXPECT_THROW(ja::estimate_f50({{-1.0, 1, true}}, prior), std::invalid_argument);
+}
+
+TEST(F50Estimate, SeparableRunsPutF50InTheirGap) {
+  // A bisection's runs: every run below lies at a lower f than every run that flows.
+  const std::vector<ja::SampleRun> runs{{0.5e-4, 1, false}, {2e-4, 2, true}, {1e-4, 3, false},
+                                        {1.4e-4, 4, true},  {1.2e-4, 5, true}, {1.1e-4, 6, false}};
+  const auto e = ja::estimate_f50(runs, ja::prior_around(1e-4, 1e-9, 10.0));
+  ASSERT_TRUE(e.ok);
+  EXPECT_GT(e.f_c, 1.1e-4 * 0.97);
+  EXPECT_LT(e.f_c, 1.2e-4 * 1.03);
+  // Six runs cannot tell a sharp band from a wide one: the interval is wider than the gap.
+  EXPECT_LT(e.ci_low, 1.1e-4);
+  EXPECT_GT(e.ci_high, 1.2e-4);
+}
+
+TEST(F50Estimate, ARunAtTheMedianTeachesMoreThanOneFarOut) {
+  std::mt19937_64 rng(5);
+  const ja::F50Posterior posterior(band(rng, 10, 0.1), ja::prior_around(k_f50, 1e-9, 10.0));
+  const double centre = posterior.ln_f50_quantile(0.5);
+  const double at_centre[] = {centre};
+  const double far_out[] = {centre + 3.0};
+  const double now = posterior.expected_variance({});
+  EXPECT_LT(posterior.expected_variance(at_centre), now);
+  EXPECT_LT(posterior.expected_variance(at_centre), posterior.expected_variance(far_out));
+  EXPECT_NEAR(posterior.expected_variance(far_out), now, 1e-2 * now);
+}
