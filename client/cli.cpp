@@ -71,6 +71,26 @@ std::string number_text(std::optional<double> value) {
   return s.str();
 }
 
+// Three significant digits, the way a physicist quotes a measured force.
+std::string short_number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3g", value);
+  return text;
+}
+
+// "f_c = 1.65e-05 (95 %: 1.55e-05 to 1.74e-05, 14 runs over 9 seeds)" for an f50 search's series.
+std::string f50_sentence(const nlohmann::json& s) {
+  const std::string counts =
+      std::to_string(s.value("runs", 0)) + " runs over " + std::to_string(s.value("seeds", 0)) + " seeds";
+  if (!s.contains("f_c") || !s.at("f_c").is_number()) return "no f_c yet (" + counts + "; " + s.value("reason", std::string()) + ")";
+  std::string out = "f_c = " + short_number(s.at("f_c").get<double>()) + " (95 %: " +
+                    short_number(s.at("ci_low").get<double>()) + " to " + short_number(s.at("ci_high").get<double>()) +
+                    ", " + counts + ")";
+  if (s.value("state", std::string()) != "converged") out += " [" + s.value("state", std::string()) + "]";
+  if (s.contains("bounded") && s.at("bounded") == false) out += " not bounded: " + s.value("estimate_reason", std::string());
+  return out;
+}
+
 void write_file(const std::string& path, const std::string& content) {
   std::ofstream file(path, std::ios::binary | std::ios::trunc);
   if (!file) throw CliError(k_exit_usage, "cannot write '" + path + "'");
@@ -481,10 +501,30 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
       table = records_table(records, {});
       table.title = "f_c per (phi0, H)";
     }
-    // The search's series: the bracket beside flowing_fit (f_50 where half the series' runs
-    // flow, with its 95 % interval); the rest of a series' fields are --json's.
+    // An f50 search's series: f_c with its 95 % interval over fresh seeds, one line each, and a
+    // table of the estimate; every run (samples) is --json's.
+    const bool f50 = answer.contains("search") && answer.at("search").is_object() &&
+                     answer.at("search").value("method", std::string()) == "f50";
     for (auto& table : report.tables) {
-      if (table.title != "search.series") continue;
+      if (table.title != "search.series" || !f50) continue;
+      std::vector<Record> records;
+      for (const auto& s : answer.at("search").value("series", nlohmann::json::array())) {
+        report.notes.emplace_back("phi0 " + short_number(s.at("phi0")) + ", H " + short_number(s.at("H")),
+                                  f50_sentence(s));
+        Record r;
+        for (const char* key : {"phi0", "H", "state", "f_c", "ci_low", "ci_high", "w", "runs", "seeds", "jobs",
+                                "reason"}) {
+          if (s.contains(key)) r.emplace_back(key, s[key]);
+        }
+        records.push_back(std::move(r));
+      }
+      table = records_table(records, {});
+      table.title = "f_c search per (phi0, H): f_50 over fresh seeds with its 95 % interval";
+    }
+    // A bisection search's series: the bracket beside flowing_fit (f_50 where half the series'
+    // runs flow, with its 95 % interval); the rest of a series' fields are --json's.
+    for (auto& table : report.tables) {
+      if (table.title != "search.series" || f50) continue;
       std::vector<Record> records;
       for (const auto& s : answer.at("search").value("series", nlohmann::json::array())) {
         Record r;
@@ -639,7 +679,10 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   submit_verb->add_option("--H", v.sweep_flags.H, "plate distances: 20,40");
   submit_verb->add_option("--f", v.f_text, "forces: 0,1e-4 or 1e-5:1e-3:12log (both ends included)");
   submit_verb->add_flag("--fc-search", v.sweep_flags.fc_search, "search f_c adaptively instead of a force grid");
-  submit_verb->add_option("--rel-tol", v.sweep_flags.rel_tol, "relative bracket width the f_c search stops at")
+  submit_verb->add_option("--ci", v.sweep_flags.ci,
+                          "the f_c search stops when f_c's 95 % interval has this relative half-width (default 0.1)");
+  submit_verb->add_option("--rel-tol", v.sweep_flags.rel_tol,
+                          "bisection search: relative bracket width it stops at (selects method bisection)")
       ->check(CLI::PositiveNumber);
   submit_verb->add_option("--replicas", v.sweep_flags.replicas,
                           "f_c search: rerun each end of the converged bracket K more times, f moved by 1..K ulps "

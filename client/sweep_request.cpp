@@ -128,11 +128,14 @@ nlohmann::json sweep_request_from_flags(const SweepFlags& flags) {
   request["H"] = parse_value_list(flags.H, "--H");
   if (flags.fc_search) {
     nlohmann::json search = nlohmann::json::object();
+    if (flags.ci) search["ci"] = *flags.ci;
     if (flags.rel_tol) search["rel_tol"] = *flags.rel_tol;
     if (flags.replicas) search["replicas"] = *flags.replicas;
     if (flags.prep_force_factor) search["prep_force_factor"] = *flags.prep_force_factor;
     request["fc_search"] = search;
     if (flags.f) throw CliError(k_exit_usage, "--f and --fc-search exclude each other");
+  } else if (flags.ci) {
+    throw CliError(k_exit_usage, "--ci needs --fc-search (the f_c search stops when its interval is that narrow)");
   } else if (flags.replicas && *flags.replicas > 0) {
     throw CliError(k_exit_usage, "--replicas needs --fc-search (it reruns the ends of a converged f_c bracket)");
   } else if (flags.prep_force_factor) {

@@ -918,9 +918,93 @@ TEST_F(ServerFixture, FcSearchConvergesOnARealSmallScene) {
   EXPECT_LT(search.at("particle_steps_used").get<std::int64_t>(), summed);
 }
 
+// An f50 search on a synthetic band: each seed's threshold is f_50 exp(w z), z logistic from the
+// seed, so a run's side is a coin flip near f_50 and every seed is an independent sample.
+TEST_F(ServerFixture, FcSearchF50ConvergesOnFreshSeedsAndListsEveryRun) {
+  start();
+  const double H = 100.0, f50 = 1.2 * model_fc(0.85, H), w = 0.05;
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {H}}, {"fc_search", {{"ci", 0.15}}}});
+  auto side_of_seed = [&](const json& scene, json& result) {
+    const double f = scene.at("f");
+    if (f == 0.0) return;
+    const auto seed = scene.at("seed").get<std::uint64_t>();
+    const double u = (static_cast<double>((seed * 2654435761ULL) % 1000003ULL) + 0.5) / 1000003.0;
+    const double threshold = f50 * std::exp(w * std::log(u / (1.0 - u)));
+    const bool flows = f > threshold;
+    result["status"] = flows ? "flowing" : "jammed";
+    result["Q"] = flows ? 3.0 * ja::flux_threshold(H) : 0.0;
+  };
+  int rounds = 0;
+  for (; rounds < 200; ++rounds) {
+    work_all_with(side_of_seed);
+    if (m_server->search_pass() == 0 && store().metrics().jobs.queued == 0) break;
+  }
+  const json fc = get_json("/v1/sweeps/" + std::to_string(id) + "/fc");
+  const json search = fc.at("search");
+  ASSERT_EQ(search.at("method"), "f50") << search.dump();
+  EXPECT_EQ(search.at("state"), "converged") << search.dump();
+  EXPECT_NE(search.at("rule").get<std::string>().find("f_50"), std::string::npos);
+  const json s = search.at("series").at(0);
+  EXPECT_EQ(s.at("state"), "converged") << s.at("reason");
+  EXPECT_LE(s.at("half_width").get<double>(), 0.15);
+  EXPECT_LE(s.at("ci_low").get<double>(), f50);
+  EXPECT_GE(s.at("ci_high").get<double>(), f50);
+  // Every forced run listed with its seed and side, no seed twice, the f = 0 job on the pool's first.
+  std::set<std::uint64_t> seeds;
+  int above = 0;
+  for (const auto& run : s.at("samples")) {
+    seeds.insert(run.at("seed").get<std::uint64_t>());
+    above += run.at("side") == "above";
+    EXPECT_GT(run.at("f").get<double>(), 0.0);
+  }
+  EXPECT_EQ(seeds.size(), s.at("samples").size());
+  EXPECT_EQ(s.at("runs").get<std::size_t>(), seeds.size());
+  EXPECT_EQ(s.at("seeds").get<std::size_t>(), seeds.size());
+  EXPECT_EQ(s.at("flowing"), above);
+  EXPECT_GT(above, 0);
+  EXPECT_LT(above, static_cast<int>(seeds.size()));
+  EXPECT_EQ(search.at("jobs_used").get<std::size_t>(), seeds.size() + 1);
+  // The same runs as a grid sweep would analyse them: the grid's f50 is the same estimator.
+  EXPECT_TRUE(fc.at("series").at(0).contains("f50"));
+}
+
+TEST_F(ServerFixture, FcSearchF50RefusesWhatItDoesNotTake) {
+  start();
+  const auto before = footprint();
+  auto refused = [&](const json& request, const std::string& field, const std::string& words) {
+    auto res = client().Post("/v1/sweeps", request.dump(), "application/json");
+    ASSERT_EQ(res->status, 400) << request.dump();
+    const json error = json::parse(res->body);
+    EXPECT_EQ(error.at("field"), field) << error.dump();
+    EXPECT_NE(error.at("error").get<std::string>().find(words), std::string::npos) << error.dump();
+  };
+  const json base = {{"phi0", {0.85}}, {"H", {50}}};
+  json r = base;
+  r["fc_search"] = {{"ci", 0.001}};
+  refused(r, "fc_search.ci", "[0.01, 1]");
+  r["fc_search"] = {{"method", "f50"}, {"rel_tol", 0.05}};
+  refused(r, "fc_search.rel_tol", "belongs to method \"bisection\"");
+  r["fc_search"] = {{"method", "bisection"}, {"ci", 0.1}};
+  refused(r, "fc_search.ci", "belongs to method \"f50\"");
+  r["fc_search"] = {{"method", "newton"}};
+  refused(r, "fc_search.method", "\"f50\" or \"bisection\"");
+  r["fc_search"] = json::object();
+  r["seeds"] = {7};
+  refused(r, "seeds", "at least 2 seeds");
+  r["seeds"] = {7, 7};
+  refused(r, "seeds", "distinct");
+  EXPECT_EQ(footprint(), before);
+  // A pool of the user's seeds: the f = 0 job runs on its first.
+  r["seeds"] = {1001, 1002, 1003};
+  const auto id = post_sweep(r);
+  const auto jobs = store().sweep_jobs(id);
+  ASSERT_EQ(jobs.size(), 1u);
+  EXPECT_EQ(json::parse(jobs.at(0).scene_json).at("seed"), 1001);
+}
+
 TEST_F(ServerFixture, FcSearchStopsWhenCancelledAndFailsBelowJamming) {
   start();  // no driver thread: passes by hand
-  const json request = {{"phi0", {0.83, 0.85}}, {"H", {100}}, {"fc_search", json::object()}};
+  const json request = {{"phi0", {0.83, 0.85}}, {"H", {100}}, {"fc_search", {{"method", "bisection"}}}};
   const auto id = post_sweep(request);
   EXPECT_EQ(m_server->search_pass(), 0);  // the f = 0 jobs are pending
   work_all();

@@ -18,6 +18,7 @@
 
 #include "continuum_view.hpp"
 #include "dashboard.hpp"
+#include "f50_search.hpp"
 #include "fc_search.hpp"
 #include "guarded_listener.hpp"
 #include "jamflow/common/exclusive_lock.hpp"
@@ -474,7 +475,10 @@ struct ApiServer::Impl {
       const auto points = load_points(store, group);
       json search = nullptr;
       if (auto request = search_request(group.request)) {
-        search = search_json(evaluate_search(*request, points, group.root.cancelled_at.has_value()));
+        const bool cancelled = group.root.cancelled_at.has_value();
+        search = request->method == FcSearchRequest::Method::f50
+                     ? f50_search_json(evaluate_f50_search(*request, points, cancelled, 0))
+                     : search_json(evaluate_search(*request, points, cancelled));
       }
       write_json(res, 200, fc_json(group.root.id, points, std::move(search)));
     }));

@@ -1,6 +1,7 @@
 // The adaptive f_c search: state from the store, and the driver thread.
 #include "jamflow/common/log.hpp"
 #include "fc_search.hpp"
+#include "f50_search.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -35,8 +36,8 @@ nlohmann::json opt(const std::optional<double>& value) {
   return value ? nlohmann::json(*value) : nlohmann::json(nullptr);
 }
 
-// The classify stop rule with the steady rule's rel_tol of the request's defaults (its
-// fallback); a fixed rule the request asked for is kept (a fixed run has nothing to settle).
+}  // namespace
+
 nlohmann::json classify_stop(const nlohmann::json& defaults) {
   nlohmann::json stop = {{"rule", "classify"}};
   if (defaults.contains("stop") && defaults.at("stop").is_object()) {
@@ -46,6 +47,8 @@ nlohmann::json classify_stop(const nlohmann::json& defaults) {
   }
   return stop;
 }
+
+namespace {
 
 // The onset extrapolation beside the bisection's bracket: f_threshold with its 95 % interval.
 nlohmann::json onset_json(const analysis::OnsetExtrapolation& fit) {
@@ -141,7 +144,9 @@ nlohmann::json replicas_json(const SeriesSearch& s) {
 std::optional<FcSearchRequest> search_request(const nlohmann::json& request) {
   if (!request.is_object() || !request.contains("fc_search")) return std::nullopt;
   try {
-    FcSearchRequest out = parse_fc_search(request.at("fc_search"));  // validated at submit; read again
+    // Validated at submit; read again.
+    FcSearchRequest out =
+        parse_fc_search(request.at("fc_search"), request.contains("seeds") ? &request.at("seeds") : nullptr);
     if (request.contains("defaults") && request.at("defaults").is_object() &&
         request.at("defaults").contains("max_time") && request.at("defaults").at("max_time").is_number()) {
       out.max_time = request.at("defaults").at("max_time").get<double>();
@@ -189,17 +194,11 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
   SearchState out;
   out.request = request;
   std::map<std::pair<double, double>, std::vector<const JobPoint*>> by_series;
-  // The particle-steps computed: each job's own after the switch, and each family's
-  // preparation once (every job's result counts the preparation it started from).
-  std::map<std::string, std::int64_t> preparation_of_family;
-  for (const auto& p : points) {
-    by_series[{p.phi0, p.H}].push_back(&p);
-    ++out.jobs_used;
-    out.particle_steps_used += p.particle_steps - p.preparation_particle_steps;
-    if (p.preparation_particle_steps > 0) preparation_of_family[p.family_hash] = p.preparation_particle_steps;
-  }
-  for (const auto& [family, steps] : preparation_of_family) out.preparation_particle_steps += steps;
-  out.particle_steps_used += out.preparation_particle_steps;
+  for (const auto& p : points) by_series[{p.phi0, p.H}].push_back(&p);
+  const ComputedSteps steps = computed_steps(points);
+  out.jobs_used = steps.jobs;
+  out.particle_steps_used = steps.particle_steps;
+  out.preparation_particle_steps = steps.preparation_particle_steps;
   std::vector<std::vector<analysis::FluxPoint>> series_flux;
   std::vector<std::vector<const JobPoint*>> series_done;
   std::vector<std::vector<analysis::FluxPoint>> series_settled;
@@ -571,6 +570,7 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
   }
   const auto group = load_group(m_store, sweep.id);
   if (!group) return 0;
+  if (request->method == FcSearchRequest::Method::f50) return advance_f50(sweep, request_doc, *request, *group);
   // Workers alive and not busy: the forces this round may submit (all searches share them).
   const store::Metrics metrics = m_store.metrics();
   const std::int64_t free_workers =
@@ -636,6 +636,38 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
   next.request_json = nlohmann::json{{"fc_search_parent", sweep.id}, {"forces", forces}}.dump();
   const auto result = m_store.submit_sweep(next);
   (void)result;
+  return static_cast<std::int64_t>(next.scenes.size());
+}
+
+std::int64_t FcSearchDriver::advance_f50(const store::SweepInfo& sweep, const nlohmann::json& request_doc,
+                                         const FcSearchRequest& request, const SweepGroup& group) {
+  // Workers alive and not busy; a series with nothing in flight runs one even when none is free.
+  const store::Metrics metrics = m_store.metrics();
+  const std::int64_t free_workers =
+      std::max<std::int64_t>(0, metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued);
+  const F50SearchState state =
+      evaluate_f50_search(request, load_points(m_store, group), sweep.cancelled_at.has_value(), free_workers);
+  if (state.state != "running") {
+    m_finished.insert(sweep.id);
+    return 0;
+  }
+  store::SweepSubmission next;
+  next.name = sweep.name + "/fc_search";
+  next.priority = sweep.priority;
+  if (request_doc.contains("max_attempts")) next.max_attempts = request_doc.at("max_attempts").get<int>();
+  nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
+  if (request.classify) defaults["stop"] = classify_stop(defaults);
+  nlohmann::json forces = nlohmann::json::array();
+  for (const auto& s : state.series) {
+    if (s.state != "run") continue;
+    for (const auto& [f, seed] : s.round.runs) {
+      next.scenes.push_back(http::make_scene(defaults, s.phi0, s.H, f, seed));
+      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"seed", seed}});
+    }
+  }
+  if (next.scenes.empty()) return 0;
+  next.request_json = nlohmann::json{{"fc_search_parent", sweep.id}, {"forces", forces}}.dump();
+  (void)m_store.submit_sweep(next);
   return static_cast<std::int64_t>(next.scenes.size());
 }
 

@@ -75,6 +75,9 @@ struct SearchState {
   std::optional<double> mu_s_learned;
 };
 
+// The classify stop rule with the steady rule's rel_tol of the request's defaults (its
+// fallback); a fixed rule the request asked for is kept (a fixed run has nothing to settle).
+nlohmann::json classify_stop(const nlohmann::json& defaults);
 // The fc_search options stored in a sweep's request; nullopt when it is not an fc_search.
 std::optional<FcSearchRequest> search_request(const nlohmann::json& request);
 // Pure: the state of every (phi0, H) series of a search from its jobs. `free_workers`: workers
@@ -114,6 +117,9 @@ class FcSearchDriver {
 
  private:
   std::int64_t advance(const store::SweepInfo& sweep);
+  // advance() for an f50 search: submits the round every series' design asks for.
+  std::int64_t advance_f50(const store::SweepInfo& sweep, const nlohmann::json& request_doc,
+                           const FcSearchRequest& request, const SweepGroup& group);
   void loop();
   store::JobStore& m_store;
   std::chrono::milliseconds m_poll;

@@ -179,4 +179,17 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
   return points;
 }
 
+ComputedSteps computed_steps(const std::vector<JobPoint>& points) {
+  ComputedSteps out;
+  std::map<std::string, std::int64_t> preparation_of_family;
+  for (const auto& p : points) {
+    ++out.jobs;
+    out.particle_steps += p.particle_steps - p.preparation_particle_steps;
+    if (p.preparation_particle_steps > 0) preparation_of_family[p.family_hash] = p.preparation_particle_steps;
+  }
+  for (const auto& [family, steps] : preparation_of_family) out.preparation_particle_steps += steps;
+  out.particle_steps += out.preparation_particle_steps;
+  return out;
+}
+
 }  // namespace jamflow::http

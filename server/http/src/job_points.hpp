@@ -80,6 +80,14 @@ std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_
 // them: the root sweep, then its children in the order they were made, each in its own order.
 std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group);
 JobPoint to_point(const store::JobInfo& job);
+// What a search's jobs computed: each job's particle-steps after the switch, plus each family's
+// preparation once (every job's result counts the preparation it started from).
+struct ComputedSteps {
+  std::int64_t jobs = 0;
+  std::int64_t particle_steps = 0;  // the preparations included
+  std::int64_t preparation_particle_steps = 0;
+};
+ComputedSteps computed_steps(const std::vector<JobPoint>& points);
 // The finished points of one series that do not answer at their force (and seed), because
 // another run there does: a full-rule run's answer comes before a classified one's, and of
 // several full-rule runs (an unsettled run and its extension, fc_search.extend_unsettled: the

@@ -146,14 +146,47 @@ std::string request_field(const std::string& scene_field, const Axis& phi0, std:
 
 }  // namespace
 
-FcSearchRequest parse_fc_search(const json& doc) {
-  if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"rel_tol\": 0.05}");
-  refuse_unknown_keys(doc, {"rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs", "classify",
-                            "confirm_f_c", "extend_unsettled", "forces_per_round", "onset", "pi_job", "placement",
-                            "prep_force_factor", "replicas"},
+FcSearchRequest parse_fc_search(const json& doc, const json* seeds) {
+  if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"ci\": 0.1}");
+  refuse_unknown_keys(doc, {"method", "ci", "rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs",
+                            "classify", "confirm_f_c", "extend_unsettled", "forces_per_round", "onset", "pi_job",
+                            "placement", "prep_force_factor", "replicas"},
                       "fc_search.");
   FcSearchRequest out;
   auto& o = out.options;
+  static const char* const bisection_keys[] = {"rel_tol", "bracket_factor", "confirm_f_c", "extend_unsettled",
+                                               "forces_per_round", "onset", "placement", "replicas",
+                                               "prep_force_factor"};
+  const char* bisection_key = nullptr;
+  for (const char* key : bisection_keys) {
+    if (doc.contains(key) && !bisection_key) bisection_key = key;
+  }
+  using Method = FcSearchRequest::Method;
+  if (doc.contains("method")) {
+    const json& method = doc.at("method");
+    const std::string text = method.is_string() ? method.get<std::string>() : std::string();
+    if (text == method_name(Method::f50)) {
+      out.method = Method::f50;
+    } else if (text == method_name(Method::bisection)) {
+      out.method = Method::bisection;
+    } else {
+      refuse("fc_search.method", "fc_search.method must be \"f50\" or \"bisection\"");
+    }
+  } else if (bisection_key) {
+    out.method = Method::bisection;
+  }
+  if (out.method == Method::f50) {
+    if (bisection_key) {
+      refuse(std::string("fc_search.") + bisection_key,
+             std::string("fc_search.") + bisection_key + " belongs to method \"bisection\"; the f50 method takes " +
+                 "ci, max_jobs, mu_s, classify, f_min, f_max and pi_job");
+    }
+    if (doc.contains("ci")) {
+      out.design.ci = read_number(doc, "ci", "fc_search.ci", search::k_ci_min, search::k_ci_max, false);
+    }
+  } else if (doc.contains("ci")) {
+    refuse("fc_search.ci", "fc_search.ci belongs to method \"f50\"; the bisection takes rel_tol");
+  }
   if (doc.contains("rel_tol")) o.rel_tol = read_number(doc, "rel_tol", "fc_search.rel_tol", 1e-4, 1.0, false);
   if (doc.contains("mu_s")) out.mu_s = read_number(doc, "mu_s", "fc_search.mu_s", 0.0, 10.0, true);
   if (doc.contains("bracket_factor")) {
@@ -166,6 +199,29 @@ FcSearchRequest parse_fc_search(const json& doc) {
                                   number_text(o.f_max));
   }
   if (doc.contains("max_jobs")) o.max_jobs = static_cast<int>(read_integer(doc, "max_jobs", "fc_search.max_jobs", 2, 1000));
+  out.design.max_jobs = doc.contains("max_jobs") ? o.max_jobs : out.design.max_jobs;
+  out.design.f_min = o.f_min > 0.0 ? o.f_min : out.design.f_min;
+  out.design.f_max = o.f_max;
+  if (out.method == Method::f50) {
+    o.max_jobs = out.design.max_jobs;  // the sweep's job cap reads options.max_jobs
+    if (seeds) {
+      for (std::size_t l = 0; l < seeds->size(); ++l) {
+        const json& seed = (*seeds)[l];
+        if (!seed.is_number_unsigned()) {
+          refuse("seeds[" + std::to_string(l) + "]", "seeds[" + std::to_string(l) + "] must be an integer in [0, 2^53]");
+        }
+        out.seed_pool.push_back(seed.get<std::uint64_t>());
+      }
+      std::set<std::uint64_t> distinct(out.seed_pool.begin(), out.seed_pool.end());
+      if (distinct.size() != out.seed_pool.size()) refuse("seeds", "the seeds of an f50 fc_search must be distinct");
+      if (out.seed_pool.size() < 2) {
+        refuse("seeds", "an f50 fc_search draws a fresh seed for every run: give at least 2 seeds (each run takes "
+                        "one), or none for the pool 1.." + std::to_string(out.design.max_jobs));
+      }
+    } else {
+      for (int k = 1; k <= out.design.max_jobs; ++k) out.seed_pool.push_back(static_cast<std::uint64_t>(k));
+    }
+  }
   if (doc.contains("classify")) {
     if (!doc.at("classify").is_boolean()) refuse("fc_search.classify", "fc_search.classify must be true or false");
     out.classify = doc.at("classify").get<bool>();
@@ -284,10 +340,15 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
     plan.defaults = defaults;
   }
   json seeds = json::array({1});
-  if (request.contains("seeds")) seeds = require_array(request, "seeds", 100);
+  if (request.contains("seeds")) seeds = require_array(request, "seeds", request.contains("fc_search") ? 1000 : 100);
   if (request.contains("fc_search")) {
-    plan.fc_search = parse_fc_search(request.at("fc_search"));
-    if (seeds.size() != 1) refuse("seeds", "an fc_search takes exactly one seed, got " + std::to_string(seeds.size()));
+    plan.fc_search = parse_fc_search(request.at("fc_search"), request.contains("seeds") ? &seeds : nullptr);
+    if (plan.fc_search->method == FcSearchRequest::Method::f50) {
+      // The f = 0 job that measures Pi(phi0) runs on the pool's first seed.
+      seeds = json::array({plan.fc_search->seed_pool.front()});
+    } else if (seeds.size() != 1) {
+      refuse("seeds", "a bisection fc_search takes exactly one seed, got " + std::to_string(seeds.size()));
+    }
     if (plan.fc_search->prep_force_factor && plan.defaults.contains("prep_force")) {
       refuse("fc_search.prep_force_factor",
              "fc_search.prep_force_factor sets each series' prep_force from its continuum estimate: give it or "

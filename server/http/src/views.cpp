@@ -1,6 +1,7 @@
 // Response bodies: the sweep summaries, the paper's analysis tables, jobs and metrics.
 #include "views.hpp"
 
+#include "f50_search.hpp"
 #include "fc_search.hpp"
 
 #include <algorithm>
@@ -191,12 +192,14 @@ json fc_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, json se
     series.push_back({{"phi0", key.first}, {"H", key.second}, {"Q_threshold", c.threshold}, {"state", c.state},
                       {"f_c", opt(c.crossing)}, {"f_low", opt(c.below)}, {"f_high", opt(c.above)},
                       {"unsettled", unsettled_bracket_ends(answering(list), c.below, c.above)},
-                      {"points", list.size()}});
+                      {"points", list.size()},
+                      {"f50", f50_estimate_json(grid_f50(key.second, answering(list)))}});
   }
   return {{"sweep_id", sweep_id},
           {"rule", "f_c is the smallest f at which Q > Q_th = 1e-4 (H/d0)^2 Q0; f_low is the largest f below f_c "
                    "with Q <= Q_th and f_high = f_c; unstable points are left out; unsettled lists the bracket ends "
-                   "that rest on a run stopped by max_time while Q still drifted"},
+                   "that rest on a run stopped by max_time while Q still drifted; f50 is the same series under the "
+                   "estimator of an f50 search (the search's rule), its prior a factor 3 beyond the forces run"},
           {"series", series},
           {"search", std::move(search)}};
 }

@@ -10,10 +10,22 @@
 #include <nlohmann/json.hpp>
 
 #include "jamflow/analysis/analysis.hpp"
+#include "jamflow/search/f50_design.hpp"
 
 namespace jamflow::http {
 
 struct FcSearchRequest {
+  // f50 (the default): f_c is f_50 over fresh seeds with its 95 % interval, run to fc_search.ci
+  // by the adaptive design of server/search (docs/analysis.md, "f_c as a measurement").
+  // bisection: one seed's bracket narrowed to rel_tol, as before; any of its own keys (rel_tol,
+  // bracket_factor, confirm_f_c, extend_unsettled, forces_per_round, onset, placement, replicas,
+  // prep_force_factor) selects it when method is not given.
+  enum class Method { f50, bisection };
+  Method method = Method::f50;
+  // The f50 design's options (ci, max_jobs, f_min, f_max) and the pool of fresh seeds it draws
+  // from (the request's seeds; 1..max_jobs when none are given).
+  search::DesignOptions design;
+  std::vector<std::uint64_t> seed_pool;
   analysis::FcSearchOptions options;
   double mu_s = 0.1;
   // Search jobs run with the classify stop rule (stop once the side of Q_th is settled; their
@@ -68,6 +80,10 @@ struct FcSearchRequest {
   std::optional<double> prep_force_factor;
 };
 
+inline const char* method_name(FcSearchRequest::Method method) {
+  return method == FcSearchRequest::Method::f50 ? "f50" : "bisection";
+}
+
 // fc_search.prep_force_factor's range, and how far above f_c the preparation must stay.
 inline constexpr double k_prep_force_factor_min = 2.0;
 inline constexpr double k_prep_force_factor_max = 1000.0;
@@ -112,8 +128,9 @@ struct SweepPlan {
 // out-of-range value, and when the sweep would expand to more than max_jobs jobs.
 SweepPlan parse_sweep_request(const nlohmann::json& request, std::int64_t max_jobs);
 
-// The fc_search object of a request; throws RequestError(400) naming "fc_search.<key>".
-FcSearchRequest parse_fc_search(const nlohmann::json& fc_search);
+// The fc_search object of a request and its seeds (nullptr: none given); throws
+// RequestError(400) naming "fc_search.<key>" or "seeds".
+FcSearchRequest parse_fc_search(const nlohmann::json& fc_search, const nlohmann::json* seeds = nullptr);
 
 // The canonical text of the scene defaults + {phi0, H, f, seed}; throws jamflow::SceneError.
 std::string make_scene(const nlohmann::json& defaults, const nlohmann::json& phi0, const nlohmann::json& H,

@@ -1,0 +1,68 @@
+// The f50 fc_search in the server: each series' runs read from the store for the design of
+// server/search, its next round as scenes, and its /fc answer (docs/api.md).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "jamflow/analysis/f50_estimate.hpp"
+#include "jamflow/http/sweep_request.hpp"
+#include "jamflow/search/f50_design.hpp"
+#include "job_points.hpp"
+
+namespace jamflow::http {
+
+// One forced run of a series, as /fc lists it so that a user can refit.
+struct F50Run {
+  std::int64_t job = 0;
+  double f = 0.0;
+  std::uint64_t seed = 0;
+  std::string side;    // "above" or "below" Q_th; "" while pending or without an answer
+  std::string status;  // the result's status, or the job's state while it has none
+  double Q = 0.0;
+  bool classified = false;  // the classify rule answered the side (its Q is not a measurement)
+};
+
+struct F50Series {
+  double phi0 = 0.0, H = 0.0;
+  // waiting (for the f = 0 job, or runs in flight), run, converged, stopped, failed, cancelled
+  std::string state;
+  std::string reason;
+  std::optional<double> Pi, f_estimate;
+  search::SeriesRuns runs;  // the design's input
+  search::Round round;      // its answer (state run: round.runs are submitted)
+  std::vector<F50Run> listed;
+};
+
+struct F50SearchState {
+  std::string state;  // running, converged, stopped, failed, cancelled
+  FcSearchRequest request;
+  std::vector<F50Series> series;
+  std::int64_t jobs_used = 0;
+  std::int64_t particle_steps_used = 0;  // each job's own steps after the switch, each family's preparation once
+};
+
+// Pure: every series of an f50 search from its jobs; `free_workers` runs are shared out among
+// the series that run (a series with nothing in flight always gets one).
+F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::vector<JobPoint>& points, bool cancelled,
+                                   std::int64_t free_workers);
+nlohmann::json f50_search_json(const F50SearchState& state);
+// f_c, ci_low, ci_high, w, half_width, bounded, runs, seeds, flowing, reason of an estimate.
+nlohmann::json f50_estimate_json(const analysis::F50Estimate& estimate);
+// The estimate over a grid sweep's runs of one series (forces x seeds), so that a grid and a
+// search give comparable f_c: the same estimator, its prior a factor 3 beyond the forces run.
+analysis::F50Estimate grid_f50(double H, const std::vector<const JobPoint*>& series);
+
+// The f50 rule, as /fc states it.
+inline constexpr const char* k_f50_rule =
+    "f_c is f_50, the force at which half of independent samples (fresh seeds: a new placement, preparation and "
+    "trajectory) are above Q_th = 1e-4 (H/d0)^2 Q0 in their steady state: the posterior median of a logistic band "
+    "P(flow | f) = 1/(1 + exp(-(ln f - ln f_50)/w)) over the runs' sides, with its 95 % equal-tailed credible "
+    "interval (flat prior on ln f_50 over f_est/30 .. 30 f_est, p(w) ~ w^-1/2 on [0.01, 0.5], w marginalised); "
+    "runs that share a seed weigh 1/n each";
+
+}  // namespace jamflow::http
