@@ -30,3 +30,5 @@ target_link_libraries(flowing_fit_coverage PRIVATE jamflow_analysis)
 # The f_c search's interval coverage on synthetic sides (docs/analysis.md, "f_c as a measurement").
 add_executable(f50_coverage f50_coverage.cpp)
 target_link_libraries(f50_coverage PRIVATE jamflow_search)
+add_executable(f50_estimate f50_estimate.cpp)
+target_link_libraries(f50_estimate PRIVATE jamflow_analysis)
