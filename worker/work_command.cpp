@@ -215,10 +215,19 @@ class JobRunner {
     m_last_progress_log = Clock::now();
     std::optional<Simulation> simulation = resume_from_checkpoint();
     const bool resumed = simulation.has_value();
-    if (!simulation && m_interruption == Interruption::none) simulation = start_from_prepared();
+    if (!simulation && m_interruption == Interruption::none) {
+      // A static scene without stop.prepare never reaches the preparation flow: it is its own
+      // relaxation, run from the placement (the family's prepared state would be a flowed packing).
+      if (shares_preparation(m_scene)) {
+        simulation = start_from_prepared();
+      } else {
+        simulation.emplace(m_scene);
+      }
+    }
     if (simulation && !simulation->done() && m_interruption == Interruption::none) {
       m_current = &*simulation;
-      if (resumed && simulation->progress().phase != Phase::produce && !simulation->prepared()) {
+      if (resumed && shares_preparation(m_scene) && simulation->progress().phase != Phase::produce &&
+          !simulation->prepared()) {
         publish_preparation_if_missing(*simulation);
       }
       if (m_interruption == Interruption::none && !simulation->done()) simulation->run(hook());

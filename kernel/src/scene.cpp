@@ -112,9 +112,11 @@ void refuse_unknown_keys(const json& doc, const std::set<std::string>& allowed, 
 
 StopRule parse_stop(const json& doc) {
   if (!doc.is_object()) refuse("stop", "stop must be an object like {\"rule\": \"steady\", \"rel_tol\": 0.02}");
-  if (!doc.contains("rule")) refuse("stop.rule", "stop.rule is required: \"steady\", \"fixed\" or \"classify\"");
+  if (!doc.contains("rule")) {
+    refuse("stop.rule", "stop.rule is required: \"steady\", \"fixed\", \"classify\" or \"static\"");
+  }
   const json& rule = doc.at("rule");
-  if (!rule.is_string()) refuse("stop.rule", "stop.rule must be \"steady\", \"fixed\" or \"classify\"");
+  if (!rule.is_string()) refuse("stop.rule", "stop.rule must be \"steady\", \"fixed\", \"classify\" or \"static\"");
   StopRule stop;
   if (rule.get<std::string>() == "steady" || rule.get<std::string>() == "classify") {
     stop.rule = rule.get<std::string>() == "steady" ? StopRuleKind::steady : StopRuleKind::classify;
@@ -138,9 +140,19 @@ StopRule parse_stop(const json& doc) {
     stop.rule = StopRuleKind::fixed;
     if (!doc.contains("time")) refuse("stop.time", "stop.time is required for the fixed rule, in (0, 1e9]");
     stop.time = read_in_range(doc, "time", "stop.time", 0.0, SceneLimits::time_max, true);
+  } else if (rule.get<std::string>() == "static") {
+    refuse_unknown_keys(doc, {"rule", "prepare"}, "stop.");
+    stop.rule = StopRuleKind::static_packing;
+    if (doc.contains("prepare")) {
+      if (!doc.at("prepare").is_boolean()) {
+        refuse("stop.prepare", "stop.prepare must be true (run the preparation flow before the final FIRE "
+                               "relaxation) or false (the default: relax the placement only)");
+      }
+      stop.static_after_preparation = doc.at("prepare").get<bool>();
+    }
   } else {
-    refuse("stop.rule",
-           "stop.rule must be \"steady\", \"fixed\" or \"classify\", got \"" + rule.get<std::string>() + "\"");
+    refuse("stop.rule", "stop.rule must be \"steady\", \"fixed\", \"classify\" or \"static\", got \"" +
+                            ascii_only(rule.get<std::string>()) + "\"");
   }
   return stop;
 }
@@ -215,6 +227,10 @@ Scene parse_scene(const json& doc) {
   scene.prep_time = 10.0 * scene.H;
   if (doc.contains("prep_time")) scene.prep_time = read_in_range(doc, "prep_time", "prep_time", 0.0, SceneLimits::time_max, false);
   if (doc.contains("stop")) scene.stop = parse_stop(doc.at("stop"));
+  if (scene.stop.rule == StopRuleKind::static_packing && scene.f != 0.0) {
+    refuse("stop.rule", "stop.rule \"static\" relaxes a packing at rest and needs f = 0, got f = " +
+                            format_number(scene.f) + " (a forced run needs \"steady\", \"fixed\" or \"classify\")");
+  }
   if (doc.contains("max_time")) scene.max_time = read_in_range(doc, "max_time", "max_time", 0.0, SceneLimits::time_max, true);
   if (doc.contains("threads")) scene.threads = static_cast<int>(read_integer(doc, "threads", "threads", 1, SceneLimits::threads_max));
 
@@ -247,11 +263,15 @@ Scene parse_scene_text(const std::string& text) {
 json canonical_json(const Scene& scene) {
   // nlohmann::json's default object is a std::map: keys come out sorted; doubles are written
   // in the shortest form that reads back to the same value.
-  const char* rule = scene.stop.rule == StopRuleKind::steady    ? "steady"
-                     : scene.stop.rule == StopRuleKind::classify ? "classify"
-                                                                 : "fixed";
+  const char* rule = scene.stop.rule == StopRuleKind::steady           ? "steady"
+                     : scene.stop.rule == StopRuleKind::classify        ? "classify"
+                     : scene.stop.rule == StopRuleKind::static_packing ? "static"
+                                                                        : "fixed";
   json stop = {{"rule", rule}};
-  if (scene.stop.rule != StopRuleKind::fixed) {
+  if (scene.stop.rule == StopRuleKind::static_packing) {
+    // Written only when set: {"rule": "static"} is the relaxed placement.
+    if (scene.stop.static_after_preparation) stop["prepare"] = true;
+  } else if (scene.stop.rule != StopRuleKind::fixed) {
     stop["rel_tol"] = canonical_number(scene.stop.rel_tol);
     stop["balance_tol"] = canonical_number(scene.stop.balance_tol);
     // Written only when not the default, so the identity of every earlier classify scene stays.

@@ -62,8 +62,13 @@ const char* stop_reason_name(StopReason reason) {
     case StopReason::max_time: return "max_time";
     case StopReason::unstable: return "unstable";
     case StopReason::classified: return "classified";
+    case StopReason::relaxed: return "relaxed";
   }
   return "unknown";
+}
+
+bool shares_preparation(const Scene& scene) {
+  return scene.stop.rule != StopRuleKind::static_packing || scene.stop.static_after_preparation;
 }
 
 Simulation::Simulation(const Scene& scene)
@@ -160,9 +165,27 @@ bool Simulation::advance_relax(const ProgressHook& hook) {
     ++m_growth_stage;
     apply_growth_stage();
   }
+  measure_relaxed_packing();
+  if (m_phase == Phase::done) return true;
+  // A static scene ends here: without stop.prepare, or after its second relaxation (the one
+  // that follows the preparation flow: the only relaxation with MD steps before it).
+  if (is_static() && (!m_scene.stop.static_after_preparation || m_steps > 0 ||
+                      std::llround(m_scene.prep_time / m_scene.dt) == 0)) {
+    finish(StopReason::relaxed);
+    return true;
+  }
+  // With no preparation flow the prepare phase is empty: it ends at once, at the same point
+  // where a prepared checkpoint is taken.
+  start_phase(Phase::prepare);
+  return true;
+}
+
+// Velocities zeroed, the plate and virial pressures of the relaxed packing (O'Hern's Pi(phi)
+// protocol), and the plate-escape check.
+void Simulation::measure_relaxed_packing() {
+  const LinearSpringDashpot elastic{1.0, 0.0};
   std::fill(m_state.vx.begin(), m_state.vx.end(), 0.0);
   std::fill(m_state.vz.begin(), m_state.vz.end(), 0.0);
-  // Pressure of the statically relaxed packing (O'Hern's Pi(phi) protocol).
   ProfileSums scratch;
   scratch.resize(m_binning.bins());
   StressObserver observer{&m_state, &m_binning, &scratch};
@@ -174,13 +197,9 @@ bool Simulation::advance_relax(const ProgressHook& hook) {
     const double escape = std::abs(m_state.z[i]) - half_height;
     if (!(escape < StabilityLimits::max_plate_escape)) {
       fail("plate_escape", escape, StabilityLimits::max_plate_escape);
-      return true;
+      return;
     }
   }
-  // With no preparation flow the prepare phase is empty: it ends at once, at the same point
-  // where a prepared checkpoint is taken.
-  start_phase(Phase::prepare);
-  return true;
 }
 
 bool Simulation::advance_dynamics(const ProgressHook& hook) {
@@ -191,6 +210,15 @@ bool Simulation::advance_dynamics(const ProgressHook& hook) {
   while (m_phase == Phase::prepare || m_phase == Phase::produce) {
     if (m_phase == Phase::prepare && m_phase_steps >= prepare_steps) {
       if (m_stop_when_prepared) return false;
+      if (is_static()) {
+        // stop.prepare: the packing the preparation flow leaves, FIRE-relaxed at full size from
+        // rest (the last growth stage again, to max |F| < 1e-9).
+        std::fill(m_state.vx.begin(), m_state.vx.end(), 0.0);
+        std::fill(m_state.vz.begin(), m_state.vz.end(), 0.0);
+        m_phase = Phase::relax;
+        apply_growth_stage();
+        return true;
+      }
       start_phase(Phase::produce);
       continue;
     }
@@ -468,6 +496,8 @@ nlohmann::json Simulation::result() const {
     status = "unstable";
   } else if (m_stop_reason == StopReason::jammed) {
     status = "jammed";
+  } else if (m_stop_reason == StopReason::relaxed) {
+    status = "static";
   } else if (m_stop_reason == StopReason::classified) {
     status = m_classified_side == ThresholdSide::above ? "flowing" : "below_threshold";
   } else if (m_stop_reason == StopReason::max_time && m_scene.stop.rule != StopRuleKind::fixed &&
@@ -496,6 +526,15 @@ nlohmann::json Simulation::result() const {
   out["plate_pressure_err"] = finite_or_null(pressure_statistics.standard_error);
   out["virial_pressure"] = finite_or_null(mean_of(virial));
   out["force_balance"] = finite_or_null(force_balance);
+  if (m_stop_reason == StopReason::relaxed) {
+    // No production: the packing is at rest (FIRE's velocities are zeroed), so Q is 0 and the
+    // plate pressure is the relaxed packing's, P = Pi.
+    out["Q"] = 0.0;
+    out["Q_err"] = 0.0;
+    out["plate_pressure"] = finite_or_null(m_relaxed_plate_pressure);
+    out["plate_pressure_err"] = 0.0;
+    out["virial_pressure"] = finite_or_null(m_relaxed_virial_pressure);
+  }
   out["relaxed"] = relaxed;
 
   // z-profiles over the same window (the profile chunks of the window plus the one in progress).
@@ -657,6 +696,10 @@ bool Simulation::run_until_prepared(const ProgressHook& hook) {
 }
 
 Simulation Simulation::from_prepared(const Scene& scene, const std::vector<unsigned char>& prepared_checkpoint) {
+  if (!shares_preparation(scene)) {
+    throw CheckpointError("a static scene without stop.prepare ends with the relaxation of its placement and does "
+                          "not start from a prepared state");
+  }
   Simulation simulation = restore_checked(scene, prepared_checkpoint, true);
   if (!simulation.prepared()) throw CheckpointError("the checkpoint is not a prepared state (taken before the switch to f)");
   return simulation;

@@ -123,6 +123,34 @@ TEST(Scene, TheClassifyRuleIsItsOwnComputationInTheSameFamily) {
             "stop.stop_on:");
 }
 
+// stop.rule "static": a relaxation at f = 0, another computation of the f = 0 family; prepare is
+// written only when set; f > 0 and unknown or mistyped keys are refused with the field named.
+TEST(Scene, TheStaticRuleIsARelaxationAtZeroForce) {
+  const Scene dynamic = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0})");
+  const Scene relaxed = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static"}})");
+  const Scene prepared =
+      parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static", "prepare": true}})");
+  EXPECT_EQ(relaxed.stop.rule, StopRuleKind::static_packing);
+  EXPECT_FALSE(relaxed.stop.static_after_preparation);
+  EXPECT_TRUE(prepared.stop.static_after_preparation);
+  EXPECT_EQ(canonical_json(relaxed).at("stop"), nlohmann::json({{"rule", "static"}}));
+  EXPECT_EQ(canonical_json(prepared).at("stop").at("prepare"), true);
+  EXPECT_EQ(scene_hash(parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static", "prepare": false}})")),
+            scene_hash(relaxed));
+  EXPECT_NE(scene_hash(relaxed), scene_hash(dynamic));
+  EXPECT_NE(scene_hash(relaxed), scene_hash(prepared));
+  EXPECT_EQ(family_hash(relaxed), family_hash(dynamic));
+  EXPECT_EQ(canonical_text(parse_scene(canonical_json(prepared))), canonical_text(prepared));
+  EXPECT_EQ(canonical_text(parse_scene(canonical_json(relaxed))), canonical_text(relaxed));
+  const std::string forced = refused_field(R"({"phi0": 0.85, "H": 20, "f": 1e-4, "stop": {"rule": "static"}})");
+  EXPECT_EQ(forced.substr(0, 11), "stop.rule: ") << forced;
+  EXPECT_NE(forced.find("needs f = 0"), std::string::npos) << forced;
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static", "prepare": 1}})").substr(0, 14),
+            "stop.prepare: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static", "rel_tol": 0.1}})").substr(0, 14),
+            "stop.rel_tol: ");
+}
+
 // The scene that once aborted a worker with std::bad_alloc (43,014 disks, a 3 GB cell grid) is
 // refused by validation with the field named; the paper's channels are far inside the limit.
 TEST(Scene, MemoryBeyondTheLimitIsRefusedWithTheFieldNamed) {

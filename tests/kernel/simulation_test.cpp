@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "jamflow/checkpoint.hpp"
 #include "jamflow/simulation.hpp"
 #include "jamflow/units.hpp"
 #include "test_scenes.hpp"
@@ -121,6 +122,64 @@ TEST(JammedPacking, PressuresAgreeAndVanishBelowJamming) {
   EXPECT_EQ(loose.at("status"), "jammed");
   EXPECT_LT(loose.at("plate_pressure").get<double>(), 1e-5);
   EXPECT_LT(loose.at("relaxed").at("plate_pressure").get<double>(), 1e-5);
+}
+
+// stop.rule "static": the relaxation of the placement and nothing else. Its pressure is the
+// relaxed packing's (the same numbers as the relaxation of a dynamic f = 0 run of the family),
+// at rest, with no MD step taken.
+TEST(StaticPacking, RelaxesWithoutDynamicsAndReportsItsPressure) {
+  const std::string family = R"("phi0": 0.86, "H": 30, "L": 40, "f": 0, "seed": 2)";
+  Simulation simulation(testing::scene_from("{" + family + R"(, "stop": {"rule": "static"}})"));
+  EXPECT_TRUE(simulation.run());
+  const nlohmann::json r = simulation.result();
+  EXPECT_EQ(r.at("status"), "static");
+  EXPECT_EQ(r.at("stop_reason"), "relaxed");
+  EXPECT_EQ(r.at("steps").get<std::int64_t>(), 0);
+  EXPECT_EQ(r.at("production_time").get<double>(), 0.0);
+  EXPECT_EQ(r.at("Q").get<double>(), 0.0);
+  EXPECT_EQ(kinetic_energy(simulation.state()), 0.0);
+  EXPECT_TRUE(r.at("relaxed").at("converged").get<bool>());
+  const double Pi = r.at("relaxed").at("plate_pressure").get<double>();
+  EXPECT_GT(Pi, 1e-3);
+  EXPECT_EQ(r.at("plate_pressure").get<double>(), Pi);
+  // Every particle-step is a FIRE iteration: N x iterations.
+  EXPECT_EQ(r.at("particle_steps").get<std::int64_t>(),
+            r.at("N").get<std::int64_t>() * r.at("relaxed").at("iterations").get<std::int64_t>());
+  // The same relaxation as the family's dynamic f = 0 run (which then flows and arrests).
+  const nlohmann::json dynamic = run_to_end("{" + family + R"(, "max_time": 50})");
+  EXPECT_EQ(dynamic.at("relaxed").at("plate_pressure").get<double>(), Pi);
+
+  const nlohmann::json loose = run_to_end(R"({"phi0": 0.70, "H": 20, "L": 20, "f": 0, "stop": {"rule": "static"}})");
+  EXPECT_EQ(loose.at("status"), "static");
+  EXPECT_LT(loose.at("plate_pressure").get<double>(), 1e-5);
+  EXPECT_EQ(loose.at("steps").get<std::int64_t>(), 0);
+}
+
+// stop.prepare: the preparation flow, then FIRE again from rest; it does not start from the
+// relaxed placement's pressure and its run took the preparation's MD steps.
+TEST(StaticPacking, AfterPreparationRelaxesTheFlowedPacking) {
+  const std::string text = R"({"phi0": 0.86, "H": 20, "L": 20, "f": 0, "seed": 1, "prep_time": 100,
+                               "stop": {"rule": "static", "prepare": true}})";
+  Simulation simulation(testing::scene_from(text));
+  EXPECT_TRUE(simulation.run());
+  const nlohmann::json r = simulation.result();
+  EXPECT_EQ(r.at("status"), "static");
+  EXPECT_EQ(r.at("steps").get<std::int64_t>(), 2000);  // prep_time / dt
+  EXPECT_EQ(r.at("production_time").get<double>(), 0.0);
+  EXPECT_EQ(kinetic_energy(simulation.state()), 0.0);
+  EXPECT_GT(r.at("plate_pressure").get<double>(), 1e-3);
+  EXPECT_TRUE(r.at("relaxed").at("converged").get<bool>());
+  // From the family's prepared state, bit for bit the same result.
+  Simulation preparer(testing::scene_from(R"({"phi0": 0.86, "H": 20, "L": 20, "f": 0, "seed": 1, "prep_time": 100})"));
+  ASSERT_TRUE(preparer.run_until_prepared());
+  Simulation resumed = Simulation::from_prepared(testing::scene_from(text), preparer.checkpoint());
+  EXPECT_TRUE(resumed.run());
+  EXPECT_EQ(resumed.result().at("plate_pressure").get<double>(), r.at("plate_pressure").get<double>());
+  // Without stop.prepare a static scene has no prepared state to start from.
+  EXPECT_THROW(Simulation::from_prepared(testing::scene_from(R"({"phi0": 0.86, "H": 20, "L": 20, "f": 0, "seed": 1,
+                                                                  "prep_time": 100, "stop": {"rule": "static"}})"),
+                                         preparer.checkpoint()),
+               CheckpointError);
 }
 
 TEST(JammedPacking, FlowedThenStoppedBelowCriticalForceJams) {

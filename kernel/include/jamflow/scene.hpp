@@ -25,7 +25,11 @@ class SceneError : public std::invalid_argument {
 
 // classify: the steady rule, and an earlier stop as soon as the side of Q_th = 1e-4 H^2 on
 // which the steady Q lies is statistically settled (stop_rules.hpp); for f_c searches.
-enum class StopRuleKind { steady, fixed, classify };
+// static (f = 0 only): no production at all. The run is the relaxation of the placement (FIRE,
+// O'Hern's static protocol) and its result is the pressure Pi of that relaxed packing; with
+// stop.prepare the preparation flow runs first and the packing it leaves is FIRE-relaxed
+// again (docs/analysis.md, "phi_c from the static pressure").
+enum class StopRuleKind { steady, fixed, classify, static_packing };
 
 struct StopRule {
   StopRuleKind rule = StopRuleKind::steady;
@@ -41,6 +45,10 @@ struct StopRule {
   // scene would. The f_c search asks for it on the force whose answer ends its bisection, so
   // that an "above" there is a full-rule answer at once (docs/analysis.md).
   bool stop_on_below_only = false;
+  // static: run the preparation flow (prep_force for prep_time) between the relaxation of the
+  // placement and the final FIRE relaxation (stop.prepare true). false (the default, left out
+  // of the canonical scene): the packing is the relaxed placement, and no dynamics run at all.
+  bool static_after_preparation = false;
 };
 
 // Limits the validator enforces, exposed so error messages, schema and docs agree.

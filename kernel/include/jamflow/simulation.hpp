@@ -21,12 +21,15 @@ namespace jamflow {
 
 // The protocol of the paper, section Setup: seeded random placement, FIRE relaxation at f = 0,
 // flow at prep_force for prep_time (skipped when prep_time = 0), then the switch to f and
-// production until the stop rule, the jammed rule or max_time.
+// production until the stop rule, the jammed rule or max_time. Under stop.rule "static" there is
+// no production: the run ends with the relaxation (after the preparation flow and a second FIRE
+// relaxation with stop.prepare), stop_reason "relaxed", status "static".
 enum class Phase : std::int32_t { relax = 0, prepare = 1, produce = 2, done = 3 };
 const char* phase_name(Phase phase);
 
 // classified: the classify rule settled the side of Q_th (its Q is a side, not a measurement).
-enum class StopReason : std::int32_t { none = 0, steady, fixed_time, jammed, max_time, unstable, classified };
+// relaxed: a static scene's FIRE relaxation converged or reached its cap (relaxed.converged says which).
+enum class StopReason : std::int32_t { none = 0, steady, fixed_time, jammed, max_time, unstable, classified, relaxed };
 const char* stop_reason_name(StopReason reason);
 
 // Why a run was declared numerically unstable: what was measured, where and when.
@@ -65,6 +68,11 @@ struct StabilityLimits {
   static constexpr double max_step_displacement = 0.25;  // |v| dt, in d0
   static constexpr double max_plate_escape = 1.0;        // |z| - H/2, in d0
 };
+
+// Whether a scene runs through its family's preparation flow, so that it can start from the
+// family's prepared state: false only for stop.rule "static" without stop.prepare, whose run
+// ends with the relaxation of the placement (a worker runs it from scratch).
+bool shares_preparation(const Scene& scene);
 
 class Simulation {
  public:
@@ -111,6 +119,8 @@ class Simulation {
   // from scratch.
   bool run_until_prepared(const ProgressHook& hook = {});
   bool prepared() const;
+  // Throws CheckpointError for a scene that does not start from a prepared state
+  // (shares_preparation false).
   static Simulation from_prepared(const Scene& scene, const std::vector<unsigned char>& prepared_checkpoint);
 
  private:
@@ -121,6 +131,8 @@ class Simulation {
   void apply_growth_stage();
   bool advance_relax(const ProgressHook& hook);
   bool advance_dynamics(const ProgressHook& hook);
+  void measure_relaxed_packing();
+  bool is_static() const { return m_scene.stop.rule == StopRuleKind::static_packing; }
   static Simulation restore_checked(const Scene& scene, const std::vector<unsigned char>& bytes, bool family_only);
   bool m_stop_when_prepared = false;
   void take_sample(double virial);
