@@ -107,6 +107,62 @@ TEST(Pressure, TooFewPointsIsNotOk) {
   EXPECT_NE(fit.reason.find("at least 2"), std::string::npos);
 }
 
+// phi_c(H) = phi_c_inf - c/H by weighted least squares: exact on the line, and on noisy
+// channels drawn with their stated errors the interval holds the true phi_c_inf about 95 % of
+// the time (coverage measured over 2000 draws), with the errors taken as known.
+TEST(Pressure, FiniteSizeFitRecoversTheInfiniteChannel) {
+  constexpr double k_c = 0.83;
+  const std::vector<double> Hs{25, 50, 100};
+  std::vector<ja::ChannelPhiC> exact;
+  for (double H : Hs) exact.push_back({H, k_phi_c - k_c / H, 1e-3});
+  const auto line = ja::fit_finite_size(exact);
+  ASSERT_TRUE(line.ok) << line.reason;
+  EXPECT_NEAR(line.phi_c_inf, k_phi_c, 1e-12);
+  EXPECT_NEAR(line.c, k_c, 1e-9);
+  EXPECT_NEAR(line.chi2, 0.0, 1e-12);
+  EXPECT_EQ(line.dof, 1);
+  EXPECT_EQ(line.scale, 1.0);
+  // Known errors: sigma(phi_c_inf)^2 = [(X^T W X)^-1]_00, by hand for x = 1/H, w = 1e6.
+  double Sw = 0, Sx = 0, Sxx = 0;
+  for (double H : Hs) {
+    Sw += 1e6;
+    Sx += 1e6 / H;
+    Sxx += 1e6 / (H * H);
+  }
+  EXPECT_NEAR(line.phi_c_inf_err, std::sqrt(Sxx / (Sw * Sxx - Sx * Sx)), 1e-12);
+  EXPECT_NEAR(line.interval95_high - line.interval95_low, 2 * 1.96 * line.phi_c_inf_err, 1e-12);
+
+  std::mt19937 rng(11);
+  int covered = 0;
+  const int draws = 2000;
+  for (int k = 0; k < draws; ++k) {
+    std::vector<ja::ChannelPhiC> noisy;
+    for (double H : {20.0, 25.0, 50.0, 100.0, 200.0}) {
+      const double sigma = 2e-3 * std::sqrt(25.0 / H);
+      std::normal_distribution<double> noise(0.0, sigma);
+      noisy.push_back({H, k_phi_c - k_c / H + noise(rng), sigma});
+    }
+    const auto fit = ja::fit_finite_size(noisy);
+    ASSERT_TRUE(fit.ok);
+    // scale >= 1 only widens the interval: coverage at or above the nominal 95 %.
+    if (fit.interval95_low <= k_phi_c && k_phi_c <= fit.interval95_high) ++covered;
+  }
+  EXPECT_GT(covered, 0.94 * draws);
+  EXPECT_LT(covered, 0.995 * draws);
+
+  // Points farther apart than their errors allow: the covariance is scaled by chi2/dof.
+  const auto scattered = ja::fit_finite_size({{25, 0.80, 1e-4}, {50, 0.83, 1e-4}, {100, 0.83, 1e-4}});
+  ASSERT_TRUE(scattered.ok);
+  EXPECT_GT(scattered.scale, 1.0);
+  EXPECT_NEAR(scattered.scale, scattered.chi2 / scattered.dof, 1e-12);
+
+  EXPECT_FALSE(ja::fit_finite_size({{25, 0.81, 1e-3}}).ok);
+  EXPECT_FALSE(ja::fit_finite_size({{25, 0.81, 1e-3}, {25, 0.82, 1e-3}}).ok);
+  const auto unweighted = ja::fit_finite_size({{25, 0.81, 0.0}, {50, 0.82, 1e-3}});
+  EXPECT_FALSE(unweighted.ok);
+  EXPECT_NE(unweighted.reason.find("no positive phi_c error"), std::string::npos);
+}
+
 TEST(Collapse, QualityIsZeroForPerfectPowerLawsAndGrowsWithScatter) {
   std::vector<ja::Series> good, bad;
   for (int s = 0; s < 3; ++s) {
