@@ -6,6 +6,7 @@ add_library(jamflow_server_lib STATIC
   src/sweep_request.cpp
   src/job_points.cpp
   src/fc_search.cpp
+  src/pressure_source.cpp
   src/views.cpp
   src/request_guard.cpp
   src/guarded_listener.cpp

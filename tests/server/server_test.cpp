@@ -700,6 +700,106 @@ TEST_F(ServerFixture, CollapseTakesPhiCFromAnotherSweepCombinedOrPerH) {
             "phi_c_per_H");
 }
 
+// /pressure reads the static pressure Pi per (phi0, H, seed) by default: a pressure_jobs static
+// sweep's jobs are stop.rule static relaxations; a dynamic f = 0 run still moving at its end is
+// named in `moving` and its plate pressure enters no fit (source arrested leaves the point out);
+// phi_c(H) = phi_c_inf - c/H over the per-H fits gives phi_c_inf with its interval.
+TEST_F(ServerFixture, PressureIsTheStaticPressureAndNamesMovingRuns) {
+  start();
+  auto phi_c_of = [](double H) { return k_phi_c - 0.83 / H; };
+  auto Pi_of = [&](double phi0, double H, std::uint64_t seed) {
+    return std::max(0.0, k_B * (phi0 - phi_c_of(H)) + 2e-4 * (static_cast<double>(seed) - 2.0) * (phi0 - 0.82));
+  };
+  const std::vector<double> phi0s{0.80, 0.81, 0.82, 0.83, 0.84, 0.85, 0.86, 0.87};
+  const auto static_id = post_sweep({{"phi0", phi0s}, {"H", {25, 50, 100}}, {"f", {0}}, {"seeds", {1, 2, 3}},
+                                     {"pressure_jobs", "static"}, {"defaults", {{"L", 100}}}});
+  for (const auto& job : store().sweep_jobs(static_id)) {
+    EXPECT_EQ(json::parse(job.scene_json).at("stop"), json({{"rule", "static"}})) << job.scene_json;
+  }
+  const auto dynamic_id = post_sweep({{"phi0", phi0s}, {"H", {100}}, {"f", {0}}, {"defaults", {{"L", 100}}}});
+  work_all_with([&](const json& scene, json& result) {
+    const double phi0 = scene.at("phi0"), H = scene.at("H");
+    const double Pi = Pi_of(phi0, H, scene.at("seed").get<std::uint64_t>());
+    result["relaxed"]["plate_pressure"] = Pi;
+    if (scene.at("stop").at("rule") == "static") {
+      result.update({{"status", "static"}, {"stop_reason", "relaxed"}, {"Q", 0.0}, {"plate_pressure", Pi},
+                     {"plate_pressure_err", 0.0}, {"steps", 0}});
+    } else if (phi0 <= 0.85) {  // a plug still sliding at max_time: a kinetic pressure
+      result.update({{"status", "flowing"}, {"stop_reason", "max_time"}, {"Q", 20.0 * ja::flux_threshold(H)},
+                     {"plate_pressure", 5.0 * Pi + 0.01}, {"production_time", 5000.0}});
+    } else {
+      result.update({{"status", "jammed"}, {"stop_reason", "jammed"}, {"plate_pressure", Pi + 1e-6},
+                     {"production_time", 800.0}});
+    }
+  });
+
+  const json answer = get_json("/v1/sweeps/" + std::to_string(static_id) + "/pressure");
+  EXPECT_EQ(answer.at("source"), "static");
+  ASSERT_EQ(answer.at("series").size(), 3u);
+  for (const auto& series : answer.at("series")) {
+    const double H = series.at("H");
+    EXPECT_EQ(series.at("points").size(), 24u);
+    const auto& fit = series.at("fit");
+    ASSERT_TRUE(fit.at("ok").get<bool>()) << fit.dump();
+    EXPECT_GT(fit.at("phi_c_err").get<double>(), 0.0);
+    EXPECT_NEAR(fit.at("phi_c").get<double>(), phi_c_of(H), 4 * fit.at("phi_c_err").get<double>() + 2e-4);
+    EXPECT_EQ(series.at("threshold").at("state"), "bracketed");
+    EXPECT_TRUE(answer.at("moving").empty());
+  }
+  const auto& finite = answer.at("finite_size");
+  ASSERT_TRUE(finite.at("ok").get<bool>()) << finite.dump();
+  EXPECT_EQ(finite.at("channels").size(), 3u);
+  EXPECT_NEAR(finite.at("phi_c_inf").get<double>(), k_phi_c, 4 * finite.at("phi_c_inf_err").get<double>() + 5e-4);
+  EXPECT_LT(finite.at("interval95").at("low").get<double>(), finite.at("phi_c_inf").get<double>());
+  EXPECT_GT(finite.at("interval95").at("high").get<double>(), finite.at("phi_c_inf").get<double>());
+  EXPECT_NEAR(finite.at("c").get<double>(), 0.83, 0.1);
+
+  // The dynamic sweep: P is still the static Pi; the moving runs are named, their P nowhere.
+  const std::string path = "/v1/sweeps/" + std::to_string(dynamic_id) + "/pressure";
+  const json by_default = get_json(path);
+  EXPECT_EQ(by_default.at("source"), "static");
+  ASSERT_EQ(by_default.at("series").size(), 1u);
+  const auto& points = by_default.at("series").at(0).at("points");
+  ASSERT_EQ(points.size(), 8u);
+  for (const auto& p : points) {
+    const double phi0 = p.at("phi0");
+    EXPECT_EQ(p.at("P").get<double>(), Pi_of(phi0, 100, 1));
+    EXPECT_EQ(p.at("P_arrested").is_null(), phi0 <= 0.85) << p.dump();
+  }
+  ASSERT_EQ(by_default.at("moving").size(), 6u);
+  for (const auto& m : by_default.at("moving")) {
+    EXPECT_LE(m.at("phi0").get<double>(), 0.85);
+    EXPECT_EQ(m.at("status"), "flowing");
+    EXPECT_NE(m.at("reason").get<std::string>().find("still moving"), std::string::npos);
+  }
+  const json arrested = get_json(path + "?source=arrested");
+  EXPECT_EQ(arrested.at("source"), "arrested");
+  ASSERT_EQ(arrested.at("series").at(0).at("points").size(), 2u);  // phi0 = 0.86 and 0.87 arrested
+  EXPECT_EQ(arrested.at("moving").size(), 6u);
+  for (const auto& p : arrested.at("series").at(0).at("points")) {
+    EXPECT_EQ(p.at("P").get<double>(), Pi_of(p.at("phi0").get<double>(), 100, 1) + 1e-6);
+  }
+  const json refused = get_json(path + "?source=dynamic", 400);
+  EXPECT_EQ(refused.at("field"), "source");
+  EXPECT_NE(refused.at("error").get<std::string>().find("static, arrested"), std::string::npos) << refused.dump();
+  EXPECT_EQ(get_json(path + "?source=static&source=arrested", 400).at("field"), "source");
+
+  // The collapse takes phi_c from the same static pressure.
+  const json collapse = get_json("/v1/sweeps/" + std::to_string(static_id) + "/collapse?phi_c_per_H=true");
+  EXPECT_EQ(collapse.at("pressure_source"), "static");
+  EXPECT_NEAR(collapse.at("phi_c").get<double>(), answer.at("combined").at("fit").at("phi_c").get<double>(), 1e-15);
+  for (const auto& entry : collapse.at("phi_c_per_H")) {
+    for (const auto& series : answer.at("series")) {
+      if (series.at("H") == entry.at("H")) EXPECT_EQ(entry.at("phi_c"), series.at("fit").at("phi_c"));
+    }
+  }
+  EXPECT_EQ(get_json("/v1/sweeps/" + std::to_string(static_id) + "/collapse?source=x", 400).at("field"), "source");
+
+  // pressure_jobs takes static or dynamic, and is not for an fc_search.
+  post_sweep({{"phi0", {0.85}}, {"H", {25}}, {"f", {0}}, {"pressure_jobs", "yes"}}, 400);
+  post_sweep({{"phi0", {0.85}}, {"H", {25}}, {"fc_search", json::object()}, {"pressure_jobs", "static"}}, 400);
+}
+
 TEST_F(ServerFixture, CollapseWithoutPhiCIs409) {
   start();
   const auto id = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {1e-5, 2e-5}}});
@@ -1654,8 +1754,15 @@ TEST_F(ServerFixture, FcSearchPiJobStopsAfterThePreparationAndStaysOutOfThePress
     }
     store().complete(lease->job_id, lease->token, result.dump());
   }
-  const json pressure = get_json("/v1/sweeps/" + std::to_string(relaxation) + "/pressure");
-  EXPECT_TRUE(pressure.at("series").empty()) << pressure.dump();
+  // Its dynamic plate pressure enters no fit (source arrested); its FIRE-relaxed Pi is the static
+  // pressure of the family, which the default source reads.
+  const json arrested = get_json("/v1/sweeps/" + std::to_string(relaxation) + "/pressure?source=arrested");
+  EXPECT_TRUE(arrested.at("series").empty()) << arrested.dump();
+  EXPECT_TRUE(arrested.at("moving").empty()) << arrested.dump();  // it stopped at the switch: not a moving run
+  const json relaxed = get_json("/v1/sweeps/" + std::to_string(relaxation) + "/pressure");
+  ASSERT_EQ(relaxed.at("series").size(), 1u) << relaxed.dump();
+  EXPECT_EQ(relaxed.at("series").at(0).at("points").at(0).at("P").get<double>(), Pi);
+  EXPECT_TRUE(relaxed.at("series").at(0).at("points").at(0).at("P_arrested").is_null());
   EXPECT_EQ(get_json("/v1/sweeps/" + std::to_string(static_run) + "/pressure").at("series").size(), 1u);
   const json search = get_json("/v1/sweeps/" + std::to_string(relaxation) + "/fc").at("search");
   EXPECT_EQ(search.at("pi_job"), "relaxation");

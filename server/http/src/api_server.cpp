@@ -153,6 +153,18 @@ std::optional<double> query_number(const httplib::Request& req, const std::strin
   return x;
 }
 
+// ?source=static|arrested, given at most once; absent is static (pressure_source.hpp).
+PressureSource query_pressure_source(const httplib::Request& req) {
+  if (!req.has_param("source")) return PressureSource::static_relaxed;
+  const std::string text = req.get_param_value("source");
+  const auto source = parse_pressure_source(text);
+  if (req.get_param_value_count("source") > 1 || !source) {
+    throw RequestError(400, "source", std::string("source must be one of ") + k_pressure_source_values +
+                                          " (given once); got '" + text + "'");
+  }
+  return *source;
+}
+
 // ?state=queued,failed (or state=queued&state=failed): the states to list; empty for all.
 // Unknown or empty names, in any of the values, are a 400 that names the allowed ones.
 std::vector<store::JobState> query_states(const httplib::Request& req) {
@@ -482,13 +494,15 @@ struct ApiServer::Impl {
       const auto group = group_or_404(req.matches[1]);
       const auto fit_min = query_number(req, "fit_min", 0.0, 1.0);
       const auto fit_max = query_number(req, "fit_max", 0.0, 1.0);
-      write_json(res, 200, pressure_json(group.root.id, load_points(store, group), fit_min, fit_max));
+      const PressureSource source = query_pressure_source(req);
+      write_json(res, 200, pressure_json(group.root.id, load_points(store, group), source, fit_min, fit_max));
     }));
     server.Get(R"(/v1/sweeps/([^/]+)/collapse)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
       PhiCSource phi_c;
       phi_c.query = query_number(req, "phi_c", 0.0, SceneLimits::phi0_max);
       phi_c.per_H = query_flag(req, "phi_c_per_H");
+      phi_c.source = query_pressure_source(req);
       const double eps_max = query_number(req, "eps_max", 0.0, 100.0).value_or(1.0);
       std::vector<JobPoint> pressure;
       if (req.has_param("pressure_sweep")) {

@@ -1,6 +1,8 @@
 // The continuum endpoints' bodies: the stateless model and the model fitted to a sweep.
 #include "continuum_view.hpp"
 
+#include "pressure_source.hpp"
+
 #include <algorithm>
 #include <cstdlib>
 #include <cmath>
@@ -158,7 +160,6 @@ SweepFitData prepare(const std::vector<store::JobInfo>& jobs, const ContinuumQue
   // Pi(phi0) per family: the FIRE-relaxed plate pressure at f = 0 (the quasi-static limit,
   // Eq:p0), averaged over the family's results; else the plate pressure of its f = 0 runs.
   std::map<std::pair<double, double>, std::pair<double, int>> relaxed, static_runs;
-  std::vector<ja::PressurePoint> pressure_points;
   for (const auto& m : data.measured) {
     const auto key = std::pair(m.phi0, m.H);
     if (m.Pi) {
@@ -168,7 +169,6 @@ SweepFitData prepare(const std::vector<store::JobInfo>& jobs, const ContinuumQue
     if (m.f == 0.0 && std::isfinite(m.plate_pressure) && !ended_at_the_switch(m.f, m.production_time)) {
       static_runs[key].first += m.plate_pressure;
       static_runs[key].second += 1;
-      pressure_points.push_back({m.phi0, m.plate_pressure, 0.0});
     }
   }
   for (const auto& [key, sum] : static_runs) data.Pi[key] = sum.first / sum.second;
@@ -176,10 +176,14 @@ SweepFitData prepare(const std::vector<store::JobInfo>& jobs, const ContinuumQue
   data.pressure_source = relaxed.empty() ? (static_runs.empty() ? "none" : "plate_pressure at f = 0")
                                          : "relaxed.plate_pressure (FIRE, f = 0)";
 
-  // B and phi_c: the sweep's pressure fit when it has one. They enter only through phi0 > phi_c
-  // (each channel's Pi is measured), so without a fit phi_c is set below every phi0.
+  // B and phi_c: the sweep's pressure fit when it has one, the combined fit of /pressure (the
+  // static pressure Pi per placement: pressure_source.hpp). They enter only through
+  // phi0 > phi_c (each channel's Pi is measured), so without a fit phi_c is set below every phi0.
   ja::ContinuumParams fixed;
-  const auto pfit = ja::fit_pressure(pressure_points);
+  std::vector<JobPoint> points;
+  points.reserve(jobs.size());
+  for (const auto& job : jobs) points.push_back(to_point(job));
+  const auto pfit = ja::fit_pressure(pressure_data(select_pressure(points, PressureSource::static_relaxed).rows));
   double smallest_phi0 = 1.0;
   for (const auto& m : data.measured) smallest_phi0 = std::min(smallest_phi0, m.phi0);
   if (pfit.ok && pfit.phi_c < smallest_phi0) {

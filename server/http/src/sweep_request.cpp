@@ -247,7 +247,7 @@ std::string make_scene(const json& defaults, const json& phi0, const json& H, co
 SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   if (!request.is_object()) refuse("", "a sweep request must be a JSON object");
   refuse_unknown_keys(request, {"name", "phi0", "H", "f", "f_range", "fc_search", "defaults", "seeds", "priority",
-                                "max_attempts"},
+                                "max_attempts", "pressure_jobs"},
                       "");
   SweepPlan plan;
   if (request.contains("name")) {
@@ -282,6 +282,17 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
       }
     }
     plan.defaults = defaults;
+  }
+  if (request.contains("pressure_jobs")) {
+    const json& kind = request.at("pressure_jobs");
+    if (!kind.is_string() || (kind != "static" && kind != "dynamic")) {
+      refuse("pressure_jobs", "pressure_jobs must be \"static\" (f = 0 jobs are FIRE relaxations, stop.rule static) "
+                              "or \"dynamic\" (the default: f = 0 jobs take defaults.stop and run dynamics)");
+    }
+    if (request.contains("fc_search")) {
+      refuse("pressure_jobs", "pressure_jobs is for force grids; an fc_search has its own Pi job (fc_search.pi_job)");
+    }
+    plan.static_pressure_jobs = kind == "static";
   }
   json seeds = json::array({1});
   if (request.contains("seeds")) seeds = require_array(request, "seeds", 100);
@@ -347,14 +358,18 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
       }
     }
   }
+  json static_defaults = scene_defaults;
+  static_defaults["stop"] = {{"rule", "static"}};
   plan.scenes.reserve(static_cast<std::size_t>(jobs));
   for (std::size_t i = 0; i < phi0s.values.size(); ++i) {
     for (std::size_t j = 0; j < Hs.values.size(); ++j) {
       for (std::size_t k = 0; k < forces.values.size(); ++k) {
         for (std::size_t l = 0; l < seeds.size(); ++l) {
           try {
-            plan.scenes.push_back(
-                make_scene(scene_defaults, phi0s.values[i], Hs.values[j], forces.values[k], seeds[l]));
+            const bool at_rest = plan.static_pressure_jobs && forces.values[k].is_number() &&
+                                 forces.values[k].get<double>() == 0.0;
+            plan.scenes.push_back(make_scene(at_rest ? static_defaults : scene_defaults, phi0s.values[i],
+                                             Hs.values[j], forces.values[k], seeds[l]));
           } catch (const SceneError& e) {
             refuse(request_field(e.field(), phi0s, i, Hs, j, forces, k, l), e.what());
           }

@@ -77,20 +77,6 @@ std::vector<ja::FluxPoint> to_flux(const std::vector<const JobPoint*>& series) {
   return out;
 }
 
-std::vector<const JobPoint*> pressure_points(const std::vector<JobPoint>& points) {
-  std::vector<const JobPoint*> out;
-  for (const auto& p : points) {
-    if (p.f == 0.0 && p.has_result && p.state == store::JobState::done && p.status != "unstable" &&
-        !ended_at_the_switch(p.f, p.production_time)) {
-      out.push_back(&p);
-    }
-  }
-  std::sort(out.begin(), out.end(), [](const JobPoint* a, const JobPoint* b) {
-    return std::tuple(a->H, a->phi0, a->seed) < std::tuple(b->H, b->phi0, b->seed);
-  });
-  return out;
-}
-
 json fit_json(const ja::PressureFit& fit) {
   if (!fit.ok) {
     return {{"ok", false}, {"reason", fit.reason}, {"B", nullptr}, {"B_err", nullptr}, {"phi_c", nullptr},
@@ -105,11 +91,19 @@ json threshold_json(const ja::Crossing& c) {
   return {{"state", c.state}, {"phi_c", opt(c.crossing)}, {"phi0_below", opt(c.below)}, {"phi0_above", opt(c.above)}};
 }
 
-ja::PressureFit combined_fit(const std::vector<JobPoint>& points, std::optional<double> fit_min,
+ja::PressureFit combined_fit(const PressureSelection& selection, std::optional<double> fit_min,
                              std::optional<double> fit_max) {
-  std::vector<ja::PressurePoint> all;
-  for (const auto* p : pressure_points(points)) all.push_back({p->phi0_realised, p->P, p->P_err});
-  return ja::fit_pressure(all, {fit_min, fit_max});
+  return ja::fit_pressure(pressure_data(selection.rows), {fit_min, fit_max});
+}
+
+// Each H's pressure fit (all its points), by H.
+std::map<double, ja::PressureFit> per_H_fits(const PressureSelection& selection, std::optional<double> fit_min,
+                                             std::optional<double> fit_max) {
+  std::map<double, std::vector<PressureRow>> by_H;
+  for (const auto& row : selection.rows) by_H[row.job->H].push_back(row);
+  std::map<double, ja::PressureFit> out;
+  for (const auto& [H, rows] : by_H) out[H] = ja::fit_pressure(pressure_data(rows), {fit_min, fit_max});
+  return out;
 }
 
 // {"<H>": phi_c} of the per-H fits; null when the collapse uses one phi_c.
@@ -201,31 +195,75 @@ json fc_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, json se
           {"search", std::move(search)}};
 }
 
-json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, std::optional<double> fit_min,
-                   std::optional<double> fit_max) {
-  std::map<double, std::vector<const JobPoint*>> by_H;
-  for (const auto* p : pressure_points(points)) by_H[p->H].push_back(p);
+json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, PressureSource source,
+                   std::optional<double> fit_min, std::optional<double> fit_max) {
+  const PressureSelection selection = select_pressure(points, source);
+  std::map<double, std::vector<PressureRow>> by_H;
+  for (const auto& row : selection.rows) by_H[row.job->H].push_back(row);
   json series = json::array();
+  std::vector<ja::ChannelPhiC> channels;
   for (const auto& [H, list] : by_H) {
     json rows = json::array();
-    std::vector<ja::PressurePoint> data;
-    for (const auto* p : list) {
-      rows.push_back({{"phi0", p->phi0_realised}, {"phi0_requested", p->phi0}, {"P", p->P}, {"P_err", p->P_err},
-                      {"seed", p->seed}, {"job_id", p->id}});
-      data.push_back({p->phi0_realised, p->P, p->P_err});
+    for (const auto& row : list) {
+      const JobPoint* a = row.arrested;
+      rows.push_back({{"phi0", row.job->phi0_realised}, {"phi0_requested", row.job->phi0}, {"P", row.P},
+                      {"P_err", row.P_err}, {"seed", row.job->seed}, {"job_id", row.job->id},
+                      {"stop_rule", row.job->stop_rule},
+                      {"P_arrested", a ? json(a->P) : json(nullptr)},
+                      {"P_arrested_err", a ? json(a->P_err) : json(nullptr)},
+                      {"arrested_job_id", a ? json(a->id) : json(nullptr)}});
     }
+    const auto data = pressure_data(list);
+    const auto fit = ja::fit_pressure(data, {fit_min, fit_max});
+    if (fit.ok) channels.push_back({H, fit.phi_c, fit.phi_c_err});
     series.push_back({{"H", H},
                       {"points", rows},
-                      {"fit", fit_json(ja::fit_pressure(data, {fit_min, fit_max}))},
+                      {"fit", fit_json(fit)},
                       {"threshold", threshold_json(ja::threshold_phi_c(data))}});
   }
-  std::vector<ja::PressurePoint> all;
-  for (const auto* p : pressure_points(points)) all.push_back({p->phi0_realised, p->P, p->P_err});
+  json moving = json::array();
+  for (const auto* p : selection.moving) {
+    const double Q_th = ja::flux_threshold(p->H);
+    std::ostringstream reason;
+    reason << "still moving at its end (status " << p->status << ", stop_reason " << p->stop_reason << ", Q = " << p->Q
+           << " against Q_th = " << Q_th << "): its plate pressure is that of a flow, left out of every fit";
+    moving.push_back({{"job_id", p->id}, {"phi0", p->phi0_realised}, {"phi0_requested", p->phi0}, {"H", p->H},
+                      {"seed", p->seed}, {"status", p->status}, {"stop_reason", p->stop_reason}, {"Q", p->Q},
+                      {"Q_threshold", Q_th}, {"P", p->P}, {"reason", reason.str()}});
+  }
+  const auto all = pressure_data(selection.rows);
+  const auto finite = ja::fit_finite_size(channels);
+  json used = json::array();
+  for (const auto& c : channels) used.push_back({{"H", c.H}, {"phi_c", c.phi_c}, {"phi_c_err", c.phi_c_err}});
+  json finite_size = {{"ok", finite.ok},
+                      {"reason", finite.reason},
+                      {"rule", "weighted least squares of phi_c(H) = phi_c_inf - c/H over the H whose fit is ok, "
+                               "weights 1/phi_c_err^2, covariance scaled by max(1, chi2/dof); interval95 = "
+                               "phi_c_inf -+ 1.96 phi_c_inf_err"},
+                      {"channels", used},
+                      {"phi_c_inf", finite.ok ? json(finite.phi_c_inf) : json(nullptr)},
+                      {"phi_c_inf_err", finite.ok ? json(finite.phi_c_inf_err) : json(nullptr)},
+                      {"interval95", finite.ok ? json({{"low", finite.interval95_low}, {"high", finite.interval95_high}})
+                                               : json(nullptr)},
+                      {"c", finite.ok ? json(finite.c) : json(nullptr)},
+                      {"c_err", finite.ok ? json(finite.c_err) : json(nullptr)},
+                      {"chi2", finite.ok ? json(finite.chi2) : json(nullptr)},
+                      {"dof", finite.dof},
+                      {"scale", finite.ok ? json(finite.scale) : json(nullptr)}};
   return {{"sweep_id", sweep_id},
+          {"source", pressure_source_name(source)},
+          {"rule_source", source == PressureSource::static_relaxed
+                              ? "P is the static pressure Pi of each (phi0, H, seed) placement, FIRE-relaxed at f = 0 "
+                                "(relaxed.plate_pressure; a stop.rule static job of the family when there is one); "
+                                "P_arrested is the plate pressure of the family's dynamic f = 0 run where it arrested"
+                              : "P is the plate pressure of the dynamic f = 0 runs that arrested (the jammed rule "
+                                "fired); runs still moving at their end are listed in moving and left out"},
           {"P_threshold", ja::k_pressure_threshold},
           {"rule_fit", "least squares of P = B (phi0 - phi_c) over f = 0 points with P > 1e-5 in [fit_min, fit_max]"},
           {"rule_threshold", "phi_c is the smallest phi0 with P > P_th = 1e-5"},
           {"series", series},
+          {"moving", moving},
+          {"finite_size", finite_size},
           {"combined",
            {{"fit", fit_json(ja::fit_pressure(all, {fit_min, fit_max}))},
             {"threshold", threshold_json(ja::threshold_phi_c(all))}}}};
@@ -234,7 +272,8 @@ json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, s
 json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, const PhiCSource& phi_c_source,
                    double eps_max) {
   const std::vector<JobPoint>& pressure = phi_c_source.pressure_points ? *phi_c_source.pressure_points : points;
-  const auto fit = combined_fit(pressure, std::nullopt, std::nullopt);
+  const PressureSelection selection = select_pressure(pressure, phi_c_source.source);
+  const auto fit = combined_fit(selection, std::nullopt, std::nullopt);
   std::optional<double> B;
   if (fit.ok) B = fit.B;
   double phi_c = 0.0;
@@ -252,10 +291,7 @@ json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, c
   }
   std::map<double, double> phi_c_per_H;
   if (phi_c_source.per_H) {
-    std::map<double, std::vector<ja::PressurePoint>> by_H;
-    for (const auto* p : pressure_points(pressure)) by_H[p->H].push_back({p->phi0_realised, p->P, p->P_err});
-    for (const auto& [H, data] : by_H) {
-      const auto per_H_fit = ja::fit_pressure(data, {std::nullopt, std::nullopt});
+    for (const auto& [H, per_H_fit] : per_H_fits(selection, std::nullopt, std::nullopt)) {
       if (per_H_fit.ok) phi_c_per_H[H] = per_H_fit.phi_c;
     }
   }
@@ -316,6 +352,7 @@ json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, c
           {"phi_c_source", source},
           {"phi_c_per_H", per_H_json(phi_c_per_H, phi_c_source.per_H)},
           {"pressure_sweep", phi_c_source.pressure_sweep ? json(*phi_c_source.pressure_sweep) : json(nullptr)},
+          {"pressure_source", pressure_source_name(phi_c_source.source)},
           {"B", opt(B)},
           {"rho_s", ja::k_rho_s},
           {"fc_scaling",

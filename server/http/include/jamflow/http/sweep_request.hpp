@@ -102,6 +102,10 @@ struct SweepPlan {
   nlohmann::json defaults = nlohmann::json::object();  // the other scene fields
   std::vector<std::uint64_t> seeds{1};
   std::optional<FcSearchRequest> fc_search;
+  // pressure_jobs "static": every f = 0 job of the grid is stop.rule "static" (a FIRE
+  // relaxation of the placement, no dynamics), whatever defaults.stop says (that is for f > 0).
+  // "dynamic" (the default): f = 0 jobs take the defaults like any other.
+  bool static_pressure_jobs = false;
   // Canonical scene texts to submit: the product phi0 x H x f x seeds for a grid; one f = 0
   // scene per (phi0, H) for an fc_search.
   std::vector<std::string> scenes;
