@@ -179,10 +179,28 @@ Report pressure_report(const nlohmann::json& answer) {
   Table fit_table = records_table(fits, fit_columns);
   fit_table.title =
       "pressure fit P = B (phi0 - phi_c), points with P > 1e-5; threshold rule phi_c: smallest phi0 with P > 1e-5";
-  Table point_table = records_table(points, {"H", "phi0", "phi0_requested", "P", "P_err", "seed", "job_id"});
-  point_table.title = "plate pressure P at f = 0";
+  // phi_c(H) = phi_c_inf - c/H over the per-H fits, as notes.
+  if (answer.contains("finite_size") && answer["finite_size"].is_object()) {
+    nlohmann::json finite = answer["finite_size"];
+    finite.erase("channels");  // the per-H phi_c it fits are the fit table's rows
+    const auto records = flatten_records(nlohmann::json::array({nlohmann::json{{"finite_size", finite}}}));
+    for (const auto& [name, value] : records.empty() ? Record{} : records.front()) {
+      report.notes.emplace_back(name, cell_text(value));
+    }
+  }
+  const std::string source = answer.value("source", std::string("static"));
+  Table point_table = records_table(points, {"H", "phi0", "phi0_requested", "P", "P_err", "seed", "job_id", "stop_rule",
+                                             "P_arrested", "arrested_job_id"});
+  point_table.title = source == "arrested" ? "plate pressure P at f = 0: the dynamic runs that arrested"
+                                           : "plate pressure P at f = 0: static Pi of the FIRE-relaxed packing "
+                                             "(P_arrested: the family's dynamic f = 0 run where it arrested)";
+  std::vector<Record> moving;
+  if (answer.contains("moving") && answer["moving"].is_array()) moving = flatten_records(answer["moving"]);
+  Table moving_table = records_table(moving, {"job_id", "H", "phi0", "seed", "status", "stop_reason", "Q", "Q_threshold", "P"});
+  moving_table.title = "f = 0 runs still moving at their end (left out of every fit)";
   report.tables.push_back(std::move(fit_table));
   report.tables.push_back(std::move(point_table));
+  if (!moving.empty()) report.tables.push_back(std::move(moving_table));
   return report;
 }
 
@@ -200,6 +218,7 @@ struct Verbs {
   std::string with_sweeps;
   bool phi_c_per_H = false;
   std::optional<double> fit_min;
+  std::string pressure_source;  // pressure: ?source= (empty: the server's default, static)
   std::optional<double> fit_max;
   // submit
   std::string sweep_file;
@@ -459,7 +478,8 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
   if (endpoint == "collapse")
     path = with_query(path, collapse_query(v, true));
   if (endpoint == "pressure")
-    path = with_query(path, {{"fit_min", number_text(v.fit_min)}, {"fit_max", number_text(v.fit_max)}});
+    path = with_query(path, {{"fit_min", number_text(v.fit_min)}, {"fit_max", number_text(v.fit_max)},
+                             {"source", v.pressure_source}});
   const auto answer = api.get(path);
   Report report;
   if (endpoint == "pressure") {
@@ -699,6 +719,8 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
     if (std::string(a.name) == "pressure") {
       verb->add_option("--fit-min", v.fit_min, "fit only phi0 >= this");
       verb->add_option("--fit-max", v.fit_max, "fit only phi0 <= this");
+      verb->add_option("--source", v.pressure_source,
+                       "static (default: Pi of the FIRE-relaxed packing) or arrested (f = 0 runs that arrested)");
     }
     analysis_verbs.emplace_back(verb, a.name);
   }

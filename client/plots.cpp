@@ -163,32 +163,57 @@ Plot fc_plot(const nlohmann::json& fc) {
 }
 
 Plot pressure_plot(const nlohmann::json& pressure, std::optional<double> phi_c) {
-  // The combined fit over all H when it worked, else the combined threshold rule.
-  std::optional<double> B;
+  // Each H against its own fit's phi_c (channels jam at their own phi_c: the finite-size shift),
+  // with its own line P = B (phi0 - phi_c); a given phi_c, or the combined fit (else the combined
+  // threshold rule) for an H without a fit, puts every H on one axis.
+  const bool given = phi_c.has_value();
+  std::optional<double> combined_B, combined_phi_c = phi_c;
   if (pressure.contains("combined") && pressure["combined"].is_object()) {
     const auto& combined = pressure["combined"];
     const auto fit = combined.value("fit", nlohmann::json::object());
     if (fit.is_object() && fit.value("ok", false)) {
-      B = find_number(fit, "B");
-      if (!phi_c) phi_c = find_number(fit, "phi_c");
+      combined_B = find_number(fit, "B");
+      if (!combined_phi_c) combined_phi_c = find_number(fit, "phi_c");
     }
-    if (!phi_c) phi_c = find_number(combined.value("threshold", nlohmann::json::object()), "phi_c");
+    if (!combined_phi_c) combined_phi_c = find_number(combined.value("threshold", nlohmann::json::object()), "phi_c");
   }
   Plot plot{"plate pressure P at f = 0 against φ0 − φc", "φ0 − φc", "P  [k/d0]", true, true, {}};
-  if (phi_c) plot.title += " (φc = " + format_number(*phi_c, 5) + ")";
+  if (given) {
+    plot.title += " (φc = " + format_number(*phi_c, 5) + ")";
+  } else {
+    plot.title += " (φc of each H's fit)";
+  }
   Grouper groups;
-  for (const auto& record : records_of(pressure, {"points", "series", "by_H", "groups"})) {
-    const auto phi0 = field(record, {"phi0"});
-    const auto H = field(record, {"H"});
-    const auto P = field(record, {"P", "plate_pressure"});
-    if (phi0 && P && phi_c) groups.add(H ? h_label(*H) : "all H", *phi0 - *phi_c, *P);
+  std::vector<std::pair<std::string, std::pair<double, double>>> lines;  // label, (B, phi_c)
+  const nlohmann::json series = pressure.value("series", nlohmann::json::array());
+  for (const auto& s : series.is_array() ? series : nlohmann::json::array()) {
+    if (!s.is_object()) continue;
+    const auto H = find_number(s, "H");
+    const std::string label = H ? h_label(*H) : "all H";
+    std::optional<double> x0 = combined_phi_c, B = combined_B;
+    const auto fit = s.value("fit", nlohmann::json::object());
+    if (!given && fit.is_object() && fit.value("ok", false)) {
+      x0 = find_number(fit, "phi_c");
+      B = find_number(fit, "B");
+    }
+    if (!x0) continue;
+    for (const auto& p : s.value("points", nlohmann::json::array())) {
+      const auto phi0 = find_number(p, "phi0");
+      const auto P = find_number(p, "P");
+      if (phi0 && P) groups.add(label, *phi0 - *x0, *P);
+    }
+    if (B && (!given || lines.empty())) lines.push_back({given ? std::string("all H") : label, {*B, *x0}});
   }
   plot.series = groups.sorted(false);
-  if (B && phi_c) {
-    const auto [lo, hi] = x_extent(plot.series);
+  const auto [lo, hi] = x_extent(plot.series);
+  for (const auto& [label, fit] : lines) {
     std::vector<std::pair<double, double>> line;
-    for (const double x : log_space(lo, hi, 20)) line.emplace_back(x, *B * x);
-    if (!line.empty()) plot.series.push_back(dashed_curve("P = B (φ0 − φc), B = " + format_number(*B, 3), line));
+    for (const double x : log_space(lo, hi, 20)) line.emplace_back(x, fit.first * x);
+    if (!line.empty()) {
+      plot.series.push_back(dashed_curve("P = B (φ0 − φc), " + label + ": B = " + format_number(fit.first, 3) +
+                                             ", φc = " + format_number(fit.second, 4),
+                                         line));
+    }
   }
   return plot;
 }

@@ -54,28 +54,34 @@ export function pressureFigure(id, pressure) {
     colourIndex: k,
     points: s.points.map((p) => [p.phi0, p.P, ...errorBand(p.P, p.P_err)]),
   }));
-  const fit = pressure.combined?.fit;
+  // One fit line per H, in its points' colour, over the phi0 range it was fitted on (from phi_c):
+  // each channel jams at its own phi_c (the finite-size shift), so a single line through all H
+  // would pass through none of them.
   const vlines = [];
-  let caption = 'f = 0 points; φ0 is the realised packing fraction.';
-  if (fit?.ok) {
-    const lo = fit.range?.min ?? fit.phi_c;
-    const hi = fit.range?.max ?? lo;
-    const xs = [fit.phi_c, lo, hi].filter(Number.isFinite).sort((a, b) => a - b);
+  const source = pressure.source === 'arrested' ? 'arrested f = 0 runs' : 'static Π (FIRE-relaxed packing)';
+  let caption = `f = 0 points, P from the ${source}; φ0 is the realised packing fraction.`;
+  pressure.series.forEach((s, k) => {
+    const fit = s.fit;
+    if (!fit?.ok) return;
+    const hi = fit.range?.max ?? fit.phi_c;
     series.push({
-      label: `fit P = B (φ0 − φc), B = ${num(fit.B, 3)}`,
+      label: `fit ${hLabel(s.H)}: φc = ${num(fit.phi_c, 4)} ± ${num(fit.phi_c_err, 2)}`,
       style: 'dashed',
-      colourIndex: 6,
-      points: [...new Set(xs)].map((x) => [x, fit.B * (x - fit.phi_c)]),
+      colourIndex: k,
+      points: [[fit.phi_c, 0], [hi, fit.B * (hi - fit.phi_c)]],
     });
-    vlines.push({ x: fit.phi_c, label: `φc = ${num(fit.phi_c, 4)}` });
-    caption += ` Fit over ${fit.points_used} points with P > 1e-5: φc = ${num(fit.phi_c, 4)} ± ${num(fit.phi_c_err, 2)}, B = ${num(fit.B, 3)} ± ${num(fit.B_err, 2)}.`;
-  } else if (fit) {
-    caption += ` No fit: ${fit.reason}.`;
+    caption += ` ${hLabel(s.H)}: fit φc = ${num(fit.phi_c, 4)} ± ${num(fit.phi_c_err, 2)}, B = ${num(fit.B, 3)}` +
+      (s.threshold?.phi_c != null ? `, threshold rule φc = ${num(s.threshold.phi_c, 4)}.` : '.');
+  });
+  const finite = pressure.finite_size;
+  if (finite?.ok) {
+    vlines.push({ x: finite.phi_c_inf, label: `φc(∞) = ${num(finite.phi_c_inf, 4)}` });
+    caption += ` φc(H) = φc(∞) − c/H over ${finite.channels.length} H: φc(∞) = ${num(finite.phi_c_inf, 4)} ± ` +
+      `${num(finite.phi_c_inf_err, 2)} (95 %: ${num(finite.interval95.low, 4)} to ${num(finite.interval95.high, 4)}).`;
   }
-  const threshold = pressure.combined?.threshold;
-  if (threshold?.phi_c != null) caption += ` Threshold rule (P > 1e-5): φc = ${num(threshold.phi_c, 4)}.`;
+  if (pressure.moving?.length) caption += ` ${pressure.moving.length} f = 0 runs still moving at their end are left out.`;
   return {
-    id: 'pressure', title: 'Plate pressure P at f = 0 against φ0', xLabel: 'φ0 (realised)', yLabel: 'P [f0/d0]',
+    id: 'pressure', title: 'Pressure P at f = 0 against φ0', xLabel: 'φ0 (realised)', yLabel: 'P [f0/d0]',
     xLog: false, yLog: false, columns: ['phi0', 'P'], series, vlines, caption, csvName: `sweep-${id}-pressure`,
     sources: [{ href: `/v1/sweeps/${id}/pressure`, label: 'JSON /pressure' }],
   };
