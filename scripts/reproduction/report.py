@@ -277,16 +277,26 @@ def main():
         w("")
         w(figure(out_rel, plots, f"{slug(entry)}-pressure.svg", "P against phi0 with the fit per H"))
         w("")
-        fit = linear_fit([1 / h for h in Hs], phis)
-        if fit:
-            a, b, a_err, b_err = fit
-            w(f"**Finite-size shift.** phi_c grows with H: {', '.join(f'{p:.4f} at H = {h:g}' for h, p in zip(Hs, phis))}. "
-              f"A straight line in 1/H (this page's own least squares over {len(Hs)} values of H, unweighted) gives "
-              f"phi_c(H) = {a:.4f} ± {a_err:.4f} {'-' if b < 0 else '+'} {abs(b):.3g}/H, so phi_c(H -> inf) = {a:.4f} ± {a_err:.4f} "
-              f"against the paper's 0.843.\n")
+        finite = pressure.get("finite_size") or {}
+        source = pressure.get("source", "dynamic f = 0 plate pressure (an answer from before source=)")
+        if finite.get("ok"):
+            low, high = finite["interval95"]["low"], finite["interval95"]["high"]
+            w(f"**Finite-size shift** (P from the {source} pressure). phi_c per H: "
+              f"{', '.join(f'{p:.4f} at H = {h:g}' for h, p in zip(Hs, phis))}. The API's weighted fit of "
+              f"phi_c(H) = phi_c_inf - c/H over {len(finite['channels'])} H (`/pressure` finite_size) gives "
+              f"phi_c_inf = {finite['phi_c_inf']:.4f} ± {finite['phi_c_inf_err']:.4f} (95 %: {low:.4f} to {high:.4f}), "
+              f"c = {finite['c']:.3g} ± {finite['c_err']:.2g}, against the paper's 0.843.\n")
         elif len(Hs) >= 2:
-            w(f"**Finite-size shift.** phi_c {', '.join(f'{p:.4f} at H = {h:g}' for h, p in zip(Hs, phis))}; "
-              "too few H for an extrapolation (needs 3).\n")
+            fit = linear_fit([1 / h for h in Hs], phis)
+            if fit:
+                a, b, a_err, b_err = fit
+                w(f"**Finite-size shift.** phi_c grows with H: {', '.join(f'{p:.4f} at H = {h:g}' for h, p in zip(Hs, phis))}. "
+                  f"A straight line in 1/H (this page's own least squares over {len(Hs)} values of H, unweighted) gives "
+                  f"phi_c(H) = {a:.4f} ± {a_err:.4f} {'-' if b < 0 else '+'} {abs(b):.3g}/H, so phi_c(H -> inf) = {a:.4f} ± {a_err:.4f} "
+                  f"against the paper's 0.843.\n")
+            else:
+                w(f"**Finite-size shift.** phi_c {', '.join(f'{p:.4f} at H = {h:g}' for h, p in zip(Hs, phis))}; "
+                  "too few H for an extrapolation (needs 3).\n")
 
     # ---- f_c ----
     fc_entries = by_role.get("fc", [])
