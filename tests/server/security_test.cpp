@@ -492,4 +492,30 @@ TEST_F(Security, ContinuumBodyIsCappedAsItArrives) {
   EXPECT_EQ(status_of(answer), 413) << answer.substr(0, 400);
 }
 
+// ---- issue 32: the lease API's state uploads, preparations, claims and results ----
+
+std::string lease_post(int port, const std::string& path, const json& body, const std::string& extra = "") {
+  return raw_request(port, "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n" + extra,
+                     body.dump());
+}
+
+// Issue 32 finding 12: the lease routes compared "Bearer " case-sensitively, after the request
+// guard had taken any case (RFC 7235: the scheme is case-insensitive).
+TEST_F(Security, LeaseRoutesTakeTheBearerSchemeInAnyCase) {
+  ServerProcess& server = start("lease-bearer", {"--token-file", token_file("s3cret", 0600)});
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  for (const std::string scheme : {"Bearer", "bearer", "BEARER", "bEaReR"}) {
+    const std::string answer = raw_request(
+        port, "GET /v1/leases/backlog HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: " + scheme + " s3cret\r\n");
+    EXPECT_EQ(status_of(answer), 200) << scheme << ": " << answer;
+    const std::string post = lease_post(port, "/v1/leases/workers", {{"host", "h"}, {"pid", 1}},
+                                        "Authorization: " + scheme + " s3cret\r\n");
+    EXPECT_EQ(status_of(post), 201) << scheme << ": " << post;
+  }
+  const std::string wrong = raw_request(
+      port, "GET /v1/leases/backlog HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Basic s3cret\r\n");
+  EXPECT_EQ(status_of(wrong), 401) << wrong;
+}
+
 }  // namespace

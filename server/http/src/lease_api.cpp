@@ -14,6 +14,7 @@
 #include "jamflow/http/request_error.hpp"
 #include "jamflow/http/server.hpp"
 #include "jamflow/store/job_store.hpp"
+#include "request_guard.hpp"
 
 namespace jamflow::http {
 
@@ -248,11 +249,9 @@ class LeaseRoutes {
       }
       return;
     }
-    const std::string header = req.get_header_value("Authorization");
-    const std::string prefix = "Bearer ";
-    const bool ok = header.size() > prefix.size() && header.compare(0, prefix.size(), prefix) == 0 &&
-                    constant_time_equal(std::string_view(header).substr(prefix.size()), *m_options.token);
-    if (!ok) throw RequestError(401, "Authorization", "the lease API needs the header Authorization: Bearer <token>");
+    if (!bearer_token_matches(req.get_header_value("Authorization"), *m_options.token)) {
+      throw RequestError(401, "Authorization", "the lease API needs the header Authorization: Bearer <token>");
+    }
   }
 
   static std::string query_text(const httplib::Request& req, const char* name) {

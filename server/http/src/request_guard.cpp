@@ -47,16 +47,7 @@ bool is_json_media_type(std::string_view content_type) {
 std::optional<Refusal> check_authorization(const GuardedRequest& request, const GuardPolicy& policy) {
   if (!policy.token || !is_mutating(request.method)) return std::nullopt;
   const Refusal refusal{401, "Authorization", "this request needs the header Authorization: Bearer <token>"};
-  if (!request.authorization) return refusal;
-  // RFC 7235: the scheme is case-insensitive; one or more spaces separate it from the token.
-  const std::string_view header = trim(*request.authorization);
-  const std::string_view scheme = "bearer";
-  if (header.size() <= scheme.size() || lower(header.substr(0, scheme.size())) != scheme ||
-      (header[scheme.size()] != ' ' && header[scheme.size()] != '\t')) {
-    return refusal;
-  }
-  const std::string_view token = trim(header.substr(scheme.size()));
-  if (!constant_time_equal(token, *policy.token)) return refusal;
+  if (!request.authorization || !bearer_token_matches(*request.authorization, *policy.token)) return refusal;
   return std::nullopt;
 }
 
@@ -111,6 +102,17 @@ std::optional<Refusal> check_request(const GuardedRequest& request, const GuardP
                        (request.content_type ? "'" + *request.content_type + "'" : std::string("none"))};
   }
   return check_authorization(request, policy);
+}
+
+bool bearer_token_matches(std::string_view header_value, std::string_view token) {
+  // RFC 7235: the scheme is case-insensitive; one or more spaces separate it from the token.
+  const std::string_view header = trim(header_value);
+  const std::string_view scheme = "bearer";
+  if (header.size() <= scheme.size() || lower(header.substr(0, scheme.size())) != scheme ||
+      (header[scheme.size()] != ' ' && header[scheme.size()] != '\t')) {
+    return false;
+  }
+  return constant_time_equal(trim(header.substr(scheme.size())), token);
 }
 
 bool constant_time_equal(std::string_view a, std::string_view b) {

@@ -49,6 +49,10 @@ std::string host_of(std::string_view host_header);
 // may).
 std::optional<Refusal> check_request(const GuardedRequest& request, const GuardPolicy& policy);
 
+// True when an Authorization header value is "Bearer <token>": the scheme in any case (RFC 7235),
+// spaces or tabs around the token, the token compared in constant time.
+bool bearer_token_matches(std::string_view header_value, std::string_view token);
+
 // Compares two secrets in time that depends only on their lengths.
 bool constant_time_equal(std::string_view a, std::string_view b);
 
