@@ -494,9 +494,63 @@ TEST_F(Security, ContinuumBodyIsCappedAsItArrives) {
 
 // ---- issue 32: the lease API's state uploads, preparations, claims and results ----
 
+// The "field" of an error answer; empty when it has none (or null).
+std::string field_of(const std::string& answer) {
+  const json body = body_of(answer);
+  return body.is_object() && body.contains("field") && body["field"].is_string() ? body["field"].get<std::string>() : "";
+}
+
+struct TestLease {
+  std::int64_t worker_id = 0;
+  std::int64_t job_id = 0;
+  std::string token, hash, family_hash;
+  std::string job() const { return std::to_string(job_id); }
+};
+
 std::string lease_post(int port, const std::string& path, const json& body, const std::string& extra = "") {
   return raw_request(port, "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n" + extra,
                      body.dump());
+}
+
+std::int64_t register_worker(int port) {
+  const json answer = body_of(lease_post(port, "/v1/leases/workers", {{"host", "test"}, {"pid", 1}}));
+  return answer.value("worker_id", std::int64_t{0});
+}
+
+// Claims a job for `worker_id` (registered when 0); nullopt when none was leased.
+std::optional<TestLease> lease_a_job(int port, std::int64_t worker_id = 0) {
+  TestLease lease;
+  lease.worker_id = worker_id != 0 ? worker_id : register_worker(port);
+  const json answer = body_of(lease_post(port, "/v1/leases/claim", {{"worker_id", lease.worker_id}, {"lease_seconds", 120}}));
+  if (!answer.contains("lease") || !answer["lease"].is_object()) return std::nullopt;
+  lease.job_id = answer["lease"]["job_id"];
+  lease.token = answer["lease"]["token"];
+  lease.hash = answer["lease"]["hash"];
+  lease.family_hash = answer["lease"]["family_hash"];
+  return lease;
+}
+
+bool submit_sweep(int port) {
+  return status_of(raw_request(port, post_head(port, "Content-Type: application/json\r\n"), k_sweep)) == 201;
+}
+
+// Issue 32 finding 10: a claim naming a worker that was never registered answered 500 (the
+// jobs' owner column's foreign key), as did a family claim.
+TEST_F(Security, ClaimsNamingAnUnknownWorkerAreRefusedNamingTheField) {
+  ServerProcess& server = start("unknown");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  std::string answer = lease_post(port, "/v1/leases/claim", {{"worker_id", 999}, {"lease_seconds", 30}});
+  EXPECT_EQ(status_of(answer), 404) << answer;
+  EXPECT_EQ(field_of(answer), "worker_id") << answer;
+  EXPECT_NE(body_of(answer).value("error", "").find("POST /v1/leases/workers"), std::string::npos) << answer;
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease) << "the refused claim took no job";
+  answer = lease_post(port, "/v1/leases/families/" + lease->family_hash + "/claim",
+                      {{"job_id", lease->job_id}, {"token", lease->token}, {"worker_id", 999}, {"lock_seconds", 30}});
+  EXPECT_EQ(status_of(answer), 404) << answer;
+  EXPECT_EQ(field_of(answer), "worker_id") << answer;
 }
 
 // Issue 32 finding 12: the lease routes compared "Bearer " case-sensitively, after the request

@@ -121,7 +121,7 @@ class LeaseRoutes {
     }));
     server.Post("/v1/leases/claim", wrap([this](const httplib::Request& req, httplib::Response& res) {
       const json doc = body_of(req);
-      const auto lease = m_store.claim(id_field(doc, "worker_id"), seconds_field(doc, "lease_seconds"));
+      const auto lease = m_store.claim(worker_field(doc), seconds_field(doc, "lease_seconds"));
       if (!lease) {
         reply(res, 200, {{"lease", nullptr}});
         return;
@@ -189,8 +189,7 @@ class LeaseRoutes {
                   const json doc = body_of(req);
                   const store::Lease lease = held_job(id_field(doc, "job_id"), text_field(doc, "token"),
                                                       family_of(req.matches[1]));
-                  const auto turn = m_store.claim_preparation(lease.family_hash, lease.scene_json,
-                                                              id_field(doc, "worker_id"),
+                  const auto turn = m_store.claim_preparation(lease.family_hash, lease.scene_json, worker_field(doc),
                                                               seconds_field(doc, "lock_seconds"));
                   const char* name = turn == store::PreparationClaim::ready   ? "ready"
                                      : turn == store::PreparationClaim::yours ? "yours"
@@ -238,6 +237,17 @@ class LeaseRoutes {
       authenticate(req);
       handler(req, res);
     };
+  }
+
+  // The worker_id of a claim: a registered worker (the jobs' owner column names one).
+  std::int64_t worker_field(const json& doc) {
+    const std::int64_t id = id_field(doc, "worker_id");
+    if (!m_store.has_worker(id)) {
+      throw RequestError(404, "worker_id",
+                         "worker_id " + std::to_string(id) + " is not a registered worker; register with "
+                         "POST /v1/leases/workers and use the worker_id it answers");
+    }
+    return id;
   }
 
   void authenticate(const httplib::Request& req) const {

@@ -815,6 +815,13 @@ std::int64_t JobStore::register_worker(const std::string& host, std::int64_t pid
   return m_impl->db.last_insert_rowid();
 }
 
+bool JobStore::has_worker(std::int64_t worker_id) {
+  Impl::Reading reading(*m_impl);
+  Statement select = reading.db().prepare("SELECT 1 FROM workers WHERE id = ?");
+  select.bind(1, worker_id);
+  return select.step();
+}
+
 void JobStore::worker_heartbeat(std::int64_t worker_id) {
   std::lock_guard lock(m_impl->mutex);
   Statement update = m_impl->db.prepare("UPDATE workers SET last_seen = ? WHERE id = ?");

@@ -295,6 +295,9 @@ class JobStore {
 
   // ---- worker side ----
   std::int64_t register_worker(const std::string& host, std::int64_t pid);
+  // True when worker_id was registered (register_worker); the lease API checks it before a
+  // claim, whose owner column must name a registered worker.
+  bool has_worker(std::int64_t worker_id);
   void worker_heartbeat(std::int64_t worker_id);
   void worker_stopped(std::int64_t worker_id);
 
