@@ -2,6 +2,7 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(CLI11 REQUIRED)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 add_library(jamflow_server_lib STATIC
   src/sweep_request.cpp
   src/job_points.cpp
@@ -10,6 +11,7 @@ add_library(jamflow_server_lib STATIC
   src/request_guard.cpp
   src/guarded_listener.cpp
   src/lease_api.cpp
+  src/state_upload.cpp
   src/continuum_view.cpp
   src/api_server.cpp
   src/cli.cpp
@@ -21,7 +23,7 @@ target_include_directories(jamflow_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 # The kernel is linked for parse_scene/canonical_text only (validation of every scene).
 target_link_libraries(jamflow_server_lib
   PUBLIC jamflow_store jamflow_analysis nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE jamflow_kernel jamflow_common PkgConfig::HTTPLIB CLI11::CLI11)
+  PRIVATE jamflow_kernel jamflow_common PkgConfig::HTTPLIB PkgConfig::XXHASH CLI11::CLI11)
 add_executable(jamflow-server main.cpp)
 target_link_libraries(jamflow-server PRIVATE jamflow_server_lib)
 

@@ -19,7 +19,8 @@ endif()
 # Security and availability (docs/security.md): the real jamflow-server binary on loopback.
 if(TARGET jamflow-server)
   add_executable(security_test security_test.cpp)
-  target_link_libraries(security_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main Threads::Threads)
+  target_link_libraries(security_test PRIVATE jamflow_kernel nlohmann_json::nlohmann_json GTest::gtest_main
+                        Threads::Threads)
   target_compile_definitions(security_test PRIVATE JAMFLOW_SERVER_EXE="$<TARGET_FILE:jamflow-server>")
   add_dependencies(security_test jamflow-server)
   gtest_discover_tests(security_test TEST_PREFIX "Server." PROPERTIES LABELS integration TIMEOUT 60

@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "jamflow/hash.hpp"
 #include "server_process.hpp"
 
 namespace {
@@ -532,6 +533,166 @@ std::optional<TestLease> lease_a_job(int port, std::int64_t worker_id = 0) {
 
 bool submit_sweep(int port) {
   return status_of(raw_request(port, post_head(port, "Content-Type: application/json\r\n"), k_sweep)) == 201;
+}
+
+// The head of a state upload, up to and including the blank line.
+std::string state_put_head(const std::string& path, const std::string& hash, const std::string& framing) {
+  return "PUT " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\nX-Content-Hash: " +
+         hash + "\r\n" + framing + "Connection: close\r\n\r\n";
+}
+
+std::string chunk_of(const std::string& bytes) {
+  char size[32];
+  std::snprintf(size, sizeof size, "%zx\r\n", bytes.size());
+  return size + bytes + "\r\n";
+}
+
+// The server's largest resident set size while `work` runs (sampled every 10 ms).
+template <class Work>
+std::size_t peak_rss_during(const ServerProcess& server, Work work) {
+  std::atomic<bool> done{false};
+  std::atomic<std::size_t> peak{server.rss_bytes()};
+  std::thread sampler([&] {
+    while (!done.load()) {
+      peak = std::max(peak.load(), server.rss_bytes());
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  work();
+  done = true;
+  sampler.join();
+  return std::max(peak.load(), server.rss_bytes());
+}
+
+// Files in the data folder whose name is not `keep` (temporary files left behind).
+std::vector<std::string> strays(const fs::path& folder, const std::string& keep) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    if (entry.path().filename() != keep) out.push_back(entry.path().filename().string());
+  }
+  return out;
+}
+
+constexpr std::size_t k_mib = std::size_t{1} << 20;
+
+// Issue 32 finding 1: a chunked (or unsized) state upload was read whole into memory before
+// its lease was looked at: with a made-up token 1.17 GB were taken in 10 s (RSS 2 GiB), and a
+// 400 MiB one got its 409 only at the end. Now the token is checked before a byte of the body is
+// read, and a body is capped at 64 MiB as it arrives and written to disk as it comes.
+TEST_F(Security, StreamedStateUploadIsFencedFirstCappedAsItArrivesAndKeptOnDisk) {
+  ServerProcess& server = start("chunked");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease);
+  const fs::path data = m_dir / "chunked-data";
+  const std::string route = "/v1/leases/" + lease->job() + "/checkpoint?token=";
+  const std::string any_hash(32, '0');
+
+  // A made-up token: refused with no byte of the body sent, chunked or without a length.
+  for (const std::string framing : {"Transfer-Encoding: chunked\r\n", ""}) {
+    RawSocket socket(port);
+    ASSERT_TRUE(socket.ok());
+    const auto start_time = Clock::now();
+    socket.send(state_put_head(route + "made-up", any_hash, framing));
+    const std::string answer = socket.read_all(3.0);
+    EXPECT_EQ(status_of(answer), 409) << "framing '" << framing << "': " << answer;
+    EXPECT_EQ(field_of(answer), "token") << answer;
+    EXPECT_LT(seconds_since(start_time), 2.0) << "the refusal waited for the body";
+  }
+
+  // The right token and 320 MiB of zeros: cut off past 64 MiB, nothing kept, memory flat.
+  const std::string zeros(k_mib, '\0');
+  const std::string zero_chunk = chunk_of(zeros);
+  std::size_t sent = 0;
+  const std::size_t over_cap_peak = peak_rss_during(server, [&] {
+    RawSocket socket(port);
+    ASSERT_TRUE(socket.ok());
+    socket.send(state_put_head(route + lease->token, any_hash, "Transfer-Encoding: chunked\r\n"));
+    for (int i = 0; i < 320; ++i) {
+      const std::size_t n = socket.send_within(zero_chunk, 5.0);
+      sent += n;
+      if (n < zero_chunk.size()) break;
+    }
+  });
+  EXPECT_LT(sent, 100 * k_mib) << "the server kept reading past the 64 MiB cap";
+  EXPECT_LT(over_cap_peak, 100 * k_mib) << "server RSS while 320 MiB were sent chunked";
+  EXPECT_FALSE(fs::exists(data / (lease->hash + ".ckpt")));
+  EXPECT_EQ(strays(data, ""), std::vector<std::string>{}) << "the refused upload left files behind";
+
+  // Under the cap: 60 MiB chunked, stored on disk as it arrives (memory stays flat).
+  const std::size_t size = 60 * k_mib;
+  const std::string hash = jamflow::hash128_hex(std::string(size, '\0'));
+  std::string answer;
+  const std::size_t under_cap_peak = peak_rss_during(server, [&] {
+    RawSocket socket(port);
+    ASSERT_TRUE(socket.ok());
+    socket.send(state_put_head(route + lease->token, hash, "Transfer-Encoding: chunked\r\n"));
+    for (std::size_t i = 0; i < size / k_mib; ++i) ASSERT_EQ(socket.send_within(zero_chunk, 5.0), zero_chunk.size());
+    socket.send("0\r\n\r\n");
+    answer = socket.read_all(10.0);
+  });
+  EXPECT_EQ(status_of(answer), 200) << answer.substr(0, 400);
+  EXPECT_LT(under_cap_peak, 100 * k_mib) << "server RSS while a 60 MiB state was uploaded";
+  std::error_code ec;
+  EXPECT_EQ(fs::file_size(data / (lease->hash + ".ckpt"), ec), size);
+  EXPECT_EQ(strays(data, lease->hash + ".ckpt"), std::vector<std::string>{});
+  std::cout << "server RSS: " << over_cap_peak / k_mib << " MiB at most while 320 MiB were sent (" << sent / k_mib
+            << " MiB taken), " << under_cap_peak / k_mib << " MiB while 60 MiB were stored\n";
+}
+
+// Issue 32 finding 5: every server thread wrote a state through the same temporary name
+// (path.tmp.<pid>): 8 parallel PUTs of one 60 MiB checkpoint gave four 500 "cannot rename onto".
+TEST_F(Security, ParallelUploadsOfOneStateEachUseATemporaryFileOfTheirOwn) {
+  ServerProcess& server = start("parallel");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease);
+  std::string bytes(24 * k_mib, '\0');
+  for (std::size_t i = 0; i < bytes.size(); i += 4096) bytes[i] = static_cast<char>(i / 4096);
+  const std::string head = "PUT /v1/leases/" + lease->job() + "/checkpoint?token=" + lease->token +
+                           " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\n"
+                           "X-Content-Hash: " + jamflow::hash128_hex(bytes) + "\r\n";
+  std::vector<std::string> answers(8);
+  std::vector<std::thread> threads;
+  for (auto& answer : answers) threads.emplace_back([&] { answer = raw_request(port, head, bytes, 20.0); });
+  for (auto& thread : threads) thread.join();
+  for (const auto& answer : answers) EXPECT_EQ(status_of(answer), 200) << answer.substr(0, 400);
+  const fs::path data = m_dir / "parallel-data";
+  std::error_code ec;
+  EXPECT_EQ(fs::file_size(data / (lease->hash + ".ckpt"), ec), bytes.size());
+  EXPECT_EQ(read_file(data / (lease->hash + ".ckpt")) == bytes, true);
+  EXPECT_EQ(strays(data, lease->hash + ".ckpt"), std::vector<std::string>{});
+}
+
+// Issue 32 finding 6: a data folder that cannot take the file (full, read-only, gone) answered
+// 500, which reads as a bug of the server; it is a fault of the machine: 503 (507 when full),
+// which the worker takes as "the queue is unavailable" (it keeps running and tries again at its
+// next checkpoint). A data folder replaced by a file is the fault a test can cause as root.
+TEST_F(Security, AnUnwritableDataFolderIsAnEnvironmentFaultNotABug) {
+  ServerProcess& server = start("unwritable");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease);
+  const fs::path data = m_dir / "unwritable-data";
+  fs::remove_all(data);
+  std::ofstream(data) << "not a folder\n";
+  const std::string bytes = "checkpoint bytes";
+  const std::string answer = raw_request(
+      port, "PUT /v1/leases/" + lease->job() + "/checkpoint?token=" + lease->token +
+                " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\nX-Content-Hash: " +
+                jamflow::hash128_hex(bytes) + "\r\n",
+      bytes);
+  EXPECT_EQ(status_of(answer), 503) << answer;
+  const std::string message = body_of(answer).value("error", "");
+  EXPECT_NE(message.find(data.string()), std::string::npos) << "the answer names the data folder: " << message;
+  EXPECT_NE(message.find("ot a directory"), std::string::npos) << message;  // strerror(ENOTDIR)
 }
 
 // Issue 32 finding 10: a claim naming a worker that was never registered answered 500 (the

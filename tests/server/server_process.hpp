@@ -107,6 +107,16 @@ class ServerProcess {
   std::string stdout_text() const { return read_file(m_out); }
   std::string stderr_text() const { return read_file(m_err); }
   const std::string& url_host() const { return m_url_host; }
+  pid_t pid() const { return m_pid; }
+  // The resident set size (VmRSS of /proc/PID/status) in bytes; 0 when it cannot be read.
+  std::size_t rss_bytes() const {
+    std::ifstream status("/proc/" + std::to_string(m_pid) + "/status");
+    std::string line;
+    while (std::getline(status, line)) {
+      if (line.rfind("VmRSS:", 0) == 0) return std::stoull(line.substr(6)) * 1024;  // "VmRSS:   1234 kB"
+    }
+    return 0;
+  }
 
  private:
   static inline int s_count = 0;
@@ -139,6 +149,24 @@ class RawSocket {
   bool send(const std::string& text) const {
     return ::send(m_fd, text.data(), text.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(text.size());
   }
+  // Sends all of `text` unless the peer stops taking it for `seconds` or the connection fails;
+  // the bytes sent.
+  std::size_t send_within(const std::string& text, double seconds) const {
+    std::size_t done = 0;
+    const auto start = Clock::now();
+    while (done < text.size() && seconds_since(start) < seconds) {
+      pollfd p{m_fd, POLLOUT, 0};
+      if (::poll(&p, 1, 20) <= 0) continue;
+      if ((p.revents & (POLLERR | POLLHUP)) != 0) break;
+      const ssize_t n = ::send(m_fd, text.data() + done, text.size() - done, MSG_NOSIGNAL | MSG_DONTWAIT);
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) continue;
+      if (n <= 0) break;
+      done += static_cast<std::size_t>(n);
+    }
+    return done;
+  }
+  // Ends the sending half (the server reads end of file: the end of a body without a length).
+  void finish_sending() const { ::shutdown(m_fd, SHUT_WR); }
   // Reads until the peer closes or `seconds` pass.
   std::string read_all(double seconds) const {
     std::string text;

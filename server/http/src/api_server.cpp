@@ -403,12 +403,18 @@ struct ApiServer::Impl {
   void install() {
     server.set_payload_max_length(options.max_body_bytes);
     server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+      httplib::Server::HandlerResponse verdict = httplib::Server::HandlerResponse::Handled;
       try {
-        return pre_route(req, res);
+        verdict = pre_route(req, res);
       } catch (...) {
         write_error(res, std::current_exception());
-        return httplib::Server::HandlerResponse::Handled;
       }
+      // A request refused here leaves its body unread: those bytes are no next request.
+      const std::string length = req.get_header_value("Content-Length");
+      const bool declares_body = req.has_header("Transfer-Encoding") ||
+                                 (!length.empty() && length.find_first_not_of("0 \t") != std::string::npos);
+      if (verdict == httplib::Server::HandlerResponse::Handled && declares_body) close_connection_after_response();
+      return verdict;
     });
     server.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr error) {
       write_error(res, error);

@@ -33,6 +33,14 @@ struct Connection {
   int served = 0;
 };
 
+// What a handler tells its request thread (close_connection_after_response) and what the
+// stream tells the handler (request_deadline_passed), for the request being served.
+struct RequestThreadState {
+  bool close_after_response = false;
+  bool deadline_passed = false;
+};
+thread_local RequestThreadState t_request;
+
 void close_socket(int fd) {
   ::shutdown(fd, SHUT_RDWR);
   ::close(fd);
@@ -62,6 +70,11 @@ bool wait_for(int fd, short events, Clock::time_point deadline, const std::atomi
   }
 }
 
+// Whether wait_for gave up on `deadline` (it counts whole milliseconds).
+bool deadline_reached(Clock::time_point deadline) {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count() <= 0;
+}
+
 std::pair<std::string, int> numeric_address(const sockaddr_storage& address, socklen_t length) {
   char host[NI_MAXHOST] = {};
   char service[NI_MAXSERV] = {};
@@ -82,7 +95,9 @@ class DeadlineStream : public httplib::Stream {
         m_stopping(stopping) {}
 
   bool is_readable() const override {
-    return m_offset < m_prefix.size() || wait_for(m_fd, POLLIN, m_read_deadline, &m_stopping);
+    if (m_offset < m_prefix.size() || wait_for(m_fd, POLLIN, m_read_deadline, &m_stopping)) return true;
+    if (deadline_reached(m_read_deadline)) t_request.deadline_passed = true;
+    return false;
   }
   bool is_writable() const override { return wait_for(m_fd, POLLOUT, write_deadline(), nullptr); }
 
@@ -95,6 +110,7 @@ class DeadlineStream : public httplib::Stream {
     }
     while (true) {
       if (!wait_for(m_fd, POLLIN, m_read_deadline, &m_stopping)) {
+        if (deadline_reached(m_read_deadline)) t_request.deadline_passed = true;
         m_failed = true;
         return -1;
       }
@@ -416,12 +432,13 @@ class GuardedServer::Gate {
       const bool last = connection.served + 1 >= m_limits.max_requests_per_connection;
       bool closed = false;
       bool ok = false;
+      t_request = RequestThreadState{};
       try {
         ok = m_server.serve_one(stream, last, closed);
       } catch (...) {
         ok = false;  // the handlers catch everything; this is the parser failing
       }
-      if (!ok || closed || last || stream.failed() || m_stopping.load()) {
+      if (!ok || closed || last || stream.failed() || t_request.close_after_response || m_stopping.load()) {
         release(connection.fd);
         continue;
       }
@@ -451,6 +468,9 @@ class GuardedServer::Gate {
   std::thread m_poller;
   std::vector<std::thread> m_threads;
 };
+
+void close_connection_after_response() { t_request.close_after_response = true; }
+bool request_deadline_passed() { return t_request.deadline_passed; }
 
 std::string BoundAddress::url() const {
   return "http://" + (ipv6 ? "[" + host + "]" : host) + ":" + std::to_string(port);

@@ -41,6 +41,13 @@ struct ListenerLimits {
   std::function<bool(std::string_view path)> is_reserved_path;
 };
 
+// For a handler running on a GuardedServer's request thread: close the connection once the
+// response is written (a handler that refused a request without reading its body: the body's
+// bytes must not be parsed as a next request).
+void close_connection_after_response();
+// True once the current request's read deadline has passed (its body came too slowly).
+bool request_deadline_passed();
+
 class GuardedServer : public httplib::Server {
  public:
   explicit GuardedServer(ListenerLimits limits);

@@ -14,7 +14,9 @@
 #include "jamflow/http/request_error.hpp"
 #include "jamflow/http/server.hpp"
 #include "jamflow/store/job_store.hpp"
+#include "guarded_listener.hpp"
 #include "request_guard.hpp"
+#include "state_upload.hpp"
 
 namespace jamflow::http {
 
@@ -174,9 +176,15 @@ class LeaseRoutes {
     server.Get(R"(/v1/leases/([^/]+)/checkpoint)", wrap([this](const httplib::Request& req, httplib::Response& res) {
       send_file(res, checkpoint_path(held(req)));
     }));
-    server.Put(R"(/v1/leases/([^/]+)/checkpoint)", wrap([this](const httplib::Request& req, httplib::Response& res) {
-      receive_file(req, res, checkpoint_path(held(req)));
-    }));
+    server.Put(R"(/v1/leases/([^/]+)/checkpoint)",
+               wrap_upload([this](const httplib::Request& req, httplib::Response& res,
+                                  const httplib::ContentReader& reader) {
+                 const std::string path = checkpoint_path(held(req));  // before a byte of the body
+                 ReceivedState state = receive_state(req, reader, path, m_options.max_state_bytes);
+                 held(req);  // the lease may have been lost while the body arrived
+                 state.install();
+                 reply_stored(res, state);
+               }));
     server.Delete(R"(/v1/leases/([^/]+)/checkpoint)",
                   wrap([this](const httplib::Request& req, httplib::Response& res) {
                     std::error_code ignored;
@@ -219,13 +227,16 @@ class LeaseRoutes {
                  send_file(res, info->prepared_path);
                }));
     server.Put(R"(/v1/leases/families/([^/]+)/prepared)",
-               wrap([this](const httplib::Request& req, httplib::Response& res) {
+               wrap_upload([this](const httplib::Request& req, httplib::Response& res,
+                                  const httplib::ContentReader& reader) {
                  const std::string family = family_of(req.matches[1]);
                  held_job(query_id(req, "job_id"), query_text(req, "token"), family);
                  const std::string path = prepared_path(family);
-                 receive_file(req, res, path);
+                 ReceivedState state = receive_state(req, reader, path, m_options.max_state_bytes);
+                 state.install();
                  m_store.finish_preparation(family, query_id(req, "worker_id"), path,
                                             query_id(req, "particle_steps"));
+                 reply_stored(res, state);
                }));
   }
 
@@ -237,6 +248,25 @@ class LeaseRoutes {
       authenticate(req);
       handler(req, res);
     };
+  }
+
+  // The same for a state upload, whose handler reads the body itself (state_upload.hpp). A
+  // refused upload's connection is closed: what is left of its body is no next request.
+  template <class Handler>
+  httplib::Server::HandlerWithContentReader wrap_upload(Handler handler) {
+    return [this, handler](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
+      try {
+        authenticate(req);
+        handler(req, res, reader);
+      } catch (...) {
+        close_connection_after_response();
+        throw;
+      }
+    };
+  }
+
+  static void reply_stored(httplib::Response& res, const ReceivedState& state) {
+    reply(res, 200, {{"content_hash", state.content_hash()}, {"bytes", state.bytes()}});
   }
 
   // The worker_id of a claim: a registered worker (the jobs' owner column names one).
@@ -305,21 +335,6 @@ class LeaseRoutes {
     res.status = 200;
     res.set_header(k_content_hash_header, content_hash(body));
     res.set_content(std::move(body), "application/octet-stream");
-  }
-
-  // Stores the body at `path` atomically once its content hash matches the X-Content-Hash header.
-  void receive_file(const httplib::Request& req, httplib::Response& res, const std::string& path) const {
-    const std::string expected = req.get_header_value(k_content_hash_header);
-    if (expected.empty()) {
-      throw RequestError(400, k_content_hash_header, "an upload needs the header X-Content-Hash (hash128 hex)");
-    }
-    const std::string actual = content_hash(req.body);
-    if (actual != expected) {
-      throw RequestError(422, k_content_hash_header,
-                         "the body's content hash is " + actual + ", not " + expected + " (damaged in transit)");
-    }
-    write_file_atomically(path, std::vector<unsigned char>(req.body.begin(), req.body.end()));
-    reply(res, 200, {{"content_hash", actual}, {"bytes", req.body.size()}});
   }
 
   store::JobStore& m_store;

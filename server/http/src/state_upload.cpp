@@ -1,0 +1,164 @@
+// Streamed state uploads: temporary file, cap, hash, rename (see state_upload.hpp).
+#include "state_upload.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <charconv>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <utility>
+
+#include <xxhash.h>
+
+#include "guarded_listener.hpp"
+#include "jamflow/http/request_error.hpp"
+
+namespace jamflow::http {
+
+namespace {
+
+constexpr const char* k_content_hash_header = "X-Content-Hash";
+
+// XXH3-128 over bytes that arrive in pieces; the same digits as jamflow::hash128_hex of them all.
+class StreamingHash {
+ public:
+  StreamingHash() : m_state(XXH3_createState(), &XXH3_freeState) {
+    if (!m_state || XXH3_128bits_reset(m_state.get()) != XXH_OK) throw std::bad_alloc();
+  }
+  void update(const char* data, std::size_t size) { XXH3_128bits_update(m_state.get(), data, size); }
+  std::string hex() const {
+    const XXH128_hash_t digest = XXH3_128bits_digest(m_state.get());
+    static constexpr char k_digits[] = "0123456789abcdef";
+    std::string out;
+    out.reserve(32);
+    for (const XXH64_hash_t lane : {digest.high64, digest.low64}) {
+      for (int shift = 60; shift >= 0; shift -= 4) out.push_back(k_digits[(lane >> shift) & 0xf]);
+    }
+    return out;
+  }
+
+ private:
+  std::unique_ptr<XXH3_state_t, XXH_errorcode (*)(XXH3_state_t*)> m_state;
+};
+
+std::string folder_of(const std::string& path) {
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  return parent.empty() ? std::string(".") : parent.string();
+}
+
+}  // namespace
+
+void throw_storage_fault(int error, const std::string& what, const std::string& path) {
+  const bool full = error == ENOSPC || error == EDQUOT || error == EFBIG;
+  throw RequestError(full ? 507 : 503, std::nullopt,
+                     what + " " + path + ": " + std::strerror(error) + "; the server's data folder " + folder_of(path) +
+                         (full ? " is full: free space there and retry"
+                               : " cannot take states now (read-only, no permission, or gone): fix it and retry"));
+}
+
+ReceivedState::ReceivedState(std::string target) : m_target(std::move(target)) {
+  std::string name = m_target + ".upload.XXXXXX";
+  m_fd = ::mkostemp(name.data(), O_CLOEXEC);
+  if (m_fd < 0) throw_storage_fault(errno, "cannot create a temporary file beside", m_target);
+  m_temporary = std::move(name);
+}
+
+ReceivedState::ReceivedState(ReceivedState&& other) noexcept
+    : m_target(std::move(other.m_target)), m_temporary(std::move(other.m_temporary)),
+      m_fd(std::exchange(other.m_fd, -1)), m_installed(std::exchange(other.m_installed, true)),
+      m_bytes(other.m_bytes), m_content_hash(std::move(other.m_content_hash)) {}
+
+ReceivedState::~ReceivedState() {
+  if (m_fd >= 0) ::close(m_fd);
+  if (!m_installed && !m_temporary.empty()) ::unlink(m_temporary.c_str());
+}
+
+bool ReceivedState::append(const char* data, std::size_t size) {
+  while (size > 0) {
+    const ssize_t n = ::write(m_fd, data, size);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) return false;
+    data += n;
+    size -= static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+void ReceivedState::finish(std::size_t bytes, std::string content_hash) {
+  // On disk before it is renamed into place: a crash leaves the old state or the whole new one.
+  if (::fsync(m_fd) != 0) throw_storage_fault(errno, "cannot fsync", m_temporary);
+  const int fd = std::exchange(m_fd, -1);
+  if (::close(fd) != 0) throw_storage_fault(errno, "cannot close", m_temporary);
+  m_bytes = bytes;
+  m_content_hash = std::move(content_hash);
+}
+
+void ReceivedState::install() {
+  if (::rename(m_temporary.c_str(), m_target.c_str()) != 0) throw_storage_fault(errno, "cannot rename onto", m_target);
+  m_installed = true;
+  const int folder = ::open(folder_of(m_target).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (folder >= 0) {
+    ::fsync(folder);  // the rename itself on disk; best effort
+    ::close(folder);
+  }
+}
+
+ReceivedState receive_state(const httplib::Request& req, const httplib::ContentReader& reader,
+                            const std::string& target, std::size_t max_bytes) {
+  const std::string expected = req.get_header_value(k_content_hash_header);
+  if (expected.empty()) {
+    throw RequestError(400, k_content_hash_header, "an upload needs the header X-Content-Hash (hash128 hex)");
+  }
+  const std::string cap = "a state is at most " + std::to_string(max_bytes) + " bytes";
+  if (req.has_header("Content-Length")) {
+    // cpp-httplib would read and drop a body over its payload maximum; refuse it unread.
+    const std::string text = req.get_header_value("Content-Length");
+    std::uint64_t declared = 0;
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), declared);
+    if (ec == std::errc::result_out_of_range || (ec == std::errc() && declared > max_bytes)) {
+      throw RequestError(413, "Content-Length", cap + ", this one declares " + text);
+    }
+  }
+  ReceivedState state(target);
+  StreamingHash hash;
+  std::size_t received = 0;
+  bool too_big = false;
+  int write_error = 0;
+  const bool whole = reader([&](const char* data, std::size_t size) {
+    received += size;
+    if (received > max_bytes) {
+      too_big = true;
+      return false;
+    }
+    hash.update(data, size);
+    if (!state.append(data, size)) {
+      write_error = errno;
+      return false;
+    }
+    return true;
+  });
+  if (too_big) throw RequestError(413, std::nullopt, cap + "; the body passed that and was cut off");
+  if (write_error != 0) throw_storage_fault(write_error, "cannot write", state.m_temporary);
+  if (!whole) {
+    if (request_deadline_passed()) {
+      throw RequestError(408, std::nullopt,
+                         "the state arrived too slowly: " + std::to_string(received) +
+                             " bytes within the request deadline and its allowance for large bodies");
+    }
+    throw RequestError(400, std::nullopt, "the body ended before it was complete (" + std::to_string(received) + " bytes)");
+  }
+  const std::string actual = hash.hex();
+  if (actual != expected) {
+    throw RequestError(422, k_content_hash_header,
+                       "the body's content hash is " + actual + ", not " + expected + " (damaged in transit)");
+  }
+  state.finish(received, actual);
+  return state;
+}
+
+}  // namespace jamflow::http
