@@ -669,6 +669,83 @@ TEST_F(Security, ParallelUploadsOfOneStateEachUseATemporaryFileOfTheirOwn) {
   EXPECT_EQ(strays(data, lease->hash + ".ckpt"), std::vector<std::string>{});
 }
 
+// Issue 32 finding 3: two trickled state uploads held both reserved threads, and /healthz
+// waited 9.5 s for them. State uploads now have threads of their own.
+TEST_F(Security, TrickledStateUploadsDoNotHoldTheHealthAndLeaseThreads) {
+  ServerProcess& server = start("trickle");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto first = lease_a_job(port);
+  ASSERT_TRUE(first);
+  const auto second = lease_a_job(port, first->worker_id);
+  ASSERT_TRUE(second);
+  const std::string framing = "Content-Length: 1048576\r\n";
+  RawSocket a(port), b(port);
+  ASSERT_TRUE(a.ok() && b.ok());
+  a.send(state_put_head("/v1/leases/" + first->job() + "/checkpoint?token=" + first->token, std::string(32, '0'), framing));
+  b.send(state_put_head("/v1/leases/" + second->job() + "/checkpoint?token=" + second->token, std::string(32, '0'), framing));
+  std::atomic<bool> stop{false};
+  std::thread trickle([&] {
+    const std::string bytes(100, 'x');
+    while (!stop.load()) {
+      a.send(bytes);
+      b.send(bytes);
+      for (int i = 0; i < 50 && !stop.load(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  auto [status, seconds] = timed(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  EXPECT_EQ(status, 200);
+  EXPECT_LT(seconds, 1.0) << "/healthz with two trickled state uploads connected";
+  std::tie(status, seconds) = timed(port, "GET /v1/leases/backlog HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  EXPECT_EQ(status, 200);
+  EXPECT_LT(seconds, 1.0) << "a lease call with two trickled state uploads connected";
+  stop = true;
+  trickle.join();
+}
+
+// Issue 32 finding 3: a state had the fixed request deadline however big it was, so a 64 MiB
+// one could not finish on a link slower than about 6.7 MB/s. The deadline of a state upload now
+// grows with the bytes it has sent (a minimum rate); one slower than that is still cut off.
+TEST_F(Security, AStateUploadsDeadlineFollowsItsProgress) {
+  ServerProcess& server = start("rate", {"--request-deadline-ms", "1000"});
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease);
+  const std::string route = "/v1/leases/" + lease->job() + "/checkpoint?token=" + lease->token;
+  // 6 MiB at about 3 MiB/s: 2 s, twice the 1 s deadline.
+  const std::string bytes(6 * k_mib, 'p');
+  RawSocket paced(port);
+  ASSERT_TRUE(paced.ok());
+  paced.send(state_put_head(route, jamflow::hash128_hex(bytes), "Content-Length: " + std::to_string(bytes.size()) + "\r\n"));
+  const auto start_time = Clock::now();
+  const std::size_t slice = 64 * 1024;
+  for (std::size_t at = 0; at < bytes.size(); at += slice) {
+    ASSERT_EQ(paced.send_within(bytes.substr(at, slice), 5.0), slice);
+    const auto due = start_time + std::chrono::duration<double>(static_cast<double>(at + slice) / (3.0 * k_mib));
+    std::this_thread::sleep_until(due);
+  }
+  const std::string answer = paced.read_all(5.0);
+  EXPECT_EQ(status_of(answer), 200) << "after " << seconds_since(start_time) << " s: " << answer.substr(0, 400);
+  EXPECT_GT(seconds_since(start_time), 1.5);
+
+  // 100 bytes every 100 ms is far below the minimum rate: cut off near the deadline.
+  RawSocket slow(port);
+  ASSERT_TRUE(slow.ok());
+  const auto slow_start = Clock::now();
+  slow.send(state_put_head(route, std::string(32, '0'), "Content-Length: 1048576\r\n"));
+  std::string refusal;
+  while (seconds_since(slow_start) < 5.0 && refusal.empty()) {
+    slow.send_within(std::string(100, 's'), 0.1);
+    refusal = slow.read_all(0.1);
+  }
+  EXPECT_EQ(status_of(refusal), 408) << refusal;
+  EXPECT_LT(seconds_since(slow_start), 2.5) << "a trickle held a state upload open past its deadline";
+}
+
 // Issue 32 finding 6: a data folder that cannot take the file (full, read-only, gone) answered
 // 500, which reads as a bug of the server; it is a fault of the machine: 503 (507 when full),
 // which the worker takes as "the queue is unavailable" (it keeps running and tries again at its

@@ -242,6 +242,11 @@ struct ApiServer::Impl {
     limits.is_reserved_path = [](std::string_view path) {
       return path == "/healthz" || path.rfind("/v1/leases", 0) == 0;
     };
+    // State uploads (up to 64 MiB each) have threads of their own, so that two slow ones cannot
+    // hold the reserved threads.
+    limits.is_upload = [](std::string_view method, std::string_view path) {
+      return method == "PUT" && is_lease_state_path(path);
+    };
     return limits;
   }
 

@@ -86,13 +86,14 @@ std::pair<std::string, int> numeric_address(const sockaddr_storage& address, soc
 }
 
 // The stream cpp-httplib's parser reads one request from: first the bytes the gate already
-// read, then the socket, all before one deadline; writes bounded by the write timeout.
+// read, then the socket, all before one deadline (which, with a minimum rate, moves on by a
+// second for every min_rate bytes read); writes bounded by the write timeout.
 class DeadlineStream : public httplib::Stream {
  public:
   DeadlineStream(int fd, std::string prefix, Clock::time_point read_deadline, std::chrono::milliseconds write_timeout,
-                 const std::atomic<bool>& stopping)
+                 const std::atomic<bool>& stopping, std::size_t min_rate)
       : m_fd(fd), m_prefix(std::move(prefix)), m_read_deadline(read_deadline), m_write_timeout(write_timeout),
-        m_stopping(stopping) {}
+        m_stopping(stopping), m_min_rate(min_rate) {}
 
   bool is_readable() const override {
     if (m_offset < m_prefix.size() || wait_for(m_fd, POLLIN, m_read_deadline, &m_stopping)) return true;
@@ -117,6 +118,10 @@ class DeadlineStream : public httplib::Stream {
       const ssize_t n = ::recv(m_fd, ptr, size, MSG_DONTWAIT);
       if (n < 0 && (errno == EINTR || errno == EAGAIN || errno == EWOULDBLOCK)) continue;
       if (n <= 0) m_failed = true;
+      if (n > 0 && m_min_rate > 0) {
+        m_read_deadline += std::chrono::duration_cast<Clock::duration>(
+            std::chrono::duration<double>(static_cast<double>(n) / static_cast<double>(m_min_rate)));
+      }
       return n;
     }
   }
@@ -172,6 +177,7 @@ class DeadlineStream : public httplib::Stream {
   std::chrono::milliseconds m_write_timeout;
   mutable std::optional<Clock::time_point> m_write_deadline;
   const std::atomic<bool>& m_stopping;
+  std::size_t m_min_rate;
   bool m_failed = false;
 };
 
@@ -183,7 +189,7 @@ std::string lower(std::string_view text) {
 }
 
 // What the gate does with a connection after looking at the bytes it holds.
-enum class Verdict { wait, general, reserved, too_large };
+enum class Verdict { wait, general, reserved, upload, too_large };
 
 // cpp-httplib runs one TaskQueue per listen; this one hands each accepted socket straight to
 // the gate (enqueue runs on the accept thread) and stops the gate when listening ends.
@@ -212,6 +218,9 @@ class GuardedServer::Gate {
     for (int i = 0; i < std::max(1, limits.reserved_threads); ++i) {
       m_threads.emplace_back([this] { request_loop(m_reserved); });
     }
+    for (int i = 0; i < std::max(1, limits.upload_threads); ++i) {
+      m_threads.emplace_back([this] { request_loop(m_uploads); });
+    }
   }
   ~Gate() { stop(); }
   Gate(const Gate&) = delete;
@@ -239,15 +248,14 @@ class GuardedServer::Gate {
     wake();
     {
       const std::lock_guard lock(m_mutex);
-      m_general.ready_cv.notify_all();
-      m_reserved.ready_cv.notify_all();
+      for (Pool* pool : {&m_general, &m_reserved, &m_uploads}) pool->ready_cv.notify_all();
     }
     if (m_poller.joinable()) m_poller.join();
     for (std::thread& thread : m_threads) thread.join();
     const std::lock_guard lock(m_mutex);
     for (Connection& connection : m_incoming) close_socket(connection.fd);
     m_incoming.clear();
-    for (auto* ready : {&m_general.ready, &m_reserved.ready}) {
+    for (auto* ready : {&m_general.ready, &m_reserved.ready, &m_uploads.ready}) {
       for (Connection& connection : *ready) close_socket(connection.fd);
       ready->clear();
     }
@@ -296,6 +304,7 @@ class GuardedServer::Gate {
     const std::string_view line = head.substr(0, line_end);
     const std::size_t sp1 = line.find(' ');
     std::string_view path;
+    const std::string_view method = line.substr(0, sp1);
     if (sp1 != std::string_view::npos) {
       const std::size_t sp2 = line.find(' ', sp1 + 1);
       path = line.substr(sp1 + 1, sp2 == std::string_view::npos ? std::string_view::npos : sp2 - sp1 - 1);
@@ -324,6 +333,7 @@ class GuardedServer::Gate {
         buffer.size() < header_end + *content_length) {
       return Verdict::wait;
     }
+    if (m_limits.is_upload && m_limits.is_upload(method, path)) return Verdict::upload;
     const bool reserved = m_limits.is_reserved_path && m_limits.is_reserved_path(path);
     return reserved ? Verdict::reserved : Verdict::general;
   }
@@ -351,6 +361,8 @@ class GuardedServer::Gate {
           dispatch(std::move(connection), m_general);
         } else if (verdict == Verdict::reserved) {
           dispatch(std::move(connection), m_reserved);
+        } else if (verdict == Verdict::upload) {
+          dispatch(std::move(connection), m_uploads);
         } else {
           watched.push_back(std::move(connection));
         }
@@ -391,6 +403,7 @@ class GuardedServer::Gate {
         switch (examine(connection)) {
           case Verdict::general: dispatch(std::move(connection), m_general); break;
           case Verdict::reserved: dispatch(std::move(connection), m_reserved); break;
+          case Verdict::upload: dispatch(std::move(connection), m_uploads); break;
           case Verdict::too_large:
             answer_and_close(connection.fd, 431, "Request Header Fields Too Large",
                              "the request line and headers exceed " + std::to_string(m_limits.max_header_bytes) +
@@ -428,7 +441,7 @@ class GuardedServer::Gate {
       }
       const auto started = connection.request_started.value_or(Clock::now());
       DeadlineStream stream(connection.fd, std::move(connection.buffer), started + m_limits.request_deadline,
-                            m_limits.write_timeout, m_stopping);
+                            m_limits.write_timeout, m_stopping, &pool == &m_uploads ? m_limits.min_upload_rate : 0);
       const bool last = connection.served + 1 >= m_limits.max_requests_per_connection;
       bool closed = false;
       bool ok = false;
@@ -461,7 +474,7 @@ class GuardedServer::Gate {
   int m_wake[2] = {-1, -1};
   std::mutex m_mutex;
   std::vector<Connection> m_incoming;
-  Pool m_general, m_reserved;
+  Pool m_general, m_reserved, m_uploads;
   std::atomic<bool> m_stopping{false};
   std::atomic<bool> m_stopped{false};
   std::atomic<std::size_t> m_open{0};

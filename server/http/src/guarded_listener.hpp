@@ -7,8 +7,12 @@
 // threads. Here one poll thread holds every connection until its request's header block (and a
 // small body, up to max_buffered_body) has arrived, then hands it to a request thread: the
 // reserved pool for paths is_reserved_path() picks (/healthz, /v1/leases/...), the general pool
-// for the rest. A request not complete within request_deadline of its first byte is answered
-// 408 and closed; an idle keep-alive connection is closed after keep_alive.
+// for the rest, and a pool of its own for the state uploads is_upload() picks (PUT of a lease
+// checkpoint or prepared state: up to 64 MiB, so neither health checks and lease calls nor the
+// general routes wait behind them). A request not complete within request_deadline of its first
+// byte is answered 408 and closed; a state upload's deadline grows by one second for every
+// min_upload_rate bytes it has sent (a large state on a slow link finishes; a trickle does not).
+// An idle keep-alive connection is closed after keep_alive.
 //
 // The socket is opened without SO_REUSEPORT (cpp-httplib's default sets it, which lets a second
 // server bind a busy port and take half its connections): binding a busy port fails.
@@ -34,11 +38,14 @@ struct ListenerLimits {
   std::chrono::milliseconds write_timeout{5000};      // to write one response
   int request_threads = 16;
   int reserved_threads = 2;
+  int upload_threads = 4;
+  std::size_t min_upload_rate = 256 * 1024;  // bytes per second a state upload is allowed beyond its deadline
   std::size_t max_header_bytes = 16 * 1024;
   std::size_t max_buffered_body = 64 * 1024;  // bodies up to this size are read before dispatch
   std::size_t max_connections = 256;          // open at once; more are answered 503 and closed
   int max_requests_per_connection = 100;
   std::function<bool(std::string_view path)> is_reserved_path;
+  std::function<bool(std::string_view method, std::string_view path)> is_upload;
 };
 
 // For a handler running on a GuardedServer's request thread: close the connection once the

@@ -344,8 +344,12 @@ class LeaseRoutes {
 }  // namespace
 
 bool is_lease_state_upload(const std::string& method, const std::string& path, const std::string& content_type) {
+  return method == "PUT" && content_type == "application/octet-stream" && is_lease_state_path(path);
+}
+
+bool is_lease_state_path(std::string_view path) {
   static const std::regex state(R"(/v1/leases/([^/]+/checkpoint|families/[^/]+/prepared))");
-  return method == "PUT" && content_type == "application/octet-stream" && std::regex_match(path, state);
+  return std::regex_match(path.begin(), path.end(), state);
 }
 
 bool is_loopback_address(const std::string& address) {

@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 
 namespace httplib {
 class Server;
@@ -33,6 +34,8 @@ struct LeaseApiOptions {
 // A PUT of a checkpoint or prepared state: its body is bytes (application/octet-stream), checked
 // by content hash, not JSON; the request guard's JSON-body rule does not apply to it.
 bool is_lease_state_upload(const std::string& method, const std::string& path, const std::string& content_type);
+// The paths of those uploads (PUT): /v1/leases/{job}/checkpoint, /v1/leases/families/{family}/prepared.
+bool is_lease_state_path(std::string_view path);
 
 // The route pattern api_server's method table lists for the lease API.
 inline constexpr const char* k_lease_route_pattern = R"(/v1/leases(/.*)?)";
