@@ -772,6 +772,57 @@ TEST_F(Security, AnUnwritableDataFolderIsAnEnvironmentFaultNotABug) {
   EXPECT_NE(message.find("ot a directory"), std::string::npos) << message;  // strerror(ENOTDIR)
 }
 
+// Issue 32 finding 9: a worker whose family claim answered busy published a prepared state
+// anyway, another worker id overwrote a published one, and anyone could make the server forget
+// one. Publishing needs the family's lock; forgetting needs a lease on a job of the family.
+TEST_F(Security, PreparedStatesAreFencedOnTheFamilyLock) {
+  ServerProcess& server = start("fenced");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto holder = lease_a_job(port);
+  const auto other = lease_a_job(port);
+  ASSERT_TRUE(holder && other);
+  ASSERT_EQ(holder->family_hash, other->family_hash) << "k_sweep's two jobs share one preparation";
+  const std::string family = "/v1/leases/families/" + holder->family_hash;
+  const auto claim = [&](const TestLease& lease) {
+    return body_of(lease_post(port, family + "/claim", {{"job_id", lease.job_id}, {"token", lease.token},
+                                                        {"worker_id", lease.worker_id}, {"lock_seconds", 60}}))
+        .value("turn", "");
+  };
+  ASSERT_EQ(claim(*holder), "yours");
+  ASSERT_EQ(claim(*other), "busy");
+  const auto publish = [&](const TestLease& lease, const std::string& bytes) {
+    return raw_request(port, "PUT " + family + "/prepared?job_id=" + lease.job() + "&token=" + lease.token +
+                                 "&worker_id=" + std::to_string(lease.worker_id) +
+                                 "&particle_steps=10 HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+                                 "Content-Type: application/octet-stream\r\nX-Content-Hash: " +
+                                 jamflow::hash128_hex(bytes) + "\r\n",
+                       bytes);
+  };
+  const std::string prepared = m_dir / "fenced-data" / ("prepared-" + holder->family_hash + ".ckpt");
+  std::string answer = publish(*other, "the busy worker's state");
+  EXPECT_EQ(status_of(answer), 409) << "a worker told busy published: " << answer;
+  EXPECT_EQ(field_of(answer), "worker_id") << answer;
+  EXPECT_FALSE(fs::exists(prepared));
+  answer = publish(*holder, "the holder's state");
+  EXPECT_EQ(status_of(answer), 200) << answer;
+  EXPECT_EQ(read_file(prepared), "the holder's state");
+  answer = publish(*other, "another worker's state");
+  EXPECT_EQ(status_of(answer), 409) << "a published state was overwritten: " << answer;
+  EXPECT_EQ(read_file(prepared), "the holder's state");
+  // Forgetting needs a lease on a job of the family.
+  answer = lease_post(port, family + "/forget", json::object());
+  EXPECT_EQ(status_of(answer), 400) << "forget without a lease: " << answer;
+  answer = lease_post(port, family + "/forget", {{"job_id", other->job_id}, {"token", "made-up"}});
+  EXPECT_EQ(status_of(answer), 409) << answer;
+  EXPECT_TRUE(fs::exists(prepared));
+  answer = lease_post(port, family + "/forget", {{"job_id", other->job_id}, {"token", other->token}});
+  EXPECT_EQ(status_of(answer), 200) << answer;
+  EXPECT_FALSE(fs::exists(prepared));
+  EXPECT_EQ(claim(*other), "yours") << "once forgotten, the next asker prepares";
+}
+
 // Issue 32 finding 10: a claim naming a worker that was never registered answered 500 (the
 // jobs' owner column's foreign key), as did a family claim.
 TEST_F(Security, ClaimsNamingAnUnknownWorkerAreRefusedNamingTheField) {

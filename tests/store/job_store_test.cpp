@@ -410,7 +410,10 @@ TEST(JobStore, PreparationLockIsExclusiveUntilItExpires) {
   EXPECT_EQ(store.claim_preparation(family, scene, two, 0.2), PreparationClaim::busy);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_EQ(store.claim_preparation(family, scene, two, 30.0), PreparationClaim::yours);
-  store.finish_preparation(family, two, "/data/prepared.ckpt", 12345);
+  EXPECT_FALSE(store.finish_preparation(family, one, "/data/other.ckpt", 1)) << "one lost the lock: fenced";
+  EXPECT_TRUE(store.finish_preparation(family, two, "/data/prepared.ckpt", 12345));
+  EXPECT_FALSE(store.finish_preparation(family, two, "/data/other.ckpt", 1)) << "a published state is kept";
+  EXPECT_EQ(store.get_family(family)->prepared_path, "/data/prepared.ckpt");
   EXPECT_EQ(store.claim_preparation(family, scene, one, 30.0), PreparationClaim::ready);
   EXPECT_EQ(store.get_family(family)->preparation_particle_steps.value_or(0), 12345);
   store.forget_prepared(family);

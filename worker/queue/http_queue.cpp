@@ -170,7 +170,7 @@ class HttpQueue final : public JobQueue {
     post("/v1/leases/families/" + lease.family_hash + "/abandon", {{"worker_id", worker_id}});
   }
   void forget_prepared(const JobLease& lease) override {
-    post("/v1/leases/families/" + lease.family_hash + "/forget", json::object());
+    post("/v1/leases/families/" + lease.family_hash + "/forget", {{"job_id", lease.job_id}, {"token", lease.token}});
   }
 
  private:

@@ -4,6 +4,7 @@
 #include <httplib.h>
 
 #include <charconv>
+#include <chrono>
 #include <filesystem>
 #include <regex>
 
@@ -211,6 +212,8 @@ class LeaseRoutes {
                   if (req.matches[2] == "abandon") {
                     m_store.abandon_preparation(family, id_field(doc, "worker_id"));
                   } else {
+                    // Only a lease holder of the family's jobs (who found the state damaged) may.
+                    held_job(id_field(doc, "job_id"), text_field(doc, "token"), family);
                     m_store.forget_prepared(family);
                     std::error_code ignored;
                     std::filesystem::remove(prepared_path(family), ignored);
@@ -226,16 +229,29 @@ class LeaseRoutes {
                  }
                  send_file(res, info->prepared_path);
                }));
+    // Fenced on the family's lock: only the worker that holds it (claim answered yours) may
+    // publish, and only while nothing is published.
     server.Put(R"(/v1/leases/families/([^/]+)/prepared)",
                wrap_upload([this](const httplib::Request& req, httplib::Response& res,
                                   const httplib::ContentReader& reader) {
                  const std::string family = family_of(req.matches[1]);
                  held_job(query_id(req, "job_id"), query_text(req, "token"), family);
+                 const std::int64_t worker_id = query_id(req, "worker_id");
+                 const std::int64_t particle_steps = query_id(req, "particle_steps");
+                 lock_holder(family, worker_id);  // before a byte of the body
                  const std::string path = prepared_path(family);
                  ReceivedState state = receive_state(req, reader, path, m_options.max_state_bytes);
-                 state.install();
-                 m_store.finish_preparation(family, query_id(req, "worker_id"), path,
-                                            query_id(req, "particle_steps"));
+                 if (!m_store.finish_preparation(family, worker_id, path, particle_steps)) {
+                   lock_holder(family, worker_id);  // names what changed while the body arrived
+                   throw RequestError(409, "worker_id", "the preparation lock of family " + family +
+                                                            " was lost while the state arrived");
+                 }
+                 try {
+                   state.install();
+                 } catch (...) {
+                   m_store.forget_prepared(family);  // recorded, but not in place: the next asker prepares
+                   throw;
+                 }
                  reply_stored(res, state);
                }));
   }
@@ -278,6 +294,25 @@ class LeaseRoutes {
                          "POST /v1/leases/workers and use the worker_id it answers");
     }
     return id;
+  }
+
+  // 409 unless worker_id holds the family's preparation lock and nothing is published yet.
+  void lock_holder(const std::string& family, std::int64_t worker_id) {
+    const auto info = m_store.get_family(family);
+    if (info && !info->prepared_path.empty()) {
+      throw RequestError(409, "family", "family " + family + " has a published prepared state already; it is "
+                                        "replaced only after POST .../forget");
+    }
+    const bool holds = info && info->preparing_worker == std::to_string(worker_id) && info->preparing_until &&
+                       *info->preparing_until > now_seconds();
+    if (!holds) {
+      throw RequestError(409, "worker_id", "worker " + std::to_string(worker_id) + " does not hold the preparation "
+                                           "lock of family " + family + " (claim answered busy, or the lock expired)");
+    }
+  }
+
+  static double now_seconds() {
+    return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   }
 
   void authenticate(const httplib::Request& req) const {

@@ -1074,15 +1074,18 @@ PreparationClaim JobStore::claim_preparation(const std::string& family_hash_text
   return PreparationClaim::yours;
 }
 
-void JobStore::finish_preparation(const std::string& family_hash_text, std::int64_t,
+bool JobStore::finish_preparation(const std::string& family_hash_text, std::int64_t worker_id,
                                   const std::string& prepared_path, std::int64_t preparation_particle_steps) {
-  // Any worker that prepared may record it: every preparation of a family is bit-identical.
+  // Fenced on the lock: a worker told busy, or one whose lock expired, publishes nothing, and a
+  // published state is never replaced (forget_prepared first).
   std::lock_guard lock(m_impl->mutex);
   Statement update = m_impl->db.prepare(
       "UPDATE families SET prepared_path = ?, preparation_particle_steps = ?, preparing_worker = NULL, "
-      "preparing_until = NULL WHERE family_hash = ?");
-  update.bind_all(prepared_path, preparation_particle_steps, family_hash_text);
+      "preparing_until = NULL WHERE family_hash = ? AND preparing_worker = ? AND preparing_until > ? "
+      "AND (prepared_path IS NULL OR prepared_path = '')");
+  update.bind_all(prepared_path, preparation_particle_steps, family_hash_text, worker_id, now_seconds());
   update.run();
+  return m_impl->db.changes() > 0;
 }
 
 void JobStore::abandon_preparation(const std::string& family_hash_text, std::int64_t worker_id) {

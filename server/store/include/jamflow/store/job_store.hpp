@@ -330,8 +330,10 @@ class JobStore {
   // lasts lock_seconds; renew it by asking again while holding it (returns yours).
   PreparationClaim claim_preparation(const std::string& family_hash, const std::string& scene_json,
                                      std::int64_t worker_id, double lock_seconds);
-  // Records the prepared checkpoint's path and what preparing cost; releases the lock.
-  void finish_preparation(const std::string& family_hash, std::int64_t worker_id, const std::string& prepared_path,
+  // Records the prepared checkpoint's path and what preparing cost, and releases the lock, when
+  // worker_id holds the family's lock (claim_preparation answered yours, not expired) and no
+  // prepared state is recorded yet; false, and nothing changed, otherwise.
+  bool finish_preparation(const std::string& family_hash, std::int64_t worker_id, const std::string& prepared_path,
                           std::int64_t preparation_particle_steps);
   // Releases the lock without a checkpoint (preparation failed or was interrupted).
   void abandon_preparation(const std::string& family_hash, std::int64_t worker_id);
