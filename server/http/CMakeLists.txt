@@ -3,6 +3,11 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(CLI11 REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+# The result schema is data: embedded verbatim, complete results are checked against it.
+set(_jamflow_result_schema ${CMAKE_SOURCE_DIR}/schema/result.schema.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_jamflow_result_schema})
+file(READ ${_jamflow_result_schema} JAMFLOW_RESULT_SCHEMA)
+configure_file(src/result_schema.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/result_schema.hpp @ONLY)
 add_library(jamflow_server_lib STATIC
   src/sweep_request.cpp
   src/job_points.cpp
@@ -12,6 +17,7 @@ add_library(jamflow_server_lib STATIC
   src/guarded_listener.cpp
   src/lease_api.cpp
   src/state_upload.cpp
+  src/result_check.cpp
   src/continuum_view.cpp
   src/api_server.cpp
   src/cli.cpp
@@ -19,7 +25,7 @@ add_library(jamflow_server_lib STATIC
   ${CMAKE_CURRENT_BINARY_DIR}/dashboard_assets.cpp
 )
 target_include_directories(jamflow_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_BINARY_DIR}/generated)
 # The kernel is linked for parse_scene/canonical_text only (validation of every scene).
 target_link_libraries(jamflow_server_lib
   PUBLIC jamflow_store jamflow_analysis nlohmann_json::nlohmann_json Threads::Threads

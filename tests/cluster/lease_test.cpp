@@ -156,7 +156,11 @@ TEST_F(LeaseTest, EveryWriteIsFencedOnTheLeaseTokenAndStatesCarryAContentHash) {
   ASSERT_TRUE(stranger);
   EXPECT_EQ(stranger->status, 409) << "a state is served only to the lease holder";
 
-  const std::string result = R"({"status":"flowing","Q":0.5,"particle_steps":10})";
+  // A result the server's check against schema/result.schema.json accepts.
+  const std::string result = R"({"status":"flowing","stop_reason":"steady","N":10,"phi0":0.85,"Q":0.5,"Q_err":0.01,
+    "plate_pressure":1.0,"virial_pressure":1.0,"force_balance":null,"velocity_profile":{},"packing_profile":{},
+    "stress_profile":{},"steps":10,"sim_time":1.0,"wall_seconds":0.1,"particle_steps":10,
+    "particle_steps_per_s":100.0,"provenance":{},"scene":{"phi0":0.01,"H":10,"f":0.01}})";
   auto done = http.Post("/v1/leases/" + job + "/complete", R"({"token":")" + token + R"(","result":)" + result + "}",
                         "application/json");
   ASSERT_TRUE(done);

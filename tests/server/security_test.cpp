@@ -861,4 +861,49 @@ TEST_F(Security, LeaseRoutesTakeTheBearerSchemeInAnyCase) {
   EXPECT_EQ(status_of(wrong), 401) << wrong;
 }
 
+// A result that the schema (schema/result.schema.json) accepts.
+json valid_result() {
+  return json::parse(R"({"status": "flowing", "stop_reason": "steady", "N": 100, "phi0": 0.85, "Q": 0.5,
+    "Q_err": 0.01, "plate_pressure": 1.5, "virial_pressure": 1.4, "force_balance": 0.001,
+    "velocity_profile": {"z": [0.5, 1.5], "u": [0.1, 0.2]}, "packing_profile": {"z": [0.5, 1.5], "phi": [0.8, 0.8]},
+    "stress_profile": {"z": [0.5, 1.5]}, "steps": 1000, "sim_time": 10.0, "wall_seconds": 0.5,
+    "particle_steps": 100000, "particle_steps_per_s": 200000.0, "provenance": {"version": "1.0", "seed": 1},
+    "scene": {"phi0": 0.85, "H": 10, "f": 0}})");
+}
+
+// Issue 32 finding 8: complete stored a result whose fields had the wrong type ("Q": "abc",
+// markup in "status"); reads stayed 200 but the dashboard's job page threw and rendered empty.
+TEST_F(Security, CompleteRefusesAResultTheSchemaRefusesNamingTheField) {
+  ServerProcess& server = start("result");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease);
+  const std::string complete = "/v1/leases/" + lease->job() + "/complete";
+  const std::vector<std::tuple<std::string, json, std::string>> cases{
+      {"Q", "abc", "result.Q"},
+      {"status", "<img src=x onerror=alert(1)>", "result.status"},
+      {"N", 1.5, "result.N"},
+      {"velocity_profile", {{"z", {1, "two"}}}, "result.velocity_profile.z[1]"},
+      {"provenance", "v1", "result.provenance"},
+  };
+  for (const auto& [key, value, field] : cases) {
+    json result = valid_result();
+    result[key] = value;
+    const std::string answer = lease_post(port, complete, {{"token", lease->token}, {"result", result}});
+    EXPECT_EQ(status_of(answer), 422) << key << ": " << answer;
+    EXPECT_EQ(field_of(answer), field) << answer;
+  }
+  json missing = valid_result();
+  missing.erase("particle_steps");
+  std::string answer = lease_post(port, complete, {{"token", lease->token}, {"result", missing}});
+  EXPECT_EQ(status_of(answer), 422) << answer;
+  EXPECT_EQ(field_of(answer), "result.particle_steps") << answer;
+  const json job = body_of(raw_request(port, "GET /v1/jobs/" + lease->job() + " HTTP/1.1\r\nHost: 127.0.0.1\r\n"));
+  EXPECT_EQ(job.value("state", ""), "running") << "a refused result changed the job: " << job.dump();
+  answer = lease_post(port, complete, {{"token", lease->token}, {"result", valid_result()}});
+  EXPECT_EQ(status_of(answer), 200) << answer;
+}
+
 }  // namespace

@@ -17,6 +17,7 @@
 #include "jamflow/store/job_store.hpp"
 #include "guarded_listener.hpp"
 #include "request_guard.hpp"
+#include "result_check.hpp"
 #include "state_upload.hpp"
 
 namespace jamflow::http {
@@ -153,6 +154,10 @@ class LeaseRoutes {
       const json doc = body_of(req);
       if (!doc.contains("result") || !doc["result"].is_object()) {
         throw RequestError(400, "result", "result must be the run's result JSON object");
+      }
+      // What is stored is read by the dashboard and the analysis as the schema says.
+      if (const auto violation = check_result(doc["result"])) {
+        throw RequestError(422, violation->field, violation->message + " (schema/result.schema.json)");
       }
       reply_write(res, m_store.complete(path_id(req.matches[1], "job_id"), text_field(doc, "token"),
                                         doc["result"].dump()));
