@@ -139,7 +139,11 @@ class HttpQueue final : public JobQueue {
   std::optional<Bytes> fetch_checkpoint(const JobLease& lease) override {
     return download(checkpoint_route(lease));
   }
-  void store_checkpoint(const JobLease& lease, const Bytes& bytes) override { upload(checkpoint_route(lease), bytes); }
+  void store_checkpoint(const JobLease& lease, const Bytes& bytes) override {
+    const std::string route = checkpoint_route(lease);
+    const httplib::Result result = upload(route, bytes);
+    if (result->status == 409) throw std::runtime_error("PUT " + route + ": " + error_text(result));
+  }
   void drop_checkpoint(const JobLease& lease) override {
     const std::string route = checkpoint_route(lease);
     const httplib::Result result = request([&](httplib::Client& c) { return c.Delete(route.c_str(), headers()); });
@@ -161,10 +165,14 @@ class HttpQueue final : public JobQueue {
   }
   void store_prepared(const JobLease& lease, std::int64_t worker_id, const Bytes& bytes,
                       std::int64_t preparation_particle_steps) override {
-    upload("/v1/leases/families/" + lease.family_hash + "/prepared?job_id=" + std::to_string(lease.job_id) +
-               "&token=" + lease.token + "&worker_id=" + std::to_string(worker_id) +
-               "&particle_steps=" + std::to_string(preparation_particle_steps),
-           bytes);
+    const std::string route = "/v1/leases/families/" + lease.family_hash + "/prepared?job_id=" +
+                              std::to_string(lease.job_id) + "&token=" + lease.token +
+                              "&worker_id=" + std::to_string(worker_id) +
+                              "&particle_steps=" + std::to_string(preparation_particle_steps);
+    const httplib::Result result = upload(route, bytes);
+    // Fenced on the family's lock (409: it expired and another worker holds it, or a state is
+    // published already): not published, and this job goes on from its own preparation.
+    if (result->status == 409) throw QueueUnavailable("PUT " + route + ": not published: " + error_text(result));
   }
   void abandon_preparation(const JobLease& lease, std::int64_t worker_id) override {
     post("/v1/leases/families/" + lease.family_hash + "/abandon", {{"worker_id", worker_id}});
@@ -241,14 +249,15 @@ class HttpQueue final : public JobQueue {
     }
     return Bytes(result->body.begin(), result->body.end());
   }
-  void upload(const std::string& route, const Bytes& bytes) const {
+  // The answer to a PUT of the state: 2xx or 409 (the callers say what a 409 means).
+  httplib::Result upload(const std::string& route, const Bytes& bytes) const {
     const std::string body(bytes.begin(), bytes.end());
     httplib::Headers h = headers();
     h.emplace(k_content_hash_header, hash128_hex(body));
-    const httplib::Result result =
+    httplib::Result result =
         request([&](httplib::Client& c) { return c.Put(route.c_str(), h, body, "application/octet-stream"); });
     checked(result, "PUT " + route);
-    if (result->status == 409) throw std::runtime_error("PUT " + route + ": " + error_text(result));
+    return result;
   }
 
   std::string m_url;

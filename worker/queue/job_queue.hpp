@@ -109,7 +109,9 @@ class JobQueue {
   // Asks for the family's lock (renews it when held by this worker).
   virtual PreparationTurn claim_preparation(const JobLease& lease, std::int64_t worker_id, double lock_seconds) = 0;
   virtual std::optional<Bytes> fetch_prepared(const JobLease& lease) = 0;
-  // Publishes the prepared state and releases the lock.
+  // Publishes the prepared state and releases the lock. QueueUnavailable also when the queue
+  // refuses it because this worker no longer holds the family's lock (or a state is published
+  // already): nothing is published, and the job goes on from its own preparation.
   virtual void store_prepared(const JobLease& lease, std::int64_t worker_id, const Bytes& bytes,
                               std::int64_t preparation_particle_steps) = 0;
   virtual void abandon_preparation(const JobLease& lease, std::int64_t worker_id) = 0;
