@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "jamflow/hash.hpp"
 #include "server_process.hpp"
 
 namespace {
@@ -490,6 +491,419 @@ TEST_F(Security, ContinuumBodyIsCappedAsItArrives) {
   socket.send("0\r\n\r\n");
   const std::string answer = socket.read_all(10.0);
   EXPECT_EQ(status_of(answer), 413) << answer.substr(0, 400);
+}
+
+// ---- issue 32: the lease API's state uploads, preparations, claims and results ----
+
+// The "field" of an error answer; empty when it has none (or null).
+std::string field_of(const std::string& answer) {
+  const json body = body_of(answer);
+  return body.is_object() && body.contains("field") && body["field"].is_string() ? body["field"].get<std::string>() : "";
+}
+
+struct TestLease {
+  std::int64_t worker_id = 0;
+  std::int64_t job_id = 0;
+  std::string token, hash, family_hash;
+  std::string job() const { return std::to_string(job_id); }
+};
+
+std::string lease_post(int port, const std::string& path, const json& body, const std::string& extra = "") {
+  return raw_request(port, "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n" + extra,
+                     body.dump());
+}
+
+std::int64_t register_worker(int port) {
+  const json answer = body_of(lease_post(port, "/v1/leases/workers", {{"host", "test"}, {"pid", 1}}));
+  return answer.value("worker_id", std::int64_t{0});
+}
+
+// Claims a job for `worker_id` (registered when 0); nullopt when none was leased.
+std::optional<TestLease> lease_a_job(int port, std::int64_t worker_id = 0) {
+  TestLease lease;
+  lease.worker_id = worker_id != 0 ? worker_id : register_worker(port);
+  const json answer = body_of(lease_post(port, "/v1/leases/claim", {{"worker_id", lease.worker_id}, {"lease_seconds", 120}}));
+  if (!answer.contains("lease") || !answer["lease"].is_object()) return std::nullopt;
+  lease.job_id = answer["lease"]["job_id"];
+  lease.token = answer["lease"]["token"];
+  lease.hash = answer["lease"]["hash"];
+  lease.family_hash = answer["lease"]["family_hash"];
+  return lease;
+}
+
+bool submit_sweep(int port) {
+  return status_of(raw_request(port, post_head(port, "Content-Type: application/json\r\n"), k_sweep)) == 201;
+}
+
+// The head of a state upload, up to and including the blank line.
+std::string state_put_head(const std::string& path, const std::string& hash, const std::string& framing) {
+  return "PUT " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\nX-Content-Hash: " +
+         hash + "\r\n" + framing + "Connection: close\r\n\r\n";
+}
+
+std::string chunk_of(const std::string& bytes) {
+  char size[32];
+  std::snprintf(size, sizeof size, "%zx\r\n", bytes.size());
+  return size + bytes + "\r\n";
+}
+
+// The server's largest resident set size while `work` runs (sampled every 10 ms).
+template <class Work>
+std::size_t peak_rss_during(const ServerProcess& server, Work work) {
+  std::atomic<bool> done{false};
+  std::atomic<std::size_t> peak{server.rss_bytes()};
+  std::thread sampler([&] {
+    while (!done.load()) {
+      peak = std::max(peak.load(), server.rss_bytes());
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  work();
+  done = true;
+  sampler.join();
+  return std::max(peak.load(), server.rss_bytes());
+}
+
+// Files in the data folder whose name is not `keep` (temporary files left behind).
+std::vector<std::string> strays(const fs::path& folder, const std::string& keep) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    if (entry.path().filename() != keep) out.push_back(entry.path().filename().string());
+  }
+  return out;
+}
+
+constexpr std::size_t k_mib = std::size_t{1} << 20;
+
+// Issue 32 finding 1: a chunked (or unsized) state upload was read whole into memory before
+// its lease was looked at: with a made-up token 1.17 GB were taken in 10 s (RSS 2 GiB), and a
+// 400 MiB one got its 409 only at the end. Now the token is checked before a byte of the body is
+// read, and a body is capped at 64 MiB as it arrives and written to disk as it comes.
+TEST_F(Security, StreamedStateUploadIsFencedFirstCappedAsItArrivesAndKeptOnDisk) {
+  ServerProcess& server = start("chunked");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease);
+  const fs::path data = m_dir / "chunked-data";
+  const std::string route = "/v1/leases/" + lease->job() + "/checkpoint?token=";
+  const std::string any_hash(32, '0');
+
+  // A made-up token: refused with no byte of the body sent, chunked or without a length.
+  for (const std::string framing : {"Transfer-Encoding: chunked\r\n", ""}) {
+    RawSocket socket(port);
+    ASSERT_TRUE(socket.ok());
+    const auto start_time = Clock::now();
+    socket.send(state_put_head(route + "made-up", any_hash, framing));
+    const std::string answer = socket.read_all(3.0);
+    EXPECT_EQ(status_of(answer), 409) << "framing '" << framing << "': " << answer;
+    EXPECT_EQ(field_of(answer), "token") << answer;
+    EXPECT_LT(seconds_since(start_time), 2.0) << "the refusal waited for the body";
+  }
+
+  // The right token and 320 MiB of zeros: cut off past 64 MiB, nothing kept, memory flat.
+  const std::string zeros(k_mib, '\0');
+  const std::string zero_chunk = chunk_of(zeros);
+  std::size_t sent = 0;
+  const std::size_t over_cap_peak = peak_rss_during(server, [&] {
+    RawSocket socket(port);
+    ASSERT_TRUE(socket.ok());
+    socket.send(state_put_head(route + lease->token, any_hash, "Transfer-Encoding: chunked\r\n"));
+    for (int i = 0; i < 320; ++i) {
+      const std::size_t n = socket.send_within(zero_chunk, 5.0);
+      sent += n;
+      if (n < zero_chunk.size()) break;
+    }
+  });
+  EXPECT_LT(sent, 100 * k_mib) << "the server kept reading past the 64 MiB cap";
+  EXPECT_LT(over_cap_peak, 100 * k_mib) << "server RSS while 320 MiB were sent chunked";
+  EXPECT_FALSE(fs::exists(data / (lease->hash + ".ckpt")));
+  EXPECT_EQ(strays(data, ""), std::vector<std::string>{}) << "the refused upload left files behind";
+
+  // Under the cap: 60 MiB chunked, stored on disk as it arrives (memory stays flat).
+  const std::size_t size = 60 * k_mib;
+  const std::string hash = jamflow::hash128_hex(std::string(size, '\0'));
+  std::string answer;
+  const std::size_t under_cap_peak = peak_rss_during(server, [&] {
+    RawSocket socket(port);
+    ASSERT_TRUE(socket.ok());
+    socket.send(state_put_head(route + lease->token, hash, "Transfer-Encoding: chunked\r\n"));
+    for (std::size_t i = 0; i < size / k_mib; ++i) ASSERT_EQ(socket.send_within(zero_chunk, 5.0), zero_chunk.size());
+    socket.send("0\r\n\r\n");
+    answer = socket.read_all(10.0);
+  });
+  EXPECT_EQ(status_of(answer), 200) << answer.substr(0, 400);
+  EXPECT_LT(under_cap_peak, 100 * k_mib) << "server RSS while a 60 MiB state was uploaded";
+  std::error_code ec;
+  EXPECT_EQ(fs::file_size(data / (lease->hash + ".ckpt"), ec), size);
+  EXPECT_EQ(strays(data, lease->hash + ".ckpt"), std::vector<std::string>{});
+  std::cout << "server RSS: " << over_cap_peak / k_mib << " MiB at most while 320 MiB were sent (" << sent / k_mib
+            << " MiB taken), " << under_cap_peak / k_mib << " MiB while 60 MiB were stored\n";
+}
+
+// Issue 32 finding 5: every server thread wrote a state through the same temporary name
+// (path.tmp.<pid>): 8 parallel PUTs of one 60 MiB checkpoint gave four 500 "cannot rename onto".
+TEST_F(Security, ParallelUploadsOfOneStateEachUseATemporaryFileOfTheirOwn) {
+  ServerProcess& server = start("parallel");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease);
+  std::string bytes(24 * k_mib, '\0');
+  for (std::size_t i = 0; i < bytes.size(); i += 4096) bytes[i] = static_cast<char>(i / 4096);
+  const std::string head = "PUT /v1/leases/" + lease->job() + "/checkpoint?token=" + lease->token +
+                           " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\n"
+                           "X-Content-Hash: " + jamflow::hash128_hex(bytes) + "\r\n";
+  std::vector<std::string> answers(8);
+  std::vector<std::thread> threads;
+  for (auto& answer : answers) threads.emplace_back([&] { answer = raw_request(port, head, bytes, 20.0); });
+  for (auto& thread : threads) thread.join();
+  for (const auto& answer : answers) EXPECT_EQ(status_of(answer), 200) << answer.substr(0, 400);
+  const fs::path data = m_dir / "parallel-data";
+  std::error_code ec;
+  EXPECT_EQ(fs::file_size(data / (lease->hash + ".ckpt"), ec), bytes.size());
+  EXPECT_EQ(read_file(data / (lease->hash + ".ckpt")) == bytes, true);
+  EXPECT_EQ(strays(data, lease->hash + ".ckpt"), std::vector<std::string>{});
+}
+
+// Issue 32 finding 3: two trickled state uploads held both reserved threads, and /healthz
+// waited 9.5 s for them. State uploads now have threads of their own.
+TEST_F(Security, TrickledStateUploadsDoNotHoldTheHealthAndLeaseThreads) {
+  ServerProcess& server = start("trickle");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto first = lease_a_job(port);
+  ASSERT_TRUE(first);
+  const auto second = lease_a_job(port, first->worker_id);
+  ASSERT_TRUE(second);
+  const std::string framing = "Content-Length: 1048576\r\n";
+  RawSocket a(port), b(port);
+  ASSERT_TRUE(a.ok() && b.ok());
+  a.send(state_put_head("/v1/leases/" + first->job() + "/checkpoint?token=" + first->token, std::string(32, '0'), framing));
+  b.send(state_put_head("/v1/leases/" + second->job() + "/checkpoint?token=" + second->token, std::string(32, '0'), framing));
+  std::atomic<bool> stop{false};
+  std::thread trickle([&] {
+    const std::string bytes(100, 'x');
+    while (!stop.load()) {
+      a.send(bytes);
+      b.send(bytes);
+      for (int i = 0; i < 50 && !stop.load(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  auto [status, seconds] = timed(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  EXPECT_EQ(status, 200);
+  EXPECT_LT(seconds, 1.0) << "/healthz with two trickled state uploads connected";
+  std::tie(status, seconds) = timed(port, "GET /v1/leases/backlog HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  EXPECT_EQ(status, 200);
+  EXPECT_LT(seconds, 1.0) << "a lease call with two trickled state uploads connected";
+  stop = true;
+  trickle.join();
+}
+
+// Issue 32 finding 3: a state had the fixed request deadline however big it was, so a 64 MiB
+// one could not finish on a link slower than about 6.7 MB/s. The deadline of a state upload now
+// grows with the bytes it has sent (a minimum rate); one slower than that is still cut off.
+TEST_F(Security, AStateUploadsDeadlineFollowsItsProgress) {
+  ServerProcess& server = start("rate", {"--request-deadline-ms", "1000"});
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease);
+  const std::string route = "/v1/leases/" + lease->job() + "/checkpoint?token=" + lease->token;
+  // 6 MiB at about 3 MiB/s: 2 s, twice the 1 s deadline.
+  const std::string bytes(6 * k_mib, 'p');
+  RawSocket paced(port);
+  ASSERT_TRUE(paced.ok());
+  paced.send(state_put_head(route, jamflow::hash128_hex(bytes), "Content-Length: " + std::to_string(bytes.size()) + "\r\n"));
+  const auto start_time = Clock::now();
+  const std::size_t slice = 64 * 1024;
+  for (std::size_t at = 0; at < bytes.size(); at += slice) {
+    ASSERT_EQ(paced.send_within(bytes.substr(at, slice), 5.0), slice);
+    const auto due = start_time + std::chrono::duration<double>(static_cast<double>(at + slice) / (3.0 * k_mib));
+    std::this_thread::sleep_until(due);
+  }
+  const std::string answer = paced.read_all(5.0);
+  EXPECT_EQ(status_of(answer), 200) << "after " << seconds_since(start_time) << " s: " << answer.substr(0, 400);
+  EXPECT_GT(seconds_since(start_time), 1.5);
+
+  // 100 bytes every 100 ms is far below the minimum rate: cut off near the deadline.
+  RawSocket slow(port);
+  ASSERT_TRUE(slow.ok());
+  const auto slow_start = Clock::now();
+  slow.send(state_put_head(route, std::string(32, '0'), "Content-Length: 1048576\r\n"));
+  std::string refusal;
+  while (seconds_since(slow_start) < 5.0 && refusal.empty()) {
+    slow.send_within(std::string(100, 's'), 0.1);
+    refusal = slow.read_all(0.1);
+  }
+  EXPECT_EQ(status_of(refusal), 408) << refusal;
+  EXPECT_LT(seconds_since(slow_start), 2.5) << "a trickle held a state upload open past its deadline";
+}
+
+// Issue 32 finding 6: a data folder that cannot take the file (full, read-only, gone) answered
+// 500, which reads as a bug of the server; it is a fault of the machine: 503 (507 when full),
+// which the worker takes as "the queue is unavailable" (it keeps running and tries again at its
+// next checkpoint). A data folder replaced by a file is the fault a test can cause as root.
+TEST_F(Security, AnUnwritableDataFolderIsAnEnvironmentFaultNotABug) {
+  ServerProcess& server = start("unwritable");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease);
+  const fs::path data = m_dir / "unwritable-data";
+  fs::remove_all(data);
+  std::ofstream(data) << "not a folder\n";
+  const std::string bytes = "checkpoint bytes";
+  const std::string answer = raw_request(
+      port, "PUT /v1/leases/" + lease->job() + "/checkpoint?token=" + lease->token +
+                " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\nX-Content-Hash: " +
+                jamflow::hash128_hex(bytes) + "\r\n",
+      bytes);
+  EXPECT_EQ(status_of(answer), 503) << answer;
+  const std::string message = body_of(answer).value("error", "");
+  EXPECT_NE(message.find(data.string()), std::string::npos) << "the answer names the data folder: " << message;
+  EXPECT_NE(message.find("ot a directory"), std::string::npos) << message;  // strerror(ENOTDIR)
+}
+
+// Issue 32 finding 9: a worker whose family claim answered busy published a prepared state
+// anyway, another worker id overwrote a published one, and anyone could make the server forget
+// one. Publishing needs the family's lock; forgetting needs a lease on a job of the family.
+TEST_F(Security, PreparedStatesAreFencedOnTheFamilyLock) {
+  ServerProcess& server = start("fenced");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto holder = lease_a_job(port);
+  const auto other = lease_a_job(port);
+  ASSERT_TRUE(holder && other);
+  ASSERT_EQ(holder->family_hash, other->family_hash) << "k_sweep's two jobs share one preparation";
+  const std::string family = "/v1/leases/families/" + holder->family_hash;
+  const auto claim = [&](const TestLease& lease) {
+    return body_of(lease_post(port, family + "/claim", {{"job_id", lease.job_id}, {"token", lease.token},
+                                                        {"worker_id", lease.worker_id}, {"lock_seconds", 60}}))
+        .value("turn", "");
+  };
+  ASSERT_EQ(claim(*holder), "yours");
+  ASSERT_EQ(claim(*other), "busy");
+  const auto publish = [&](const TestLease& lease, const std::string& bytes) {
+    return raw_request(port, "PUT " + family + "/prepared?job_id=" + lease.job() + "&token=" + lease.token +
+                                 "&worker_id=" + std::to_string(lease.worker_id) +
+                                 "&particle_steps=10 HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+                                 "Content-Type: application/octet-stream\r\nX-Content-Hash: " +
+                                 jamflow::hash128_hex(bytes) + "\r\n",
+                       bytes);
+  };
+  const std::string prepared = m_dir / "fenced-data" / ("prepared-" + holder->family_hash + ".ckpt");
+  std::string answer = publish(*other, "the busy worker's state");
+  EXPECT_EQ(status_of(answer), 409) << "a worker told busy published: " << answer;
+  EXPECT_EQ(field_of(answer), "worker_id") << answer;
+  EXPECT_FALSE(fs::exists(prepared));
+  answer = publish(*holder, "the holder's state");
+  EXPECT_EQ(status_of(answer), 200) << answer;
+  EXPECT_EQ(read_file(prepared), "the holder's state");
+  answer = publish(*other, "another worker's state");
+  EXPECT_EQ(status_of(answer), 409) << "a published state was overwritten: " << answer;
+  EXPECT_EQ(read_file(prepared), "the holder's state");
+  // Forgetting needs a lease on a job of the family.
+  answer = lease_post(port, family + "/forget", json::object());
+  EXPECT_EQ(status_of(answer), 400) << "forget without a lease: " << answer;
+  answer = lease_post(port, family + "/forget", {{"job_id", other->job_id}, {"token", "made-up"}});
+  EXPECT_EQ(status_of(answer), 409) << answer;
+  EXPECT_TRUE(fs::exists(prepared));
+  answer = lease_post(port, family + "/forget", {{"job_id", other->job_id}, {"token", other->token}});
+  EXPECT_EQ(status_of(answer), 200) << answer;
+  EXPECT_FALSE(fs::exists(prepared));
+  EXPECT_EQ(claim(*other), "yours") << "once forgotten, the next asker prepares";
+}
+
+// Issue 32 finding 10: a claim naming a worker that was never registered answered 500 (the
+// jobs' owner column's foreign key), as did a family claim.
+TEST_F(Security, ClaimsNamingAnUnknownWorkerAreRefusedNamingTheField) {
+  ServerProcess& server = start("unknown");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  std::string answer = lease_post(port, "/v1/leases/claim", {{"worker_id", 999}, {"lease_seconds", 30}});
+  EXPECT_EQ(status_of(answer), 404) << answer;
+  EXPECT_EQ(field_of(answer), "worker_id") << answer;
+  EXPECT_NE(body_of(answer).value("error", "").find("POST /v1/leases/workers"), std::string::npos) << answer;
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease) << "the refused claim took no job";
+  answer = lease_post(port, "/v1/leases/families/" + lease->family_hash + "/claim",
+                      {{"job_id", lease->job_id}, {"token", lease->token}, {"worker_id", 999}, {"lock_seconds", 30}});
+  EXPECT_EQ(status_of(answer), 404) << answer;
+  EXPECT_EQ(field_of(answer), "worker_id") << answer;
+}
+
+// Issue 32 finding 12: the lease routes compared "Bearer " case-sensitively, after the request
+// guard had taken any case (RFC 7235: the scheme is case-insensitive).
+TEST_F(Security, LeaseRoutesTakeTheBearerSchemeInAnyCase) {
+  ServerProcess& server = start("lease-bearer", {"--token-file", token_file("s3cret", 0600)});
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  for (const std::string scheme : {"Bearer", "bearer", "BEARER", "bEaReR"}) {
+    const std::string answer = raw_request(
+        port, "GET /v1/leases/backlog HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: " + scheme + " s3cret\r\n");
+    EXPECT_EQ(status_of(answer), 200) << scheme << ": " << answer;
+    const std::string post = lease_post(port, "/v1/leases/workers", {{"host", "h"}, {"pid", 1}},
+                                        "Authorization: " + scheme + " s3cret\r\n");
+    EXPECT_EQ(status_of(post), 201) << scheme << ": " << post;
+  }
+  const std::string wrong = raw_request(
+      port, "GET /v1/leases/backlog HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Basic s3cret\r\n");
+  EXPECT_EQ(status_of(wrong), 401) << wrong;
+}
+
+// A result that the schema (schema/result.schema.json) accepts.
+json valid_result() {
+  return json::parse(R"({"status": "flowing", "stop_reason": "steady", "N": 100, "phi0": 0.85, "Q": 0.5,
+    "Q_err": 0.01, "plate_pressure": 1.5, "virial_pressure": 1.4, "force_balance": 0.001,
+    "velocity_profile": {"z": [0.5, 1.5], "u": [0.1, 0.2]}, "packing_profile": {"z": [0.5, 1.5], "phi": [0.8, 0.8]},
+    "stress_profile": {"z": [0.5, 1.5]}, "steps": 1000, "sim_time": 10.0, "wall_seconds": 0.5,
+    "particle_steps": 100000, "particle_steps_per_s": 200000.0, "provenance": {"version": "1.0", "seed": 1},
+    "scene": {"phi0": 0.85, "H": 10, "f": 0}})");
+}
+
+// Issue 32 finding 8: complete stored a result whose fields had the wrong type ("Q": "abc",
+// markup in "status"); reads stayed 200 but the dashboard's job page threw and rendered empty.
+TEST_F(Security, CompleteRefusesAResultTheSchemaRefusesNamingTheField) {
+  ServerProcess& server = start("result");
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  ASSERT_TRUE(submit_sweep(port));
+  const auto lease = lease_a_job(port);
+  ASSERT_TRUE(lease);
+  const std::string complete = "/v1/leases/" + lease->job() + "/complete";
+  const std::vector<std::tuple<std::string, json, std::string>> cases{
+      {"Q", "abc", "result.Q"},
+      {"status", "<img src=x onerror=alert(1)>", "result.status"},
+      {"N", 1.5, "result.N"},
+      {"velocity_profile", {{"z", {1, "two"}}}, "result.velocity_profile.z[1]"},
+      {"provenance", "v1", "result.provenance"},
+  };
+  for (const auto& [key, value, field] : cases) {
+    json result = valid_result();
+    result[key] = value;
+    const std::string answer = lease_post(port, complete, {{"token", lease->token}, {"result", result}});
+    EXPECT_EQ(status_of(answer), 422) << key << ": " << answer;
+    EXPECT_EQ(field_of(answer), field) << answer;
+  }
+  json missing = valid_result();
+  missing.erase("particle_steps");
+  std::string answer = lease_post(port, complete, {{"token", lease->token}, {"result", missing}});
+  EXPECT_EQ(status_of(answer), 422) << answer;
+  EXPECT_EQ(field_of(answer), "result.particle_steps") << answer;
+  const json job = body_of(raw_request(port, "GET /v1/jobs/" + lease->job() + " HTTP/1.1\r\nHost: 127.0.0.1\r\n"));
+  EXPECT_EQ(job.value("state", ""), "running") << "a refused result changed the job: " << job.dump();
+  answer = lease_post(port, complete, {{"token", lease->token}, {"result", valid_result()}});
+  EXPECT_EQ(status_of(answer), 200) << answer;
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <httplib.h>
 
 #include <charconv>
+#include <chrono>
 #include <filesystem>
 #include <regex>
 
@@ -14,6 +15,10 @@
 #include "jamflow/http/request_error.hpp"
 #include "jamflow/http/server.hpp"
 #include "jamflow/store/job_store.hpp"
+#include "guarded_listener.hpp"
+#include "request_guard.hpp"
+#include "result_check.hpp"
+#include "state_upload.hpp"
 
 namespace jamflow::http {
 
@@ -120,7 +125,7 @@ class LeaseRoutes {
     }));
     server.Post("/v1/leases/claim", wrap([this](const httplib::Request& req, httplib::Response& res) {
       const json doc = body_of(req);
-      const auto lease = m_store.claim(id_field(doc, "worker_id"), seconds_field(doc, "lease_seconds"));
+      const auto lease = m_store.claim(worker_field(doc), seconds_field(doc, "lease_seconds"));
       if (!lease) {
         reply(res, 200, {{"lease", nullptr}});
         return;
@@ -150,6 +155,10 @@ class LeaseRoutes {
       if (!doc.contains("result") || !doc["result"].is_object()) {
         throw RequestError(400, "result", "result must be the run's result JSON object");
       }
+      // What is stored is read by the dashboard and the analysis as the schema says.
+      if (const auto violation = check_result(doc["result"])) {
+        throw RequestError(422, violation->field, violation->message + " (schema/result.schema.json)");
+      }
       reply_write(res, m_store.complete(path_id(req.matches[1], "job_id"), text_field(doc, "token"),
                                         doc["result"].dump()));
     }));
@@ -173,9 +182,15 @@ class LeaseRoutes {
     server.Get(R"(/v1/leases/([^/]+)/checkpoint)", wrap([this](const httplib::Request& req, httplib::Response& res) {
       send_file(res, checkpoint_path(held(req)));
     }));
-    server.Put(R"(/v1/leases/([^/]+)/checkpoint)", wrap([this](const httplib::Request& req, httplib::Response& res) {
-      receive_file(req, res, checkpoint_path(held(req)));
-    }));
+    server.Put(R"(/v1/leases/([^/]+)/checkpoint)",
+               wrap_upload([this](const httplib::Request& req, httplib::Response& res,
+                                  const httplib::ContentReader& reader) {
+                 const std::string path = checkpoint_path(held(req));  // before a byte of the body
+                 ReceivedState state = receive_state(req, reader, path, m_options.max_state_bytes);
+                 held(req);  // the lease may have been lost while the body arrived
+                 state.install();
+                 reply_stored(res, state);
+               }));
     server.Delete(R"(/v1/leases/([^/]+)/checkpoint)",
                   wrap([this](const httplib::Request& req, httplib::Response& res) {
                     std::error_code ignored;
@@ -188,8 +203,7 @@ class LeaseRoutes {
                   const json doc = body_of(req);
                   const store::Lease lease = held_job(id_field(doc, "job_id"), text_field(doc, "token"),
                                                       family_of(req.matches[1]));
-                  const auto turn = m_store.claim_preparation(lease.family_hash, lease.scene_json,
-                                                              id_field(doc, "worker_id"),
+                  const auto turn = m_store.claim_preparation(lease.family_hash, lease.scene_json, worker_field(doc),
                                                               seconds_field(doc, "lock_seconds"));
                   const char* name = turn == store::PreparationClaim::ready   ? "ready"
                                      : turn == store::PreparationClaim::yours ? "yours"
@@ -203,6 +217,8 @@ class LeaseRoutes {
                   if (req.matches[2] == "abandon") {
                     m_store.abandon_preparation(family, id_field(doc, "worker_id"));
                   } else {
+                    // Only a lease holder of the family's jobs (who found the state damaged) may.
+                    held_job(id_field(doc, "job_id"), text_field(doc, "token"), family);
                     m_store.forget_prepared(family);
                     std::error_code ignored;
                     std::filesystem::remove(prepared_path(family), ignored);
@@ -218,14 +234,30 @@ class LeaseRoutes {
                  }
                  send_file(res, info->prepared_path);
                }));
+    // Fenced on the family's lock: only the worker that holds it (claim answered yours) may
+    // publish, and only while nothing is published.
     server.Put(R"(/v1/leases/families/([^/]+)/prepared)",
-               wrap([this](const httplib::Request& req, httplib::Response& res) {
+               wrap_upload([this](const httplib::Request& req, httplib::Response& res,
+                                  const httplib::ContentReader& reader) {
                  const std::string family = family_of(req.matches[1]);
                  held_job(query_id(req, "job_id"), query_text(req, "token"), family);
+                 const std::int64_t worker_id = query_id(req, "worker_id");
+                 const std::int64_t particle_steps = query_id(req, "particle_steps");
+                 lock_holder(family, worker_id);  // before a byte of the body
                  const std::string path = prepared_path(family);
-                 receive_file(req, res, path);
-                 m_store.finish_preparation(family, query_id(req, "worker_id"), path,
-                                            query_id(req, "particle_steps"));
+                 ReceivedState state = receive_state(req, reader, path, m_options.max_state_bytes);
+                 if (!m_store.finish_preparation(family, worker_id, path, particle_steps)) {
+                   lock_holder(family, worker_id);  // names what changed while the body arrived
+                   throw RequestError(409, "worker_id", "the preparation lock of family " + family +
+                                                            " was lost while the state arrived");
+                 }
+                 try {
+                   state.install();
+                 } catch (...) {
+                   m_store.forget_prepared(family);  // recorded, but not in place: the next asker prepares
+                   throw;
+                 }
+                 reply_stored(res, state);
                }));
   }
 
@@ -239,6 +271,55 @@ class LeaseRoutes {
     };
   }
 
+  // The same for a state upload, whose handler reads the body itself (state_upload.hpp). A
+  // refused upload's connection is closed: what is left of its body is no next request.
+  template <class Handler>
+  httplib::Server::HandlerWithContentReader wrap_upload(Handler handler) {
+    return [this, handler](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
+      try {
+        authenticate(req);
+        handler(req, res, reader);
+      } catch (...) {
+        close_connection_after_response();
+        throw;
+      }
+    };
+  }
+
+  static void reply_stored(httplib::Response& res, const ReceivedState& state) {
+    reply(res, 200, {{"content_hash", state.content_hash()}, {"bytes", state.bytes()}});
+  }
+
+  // The worker_id of a claim: a registered worker (the jobs' owner column names one).
+  std::int64_t worker_field(const json& doc) {
+    const std::int64_t id = id_field(doc, "worker_id");
+    if (!m_store.has_worker(id)) {
+      throw RequestError(404, "worker_id",
+                         "worker_id " + std::to_string(id) + " is not a registered worker; register with "
+                         "POST /v1/leases/workers and use the worker_id it answers");
+    }
+    return id;
+  }
+
+  // 409 unless worker_id holds the family's preparation lock and nothing is published yet.
+  void lock_holder(const std::string& family, std::int64_t worker_id) {
+    const auto info = m_store.get_family(family);
+    if (info && !info->prepared_path.empty()) {
+      throw RequestError(409, "family", "family " + family + " has a published prepared state already; it is "
+                                        "replaced only after POST .../forget");
+    }
+    const bool holds = info && info->preparing_worker == std::to_string(worker_id) && info->preparing_until &&
+                       *info->preparing_until > now_seconds();
+    if (!holds) {
+      throw RequestError(409, "worker_id", "worker " + std::to_string(worker_id) + " does not hold the preparation "
+                                           "lock of family " + family + " (claim answered busy, or the lock expired)");
+    }
+  }
+
+  static double now_seconds() {
+    return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  }
+
   void authenticate(const httplib::Request& req) const {
     if (!m_options.token) {
       if (!is_loopback_address(m_options.bind)) {
@@ -248,11 +329,9 @@ class LeaseRoutes {
       }
       return;
     }
-    const std::string header = req.get_header_value("Authorization");
-    const std::string prefix = "Bearer ";
-    const bool ok = header.size() > prefix.size() && header.compare(0, prefix.size(), prefix) == 0 &&
-                    constant_time_equal(std::string_view(header).substr(prefix.size()), *m_options.token);
-    if (!ok) throw RequestError(401, "Authorization", "the lease API needs the header Authorization: Bearer <token>");
+    if (!bearer_token_matches(req.get_header_value("Authorization"), *m_options.token)) {
+      throw RequestError(401, "Authorization", "the lease API needs the header Authorization: Bearer <token>");
+    }
   }
 
   static std::string query_text(const httplib::Request& req, const char* name) {
@@ -298,21 +377,6 @@ class LeaseRoutes {
     res.set_content(std::move(body), "application/octet-stream");
   }
 
-  // Stores the body at `path` atomically once its content hash matches the X-Content-Hash header.
-  void receive_file(const httplib::Request& req, httplib::Response& res, const std::string& path) const {
-    const std::string expected = req.get_header_value(k_content_hash_header);
-    if (expected.empty()) {
-      throw RequestError(400, k_content_hash_header, "an upload needs the header X-Content-Hash (hash128 hex)");
-    }
-    const std::string actual = content_hash(req.body);
-    if (actual != expected) {
-      throw RequestError(422, k_content_hash_header,
-                         "the body's content hash is " + actual + ", not " + expected + " (damaged in transit)");
-    }
-    write_file_atomically(path, std::vector<unsigned char>(req.body.begin(), req.body.end()));
-    reply(res, 200, {{"content_hash", actual}, {"bytes", req.body.size()}});
-  }
-
   store::JobStore& m_store;
   LeaseApiOptions m_options;
 };
@@ -320,8 +384,12 @@ class LeaseRoutes {
 }  // namespace
 
 bool is_lease_state_upload(const std::string& method, const std::string& path, const std::string& content_type) {
+  return method == "PUT" && content_type == "application/octet-stream" && is_lease_state_path(path);
+}
+
+bool is_lease_state_path(std::string_view path) {
   static const std::regex state(R"(/v1/leases/([^/]+/checkpoint|families/[^/]+/prepared))");
-  return method == "PUT" && content_type == "application/octet-stream" && std::regex_match(path, state);
+  return std::regex_match(path.begin(), path.end(), state);
 }
 
 bool is_loopback_address(const std::string& address) {
