@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <set>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -284,6 +285,43 @@ TEST_F(EndToEnd, FcSearchTableShowsTheBracketBesideFHalf) {
   EXPECT_TRUE(near(cells[8], fit.at("interval").at(1))) << rows[1];
   EXPECT_EQ(std::stoi(cells[9]), fit.at("runs").get<int>());
   EXPECT_EQ(std::stoi(cells[10]), series.at("jobs").get<int>());
+}
+
+// The default search (f50) from the CLI on real workers: `jamflow fc` says f_c with its 95 %
+// interval, runs and seeds in one sentence per series, the numbers /fc has.
+TEST_F(EndToEnd, FcSearchF50SaysFcWithItsIntervalRunsAndSeeds) {
+  const auto submitted = run_cli(m_url, {"submit", "--name", "e2e f50", "--phi0", "0.88", "--H", "10", "--set", "L=20",
+                                         "--set", "prep_time=20", "--fc-search", "--ci", "0.3"});
+  ASSERT_EQ(submitted.code, 0) << submitted.err;
+  const std::string id = submitted.out.substr(0, submitted.out.find('\n'));
+  m_worker_pid = spawn({JAMFLOW_WORKER_BIN, "work", "--db", (m_dir / "jobs.db").string(), "--data",
+                        (m_dir / "data").string(), "--procs", "2", "--poll-seconds", "0.2"},
+                       m_dir / "worker.log");
+  const auto watched = run_cli(m_url, {"watch", id, "--interval", "0.2"});
+  ASSERT_EQ(watched.code, 0) << watched.out << watched.err << read_file(m_dir / "worker.log");
+  const auto answer = run_cli(m_url, {"fc", id, "--json"});
+  ASSERT_EQ(answer.code, 0) << answer.err;
+  const auto search = nlohmann::json::parse(answer.out).at("search");
+  ASSERT_EQ(search.at("method"), "f50") << search.dump(2);
+  ASSERT_NE(search.at("state"), "running") << search.dump(2);
+  const auto& s = search.at("series").at(0);
+  ASSERT_TRUE(s.at("f_c").is_number()) << s.dump(2);
+  const auto human = run_cli(m_url, {"fc", id});
+  ASSERT_EQ(human.code, 0) << human.err;
+  char expected[200];
+  std::snprintf(expected, sizeof expected, "f_c = %.3g (95 %%: %.3g to %.3g, %d runs over %d seeds)",
+                s.at("f_c").get<double>(), s.at("ci_low").get<double>(), s.at("ci_high").get<double>(),
+                s.at("runs").get<int>(), s.at("seeds").get<int>());
+  std::string line;
+  for (const auto& l : lines_of(human.out)) {
+    if (l.starts_with("phi0 0.88, H 10:")) line = l;
+  }
+  EXPECT_NE(line.find(expected), std::string::npos) << "expected '" << expected << "' in:\n" << human.out;
+  // Every run on a seed of its own.
+  std::set<std::uint64_t> seeds;
+  for (const auto& run : s.at("samples")) seeds.insert(run.at("seed").get<std::uint64_t>());
+  EXPECT_EQ(seeds.size(), s.at("samples").size());
+  EXPECT_GE(s.at("runs").get<int>(), 2);
 }
 
 TEST_F(EndToEnd, EverySpellingOfAForceRangeReusesEveryJob) {

@@ -90,6 +90,9 @@ const tiny = { name: 'dashboard e2e', ...grid, defaults: { L: 20, prep_time: 20,
 // A tiny f_c search (one series, a coarse rel_tol, the gentle preparation): seconds of compute.
 const tinySearch = { name: 'dashboard e2e search', phi0: [0.88], H: [10], seeds: [1], defaults: { L: 20, prep_time: 20 },
   fc_search: { rel_tol: 0.3, prep_force_factor: 4 } };
+// A tiny f50 search: f_c over fresh seeds to a coarse ci, at most 16 runs.
+const tinyF50 = { name: 'dashboard e2e f50', phi0: [0.88], H: [10], defaults: { L: 20, prep_time: 20 },
+  fc_search: { ci: 0.3, max_jobs: 16 } };
 // The sweep to cancel: long enough to be running when the page cancels it.
 const long = { name: 'to cancel', phi0: [0.82], H: [20], f: [1e-3, 2e-3, 3e-3, 4e-3], defaults: { L: 40, prep_time: 20, stop: { rule: 'fixed', time: 50000 }, max_time: 50000 } };
 
@@ -300,6 +303,37 @@ try {
   });
   log(`search ${searchId}: ${cells.map((c) => c.join(' | ')).join('; ')}`);
   await page.screenshot({ path: join(args.out, 'dashboard-search.png'), fullPage: true });
+
+  // An f50 search: its table says f_c with its interval as /fc has it, and its figure draws every
+  // answered run's side (one point each) beside the fitted band.
+  const f50Id = (await api(base, 'POST', '/v1/sweeps', tinyF50)).id;
+  await page.goto(`${base}/#/sweep/${f50Id}`);
+  await page.locator('.search h2', { hasText: /f_c search: (converged|stopped)/ }).waitFor({ timeout: k_compute_ms });
+  await page.waitForSelector('main[data-finished="true"]', { timeout: 20000 });
+  const f50 = (await api(base, 'GET', `/v1/sweeps/${f50Id}/fc`)).search;
+  assert.equal(f50.method, 'f50');
+  assert.match(await page.locator('.search p').first().textContent(), new RegExp(`half-width of ${tinyF50.fc_search.ci};.*; ${f50.jobs_used} jobs used\\.`));
+  const f50Cells = await page.locator('table.search-series tbody tr').evaluateAll((rows) => rows.map((r) => [...r.cells].map((c) => c.textContent)));
+  assert.equal(f50Cells.length, f50.series.length, 'one table row per f50 series');
+  f50.series.forEach((s, i) => {
+    const [phi0, H, state, , interval, , , runs, seeds, jobs] = f50Cells[i];
+    assert.equal(Number(phi0), s.phi0);
+    assert.equal(Number(H), s.H);
+    assert.equal(state, s.state);
+    assert.ok(s.f_c > 0 && s.ci_low < s.f_c && s.f_c < s.ci_high, `f50 series ${i} has an interval around f_c`);
+    const [fc, lo, hi, open] = interval.match(/^(\S+) \[(\S+), (\S+)\]( \(open\))?$/)?.slice(1) ?? [];
+    assert.ok(close(fc, s.f_c) && close(lo, s.ci_low) && close(hi, s.ci_high), `f50 series ${i}: the page's ${interval} is /fc's ${s.f_c} [${s.ci_low}, ${s.ci_high}]`);
+    assert.equal(Boolean(open), !s.bounded);
+    assert.equal(Number(runs), s.runs);
+    assert.equal(Number(seeds), s.seeds);
+    assert.equal(Number(jobs), s.jobs);
+  });
+  const sidesFigure = (await figures(page)).find((f) => f.id === 'f50');
+  assert.ok(sidesFigure, 'an f50 search draws its runs\' sides');
+  const answeredRuns = f50.series.reduce((n, s) => n + s.samples.filter((r) => r.side !== null).length, 0);
+  assert.ok(sidesFigure.points >= answeredRuns, `the sides figure holds every answered run (${sidesFigure.points} >= ${answeredRuns})`);
+  log(`f50 search ${f50Id}: ${f50Cells.map((c) => c.join(' | ')).join('; ')}`);
+  await page.screenshot({ path: join(args.out, 'dashboard-f50.png'), fullPage: true });
 
   // Cancel a running sweep from its page: refused without the token, done with it.
   const longId = (await api(base, 'POST', '/v1/sweeps', long)).id;

@@ -6,7 +6,8 @@ import { figure } from './plot.js';
 import { poll } from './poller.js';
 import { progressBar, sweepRate, sweepState } from './sweep_list.js';
 import {
-  bracketFigure, replicaTest, fcCollapseFigure, fcFigure, fluxCollapseFigure, fluxFigure, pairColours, pressureFigure,
+  bracketFigure, f50Figure, replicaTest, fcCollapseFigure, fcFigure, fluxCollapseFigure, fluxFigure, pairColours,
+  pressureFigure,
 } from './sweep_plots.js';
 
 const k_period_ms = 4000;
@@ -110,7 +111,8 @@ export function sweepPage(main, id) {
           empty: `No collapse yet: ${collapseError}`, sources: [{ href: `/v1/sweeps/${id}/collapse${query}`, label: 'JSON /collapse' }] });
       }
     }
-    figures.push(bracketFigure(id, jobs.jobs, colourOf, replicaTest(fc.search)));
+    figures.push(fc.search?.method === 'f50' ? f50Figure(id, fc.search, colourOf)
+      : bracketFigure(id, jobs.jobs, colourOf, replicaTest(fc.search)));
     plots.replaceChildren(...figures.map(figure));
     searchState = fc.search?.state ?? null;
     renderSearch(fc.search);
@@ -136,8 +138,27 @@ export function sweepPage(main, id) {
       : fit.reason;
   }
 
+  // An f50 search's series: f_c with its 95 % interval over fresh seeds, as jamflow fc says it.
+  function intervalText(r) {
+    if (r.f_c == null) return '–';
+    return `${num(r.f_c)} [${num(r.ci_low)}, ${num(r.ci_high)}]${r.bounded ? '' : ' (open)'}`;
+  }
+  function renderF50Search(s) {
+    search.replaceChildren(el('h2', {}, `f_c search: ${s.state}`),
+      el('p', {}, `f_c = f_50 over fresh seeds, to a 95 % half-width of ${num(s.ci)}; μ_s ${num(s.mu_s)}; seeds ${s.seed_pool.first}..${s.seed_pool.last} (${s.seed_pool.size}); ${s.jobs_used} jobs used.`),
+      el('div', { className: 'scroll' }, el('table', { className: 'search-series' },
+        el('thead', {}, el('tr', {}, ['φ0', 'H', 'state', 'f estimate', 'f_c [95 %]', 'half-width', 'w', 'runs', 'seeds', 'jobs', 'reason'].map((h) => el('th', { scope: 'col' }, h)))),
+        el('tbody', {}, ...s.series.map((r) => el('tr', {},
+          el('td', { className: 'num' }, num(r.phi0)), el('td', { className: 'num' }, num(r.H)), el('td', {}, r.state),
+          el('td', { className: 'num' }, num(r.f_estimate)), el('td', { className: 'num', title: r.estimate_reason ?? '' }, intervalText(r)),
+          el('td', { className: 'num' }, num(r.half_width)), el('td', { className: 'num' }, num(r.w)),
+          el('td', { className: 'num' }, r.runs), el('td', { className: 'num' }, r.seeds), el('td', { className: 'num' }, r.jobs),
+          el('td', {}, r.reason ?? '')))))));
+  }
+
   function renderSearch(s) {
     if (!s) { search.replaceChildren(); return; }
+    if (s.method === 'f50') { renderF50Search(s); return; }
     search.replaceChildren(el('h2', {}, `f_c search: ${s.state}`),
       el('p', {}, `rel_tol ${num(s.rel_tol)}, μ_s ${num(s.mu_s)}${s.prep_force_factor != null ? `, preparation flow at ${num(s.prep_force_factor)} × f estimate` : ''}; ${s.jobs_used} jobs used, a uniform grid of the same resolution would need ${s.uniform_grid_jobs}.`),
       el('div', { className: 'scroll' }, el('table', { className: 'search-series' },

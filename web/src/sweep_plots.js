@@ -220,3 +220,42 @@ export function bracketFigure(id, jobs, colourOf, isReplica = () => false) {
     sources: [{ href: `/v1/sweeps/${id}/jobs`, label: 'JSON /jobs' }, { href: `/v1/sweeps/${id}/fc`, label: 'JSON /fc' }],
   };
 }
+
+// An f50 search (fc_search method f50): every run's side against f (1 above Q_th, 0 below), the
+// fitted band P(flow | f) = 1/(1 + exp(-(ln f - ln f_c)/w)) dashed, and f_c's 95 % interval as a
+// bar at P = 1/2.
+export function f50Figure(id, search, colourOf) {
+  const series = [];
+  for (const s of search.series) {
+    const label = pairLabel(s.phi0, s.H);
+    const colourIndex = colourOf(s.phi0, s.H);
+    const answered = s.samples.filter((r) => r.side !== null);
+    // Runs at the same force are drawn side by side, 0.5 % apart in f (one point each).
+    const repeats = new Map();
+    const sides = answered.map((r) => {
+      const key = `${r.f} ${r.side}`;
+      const k = repeats.get(key) ?? 0;
+      repeats.set(key, k + 1);
+      return [r.f * (1 + 0.005 * k), r.side === 'above' ? 1 : 0];
+    });
+    series.push({ label: `${label} runs`, style: 'points', colourIndex, points: sides });
+    if (s.f_c == null || s.w == null || answered.length === 0) continue;
+    const fs = answered.map((r) => r.f);
+    const lo = Math.min(...fs, s.ci_low) / 1.2, hi = Math.max(...fs, s.ci_high) * 1.2;
+    const band = [];
+    for (let k = 0; k <= 60; k++) {
+      const f = lo * (hi / lo) ** (k / 60);
+      band.push([f, 1 / (1 + Math.exp(-Math.log(f / s.f_c) / s.w))]);
+    }
+    series.push({ label: `${label} band`, style: 'dashed', colourIndex, points: band });
+    series.push({ label: `${label} f_c`, style: 'points', colourIndex, points: [[s.f_c, 0.5]] });
+    series.push({ label: `${label} 95 %`, style: 'line', colourIndex, points: [[s.ci_low, 0.5], [s.ci_high, 0.5]] });
+  }
+  return {
+    id: 'f50', title: 'f_c search: every run\'s side against f', xLabel: 'f [k d0/m0]', yLabel: 'flows (1) or not (0)',
+    xLog: true, yLog: false, columns: ['f', 'side'], series, csvName: `sweep-${id}-f50`,
+    caption: 'Each run on its own seed: 1 when its steady Q is above 1e-4 H², 0 below. Runs at one force stand 0.5 % apart. Dashed: the fitted band; the marker at 1/2 is f_c, the bar through it its 95 % interval.',
+    sources: [{ href: `/v1/sweeps/${id}/fc`, label: 'JSON /fc' }],
+    empty: 'No run of the search has answered yet.',
+  };
+}
