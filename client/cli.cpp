@@ -710,7 +710,7 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
       ->check(CLI::Range(0, 8));
   submit_verb->add_option("--prep-force-factor", v.sweep_flags.prep_force_factor,
                           "f_c search: prepare each series' flow at K x its continuum f_c estimate instead of "
-                          "0.05/H (2..1000; docs/time-to-answer.md)")
+                          "0.05/H (2..1000; docs/records/time-to-answer-notebook/notebook.md)")
       ->check(CLI::Range(2.0, 1000.0));
   submit_verb->add_option("--mu-s-from", v.mu_s_from, "f_c search: first bracket from this sweep's fitted continuum model");
   submit_verb->add_option("--set", v.sweep_flags.settings, "scene default FIELD=VALUE, repeatable: --set L=20");

@@ -349,7 +349,7 @@ TEST(FcSearch, InterpolationEndsOnTheBisectionsBracketAndSavesRoundsOnSlowFlows)
   // - the model's onset law, read as a jammed run reads below Q_th (Q = 0): sqrt(Q) is linear in
   //   f above the onset, but every force below Q_th reads the same, so the first guesses land
   //   below and interpolation saves nothing; it must not cost rounds either;
-  // - slow flows through Q_th as measured at H = 100 (docs/time-to-answer.md: Q ~ f^3.5 from
+  // - slow flows through Q_th as measured at H = 100 (docs/records/time-to-answer-notebook/notebook.md: Q ~ f^3.5 from
   //   0.9 to 1.3 f_c, arrest at half f_c): interpolation saves rounds.
   const double r = std::pow(4.0, 1.0 / 32.0);
   int rounds_saved = 0;

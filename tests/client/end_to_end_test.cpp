@@ -145,6 +145,24 @@ class EndToEnd : public ::testing::Test {
                          m_dir / "worker.log");
   }
 
+  // Submits an fc_search from the CLI (`submit` with these arguments), runs it on two worker
+  // processes and watches it to its end; returns the sweep id ("" after a failed assertion).
+  std::string search_to_the_end(const std::vector<std::string>& submit_arguments) {
+    std::vector<std::string> arguments{"submit"};
+    arguments.insert(arguments.end(), submit_arguments.begin(), submit_arguments.end());
+    const auto submitted = run_cli(m_url, arguments);
+    EXPECT_EQ(submitted.code, 0) << submitted.err;
+    if (submitted.code != 0) return "";
+    const std::string id = submitted.out.substr(0, submitted.out.find('\n'));
+    // No --idle-exit: between two rounds of a search the queue is empty for a moment.
+    m_worker_pid = spawn({JAMFLOW_WORKER_BIN, "work", "--db", (m_dir / "jobs.db").string(), "--data",
+                          (m_dir / "data").string(), "--procs", "2", "--poll-seconds", "0.2"},
+                         m_dir / "worker.log");
+    const auto watched = run_cli(m_url, {"watch", id, "--interval", "0.2"});
+    EXPECT_EQ(watched.code, 0) << watched.out << watched.err << read_file(m_dir / "worker.log");
+    return watched.code == 0 ? id : "";
+  }
+
   fs::path m_dir;
   std::string m_url;
   pid_t m_server_pid = -1;
@@ -246,17 +264,10 @@ TEST_F(EndToEnd, TinySweepFromSubmitToPlots) {
 // A tiny f_c search from the CLI: `jamflow fc` shows each series' bracket beside flowing_fit's
 // f_50 and interval, the numbers of the server's JSON.
 TEST_F(EndToEnd, FcSearchTableShowsTheBracketBesideFHalf) {
-  const auto submitted = run_cli(m_url, {"submit", "--name", "e2e search", "--phi0", "0.88", "--H", "10", "--set",
-                                         "L=20", "--set", "prep_time=20", "--fc-search", "--rel-tol", "0.3",
-                                         "--prep-force-factor", "4"});
-  ASSERT_EQ(submitted.code, 0) << submitted.err;
-  const std::string id = submitted.out.substr(0, submitted.out.find('\n'));
-  // No --idle-exit: between two rounds of a search the queue is empty for a moment.
-  m_worker_pid = spawn({JAMFLOW_WORKER_BIN, "work", "--db", (m_dir / "jobs.db").string(), "--data",
-                        (m_dir / "data").string(), "--procs", "2", "--poll-seconds", "0.2"},
-                       m_dir / "worker.log");
-  const auto watched = run_cli(m_url, {"watch", id, "--interval", "0.2"});
-  ASSERT_EQ(watched.code, 0) << watched.out << watched.err << read_file(m_dir / "worker.log");
+  const std::string id = search_to_the_end({"--name", "e2e search", "--phi0", "0.88", "--H", "10", "--set", "L=20",
+                                           "--set", "prep_time=20", "--fc-search", "--rel-tol", "0.3",
+                                           "--prep-force-factor", "4"});
+  ASSERT_FALSE(id.empty());
   const auto answer = run_cli(m_url, {"fc", id, "--json"});
   ASSERT_EQ(answer.code, 0) << answer.err;
   const auto search = nlohmann::json::parse(answer.out).at("search");
@@ -290,15 +301,9 @@ TEST_F(EndToEnd, FcSearchTableShowsTheBracketBesideFHalf) {
 // The default search (f50) from the CLI on real workers: `jamflow fc` says f_c with its 95 %
 // interval, runs and seeds in one sentence per series, the numbers /fc has.
 TEST_F(EndToEnd, FcSearchF50SaysFcWithItsIntervalRunsAndSeeds) {
-  const auto submitted = run_cli(m_url, {"submit", "--name", "e2e f50", "--phi0", "0.88", "--H", "10", "--set", "L=20",
-                                         "--set", "prep_time=20", "--fc-search", "--ci", "0.3"});
-  ASSERT_EQ(submitted.code, 0) << submitted.err;
-  const std::string id = submitted.out.substr(0, submitted.out.find('\n'));
-  m_worker_pid = spawn({JAMFLOW_WORKER_BIN, "work", "--db", (m_dir / "jobs.db").string(), "--data",
-                        (m_dir / "data").string(), "--procs", "2", "--poll-seconds", "0.2"},
-                       m_dir / "worker.log");
-  const auto watched = run_cli(m_url, {"watch", id, "--interval", "0.2"});
-  ASSERT_EQ(watched.code, 0) << watched.out << watched.err << read_file(m_dir / "worker.log");
+  const std::string id = search_to_the_end({"--name", "e2e f50", "--phi0", "0.88", "--H", "10", "--set", "L=20",
+                                           "--set", "prep_time=20", "--fc-search", "--ci", "0.3"});
+  ASSERT_FALSE(id.empty());
   const auto answer = run_cli(m_url, {"fc", id, "--json"});
   ASSERT_EQ(answer.code, 0) << answer.err;
   const auto search = nlohmann::json::parse(answer.out).at("search");

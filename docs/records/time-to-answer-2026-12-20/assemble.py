@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Assembles results.jsonl here from the bench stores of 2026-12-19/20 (docs/time-to-answer.md,
+"""Assembles results.jsonl here from the bench stores of 2026-12-19/20 (docs/records/time-to-answer-notebook/notebook.md,
 "Confirmation of f_c"). Run from the repository root on the machine that holds var/:
 
     python3 docs/records/time-to-answer-2026-12-20/assemble.py

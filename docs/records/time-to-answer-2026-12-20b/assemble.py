@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Assembles results.jsonl here (docs/time-to-answer.md, "The closing round's full answer and
+"""Assembles results.jsonl here (docs/records/time-to-answer-notebook/notebook.md, "The closing round's full answer and
 lent cores"). Run from the repository root on the machine that holds var/:
 
     python3 docs/records/time-to-answer-2026-12-20b/assemble.py

@@ -47,8 +47,7 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
                                    std::int64_t free_workers) {
   F50SearchState out;
   out.request = request;
-  std::map<std::pair<double, double>, std::vector<const JobPoint*>> by_series;
-  for (const auto& p : points) by_series[{p.phi0, p.H}].push_back(&p);
+  const auto by_series = points_by_series(points);
   const ComputedSteps steps = computed_steps(points);
   out.jobs_used = steps.jobs;
   out.particle_steps_used = steps.particle_steps;

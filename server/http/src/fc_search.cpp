@@ -102,6 +102,20 @@ void fail_on_unfit_preparation(SeriesSearch& s, double factor) {
              exact_number(k_prep_force_factor_max) + "])";
 }
 
+// A search's next round as a child sweep of `sweep` (its scenes and request filled by the caller).
+store::SweepSubmission child_round(const store::SweepInfo& sweep, const nlohmann::json& request_doc) {
+  store::SweepSubmission next;
+  next.name = sweep.name + "/fc_search";
+  next.priority = sweep.priority;
+  if (request_doc.contains("max_attempts")) next.max_attempts = request_doc.at("max_attempts").get<int>();
+  return next;
+}
+
+// Workers alive and not busy with a queued or running job (may be negative while jobs wait).
+std::int64_t idle_workers(const store::Metrics& metrics) {
+  return metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued;
+}
+
 nlohmann::json fraction_json(double f, const analysis::FlowingFraction& fraction) {
   return {{"f", f},
           {"runs", fraction.runs},
@@ -193,8 +207,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
                             std::int64_t free_workers) {
   SearchState out;
   out.request = request;
-  std::map<std::pair<double, double>, std::vector<const JobPoint*>> by_series;
-  for (const auto& p : points) by_series[{p.phi0, p.H}].push_back(&p);
+  auto by_series = points_by_series(points);
   const ComputedSteps steps = computed_steps(points);
   out.jobs_used = steps.jobs;
   out.particle_steps_used = steps.particle_steps;
@@ -572,19 +585,14 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
   if (!group) return 0;
   if (request->method == FcSearchRequest::Method::f50) return advance_f50(sweep, request_doc, *request, *group);
   // Workers alive and not busy: the forces this round may submit (all searches share them).
-  const store::Metrics metrics = m_store.metrics();
-  const std::int64_t free_workers =
-      std::max<std::int64_t>(1, metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued);
+  const std::int64_t free_workers = std::max<std::int64_t>(1, idle_workers(m_store.metrics()));
   const SearchState state =
       evaluate_search(*request, load_points(m_store, *group), sweep.cancelled_at.has_value(), free_workers);
   if (state.state != "running") {
     m_finished.insert(sweep.id);
     return 0;
   }
-  store::SweepSubmission next;
-  next.name = sweep.name + "/fc_search";
-  next.priority = sweep.priority;
-  if (request_doc.contains("max_attempts")) next.max_attempts = request_doc.at("max_attempts").get<int>();
+  store::SweepSubmission next = child_round(sweep, request_doc);
   nlohmann::json forces = nlohmann::json::array();
   nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
   if (request->classify) defaults["stop"] = classify_stop(defaults);
@@ -642,19 +650,14 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
 std::int64_t FcSearchDriver::advance_f50(const store::SweepInfo& sweep, const nlohmann::json& request_doc,
                                          const FcSearchRequest& request, const SweepGroup& group) {
   // Workers alive and not busy; a series with nothing in flight runs one even when none is free.
-  const store::Metrics metrics = m_store.metrics();
-  const std::int64_t free_workers =
-      std::max<std::int64_t>(0, metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued);
+  const std::int64_t free_workers = std::max<std::int64_t>(0, idle_workers(m_store.metrics()));
   const F50SearchState state =
       evaluate_f50_search(request, load_points(m_store, group), sweep.cancelled_at.has_value(), free_workers);
   if (state.state != "running") {
     m_finished.insert(sweep.id);
     return 0;
   }
-  store::SweepSubmission next;
-  next.name = sweep.name + "/fc_search";
-  next.priority = sweep.priority;
-  if (request_doc.contains("max_attempts")) next.max_attempts = request_doc.at("max_attempts").get<int>();
+  store::SweepSubmission next = child_round(sweep, request_doc);
   nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
   if (request.classify) defaults["stop"] = classify_stop(defaults);
   nlohmann::json forces = nlohmann::json::array();

@@ -179,6 +179,12 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
   return points;
 }
 
+std::map<std::pair<double, double>, std::vector<const JobPoint*>> points_by_series(const std::vector<JobPoint>& points) {
+  std::map<std::pair<double, double>, std::vector<const JobPoint*>> out;
+  for (const auto& p : points) out[{p.phi0, p.H}].push_back(&p);
+  return out;
+}
+
 ComputedSteps computed_steps(const std::vector<JobPoint>& points) {
   ComputedSteps out;
   std::map<std::string, std::int64_t> preparation_of_family;

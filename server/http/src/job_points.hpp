@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
@@ -80,6 +81,8 @@ std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_
 // them: the root sweep, then its children in the order they were made, each in its own order.
 std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group);
 JobPoint to_point(const store::JobInfo& job);
+// The points of each (phi0, H), in the order of `points`.
+std::map<std::pair<double, double>, std::vector<const JobPoint*>> points_by_series(const std::vector<JobPoint>& points);
 // What a search's jobs computed: each job's particle-steps after the switch, plus each family's
 // preparation once (every job's result counts the preparation it started from).
 struct ComputedSteps {

@@ -47,7 +47,7 @@ struct FcSearchOptions {
   int max_jobs = 40;              // per (phi0, H), the f = 0 pressure job not counted
   // One-force rounds on a bracket. Bisection by default: interpolation saves runs but, where
   // the runs' sides are not monotone in f near f_c (measured at H = 50 and 100,
-  // docs/time-to-answer.md), ends on another crossing than the bisection of the same runs.
+  // docs/records/time-to-answer-notebook/notebook.md), ends on another crossing than the bisection of the same runs.
   FcPlacement placement = FcPlacement::bisect;
 };
 // Throws std::invalid_argument naming the field when an option is out of range.

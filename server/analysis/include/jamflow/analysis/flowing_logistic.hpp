@@ -1,7 +1,7 @@
 // f_50, the force at which half the runs flow, with its 95 % interval: a logistic fit to the
 // sides of Q_th that a search's runs answered.
 //
-// Near f_c one run per force is one sample of a chaotic trajectory (docs/time-to-answer.md,
+// Near f_c one run per force is one sample of a chaotic trajectory (docs/records/time-to-answer-notebook/notebook.md,
 // "coin flips at f_c"): the bracket of a search is one sample of a band of forces over which the
 // side is random. Over every answered run of a series (the bisection's, the onset probes', the
 // replicas of the ends) this fits

@@ -2,7 +2,7 @@
 //
 // Near f_c the run at one force is one sample of a chaotic trajectory: rerun with f moved by one
 // unit in the last place, it answers the other side of Q_th about half the time at H = 50-100
-// (docs/time-to-answer.md, "coin flips at f_c"). The fraction of replicas that flow, with its
+// (docs/records/time-to-answer-notebook/notebook.md, "coin flips at f_c"). The fraction of replicas that flow, with its
 // binomial interval, says how far a bracket end can be trusted.
 #pragma once
 

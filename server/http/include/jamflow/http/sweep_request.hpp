@@ -34,14 +34,14 @@ struct FcSearchRequest {
   // With classify: when the search converges on a force f_high (f_c) whose side the classify
   // rule answered "above", that force runs once more to the full steady rule (the job the plain
   // search runs there) and the search goes on from that run's side. Every misclassification
-  // measured was an early "above" on a run that arrested later (docs/time-to-answer.md), so
+  // measured was an early "above" on a run that arrested later (docs/records/time-to-answer-notebook/notebook.md), so
   // f_c rests on a full run; a "below" answer at f_low is trusted (none was wrong). false: f_c
   // may rest on a classified run.
   bool confirm_f_c = true;
   // Replicas of the converged bracket's ends: K more full steady-rule runs at each of f_low and
   // f_high, with f moved up by 1..K units in the last place (the same physics; another sample of
   // the chaotic trajectory), whose flowing fraction /fc reports beside the bracket. Near f_c a
-  // bracket end is a coin flip at H = 50-100 (docs/time-to-answer.md): this is what it costs to
+  // bracket end is a coin flip at H = 50-100 (docs/records/time-to-answer-notebook/notebook.md): this is what it costs to
   // know. 0 (the default): none. They never move the bracket.
   int replicas = 0;
   // A converged bracket end resting on an unsettled run (stopped by max_time while Q still
@@ -54,20 +54,20 @@ struct FcSearchRequest {
   // base of the extensions. Read from the request, not an option.
   double max_time = 1e5;
   // Forces submitted per round and series; nullopt: one (bisection in log f, the forces the
-  // plain search tries as long as the runs' sides agree; docs/time-to-answer.md measured
+  // plain search tries as long as the runs' sides agree; docs/records/time-to-answer-notebook/notebook.md measured
   // P-section within a series to cost particle-steps and to move f_c to another crossing where
   // Q(f) is not monotone); 0: as many as there are free workers, shared among the series.
   std::optional<int> forces_per_round;
   // Onset extrapolation (analysis::extrapolate_onset): run up to two steady-rule probes well above the
   // bracket and place a round's forces inside the fit's interval when it cuts the bracket.
-  // Off by default until it is shown to pay (docs/time-to-answer.md); false: plain P-section.
+  // Off by default until it is shown to pay (docs/records/time-to-answer-notebook/notebook.md); false: plain P-section.
   bool onset = false;
   // What the search's f = 0 job runs. The search reads only Pi(phi0) from it: the FIRE-relaxed
   // plate pressure (relaxed.plate_pressure) that the family's preparation computes before any
   // flow. relaxation: the job stops after k_pi_job_production_time of production, so Pi costs
   // the preparation alone; static_run: it runs at f = 0 until the jammed rule fires (its static
   // plate pressure then also enters /pressure), which at H = 100 was 10 % of a search's
-  // particle-steps and its first two minutes (docs/time-to-answer.md).
+  // particle-steps and its first two minutes (docs/records/time-to-answer-notebook/notebook.md).
   enum class PiJob { relaxation, static_run };
   PiJob pi_job = PiJob::relaxation;
   // The preparation flow of the forced jobs, as a multiple K of the series' continuum estimate:
@@ -75,7 +75,7 @@ struct FcSearchRequest {
   // the learned one, so a series' family never changes). nullopt (the default): the scene's
   // prep_force (0.05/H, some 20 f_c). The paper only asks for "an external force large enough
   // to generate flow"; a gentler one carries less momentum into the switch, so the deceleration
-  // after it is shorter (docs/time-to-answer.md, "Gentle preparation"). A series whose bracket
+  // after it is shorter (docs/records/time-to-answer-notebook/notebook.md, "Gentle preparation"). A series whose bracket
   // climbs to f_low >= prep_force/k_prep_force_margin fails: the preparation was not large.
   std::optional<double> prep_force_factor;
 };
