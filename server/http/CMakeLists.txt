@@ -7,6 +7,7 @@ add_library(jamflow_server_lib STATIC
   src/job_points.cpp
   src/fc_search.cpp
   src/views.cpp
+  src/query_number.cpp
   src/request_guard.cpp
   src/guarded_listener.cpp
   src/lease_api.cpp

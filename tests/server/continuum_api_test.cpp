@@ -285,3 +285,27 @@ TEST_F(ContinuumApi, EmptySweepSaysTheFitIsNotPossible) {
   EXPECT_NE(body.at("fit").at("reason").get<std::string>().find("at least 3"), std::string::npos);
   EXPECT_TRUE(body.at("fit").at("mu_s").is_null());
 }
+
+// Issue 32, finding 11: strtod took hex (plate_bins=0x10, min_I=0x1p-3) and only the first of
+// repeated keys was looked at; the continuum route now parses with query_number, as /collapse
+// and /pressure do.
+TEST_F(ContinuumApi, QueryNumbersAreDecimalAndGivenOnce) {
+  const json sweep = {{"name", "query"}, {"phi0", {0.85}}, {"H", {40}}, {"f", {1e-4}}, {"defaults", {{"L", 20}}}};
+  const auto [submitted, created] = post("/v1/sweeps", sweep.dump());
+  ASSERT_EQ(submitted, 201);
+  const std::string path = "/v1/sweeps/" + std::to_string(created.at("id").get<int>()) + "/continuum";
+  for (const auto& [query, field] : std::vector<std::pair<std::string, std::string>>{
+           {"?plate_bins=0x10", "plate_bins"}, {"?min_I=0x1p-3", "min_I"}, {"?min_I=inf", "min_I"},
+           {"?min_I=%200.1", "min_I"}, {"?min_I=0.1&min_I=0.2", "min_I"}, {"?plate_bins=4&plate_bins=8", "plate_bins"},
+           {"?min_I=-1", "min_I"}, {"?plate_bins=1001", "plate_bins"}}) {
+    const auto [status, body] = get(path + query);
+    EXPECT_EQ(status, 400) << query << " " << body.dump();
+    EXPECT_EQ(body.value("field", json()), field) << query;
+    EXPECT_NE(body.value("error", std::string()).find("decimal number in ["), std::string::npos) << query << body.dump();
+  }
+  const auto [fraction, fraction_body] = get(path + "?plate_bins=2.5");
+  EXPECT_EQ(fraction, 400);
+  EXPECT_EQ(fraction_body.value("field", json()), "plate_bins");
+  EXPECT_EQ(get(path + "?plate_bins=4&min_I=1e-3").first, 200);
+  EXPECT_EQ(get(path + "?plate_bins=0&min_I=0").first, 200);
+}

@@ -27,6 +27,7 @@
 #include "jamflow/scene.hpp"
 #include "job_points.hpp"
 #include "lease_api.hpp"
+#include "query_number.hpp"
 #include "request_guard.hpp"
 #include "views.hpp"
 
@@ -133,24 +134,6 @@ bool query_flag(const httplib::Request& req, const std::string& key) {
   if (text == "true" || text == "1") return true;
   if (text == "false" || text == "0") return false;
   throw RequestError(400, key, key + " must be true, false, 1 or 0; got '" + text + "'");
-}
-
-// A decimal number (from_chars' general format: no hex such as 0x0.8p0, no inf or nan), given
-// once, in (lo, hi].
-std::optional<double> query_number(const httplib::Request& req, const std::string& key, double lo, double hi) {
-  if (!req.has_param(key.c_str())) return std::nullopt;
-  const std::string range = "(" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
-  if (req.get_param_value_count(key.c_str()) > 1) {
-    throw RequestError(400, key, key + " is given more than once; give one decimal number in " + range);
-  }
-  const std::string text = req.get_param_value(key.c_str());
-  double x = 0.0;
-  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), x, std::chars_format::general);
-  if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || !std::isfinite(x) || !(x > lo) ||
-      !(x <= hi)) {
-    throw RequestError(400, key, key + " must be a decimal number in " + range + ", got '" + text + "'");
-  }
-  return x;
 }
 
 // ?state=queued,failed (or state=queued&state=failed): the states to list; empty for all.

@@ -11,6 +11,7 @@
 #include "jamflow/analysis/analysis.hpp"
 #include "jamflow/http/request_error.hpp"
 #include "jamflow/http/sweep_request.hpp"
+#include "query_number.hpp"
 
 namespace jamflow::http {
 
@@ -298,19 +299,12 @@ json parse_continuum_body(const std::string& body) {
 
 ContinuumQuery continuum_query(const httplib::Request& req) {
   ContinuumQuery query;
-  auto number = [&](const char* key, double lo, double hi, double fallback) {
-    if (!req.has_param(key)) return fallback;
-    const std::string value = req.get_param_value(key);
-    char* end = nullptr;
-    const double x = std::strtod(value.c_str(), &end);
-    if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(x) || x < lo || x > hi) {
-      throw RequestError(400, key, std::string(key) + " must be a number in [" + text(lo) + ", " + text(hi) + "], got '" + value + "'");
-    }
-    return x;
-  };
-  query.rheology.min_I = number("min_I", 0.0, 10.0, query.rheology.min_I);
-  const double bins = number("plate_bins", 0.0, 1000.0, query.rheology.plate_bins);
-  if (bins != std::floor(bins)) throw RequestError(400, "plate_bins", "plate_bins must be an integer in [0, 1000]");
+  // The same parser as every other query number (decimal, given once); closed ranges here.
+  query.rheology.min_I = query_number(req, "min_I", 0.0, 10.0, LowerEnd::closed).value_or(query.rheology.min_I);
+  const double bins = query_number(req, "plate_bins", 0.0, 1000.0, LowerEnd::closed).value_or(query.rheology.plate_bins);
+  if (bins != std::floor(bins)) {
+    throw RequestError(400, "plate_bins", "plate_bins must be an integer in [0, 1000], got '" + req.get_param_value("plate_bins") + "'");
+  }
   query.rheology.plate_bins = static_cast<int>(bins);
   if (req.has_param("use")) {
     const std::string use = req.get_param_value("use");
