@@ -6,6 +6,7 @@
 // a finding reproduces on an old binary).
 #include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/statvfs.h>
 
 #include <atomic>
 #include <cstdlib>
@@ -421,7 +422,8 @@ TEST_F(Security, QueueCapRefusesASweepThatWouldPassItWithRetryAfter) {
 
 // Finding 5: one 100,000-job submission held the store for 12 s, so /healthz waited behind it.
 // Now the jobs go in by chunks with the store free between them: a request sent during a
-// 5000-job submission sees part of its jobs queued, never all or nothing.
+// 5000-job submission sees part of its jobs written, never all or nothing. They are written
+// cancelled (in no sweep: nothing a worker claims, issue 32 finding 4) and queued with the sweep.
 TEST_F(Security, BigSubmissionLetsOtherRequestsInBetweenItsChunks) {
   ServerProcess& server = start("big");
   const int port = server.wait_listening();
@@ -434,12 +436,17 @@ TEST_F(Security, BigSubmissionLetsOtherRequestsInBetweenItsChunks) {
     answer = raw_request(port, post_head(port, "Content-Type: application/json\r\n"), big, 120.0);
     submitted = true;
   });
-  std::set<long long> seen;  // queued counts /metrics reported while the submission ran
+  std::set<long long> seen;  // written (cancelled) counts /metrics reported while the submission ran
+  long long claimable = 0;   // the most queued jobs seen meanwhile
   while (!submitted.load()) {
     const std::string metrics = raw_request(port, "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\n");
-    const std::string key = "jamflow_jobs{state=\"queued\"} ";
+    const std::string key = "jamflow_jobs{state=\"cancelled\"} ", queued = "jamflow_jobs{state=\"queued\"} ";
     const auto at = metrics.find(key);
-    if (at != std::string::npos && !submitted.load()) seen.insert(std::atoll(metrics.c_str() + at + key.size()));
+    const auto queued_at = metrics.find(queued);
+    if (at == std::string::npos || queued_at == std::string::npos || submitted.load()) continue;
+    seen.insert(std::atoll(metrics.c_str() + at + key.size()));
+    const long long now_queued = std::atoll(metrics.c_str() + queued_at + queued.size());
+    if (now_queued < 5000) claimable = std::max(claimable, now_queued);
   }
   submit.join();
   ASSERT_EQ(status_of(answer), 201) << answer;
@@ -447,7 +454,8 @@ TEST_F(Security, BigSubmissionLetsOtherRequestsInBetweenItsChunks) {
   const bool partial = std::any_of(seen.begin(), seen.end(), [](long long n) { return n > 0 && n < 5000; });
   std::string counts;
   for (long long n : seen) counts += " " + std::to_string(n);
-  EXPECT_TRUE(partial) << "no request got in while the jobs were written; queued counts seen:" << counts;
+  EXPECT_TRUE(partial) << "no request got in while the jobs were written; written counts seen:" << counts;
+  EXPECT_EQ(claimable, 0) << "jobs were queued before their sweep was whole";
   EXPECT_EQ(sweep_count(port), 1u);
 }
 
@@ -493,3 +501,79 @@ TEST_F(Security, ContinuumBodyIsCappedAsItArrives) {
 }
 
 }  // namespace
+
+namespace {
+
+// A metric of GET /metrics, e.g. jamflow_jobs{state="queued"}; -1 when absent.
+long long metric(int port, const std::string& key) {
+  const std::string text = raw_request(port, "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\n");
+  const auto at = text.find("\n" + key + " ");
+  return at == std::string::npos ? -1 : std::atoll(text.c_str() + at + key.size() + 2);
+}
+
+}  // namespace
+
+// Issue 32, finding 4: on a full disk a refused submission had committed its first chunks'
+// jobs, queued and in no sweep; once space was freed a worker ran them and no sweep showed
+// them. A 20 MiB tmpfs is filled until a 3000-job sweep (three chunks) is refused with 507: no
+// queued job may be outside a sweep, and after the next submission no job at all.
+TEST_F(Security, ASubmissionRefusedOnAFullDiskLeavesNothingToClaim) {
+  const fs::path disk = m_dir / "disk";
+  fs::create_directories(disk);
+  if (std::system(("mount -t tmpfs -o size=20m jamflow-test " + disk.string() + " 2> /dev/null").c_str()) != 0) {
+    GTEST_SKIP() << "mounting a 20 MiB tmpfs needs root";
+  }
+  struct Unmount {
+    fs::path path;
+    ~Unmount() { [[maybe_unused]] const int status = std::system(("umount -l " + path.string()).c_str()); }
+  } unmount{disk};
+  m_servers.push_back(std::make_unique<ServerProcess>(
+      m_dir, std::vector<std::string>{"--db", (disk / "jobs.db").string(), "--data", (m_dir / "full-data").string(),
+                                      "--port", "0"},
+      server_exe()));
+  ServerProcess& server = *m_servers.back();
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  const std::string head = post_head(port, "Content-Type: application/json\r\n");
+  auto sweep = [](int k, int count) {
+    return json{{"name", "full " + std::to_string(k)}, {"phi0", {0.85}}, {"H", {10 + k}},
+                {"f_range", {{"min", 1e-5}, {"max", 1e-2}, {"count", count}}}, {"defaults", {{"L", 20}}}}.dump();
+  };
+  ASSERT_EQ(status_of(raw_request(port, head, sweep(0, 10))), 201);
+  struct statvfs room {};
+  ASSERT_EQ(::statvfs(disk.c_str(), &room), 0);
+  const long long free_bytes = static_cast<long long>(room.f_bavail) * static_cast<long long>(room.f_frsize);
+  {
+    std::ofstream filler(disk / "filler", std::ios::binary);
+    const std::string block(1 << 20, 'x');
+    for (long long left = free_bytes - (3LL << 20); left > 0; left -= static_cast<long long>(block.size())) {
+      filler.write(block.data(), static_cast<std::streamsize>(std::min<long long>(left, block.size())));
+    }
+  }
+  int refused = 0;
+  for (int k = 1; k <= 20 && refused == 0; ++k) {
+    const std::string answer = raw_request(port, head, sweep(k, 3000), 60.0);
+    if (status_of(answer) == 507) refused = k;
+    else ASSERT_EQ(status_of(answer), 201) << answer;
+  }
+  ASSERT_GT(refused, 0) << "the disk never filled";
+  fs::remove(disk / "filler");
+  auto sweeps_total = [&](const std::string& state) {
+    long long total = 0;
+    const std::string answer = raw_request(port, "GET /v1/sweeps HTTP/1.1\r\nHost: 127.0.0.1\r\n", "", 30.0);
+    EXPECT_EQ(status_of(answer), 200) << answer.substr(0, 2000);
+    const json listed = body_of(answer);  // kept: a range-for over a temporary's member dangles
+    for (const auto& s : listed.at("sweeps")) {
+      total += s.at("counts").at(state).get<long long>();
+    }
+    return total;
+  };
+  EXPECT_EQ(metric(port, "jamflow_jobs{state=\"queued\"}"), sweeps_total("queued"))
+      << "queued jobs outside every sweep after refused submission " << refused;
+  ASSERT_EQ(status_of(raw_request(port, head, sweep(99, 10))), 201);
+  EXPECT_EQ(metric(port, "jamflow_jobs{state=\"cancelled\"}"), sweeps_total("cancelled"))
+      << "the refused submission's jobs were not deleted by the next one";
+  EXPECT_EQ(metric(port, "jamflow_jobs{state=\"queued\"}"), sweeps_total("queued"));
+  server.signal(SIGTERM);
+  server.wait_exit(5.0);
+}

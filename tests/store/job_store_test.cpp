@@ -445,6 +445,37 @@ TEST(JobStore, ComputedParticleStepsCountAFamilysPreparationOnce) {
   EXPECT_EQ(store.computed_particle_steps(99999), 0);
 }
 
+// Issue 32, finding 4: a multi-chunk submission that fails after its first chunk leaves nothing
+// claimable: its jobs are written cancelled and in no sweep until the sweep itself is written.
+// The fault is injected by a trigger that refuses the second chunk's first insert.
+TEST(JobStore, AFailedBigSubmissionLeavesNoQueuedJobAndNoSweep) {
+  TempDir dir;
+  const std::string path = dir.file("queue.db");
+  JobStore store = JobStore::open(path);
+  std::vector<std::string> scenes;
+  for (std::size_t i = 0; i < JobStore::k_submit_chunk + 10; ++i) scenes.push_back(tiny_scene(1e-5 * (i + 1), 3));
+  auto exec_raw = [&](const std::string& sql) {
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
+    EXPECT_EQ(sqlite3_exec(raw, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(raw);
+    sqlite3_close(raw);
+  };
+  exec_raw("CREATE TRIGGER fail_second_chunk BEFORE INSERT ON jobs WHEN (SELECT COUNT(*) FROM jobs) >= " +
+           std::to_string(JobStore::k_submit_chunk) + " BEGIN SELECT RAISE(ABORT, 'injected fault'); END");
+  EXPECT_THROW(store.submit_sweep({"big", "{}", 0, 3, scenes}), StoreError);
+  EXPECT_TRUE(store.list_sweeps().empty());
+  EXPECT_EQ(store.metrics().jobs.queued, 0) << "jobs of a refused submission are claimable";
+  EXPECT_EQ(store.metrics().jobs.total(), 0) << "the first chunk's jobs were not deleted";
+  EXPECT_FALSE(store.claim(store.register_worker("host", 1), 30.0));
+  exec_raw("DROP TRIGGER fail_second_chunk");
+  const SubmitResult again = store.submit_sweep({"big", "{}", 0, 3, scenes});
+  EXPECT_EQ(again.jobs, static_cast<std::int64_t>(scenes.size()));
+  EXPECT_EQ(again.reused, 0);
+  EXPECT_EQ(store.metrics().jobs.queued, static_cast<std::int64_t>(scenes.size()));
+  EXPECT_EQ(store.get_sweep(again.sweep_id)->counts.queued, static_cast<std::int64_t>(scenes.size()));
+  EXPECT_EQ(store.integrity_check(), "ok");
+}
+
 TEST(JobStore, ConcurrentClaimsFromManyConnectionsNeverShareAJob) {
   TempDir dir;
   const std::string path = dir.file("queue.db");

@@ -294,6 +294,8 @@ struct JobStore::Impl {
   std::mutex mutex;  // serialises the writer connection
   Database db;       // every write, and every read when readers is null
   std::unique_ptr<ReaderPool> readers;  // declared after db: closed before it
+  // Jobs a failed multi-chunk submission created and could not delete (guarded by mutex).
+  std::vector<std::int64_t> unlinked_jobs;
 
   // A read method's connection: a read-only one of its own from the pool (parallel with other
   // reads and with writes under WAL), or the writer's under the mutex when there is no pool.
@@ -464,105 +466,169 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
     if (queued + adding > submission.max_queued_jobs) throw QueueFull(queued, adding, submission.max_queued_jobs);
   }
 
-  // Pass 2, the jobs, one transaction per chunk. History events wait for the sweep's id.
+  // Pass 2, the new jobs, one transaction per chunk: written as 'cancelled' (what no worker
+  // claims and what a later submission of the same scene queues again), so that a submission
+  // that fails after them (a disk that fills) leaves nothing claimable. Pass 3 queues them with
+  // the sweep. Jobs that exist already are left as they are until pass 3.
   struct PendingEvent {
     std::int64_t job_id;
     const char* from;
     const char* to;
     std::string why;  // completed with "by sweep N" / "needed by sweep N"
   };
-  std::vector<PendingEvent> events;
-  std::int64_t reused = 0;
-  chunks([&](std::size_t begin, std::size_t end) {
-    std::lock_guard lock(m_impl->mutex);
-    Database& db = m_impl->db;
-    Transaction transaction(db, Transaction::Mode::immediate);
+  std::vector<bool> created(distinct.size(), false);  // distinct[k]'s job was inserted by pass 2
+  const auto write_jobs = [&](Database& db, std::size_t begin, std::size_t end) {
     const double now = now_seconds();
     for (std::size_t k = begin; k < end; ++k) {
       Prepared& item = distinct[k];
       ensure_family(db, item.scene);
-      Statement select = db.prepare("SELECT j.id, j.state, j.stop_requested, r.status, j.scene_json FROM jobs j "
-                                    "LEFT JOIN results r ON r.job_id = j.id WHERE j.hash = ?");
+      Statement select = db.prepare("SELECT id, scene_json FROM jobs WHERE hash = ?");
       select.bind(1, item.hash);
       if (select.step()) {
         item.job_id = select.int64(0);
-        if (select.text(4) != item.text) {  // stored between pass 1 and now
+        if (select.text(1) != item.text) {  // stored between pass 1 and now
           throw StoreError("scenes[" + std::to_string(item.position) + "] has the hash " + item.hash +
                            " of another canonical text (a hash collision); it cannot be stored until the hash changes");
         }
-        const std::string state = select.text(1);
-        const bool stop_requested = select.int64(2) != 0;
-        const bool unstable = select.text(3) == "unstable";
-        ++reused;
-        if (state == "cancelled" || (state == "failed" && !unstable)) {
-          Statement requeue = db.prepare(
-              "UPDATE jobs SET state = 'queued', attempts = 0, max_attempts = ?, last_error = '', "
-              "priority = MAX(priority, ?), updated_at = ? WHERE id = ?");
-          requeue.bind_all(submission.max_attempts, submission.priority, now, item.job_id);
-          requeue.run();
-          events.push_back({item.job_id, state == "cancelled" ? "cancelled" : "failed", "queued", "submitted again by "});
-        } else {
-          Statement raise = db.prepare("UPDATE jobs SET priority = MAX(priority, ?), stop_requested = 0 WHERE id = ?");
-          raise.bind_all(submission.priority, item.job_id);
-          raise.run();
-          if (stop_requested) events.push_back({item.job_id, nullptr, nullptr, "cancellation withdrawn: needed by "});
-        }
-      } else {
-        Statement insert_job = db.prepare(
-            "INSERT INTO jobs (hash, family_hash, scene_json, state, priority, max_attempts, created_at, updated_at, "
-            "physics_version) VALUES (?, ?, ?, 'queued', ?, ?, ?, ?, ?)");
-        insert_job.bind_all(item.hash, family_hash(item.scene), item.text, submission.priority,
-                            submission.max_attempts, now, now, item.scene.physics_version);
-        insert_job.run();
-        item.job_id = db.last_insert_rowid();
-        events.push_back({item.job_id, nullptr, "queued", "created by "});
+        continue;
       }
+      Statement insert_job = db.prepare(
+          "INSERT INTO jobs (hash, family_hash, scene_json, state, priority, max_attempts, created_at, updated_at, "
+          "physics_version) VALUES (?, ?, ?, 'cancelled', ?, ?, ?, ?, ?)");
+      insert_job.bind_all(item.hash, family_hash(item.scene), item.text, submission.priority,
+                          submission.max_attempts, now, now, item.scene.physics_version);
+      insert_job.run();
+      item.job_id = db.last_insert_rowid();
+      created[k] = true;
+    }
+  };
+
+  // Pass 3: the sweep, whole, in one transaction: the sweep row, the links, the new jobs queued,
+  // the existing ones queued again (cancelled, or failed but not unstable) or their priority
+  // raised and a pending cancellation withdrawn, and every history event.
+  const auto write_sweep = [&](Database& db) {
+    const double now = now_seconds();
+    Statement insert_sweep =
+        db.prepare("INSERT INTO sweeps (name, request_json, priority, created_at) VALUES (?, ?, ?, ?)");
+    insert_sweep.bind_all(submission.name, submission.request_json, submission.priority, now);
+    insert_sweep.run();
+    SubmitResult out;
+    out.sweep_id = db.last_insert_rowid();
+    const std::string by_sweep = "sweep " + std::to_string(out.sweep_id);
+    std::vector<PendingEvent> events;
+    for (std::size_t k = 0; k < distinct.size(); ++k) {
+      const Prepared& item = distinct[k];
+      Statement select = db.prepare("SELECT j.state, j.stop_requested, r.status FROM jobs j "
+                                    "LEFT JOIN results r ON r.job_id = j.id WHERE j.id = ?");
+      select.bind(1, item.job_id);
+      if (!select.step()) throw StoreError("job " + std::to_string(item.job_id) + " vanished during its submission");
+      const std::string state = select.text(0);
+      const bool stop_requested = select.int64(1) != 0;
+      const bool unstable = select.text(2) == "unstable";
+      if (created[k] && state == "cancelled") {
+        Statement queue = db.prepare("UPDATE jobs SET state = 'queued', updated_at = ? WHERE id = ?");
+        queue.bind_all(now, item.job_id);
+        queue.run();
+        events.push_back({item.job_id, nullptr, "queued", "created by "});
+        continue;
+      }
+      if (!created[k]) ++out.reused;
+      if (state == "cancelled" || (state == "failed" && !unstable)) {
+        Statement requeue = db.prepare(
+            "UPDATE jobs SET state = 'queued', attempts = 0, max_attempts = ?, last_error = '', "
+            "priority = MAX(priority, ?), updated_at = ? WHERE id = ?");
+        requeue.bind_all(submission.max_attempts, submission.priority, now, item.job_id);
+        requeue.run();
+        events.push_back({item.job_id, state == "cancelled" ? "cancelled" : "failed", "queued", "submitted again by "});
+      } else {
+        Statement raise = db.prepare("UPDATE jobs SET priority = MAX(priority, ?), stop_requested = 0 WHERE id = ?");
+        raise.bind_all(submission.priority, item.job_id);
+        raise.run();
+        if (stop_requested) events.push_back({item.job_id, nullptr, nullptr, "cancellation withdrawn: needed by "});
+      }
+    }
+    for (const PendingEvent& event : events) {
+      add_event(db, event.job_id, event.from, event.to, event.why + by_sweep, std::nullopt);
+    }
+    for (std::size_t i = 0; i < submission.scenes.size(); ++i) {
+      const Prepared& item = distinct[distinct_of[i]];
+      Statement link = db.prepare("INSERT OR IGNORE INTO sweep_jobs (sweep_id, job_id, position) VALUES (?, ?, ?)");
+      link.bind_all(out.sweep_id, item.job_id, static_cast<std::int64_t>(i));
+      link.run();
+      out.job_ids.push_back(item.job_id);
+    }
+    out.jobs = static_cast<std::int64_t>(distinct.size());
+    return out;
+  };
+
+  // The jobs pass 2 created that no sweep took (a submission that failed after them): deleted,
+  // or, where even that fails (the disk still full), left 'cancelled' (never claimed) for the
+  // next submission to delete.
+  const auto forget_unlinked = [&](Database& db, const std::vector<std::int64_t>& ids) {
+    Transaction transaction(db, Transaction::Mode::immediate);
+    for (const std::int64_t id : ids) {
+      Statement remove = db.prepare(
+          "DELETE FROM jobs WHERE id = ? AND state = 'cancelled' AND NOT EXISTS (SELECT 1 FROM sweep_jobs WHERE "
+          "job_id = jobs.id) AND NOT EXISTS (SELECT 1 FROM job_events WHERE job_id = jobs.id)");
+      remove.bind(1, id);
+      remove.run();
     }
     transaction.commit();
-  });
-
-  // Pass 3: the sweep, whole. A job another sweep's cancellation stopped between the chunks
-  // (our links did not exist yet to keep it) is taken back here.
-  std::lock_guard lock(m_impl->mutex);
-  Database& db = m_impl->db;
-  Transaction transaction(db, Transaction::Mode::immediate);
-  const double now = now_seconds();
-  Statement insert_sweep = db.prepare("INSERT INTO sweeps (name, request_json, priority, created_at) VALUES (?, ?, ?, ?)");
-  insert_sweep.bind_all(submission.name, submission.request_json, submission.priority, now);
-  insert_sweep.run();
-  SubmitResult out;
-  out.sweep_id = db.last_insert_rowid();
-  const std::string by_sweep = "sweep " + std::to_string(out.sweep_id);
-  for (const PendingEvent& event : events) add_event(db, event.job_id, event.from, event.to, event.why + by_sweep, std::nullopt);
-  if (distinct.size() > k_submit_chunk) {
-    for (const Prepared& item : distinct) {
-      Statement state = db.prepare("SELECT state, stop_requested FROM jobs WHERE id = ?");
-      state.bind(1, item.job_id);
-      if (!state.step()) continue;
-      if (state.text(0) == "cancelled") {
-        Statement requeue = db.prepare("UPDATE jobs SET state = 'queued', attempts = 0, updated_at = ? WHERE id = ?");
-        requeue.bind_all(now, item.job_id);
-        requeue.run();
-        add_event(db, item.job_id, "cancelled", "queued", "submitted again by " + by_sweep, std::nullopt);
-      } else if (state.int64(1) != 0) {
-        Statement withdraw = db.prepare("UPDATE jobs SET stop_requested = 0 WHERE id = ?");
-        withdraw.bind(1, item.job_id);
-        withdraw.run();
-        add_event(db, item.job_id, nullptr, nullptr, "cancellation withdrawn: needed by " + by_sweep, std::nullopt);
+  };
+  {
+    std::lock_guard lock(m_impl->mutex);
+    if (!m_impl->unlinked_jobs.empty()) {
+      try {
+        forget_unlinked(m_impl->db, m_impl->unlinked_jobs);
+        m_impl->unlinked_jobs.clear();
+      } catch (const StoreError&) {
+        // Still no room: they stay unclaimable; tried again at the next submission.
       }
     }
   }
-  for (std::size_t i = 0; i < submission.scenes.size(); ++i) {
-    const Prepared& item = distinct[distinct_of[i]];
-    Statement link = db.prepare("INSERT OR IGNORE INTO sweep_jobs (sweep_id, job_id, position) VALUES (?, ?, ?)");
-    link.bind_all(out.sweep_id, item.job_id, static_cast<std::int64_t>(i));
-    link.run();
-    out.job_ids.push_back(item.job_id);
+
+  if (distinct.size() <= k_submit_chunk) {  // one transaction: all or nothing
+    std::lock_guard lock(m_impl->mutex);
+    Database& db = m_impl->db;
+    Transaction transaction(db, Transaction::Mode::immediate);
+    write_jobs(db, 0, distinct.size());
+    SubmitResult out = write_sweep(db);
+    transaction.commit();
+    return out;
   }
-  out.jobs = static_cast<std::int64_t>(distinct.size());
-  out.reused = reused;
-  transaction.commit();
-  return out;
+  try {
+    chunks([&](std::size_t begin, std::size_t end) {
+      std::lock_guard lock(m_impl->mutex);
+      Database& db = m_impl->db;
+      Transaction transaction(db, Transaction::Mode::immediate);
+      try {
+        write_jobs(db, begin, end);
+        transaction.commit();
+      } catch (...) {
+        // Rolled back: these ids were never stored (and may be another submission's soon).
+        for (std::size_t k = begin; k < end; ++k) created[k] = false;
+        throw;
+      }
+    });
+    std::lock_guard lock(m_impl->mutex);
+    Database& db = m_impl->db;
+    Transaction transaction(db, Transaction::Mode::immediate);
+    SubmitResult out = write_sweep(db);
+    transaction.commit();
+    return out;
+  } catch (...) {
+    std::vector<std::int64_t> ids;
+    for (std::size_t k = 0; k < distinct.size(); ++k) {
+      if (created[k] && distinct[k].job_id != 0) ids.push_back(distinct[k].job_id);
+    }
+    std::lock_guard lock(m_impl->mutex);
+    try {
+      forget_unlinked(m_impl->db, ids);
+    } catch (const StoreError&) {
+      m_impl->unlinked_jobs.insert(m_impl->unlinked_jobs.end(), ids.begin(), ids.end());
+    }
+    throw;
+  }
 }
 
 std::vector<SweepInfo> JobStore::list_sweeps() {

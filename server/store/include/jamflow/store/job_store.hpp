@@ -261,13 +261,17 @@ class JobStore {
   std::string quick_check();
 
   // ---- server side ----
-  // Creates the sweep and creates or links one job per distinct scene. The jobs are written in
-  // transactions of at most k_submit_chunk scenes with the store's lock released between them,
-  // so other calls (health checks, claims) get in during a big submission; the sweep row, its
-  // links to the jobs and the jobs' history events come in one last transaction, so a sweep is
-  // either absent or whole. Refusals (invalid scenes, a hash collision, QueueFull) come before
-  // anything is written; an environment failure between chunks (disk full) can leave jobs
-  // created by earlier chunks queued without a sweep, which a resubmission reuses.
+  // Creates the sweep and creates or links one job per distinct scene. A refused submission
+  // changes nothing that can be claimed or seen in a sweep:
+  // - up to k_submit_chunk distinct scenes: one transaction, all or nothing;
+  // - more: the new jobs are written first, in transactions of at most k_submit_chunk scenes with
+  //   the store's lock released between them (so health checks and claims get in during a
+  //   10,000-job submission), as 'cancelled' jobs in no sweep, which no worker claims; then one
+  //   transaction writes the sweep row, its links, queues the new jobs, requeues or raises the
+  //   existing ones and adds every history event, so a sweep is either absent or whole. When a
+  //   later step fails (a disk that fills), the jobs it created are deleted, or, where even that
+  //   fails, left cancelled and unlinked and deleted by the next submission.
+  // Refusals (invalid scenes, a hash collision, QueueFull) come before anything is written.
   SubmitResult submit_sweep(const SweepSubmission& submission);
   static constexpr std::size_t k_submit_chunk = 1000;
   std::vector<SweepInfo> list_sweeps();  // newest first
