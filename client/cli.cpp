@@ -773,7 +773,9 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   slurm_submit->add_option("--signal-seconds", v.pilots.signal_seconds,
                            "SIGTERM this long before walltime, to checkpoint and release (sbatch --signal=B:TERM@S)")
       ->capture_default_str();
-  slurm_submit->add_option("--worker", v.pilots.worker, "jamflow-worker as the compute nodes find it")
+  v.pilots.worker = default_worker();
+  slurm_submit->add_option("--worker", v.pilots.worker,
+                           "jamflow-worker as the compute nodes find it (default: the one beside this jamflow)")
       ->capture_default_str();
   slurm_submit->add_option("--worker-options", v.pilots.worker_options,
                            "appended verbatim to each pilot's jamflow-worker command");
@@ -782,6 +784,8 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   slurm_submit->add_flag("--dry-run", v.dry_run, "print the sbatch script instead of submitting it");
   CLI::App* slurm_status = slurm_verb->add_subcommand("status", "the sweep's pilots (squeue) beside its progress");
   slurm_status->add_option("id", v.id, "sweep id")->required();
+  slurm_status->add_option("--dir", v.pilots.work_dir, "the folder given to slurm submit (pilot logs)")
+      ->capture_default_str();
   CLI::App* slurm_cancel = slurm_verb->add_subcommand("cancel", "scancel every pilot of the sweep");
   slurm_cancel->add_option("id", v.id, "sweep id")->required();
 
@@ -818,7 +822,7 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
       return submit_pilots(v.pilots, v.dry_run, out);
     }
     if (slurm_status->parsed()) {
-      pilot_status(checked_id(v.id), out);
+      pilot_status(checked_id(v.id), v.pilots.work_dir, out);
       return status(v, out);
     }
     if (slurm_cancel->parsed()) return cancel_pilots(checked_id(v.id), out);

@@ -217,6 +217,97 @@ TEST_F(SlurmTest, TheServerUnreachableForThirtySecondsEveryResultArrivesAfterwar
   EXPECT_EQ(exactly_once_problems(store, m_sweep), "");
 }
 
+// The jamflow CLI under test; JAMFLOW_TEST_CLI_EXE=/path/to/jamflow runs the cases below against
+// another build (to show that a finding reproduces on an old binary).
+std::string cli_exe() {
+  const char* other = std::getenv("JAMFLOW_TEST_CLI_EXE");
+  return other && *other ? other : JAMFLOW_CLI_BIN;
+}
+
+// Single-quoted for sh.
+std::string sh_quoted(const std::string& text) {
+  std::string out = "'";
+  for (char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+// Issue 32, finding 13: with the default --worker jamflow-worker not on PATH every pilot exited
+// 127 at once, the submit said it succeeded and nothing showed the dead pilots. Now the default
+// is the worker beside the CLI, a worker that cannot be found is refused (naming --worker), and
+// `jamflow slurm status` lists a pilot that ended with its state, exit code and log tail. The
+// --dir holds a blank, '#' and '%' (finding 7: it was unquoted in #SBATCH --output, so the log
+// went to the part before the blank).
+TEST_F(SlurmTest, AWorkerThatCannotRunIsRefusedAndADeadPilotIsShownWithItsLog) {
+  JobStore store = JobStore::open(db());
+  m_sweep = store.submit_sweep({"dead pilots", "{}", 0, 3, {tiny_scene(0.002, 3)}}).sweep_id;
+  const std::string cli = "PATH=/usr/bin:/bin timeout 30 " + cli_exe() + " --server " + url() +
+                          " --token-file " + token_file() + " slurm ";
+  const std::string array = " --nodes 1 --time 00:10:00 --signal-seconds 30 ";
+  const std::string id = std::to_string(m_sweep);
+  for (const std::string worker : {"/nonexistent/jamflow-worker", "no-such-jamflow-worker"}) {
+    const std::string refused = shell(cli + "submit " + id + array + "--worker " + worker + " --dir " +
+                                      m_dir.file("refused") + " 2>&1; echo exit=$?");
+    EXPECT_NE(refused.find("--worker " + worker), std::string::npos) << refused;
+    EXPECT_NE(refused.find("exit=2"), std::string::npos) << refused;
+  }
+  EXPECT_EQ(pilots(), "") << "a refused worker submits nothing";
+  // The default: the jamflow-worker of the same build tree, though PATH has none.
+  const std::string dry = shell(cli + "submit " + id + array + "--dry-run 2>&1");
+  const std::string built = std::filesystem::canonical(JAMFLOW_WORKER_BIN).string();
+  EXPECT_NE(dry.find("exec '" + built + "' work"), std::string::npos) << dry;
+
+  const std::string dying = m_dir.file("dying-worker");
+  write_text(dying, "#!/bin/sh\necho \"worker boom: cannot start ($1)\"\nexit 3\n");
+  std::filesystem::permissions(dying, std::filesystem::perms::owner_all);
+  const std::string dir = m_dir.file("pilots dir #1 %x");
+  const std::string submitted =
+      shell(cli + "submit " + id + array + "--worker " + dying + " --dir " + sh_quoted(dir) + " 2>&1");
+  ASSERT_NE(submitted.find("submitted pilot array"), std::string::npos) << submitted;
+  ASSERT_TRUE(wait_until([&] { return pilots().empty(); }, 30.0)) << pilots();
+  std::string log;
+  std::error_code missing;
+  for (const auto& file : std::filesystem::directory_iterator(dir, missing)) {
+    if (file.path().extension() == ".log") log += read_text(file.path());
+  }
+  EXPECT_NE(log.find("worker boom: cannot start (work)"), std::string::npos)
+      << "the pilot's log is in --dir, blank, '#' and '%' included: " << log;
+  const std::string status = shell(cli + "status " + id + " --dir " + sh_quoted(dir) + " 2>&1");
+  EXPECT_NE(status.find("pilots that ended"), std::string::npos) << status;
+  EXPECT_NE(status.find("_0 FAILED exit 3:0"), std::string::npos) << status;
+  EXPECT_NE(status.find("| worker boom: cannot start (work)"), std::string::npos) << status;
+}
+
+// Issue 32, finding 7: --server (JAMFLOW_SERVER), --partition, --account and --dir went into
+// the batch script as they were, so a newline in one started a line of its own; running the
+// generated script ran it. Now each is refused with an error naming the option. Needs no SLURM:
+// the dry run's script is run with bash.
+TEST(SlurmScript, AControlCharacterInAnyValueIsRefusedNamingTheOption) {
+  TempDir dir;
+  const std::string marker = dir.file("injected");
+  const std::string injected = "$(printf 'x\\ntouch " + marker + " #')";  // '#': the rest of the line is a comment
+  const std::string array = " slurm submit 1 --nodes 1 --time 00:10:00 --dry-run";
+  // (option, command): the value with a newline and a command after it.
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"--server (or JAMFLOW_SERVER)", "JAMFLOW_SERVER=\"" + injected + "\" timeout 10 " + cli_exe() + array},
+      {"--partition", "timeout 10 " + cli_exe() + array + " --partition \"" + injected + "\""},
+      {"--account", "timeout 10 " + cli_exe() + array + " --account \"" + injected + "\""},
+      {"--dir", "timeout 10 " + cli_exe() + array + " --dir \"" + injected + "\""},
+      {"--worker-options", "timeout 10 " + cli_exe() + array + " --worker-options \"" + injected + "\""},
+  };
+  for (const auto& [option, command] : cases) {
+    const std::string script = dir.file("pilot.sbatch"), err = dir.file("err");
+    const std::string code =
+        shell("cd " + dir.path().string() + " && " + command + " > " + script + " 2> " + err + "; echo $?");
+    // Whatever came out is run as SLURM would run it (its worker is not there: exit 127).
+    shell("cd " + dir.path().string() + " && timeout 10 bash " + script + " > /dev/null 2>&1");
+    EXPECT_FALSE(std::filesystem::exists(marker)) << option << ": the injected line ran\n" << read_text(script);
+    std::filesystem::remove(marker);
+    EXPECT_EQ(code, "2\n") << option << read_text(err);
+    EXPECT_NE(read_text(err).find(option + " must not contain control characters"), std::string::npos)
+        << option << ": " << read_text(err);
+  }
+}
+
 }  // namespace
 }  // namespace jamflow
 
