@@ -109,3 +109,9 @@ ALTER TABLE jobs ADD COLUMN physics_version INTEGER;
 -- The physics version that computed the result (its provenance.physics_version); NULL for a
 -- result from before physics versions.
 ALTER TABLE results ADD COLUMN physics_version INTEGER;
+
+-- migration 3
+-- An fc_search's child sweeps name their parent in their request ("fc_search_parent", an
+-- integer). Indexed on that expression (the store's queries spell it exactly so), so a group's
+-- children are found without reading every sweep's request.
+CREATE INDEX sweeps_by_parent ON sweeps ((CASE WHEN json_valid(request_json) THEN (CASE WHEN json_type(request_json, '$.fc_search_parent') = 'integer' THEN json_extract(request_json, '$.fc_search_parent') END) END));

@@ -10,6 +10,7 @@
 
 #include <atomic>
 #include <cstdlib>
+#include <iterator>
 #include <memory>
 #include <set>
 #include <thread>
@@ -504,6 +505,15 @@ TEST_F(Security, ContinuumBodyIsCappedAsItArrives) {
 
 namespace {
 
+// CPU seconds (user + system) the process has used: /proc/<pid>/stat fields 14 and 15.
+double cpu_seconds(pid_t pid) {
+  const std::string stat = read_file("/proc/" + std::to_string(pid) + "/stat");
+  std::istringstream fields(stat.substr(stat.rfind(')') + 2));
+  std::vector<std::string> values{std::istream_iterator<std::string>(fields), std::istream_iterator<std::string>()};
+  if (values.size() < 13) return -1.0;
+  return (std::stod(values[11]) + std::stod(values[12])) / static_cast<double>(::sysconf(_SC_CLK_TCK));
+}
+
 // A metric of GET /metrics, e.g. jamflow_jobs{state="queued"}; -1 when absent.
 long long metric(int port, const std::string& key) {
   const std::string text = raw_request(port, "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\n");
@@ -512,6 +522,40 @@ long long metric(int port, const std::string& key) {
 }
 
 }  // namespace
+
+// Issue 32, finding 2: with 1000 fc_search sweeps and no worker the idle server used 89 % of a
+// core (every pass read every sweep once per search) and GET /v1/sweeps took 15.9 s. Now an
+// idle pass reads nothing and the list is two queries. CPU time, not wall time, is compared: a
+// loaded machine slows the server but cannot make it use more CPU.
+TEST_F(Security, AThousandIdleSearchesLeaveTheServerIdleAndListInOneGo) {
+  ServerProcess& server = start("searches", {"--search-poll-ms", "200"});
+  const int port = server.wait_listening();
+  ASSERT_GT(port, 0) << server.stderr_text();
+  const std::string head = post_head(port, "Content-Type: application/json\r\n");
+  constexpr int k_searches = 1000;
+  for (int k = 0; k < k_searches; ++k) {
+    json phi0 = json::array();
+    for (int i = 0; i < 10; ++i) phi0.push_back(0.85 + 0.00001 * (10 * k + i));
+    const json body = {{"name", "search " + std::to_string(k)}, {"phi0", phi0}, {"H", {10}}, {"fc_search", json::object()},
+                       {"defaults", {{"L", 20}}}};
+    const std::string answer = raw_request(port, head, body.dump(), 30.0);
+    ASSERT_EQ(status_of(answer), 201) << k << ": " << answer;
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(1));  // a few passes after the last submission
+  const double before = cpu_seconds(server.pid());
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  const double used = cpu_seconds(server.pid()) - before;
+  EXPECT_GE(before, 0.0);
+  EXPECT_LT(used, 0.3) << "CPU seconds in 3 s of an idle server with " << k_searches << " searches";
+  const auto start = Clock::now();
+  const std::string answer = raw_request(port, "GET /v1/sweeps HTTP/1.1\r\nHost: 127.0.0.1\r\n", "", 60.0);
+  const double seconds = seconds_since(start);
+  ASSERT_EQ(status_of(answer), 200);
+  EXPECT_EQ(body_of(answer).at("sweeps").size(), static_cast<std::size_t>(k_searches));
+  EXPECT_LT(seconds, 3.0) << "GET /v1/sweeps of " << k_searches << " searches (15.9 s before the fix)";
+  std::fprintf(stderr, "idle server with %d searches: %.2f CPU s in 3 s; GET /v1/sweeps %.3f s\n", k_searches, used,
+               seconds);
+}
 
 // Issue 32, finding 4: on a full disk a refused submission had committed its first chunks'
 // jobs, queued and in no sweep; once space was freed a worker ran them and no sweep showed

@@ -104,6 +104,7 @@ class ServerProcess {
   }
   int exit_code() const { return m_status && WIFEXITED(*m_status) ? WEXITSTATUS(*m_status) : -1; }
   void signal(int number) const { ::kill(m_pid, number); }
+  pid_t pid() const { return m_pid; }
   std::string stdout_text() const { return read_file(m_out); }
   std::string stderr_text() const { return read_file(m_err); }
   const std::string& url_host() const { return m_url_host; }

@@ -941,6 +941,43 @@ TEST_F(ServerFixture, FcSearchStopsWhenCancelledAndFailsBelowJamming) {
   EXPECT_EQ(search.at("state"), "cancelled");
 }
 
+// Issue 32, finding 2: every search's pass read every sweep (load_group listed them all), and
+// GET /v1/sweeps loaded each group the same way: quadratic in the searches. Now a pass reads
+// nothing while nothing changed (no worker alive), re-evaluates only the search whose job
+// changed, and the list costs two queries whatever the store holds.
+TEST_F(ServerFixture, SearchPassesAndTheSweepListCostQueriesIndependentOfTheSearches) {
+  start();  // passes by hand
+  constexpr int k_searches = 120;
+  for (int k = 0; k < k_searches; ++k) {
+    json phi0 = json::array();
+    for (int i = 0; i < 10; ++i) phi0.push_back(0.85 + 0.00001 * (10 * k + i));
+    post_sweep({{"name", "search " + std::to_string(k)}, {"phi0", phi0}, {"H", {100}}, {"fc_search", json::object()}});
+  }
+  auto& s = store();
+  auto reads_of = [&](const std::function<void()>& work) {
+    const std::int64_t before = s.read_count();
+    work();
+    return s.read_count() - before;
+  };
+  EXPECT_EQ(m_server->search_pass(), 0);  // every f = 0 job pending: each search evaluated once
+  EXPECT_EQ(reads_of([&] { EXPECT_EQ(m_server->search_pass(), 0); }), 0) << "an idle pass reads nothing";
+  // One job of one search done: that search alone is evaluated again.
+  const auto worker = s.register_worker("test", ::getpid());
+  const auto lease = s.claim(worker, 60.0);
+  ASSERT_TRUE(lease);
+  ASSERT_EQ(s.complete(lease->job_id, lease->token, synthetic_result(json::parse(lease->scene_json)).dump()),
+            jamflow::store::WriteOutcome::applied);
+  EXPECT_LE(reads_of([&] { m_server->search_pass(); }), 8) << "list, metrics, and one search's group";
+  m_server->search_pass();  // that search once more: it made a child sweep
+  // A worker alive (it could age out): a pass lists, but evaluates nothing unchanged.
+  EXPECT_EQ(reads_of([&] { EXPECT_EQ(m_server->search_pass(), 0); }), 2);
+  json listed;
+  EXPECT_EQ(reads_of([&] { listed = get_json("/v1/sweeps"); }), 2);
+  ASSERT_EQ(listed.at("sweeps").size(), static_cast<std::size_t>(k_searches));
+  EXPECT_EQ(listed.at("sweeps")[0].at("name"), "search " + std::to_string(k_searches - 1));
+  EXPECT_EQ(listed.at("sweeps")[0].at("counts").at("total"), 10);
+}
+
 TEST_F(ServerFixture, FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
   start();  // passes by hand
   // Rounds after the first bracket (its two ends), until the search submits nothing more: the

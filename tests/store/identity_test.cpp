@@ -221,7 +221,7 @@ TEST(Identity, ASchemaOneDatabaseMigratesWithEveryResultIntact) {
     EXPECT_EQ(raw.rows("SELECT * FROM job_events ORDER BY id"), events_before);
     EXPECT_EQ(raw.rows("SELECT * FROM families ORDER BY family_hash"), families_before);
   }
-  EXPECT_EQ(JobStore::schema_version(), 2);
+  EXPECT_EQ(JobStore::schema_version(), 3);
   // Through the store's API: every result readable, labelled pre-versioning.
   for (const auto& row : results_before) {
     const std::optional<JobDetail> detail = store.get_job(std::stoll(row[0]));

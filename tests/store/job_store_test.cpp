@@ -445,6 +445,57 @@ TEST(JobStore, ComputedParticleStepsCountAFamilysPreparationOnce) {
   EXPECT_EQ(store.computed_particle_steps(99999), 0);
 }
 
+// Issue 32, finding 2: what the sweep list and the f_c driver read instead of every sweep once
+// per search: the children by the parent index, every group's computed steps in one query, a
+// per-sweep last event, and a change stamp that sees this store's and other connections' writes.
+TEST(JobStore, ChildSweepsLastEventsAndTheChangeStamp) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  const SubmitResult parent =
+      store.submit_sweep({"search", R"({"fc_search": {}})", 0, 3, {tiny_scene(0.0, 7), tiny_scene(0.01, 7)}});
+  const std::string names_parent = "{\"fc_search_parent\": " + std::to_string(parent.sweep_id) + "}";
+  const SubmitResult first = store.submit_sweep({"search/fc_search", names_parent, 0, 3, {tiny_scene(0.02, 7)}});
+  const SubmitResult second = store.submit_sweep({"search/fc_search", names_parent, 0, 3, {tiny_scene(0.03, 7)}});
+  const SubmitResult grid = store.submit_sweep({"grid", "not json", 0, 3, {tiny_scene(0.04, 7)}});
+  const auto children = store.list_child_sweeps(parent.sweep_id);
+  ASSERT_EQ(children.size(), 2u);
+  EXPECT_EQ(children[0].id, second.sweep_id);  // newest first
+  EXPECT_EQ(children[1].id, first.sweep_id);
+  EXPECT_EQ(children[0].parent_id, std::optional<std::int64_t>(parent.sweep_id));
+  EXPECT_FALSE(store.get_sweep(parent.sweep_id)->parent_id);
+  EXPECT_FALSE(store.get_sweep(grid.sweep_id)->parent_id);
+  EXPECT_TRUE(store.list_child_sweeps(grid.sweep_id).empty());
+  const auto steps = store.computed_particle_steps_of_every_sweep();
+  for (const auto& sweep : store.list_sweeps()) {
+    EXPECT_EQ(steps.at(sweep.id), store.computed_particle_steps(sweep.id)) << sweep.id;
+  }
+
+  const std::int64_t before_event = store.get_sweep(first.sweep_id)->last_event_id;
+  const std::int64_t parent_event = store.get_sweep(parent.sweep_id)->last_event_id;
+  EXPECT_GT(before_event, 0);
+  const JobStore::ChangeStamp quiet = store.change_stamp();
+  store.list_sweeps();
+  EXPECT_EQ(store.change_stamp(), quiet) << "reads change nothing";
+  const std::int64_t worker = store.register_worker("host", 1);
+  EXPECT_NE(store.change_stamp(), quiet);
+  // A claim and a heartbeat of the first child's job: its last event moves on the claim only.
+  std::optional<Lease> lease;
+  for (int k = 0; k < 5 && !(lease && lease->job_id == first.job_ids[0]); ++k) lease = store.claim(worker, 30.0);
+  ASSERT_TRUE(lease && lease->job_id == first.job_ids[0]);
+  const std::int64_t claimed_event = store.get_sweep(first.sweep_id)->last_event_id;
+  EXPECT_GT(claimed_event, before_event);
+  ASSERT_EQ(store.heartbeat(lease->job_id, lease->token, "{}", 30.0), HeartbeatVerdict::proceed);
+  EXPECT_EQ(store.get_sweep(first.sweep_id)->last_event_id, claimed_event) << "a heartbeat is no event";
+  // Another connection's commit (a worker process on the same file) changes the stamp too.
+  const JobStore::ChangeStamp mine = store.change_stamp();
+  {
+    JobStore other = JobStore::open(dir.file("queue.db"));
+    other.register_worker("other host", 2);
+  }
+  EXPECT_NE(store.change_stamp(), mine);
+  (void)parent_event;
+}
+
 // Issue 32, finding 4: a multi-chunk submission that fails after its first chunk leaves nothing
 // claimable: its jobs are written cancelled and in no sweep until the sweep itself is written.
 // The fault is injected by a trigger that refuses the second chunk's first insert.

@@ -415,13 +415,13 @@ struct ApiServer::Impl {
       }
     });
     server.Get("/v1/sweeps", guarded([this](const httplib::Request&, httplib::Response& res) {
+      // Two queries whatever the store holds (the dashboard polls this every 3 s).
       json sweeps = json::array();
       const double now = now_seconds();
-      for (const auto& sweep : store.list_sweeps()) {
-        if (parent_of(sweep)) continue;
-        if (auto group = load_group(store, sweep.id)) {
-          sweeps.push_back(sweep_json(*group, now, store.computed_particle_steps(sweep.id)));
-        }
+      const auto steps = store.computed_particle_steps_of_every_sweep();
+      for (const auto& group : sweep_groups(store.list_sweeps())) {
+        const auto found = steps.find(group.root.id);
+        sweeps.push_back(sweep_json(group, now, found == steps.end() ? 0 : found->second));
       }
       write_json(res, 200, {{"sweeps", sweeps}});
     }));

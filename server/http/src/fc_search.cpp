@@ -642,14 +642,33 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
 std::int64_t FcSearchDriver::pass() {
   std::lock_guard guard(m_pass_mutex);
   std::int64_t submitted = 0;
-  for (const auto& sweep : m_store.list_sweeps()) {
-    if (m_finished.contains(sweep.id) || parent_of(sweep)) continue;
+  // Nothing committed since an idle pass, and no live worker that could age out of
+  // workers_alive meanwhile: no search can have changed, and nothing is read.
+  const store::JobStore::ChangeStamp changes = m_store.change_stamp();
+  if (m_idle_at == changes) return 0;
+  const store::Metrics metrics = m_store.metrics();
+  const std::int64_t free_workers =
+      std::max<std::int64_t>(1, metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued);
+  bool idle = metrics.workers_alive == 0;
+  for (const auto& group : sweep_groups(m_store.list_sweeps())) {
+    const auto& sweep = group.root;
+    if (m_finished.contains(sweep.id)) continue;
+    // A search is evaluated again only once one of its jobs or sweeps changed (a new history
+    // event, a new child, a cancellation) or the free workers did.
+    std::vector<std::int64_t> seen{free_workers, sweep.cancelled_at ? 1 : 0, sweep.last_event_id};
+    for (const auto& child : group.children) {
+      seen.insert(seen.end(), {child.id, child.last_event_id, child.cancelled_at ? 1 : 0});
+    }
+    if (const auto last = m_seen.find(sweep.id); last != m_seen.end() && last->second == seen) continue;
     // One search that cannot advance (a scene its step made refused, a damaged row) is logged
     // and tried again on the next pass; the searches after it still advance.
     try {
-      submitted += advance(sweep);
+      const std::int64_t jobs = advance(sweep);
+      submitted += jobs;
       m_last_error.erase(sweep.id);
+      if (jobs == 0) m_seen[sweep.id] = std::move(seen);
     } catch (const std::exception& e) {
+      idle = false;
       // Logged when it first happens or changes, not on every poll.
       std::string& last = m_last_error[sweep.id];
       if (last != e.what()) {
@@ -659,6 +678,7 @@ std::int64_t FcSearchDriver::pass() {
       }
     }
   }
+  if (idle && submitted == 0) m_idle_at = changes; else m_idle_at.reset();
   return submitted;
 }
 

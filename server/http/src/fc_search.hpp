@@ -120,6 +120,11 @@ class FcSearchDriver {
   std::mutex m_pass_mutex;
   std::set<std::int64_t> m_finished;  // searches no longer running; guarded by m_pass_mutex
   std::map<std::int64_t, std::string> m_last_error;  // per search that could not advance; guarded by m_pass_mutex
+  // What each search's last evaluation saw (free workers, its sweeps' last events): it is not
+  // evaluated again until that changes. Guarded by m_pass_mutex.
+  std::map<std::int64_t, std::vector<std::int64_t>> m_seen;
+  // The store's change stamp at the last pass that found nothing to do with no worker alive.
+  std::optional<store::JobStore::ChangeStamp> m_idle_at;
   std::mutex m_wake_mutex;
   std::condition_variable m_wake;
   bool m_stopping = false;

@@ -1,6 +1,7 @@
 // Loading a sweep group's jobs and reading the result fields the analysis needs.
-#include <algorithm>
 #include "job_points.hpp"
+
+#include <algorithm>
 
 #include <cmath>
 #include <map>
@@ -22,13 +23,7 @@ bool flag(const nlohmann::json& doc, const char* key) {
 
 }  // namespace
 
-std::optional<std::int64_t> parent_of(const store::SweepInfo& sweep) {
-  const auto request = nlohmann::json::parse(sweep.request_json, nullptr, false);
-  if (request.is_object() && request.contains("fc_search_parent") && request.at("fc_search_parent").is_number_integer()) {
-    return request.at("fc_search_parent").get<std::int64_t>();
-  }
-  return std::nullopt;
-}
+std::optional<std::int64_t> parent_of(const store::SweepInfo& sweep) { return sweep.parent_id; }
 
 std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_id) {
   auto root = store.get_sweep(sweep_id);
@@ -37,12 +32,31 @@ std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_
   group.root = *root;
   group.request = nlohmann::json::parse(root->request_json, nullptr, false);
   group.parent = parent_of(*root);
-  if (group.fc_search()) {
-    for (auto& sweep : store.list_sweeps()) {
-      if (parent_of(sweep) == sweep_id) group.children.push_back(std::move(sweep));
-    }
-  }
+  if (group.fc_search()) group.children = store.list_child_sweeps(sweep_id);
   return group;
+}
+
+std::vector<SweepGroup> sweep_groups(std::vector<store::SweepInfo> sweeps) {
+  std::map<std::int64_t, std::vector<store::SweepInfo>> children_of;  // by parent id
+  std::vector<SweepGroup> groups;
+  for (auto& sweep : sweeps) {
+    if (const auto parent = parent_of(sweep)) {
+      children_of[*parent].push_back(std::move(sweep));
+      continue;
+    }
+    SweepGroup group;
+    group.request = nlohmann::json::parse(sweep.request_json, nullptr, false);
+    group.root = std::move(sweep);
+    groups.push_back(std::move(group));
+  }
+  for (auto& group : groups) {
+    const auto found = children_of.find(group.root.id);
+    if (found == children_of.end() || !group.fc_search()) continue;
+    group.children = std::move(found->second);
+    // Newest first, as list_child_sweeps gives them.
+    std::sort(group.children.begin(), group.children.end(), [](const auto& a, const auto& b) { return a.id > b.id; });
+  }
+  return groups;
 }
 
 JobPoint to_point(const store::JobInfo& job) {

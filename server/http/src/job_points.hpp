@@ -74,8 +74,11 @@ struct SweepGroup {
 
 // The parent id an fc_search child sweep records in its request; nullopt for client sweeps.
 std::optional<std::int64_t> parent_of(const store::SweepInfo& sweep);
-// nullopt for an unknown id.
+// nullopt for an unknown id. Reads the root and its children (an index lookup), never every sweep.
 std::optional<SweepGroup> load_group(store::JobStore& store, std::int64_t sweep_id);
+// The groups of one listing (JobStore::list_sweeps), in its order: every sweep that is no child,
+// with its children when it is an fc_search. Linear in the listing; reads nothing more.
+std::vector<SweepGroup> sweep_groups(std::vector<store::SweepInfo> sweeps);
 // Every job of the group, each once, with its point, round by round as the search submitted
 // them: the root sweep, then its children in the order they were made, each in its own order.
 std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group);

@@ -385,20 +385,7 @@ json job_json(const store::JobDetail& detail) {
 std::string metrics_text(store::JobStore& store) {
   const auto m = store.metrics();
   // Particle-steps per second: the last heartbeat rate of every running job, each counted once.
-  double rate = 0.0;
-  if (m.jobs.running > 0) {
-    std::set<std::int64_t> seen;
-    for (const auto& sweep : store.list_sweeps()) {
-      if (sweep.counts.running == 0) continue;
-      for (const auto& job : store.sweep_jobs(sweep.id)) {
-        if (job.state != store::JobState::running || !seen.insert(job.id).second) continue;
-        const auto progress = parse_or(job.progress_json, json::object());
-        if (progress.is_object() && progress.contains("particle_steps_per_s") && progress.at("particle_steps_per_s").is_number()) {
-          rate += progress.at("particle_steps_per_s").get<double>();
-        }
-      }
-    }
-  }
+  const double rate = m.particle_steps_per_s;
   std::ostringstream out;
   out.precision(17);
   out << "# HELP jamflow_jobs Jobs in the store by state.\n# TYPE jamflow_jobs gauge\n";

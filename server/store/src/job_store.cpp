@@ -2,6 +2,7 @@
 #include "jamflow/store/job_store.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -223,7 +224,16 @@ const char* const k_family_columns =
     "family_hash, family_text, phi0, H, prepared_path, preparing_worker, preparing_until, relaxed_plate_pressure, "
     "preparation_particle_steps";
 
-const char* const k_sweep_query =
+// The parent sweep an fc_search child names in its request ("fc_search_parent"), NULL for any
+// other sweep: the expression of the index sweeps_by_parent (schema/queue.sql, migration 3),
+// spelled exactly so, for the sweeps row `alias`, so that lookups by parent use the index.
+std::string parent_of_sweep(const std::string& alias) {
+  const std::string request = alias + ".request_json";
+  return "(CASE WHEN json_valid(" + request + ") THEN (CASE WHEN json_type(" + request +
+         ", '$.fc_search_parent') = 'integer' THEN json_extract(" + request + ", '$.fc_search_parent') END) END)";
+}
+
+const std::string k_sweep_query =
     "SELECT s.id, s.name, s.request_json, s.priority, s.created_at, s.cancelled_at, "
     "COALESCE(SUM(j.state = 'queued'), 0), COALESCE(SUM(j.state = 'running'), 0), "
     "COALESCE(SUM(j.state = 'done'), 0), COALESCE(SUM(j.state = 'failed'), 0), "
@@ -231,7 +241,9 @@ const char* const k_sweep_query =
     "COALESCE(SUM(CASE WHEN j.state = 'done' THEN j.particle_steps END), 0), "
     "COALESCE(SUM(CASE WHEN j.state = 'running' AND json_valid(j.progress_json) AND "
     "json_type(j.progress_json, '$.particle_steps_per_s') IN ('integer', 'real') "
-    "THEN json_extract(j.progress_json, '$.particle_steps_per_s') END), 0) "
+    "THEN json_extract(j.progress_json, '$.particle_steps_per_s') END), 0), " +
+    parent_of_sweep("s") +
+    ", COALESCE(MAX((SELECT MAX(e.id) FROM job_events e WHERE e.job_id = j.id)), 0) "
     "FROM sweeps s LEFT JOIN sweep_jobs sj ON sj.sweep_id = s.id LEFT JOIN jobs j ON j.id = sj.job_id ";
 
 SweepInfo read_sweep(const Statement& row) {
@@ -249,6 +261,8 @@ SweepInfo read_sweep(const Statement& row) {
   sweep.counts.cancelled = row.int64(10);
   sweep.particle_steps_done = row.int64(11);
   sweep.particle_steps_per_s = row.real(12);
+  sweep.parent_id = row.optional_int64(13);
+  sweep.last_event_id = row.int64(14);
   return sweep;
 }
 
@@ -294,6 +308,7 @@ struct JobStore::Impl {
   std::mutex mutex;  // serialises the writer connection
   Database db;       // every write, and every read when readers is null
   std::unique_ptr<ReaderPool> readers;  // declared after db: closed before it
+  std::atomic<std::int64_t> reads{0};  // read method calls (read_count)
   // Jobs a failed multi-chunk submission created and could not delete (guarded by mutex).
   std::vector<std::int64_t> unlinked_jobs;
 
@@ -304,6 +319,7 @@ struct JobStore::Impl {
     // No pool, or the pool would not open a connection on another file than the writer's (the
     // database path was replaced or deleted): the writer's connection, the file this store opened.
     explicit Reading(Impl& impl) : m_borrowed(impl.readers ? impl.readers->borrow() : std::nullopt) {
+      impl.reads.fetch_add(1, std::memory_order_relaxed);
       if (!m_borrowed) {
         m_lock = std::unique_lock(impl.mutex);
         m_writer = &impl.db;
@@ -633,15 +649,34 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
 
 std::vector<SweepInfo> JobStore::list_sweeps() {
   Impl::Reading reading(*m_impl);
-  Statement select = reading.db().prepare(std::string(k_sweep_query) + "GROUP BY s.id ORDER BY s.id DESC");
+  Statement select = reading.db().prepare(k_sweep_query + "GROUP BY s.id ORDER BY s.id DESC");
   std::vector<SweepInfo> out;
   while (select.step()) out.push_back(read_sweep(select));
   return out;
 }
 
+std::vector<SweepInfo> JobStore::list_child_sweeps(std::int64_t parent_id) {
+  Impl::Reading reading(*m_impl);
+  Statement select = reading.db().prepare(k_sweep_query + "WHERE " + parent_of_sweep("s") +
+                                          " = ? GROUP BY s.id ORDER BY s.id DESC");
+  select.bind(1, parent_id);
+  std::vector<SweepInfo> out;
+  while (select.step()) out.push_back(read_sweep(select));
+  return out;
+}
+
+JobStore::ChangeStamp JobStore::change_stamp() {
+  std::lock_guard lock(m_impl->mutex);
+  Statement version = m_impl->db.prepare("PRAGMA data_version");
+  version.step();
+  return {version.int64(0), m_impl->db.total_changes()};
+}
+
+std::int64_t JobStore::read_count() const { return m_impl->reads.load(); }
+
 std::optional<SweepInfo> JobStore::get_sweep(std::int64_t sweep_id) {
   Impl::Reading reading(*m_impl);
-  Statement select = reading.db().prepare(std::string(k_sweep_query) + "WHERE s.id = ? GROUP BY s.id");
+  Statement select = reading.db().prepare(k_sweep_query + "WHERE s.id = ? GROUP BY s.id");
   select.bind(1, sweep_id);
   if (!select.step()) return std::nullopt;
   return read_sweep(select);
@@ -658,38 +693,59 @@ std::vector<JobInfo> JobStore::sweep_jobs(std::int64_t sweep_id) {
   return out;
 }
 
-// The sweep ?1 and its fc_search children, found as the server's sweep groups find them (the
-// child's request names its parent in "fc_search_parent"); CASE keeps json_* away from text
-// that is not JSON.
-constexpr const char* k_group_members =
-    "WITH member(sweep_id) AS ("
-    " SELECT id FROM sweeps WHERE id = ?1"
-    " UNION"
-    " SELECT c.id FROM sweeps c JOIN sweeps p ON p.id = ?1"
-    " WHERE (CASE WHEN json_valid(p.request_json) THEN json_type(p.request_json, '$.fc_search') END) IS NOT NULL"
-    " AND (CASE WHEN json_valid(c.request_json) THEN json_type(c.request_json, '$.fc_search_parent') END) = 'integer'"
-    " AND (CASE WHEN json_valid(c.request_json) THEN json_extract(c.request_json, '$.fc_search_parent') END) = ?1)";
+namespace {
+
+// The members of sweep groups (a sweep and, when it is an fc_search, its child sweeps: those
+// whose request's "fc_search_parent" names it), as (root, sweep_id) rows: of the one sweep ?1
+// (`one` true) or of every sweep as a root. Children are found through the index on the parent
+// expression; CASE keeps json_* away from text that is not JSON.
+std::string group_members(bool one) {
+  const std::string roots = one ? "SELECT id FROM sweeps WHERE id = ?1" : "SELECT id FROM sweeps";
+  return "WITH root(id) AS (" + roots + "), member(root, sweep_id) AS ("
+         " SELECT id, id FROM root"
+         " UNION"
+         " SELECT p.id, c.id FROM root r JOIN sweeps p ON p.id = r.id JOIN sweeps c ON " + parent_of_sweep("c") +
+         " = p.id"
+         " WHERE (CASE WHEN json_valid(p.request_json) THEN json_type(p.request_json, '$.fc_search') END) IS NOT NULL)";
+}
+
+// The particle-steps computed by each group's done jobs, each job once per group, each family's
+// preparation once per group (JobStore::computed_particle_steps), as (root, steps) rows.
+std::string computed_steps_query(bool one) {
+  return group_members(one) +
+         ", done AS (SELECT DISTINCT m.root, j.id, j.family_hash, COALESCE(j.particle_steps, 0) AS steps"
+         " FROM member m JOIN sweep_jobs sj ON sj.sweep_id = m.sweep_id JOIN jobs j ON j.id = sj.job_id"
+         " WHERE j.state = 'done'),"
+         " own AS (SELECT d.root, SUM(MAX(d.steps - COALESCE(f.preparation_particle_steps, 0), 0)) AS steps"
+         " FROM done d LEFT JOIN families f ON f.family_hash = d.family_hash GROUP BY d.root),"
+         " prep AS (SELECT x.root, SUM(f.preparation_particle_steps) AS steps"
+         " FROM (SELECT DISTINCT root, family_hash FROM done) x JOIN families f ON f.family_hash = x.family_hash"
+         " GROUP BY x.root)"
+         " SELECT r.id, COALESCE(own.steps, 0) + COALESCE(prep.steps, 0) FROM root r"
+         " LEFT JOIN own ON own.root = r.id LEFT JOIN prep ON prep.root = r.id";
+}
+
+}  // namespace
 
 std::int64_t JobStore::computed_particle_steps(std::int64_t sweep_id) {
-  const std::string sql =
-      std::string(k_group_members) +
-      ", done AS (SELECT j.id, j.family_hash, COALESCE(j.particle_steps, 0) AS steps FROM jobs j"
-      " WHERE j.state = 'done' AND j.id IN (SELECT sj.job_id FROM sweep_jobs sj"
-      " WHERE sj.sweep_id IN (SELECT sweep_id FROM member)))"
-      " SELECT COALESCE((SELECT SUM(MAX(d.steps - COALESCE(f.preparation_particle_steps, 0), 0)) FROM done d"
-      " LEFT JOIN families f ON f.family_hash = d.family_hash), 0)"
-      " + COALESCE((SELECT SUM(f.preparation_particle_steps) FROM families f"
-      " WHERE f.family_hash IN (SELECT family_hash FROM done)), 0)";
   Impl::Reading reading(*m_impl);
-  Statement select = reading.db().prepare(sql);
+  Statement select = reading.db().prepare(computed_steps_query(true));
   select.bind(1, sweep_id);
-  return select.step() ? select.int64(0) : 0;
+  return select.step() ? select.int64(1) : 0;
+}
+
+std::map<std::int64_t, std::int64_t> JobStore::computed_particle_steps_of_every_sweep() {
+  Impl::Reading reading(*m_impl);
+  Statement select = reading.db().prepare(computed_steps_query(false));
+  std::map<std::int64_t, std::int64_t> out;
+  while (select.step()) out.emplace(select.int64(0), select.int64(1));
+  return out;
 }
 
 std::vector<SweepJobRow> JobStore::list_sweep_jobs(std::int64_t sweep_id, const std::vector<JobState>& states) {
   // Numbers are taken only when the result holds numbers there.
   std::string sql =
-      std::string(k_group_members) +
+      group_members(true) +
       ", listed AS (SELECT j.*, CASE WHEN json_valid(r.result_json) THEN r.result_json END AS result, r.status AS status"
       " FROM jobs j LEFT JOIN results r ON r.job_id = j.id"
       " WHERE j.id IN (SELECT sj.job_id FROM sweep_jobs sj WHERE sj.sweep_id IN (SELECT sweep_id FROM member)))"
@@ -838,6 +894,12 @@ Metrics JobStore::metrics(double alive_within_s) {
   Statement families = db.prepare("SELECT COUNT(*) FROM families WHERE prepared_path IS NOT NULL");
   families.step();
   out.families_prepared = families.int64(0);
+  Statement rate = db.prepare(
+      "SELECT COALESCE(SUM(CASE WHEN json_valid(progress_json) AND "
+      "json_type(progress_json, '$.particle_steps_per_s') IN ('integer', 'real') "
+      "THEN json_extract(progress_json, '$.particle_steps_per_s') END), 0) FROM jobs WHERE state = 'running'");
+  rate.step();
+  out.particle_steps_per_s = rate.real(0);
   transaction.commit();
   return out;
 }

@@ -67,6 +67,7 @@ bool Database::holds_no_snapshot() const {
 }
 
 std::int64_t Database::last_insert_rowid() const { return sqlite3_last_insert_rowid(m_db.get()); }
+std::int64_t Database::total_changes() const { return sqlite3_total_changes64(m_db.get()); }
 int Database::changes() const { return sqlite3_changes(m_db.get()); }
 
 Statement& Statement::bind(int index, std::int64_t value) {

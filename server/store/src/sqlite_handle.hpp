@@ -37,6 +37,8 @@ class Database {
   void exec(const std::string& sql);
   Statement prepare(std::string_view sql);
   std::int64_t last_insert_rowid() const;
+  // Rows this connection inserted, updated or deleted since it opened (sqlite3_total_changes64).
+  std::int64_t total_changes() const;
   int changes() const;
   sqlite3* get() const { return m_db.get(); }
   // True when the file this connection opened is no longer the one at its path (renamed,

@@ -30,6 +30,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -113,6 +114,13 @@ struct SweepInfo {
   // per job. /v1/sweeps shows computed_particle_steps instead.
   std::int64_t particle_steps_done = 0;
   double particle_steps_per_s = 0.0;     // sum of its running jobs' last heartbeat rates
+  // The sweep its request names as "fc_search_parent" (an integer): set on an fc_search's child
+  // sweeps, nullopt on every other.
+  std::optional<std::int64_t> parent_id;
+  // The newest history event (job_events id) of its jobs; 0 without one. It grows whenever one
+  // of its jobs changes state, gets a result or an error, or is noted; never on a heartbeat. An
+  // analysis of the sweep's jobs that saw this id needs no second look until it changes.
+  std::int64_t last_event_id = 0;
 };
 
 struct JobInfo {
@@ -235,6 +243,7 @@ struct Metrics {
   std::int64_t sweeps = 0;
   std::int64_t workers_alive = 0;  // not stopped and seen within the window
   std::int64_t families_prepared = 0;
+  double particle_steps_per_s = 0.0;  // sum of the running jobs' last heartbeat rates
 };
 
 class JobStore {
@@ -274,7 +283,10 @@ class JobStore {
   // Refusals (invalid scenes, a hash collision, QueueFull) come before anything is written.
   SubmitResult submit_sweep(const SweepSubmission& submission);
   static constexpr std::size_t k_submit_chunk = 1000;
-  std::vector<SweepInfo> list_sweeps();  // newest first
+  std::vector<SweepInfo> list_sweeps();  // newest first; one query, linear in the store
+  // The sweeps whose parent_id is parent_id, newest first (through an index: not a scan of
+  // every sweep).
+  std::vector<SweepInfo> list_child_sweeps(std::int64_t parent_id);
   std::optional<SweepInfo> get_sweep(std::int64_t sweep_id);
   std::vector<JobInfo> sweep_jobs(std::int64_t sweep_id);  // by job id; empty for an unknown sweep
   std::optional<JobDetail> get_job(std::int64_t job_id);
@@ -288,11 +300,25 @@ class JobStore {
   // preparation it started from, which a worker computes once per family). A family whose
   // preparation was never published counts in full for each job. 0 for an unknown sweep.
   std::int64_t computed_particle_steps(std::int64_t sweep_id);
+  // computed_particle_steps of every sweep (each as the root of its group), in one query.
+  std::map<std::int64_t, std::int64_t> computed_particle_steps_of_every_sweep();
   // Marks the sweep cancelled; cancels its queued jobs that no other live (not cancelled)
   // sweep links; marks such running jobs stop_requested. nullopt for an unknown sweep.
   // Cancelling twice is harmless (the second call finds nothing left to cancel).
   std::optional<CancelResult> cancel_sweep(std::int64_t sweep_id);
   Metrics metrics(double alive_within_s = 60.0);
+
+  // Equal to an earlier stamp only if no transaction changed the database since: neither a
+  // write of this store (its connection's total changes) nor a commit of any other connection
+  // or process (PRAGMA data_version). Reads no table; takes the writer's lock briefly.
+  struct ChangeStamp {
+    std::int64_t others = 0, own = 0;
+    bool operator==(const ChangeStamp&) const = default;
+  };
+  ChangeStamp change_stamp();
+  // Read method calls (list_*, get_*, sweep_jobs, metrics, ...) made on this store so far: a
+  // count for tests and benches of how many queries a route or a pass costs.
+  std::int64_t read_count() const;
   std::vector<WorkerInfo> list_workers();
   std::optional<FamilyInfo> get_family(const std::string& family_hash);
   std::vector<FamilyInfo> list_families();
