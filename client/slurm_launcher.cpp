@@ -164,8 +164,8 @@ std::string pilot_script(const PilotArray& a) {
   if (a.account) s << "#SBATCH --account=" << sbatch_quoted(*a.account) << "\n";
   s << "set -eu\n"
     << "# A pilot that cannot start its worker says so in its log (jamflow slurm status shows it).\n"
-    << "command -v " << quoted(a.worker) << " > /dev/null || { echo \"jamflow pilot on $(hostname): cannot run \"" << quoted(a.worker)
-    << "\" (not found or not executable)\" >&2; exit 127; }\n"
+    << "command -v " << quoted(a.worker) << " > /dev/null || { echo \"jamflow pilot on $(hostname): cannot run \""
+    << quoted(a.worker) << "\" (not found or not executable)\" >&2; exit 127; }\n"
     << "# exec: the pilot is the batch shell, so sbatch's --signal reaches it.\n"
     << "exec " << quoted(a.worker) << " work --server " << quoted(a.server_url);
   if (!a.token_file.empty()) s << " --token-file " << quoted(std::filesystem::absolute(a.token_file).string());
@@ -210,7 +210,8 @@ std::string default_worker() {
   std::error_code ec;
   const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
   if (!ec) {
-    for (const auto& candidate : {self.parent_path() / "jamflow-worker", self.parent_path() / ".." / "worker" / "jamflow-worker"}) {
+    const std::filesystem::path folder = self.parent_path();
+    for (const auto& candidate : {folder / "jamflow-worker", folder / ".." / "worker" / "jamflow-worker"}) {
       if (std::filesystem::is_regular_file(candidate, ec) && ::access(candidate.c_str(), X_OK) == 0) {
         return std::filesystem::weakly_canonical(candidate, ec).string();
       }

@@ -301,9 +301,11 @@ ContinuumQuery continuum_query(const httplib::Request& req) {
   ContinuumQuery query;
   // The same parser as every other query number (decimal, given once); closed ranges here.
   query.rheology.min_I = query_number(req, "min_I", 0.0, 10.0, LowerEnd::closed).value_or(query.rheology.min_I);
-  const double bins = query_number(req, "plate_bins", 0.0, 1000.0, LowerEnd::closed).value_or(query.rheology.plate_bins);
+  const double bins =
+      query_number(req, "plate_bins", 0.0, 1000.0, LowerEnd::closed).value_or(query.rheology.plate_bins);
   if (bins != std::floor(bins)) {
-    throw RequestError(400, "plate_bins", "plate_bins must be an integer in [0, 1000], got '" + req.get_param_value("plate_bins") + "'");
+    throw RequestError(400, "plate_bins",
+                       "plate_bins must be an integer in [0, 1000], got '" + req.get_param_value("plate_bins") + "'");
   }
   query.rheology.plate_bins = static_cast<int>(bins);
   if (req.has_param("use")) {
