@@ -1,8 +1,9 @@
 // The sweep list and the fc_search driver against the store's size: for each size, a fresh
 // store holding that many fc_search sweeps of --series series each (their f = 0 jobs queued, no
 // worker: what an idle server holds), a real ApiServer on loopback, then the median of
-// --repeats GET /v1/sweeps (sweeps listed per second), the store reads one list costs, and an
-// idle driver pass (its reads and time). Prints one row per size.
+// --repeats GET /v1/sweeps (sweeps listed per second), the store reads one list costs, the
+// route's two store queries alone, the driver's first pass (every search evaluated once) and an
+// idle pass after it (its reads and time). Prints one row per size.
 //
 //   sweep_list [--sizes 100,1000,10000] [--series 10] [--repeats 5]
 #include <httplib.h>
@@ -41,6 +42,7 @@ struct Row {
   std::int64_t jobs = 0;
   double fill_s = 0.0, list_s = 0.0, pass_s = 0.0;
   double store_list_s = 0.0, store_steps_s = 0.0;  // the route's two queries alone
+  double first_pass_s = 0.0;                       // the driver's first pass: every search evaluated
   std::int64_t list_reads = 0, pass_reads = 0;
   std::size_t listed = 0;
 };
@@ -106,7 +108,9 @@ Row measure(int searches, int series, int repeats) {
     }
     row.store_list_s = median(list_times);
     row.store_steps_s = median(steps_times);
+    const auto first = Clock::now();
     server.search_pass();  // the first pass evaluates every search once
+    row.first_pass_s = seconds_since(first);
     times.clear();
     for (int r = 0; r < repeats; ++r) {
       const std::int64_t reads = store.read_count();
@@ -144,14 +148,14 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("| searches | jobs | fill s | GET /v1/sweeps median ms | sweeps listed/s | store reads per list | "
-              "list_sweeps ms | computed steps ms | idle pass ms | store reads per idle pass |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+              "list_sweeps ms | computed steps ms | first pass s | idle pass ms | store reads per idle pass |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const int size : sizes) {
     const Row row = measure(size, series, repeats);
-    std::printf("| %d | %lld | %.1f | %.1f | %.0f | %lld | %.1f | %.1f | %.3f | %lld |\n", row.searches,
+    std::printf("| %d | %lld | %.1f | %.1f | %.0f | %lld | %.1f | %.1f | %.2f | %.3f | %lld |\n", row.searches,
                 static_cast<long long>(row.jobs), row.fill_s, 1e3 * row.list_s,
                 static_cast<double>(row.listed) / row.list_s, static_cast<long long>(row.list_reads),
-                1e3 * row.store_list_s, 1e3 * row.store_steps_s, 1e3 * row.pass_s,
+                1e3 * row.store_list_s, 1e3 * row.store_steps_s, row.first_pass_s, 1e3 * row.pass_s,
                 static_cast<long long>(row.pass_reads));
     std::fflush(stdout);
   }

@@ -959,7 +959,9 @@ TEST_F(ServerFixture, SearchPassesAndTheSweepListCostQueriesIndependentOfTheSear
     work();
     return s.read_count() - before;
   };
-  EXPECT_EQ(m_server->search_pass(), 0);  // every f = 0 job pending: each search evaluated once
+  // Every f = 0 job pending: each search evaluated once, from its own group (root, children,
+  // jobs), with the sweeps listed and the workers counted once for the pass.
+  EXPECT_LE(reads_of([&] { EXPECT_EQ(m_server->search_pass(), 0); }), 2 + 3 * k_searches);
   EXPECT_EQ(reads_of([&] { EXPECT_EQ(m_server->search_pass(), 0); }), 0) << "an idle pass reads nothing";
   // One job of one search done: that search alone is evaluated again.
   const auto worker = s.register_worker("test", ::getpid());

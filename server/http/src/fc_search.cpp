@@ -571,10 +571,9 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
   }
   const auto group = load_group(m_store, sweep.id);
   if (!group) return 0;
-  // Workers alive and not busy: the forces this round may submit (all searches share them).
-  const store::Metrics metrics = m_store.metrics();
-  const std::int64_t free_workers =
-      std::max<std::int64_t>(1, metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued);
+  // Workers alive and not busy: the forces this round may submit (all searches share them);
+  // counted once per pass, and again after a submission (pass).
+  const std::int64_t free_workers = m_free_workers;
   const SearchState state =
       evaluate_search(*request, load_points(m_store, *group), sweep.cancelled_at.has_value(), free_workers);
   if (state.state != "running") {
@@ -646,16 +645,19 @@ std::int64_t FcSearchDriver::pass() {
   // workers_alive meanwhile: no search can have changed, and nothing is read.
   const store::JobStore::ChangeStamp changes = m_store.change_stamp();
   if (m_idle_at == changes) return 0;
-  const store::Metrics metrics = m_store.metrics();
-  const std::int64_t free_workers =
-      std::max<std::int64_t>(1, metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued);
-  bool idle = metrics.workers_alive == 0;
+  // The free workers, counted from one metrics() (a scan of the jobs) per pass, not per search.
+  const auto count_free_workers = [this] {
+    const store::Metrics metrics = m_store.metrics();
+    m_free_workers = std::max<std::int64_t>(1, metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued);
+    return metrics.workers_alive;
+  };
+  bool idle = count_free_workers() == 0;
   for (const auto& group : sweep_groups(m_store.list_sweeps())) {
     const auto& sweep = group.root;
     if (m_finished.contains(sweep.id)) continue;
     // A search is evaluated again only once one of its jobs or sweeps changed (a new history
     // event, a new child, a cancellation) or the free workers did.
-    std::vector<std::int64_t> seen{free_workers, sweep.cancelled_at ? 1 : 0, sweep.last_event_id};
+    std::vector<std::int64_t> seen{m_free_workers, sweep.cancelled_at ? 1 : 0, sweep.last_event_id};
     for (const auto& child : group.children) {
       seen.insert(seen.end(), {child.id, child.last_event_id, child.cancelled_at ? 1 : 0});
     }
@@ -667,6 +669,7 @@ std::int64_t FcSearchDriver::pass() {
       submitted += jobs;
       m_last_error.erase(sweep.id);
       if (jobs == 0) m_seen[sweep.id] = std::move(seen);
+      if (jobs > 0) count_free_workers();  // its jobs are queued now
     } catch (const std::exception& e) {
       idle = false;
       // Logged when it first happens or changes, not on every poll.

@@ -125,6 +125,7 @@ class FcSearchDriver {
   std::map<std::int64_t, std::vector<std::int64_t>> m_seen;
   // The store's change stamp at the last pass that found nothing to do with no worker alive.
   std::optional<store::JobStore::ChangeStamp> m_idle_at;
+  std::int64_t m_free_workers = 1;  // workers alive and not busy, for advance; guarded by m_pass_mutex
   std::mutex m_wake_mutex;
   std::condition_variable m_wake;
   bool m_stopping = false;
