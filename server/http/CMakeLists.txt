@@ -15,6 +15,7 @@ add_library(jamflow_server_lib STATIC
   src/f50_search.cpp
   src/pressure_source.cpp
   src/views.cpp
+  src/query_number.cpp
   src/request_guard.cpp
   src/guarded_listener.cpp
   src/lease_api.cpp

@@ -448,6 +448,88 @@ TEST(JobStore, ComputedParticleStepsCountAFamilysPreparationOnce) {
   EXPECT_EQ(store.computed_particle_steps(99999), 0);
 }
 
+// Issue 32, finding 2: what the sweep list and the f_c driver read instead of every sweep once
+// per search: the children by the parent index, every group's computed steps in one query, a
+// per-sweep last event, and a change stamp that sees this store's and other connections' writes.
+TEST(JobStore, ChildSweepsLastEventsAndTheChangeStamp) {
+  TempDir dir;
+  JobStore store = JobStore::open(dir.file("queue.db"));
+  const SubmitResult parent =
+      store.submit_sweep({"search", R"({"fc_search": {}})", 0, 3, {tiny_scene(0.0, 7), tiny_scene(0.01, 7)}});
+  const std::string names_parent = "{\"fc_search_parent\": " + std::to_string(parent.sweep_id) + "}";
+  const SubmitResult first = store.submit_sweep({"search/fc_search", names_parent, 0, 3, {tiny_scene(0.02, 7)}});
+  const SubmitResult second = store.submit_sweep({"search/fc_search", names_parent, 0, 3, {tiny_scene(0.03, 7)}});
+  const SubmitResult grid = store.submit_sweep({"grid", "not json", 0, 3, {tiny_scene(0.04, 7)}});
+  const auto children = store.list_child_sweeps(parent.sweep_id);
+  ASSERT_EQ(children.size(), 2u);
+  EXPECT_EQ(children[0].id, second.sweep_id);  // newest first
+  EXPECT_EQ(children[1].id, first.sweep_id);
+  EXPECT_EQ(children[0].parent_id, std::optional<std::int64_t>(parent.sweep_id));
+  EXPECT_FALSE(store.get_sweep(parent.sweep_id)->parent_id);
+  EXPECT_FALSE(store.get_sweep(grid.sweep_id)->parent_id);
+  EXPECT_TRUE(store.list_child_sweeps(grid.sweep_id).empty());
+  const auto steps = store.computed_particle_steps_of_every_sweep();
+  for (const auto& sweep : store.list_sweeps()) {
+    EXPECT_EQ(steps.at(sweep.id), store.computed_particle_steps(sweep.id)) << sweep.id;
+  }
+
+  const std::int64_t before_event = store.get_sweep(first.sweep_id)->last_event_id;
+  const std::int64_t parent_event = store.get_sweep(parent.sweep_id)->last_event_id;
+  EXPECT_GT(before_event, 0);
+  const JobStore::ChangeStamp quiet = store.change_stamp();
+  store.list_sweeps();
+  EXPECT_EQ(store.change_stamp(), quiet) << "reads change nothing";
+  const std::int64_t worker = store.register_worker("host", 1);
+  EXPECT_NE(store.change_stamp(), quiet);
+  // A claim and a heartbeat of the first child's job: its last event moves on the claim only.
+  std::optional<Lease> lease;
+  for (int k = 0; k < 5 && !(lease && lease->job_id == first.job_ids[0]); ++k) lease = store.claim(worker, 30.0);
+  ASSERT_TRUE(lease && lease->job_id == first.job_ids[0]);
+  const std::int64_t claimed_event = store.get_sweep(first.sweep_id)->last_event_id;
+  EXPECT_GT(claimed_event, before_event);
+  ASSERT_EQ(store.heartbeat(lease->job_id, lease->token, "{}", 30.0), HeartbeatVerdict::proceed);
+  EXPECT_EQ(store.get_sweep(first.sweep_id)->last_event_id, claimed_event) << "a heartbeat is no event";
+  // Another connection's commit (a worker process on the same file) changes the stamp too.
+  const JobStore::ChangeStamp mine = store.change_stamp();
+  {
+    JobStore other = JobStore::open(dir.file("queue.db"));
+    other.register_worker("other host", 2);
+  }
+  EXPECT_NE(store.change_stamp(), mine);
+  (void)parent_event;
+}
+
+// Issue 32, finding 4: a multi-chunk submission that fails after its first chunk leaves nothing
+// claimable: its jobs are written cancelled and in no sweep until the sweep itself is written.
+// The fault is injected by a trigger that refuses the second chunk's first insert.
+TEST(JobStore, AFailedBigSubmissionLeavesNoQueuedJobAndNoSweep) {
+  TempDir dir;
+  const std::string path = dir.file("queue.db");
+  JobStore store = JobStore::open(path);
+  std::vector<std::string> scenes;
+  for (std::size_t i = 0; i < JobStore::k_submit_chunk + 10; ++i) scenes.push_back(tiny_scene(1e-5 * (i + 1), 3));
+  auto exec_raw = [&](const std::string& sql) {
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
+    EXPECT_EQ(sqlite3_exec(raw, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(raw);
+    sqlite3_close(raw);
+  };
+  exec_raw("CREATE TRIGGER fail_second_chunk BEFORE INSERT ON jobs WHEN (SELECT COUNT(*) FROM jobs) >= " +
+           std::to_string(JobStore::k_submit_chunk) + " BEGIN SELECT RAISE(ABORT, 'injected fault'); END");
+  EXPECT_THROW(store.submit_sweep({"big", "{}", 0, 3, scenes}), StoreError);
+  EXPECT_TRUE(store.list_sweeps().empty());
+  EXPECT_EQ(store.metrics().jobs.queued, 0) << "jobs of a refused submission are claimable";
+  EXPECT_EQ(store.metrics().jobs.total(), 0) << "the first chunk's jobs were not deleted";
+  EXPECT_FALSE(store.claim(store.register_worker("host", 1), 30.0));
+  exec_raw("DROP TRIGGER fail_second_chunk");
+  const SubmitResult again = store.submit_sweep({"big", "{}", 0, 3, scenes});
+  EXPECT_EQ(again.jobs, static_cast<std::int64_t>(scenes.size()));
+  EXPECT_EQ(again.reused, 0);
+  EXPECT_EQ(store.metrics().jobs.queued, static_cast<std::int64_t>(scenes.size()));
+  EXPECT_EQ(store.get_sweep(again.sweep_id)->counts.queued, static_cast<std::int64_t>(scenes.size()));
+  EXPECT_EQ(store.integrity_check(), "ok");
+}
+
 TEST(JobStore, ConcurrentClaimsFromManyConnectionsNeverShareAJob) {
   TempDir dir;
   const std::string path = dir.file("queue.db");

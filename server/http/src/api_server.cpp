@@ -28,6 +28,7 @@
 #include "jamflow/scene.hpp"
 #include "job_points.hpp"
 #include "lease_api.hpp"
+#include "query_number.hpp"
 #include "request_guard.hpp"
 #include "views.hpp"
 
@@ -134,24 +135,6 @@ bool query_flag(const httplib::Request& req, const std::string& key) {
   if (text == "true" || text == "1") return true;
   if (text == "false" || text == "0") return false;
   throw RequestError(400, key, key + " must be true, false, 1 or 0; got '" + text + "'");
-}
-
-// A decimal number (from_chars' general format: no hex such as 0x0.8p0, no inf or nan), given
-// once, in (lo, hi].
-std::optional<double> query_number(const httplib::Request& req, const std::string& key, double lo, double hi) {
-  if (!req.has_param(key.c_str())) return std::nullopt;
-  const std::string range = "(" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
-  if (req.get_param_value_count(key.c_str()) > 1) {
-    throw RequestError(400, key, key + " is given more than once; give one decimal number in " + range);
-  }
-  const std::string text = req.get_param_value(key.c_str());
-  double x = 0.0;
-  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), x, std::chars_format::general);
-  if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || !std::isfinite(x) || !(x > lo) ||
-      !(x <= hi)) {
-    throw RequestError(400, key, key + " must be a decimal number in " + range + ", got '" + text + "'");
-  }
-  return x;
 }
 
 // ?source=static|arrested, given at most once; absent is static (pressure_source.hpp).
@@ -456,13 +439,13 @@ struct ApiServer::Impl {
       }
     });
     server.Get("/v1/sweeps", guarded([this](const httplib::Request&, httplib::Response& res) {
+      // Two queries whatever the store holds (the dashboard polls this every 3 s).
       json sweeps = json::array();
       const double now = now_seconds();
-      for (const auto& sweep : store.list_sweeps()) {
-        if (parent_of(sweep)) continue;
-        if (auto group = load_group(store, sweep.id)) {
-          sweeps.push_back(sweep_json(*group, now, store.computed_particle_steps(sweep.id)));
-        }
+      const auto steps = store.computed_particle_steps_of_every_sweep();
+      for (const auto& group : sweep_groups(store.list_sweeps())) {
+        const auto found = steps.find(group.root.id);
+        sweeps.push_back(sweep_json(group, now, found == steps.end() ? 0 : found->second));
       }
       write_json(res, 200, {{"sweeps", sweeps}});
     }));

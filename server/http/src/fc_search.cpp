@@ -584,8 +584,9 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
   const auto group = load_group(m_store, sweep.id);
   if (!group) return 0;
   if (request->method == FcSearchRequest::Method::f50) return advance_f50(sweep, request_doc, *request, *group);
-  // Workers alive and not busy: the forces this round may submit (all searches share them).
-  const std::int64_t free_workers = std::max<std::int64_t>(1, idle_workers(m_store.metrics()));
+  // Workers alive and not busy: the forces this round may submit (all searches share them);
+  // counted once per pass, and again after a submission (pass).
+  const std::int64_t free_workers = std::max<std::int64_t>(1, m_free_workers);
   const SearchState state =
       evaluate_search(*request, load_points(m_store, *group), sweep.cancelled_at.has_value(), free_workers);
   if (state.state != "running") {
@@ -650,7 +651,7 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& sweep) {
 std::int64_t FcSearchDriver::advance_f50(const store::SweepInfo& sweep, const nlohmann::json& request_doc,
                                          const FcSearchRequest& request, const SweepGroup& group) {
   // Workers alive and not busy; a series with nothing in flight runs one even when none is free.
-  const std::int64_t free_workers = std::max<std::int64_t>(0, idle_workers(m_store.metrics()));
+  const std::int64_t free_workers = std::max<std::int64_t>(0, m_free_workers);
   const F50SearchState state =
       evaluate_f50_search(request, load_points(m_store, group), sweep.cancelled_at.has_value(), free_workers);
   if (state.state != "running") {
@@ -677,14 +678,37 @@ std::int64_t FcSearchDriver::advance_f50(const store::SweepInfo& sweep, const nl
 std::int64_t FcSearchDriver::pass() {
   std::lock_guard guard(m_pass_mutex);
   std::int64_t submitted = 0;
-  for (const auto& sweep : m_store.list_sweeps()) {
-    if (m_finished.contains(sweep.id) || parent_of(sweep)) continue;
+  // Nothing committed since an idle pass, and no live worker that could age out of
+  // workers_alive meanwhile: no search can have changed, and nothing is read.
+  const store::JobStore::ChangeStamp changes = m_store.change_stamp();
+  if (m_idle_at == changes) return 0;
+  // The free workers, counted from one metrics() (a scan of the jobs) per pass, not per search.
+  const auto count_free_workers = [this] {
+    const store::Metrics metrics = m_store.metrics();
+    m_free_workers = idle_workers(metrics);
+    return metrics.workers_alive;
+  };
+  bool idle = count_free_workers() == 0;
+  for (const auto& group : sweep_groups(m_store.list_sweeps())) {
+    const auto& sweep = group.root;
+    if (m_finished.contains(sweep.id)) continue;
+    // A search is evaluated again only once one of its jobs or sweeps changed (a new history
+    // event, a new child, a cancellation) or the free workers did.
+    std::vector<std::int64_t> seen{m_free_workers, sweep.cancelled_at ? 1 : 0, sweep.last_event_id};
+    for (const auto& child : group.children) {
+      seen.insert(seen.end(), {child.id, child.last_event_id, child.cancelled_at ? 1 : 0});
+    }
+    if (const auto last = m_seen.find(sweep.id); last != m_seen.end() && last->second == seen) continue;
     // One search that cannot advance (a scene its step made refused, a damaged row) is logged
     // and tried again on the next pass; the searches after it still advance.
     try {
-      submitted += advance(sweep);
+      const std::int64_t jobs = advance(sweep);
+      submitted += jobs;
       m_last_error.erase(sweep.id);
+      if (jobs == 0) m_seen[sweep.id] = std::move(seen);
+      if (jobs > 0) count_free_workers();  // its jobs are queued now
     } catch (const std::exception& e) {
+      idle = false;
       // Logged when it first happens or changes, not on every poll.
       std::string& last = m_last_error[sweep.id];
       if (last != e.what()) {
@@ -694,6 +718,7 @@ std::int64_t FcSearchDriver::pass() {
       }
     }
   }
+  if (idle && submitted == 0) m_idle_at = changes; else m_idle_at.reset();
   return submitted;
 }
 

@@ -2,6 +2,7 @@
 #include "jamflow/store/job_store.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -223,7 +224,16 @@ const char* const k_family_columns =
     "family_hash, family_text, phi0, H, prepared_path, preparing_worker, preparing_until, relaxed_plate_pressure, "
     "preparation_particle_steps";
 
-const char* const k_sweep_query =
+// The parent sweep an fc_search child names in its request ("fc_search_parent"), NULL for any
+// other sweep: the expression of the index sweeps_by_parent (schema/queue.sql, migration 3),
+// spelled exactly so, for the sweeps row `alias`, so that lookups by parent use the index.
+std::string parent_of_sweep(const std::string& alias) {
+  const std::string request = alias + ".request_json";
+  return "(CASE WHEN json_valid(" + request + ") THEN (CASE WHEN json_type(" + request +
+         ", '$.fc_search_parent') = 'integer' THEN json_extract(" + request + ", '$.fc_search_parent') END) END)";
+}
+
+const std::string k_sweep_query =
     "SELECT s.id, s.name, s.request_json, s.priority, s.created_at, s.cancelled_at, "
     "COALESCE(SUM(j.state = 'queued'), 0), COALESCE(SUM(j.state = 'running'), 0), "
     "COALESCE(SUM(j.state = 'done'), 0), COALESCE(SUM(j.state = 'failed'), 0), "
@@ -231,7 +241,9 @@ const char* const k_sweep_query =
     "COALESCE(SUM(CASE WHEN j.state = 'done' THEN j.particle_steps END), 0), "
     "COALESCE(SUM(CASE WHEN j.state = 'running' AND json_valid(j.progress_json) AND "
     "json_type(j.progress_json, '$.particle_steps_per_s') IN ('integer', 'real') "
-    "THEN json_extract(j.progress_json, '$.particle_steps_per_s') END), 0) "
+    "THEN json_extract(j.progress_json, '$.particle_steps_per_s') END), 0), " +
+    parent_of_sweep("s") +
+    ", COALESCE(MAX((SELECT MAX(e.id) FROM job_events e WHERE e.job_id = j.id)), 0) "
     "FROM sweeps s LEFT JOIN sweep_jobs sj ON sj.sweep_id = s.id LEFT JOIN jobs j ON j.id = sj.job_id ";
 
 SweepInfo read_sweep(const Statement& row) {
@@ -249,6 +261,8 @@ SweepInfo read_sweep(const Statement& row) {
   sweep.counts.cancelled = row.int64(10);
   sweep.particle_steps_done = row.int64(11);
   sweep.particle_steps_per_s = row.real(12);
+  sweep.parent_id = row.optional_int64(13);
+  sweep.last_event_id = row.int64(14);
   return sweep;
 }
 
@@ -294,6 +308,9 @@ struct JobStore::Impl {
   std::mutex mutex;  // serialises the writer connection
   Database db;       // every write, and every read when readers is null
   std::unique_ptr<ReaderPool> readers;  // declared after db: closed before it
+  std::atomic<std::int64_t> reads{0};  // read method calls (read_count)
+  // Jobs a failed multi-chunk submission created and could not delete (guarded by mutex).
+  std::vector<std::int64_t> unlinked_jobs;
 
   // A read method's connection: a read-only one of its own from the pool (parallel with other
   // reads and with writes under WAL), or the writer's under the mutex when there is no pool.
@@ -302,6 +319,7 @@ struct JobStore::Impl {
     // No pool, or the pool would not open a connection on another file than the writer's (the
     // database path was replaced or deleted): the writer's connection, the file this store opened.
     explicit Reading(Impl& impl) : m_borrowed(impl.readers ? impl.readers->borrow() : std::nullopt) {
+      impl.reads.fetch_add(1, std::memory_order_relaxed);
       if (!m_borrowed) {
         m_lock = std::unique_lock(impl.mutex);
         m_writer = &impl.db;
@@ -464,118 +482,201 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
     if (queued + adding > submission.max_queued_jobs) throw QueueFull(queued, adding, submission.max_queued_jobs);
   }
 
-  // Pass 2, the jobs, one transaction per chunk. History events wait for the sweep's id.
+  // Pass 2, the new jobs, one transaction per chunk: written as 'cancelled' (what no worker
+  // claims and what a later submission of the same scene queues again), so that a submission
+  // that fails after them (a disk that fills) leaves nothing claimable. Pass 3 queues them with
+  // the sweep. Jobs that exist already are left as they are until pass 3.
   struct PendingEvent {
     std::int64_t job_id;
     const char* from;
     const char* to;
     std::string why;  // completed with "by sweep N" / "needed by sweep N"
   };
-  std::vector<PendingEvent> events;
-  std::int64_t reused = 0;
-  chunks([&](std::size_t begin, std::size_t end) {
-    std::lock_guard lock(m_impl->mutex);
-    Database& db = m_impl->db;
-    Transaction transaction(db, Transaction::Mode::immediate);
+  std::vector<bool> created(distinct.size(), false);  // distinct[k]'s job was inserted by pass 2
+  const auto write_jobs = [&](Database& db, std::size_t begin, std::size_t end) {
     const double now = now_seconds();
     for (std::size_t k = begin; k < end; ++k) {
       Prepared& item = distinct[k];
       ensure_family(db, item.scene);
-      Statement select = db.prepare("SELECT j.id, j.state, j.stop_requested, r.status, j.scene_json FROM jobs j "
-                                    "LEFT JOIN results r ON r.job_id = j.id WHERE j.hash = ?");
+      Statement select = db.prepare("SELECT id, scene_json FROM jobs WHERE hash = ?");
       select.bind(1, item.hash);
       if (select.step()) {
         item.job_id = select.int64(0);
-        if (select.text(4) != item.text) {  // stored between pass 1 and now
+        if (select.text(1) != item.text) {  // stored between pass 1 and now
           throw StoreError("scenes[" + std::to_string(item.position) + "] has the hash " + item.hash +
                            " of another canonical text (a hash collision); it cannot be stored until the hash changes");
         }
-        const std::string state = select.text(1);
-        const bool stop_requested = select.int64(2) != 0;
-        const bool unstable = select.text(3) == "unstable";
-        ++reused;
-        if (state == "cancelled" || (state == "failed" && !unstable)) {
-          Statement requeue = db.prepare(
-              "UPDATE jobs SET state = 'queued', attempts = 0, max_attempts = ?, last_error = '', "
-              "priority = MAX(priority, ?), updated_at = ? WHERE id = ?");
-          requeue.bind_all(submission.max_attempts, submission.priority, now, item.job_id);
-          requeue.run();
-          events.push_back({item.job_id, state == "cancelled" ? "cancelled" : "failed", "queued", "submitted again by "});
-        } else {
-          Statement raise = db.prepare("UPDATE jobs SET priority = MAX(priority, ?), stop_requested = 0 WHERE id = ?");
-          raise.bind_all(submission.priority, item.job_id);
-          raise.run();
-          if (stop_requested) events.push_back({item.job_id, nullptr, nullptr, "cancellation withdrawn: needed by "});
-        }
-      } else {
-        Statement insert_job = db.prepare(
-            "INSERT INTO jobs (hash, family_hash, scene_json, state, priority, max_attempts, created_at, updated_at, "
-            "physics_version) VALUES (?, ?, ?, 'queued', ?, ?, ?, ?, ?)");
-        insert_job.bind_all(item.hash, family_hash(item.scene), item.text, submission.priority,
-                            submission.max_attempts, now, now, item.scene.physics_version);
-        insert_job.run();
-        item.job_id = db.last_insert_rowid();
-        events.push_back({item.job_id, nullptr, "queued", "created by "});
+        continue;
       }
+      Statement insert_job = db.prepare(
+          "INSERT INTO jobs (hash, family_hash, scene_json, state, priority, max_attempts, created_at, updated_at, "
+          "physics_version) VALUES (?, ?, ?, 'cancelled', ?, ?, ?, ?, ?)");
+      insert_job.bind_all(item.hash, family_hash(item.scene), item.text, submission.priority,
+                          submission.max_attempts, now, now, item.scene.physics_version);
+      insert_job.run();
+      item.job_id = db.last_insert_rowid();
+      created[k] = true;
+    }
+  };
+
+  // Pass 3: the sweep, whole, in one transaction: the sweep row, the links, the new jobs queued,
+  // the existing ones queued again (cancelled, or failed but not unstable) or their priority
+  // raised and a pending cancellation withdrawn, and every history event.
+  const auto write_sweep = [&](Database& db) {
+    const double now = now_seconds();
+    Statement insert_sweep =
+        db.prepare("INSERT INTO sweeps (name, request_json, priority, created_at) VALUES (?, ?, ?, ?)");
+    insert_sweep.bind_all(submission.name, submission.request_json, submission.priority, now);
+    insert_sweep.run();
+    SubmitResult out;
+    out.sweep_id = db.last_insert_rowid();
+    const std::string by_sweep = "sweep " + std::to_string(out.sweep_id);
+    std::vector<PendingEvent> events;
+    for (std::size_t k = 0; k < distinct.size(); ++k) {
+      const Prepared& item = distinct[k];
+      Statement select = db.prepare("SELECT j.state, j.stop_requested, r.status FROM jobs j "
+                                    "LEFT JOIN results r ON r.job_id = j.id WHERE j.id = ?");
+      select.bind(1, item.job_id);
+      if (!select.step()) throw StoreError("job " + std::to_string(item.job_id) + " vanished during its submission");
+      const std::string state = select.text(0);
+      const bool stop_requested = select.int64(1) != 0;
+      const bool unstable = select.text(2) == "unstable";
+      if (created[k] && state == "cancelled") {
+        Statement queue = db.prepare("UPDATE jobs SET state = 'queued', updated_at = ? WHERE id = ?");
+        queue.bind_all(now, item.job_id);
+        queue.run();
+        events.push_back({item.job_id, nullptr, "queued", "created by "});
+        continue;
+      }
+      if (!created[k]) ++out.reused;
+      if (state == "cancelled" || (state == "failed" && !unstable)) {
+        Statement requeue = db.prepare(
+            "UPDATE jobs SET state = 'queued', attempts = 0, max_attempts = ?, last_error = '', "
+            "priority = MAX(priority, ?), updated_at = ? WHERE id = ?");
+        requeue.bind_all(submission.max_attempts, submission.priority, now, item.job_id);
+        requeue.run();
+        events.push_back({item.job_id, state == "cancelled" ? "cancelled" : "failed", "queued", "submitted again by "});
+      } else {
+        Statement raise = db.prepare("UPDATE jobs SET priority = MAX(priority, ?), stop_requested = 0 WHERE id = ?");
+        raise.bind_all(submission.priority, item.job_id);
+        raise.run();
+        if (stop_requested) events.push_back({item.job_id, nullptr, nullptr, "cancellation withdrawn: needed by "});
+      }
+    }
+    for (const PendingEvent& event : events) {
+      add_event(db, event.job_id, event.from, event.to, event.why + by_sweep, std::nullopt);
+    }
+    for (std::size_t i = 0; i < submission.scenes.size(); ++i) {
+      const Prepared& item = distinct[distinct_of[i]];
+      Statement link = db.prepare("INSERT OR IGNORE INTO sweep_jobs (sweep_id, job_id, position) VALUES (?, ?, ?)");
+      link.bind_all(out.sweep_id, item.job_id, static_cast<std::int64_t>(i));
+      link.run();
+      out.job_ids.push_back(item.job_id);
+    }
+    out.jobs = static_cast<std::int64_t>(distinct.size());
+    return out;
+  };
+
+  // The jobs pass 2 created that no sweep took (a submission that failed after them): deleted,
+  // or, where even that fails (the disk still full), left 'cancelled' (never claimed) for the
+  // next submission to delete.
+  const auto forget_unlinked = [&](Database& db, const std::vector<std::int64_t>& ids) {
+    Transaction transaction(db, Transaction::Mode::immediate);
+    for (const std::int64_t id : ids) {
+      Statement remove = db.prepare(
+          "DELETE FROM jobs WHERE id = ? AND state = 'cancelled' AND NOT EXISTS (SELECT 1 FROM sweep_jobs WHERE "
+          "job_id = jobs.id) AND NOT EXISTS (SELECT 1 FROM job_events WHERE job_id = jobs.id)");
+      remove.bind(1, id);
+      remove.run();
     }
     transaction.commit();
-  });
-
-  // Pass 3: the sweep, whole. A job another sweep's cancellation stopped between the chunks
-  // (our links did not exist yet to keep it) is taken back here.
-  std::lock_guard lock(m_impl->mutex);
-  Database& db = m_impl->db;
-  Transaction transaction(db, Transaction::Mode::immediate);
-  const double now = now_seconds();
-  Statement insert_sweep = db.prepare("INSERT INTO sweeps (name, request_json, priority, created_at) VALUES (?, ?, ?, ?)");
-  insert_sweep.bind_all(submission.name, submission.request_json, submission.priority, now);
-  insert_sweep.run();
-  SubmitResult out;
-  out.sweep_id = db.last_insert_rowid();
-  const std::string by_sweep = "sweep " + std::to_string(out.sweep_id);
-  for (const PendingEvent& event : events) add_event(db, event.job_id, event.from, event.to, event.why + by_sweep, std::nullopt);
-  if (distinct.size() > k_submit_chunk) {
-    for (const Prepared& item : distinct) {
-      Statement state = db.prepare("SELECT state, stop_requested FROM jobs WHERE id = ?");
-      state.bind(1, item.job_id);
-      if (!state.step()) continue;
-      if (state.text(0) == "cancelled") {
-        Statement requeue = db.prepare("UPDATE jobs SET state = 'queued', attempts = 0, updated_at = ? WHERE id = ?");
-        requeue.bind_all(now, item.job_id);
-        requeue.run();
-        add_event(db, item.job_id, "cancelled", "queued", "submitted again by " + by_sweep, std::nullopt);
-      } else if (state.int64(1) != 0) {
-        Statement withdraw = db.prepare("UPDATE jobs SET stop_requested = 0 WHERE id = ?");
-        withdraw.bind(1, item.job_id);
-        withdraw.run();
-        add_event(db, item.job_id, nullptr, nullptr, "cancellation withdrawn: needed by " + by_sweep, std::nullopt);
+  };
+  {
+    std::lock_guard lock(m_impl->mutex);
+    if (!m_impl->unlinked_jobs.empty()) {
+      try {
+        forget_unlinked(m_impl->db, m_impl->unlinked_jobs);
+        m_impl->unlinked_jobs.clear();
+      } catch (const StoreError&) {
+        // Still no room: they stay unclaimable; tried again at the next submission.
       }
     }
   }
-  for (std::size_t i = 0; i < submission.scenes.size(); ++i) {
-    const Prepared& item = distinct[distinct_of[i]];
-    Statement link = db.prepare("INSERT OR IGNORE INTO sweep_jobs (sweep_id, job_id, position) VALUES (?, ?, ?)");
-    link.bind_all(out.sweep_id, item.job_id, static_cast<std::int64_t>(i));
-    link.run();
-    out.job_ids.push_back(item.job_id);
+
+  if (distinct.size() <= k_submit_chunk) {  // one transaction: all or nothing
+    std::lock_guard lock(m_impl->mutex);
+    Database& db = m_impl->db;
+    Transaction transaction(db, Transaction::Mode::immediate);
+    write_jobs(db, 0, distinct.size());
+    SubmitResult out = write_sweep(db);
+    transaction.commit();
+    return out;
   }
-  out.jobs = static_cast<std::int64_t>(distinct.size());
-  out.reused = reused;
-  transaction.commit();
-  return out;
+  try {
+    chunks([&](std::size_t begin, std::size_t end) {
+      std::lock_guard lock(m_impl->mutex);
+      Database& db = m_impl->db;
+      Transaction transaction(db, Transaction::Mode::immediate);
+      try {
+        write_jobs(db, begin, end);
+        transaction.commit();
+      } catch (...) {
+        // Rolled back: these ids were never stored (and may be another submission's soon).
+        for (std::size_t k = begin; k < end; ++k) created[k] = false;
+        throw;
+      }
+    });
+    std::lock_guard lock(m_impl->mutex);
+    Database& db = m_impl->db;
+    Transaction transaction(db, Transaction::Mode::immediate);
+    SubmitResult out = write_sweep(db);
+    transaction.commit();
+    return out;
+  } catch (...) {
+    std::vector<std::int64_t> ids;
+    for (std::size_t k = 0; k < distinct.size(); ++k) {
+      if (created[k] && distinct[k].job_id != 0) ids.push_back(distinct[k].job_id);
+    }
+    std::lock_guard lock(m_impl->mutex);
+    try {
+      forget_unlinked(m_impl->db, ids);
+    } catch (const StoreError&) {
+      m_impl->unlinked_jobs.insert(m_impl->unlinked_jobs.end(), ids.begin(), ids.end());
+    }
+    throw;
+  }
 }
 
 std::vector<SweepInfo> JobStore::list_sweeps() {
   Impl::Reading reading(*m_impl);
-  Statement select = reading.db().prepare(std::string(k_sweep_query) + "GROUP BY s.id ORDER BY s.id DESC");
+  Statement select = reading.db().prepare(k_sweep_query + "GROUP BY s.id ORDER BY s.id DESC");
   std::vector<SweepInfo> out;
   while (select.step()) out.push_back(read_sweep(select));
   return out;
 }
 
+std::vector<SweepInfo> JobStore::list_child_sweeps(std::int64_t parent_id) {
+  Impl::Reading reading(*m_impl);
+  Statement select = reading.db().prepare(k_sweep_query + "WHERE " + parent_of_sweep("s") +
+                                          " = ? GROUP BY s.id ORDER BY s.id DESC");
+  select.bind(1, parent_id);
+  std::vector<SweepInfo> out;
+  while (select.step()) out.push_back(read_sweep(select));
+  return out;
+}
+
+JobStore::ChangeStamp JobStore::change_stamp() {
+  std::lock_guard lock(m_impl->mutex);
+  Statement version = m_impl->db.prepare("PRAGMA data_version");
+  version.step();
+  return {version.int64(0), m_impl->db.total_changes()};
+}
+
+std::int64_t JobStore::read_count() const { return m_impl->reads.load(); }
+
 std::optional<SweepInfo> JobStore::get_sweep(std::int64_t sweep_id) {
   Impl::Reading reading(*m_impl);
-  Statement select = reading.db().prepare(std::string(k_sweep_query) + "WHERE s.id = ? GROUP BY s.id");
+  Statement select = reading.db().prepare(k_sweep_query + "WHERE s.id = ? GROUP BY s.id");
   select.bind(1, sweep_id);
   if (!select.step()) return std::nullopt;
   return read_sweep(select);
@@ -592,38 +693,59 @@ std::vector<JobInfo> JobStore::sweep_jobs(std::int64_t sweep_id) {
   return out;
 }
 
-// The sweep ?1 and its fc_search children, found as the server's sweep groups find them (the
-// child's request names its parent in "fc_search_parent"); CASE keeps json_* away from text
-// that is not JSON.
-constexpr const char* k_group_members =
-    "WITH member(sweep_id) AS ("
-    " SELECT id FROM sweeps WHERE id = ?1"
-    " UNION"
-    " SELECT c.id FROM sweeps c JOIN sweeps p ON p.id = ?1"
-    " WHERE (CASE WHEN json_valid(p.request_json) THEN json_type(p.request_json, '$.fc_search') END) IS NOT NULL"
-    " AND (CASE WHEN json_valid(c.request_json) THEN json_type(c.request_json, '$.fc_search_parent') END) = 'integer'"
-    " AND (CASE WHEN json_valid(c.request_json) THEN json_extract(c.request_json, '$.fc_search_parent') END) = ?1)";
+namespace {
+
+// The members of sweep groups (a sweep and, when it is an fc_search, its child sweeps: those
+// whose request's "fc_search_parent" names it), as (root, sweep_id) rows: of the one sweep ?1
+// (`one` true) or of every sweep as a root. Children are found through the index on the parent
+// expression; CASE keeps json_* away from text that is not JSON.
+std::string group_members(bool one) {
+  const std::string roots = one ? "SELECT id FROM sweeps WHERE id = ?1" : "SELECT id FROM sweeps";
+  return "WITH root(id) AS (" + roots + "), member(root, sweep_id) AS ("
+         " SELECT id, id FROM root"
+         " UNION"
+         " SELECT p.id, c.id FROM root r JOIN sweeps p ON p.id = r.id JOIN sweeps c ON " + parent_of_sweep("c") +
+         " = p.id"
+         " WHERE (CASE WHEN json_valid(p.request_json) THEN json_type(p.request_json, '$.fc_search') END) IS NOT NULL)";
+}
+
+// The particle-steps computed by each group's done jobs, each job once per group, each family's
+// preparation once per group (JobStore::computed_particle_steps), as (root, steps) rows.
+std::string computed_steps_query(bool one) {
+  return group_members(one) +
+         ", done AS (SELECT DISTINCT m.root, j.id, j.family_hash, COALESCE(j.particle_steps, 0) AS steps"
+         " FROM member m JOIN sweep_jobs sj ON sj.sweep_id = m.sweep_id JOIN jobs j ON j.id = sj.job_id"
+         " WHERE j.state = 'done'),"
+         " own AS (SELECT d.root, SUM(MAX(d.steps - COALESCE(f.preparation_particle_steps, 0), 0)) AS steps"
+         " FROM done d LEFT JOIN families f ON f.family_hash = d.family_hash GROUP BY d.root),"
+         " prep AS (SELECT x.root, SUM(f.preparation_particle_steps) AS steps"
+         " FROM (SELECT DISTINCT root, family_hash FROM done) x JOIN families f ON f.family_hash = x.family_hash"
+         " GROUP BY x.root)"
+         " SELECT r.id, COALESCE(own.steps, 0) + COALESCE(prep.steps, 0) FROM root r"
+         " LEFT JOIN own ON own.root = r.id LEFT JOIN prep ON prep.root = r.id";
+}
+
+}  // namespace
 
 std::int64_t JobStore::computed_particle_steps(std::int64_t sweep_id) {
-  const std::string sql =
-      std::string(k_group_members) +
-      ", done AS (SELECT j.id, j.family_hash, COALESCE(j.particle_steps, 0) AS steps FROM jobs j"
-      " WHERE j.state = 'done' AND j.id IN (SELECT sj.job_id FROM sweep_jobs sj"
-      " WHERE sj.sweep_id IN (SELECT sweep_id FROM member)))"
-      " SELECT COALESCE((SELECT SUM(MAX(d.steps - COALESCE(f.preparation_particle_steps, 0), 0)) FROM done d"
-      " LEFT JOIN families f ON f.family_hash = d.family_hash), 0)"
-      " + COALESCE((SELECT SUM(f.preparation_particle_steps) FROM families f"
-      " WHERE f.family_hash IN (SELECT family_hash FROM done)), 0)";
   Impl::Reading reading(*m_impl);
-  Statement select = reading.db().prepare(sql);
+  Statement select = reading.db().prepare(computed_steps_query(true));
   select.bind(1, sweep_id);
-  return select.step() ? select.int64(0) : 0;
+  return select.step() ? select.int64(1) : 0;
+}
+
+std::map<std::int64_t, std::int64_t> JobStore::computed_particle_steps_of_every_sweep() {
+  Impl::Reading reading(*m_impl);
+  Statement select = reading.db().prepare(computed_steps_query(false));
+  std::map<std::int64_t, std::int64_t> out;
+  while (select.step()) out.emplace(select.int64(0), select.int64(1));
+  return out;
 }
 
 std::vector<SweepJobRow> JobStore::list_sweep_jobs(std::int64_t sweep_id, const std::vector<JobState>& states) {
   // Numbers are taken only when the result holds numbers there.
   std::string sql =
-      std::string(k_group_members) +
+      group_members(true) +
       ", listed AS (SELECT j.*, CASE WHEN json_valid(r.result_json) THEN r.result_json END AS result, r.status AS status"
       " FROM jobs j LEFT JOIN results r ON r.job_id = j.id"
       " WHERE j.id IN (SELECT sj.job_id FROM sweep_jobs sj WHERE sj.sweep_id IN (SELECT sweep_id FROM member)))"
@@ -772,6 +894,12 @@ Metrics JobStore::metrics(double alive_within_s) {
   Statement families = db.prepare("SELECT COUNT(*) FROM families WHERE prepared_path IS NOT NULL");
   families.step();
   out.families_prepared = families.int64(0);
+  Statement rate = db.prepare(
+      "SELECT COALESCE(SUM(CASE WHEN json_valid(progress_json) AND "
+      "json_type(progress_json, '$.particle_steps_per_s') IN ('integer', 'real') "
+      "THEN json_extract(progress_json, '$.particle_steps_per_s') END), 0) FROM jobs WHERE state = 'running'");
+  rate.step();
+  out.particle_steps_per_s = rate.real(0);
   transaction.commit();
   return out;
 }
