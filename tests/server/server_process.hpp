@@ -108,7 +108,6 @@ class ServerProcess {
   std::string stdout_text() const { return read_file(m_out); }
   std::string stderr_text() const { return read_file(m_err); }
   const std::string& url_host() const { return m_url_host; }
-  pid_t pid() const { return m_pid; }
   // The resident set size (VmRSS of /proc/PID/status) in bytes; 0 when it cannot be read.
   std::size_t rss_bytes() const {
     std::ifstream status("/proc/" + std::to_string(m_pid) + "/status");
