@@ -694,7 +694,9 @@ std::int64_t FcSearchDriver::pass() {
     if (m_finished.contains(sweep.id)) continue;
     // A search is evaluated again only once one of its jobs or sweeps changed (a new history
     // event, a new child, a cancellation) or the free workers did.
-    std::vector<std::int64_t> seen{m_free_workers, sweep.cancelled_at ? 1 : 0, sweep.last_event_id};
+    // (Free workers as the searches read them: none while every worker is busy, however many wait.)
+    std::vector<std::int64_t> seen{std::max<std::int64_t>(0, m_free_workers), sweep.cancelled_at ? 1 : 0,
+                                   sweep.last_event_id};
     for (const auto& child : group.children) {
       seen.insert(seen.end(), {child.id, child.last_event_id, child.cancelled_at ? 1 : 0});
     }
