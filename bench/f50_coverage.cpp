@@ -1,7 +1,8 @@
 // Coverage of the f_c search's 95 % interval on synthetic sides: each search runs the design of
 // server/search (next_round, 2 workers: rounds of 2 runs) against sides drawn from a logistic
 // band P(flow | f) = 1/(1 + exp(-(ln f - ln f_50)/w)) with a known f_50, one fresh seed a run,
-// and counts how often the interval it stops with holds the true f_50.
+// and counts how often the interval it stops with holds the true f_50 (conv_covered: among the
+// searches that met ci, the ones an early stop on runs that look sharp would hurt).
 //
 //   build/bench/f50_coverage [--searches 1000] [--ci 0.1] [--max-jobs 64] [--workers 2]
 //                            [--w 0.02,0.05,0.1,0.15,0.2] [--seed 1] [--offset 0.5] [--grid]
@@ -133,12 +134,12 @@ int main(int argc, char** argv) {
   for (std::size_t k = 0; k < pool.size(); ++k) pool[k] = k + 1;
   std::printf("# f50_coverage: %d searches per w, ci %.3g, max_jobs %d, %d workers, prior centre off by exp(U(-%.2g, %.2g)), seed %llu\n",
               searches, options.ci, options.max_jobs, workers, offset, offset, static_cast<unsigned long long>(seed));
-  std::printf("%-6s %-9s %-10s %-10s %-10s %-12s%s\n", "w", "covered", "converged", "runs_mean", "runs_med",
-              "half_width", grid ? "  grid_covered grid_runs_mean ratio" : "");
+  std::printf("%-6s %-9s %-10s %-12s %-10s %-10s %-12s%s\n", "w", "covered", "converged", "conv_covered", "runs_mean",
+              "runs_med", "half_width", grid ? "  grid_covered grid_runs_mean ratio" : "");
   for (double w : widths) {
     std::mt19937_64 rng(seed * 1000003ULL + static_cast<std::uint64_t>(w * 1e6));
     std::uniform_real_distribution<double> shift(-offset, offset);
-    int covered = 0, converged = 0, grid_covered = 0;
+    int covered = 0, converged = 0, converged_covered = 0, grid_covered = 0;
     double half_width_sum = 0.0, grid_runs = 0.0;
     std::vector<int> runs;
     for (int s = 0; s < searches; ++s) {
@@ -147,6 +148,7 @@ int main(int argc, char** argv) {
       const auto out = run_search(rng, w, ln_f50, f_est, options, workers, pool);
       covered += out.covered;
       converged += out.converged;
+      converged_covered += out.converged && out.covered;
       half_width_sum += out.half_width;
       runs.push_back(out.runs);
       if (grid) {
@@ -158,8 +160,10 @@ int main(int argc, char** argv) {
     double mean_runs = 0.0;
     for (int r : runs) mean_runs += r;
     mean_runs /= searches;
-    std::printf("%-6.3g %-9.3f %-10.3f %-10.1f %-10.1f %-12.3f", w, static_cast<double>(covered) / searches,
-                static_cast<double>(converged) / searches, mean_runs, median(runs), half_width_sum / searches);
+    std::printf("%-6.3g %-9.3f %-10.3f %-12.3f %-10.1f %-10.1f %-12.3f", w, static_cast<double>(covered) / searches,
+                static_cast<double>(converged) / searches,
+                converged > 0 ? static_cast<double>(converged_covered) / converged : 0.0, mean_runs, median(runs),
+                half_width_sum / searches);
     if (grid) {
       std::printf("  %-12.3f %-14.1f %.2f", static_cast<double>(grid_covered) / searches, grid_runs / searches,
                   grid_runs / searches / mean_runs);
