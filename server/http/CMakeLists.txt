@@ -2,7 +2,6 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(CLI11 REQUIRED)
-pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 # The result schema is data: embedded verbatim, complete results are checked against it.
 set(_jamflow_result_schema ${CMAKE_SOURCE_DIR}/schema/result.schema.json)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_jamflow_result_schema})
@@ -32,7 +31,7 @@ target_include_directories(jamflow_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 # The kernel is linked for parse_scene/canonical_text only (validation of every scene).
 target_link_libraries(jamflow_server_lib
   PUBLIC jamflow_store jamflow_analysis jamflow_search nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE jamflow_kernel jamflow_common PkgConfig::HTTPLIB PkgConfig::XXHASH CLI11::CLI11)
+  PRIVATE jamflow_kernel jamflow_common PkgConfig::HTTPLIB CLI11::CLI11)
 add_executable(jamflow-server main.cpp)
 target_link_libraries(jamflow-server PRIVATE jamflow_server_lib)
 

@@ -13,9 +13,9 @@
 #include <memory>
 #include <utility>
 
-#include <xxhash.h>
 
 #include "guarded_listener.hpp"
+#include "jamflow/hash.hpp"
 #include "jamflow/http/request_error.hpp"
 
 namespace jamflow::http {
@@ -23,28 +23,6 @@ namespace jamflow::http {
 namespace {
 
 constexpr const char* k_content_hash_header = "X-Content-Hash";
-
-// XXH3-128 over bytes that arrive in pieces; the same digits as jamflow::hash128_hex of them all.
-class StreamingHash {
- public:
-  StreamingHash() : m_state(XXH3_createState(), &XXH3_freeState) {
-    if (!m_state || XXH3_128bits_reset(m_state.get()) != XXH_OK) throw std::bad_alloc();
-  }
-  void update(const char* data, std::size_t size) { XXH3_128bits_update(m_state.get(), data, size); }
-  std::string hex() const {
-    const XXH128_hash_t digest = XXH3_128bits_digest(m_state.get());
-    static constexpr char k_digits[] = "0123456789abcdef";
-    std::string out;
-    out.reserve(32);
-    for (const XXH64_hash_t lane : {digest.high64, digest.low64}) {
-      for (int shift = 60; shift >= 0; shift -= 4) out.push_back(k_digits[(lane >> shift) & 0xf]);
-    }
-    return out;
-  }
-
- private:
-  std::unique_ptr<XXH3_state_t, XXH_errorcode (*)(XXH3_state_t*)> m_state;
-};
 
 std::string folder_of(const std::string& path) {
   const std::filesystem::path parent = std::filesystem::path(path).parent_path();
@@ -125,7 +103,7 @@ ReceivedState receive_state(const httplib::Request& req, const httplib::ContentR
     }
   }
   ReceivedState state(target);
-  StreamingHash hash;
+  Hash128Stream hash;
   std::size_t received = 0;
   bool too_big = false;
   int write_error = 0;
