@@ -29,6 +29,6 @@ add_executable(flowing_fit_coverage flowing_fit_coverage.cpp)
 target_link_libraries(flowing_fit_coverage PRIVATE jamflow_analysis)
 # The f_c search's interval coverage on synthetic sides (docs/analysis.md, "f_c as a measurement").
 add_executable(f50_coverage f50_coverage.cpp)
-target_link_libraries(f50_coverage PRIVATE jamflow_search)
+target_link_libraries(f50_coverage PRIVATE jamflow_search_design)
 add_executable(f50_estimate f50_estimate.cpp)
 target_link_libraries(f50_estimate PRIVATE jamflow_analysis)

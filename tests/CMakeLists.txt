@@ -5,7 +5,7 @@ set(JAMFLOW_REFERENCE_DIR "${CMAKE_SOURCE_DIR}/../shared/reference" CACHE PATH
 # is that of the optimised binaries it drives, while at -O3 its compile time was most of CI's
 # build (server_test.cpp: 51 s of CPU at -O3, 23 s at -O0 on a Skylake-SP at 2.0 GHz). Kernel
 # and stress tests keep the build type's level: their own loops (brute-force references) work.
-set(_jamflow_unoptimised_test_dirs analysis client cluster dashboard search server store)
+set(_jamflow_unoptimised_test_dirs analysis client cluster dashboard search server store sweep)
 file(GLOB _jamflow_test_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
 list(SORT _jamflow_test_dirs)
 foreach(dir ${_jamflow_test_dirs})

@@ -22,7 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "jamflow/http/server.hpp"
-#include "jamflow/http/sweep_request.hpp"
+#include "jamflow/sweep/sweep_request.hpp"
 #include "jamflow/store/job_store.hpp"
 
 namespace {
@@ -69,7 +69,7 @@ Row measure(int searches, int series, int repeats) {
       for (int i = 0; i < series; ++i) {
         const double value = 0.85 + 1e-6 * (series * k + i);
         phi0.push_back(value);
-        submission.scenes.push_back(jamflow::http::make_scene(defaults, value, 10.0, 0.0, 1));
+        submission.scenes.push_back(jamflow::sweep::make_scene(defaults, value, 10.0, 0.0, 1));
       }
       submission.name = "search " + std::to_string(k);
       submission.request_json =

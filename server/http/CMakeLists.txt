@@ -8,11 +8,6 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_jamflow_result
 file(READ ${_jamflow_result_schema} JAMFLOW_RESULT_SCHEMA)
 configure_file(src/result_schema.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/result_schema.hpp @ONLY)
 add_library(jamflow_server_lib STATIC
-  src/sweep_request.cpp
-  src/job_points.cpp
-  src/fc_search.cpp
-  src/f50_search.cpp
-  src/pressure_source.cpp
   src/views.cpp
   src/query_number.cpp
   src/request_guard.cpp
@@ -30,7 +25,7 @@ target_include_directories(jamflow_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_BINARY_DIR}/generated)
 # The kernel is linked for parse_scene/canonical_text only (validation of every scene).
 target_link_libraries(jamflow_server_lib
-  PUBLIC jamflow_store jamflow_analysis jamflow_search nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC jamflow_store jamflow_analysis jamflow_sweep jamflow_search nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE jamflow_kernel jamflow_common PkgConfig::HTTPLIB CLI11::CLI11)
 add_executable(jamflow-server main.cpp)
 target_link_libraries(jamflow-server PRIVATE jamflow_server_lib)

@@ -27,7 +27,7 @@
 
 #include "jamflow/analysis/analysis.hpp"
 #include "jamflow/http/server.hpp"
-#include "jamflow/http/sweep_request.hpp"
+#include "jamflow/sweep/sweep_request.hpp"
 #include "jamflow/scene.hpp"
 #include "jamflow/simulation.hpp"
 #include "jamflow/store/job_store.hpp"
@@ -1858,7 +1858,7 @@ TEST_F(ServerFixture, FcSearchPiJobStopsAfterThePreparationAndStaysOutOfThePress
   };
   const auto relaxation = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", json::object()}});
   const json quick = f0_scene(relaxation);
-  EXPECT_EQ(quick.at("stop"), json({{"rule", "fixed"}, {"time", jh::k_pi_job_production_time}}));
+  EXPECT_EQ(quick.at("stop"), json({{"rule", "fixed"}, {"time", jamflow::sweep::k_pi_job_production_time}}));
   const auto static_run = post_sweep({{"phi0", {0.86}}, {"H", {100}}, {"fc_search", {{"pi_job", "static_run"}}}});
   EXPECT_EQ(f0_scene(static_run).at("stop").at("rule"), "steady");
 
@@ -1871,7 +1871,7 @@ TEST_F(ServerFixture, FcSearchPiJobStopsAfterThePreparationAndStaysOutOfThePress
     if (scene.at("phi0") == 0.85) {
       result["status"] = "flowing";
       result["stop_reason"] = "fixed_time";
-      result["production_time"] = jh::k_pi_job_production_time;
+      result["production_time"] = jamflow::sweep::k_pi_job_production_time;
       result["Q"] = 40.0 * ja::flux_threshold(100.0);
       result["plate_pressure"] = 3.0 * Pi;  // the preparation flow's pressure, not Pi
     }

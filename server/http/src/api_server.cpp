@@ -18,15 +18,15 @@
 
 #include "continuum_view.hpp"
 #include "dashboard.hpp"
-#include "f50_search.hpp"
-#include "fc_search.hpp"
+#include "jamflow/search/search_driver.hpp"
 #include "guarded_listener.hpp"
 #include "jamflow/common/exclusive_lock.hpp"
 #include "jamflow/common/file_identity.hpp"
 #include "jamflow/http/request_error.hpp"
-#include "jamflow/http/sweep_request.hpp"
+#include "jamflow/sweep/invalid_request.hpp"
+#include "jamflow/sweep/sweep_request.hpp"
 #include "jamflow/scene.hpp"
-#include "job_points.hpp"
+#include "jamflow/sweep/job_points.hpp"
 #include "lease_api.hpp"
 #include "query_number.hpp"
 #include "request_guard.hpp"
@@ -64,6 +64,8 @@ void write_error(httplib::Response& res, const std::exception_ptr& error) {
     std::rethrow_exception(error);
   } catch (const RequestError& e) {
     write_error_body(res, e.status(), e.field(), e.what());
+  } catch (const sweep::InvalidRequest& e) {
+    write_error_body(res, 400, e.field(), e.what());
   } catch (const SceneError& e) {
     write_error_body(res, 400, e.field(), e.what());
   } catch (const store::QueueFull& e) {
@@ -138,12 +140,12 @@ bool query_flag(const httplib::Request& req, const std::string& key) {
 }
 
 // ?source=static|arrested, given at most once; absent is static (pressure_source.hpp).
-PressureSource query_pressure_source(const httplib::Request& req) {
-  if (!req.has_param("source")) return PressureSource::static_relaxed;
+sweep::PressureSource query_pressure_source(const httplib::Request& req) {
+  if (!req.has_param("source")) return sweep::PressureSource::static_relaxed;
   const std::string text = req.get_param_value("source");
-  const auto source = parse_pressure_source(text);
+  const auto source = sweep::parse_pressure_source(text);
   if (req.get_param_value_count("source") > 1 || !source) {
-    throw RequestError(400, "source", std::string("source must be one of ") + k_pressure_source_values +
+    throw RequestError(400, "source", std::string("source must be one of ") + sweep::k_pressure_source_values +
                                           " (given once); got '" + text + "'");
   }
   return *source;
@@ -209,7 +211,7 @@ struct ApiServer::Impl {
   // Taken before the store opens; dropped by the kernel when this process dies.
   common::ExclusiveLock server_lock;
   store::JobStore store;
-  FcSearchDriver driver;
+  search::FcSearchDriver driver;
   common::FileIdentity db_identity;  // the file opened at start-up, compared in /healthz and before writes
   std::string startup_check;         // PRAGMA quick_check at start-up: "ok" or the defects
   GuardPolicy guard;
@@ -344,9 +346,9 @@ struct ApiServer::Impl {
     return problems;
   }
 
-  SweepGroup group_or_404(const std::string& id_text, const std::string& field = "id") {
+  sweep::SweepGroup group_or_404(const std::string& id_text, const std::string& field = "id") {
     const std::int64_t id = parse_id(id_text, field);
-    auto group = load_group(store, id);
+    auto group = sweep::load_group(store, id);
     if (!group) throw RequestError(404, field, "no sweep with id " + std::to_string(id));
     return std::move(*group);
   }
@@ -388,7 +390,7 @@ struct ApiServer::Impl {
     } catch (const json::exception& e) {  // syntax errors, and numbers beyond double range
       throw RequestError(400, std::nullopt, std::string("malformed JSON: ") + e.what());
     }
-    const SweepPlan plan = parse_sweep_request(doc, options.max_jobs_per_sweep);
+    const sweep::SweepPlan plan = sweep::parse_sweep_request(doc, options.max_jobs_per_sweep);
     store::SweepSubmission submission;
     submission.name = plan.name;
     submission.request_json = doc.dump();
@@ -443,18 +445,18 @@ struct ApiServer::Impl {
       json sweeps = json::array();
       const double now = now_seconds();
       const auto steps = store.computed_particle_steps_of_every_sweep();
-      for (const auto& group : sweep_groups(store.list_sweeps())) {
+      for (const auto& group : sweep::sweep_groups(store.list_sweeps())) {
         const auto found = steps.find(group.root.id);
         sweeps.push_back(sweep_json(group, now, found == steps.end() ? 0 : found->second));
       }
       write_json(res, 200, {{"sweeps", sweeps}});
     }));
     server.Get(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      const SweepGroup group = group_or_404(req.matches[1]);
+      const sweep::SweepGroup group = group_or_404(req.matches[1]);
       write_json(res, 200, sweep_json(group, now_seconds(), store.computed_particle_steps(group.root.id)));
     }));
     server.Delete(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      const SweepGroup group = group_or_404(req.matches[1]);
+      const sweep::SweepGroup group = group_or_404(req.matches[1]);
       store::CancelResult total;
       // Children first, so that jobs they share with the parent are cancelled, not kept.
       std::vector<std::int64_t> order;
@@ -474,17 +476,14 @@ struct ApiServer::Impl {
     }));
     server.Get(R"(/v1/sweeps/([^/]+)/flux)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
-      write_json(res, 200, flux_json(group.root.id, load_points(store, group)));
+      write_json(res, 200, flux_json(group.root.id, sweep::load_points(store, group)));
     }));
     server.Get(R"(/v1/sweeps/([^/]+)/fc)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
-      const auto points = load_points(store, group);
+      const auto points = sweep::load_points(store, group);
       json search = nullptr;
-      if (auto request = search_request(group.request)) {
-        const bool cancelled = group.root.cancelled_at.has_value();
-        search = request->method == FcSearchRequest::Method::f50
-                     ? f50_search_json(evaluate_f50_search(*request, points, cancelled, 0))
-                     : search_json(evaluate_search(*request, points, cancelled));
+      if (auto request = sweep::stored_fc_search(group.request)) {
+        search = search::search_report(*request, points, group.root.cancelled_at.has_value());
       }
       write_json(res, 200, fc_json(group.root.id, points, std::move(search)));
     }));
@@ -492,8 +491,8 @@ struct ApiServer::Impl {
       const auto group = group_or_404(req.matches[1]);
       const auto fit_min = query_number(req, "fit_min", 0.0, 1.0);
       const auto fit_max = query_number(req, "fit_max", 0.0, 1.0);
-      const PressureSource source = query_pressure_source(req);
-      write_json(res, 200, pressure_json(group.root.id, load_points(store, group), source, fit_min, fit_max));
+      const sweep::PressureSource source = query_pressure_source(req);
+      write_json(res, 200, pressure_json(group.root.id, sweep::load_points(store, group), source, fit_min, fit_max));
     }));
     server.Get(R"(/v1/sweeps/([^/]+)/collapse)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
@@ -502,14 +501,14 @@ struct ApiServer::Impl {
       phi_c.per_H = query_flag(req, "phi_c_per_H");
       phi_c.source = query_pressure_source(req);
       const double eps_max = query_number(req, "eps_max", 0.0, 100.0).value_or(1.0);
-      std::vector<JobPoint> pressure;
+      std::vector<sweep::JobPoint> pressure;
       if (req.has_param("pressure_sweep")) {
         const auto pressure_group = group_or_404(req.get_param_value("pressure_sweep"), "pressure_sweep");
-        pressure = load_points(store, pressure_group);
+        pressure = sweep::load_points(store, pressure_group);
         phi_c.pressure_points = &pressure;
         phi_c.pressure_sweep = pressure_group.root.id;
       }
-      auto points = load_points(store, group);
+      auto points = sweep::load_points(store, group);
       json with = json::array();
       if (req.has_param("with")) {
         // ?with=ID[,ID...]: other sweeps' points join the tables (e.g. Q(f) grids of several H
@@ -522,7 +521,7 @@ struct ApiServer::Impl {
           const std::size_t comma = text.find(',', start);
           const auto other = group_or_404(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start), "with");
           with.push_back(other.root.id);
-          for (auto& p : load_points(store, other)) {
+          for (auto& p : sweep::load_points(store, other)) {
             if (seen.insert(p.id).second) points.push_back(std::move(p));
           }
           if (comma == std::string::npos) break;

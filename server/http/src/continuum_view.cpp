@@ -1,7 +1,7 @@
 // The continuum endpoints' bodies: the stateless model and the model fitted to a sweep.
 #include "continuum_view.hpp"
 
-#include "pressure_source.hpp"
+#include "jamflow/sweep/pressure_source.hpp"
 
 #include <algorithm>
 #include <cstdlib>
@@ -12,7 +12,7 @@
 
 #include "jamflow/analysis/analysis.hpp"
 #include "jamflow/http/request_error.hpp"
-#include "jamflow/http/sweep_request.hpp"
+#include "jamflow/sweep/sweep_request.hpp"
 #include "query_number.hpp"
 
 namespace jamflow::http {
@@ -167,7 +167,7 @@ SweepFitData prepare(const std::vector<store::JobInfo>& jobs, const ContinuumQue
       relaxed[key].first += *m.Pi;
       relaxed[key].second += 1;
     }
-    if (m.f == 0.0 && std::isfinite(m.plate_pressure) && !ended_at_the_switch(m.f, m.production_time)) {
+    if (m.f == 0.0 && std::isfinite(m.plate_pressure) && !sweep::ended_at_the_switch(m.f, m.production_time)) {
       static_runs[key].first += m.plate_pressure;
       static_runs[key].second += 1;
     }
@@ -181,10 +181,10 @@ SweepFitData prepare(const std::vector<store::JobInfo>& jobs, const ContinuumQue
   // static pressure Pi per placement: pressure_source.hpp). They enter only through
   // phi0 > phi_c (each channel's Pi is measured), so without a fit phi_c is set below every phi0.
   ja::ContinuumParams fixed;
-  std::vector<JobPoint> points;
+  std::vector<sweep::JobPoint> points;
   points.reserve(jobs.size());
-  for (const auto& job : jobs) points.push_back(to_point(job));
-  const auto pfit = ja::fit_pressure(pressure_data(select_pressure(points, PressureSource::static_relaxed).rows));
+  for (const auto& job : jobs) points.push_back(sweep::to_point(job));
+  const auto pfit = ja::fit_pressure(sweep::pressure_data(sweep::select_pressure(points, sweep::PressureSource::static_relaxed).rows));
   double smallest_phi0 = 1.0;
   for (const auto& m : data.measured) smallest_phi0 = std::min(smallest_phi0, m.phi0);
   if (pfit.ok && pfit.phi_c < smallest_phi0) {
@@ -330,12 +330,12 @@ ContinuumQuery continuum_query(const httplib::Request& req) {
   return query;
 }
 
-std::vector<store::JobInfo> group_jobs(store::JobStore& store, const SweepGroup& group) {
+std::vector<store::JobInfo> group_jobs(store::JobStore& store, const sweep::SweepGroup& group) {
   std::vector<store::JobInfo> jobs;
   std::set<std::int64_t> seen;
   // Replicas of a converged search's bracket ends (fc_search.replicas) stay out: near-duplicate
   // runs one unit in the last place apart, which would move the measured f_c off the search's.
-  const auto replicas = replica_forces(group);
+  const auto replicas = sweep::replica_forces(group);
   auto is_replica = [&](const store::JobInfo& job) {
     if (replicas.empty()) return false;
     const json scene = json::parse(job.scene_json, nullptr, false);

@@ -11,7 +11,7 @@
 
 #include "jamflow/analysis/continuum_fit.hpp"
 #include "jamflow/store/job_store.hpp"
-#include "job_points.hpp"
+#include "jamflow/sweep/job_points.hpp"
 
 namespace jamflow::http {
 
@@ -39,7 +39,7 @@ struct ContinuumQuery {
 ContinuumQuery continuum_query(const httplib::Request& req);
 
 // Every job of the group (root and fc_search children), each once.
-std::vector<store::JobInfo> group_jobs(store::JobStore& store, const SweepGroup& group);
+std::vector<store::JobInfo> group_jobs(store::JobStore& store, const sweep::SweepGroup& group);
 
 // The fit of mu_s, mu_2, I_0 to the sweep's finished results, the predicted f_c and Q(f) beside
 // the measured ones per (phi0, H), and the local mu(I) points used.

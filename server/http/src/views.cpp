@@ -1,8 +1,9 @@
 // Response bodies: the sweep summaries, the paper's analysis tables, jobs and metrics.
 #include "views.hpp"
 
-#include "f50_search.hpp"
-#include "fc_search.hpp"
+#include "jamflow/search/f50_search.hpp"
+#include "jamflow/search/bisection_search.hpp"
+#include "jamflow/search/search_driver.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -13,7 +14,7 @@
 
 #include "jamflow/analysis/analysis.hpp"
 #include "jamflow/http/request_error.hpp"
-#include "jamflow/http/sweep_request.hpp"
+#include "jamflow/sweep/sweep_request.hpp"
 
 namespace jamflow::http {
 
@@ -41,16 +42,16 @@ json quality_json(const ja::CollapseQuality& q) {
 }
 
 // Finished forced points with a usable result, by (phi0, H).
-std::map<std::pair<double, double>, std::vector<const JobPoint*>> flux_series(const std::vector<JobPoint>& points,
+std::map<std::pair<double, double>, std::vector<const sweep::JobPoint*>> flux_series(const std::vector<sweep::JobPoint>& points,
                                                                               bool include_unstable) {
-  std::map<std::pair<double, double>, std::vector<const JobPoint*>> out;
+  std::map<std::pair<double, double>, std::vector<const sweep::JobPoint*>> out;
   for (const auto& p : points) {
     if (p.f <= 0.0 || !p.has_result) continue;
     if (!include_unstable && (p.status == "unstable" || p.state != store::JobState::done)) continue;
     out[{p.phi0, p.H}].push_back(&p);
   }
   for (auto& [key, series] : out) {
-    std::sort(series.begin(), series.end(), [](const JobPoint* a, const JobPoint* b) {
+    std::sort(series.begin(), series.end(), [](const sweep::JobPoint* a, const sweep::JobPoint* b) {
       return std::pair(a->f, a->seed) < std::pair(b->f, b->seed);
     });
   }
@@ -58,11 +59,11 @@ std::map<std::pair<double, double>, std::vector<const JobPoint*>> flux_series(co
 }
 
 // The points that answer at their force: no replica, nothing superseded (a classified run where
-// a full-rule one ran, an unsettled run its extension ran on; superseded_points), as the f_c
+// a full-rule one ran, an unsettled run its extension ran on; sweep::superseded_points), as the f_c
 // search reads them.
-std::vector<const JobPoint*> answering(const std::vector<const JobPoint*>& series) {
-  const auto superseded = superseded_points(series);
-  std::vector<const JobPoint*> out;
+std::vector<const sweep::JobPoint*> answering(const std::vector<const sweep::JobPoint*>& series) {
+  const auto superseded = sweep::superseded_points(series);
+  std::vector<const sweep::JobPoint*> out;
   for (const auto* p : series) {
     if (!p->replica && !superseded.contains(p)) out.push_back(p);
   }
@@ -72,7 +73,7 @@ std::vector<const JobPoint*> answering(const std::vector<const JobPoint*>& serie
 // The points the f_c rule reads: a jammed run counts with Q = 0 (its window mean may still
 // hold the decay before the arrest); a replica of a converged search's bracket end
 // (fc_search.replicas) does not count: it is a statement about the bracket, not a point of it.
-std::vector<ja::FluxPoint> to_flux(const std::vector<const JobPoint*>& series) {
+std::vector<ja::FluxPoint> to_flux(const std::vector<const sweep::JobPoint*>& series) {
   std::vector<ja::FluxPoint> out;
   for (const auto* p : answering(series)) out.push_back({p->f, p->threshold_Q(), p->Q_err});
   return out;
@@ -92,18 +93,18 @@ json threshold_json(const ja::Crossing& c) {
   return {{"state", c.state}, {"phi_c", opt(c.crossing)}, {"phi0_below", opt(c.below)}, {"phi0_above", opt(c.above)}};
 }
 
-ja::PressureFit combined_fit(const PressureSelection& selection, std::optional<double> fit_min,
+ja::PressureFit combined_fit(const sweep::PressureSelection& selection, std::optional<double> fit_min,
                              std::optional<double> fit_max) {
-  return ja::fit_pressure(pressure_data(selection.rows), {fit_min, fit_max});
+  return ja::fit_pressure(sweep::pressure_data(selection.rows), {fit_min, fit_max});
 }
 
 // Each H's pressure fit (all its points), by H.
-std::map<double, ja::PressureFit> per_H_fits(const PressureSelection& selection, std::optional<double> fit_min,
+std::map<double, ja::PressureFit> per_H_fits(const sweep::PressureSelection& selection, std::optional<double> fit_min,
                                              std::optional<double> fit_max) {
-  std::map<double, std::vector<PressureRow>> by_H;
+  std::map<double, std::vector<sweep::PressureRow>> by_H;
   for (const auto& row : selection.rows) by_H[row.job->H].push_back(row);
   std::map<double, ja::PressureFit> out;
-  for (const auto& [H, rows] : by_H) out[H] = ja::fit_pressure(pressure_data(rows), {fit_min, fit_max});
+  for (const auto& [H, rows] : by_H) out[H] = ja::fit_pressure(sweep::pressure_data(rows), {fit_min, fit_max});
   return out;
 }
 
@@ -117,7 +118,7 @@ json per_H_json(const std::map<double, double>& phi_c_per_H, bool requested) {
 
 }  // namespace
 
-json sweep_json(const SweepGroup& group, double now, std::int64_t computed_steps) {
+json sweep_json(const sweep::SweepGroup& group, double now, std::int64_t computed_steps) {
   store::StateCounts counts = group.root.counts;
   const std::int64_t steps_done = computed_steps;
   double rate = group.root.particle_steps_per_s;
@@ -164,7 +165,7 @@ json sweep_json(const SweepGroup& group, double now, std::int64_t computed_steps
           {"children", children}};
 }
 
-json flux_json(std::int64_t sweep_id, const std::vector<JobPoint>& points) {
+json flux_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points) {
   json series = json::array();
   for (const auto& [key, list] : flux_series(points, true)) {
     json rows = json::array();
@@ -178,16 +179,16 @@ json flux_json(std::int64_t sweep_id, const std::vector<JobPoint>& points) {
   return {{"sweep_id", sweep_id}, {"series", series}};
 }
 
-json fc_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, json search) {
+json fc_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points, json search) {
   json series = json::array();
   for (const auto& [key, list] : flux_series(points, false)) {
     const auto c = ja::critical_force(key.second, to_flux(list));
     // A bracket end resting on a run that hit max_time while Q still drifted is not settled.
     series.push_back({{"phi0", key.first}, {"H", key.second}, {"Q_threshold", c.threshold}, {"state", c.state},
                       {"f_c", opt(c.crossing)}, {"f_low", opt(c.below)}, {"f_high", opt(c.above)},
-                      {"unsettled", unsettled_bracket_ends(answering(list), c.below, c.above)},
+                      {"unsettled", search::unsettled_bracket_ends(answering(list), c.below, c.above)},
                       {"points", list.size()},
-                      {"f50", f50_estimate_json(grid_f50(key.second, answering(list)))}});
+                      {"f50", search::f50_estimate_json(search::grid_f50(key.second, answering(list)))}});
   }
   return {{"sweep_id", sweep_id},
           {"rule", "f_c is the smallest f at which Q > Q_th = 1e-4 (H/d0)^2 Q0; f_low is the largest f below f_c "
@@ -198,17 +199,17 @@ json fc_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, json se
           {"search", std::move(search)}};
 }
 
-json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, PressureSource source,
+json pressure_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points, sweep::PressureSource source,
                    std::optional<double> fit_min, std::optional<double> fit_max) {
-  const PressureSelection selection = select_pressure(points, source);
-  std::map<double, std::vector<PressureRow>> by_H;
+  const sweep::PressureSelection selection = sweep::select_pressure(points, source);
+  std::map<double, std::vector<sweep::PressureRow>> by_H;
   for (const auto& row : selection.rows) by_H[row.job->H].push_back(row);
   json series = json::array();
   std::vector<ja::ChannelPhiC> channels;
   for (const auto& [H, list] : by_H) {
     json rows = json::array();
     for (const auto& row : list) {
-      const JobPoint* a = row.arrested;
+      const sweep::JobPoint* a = row.arrested;
       rows.push_back({{"phi0", row.job->phi0_realised}, {"phi0_requested", row.job->phi0}, {"P", row.P},
                       {"P_err", row.P_err}, {"seed", row.job->seed}, {"job_id", row.job->id},
                       {"stop_rule", row.job->stop_rule},
@@ -216,7 +217,7 @@ json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, P
                       {"P_arrested_err", a ? json(a->P_err) : json(nullptr)},
                       {"arrested_job_id", a ? json(a->id) : json(nullptr)}});
     }
-    const auto data = pressure_data(list);
+    const auto data = sweep::pressure_data(list);
     const auto fit = ja::fit_pressure(data, {fit_min, fit_max});
     if (fit.ok) channels.push_back({H, fit.phi_c, fit.phi_c_err});
     series.push_back({{"H", H},
@@ -234,7 +235,7 @@ json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, P
                       {"seed", p->seed}, {"status", p->status}, {"stop_reason", p->stop_reason}, {"Q", p->Q},
                       {"Q_threshold", Q_th}, {"P", p->P}, {"reason", reason.str()}});
   }
-  const auto all = pressure_data(selection.rows);
+  const auto all = sweep::pressure_data(selection.rows);
   const auto finite = ja::fit_finite_size(channels);
   json used = json::array();
   for (const auto& c : channels) used.push_back({{"H", c.H}, {"phi_c", c.phi_c}, {"phi_c_err", c.phi_c_err}});
@@ -254,8 +255,8 @@ json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, P
                       {"dof", finite.dof},
                       {"scale", finite.ok ? json(finite.scale) : json(nullptr)}};
   return {{"sweep_id", sweep_id},
-          {"source", pressure_source_name(source)},
-          {"rule_source", source == PressureSource::static_relaxed
+          {"source", sweep::pressure_source_name(source)},
+          {"rule_source", source == sweep::PressureSource::static_relaxed
                               ? "P is the static pressure Pi of each (phi0, H, seed) placement, FIRE-relaxed at f = 0 "
                                 "(relaxed.plate_pressure; a stop.rule static job of the family when there is one); "
                                 "P_arrested is the plate pressure of the family's dynamic f = 0 run where it arrested"
@@ -272,10 +273,10 @@ json pressure_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, P
             {"threshold", threshold_json(ja::threshold_phi_c(all))}}}};
 }
 
-json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, const PhiCSource& phi_c_source,
+json collapse_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points, const PhiCSource& phi_c_source,
                    double eps_max) {
-  const std::vector<JobPoint>& pressure = phi_c_source.pressure_points ? *phi_c_source.pressure_points : points;
-  const PressureSelection selection = select_pressure(pressure, phi_c_source.source);
+  const std::vector<sweep::JobPoint>& pressure = phi_c_source.pressure_points ? *phi_c_source.pressure_points : points;
+  const sweep::PressureSelection selection = sweep::select_pressure(pressure, phi_c_source.source);
   const auto fit = combined_fit(selection, std::nullopt, std::nullopt);
   std::optional<double> B;
   if (fit.ok) B = fit.B;
@@ -355,7 +356,7 @@ json collapse_json(std::int64_t sweep_id, const std::vector<JobPoint>& points, c
           {"phi_c_source", source},
           {"phi_c_per_H", per_H_json(phi_c_per_H, phi_c_source.per_H)},
           {"pressure_sweep", phi_c_source.pressure_sweep ? json(*phi_c_source.pressure_sweep) : json(nullptr)},
-          {"pressure_source", pressure_source_name(phi_c_source.source)},
+          {"pressure_source", sweep::pressure_source_name(phi_c_source.source)},
           {"B", opt(B)},
           {"rho_s", ja::k_rho_s},
           {"fc_scaling",

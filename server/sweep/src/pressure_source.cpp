@@ -1,13 +1,13 @@
 // Selecting the pressure of each f = 0 job (static Pi or arrested dynamic P).
-#include "pressure_source.hpp"
+#include "jamflow/sweep/pressure_source.hpp"
 
 #include <algorithm>
 #include <map>
 #include <tuple>
 
-#include "jamflow/http/sweep_request.hpp"
+#include "jamflow/sweep/sweep_request.hpp"
 
-namespace jamflow::http {
+namespace jamflow::sweep {
 
 const char* pressure_source_name(PressureSource source) {
   return source == PressureSource::arrested ? "arrested" : "static";
@@ -65,4 +65,4 @@ std::vector<analysis::PressurePoint> pressure_data(const std::vector<PressureRow
   return out;
 }
 
-}  // namespace jamflow::http
+}  // namespace jamflow::sweep

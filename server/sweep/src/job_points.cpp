@@ -1,14 +1,13 @@
 // Loading a sweep group's jobs and reading the result fields the analysis needs.
-#include "job_points.hpp"
+#include "jamflow/sweep/job_points.hpp"
 
 #include <algorithm>
-
 #include <cmath>
 #include <map>
 #include <set>
 #include <tuple>
 
-namespace jamflow::http {
+namespace jamflow::sweep {
 
 namespace {
 
@@ -59,6 +58,18 @@ std::vector<SweepGroup> sweep_groups(std::vector<store::SweepInfo> sweeps) {
   return groups;
 }
 
+namespace {
+
+// The kernel's defaults of a scene that leaves a field out (a stored scene is canonical and
+// names every field; these only answer for a row that does not).
+const Scene k_scene_defaults{};
+const std::string& default_stop_rule() {
+  static const std::string rule = canonical_json(k_scene_defaults).at("stop").at("rule").get<std::string>();
+  return rule;
+}
+
+}  // namespace
+
 JobPoint to_point(const store::JobInfo& job) {
   JobPoint p;
   p.id = job.id;
@@ -70,11 +81,11 @@ JobPoint to_point(const store::JobInfo& job) {
   p.phi0_realised = p.phi0;
   p.H = number_or(scene, "H", 0.0);
   p.f = number_or(scene, "f", 0.0);
-  p.max_time = number_or(scene, "max_time", 1e5);
+  p.max_time = number_or(scene, "max_time", k_scene_defaults.max_time);
   if (scene.is_object() && scene.contains("seed") && scene.at("seed").is_number_unsigned()) {
     p.seed = scene.at("seed").get<std::uint64_t>();
   }
-  p.stop_rule = "steady";
+  p.stop_rule = default_stop_rule();
   if (scene.is_object() && scene.contains("stop") && scene.at("stop").is_object() &&
       scene.at("stop").contains("rule") && scene.at("stop").at("rule").is_string()) {
     p.stop_rule = scene.at("stop").at("rule").get<std::string>();
@@ -212,4 +223,4 @@ ComputedSteps computed_steps(const std::vector<JobPoint>& points) {
   return out;
 }
 
-}  // namespace jamflow::http
+}  // namespace jamflow::sweep

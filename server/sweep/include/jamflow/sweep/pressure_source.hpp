@@ -7,9 +7,9 @@
 #include <vector>
 
 #include "jamflow/analysis/pressure_fit.hpp"
-#include "job_points.hpp"
+#include "jamflow/sweep/job_points.hpp"
 
-namespace jamflow::http {
+namespace jamflow::sweep {
 
 // static_relaxed (query source=static, the default): per family (one (phi0, H, seed) placement),
 // relaxed.plate_pressure, preferring a job of stop.rule "static" (lowest id) over the
@@ -42,4 +42,4 @@ PressureSelection select_pressure(const std::vector<JobPoint>& points, PressureS
 
 std::vector<analysis::PressurePoint> pressure_data(const std::vector<PressureRow>& rows);
 
-}  // namespace jamflow::http
+}  // namespace jamflow::sweep

@@ -10,9 +10,10 @@
 #include <nlohmann/json.hpp>
 
 #include "jamflow/analysis/analysis.hpp"
+#include "jamflow/scene.hpp"
 #include "jamflow/search/f50_design.hpp"
 
-namespace jamflow::http {
+namespace jamflow::sweep {
 
 struct FcSearchRequest {
   // f50 (the default): f_c is f_50 over fresh seeds with its 95 % interval, run to fc_search.ci
@@ -50,9 +51,9 @@ struct FcSearchRequest {
   // request's max_time, and its answer replaces the unsettled one. false: the bracket is only
   // marked (series.unsettled).
   bool extend_unsettled = true;
-  // The request's production-time cap (defaults.max_time, else the scene default 1e5): the
+  // The request's production-time cap (defaults.max_time, else the kernel's scene default): the
   // base of the extensions. Read from the request, not an option.
-  double max_time = 1e5;
+  double max_time = Scene{}.max_time;
   // Forces submitted per round and series; nullopt: one (bisection in log f, the forces the
   // plain search tries as long as the runs' sides agree; docs/records/time-to-answer-notebook/notebook.md measured
   // P-section within a series to cost particle-steps and to move f_c to another crossing where
@@ -127,14 +128,18 @@ struct SweepPlan {
   std::vector<std::string> scenes;
 };
 
-// Validates the request and expands it. Throws RequestError(400) naming the field (dotted and
+// Validates the request and expands it. Throws InvalidRequest naming the field (dotted and
 // indexed: "phi0[2]", "defaults.dt", "f_range.count") for any malformed, unknown or
 // out-of-range value, and when the sweep would expand to more than max_jobs jobs.
 SweepPlan parse_sweep_request(const nlohmann::json& request, std::int64_t max_jobs);
 
 // The fc_search object of a request and its seeds (nullptr: none given); throws
-// RequestError(400) naming "fc_search.<key>" or "seeds".
+// InvalidRequest naming "fc_search.<key>" or "seeds".
 FcSearchRequest parse_fc_search(const nlohmann::json& fc_search, const nlohmann::json* seeds = nullptr);
+
+// The fc_search options stored in a sweep's request (validated when it was submitted, read
+// again), its defaults.max_time as FcSearchRequest::max_time; nullopt when it is not an fc_search.
+std::optional<FcSearchRequest> stored_fc_search(const nlohmann::json& request);
 
 // The canonical text of the scene defaults + {phi0, H, f, seed}; throws jamflow::SceneError.
 std::string make_scene(const nlohmann::json& defaults, const nlohmann::json& phi0, const nlohmann::json& H,
@@ -144,4 +149,4 @@ std::string make_scene(const nlohmann::json& defaults, const nlohmann::json& phi
 // max inclusive, log or lin spaced. The one expansion: the CLI sends ranges unexpanded.
 std::vector<double> expand_f_range(double min, double max, std::int64_t count, bool log_spacing);
 
-}  // namespace jamflow::http
+}  // namespace jamflow::sweep

@@ -12,9 +12,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "jamflow/scene.hpp"
 #include "jamflow/store/job_store.hpp"
 
-namespace jamflow::http {
+namespace jamflow::sweep {
 
 // One job: its scene coordinates, state, and the result fields the analysis reads.
 struct JobPoint {
@@ -25,7 +26,7 @@ struct JobPoint {
   // definition); the scene's phi0 until a result exists.
   double phi0_realised = 0.0;
   std::uint64_t seed = 0;
-  std::string stop_rule;  // the scene's stop.rule ("steady" when the scene leaves it out)
+  std::string stop_rule;  // the scene's stop.rule (the kernel's default when the scene leaves it out)
   bool has_result = false;
   std::string status;  // the result's: flowing, below_threshold, unsettled, jammed, unstable
   std::string stop_reason;  // the result's; "classified": Q is a side, not a measurement
@@ -61,7 +62,7 @@ struct JobPoint {
   // An extension of an unsettled bracket end (fc_search.extend_unsettled): the same scene run
   // to a longer max_time.
   bool extension = false;
-  double max_time = 1e5;  // the scene's production-time cap
+  double max_time = Scene{}.max_time;  // the scene's production-time cap
 };
 
 // A sweep as the client sees it: the sweep itself and, for an fc_search, its child sweeps.
@@ -105,4 +106,4 @@ std::set<const JobPoint*> superseded_points(const std::vector<const JobPoint*>& 
 // forces with "replica": true; fc_search.replicas): runs that never enter an f_c bracket.
 std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& group);
 
-}  // namespace jamflow::http
+}  // namespace jamflow::sweep

@@ -1,5 +1,5 @@
 // The f50 fc_search's state from the store's jobs, and its /fc answer.
-#include "f50_search.hpp"
+#include "jamflow/search/f50_search.hpp"
 
 #include <algorithm>
 #include <map>
@@ -7,7 +7,7 @@
 
 #include "jamflow/analysis/analysis.hpp"
 
-namespace jamflow::http {
+namespace jamflow::search {
 
 namespace {
 
@@ -48,7 +48,7 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
   F50SearchState out;
   out.request = request;
   const auto by_series = points_by_series(points);
-  const ComputedSteps steps = computed_steps(points);
+  const sweep::ComputedSteps steps = computed_steps(points);
   out.jobs_used = steps.jobs;
   out.particle_steps_used = steps.particle_steps;
   for (const auto& [key, jobs] : by_series) {
@@ -110,10 +110,10 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
   for (auto& s : out.series) {
     if (s.state.empty()) {
       const std::int64_t share = left > 0 ? (spare + left - 1) / left : 0;
-      s.round = search::next_round(request.design, s.runs, request.seed_pool, static_cast<int>(share));
+      s.round = next_round(request.design, s.runs, request.seed_pool, static_cast<int>(share));
       spare = std::max<std::int64_t>(0, spare - static_cast<std::int64_t>(s.round.runs.size()));
       --left;
-      s.state = search::phase_name(s.round.phase);
+      s.state = phase_name(s.round.phase);
       s.reason = s.round.reason;
     } else if (!s.runs.answered.empty()) {
       // A failed or cancelled series still reports what its runs say.
@@ -173,4 +173,4 @@ nlohmann::json f50_search_json(const F50SearchState& state) {
           {"particle_steps_used", state.particle_steps_used}};
 }
 
-}  // namespace jamflow::http
+}  // namespace jamflow::search

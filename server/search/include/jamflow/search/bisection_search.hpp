@@ -1,26 +1,23 @@
-// The adaptive f_c search run by the server: its state recomputed from the store, and the
-// background driver that submits each next force as results arrive (docs/api.md).
+// The bisection f_c search (fc_search method "bisection"): one seed's bracket narrowed to
+// rel_tol, its state recomputed from the store's jobs (docs/analysis.md, docs/api.md).
 #pragma once
 
-#include <atomic>
-#include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <map>
-#include <mutex>
 #include <optional>
-#include <set>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "jamflow/analysis/analysis.hpp"
-#include "jamflow/http/sweep_request.hpp"
-#include "job_points.hpp"
+#include "jamflow/sweep/job_points.hpp"
+#include "jamflow/sweep/sweep_request.hpp"
 
-namespace jamflow::http {
+namespace jamflow::search {
+
+using sweep::FcSearchRequest;
+using sweep::JobPoint;
 
 struct SeriesSearch {
   double phi0 = 0.0, H = 0.0;
@@ -75,11 +72,6 @@ struct SearchState {
   std::optional<double> mu_s_learned;
 };
 
-// The classify stop rule with the steady rule's rel_tol of the request's defaults (its
-// fallback); a fixed rule the request asked for is kept (a fixed run has nothing to settle).
-nlohmann::json classify_stop(const nlohmann::json& defaults);
-// The fc_search options stored in a sweep's request; nullopt when it is not an fc_search.
-std::optional<FcSearchRequest> search_request(const nlohmann::json& request);
 // Pure: the state of every (phi0, H) series of a search from its jobs. `free_workers`: workers
 // alive and not busy with a queued or running job; a round gives each series that runs its
 // forces (forces_per_series).
@@ -95,48 +87,5 @@ std::vector<double> unsettled_bracket_ends(const std::vector<const JobPoint*>& s
                                            std::optional<double> f_high);
 nlohmann::json search_json(const SearchState& state);
 
-// One thread that, every poll interval, advances every live fc_search sweep by one step.
-class FcSearchDriver {
- public:
-  // poll of zero: no thread; call pass() yourself.
-  FcSearchDriver(store::JobStore& store, std::chrono::milliseconds poll);
-  ~FcSearchDriver();
-  FcSearchDriver(const FcSearchDriver&) = delete;
-  FcSearchDriver& operator=(const FcSearchDriver&) = delete;
 
-  // Looks at every live search once and submits the next forces; returns how many jobs it
-  // submitted. Safe to call from any thread (passes are serialised).
-  std::int64_t pass();
-  void stop();
-  // Runs f while no pass runs (so a cancel cannot race a submission).
-  template <class F>
-  void exclusive(F&& f) {
-    std::lock_guard guard(m_pass_mutex);
-    f();
-  }
-
- private:
-  std::int64_t advance(const store::SweepInfo& sweep);
-  // advance() for an f50 search: submits the round every series' design asks for.
-  std::int64_t advance_f50(const store::SweepInfo& sweep, const nlohmann::json& request_doc,
-                           const FcSearchRequest& request, const SweepGroup& group);
-  void loop();
-  store::JobStore& m_store;
-  std::chrono::milliseconds m_poll;
-  std::mutex m_pass_mutex;
-  std::set<std::int64_t> m_finished;  // searches no longer running; guarded by m_pass_mutex
-  std::map<std::int64_t, std::string> m_last_error;  // per search that could not advance; guarded by m_pass_mutex
-  // What each search's last evaluation saw (free workers, its sweeps' last events): it is not
-  // evaluated again until that changes. Guarded by m_pass_mutex.
-  std::map<std::int64_t, std::vector<std::int64_t>> m_seen;
-  // The store's change stamp at the last pass that found nothing to do with no worker alive.
-  std::optional<store::JobStore::ChangeStamp> m_idle_at;
-  // Workers alive and not busy (negative while jobs wait), for advance; guarded by m_pass_mutex.
-  std::int64_t m_free_workers = 0;
-  std::mutex m_wake_mutex;
-  std::condition_variable m_wake;
-  bool m_stopping = false;
-  std::thread m_thread;
-};
-
-}  // namespace jamflow::http
+}  // namespace jamflow::search

@@ -1,5 +1,5 @@
 // Validation and expansion of sweep requests.
-#include "jamflow/http/sweep_request.hpp"
+#include "jamflow/sweep/sweep_request.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,17 +7,17 @@
 #include <set>
 #include <sstream>
 
-#include "jamflow/http/request_error.hpp"
+#include "jamflow/sweep/invalid_request.hpp"
 #include "jamflow/scene.hpp"
 
-namespace jamflow::http {
+namespace jamflow::sweep {
 
 namespace {
 
 using nlohmann::json;
 
 [[noreturn]] void refuse(const std::string& field, const std::string& message) {
-  throw RequestError(400, field, message);
+  throw InvalidRequest(field, message);
 }
 
 std::string number_text(double x) {
@@ -380,12 +380,12 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   const auto series = static_cast<std::int64_t>(phi0s.values.size() * Hs.values.size());
   const std::int64_t jobs = series * static_cast<std::int64_t>(forces.values.size() * seeds.size());
   if (jobs > max_jobs) {
-    throw RequestError(400, std::nullopt,
+    throw InvalidRequest(std::nullopt,
                        "the sweep expands to " + std::to_string(jobs) + " jobs (phi0 x H x f x seeds), more than the " +
                            "server's maximum of " + std::to_string(max_jobs) + " per sweep");
   }
   if (plan.fc_search && series * (plan.fc_search->options.max_jobs + 1) > max_jobs) {
-    throw RequestError(400, "fc_search.max_jobs",
+    throw InvalidRequest("fc_search.max_jobs",
                        "the fc_search may run up to " + std::to_string(series) + " x (fc_search.max_jobs + 1) = " +
                            std::to_string(series * (plan.fc_search->options.max_jobs + 1)) +
                            " jobs, more than the server's maximum of " + std::to_string(max_jobs) + " per sweep");
@@ -441,4 +441,20 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   return plan;
 }
 
-}  // namespace jamflow::http
+std::optional<FcSearchRequest> stored_fc_search(const nlohmann::json& request) {
+  if (!request.is_object() || !request.contains("fc_search")) return std::nullopt;
+  try {
+    // Validated at submit; read again.
+    FcSearchRequest out =
+        parse_fc_search(request.at("fc_search"), request.contains("seeds") ? &request.at("seeds") : nullptr);
+    if (request.contains("defaults") && request.at("defaults").is_object() &&
+        request.at("defaults").contains("max_time") && request.at("defaults").at("max_time").is_number()) {
+      out.max_time = request.at("defaults").at("max_time").get<double>();
+    }
+    return out;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+}  // namespace jamflow::sweep

@@ -1,5 +1,5 @@
-// The f50 fc_search in the server: each series' runs read from the store for the design of
-// server/search, its next round as scenes, and its /fc answer (docs/api.md).
+// The f50 fc_search (the default method): each series' runs read from the store's jobs for the
+// design (f50_design.hpp), its next round, and its /fc answer (docs/api.md).
 #pragma once
 
 #include <cstdint>
@@ -10,11 +10,14 @@
 #include <nlohmann/json.hpp>
 
 #include "jamflow/analysis/f50_estimate.hpp"
-#include "jamflow/http/sweep_request.hpp"
 #include "jamflow/search/f50_design.hpp"
-#include "job_points.hpp"
+#include "jamflow/sweep/job_points.hpp"
+#include "jamflow/sweep/sweep_request.hpp"
 
-namespace jamflow::http {
+namespace jamflow::search {
+
+using sweep::FcSearchRequest;
+using sweep::JobPoint;
 
 // One forced run of a series, as /fc lists it so that a user can refit.
 struct F50Run {
@@ -33,8 +36,8 @@ struct F50Series {
   std::string state;
   std::string reason;
   std::optional<double> Pi, f_estimate;
-  search::SeriesRuns runs;  // the design's input
-  search::Round round;      // its answer (state run: round.runs are submitted)
+  SeriesRuns runs;  // the design's input
+  Round round;      // its answer (state run: round.runs are submitted)
   std::vector<F50Run> listed;
 };
 
@@ -65,4 +68,4 @@ inline constexpr const char* k_f50_rule =
     "interval (flat prior on ln f_50 over f_est/30 .. 30 f_est, p(w) ~ w^-1/2 on [0.01, 0.5], w marginalised); "
     "runs that share a seed weigh 1/n each";
 
-}  // namespace jamflow::http
+}  // namespace jamflow::search

@@ -1,0 +1,245 @@
+// The driver of every live fc_search: one thread that, each poll, evaluates the searches whose
+// jobs changed and submits their next round as a child sweep (docs/api.md, "fc_search").
+#include "jamflow/search/search_driver.hpp"
+
+#include <algorithm>
+#include <utility>
+
+#include "jamflow/common/log.hpp"
+#include "jamflow/search/bisection_search.hpp"
+#include "jamflow/search/f50_search.hpp"
+
+namespace jamflow::search {
+
+namespace {
+
+// The stop rule of an onset probe and of a confirmation: the steady rule with the request's
+// rel_tol (its Q must be a measurement; a confirmation is the job the plain search runs at that
+// force); a fixed rule the request asked for is kept.
+nlohmann::json steady_stop(const nlohmann::json& defaults) {
+  nlohmann::json stop = {{"rule", "steady"}};
+  if (defaults.contains("stop") && defaults.at("stop").is_object()) {
+    const auto& given = defaults.at("stop");
+    if (given.value("rule", std::string()) == "fixed") return given;
+    if (given.contains("rel_tol")) stop["rel_tol"] = given.at("rel_tol");
+  }
+  return stop;
+}
+
+// A search's next round as a child sweep of `root` (its scenes and request filled by the caller).
+store::SweepSubmission child_round(const store::SweepInfo& root, const nlohmann::json& request_doc) {
+  store::SweepSubmission next;
+  next.name = root.name + "/fc_search";
+  next.priority = root.priority;
+  if (request_doc.contains("max_attempts")) next.max_attempts = request_doc.at("max_attempts").get<int>();
+  return next;
+}
+
+// Workers alive and not busy with a queued or running job (may be negative while jobs wait).
+std::int64_t idle_workers(const store::Metrics& metrics) {
+  return metrics.workers_alive - metrics.jobs.running - metrics.jobs.queued;
+}
+
+}  // namespace
+
+nlohmann::json classify_stop(const nlohmann::json& defaults) {
+  nlohmann::json stop = {{"rule", "classify"}};
+  if (defaults.contains("stop") && defaults.at("stop").is_object()) {
+    const auto& given = defaults.at("stop");
+    if (given.value("rule", std::string()) == "fixed") return given;
+    if (given.contains("rel_tol")) stop["rel_tol"] = given.at("rel_tol");
+  }
+  return stop;
+}
+
+nlohmann::json search_report(const sweep::FcSearchRequest& request, const std::vector<sweep::JobPoint>& points,
+                             bool cancelled) {
+  if (request.method == sweep::FcSearchRequest::Method::f50) {
+    return f50_search_json(evaluate_f50_search(request, points, cancelled, 0));
+  }
+  return search_json(evaluate_search(request, points, cancelled));
+}
+
+FcSearchDriver::FcSearchDriver(store::JobStore& store, std::chrono::milliseconds poll) : m_store(store), m_poll(poll) {
+  if (m_poll.count() > 0) m_thread = std::thread([this] { loop(); });
+}
+
+FcSearchDriver::~FcSearchDriver() { stop(); }
+
+void FcSearchDriver::stop() {
+  {
+    std::lock_guard lock(m_wake_mutex);
+    m_stopping = true;
+  }
+  m_wake.notify_all();
+  if (m_thread.joinable()) m_thread.join();
+}
+
+void FcSearchDriver::loop() {
+  std::unique_lock lock(m_wake_mutex);
+  while (!m_stopping) {
+    lock.unlock();
+    try {
+      pass();
+    } catch (const std::exception& e) {
+      // A busy database or a damaged row: say so, and try again on the next pass.
+      common::log_error("jamflow-server: fc_search pass failed: %s", e.what());
+    }
+    lock.lock();
+    m_wake.wait_for(lock, m_poll, [this] { return m_stopping; });
+  }
+}
+
+// One step of one search sweep: evaluate it, submit its next round as a child sweep; returns
+// the scenes submitted.
+std::int64_t FcSearchDriver::advance(const store::SweepInfo& root) {
+  const auto request_doc = nlohmann::json::parse(root.request_json, nullptr, false);
+  const auto request = sweep::stored_fc_search(request_doc);
+  if (!request) {
+    m_finished.insert(root.id);  // not a search
+    return 0;
+  }
+  const auto group = sweep::load_group(m_store, root.id);
+  if (!group) return 0;
+  if (request->method == sweep::FcSearchRequest::Method::f50) return advance_f50(root, request_doc, *request, *group);
+  // Workers alive and not busy: the forces this round may submit (all searches share them);
+  // counted once per pass, and again after a submission (pass).
+  const std::int64_t free_workers = std::max<std::int64_t>(1, m_free_workers);
+  const SearchState state =
+      evaluate_search(*request, sweep::load_points(m_store, *group), root.cancelled_at.has_value(), free_workers);
+  if (state.state != "running") {
+    m_finished.insert(root.id);
+    return 0;
+  }
+  store::SweepSubmission next = child_round(root, request_doc);
+  nlohmann::json forces = nlohmann::json::array();
+  nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
+  if (request->classify) defaults["stop"] = classify_stop(defaults);
+  const nlohmann::json seed = request_doc.contains("seeds") ? request_doc.at("seeds").at(0) : nlohmann::json(1);
+  nlohmann::json probe_defaults = request_doc.value("defaults", nlohmann::json::object());
+  probe_defaults["stop"] = steady_stop(probe_defaults);
+  // The round that closes the bracket: its "above" would be confirmed by a second, full run,
+  // so the classifier may end such a run only on "below" (stop_on, FcSearchStep::final_round).
+  nlohmann::json final_defaults = defaults;
+  const bool classified_final = request->classify && request->confirm_f_c &&
+                                defaults.at("stop").value("rule", std::string()) == "classify";
+  if (classified_final) final_defaults["stop"]["stop_on"] = "below";
+  for (const auto& s : state.series) {
+    if (s.state != "run") continue;
+    // Every forced job of the series prepares at its prep_force (prep_force_factor): one family.
+    auto series_scene = [&s](nlohmann::json scene_defaults, double phi0, double H, double f,
+                             const nlohmann::json& seed) {
+      if (s.prep_force) scene_defaults["prep_force"] = *s.prep_force;
+      return sweep::make_scene(scene_defaults, phi0, H, f, seed);
+    };
+    const bool final_round = classified_final && s.step.final_round;
+    for (double f : s.step.next_f) {
+      next.scenes.push_back(series_scene(final_round ? final_defaults : defaults, s.phi0, s.H, f, seed));
+      nlohmann::json force = {{"phi0", s.phi0}, {"H", s.H}, {"f", f}};
+      if (final_round) force["final_round"] = true;
+      if (s.step.interpolated) force["interpolated"] = true;
+      forces.push_back(std::move(force));
+    }
+    for (double f : s.probe_f) {
+      next.scenes.push_back(series_scene(probe_defaults, s.phi0, s.H, f, seed));
+      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"onset_probe", true}});
+    }
+    for (double f : s.confirm_f) {
+      next.scenes.push_back(series_scene(probe_defaults, s.phi0, s.H, f, seed));
+      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"confirm", true}});
+    }
+    for (double f : s.replica_f) {
+      next.scenes.push_back(series_scene(probe_defaults, s.phi0, s.H, f, seed));
+      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"replica", true}});
+    }
+    for (const auto& [f, time] : s.extend) {
+      nlohmann::json extend_defaults = probe_defaults;
+      extend_defaults["max_time"] = time;
+      next.scenes.push_back(series_scene(extend_defaults, s.phi0, s.H, f, seed));
+      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"extend", true}, {"max_time", time}});
+    }
+  }
+  if (next.scenes.empty()) return 0;
+  next.request_json = nlohmann::json{{"fc_search_parent", root.id}, {"forces", forces}}.dump();
+  const auto result = m_store.submit_sweep(next);
+  (void)result;
+  return static_cast<std::int64_t>(next.scenes.size());
+}
+
+std::int64_t FcSearchDriver::advance_f50(const store::SweepInfo& root, const nlohmann::json& request_doc,
+                                         const sweep::FcSearchRequest& request, const sweep::SweepGroup& group) {
+  // Workers alive and not busy; a series with nothing in flight runs one even when none is free.
+  const std::int64_t free_workers = std::max<std::int64_t>(0, m_free_workers);
+  const F50SearchState state =
+      evaluate_f50_search(request, sweep::load_points(m_store, group), root.cancelled_at.has_value(), free_workers);
+  if (state.state != "running") {
+    m_finished.insert(root.id);
+    return 0;
+  }
+  store::SweepSubmission next = child_round(root, request_doc);
+  nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
+  if (request.classify) defaults["stop"] = classify_stop(defaults);
+  nlohmann::json forces = nlohmann::json::array();
+  for (const auto& s : state.series) {
+    if (s.state != "run") continue;
+    for (const auto& [f, seed] : s.round.runs) {
+      next.scenes.push_back(sweep::make_scene(defaults, s.phi0, s.H, f, seed));
+      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"seed", seed}});
+    }
+  }
+  if (next.scenes.empty()) return 0;
+  next.request_json = nlohmann::json{{"fc_search_parent", root.id}, {"forces", forces}}.dump();
+  (void)m_store.submit_sweep(next);
+  return static_cast<std::int64_t>(next.scenes.size());
+}
+
+std::int64_t FcSearchDriver::pass() {
+  std::lock_guard guard(m_pass_mutex);
+  std::int64_t submitted = 0;
+  // Nothing committed since an idle pass, and no live worker that could age out of
+  // workers_alive meanwhile: no search can have changed, and nothing is read.
+  const store::JobStore::ChangeStamp changes = m_store.change_stamp();
+  if (m_idle_at == changes) return 0;
+  // The free workers, counted from one metrics() (a scan of the jobs) per pass, not per search.
+  const auto count_free_workers = [this] {
+    const store::Metrics metrics = m_store.metrics();
+    m_free_workers = idle_workers(metrics);
+    return metrics.workers_alive;
+  };
+  bool idle = count_free_workers() == 0;
+  for (const auto& group : sweep::sweep_groups(m_store.list_sweeps())) {
+    const auto& root = group.root;
+    if (m_finished.contains(root.id)) continue;
+    // A search is evaluated again only once one of its jobs or sweeps changed (a new history
+    // event, a new child, a cancellation) or the free workers did.
+    // (Free workers as the searches read them: none while every worker is busy, however many wait.)
+    std::vector<std::int64_t> seen{std::max<std::int64_t>(0, m_free_workers), root.cancelled_at ? 1 : 0,
+                                   root.last_event_id};
+    for (const auto& child : group.children) {
+      seen.insert(seen.end(), {child.id, child.last_event_id, child.cancelled_at ? 1 : 0});
+    }
+    if (const auto last = m_seen.find(root.id); last != m_seen.end() && last->second == seen) continue;
+    // One search that cannot advance (a scene its step made refused, a damaged row) is logged
+    // and tried again on the next pass; the searches after it still advance.
+    try {
+      const std::int64_t jobs = advance(root);
+      submitted += jobs;
+      m_last_error.erase(root.id);
+      if (jobs == 0) m_seen[root.id] = std::move(seen);
+      if (jobs > 0) count_free_workers();  // its jobs are queued now
+    } catch (const std::exception& e) {
+      idle = false;
+      // Logged when it first happens or changes, not on every poll.
+      std::string& last = m_last_error[root.id];
+      if (last != e.what()) {
+        last = e.what();
+        common::log_error("jamflow-server: fc_search sweep %lld could not advance (tried again every pass): %s",
+                          static_cast<long long>(root.id), e.what());
+      }
+    }
+  }
+  if (idle && submitted == 0) m_idle_at = changes; else m_idle_at.reset();
+  return submitted;
+}
+
+}  // namespace jamflow::search
