@@ -16,6 +16,7 @@ add_library(jamflow_server_lib STATIC
   src/state_upload.cpp
   src/result_check.cpp
   src/continuum_view.cpp
+  src/route_table.cpp
   src/api_server.cpp
   src/cli.cpp
   src/dashboard.cpp

@@ -360,6 +360,13 @@ TEST_F(ServerFixture, UnknownIdsAre404AndWrongMethodsAre405) {
   EXPECT_EQ(res->status, 405);
   res = client().Post("/v1/jobs/1", "{}", "application/json");
   EXPECT_EQ(res->status, 405);
+  // Every registered route is in the one table: a lease route answers 405 with its own methods,
+  // a path no handler serves is a 404 even below /v1/leases.
+  res = client().Get("/v1/leases/claim");
+  EXPECT_EQ(res->status, 405);
+  EXPECT_EQ(res->get_header_value("Allow"), "POST");
+  res = client().Get("/v1/leases/7/checkpoint/extra");
+  EXPECT_EQ(res->status, 404);
   EXPECT_EQ(footprint(), (std::pair<std::size_t, std::int64_t>{0, 0}));
 }
 

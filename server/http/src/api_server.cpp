@@ -9,7 +9,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <regex>
 #include <sys/statvfs.h>
 #include <set>
 #include <vector>
@@ -20,6 +19,7 @@
 #include "dashboard.hpp"
 #include "jamflow/search/search_driver.hpp"
 #include "guarded_listener.hpp"
+#include "route_table.hpp"
 #include "jamflow/common/exclusive_lock.hpp"
 #include "jamflow/common/file_identity.hpp"
 #include "jamflow/http/request_error.hpp"
@@ -175,33 +175,6 @@ std::vector<store::JobState> query_states(const httplib::Request& req) {
   return states;
 }
 
-struct Route {
-  std::regex pattern;
-  std::vector<std::string> methods;
-  std::string allow;
-};
-
-std::vector<Route> make_routes() {
-  const std::vector<std::pair<std::string, std::vector<std::string>>> table{
-      {R"(/v1/sweeps)", {"GET", "POST"}},
-      {R"(/v1/sweeps/[^/]+)", {"GET", "DELETE"}},
-      {R"(/v1/sweeps/[^/]+/(flux|fc|pressure|collapse|jobs|continuum))", {"GET"}},
-      {R"(/v1/continuum)", {"POST"}},
-      {R"(/v1/jobs/[^/]+)", {"GET"}},
-      {R"(/healthz)", {"GET"}},
-      {R"(/metrics)", {"GET"}},
-      {k_lease_route_pattern, {"GET", "POST", "PUT", "DELETE"}},
-      {k_dashboard_paths, {"GET"}},
-  };
-  std::vector<Route> routes;
-  for (const auto& [pattern, methods] : table) {
-    std::string allow;
-    for (const auto& m : methods) allow += (allow.empty() ? "" : ", ") + m;
-    routes.push_back({std::regex(pattern), methods, allow});
-  }
-  return routes;
-}
-
 }  // namespace
 
 struct ApiServer::Impl {
@@ -216,7 +189,7 @@ struct ApiServer::Impl {
   std::string startup_check;         // PRAGMA quick_check at start-up: "ok" or the defects
   GuardPolicy guard;
   GuardedServer server;
-  std::vector<Route> routes = make_routes();
+  RouteTable routes{server};  // after server: registers on it
   LeaseApi leases;
 
   explicit Impl(ServerOptions opts)
@@ -250,22 +223,15 @@ struct ApiServer::Impl {
 
   // Method, path and auth checks, before any body is read.
   httplib::Server::HandlerResponse pre_route(const httplib::Request& req, httplib::Response& res) {
-    const Route* route = nullptr;
-    for (const auto& r : routes) {
-      if (std::regex_match(req.path, r.pattern)) {
-        route = &r;
-        break;
-      }
-    }
+    const RouteTable::Route* route = routes.find(req.path);
     if (!route) {
       write_error_body(res, 404, std::nullopt, "no such endpoint: " + req.path + " (see docs/api.md)");
       return httplib::Server::HandlerResponse::Handled;
     }
-    const bool head_ok = req.method == "HEAD" && std::find(route->methods.begin(), route->methods.end(), "GET") != route->methods.end();
-    if (!head_ok && std::find(route->methods.begin(), route->methods.end(), req.method) == route->methods.end()) {
-      res.set_header("Allow", route->allow);
+    if (!route->allows(req.method)) {
+      res.set_header("Allow", route->allow());
       write_error_body(res, 405, std::nullopt,
-                       "method " + req.method + " is not allowed on " + req.path + " (allowed: " + route->allow + ")");
+                       "method " + req.method + " is not allowed on " + req.path + " (allowed: " + route->allow() + ")");
       return httplib::Server::HandlerResponse::Handled;
     }
     GuardedRequest view;
@@ -433,14 +399,14 @@ struct ApiServer::Impl {
       }
     });
 
-    server.Post("/v1/sweeps", [this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
+    routes.post("/v1/sweeps", [this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
       try {
         submit(req, res, reader);
       } catch (...) {
         write_error(res, std::current_exception());
       }
     });
-    server.Get("/v1/sweeps", guarded([this](const httplib::Request&, httplib::Response& res) {
+    routes.get("/v1/sweeps", guarded([this](const httplib::Request&, httplib::Response& res) {
       // Two queries whatever the store holds (the dashboard polls this every 3 s).
       json sweeps = json::array();
       const double now = now_seconds();
@@ -451,11 +417,11 @@ struct ApiServer::Impl {
       }
       write_json(res, 200, {{"sweeps", sweeps}});
     }));
-    server.Get(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
+    routes.get(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const sweep::SweepGroup group = group_or_404(req.matches[1]);
       write_json(res, 200, sweep_json(group, now_seconds(), store.computed_particle_steps(group.root.id)));
     }));
-    server.Delete(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
+    routes.del(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const sweep::SweepGroup group = group_or_404(req.matches[1]);
       store::CancelResult total;
       // Children first, so that jobs they share with the parent are cancelled, not kept.
@@ -474,11 +440,11 @@ struct ApiServer::Impl {
       write_json(res, 200, {{"id", group.root.id}, {"cancelled", total.cancelled}, {"stopping", total.stopping},
                             {"kept", total.kept}});
     }));
-    server.Get(R"(/v1/sweeps/([^/]+)/flux)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+    routes.get(R"(/v1/sweeps/([^/]+)/flux)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
       write_json(res, 200, flux_json(group.root.id, sweep::load_points(store, group)));
     }));
-    server.Get(R"(/v1/sweeps/([^/]+)/fc)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+    routes.get(R"(/v1/sweeps/([^/]+)/fc)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
       const auto points = sweep::load_points(store, group);
       json search = nullptr;
@@ -487,14 +453,14 @@ struct ApiServer::Impl {
       }
       write_json(res, 200, fc_json(group.root.id, points, std::move(search)));
     }));
-    server.Get(R"(/v1/sweeps/([^/]+)/pressure)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+    routes.get(R"(/v1/sweeps/([^/]+)/pressure)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
       const auto fit_min = query_number(req, "fit_min", 0.0, 1.0);
       const auto fit_max = query_number(req, "fit_max", 0.0, 1.0);
       const sweep::PressureSource source = query_pressure_source(req);
       write_json(res, 200, pressure_json(group.root.id, sweep::load_points(store, group), source, fit_min, fit_max));
     }));
-    server.Get(R"(/v1/sweeps/([^/]+)/collapse)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+    routes.get(R"(/v1/sweeps/([^/]+)/collapse)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
       PhiCSource phi_c;
       phi_c.query = query_number(req, "phi_c", 0.0, SceneLimits::phi0_max);
@@ -532,16 +498,16 @@ struct ApiServer::Impl {
       answer["with"] = std::move(with);
       write_json(res, 200, answer);
     }));
-    server.Get(R"(/v1/sweeps/([^/]+)/jobs)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+    routes.get(R"(/v1/sweeps/([^/]+)/jobs)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
       const auto states = query_states(req);
       write_json(res, 200, sweep_jobs_json(group.root.id, store.list_sweep_jobs(group.root.id, states)));
     }));
-    server.Get(R"(/v1/sweeps/([^/]+)/continuum)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+    routes.get(R"(/v1/sweeps/([^/]+)/continuum)", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const auto group = group_or_404(req.matches[1]);
       write_json(res, 200, continuum_sweep_json(group.root.id, group_jobs(store, group), continuum_query(req)));
     }));
-    server.Post("/v1/continuum", [this](const httplib::Request&, httplib::Response& res,
+    routes.post("/v1/continuum", [this](const httplib::Request&, httplib::Response& res,
                                          const httplib::ContentReader& reader) {
       try {
         write_json(res, 200, continuum_model_json(parse_continuum_body(read_capped_body(res, reader))));
@@ -549,13 +515,13 @@ struct ApiServer::Impl {
         write_error(res, std::current_exception());
       }
     });
-    server.Get(R"(/v1/jobs/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
+    routes.get(R"(/v1/jobs/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const std::int64_t id = parse_id(req.matches[1]);
       const auto detail = store.get_job(id);
       if (!detail) throw RequestError(404, "id", "no job with id " + std::to_string(id));
       write_json(res, 200, job_json(*detail));
     }));
-    server.Get("/healthz", guarded([this](const httplib::Request&, httplib::Response& res) {
+    routes.get("/healthz", guarded([this](const httplib::Request&, httplib::Response& res) {
       std::vector<std::string> problems = store_problems();
       if (problems.empty()) {
         try {
@@ -569,11 +535,11 @@ struct ApiServer::Impl {
       if (!problems.empty()) body["problems"] = problems;
       write_json(res, problems.empty() ? 200 : 503, body);
     }));
-    leases.install(server);
-    server.Get("/metrics", guarded([this](const httplib::Request&, httplib::Response& res) {
+    leases.install(routes);
+    routes.get("/metrics", guarded([this](const httplib::Request&, httplib::Response& res) {
       res.set_content(metrics_text(store), "text/plain; version=0.0.4");
     }));
-    install_dashboard(server);
+    install_dashboard(routes);
   }
 };
 

@@ -93,11 +93,11 @@ void serve(httplib::Response& res, std::string_view name) {
 
 }  // namespace
 
-void install_dashboard(httplib::Server& server) {
+void install_dashboard(RouteTable& routes) {
   const auto page = [](const httplib::Request&, httplib::Response& res) { serve(res, "index.html"); };
-  server.Get("/", page);
-  server.Get("/index.html", page);
-  server.Get(R"(/dashboard/([^/]+))", [](const httplib::Request& req, httplib::Response& res) {
+  routes.get("/", page);
+  routes.get("/index.html", page);
+  routes.get(R"(/dashboard/([^/]+))", [](const httplib::Request& req, httplib::Response& res) {
     serve(res, req.matches[1].str());
   });
 }

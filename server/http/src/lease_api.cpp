@@ -17,6 +17,7 @@
 #include "jamflow/store/job_store.hpp"
 #include "guarded_listener.hpp"
 #include "request_guard.hpp"
+#include "route_table.hpp"
 #include "result_check.hpp"
 #include "state_upload.hpp"
 
@@ -103,27 +104,27 @@ class LeaseRoutes {
  public:
   LeaseRoutes(store::JobStore& store, LeaseApiOptions options) : m_store(store), m_options(std::move(options)) {}
 
-  void install(httplib::Server& server) {
+  void install(RouteTable& routes) {
     // Checkpoints and prepared states are bigger than the API's other bodies; every other body
     // route caps its own body as it reads it.
-    server.set_payload_max_length(m_options.max_state_bytes);
-    server.Post("/v1/leases/workers", wrap([this](const httplib::Request& req, httplib::Response& res) {
+    routes.server().set_payload_max_length(m_options.max_state_bytes);
+    routes.post("/v1/leases/workers", wrap([this](const httplib::Request& req, httplib::Response& res) {
       const json doc = body_of(req);
       const std::int64_t pid = doc.value("pid", std::int64_t{0});
       reply(res, 201, {{"worker_id", m_store.register_worker(text_field(doc, "host"), pid)}});
     }));
-    server.Post(R"(/v1/leases/workers/([^/]+)/(alive|stopped))",
+    routes.post(R"(/v1/leases/workers/([^/]+)/(alive|stopped))",
                 wrap([this](const httplib::Request& req, httplib::Response& res) {
                   const std::int64_t id = path_id(req.matches[1], "worker_id");
                   if (req.matches[2] == "alive") m_store.worker_heartbeat(id);
                   else m_store.worker_stopped(id);
                   reply(res, 200, {{"worker_id", id}});
                 }));
-    server.Get("/v1/leases/backlog", wrap([this](const httplib::Request&, httplib::Response& res) {
+    routes.get("/v1/leases/backlog", wrap([this](const httplib::Request&, httplib::Response& res) {
       const store::Metrics metrics = m_store.metrics();
       reply(res, 200, {{"queued", metrics.jobs.queued}, {"running", metrics.jobs.running}});
     }));
-    server.Post("/v1/leases/claim", wrap([this](const httplib::Request& req, httplib::Response& res) {
+    routes.post("/v1/leases/claim", wrap([this](const httplib::Request& req, httplib::Response& res) {
       const json doc = body_of(req);
       const auto lease = m_store.claim(worker_field(doc), seconds_field(doc, "lease_seconds"));
       if (!lease) {
@@ -140,7 +141,7 @@ class LeaseRoutes {
                          {"attempt", lease->attempt},
                          {"max_attempts", lease->max_attempts}}}});
     }));
-    server.Post(R"(/v1/leases/([^/]+)/heartbeat)", wrap([this](const httplib::Request& req, httplib::Response& res) {
+    routes.post(R"(/v1/leases/([^/]+)/heartbeat)", wrap([this](const httplib::Request& req, httplib::Response& res) {
       const json doc = body_of(req);
       const std::int64_t job = path_id(req.matches[1], "job_id");
       const json progress = doc.contains("progress") ? doc["progress"] : json::object();
@@ -150,7 +151,7 @@ class LeaseRoutes {
         case store::HeartbeatVerdict::lease_lost: reply_write(res, store::WriteOutcome::lease_lost); return;
       }
     }));
-    server.Post(R"(/v1/leases/([^/]+)/complete)", wrap([this](const httplib::Request& req, httplib::Response& res) {
+    routes.post(R"(/v1/leases/([^/]+)/complete)", wrap([this](const httplib::Request& req, httplib::Response& res) {
       const json doc = body_of(req);
       if (!doc.contains("result") || !doc["result"].is_object()) {
         throw RequestError(400, "result", "result must be the run's result JSON object");
@@ -162,7 +163,7 @@ class LeaseRoutes {
       reply_write(res, m_store.complete(path_id(req.matches[1], "job_id"), text_field(doc, "token"),
                                         doc["result"].dump()));
     }));
-    server.Post(R"(/v1/leases/([^/]+)/fail)", wrap([this](const httplib::Request& req, httplib::Response& res) {
+    routes.post(R"(/v1/leases/([^/]+)/fail)", wrap([this](const httplib::Request& req, httplib::Response& res) {
       const json doc = body_of(req);
       if (!doc.contains("retryable") || !doc["retryable"].is_boolean()) {
         throw RequestError(400, "retryable", "retryable must be true or false");
@@ -170,7 +171,7 @@ class LeaseRoutes {
       reply_write(res, m_store.fail(path_id(req.matches[1], "job_id"), text_field(doc, "token"),
                                     text_field(doc, "error"), doc["retryable"].get<bool>()));
     }));
-    server.Post(R"(/v1/leases/([^/]+)/(release|note))",
+    routes.post(R"(/v1/leases/([^/]+)/(release|note))",
                 wrap([this](const httplib::Request& req, httplib::Response& res) {
                   const json doc = body_of(req);
                   const std::int64_t job = path_id(req.matches[1], "job_id");
@@ -179,10 +180,10 @@ class LeaseRoutes {
                                                                : m_store.note(job, token, reason));
                 }));
     // A job's checkpoint, fenced on its lease token (?token=).
-    server.Get(R"(/v1/leases/([^/]+)/checkpoint)", wrap([this](const httplib::Request& req, httplib::Response& res) {
+    routes.get(R"(/v1/leases/([^/]+)/checkpoint)", wrap([this](const httplib::Request& req, httplib::Response& res) {
       send_file(res, checkpoint_path(held(req)));
     }));
-    server.Put(R"(/v1/leases/([^/]+)/checkpoint)",
+    routes.put(R"(/v1/leases/([^/]+)/checkpoint)",
                wrap_upload([this](const httplib::Request& req, httplib::Response& res,
                                   const httplib::ContentReader& reader) {
                  const std::string path = checkpoint_path(held(req));  // before a byte of the body
@@ -191,14 +192,14 @@ class LeaseRoutes {
                  state.install();
                  reply_stored(res, state);
                }));
-    server.Delete(R"(/v1/leases/([^/]+)/checkpoint)",
+    routes.del(R"(/v1/leases/([^/]+)/checkpoint)",
                   wrap([this](const httplib::Request& req, httplib::Response& res) {
                     std::error_code ignored;
                     std::filesystem::remove(checkpoint_path(held(req)), ignored);
                     reply(res, 200, {{"removed", true}});
                   }));
     // A family's preparation: the lock, the prepared state (fenced on a job of the family).
-    server.Post(R"(/v1/leases/families/([^/]+)/claim)",
+    routes.post(R"(/v1/leases/families/([^/]+)/claim)",
                 wrap([this](const httplib::Request& req, httplib::Response& res) {
                   const json doc = body_of(req);
                   const store::Lease lease = held_job(id_field(doc, "job_id"), text_field(doc, "token"),
@@ -210,7 +211,7 @@ class LeaseRoutes {
                                                                               : "busy";
                   reply(res, 200, {{"turn", name}});
                 }));
-    server.Post(R"(/v1/leases/families/([^/]+)/(abandon|forget))",
+    routes.post(R"(/v1/leases/families/([^/]+)/(abandon|forget))",
                 wrap([this](const httplib::Request& req, httplib::Response& res) {
                   const json doc = body_of(req);
                   const std::string family = family_of(req.matches[1]);
@@ -225,7 +226,7 @@ class LeaseRoutes {
                   }
                   reply(res, 200, {{"family_hash", family}});
                 }));
-    server.Get(R"(/v1/leases/families/([^/]+)/prepared)",
+    routes.get(R"(/v1/leases/families/([^/]+)/prepared)",
                wrap([this](const httplib::Request& req, httplib::Response& res) {
                  const std::string family = family_of(req.matches[1]);
                  const auto info = m_store.get_family(family);
@@ -236,7 +237,7 @@ class LeaseRoutes {
                }));
     // Fenced on the family's lock: only the worker that holds it (claim answered yours) may
     // publish, and only while nothing is published.
-    server.Put(R"(/v1/leases/families/([^/]+)/prepared)",
+    routes.put(R"(/v1/leases/families/([^/]+)/prepared)",
                wrap_upload([this](const httplib::Request& req, httplib::Response& res,
                                   const httplib::ContentReader& reader) {
                  const std::string family = family_of(req.matches[1]);
@@ -403,6 +404,6 @@ struct LeaseApi::Impl {
 LeaseApi::LeaseApi(store::JobStore& store, LeaseApiOptions options)
     : m_impl(std::make_unique<Impl>(Impl{LeaseRoutes(store, std::move(options))})) {}
 LeaseApi::~LeaseApi() = default;
-void LeaseApi::install(httplib::Server& server) { m_impl->routes.install(server); }
+void LeaseApi::install(RouteTable& routes) { m_impl->routes.install(routes); }
 
 }  // namespace jamflow::http

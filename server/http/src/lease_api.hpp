@@ -24,6 +24,8 @@ class JobStore;
 
 namespace jamflow::http {
 
+class RouteTable;
+
 struct LeaseApiOptions {
   std::string data_dir;  // checkpoints DIR/<job hash>.ckpt, prepared states DIR/prepared-<family>.ckpt
   std::string bind;      // the server's bind address (loopback or not)
@@ -37,9 +39,6 @@ bool is_lease_state_upload(const std::string& method, const std::string& path, c
 // The paths of those uploads (PUT): /v1/leases/{job}/checkpoint, /v1/leases/families/{family}/prepared.
 bool is_lease_state_path(std::string_view path);
 
-// The route pattern api_server's method table lists for the lease API.
-inline constexpr const char* k_lease_route_pattern = R"(/v1/leases(/.*)?)";
-
 // The routes' state; it must outlive the server it is installed on, and the store it.
 class LeaseApi {
  public:
@@ -47,8 +46,8 @@ class LeaseApi {
   ~LeaseApi();
   LeaseApi(const LeaseApi&) = delete;
   LeaseApi& operator=(const LeaseApi&) = delete;
-  // Registers the /v1/leases/... handlers on `server`.
-  void install(httplib::Server& server);
+  // Registers the /v1/leases/... handlers in the server's route table.
+  void install(RouteTable& routes);
 
  private:
   struct Impl;
