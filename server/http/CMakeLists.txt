@@ -17,6 +17,12 @@ add_library(jamflow_server_lib STATIC
   src/result_check.cpp
   src/continuum_view.cpp
   src/route_table.cpp
+  src/api_replies.cpp
+  src/api_context.cpp
+  src/sweep_routes.cpp
+  src/analysis_routes.cpp
+  src/job_routes.cpp
+  src/health_routes.cpp
   src/api_server.cpp
   src/cli.cpp
   src/dashboard.cpp

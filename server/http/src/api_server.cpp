@@ -1,181 +1,27 @@
-// The routes of the HTTP API, the auth and method checks, the body cap, and the one place that
-// turns exceptions into JSON error bodies.
+// The HTTP API's server: the store, the search driver and the listener it owns, and the checks
+// every request passes before its handler (route, method, auth, body cap, the store's file).
+// The handlers are in one file per resource (routes.hpp).
 #include "jamflow/http/server.hpp"
 
 #include <httplib.h>
 
-#include <algorithm>
 #include <charconv>
-#include <cmath>
-#include <cstdlib>
 #include <filesystem>
-#include <sys/statvfs.h>
-#include <set>
-#include <vector>
+#include <string>
 
-#include <nlohmann/json.hpp>
-
-#include "continuum_view.hpp"
+#include "api_context.hpp"
+#include "api_replies.hpp"
 #include "dashboard.hpp"
-#include "jamflow/search/search_driver.hpp"
 #include "guarded_listener.hpp"
-#include "route_table.hpp"
 #include "jamflow/common/exclusive_lock.hpp"
 #include "jamflow/common/file_identity.hpp"
-#include "jamflow/http/request_error.hpp"
-#include "jamflow/sweep/invalid_request.hpp"
-#include "jamflow/sweep/sweep_request.hpp"
-#include "jamflow/scene.hpp"
-#include "jamflow/sweep/job_points.hpp"
+#include "jamflow/search/search_driver.hpp"
 #include "lease_api.hpp"
-#include "query_number.hpp"
 #include "request_guard.hpp"
-#include "views.hpp"
+#include "route_table.hpp"
+#include "routes.hpp"
 
 namespace jamflow::http {
-
-namespace {
-
-using nlohmann::json;
-
-constexpr int k_max_json_depth = 64;
-constexpr int k_queue_full_retry_after_s = 60;  // Retry-After of a 429 for a full queue
-constexpr double k_min_free_bytes = 8.0 * 1024 * 1024;  // below this /healthz calls the disk full
-
-double now_seconds() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
-void write_json(httplib::Response& res, int status, const json& body) {
-  res.status = status;
-  // Replace rather than throw on bytes that are not UTF-8 (a path echoed in a message).
-  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
-}
-
-void write_error_body(httplib::Response& res, int status, const std::optional<std::string>& field,
-                      const std::string& message) {
-  res.headers.erase("Content-Length");
-  write_json(res, status, {{"error", message}, {"field", field ? json(*field) : json(nullptr)}});
-}
-
-// The one exception handler: every error a handler raises becomes a status and a JSON body.
-void write_error(httplib::Response& res, const std::exception_ptr& error) {
-  try {
-    std::rethrow_exception(error);
-  } catch (const RequestError& e) {
-    write_error_body(res, e.status(), e.field(), e.what());
-  } catch (const sweep::InvalidRequest& e) {
-    write_error_body(res, 400, e.field(), e.what());
-  } catch (const SceneError& e) {
-    write_error_body(res, 400, e.field(), e.what());
-  } catch (const store::QueueFull& e) {
-    res.set_header("Retry-After", std::to_string(k_queue_full_retry_after_s));
-    write_error_body(res, 429, std::nullopt, e.what());
-  } catch (const store::StoreError& e) {
-    // SQLITE_FULL's message: an environment fault, not a bug (507 Insufficient Storage).
-    const bool full = std::string_view(e.what()).find("database or disk is full") != std::string_view::npos;
-    if (full) {
-      write_error_body(res, 507, std::nullopt,
-                       std::string("the disk holding the database is full; free space and retry: ") + e.what());
-      return;
-    }
-    write_error_body(res, e.busy() ? 503 : 500, std::nullopt,
-                     e.busy() ? std::string("the database is busy, retry: ") + e.what()
-                              : std::string("store error: ") + e.what());
-  } catch (const std::invalid_argument& e) {
-    write_error_body(res, 400, std::nullopt, e.what());
-  } catch (const std::exception& e) {
-    write_error_body(res, 500, std::nullopt, std::string("internal error: ") + e.what());
-  } catch (...) {
-    write_error_body(res, 500, std::nullopt, "internal error of an unknown kind");
-  }
-}
-
-template <class Handler>
-auto guarded(Handler handler) {
-  return [handler](const httplib::Request& req, httplib::Response& res) {
-    try {
-      handler(req, res);
-    } catch (...) {
-      write_error(res, std::current_exception());
-    }
-  };
-}
-
-// Nesting depth of a JSON text, counted outside strings; guards the parser and the destructor
-// against deeply nested input.
-int json_depth(const std::string& text) {
-  int depth = 0, max_depth = 0;
-  bool in_string = false, escaped = false;
-  for (char c : text) {
-    if (in_string) {
-      if (escaped) escaped = false;
-      else if (c == '\\') escaped = true;
-      else if (c == '"') in_string = false;
-      continue;
-    }
-    if (c == '"') in_string = true;
-    else if (c == '[' || c == '{') max_depth = std::max(max_depth, ++depth);
-    else if (c == ']' || c == '}') --depth;
-  }
-  return max_depth;
-}
-
-std::int64_t parse_id(const std::string& text, const std::string& field = "id") {
-  std::int64_t id = 0;
-  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
-  if (ec != std::errc() || ptr != text.data() + text.size() || id < 1) {
-    throw RequestError(404, field, "no such id: " + text);
-  }
-  return id;
-}
-
-// ?key=true|false|1|0; absent is false. Anything else is a 400 naming the allowed spellings.
-bool query_flag(const httplib::Request& req, const std::string& key) {
-  if (!req.has_param(key.c_str())) return false;
-  const std::string text = req.get_param_value(key.c_str());
-  if (text == "true" || text == "1") return true;
-  if (text == "false" || text == "0") return false;
-  throw RequestError(400, key, key + " must be true, false, 1 or 0; got '" + text + "'");
-}
-
-// ?source=static|arrested, given at most once; absent is static (pressure_source.hpp).
-sweep::PressureSource query_pressure_source(const httplib::Request& req) {
-  if (!req.has_param("source")) return sweep::PressureSource::static_relaxed;
-  const std::string text = req.get_param_value("source");
-  const auto source = sweep::parse_pressure_source(text);
-  if (req.get_param_value_count("source") > 1 || !source) {
-    throw RequestError(400, "source", std::string("source must be one of ") + sweep::k_pressure_source_values +
-                                          " (given once); got '" + text + "'");
-  }
-  return *source;
-}
-
-// ?state=queued,failed (or state=queued&state=failed): the states to list; empty for all.
-// Unknown or empty names, in any of the values, are a 400 that names the allowed ones.
-std::vector<store::JobState> query_states(const httplib::Request& req) {
-  std::vector<store::JobState> states;
-  const std::string allowed = "queued, running, done, failed, cancelled";
-  const std::size_t values = req.get_param_value_count("state");
-  for (std::size_t v = 0; v < values; ++v) {
-    const std::string text = req.get_param_value("state", v);
-    std::size_t start = 0;
-    while (true) {
-      const std::size_t comma = text.find(',', start);
-      const std::string name = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-      const auto state = store::parse_job_state(name);
-      if (!state) {
-        throw RequestError(400, "state", "state must be a comma-separated list of " + allowed + "; got '" + name + "'");
-      }
-      if (std::find(states.begin(), states.end(), *state) == states.end()) states.push_back(*state);
-      if (comma == std::string::npos) break;
-      start = comma + 1;
-    }
-  }
-  return states;
-}
-
-}  // namespace
 
 struct ApiServer::Impl {
   ServerOptions options;
@@ -191,6 +37,7 @@ struct ApiServer::Impl {
   GuardedServer server;
   RouteTable routes{server};  // after server: registers on it
   LeaseApi leases;
+  ApiContext context{options, store, driver, db_identity, startup_check};
 
   explicit Impl(ServerOptions opts)
       : options(std::move(opts)),
@@ -291,84 +138,6 @@ struct ApiServer::Impl {
     return httplib::Server::HandlerResponse::Unhandled;
   }
 
-  // What makes the store unfit to serve: the file replaced or deleted, a failed start-up check,
-  // a disk with (nearly) no room left.
-  std::vector<std::string> store_problems() const {
-    std::vector<std::string> problems;
-    if (auto changed = db_identity.changed()) problems.push_back(*changed + "; restart the server on the right file");
-    if (startup_check != "ok") {
-      problems.push_back("PRAGMA quick_check of '" + options.db_path + "' at start-up found: " + startup_check);
-    }
-    const std::filesystem::path folder = std::filesystem::absolute(options.db_path).parent_path();
-    struct statvfs disk {};
-    if (::statvfs(folder.c_str(), &disk) == 0) {
-      const double free_bytes = static_cast<double>(disk.f_bavail) * static_cast<double>(disk.f_frsize);
-      if (free_bytes < k_min_free_bytes) {
-        problems.push_back("the disk holding '" + options.db_path + "' has " +
-                           std::to_string(static_cast<long long>(free_bytes)) + " bytes free (below " +
-                           std::to_string(static_cast<long long>(k_min_free_bytes)) + ")");
-      }
-    }
-    return problems;
-  }
-
-  sweep::SweepGroup group_or_404(const std::string& id_text, const std::string& field = "id") {
-    const std::int64_t id = parse_id(id_text, field);
-    auto group = sweep::load_group(store, id);
-    if (!group) throw RequestError(404, field, "no sweep with id " + std::to_string(id));
-    return std::move(*group);
-  }
-
-  // The body, counted as it arrives (cpp-httplib 0.11 does not cap chunked bodies itself): past
-  // max_body_bytes nothing more is kept; up to 4 times the cap is still read and dropped, so a
-  // client that sends a little too much reads its 413 instead of a reset; beyond that the
-  // connection is cut. Every JSON route reads its body through here.
-  std::string read_capped_body(httplib::Response& res, const httplib::ContentReader& reader) const {
-    std::string body;
-    std::size_t received = 0;
-    bool too_big = false;
-    const bool read = reader([&](const char* data, std::size_t length) {
-      received += length;
-      if (received > options.max_body_bytes) {
-        too_big = true;
-        body.clear();
-        return received <= 4 * options.max_body_bytes;
-      }
-      body.append(data, length);
-      return true;
-    });
-    if (too_big || res.status == 413) {
-      throw RequestError(413, std::nullopt,
-                         "the request body exceeds " + std::to_string(options.max_body_bytes) + " bytes");
-    }
-    if (!read) throw RequestError(400, std::nullopt, "the request body could not be read");
-    return body;
-  }
-
-  void submit(const httplib::Request&, httplib::Response& res, const httplib::ContentReader& reader) {
-    const std::string body = read_capped_body(res, reader);
-    if (json_depth(body) > k_max_json_depth) {
-      throw RequestError(400, std::nullopt, "the request nests deeper than " + std::to_string(k_max_json_depth) + " levels");
-    }
-    json doc;
-    try {
-      doc = json::parse(body);
-    } catch (const json::exception& e) {  // syntax errors, and numbers beyond double range
-      throw RequestError(400, std::nullopt, std::string("malformed JSON: ") + e.what());
-    }
-    const sweep::SweepPlan plan = sweep::parse_sweep_request(doc, options.max_jobs_per_sweep);
-    store::SweepSubmission submission;
-    submission.name = plan.name;
-    submission.request_json = doc.dump();
-    submission.priority = plan.priority;
-    submission.max_attempts = plan.max_attempts;
-    submission.scenes = plan.scenes;
-    submission.max_queued_jobs = options.max_queued_jobs;
-    const auto result = store.submit_sweep(submission);
-    write_json(res, 201, {{"id", result.sweep_id}, {"jobs", result.jobs}, {"reused", result.reused},
-                          {"kind", plan.fc_search ? "fc_search" : "grid"}});
-  }
-
   void install() {
     server.set_payload_max_length(options.max_body_bytes);
     server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
@@ -399,146 +168,11 @@ struct ApiServer::Impl {
       }
     });
 
-    routes.post("/v1/sweeps", [this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
-      try {
-        submit(req, res, reader);
-      } catch (...) {
-        write_error(res, std::current_exception());
-      }
-    });
-    routes.get("/v1/sweeps", guarded([this](const httplib::Request&, httplib::Response& res) {
-      // Two queries whatever the store holds (the dashboard polls this every 3 s).
-      json sweeps = json::array();
-      const double now = now_seconds();
-      const auto steps = store.computed_particle_steps_of_every_sweep();
-      for (const auto& group : sweep::sweep_groups(store.list_sweeps())) {
-        const auto found = steps.find(group.root.id);
-        sweeps.push_back(sweep_json(group, now, found == steps.end() ? 0 : found->second));
-      }
-      write_json(res, 200, {{"sweeps", sweeps}});
-    }));
-    routes.get(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      const sweep::SweepGroup group = group_or_404(req.matches[1]);
-      write_json(res, 200, sweep_json(group, now_seconds(), store.computed_particle_steps(group.root.id)));
-    }));
-    routes.del(R"(/v1/sweeps/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      const sweep::SweepGroup group = group_or_404(req.matches[1]);
-      store::CancelResult total;
-      // Children first, so that jobs they share with the parent are cancelled, not kept.
-      std::vector<std::int64_t> order;
-      for (const auto& child : group.children) order.push_back(child.id);
-      order.push_back(group.root.id);
-      driver.exclusive([&] {
-        for (std::int64_t id : order) {
-          if (auto r = store.cancel_sweep(id)) {
-            total.cancelled += r->cancelled;
-            total.stopping += r->stopping;
-            if (id == group.root.id) total.kept += r->kept;
-          }
-        }
-      });
-      write_json(res, 200, {{"id", group.root.id}, {"cancelled", total.cancelled}, {"stopping", total.stopping},
-                            {"kept", total.kept}});
-    }));
-    routes.get(R"(/v1/sweeps/([^/]+)/flux)", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      const auto group = group_or_404(req.matches[1]);
-      write_json(res, 200, flux_json(group.root.id, sweep::load_points(store, group)));
-    }));
-    routes.get(R"(/v1/sweeps/([^/]+)/fc)", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      const auto group = group_or_404(req.matches[1]);
-      const auto points = sweep::load_points(store, group);
-      json search = nullptr;
-      if (auto request = sweep::stored_fc_search(group.request)) {
-        search = search::search_report(*request, points, group.root.cancelled_at.has_value());
-      }
-      write_json(res, 200, fc_json(group.root.id, points, std::move(search)));
-    }));
-    routes.get(R"(/v1/sweeps/([^/]+)/pressure)", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      const auto group = group_or_404(req.matches[1]);
-      const auto fit_min = query_number(req, "fit_min", 0.0, 1.0);
-      const auto fit_max = query_number(req, "fit_max", 0.0, 1.0);
-      const sweep::PressureSource source = query_pressure_source(req);
-      write_json(res, 200, pressure_json(group.root.id, sweep::load_points(store, group), source, fit_min, fit_max));
-    }));
-    routes.get(R"(/v1/sweeps/([^/]+)/collapse)", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      const auto group = group_or_404(req.matches[1]);
-      PhiCSource phi_c;
-      phi_c.query = query_number(req, "phi_c", 0.0, SceneLimits::phi0_max);
-      phi_c.per_H = query_flag(req, "phi_c_per_H");
-      phi_c.source = query_pressure_source(req);
-      const double eps_max = query_number(req, "eps_max", 0.0, 100.0).value_or(1.0);
-      std::vector<sweep::JobPoint> pressure;
-      if (req.has_param("pressure_sweep")) {
-        const auto pressure_group = group_or_404(req.get_param_value("pressure_sweep"), "pressure_sweep");
-        pressure = sweep::load_points(store, pressure_group);
-        phi_c.pressure_points = &pressure;
-        phi_c.pressure_sweep = pressure_group.root.id;
-      }
-      auto points = sweep::load_points(store, group);
-      json with = json::array();
-      if (req.has_param("with")) {
-        // ?with=ID[,ID...]: other sweeps' points join the tables (e.g. Q(f) grids of several H
-        // beside an f_c search); a job shared by two sweeps counts once.
-        std::set<std::int64_t> seen;
-        for (const auto& p : points) seen.insert(p.id);
-        const std::string text = req.get_param_value("with");
-        std::size_t start = 0;
-        while (true) {
-          const std::size_t comma = text.find(',', start);
-          const auto other = group_or_404(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start), "with");
-          with.push_back(other.root.id);
-          for (auto& p : sweep::load_points(store, other)) {
-            if (seen.insert(p.id).second) points.push_back(std::move(p));
-          }
-          if (comma == std::string::npos) break;
-          start = comma + 1;
-        }
-      }
-      auto answer = collapse_json(group.root.id, points, phi_c, eps_max);
-      answer["with"] = std::move(with);
-      write_json(res, 200, answer);
-    }));
-    routes.get(R"(/v1/sweeps/([^/]+)/jobs)", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      const auto group = group_or_404(req.matches[1]);
-      const auto states = query_states(req);
-      write_json(res, 200, sweep_jobs_json(group.root.id, store.list_sweep_jobs(group.root.id, states)));
-    }));
-    routes.get(R"(/v1/sweeps/([^/]+)/continuum)", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      const auto group = group_or_404(req.matches[1]);
-      write_json(res, 200, continuum_sweep_json(group.root.id, group_jobs(store, group), continuum_query(req)));
-    }));
-    routes.post("/v1/continuum", [this](const httplib::Request&, httplib::Response& res,
-                                         const httplib::ContentReader& reader) {
-      try {
-        write_json(res, 200, continuum_model_json(parse_continuum_body(read_capped_body(res, reader))));
-      } catch (...) {
-        write_error(res, std::current_exception());
-      }
-    });
-    routes.get(R"(/v1/jobs/([^/]+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
-      const std::int64_t id = parse_id(req.matches[1]);
-      const auto detail = store.get_job(id);
-      if (!detail) throw RequestError(404, "id", "no job with id " + std::to_string(id));
-      write_json(res, 200, job_json(*detail));
-    }));
-    routes.get("/healthz", guarded([this](const httplib::Request&, httplib::Response& res) {
-      std::vector<std::string> problems = store_problems();
-      if (problems.empty()) {
-        try {
-          store.metrics();  // proves the database answers
-        } catch (const store::StoreError& e) {
-          problems.push_back(std::string("the database does not answer: ") + e.what());
-        }
-      }
-      json body{{"status", problems.empty() ? "ok" : "unhealthy"}, {"schema_version", store::JobStore::schema_version()},
-                {"data_dir", options.data_dir}};
-      if (!problems.empty()) body["problems"] = problems;
-      write_json(res, problems.empty() ? 200 : 503, body);
-    }));
+    install_sweep_routes(routes, context);
+    install_analysis_routes(routes, context);
+    install_job_routes(routes, context);
+    install_health_routes(routes, context);
     leases.install(routes);
-    routes.get("/metrics", guarded([this](const httplib::Request&, httplib::Response& res) {
-      res.set_content(metrics_text(store), "text/plain; version=0.0.4");
-    }));
     install_dashboard(routes);
   }
 };

@@ -287,20 +287,6 @@ json continuum_model_json(const json& request) {
   return body;
 }
 
-json parse_continuum_body(const std::string& body) {
-  constexpr int k_max_depth = 64;
-  try {
-    return json::parse(body, [](int depth, json::parse_event_t, json&) {
-      if (depth > k_max_depth) {
-        throw RequestError(400, std::nullopt, "the request nests deeper than " + std::to_string(k_max_depth) + " levels");
-      }
-      return true;
-    });
-  } catch (const json::exception& e) {
-    throw RequestError(400, std::nullopt, std::string("malformed JSON: ") + e.what());
-  }
-}
-
 ContinuumQuery continuum_query(const httplib::Request& req) {
   ContinuumQuery query;
   // The same parser as every other query number (decimal, given once); closed ranges here.

@@ -19,8 +19,6 @@ namespace jamflow::http {
 // ((1 + s)/2 = 1.2), dilatancy (0) optional. Throws RequestError(400, field) for a missing,
 // unknown or out-of-range field, RequestError(422, "f") when no steady flow exists at f.
 nlohmann::json continuum_model_json(const nlohmann::json& request);
-// The POST body as JSON; RequestError(400) when malformed or nested deeper than 64 levels.
-nlohmann::json parse_continuum_body(const std::string& body);
 
 // Options of GET /v1/sweeps/{id}/continuum.
 struct ContinuumQuery {
