@@ -5,13 +5,14 @@ set(JAMFLOW_REFERENCE_DIR "${CMAKE_SOURCE_DIR}/../shared/reference" CACHE PATH
 # is that of the optimised binaries it drives, while at -O3 its compile time was most of CI's
 # build (server_test.cpp: 51 s of CPU at -O3, 23 s at -O0 on a Skylake-SP at 2.0 GHz). Kernel
 # and stress tests keep the build type's level: their own loops (brute-force references) work.
-set(_jamflow_unoptimised_test_dirs analysis client cluster dashboard search server store sweep)
+set(_jamflow_unoptimised_test_dirs analysis client cluster dashboard search server store sweep worker)
 file(GLOB _jamflow_test_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
 list(SORT _jamflow_test_dirs)
 foreach(dir ${_jamflow_test_dirs})
   get_filename_component(_name ${dir} NAME)
-  # The stress tests use only the kernel, so they are built in a kernel-only build too.
-  if(JAMFLOW_KERNEL_ONLY AND NOT _name STREQUAL "kernel" AND NOT _name STREQUAL "stress")
+  # The stress tests use only the kernel and the worker's run verb is built too, so they and the
+  # worker's command-line tests are built in a kernel-only build too.
+  if(JAMFLOW_KERNEL_ONLY AND NOT _name STREQUAL "kernel" AND NOT _name STREQUAL "stress" AND NOT _name STREQUAL "worker")
     continue()
   endif()
   if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)

@@ -17,12 +17,6 @@ jamflow_kernel_test(checkpoint_test unit)
 jamflow_kernel_test(schema_test unit)
 target_compile_definitions(schema_test PRIVATE JAMFLOW_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
-add_executable(worker_cli_test worker_cli_test.cpp)
-target_link_libraries(worker_cli_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
-target_compile_definitions(worker_cli_test PRIVATE JAMFLOW_WORKER="$<TARGET_FILE:jamflow-worker>")
-add_dependencies(worker_cli_test jamflow-worker)
-gtest_discover_tests(worker_cli_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
-
 # The step kernels' object files, one per instruction-set path, share no code with the program.
 get_property(_jamflow_step_paths GLOBAL PROPERTY JAMFLOW_STEP_KERNEL_PATHS)
 set(_jamflow_step_objects "")

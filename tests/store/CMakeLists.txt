@@ -1,5 +1,5 @@
-# Job store and worker tests: real SQLite files in temporary folders, real jamflow-worker
-# processes (label integration).
+# Job store tests: real SQLite files in temporary folders, real jamflow-worker processes where a
+# store is shared with one (label integration). The worker's own tests are in tests/worker.
 if(NOT TARGET jamflow_store)  # kernel-only builds (JAMFLOW_KERNEL_ONLY) have no store
   return()
 endif()
@@ -13,11 +13,5 @@ function(jamflow_store_test name)
 endfunction()
 
 jamflow_store_test(job_store_test)
-jamflow_store_test(worker_test)
 jamflow_store_test(identity_test)
 target_compile_definitions(identity_test PRIVATE JAMFLOW_STORE_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
-
-# The worker's table of lent cores: a unit test of worker/core_share.cpp (one fork, no store).
-add_executable(core_share_test core_share_test.cpp)
-target_link_libraries(core_share_test PRIVATE jamflow_worker_lib GTest::gtest_main)
-gtest_discover_tests(core_share_test PROPERTIES LABELS unit TIMEOUT 60 DISCOVERY_TIMEOUT 60)
