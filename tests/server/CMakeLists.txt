@@ -3,7 +3,7 @@
 if(TARGET jamflow_server_lib)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-  add_executable(server_test server_test.cpp)
+  add_executable(server_test sweeps_api_test.cpp analysis_api_test.cpp fc_search_api_test.cpp)
   target_link_libraries(server_test PRIVATE jamflow_server_lib jamflow_kernel PkgConfig::HTTPLIB GTest::gtest_main)
   target_compile_definitions(server_test PRIVATE JAMFLOW_SERVER_EXE="$<TARGET_FILE:jamflow-server>"
                              JAMFLOW_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
