@@ -115,3 +115,13 @@ ALTER TABLE results ADD COLUMN physics_version INTEGER;
 -- integer). Indexed on that expression (the store's queries spell it exactly so), so a group's
 -- children are found without reading every sweep's request.
 CREATE INDEX sweeps_by_parent ON sweeps ((CASE WHEN json_valid(request_json) THEN (CASE WHEN json_type(request_json, '$.fc_search_parent') = 'integer' THEN json_extract(request_json, '$.fc_search_parent') END) END));
+
+-- migration 4
+-- The parent of an fc_search's child sweep is a column, which the f_c search's driver sets when it
+-- submits a round: the store reads no request JSON. Filled once here from the "fc_search_parent"
+-- that the requests of schema 3 named it in (of a child whose parent is an fc_search, as the
+-- store counted them then); the expression index gives way to one on the column.
+ALTER TABLE sweeps ADD COLUMN parent_id INTEGER REFERENCES sweeps(id);
+UPDATE sweeps SET parent_id = (SELECT p.id FROM sweeps p WHERE p.id = (CASE WHEN json_valid(sweeps.request_json) THEN (CASE WHEN json_type(sweeps.request_json, '$.fc_search_parent') = 'integer' THEN json_extract(sweeps.request_json, '$.fc_search_parent') END) END) AND (CASE WHEN json_valid(p.request_json) THEN json_type(p.request_json, '$.fc_search') END) IS NOT NULL);
+DROP INDEX sweeps_by_parent;
+CREATE INDEX sweeps_by_parent_id ON sweeps (parent_id);

@@ -196,6 +196,7 @@ TEST(Identity, ASchemaOneDatabaseMigratesWithEveryResultIntact) {
   const std::string path = dir.file("queue.db");
   const std::string jobs_sql = "SELECT id, hash, family_hash, scene_json, state, attempts, created_at FROM jobs ORDER BY id";
   const std::string results_sql = "SELECT job_id, kind, status, result_json, created_at FROM results ORDER BY job_id";
+  const std::string sweeps_sql = "SELECT id, name, request_json, priority, created_at, cancelled_at FROM sweeps ORDER BY id";
   std::vector<std::vector<std::string>> jobs_before, results_before, sweeps_before, events_before, families_before;
   {
     RawDatabase raw(path);
@@ -203,7 +204,7 @@ TEST(Identity, ASchemaOneDatabaseMigratesWithEveryResultIntact) {
     ASSERT_EQ(raw.rows("PRAGMA user_version").at(0).at(0), "1");
     jobs_before = raw.rows(jobs_sql);
     results_before = raw.rows(results_sql);
-    sweeps_before = raw.rows("SELECT * FROM sweeps ORDER BY id");
+    sweeps_before = raw.rows(sweeps_sql);
     events_before = raw.rows("SELECT * FROM job_events ORDER BY id");
     families_before = raw.rows("SELECT * FROM families ORDER BY family_hash");
   }
@@ -217,11 +218,12 @@ TEST(Identity, ASchemaOneDatabaseMigratesWithEveryResultIntact) {
     EXPECT_EQ(raw.rows("PRAGMA user_version").at(0).at(0), std::to_string(JobStore::schema_version()));
     EXPECT_EQ(raw.rows(jobs_sql), jobs_before);
     EXPECT_EQ(raw.rows(results_sql), results_before);
-    EXPECT_EQ(raw.rows("SELECT * FROM sweeps ORDER BY id"), sweeps_before);
+    EXPECT_EQ(raw.rows(sweeps_sql), sweeps_before);
+    EXPECT_EQ(raw.rows("SELECT COUNT(*) FROM sweeps WHERE parent_id IS NOT NULL").at(0).at(0), "0");
     EXPECT_EQ(raw.rows("SELECT * FROM job_events ORDER BY id"), events_before);
     EXPECT_EQ(raw.rows("SELECT * FROM families ORDER BY family_hash"), families_before);
   }
-  EXPECT_EQ(JobStore::schema_version(), 3);
+  EXPECT_EQ(JobStore::schema_version(), 4);
   // Through the store's API: every result readable, labelled pre-versioning.
   for (const auto& row : results_before) {
     const std::optional<JobDetail> detail = store.get_job(std::stoll(row[0]));
@@ -240,6 +242,33 @@ TEST(Identity, ASchemaOneDatabaseMigratesWithEveryResultIntact) {
   const SubmitResult again = store.submit_sweep({"again", "{}", 0, 3, {old_scene}});
   EXPECT_EQ(again.reused, 0);
   EXPECT_EQ(store.get_job(again.job_ids[0])->job.physics_version, k_physics_version);
+}
+
+
+// Migration 4: an fc_search's rounds named their parent in their request ("fc_search_parent")
+// up to schema 3; the column parent_id is filled from it, for a parent that is an fc_search only,
+// and the groups stay what they were.
+TEST(Identity, ASchemaOneDatabaseKeepsItsSearchRoundsAsChildren) {
+  TempDir dir;
+  const std::string path = dir.file("queue.db");
+  {
+    RawDatabase raw(path);
+    raw.exec(read_text(std::string(JAMFLOW_STORE_FIXTURES) + "/store_v1.sql"));
+    raw.exec("INSERT INTO sweeps (id, name, request_json, priority, created_at) VALUES "
+             "(10, 'search', '{\"fc_search\": {}}', 0, 1.0), "
+             "(11, 'search/fc_search', '{\"fc_search_parent\": 10, \"forces\": []}', 0, 2.0), "
+             "(12, 'stray', '{\"fc_search_parent\": 1}', 0, 3.0), "
+             "(13, 'not json', 'not json', 0, 4.0)");
+  }
+  JobStore store = JobStore::open(path);
+  EXPECT_EQ(store.integrity_check(), "ok");
+  const auto children = store.list_child_sweeps(10);
+  ASSERT_EQ(children.size(), 1u);
+  EXPECT_EQ(children[0].id, 11);
+  EXPECT_EQ(store.get_sweep(11)->parent_id, std::optional<std::int64_t>(10));
+  EXPECT_FALSE(store.get_sweep(12)->parent_id);  // sweep 1 is a grid: no parent of rounds
+  EXPECT_FALSE(store.get_sweep(13)->parent_id);
+  EXPECT_TRUE(store.list_child_sweeps(1).empty());
 }
 
 }  // namespace

@@ -314,11 +314,12 @@ TEST(JobStore, ListSweepJobsShowsEveryStateWithReasonsAndFcSearchChildren) {
   JobStore store = JobStore::open(dir.file("queue.db"));
   const SubmitResult parent =
       store.submit_sweep({"search", R"({"fc_search": {"rel_tol": 0.05}})", 0, 3, {tiny_scene(0.0, 7), tiny_scene(0.01, 7)}});
-  const SubmitResult child = store.submit_sweep(
-      {"search/fc_search", "{\"fc_search_parent\": " + std::to_string(parent.sweep_id) + "}", 0, 3, {tiny_scene(0.02, 7)}});
+  SweepSubmission round{"search/fc_search", "{}", 0, 3, {tiny_scene(0.02, 7)}};
+  round.parent_id = parent.sweep_id;
+  const SubmitResult child = store.submit_sweep(round);
   const SubmitResult other = store.submit_sweep({"other", "{}", 0, 3, {tiny_scene(0.03, 7)}});
-  // A grid sweep naming a parent in its request is a child only of an fc_search sweep.
-  store.submit_sweep({"stray", "{\"fc_search_parent\": " + std::to_string(other.sweep_id) + "}", 0, 3, {tiny_scene(0.04, 7)}});
+  // The store reads no request JSON: a request naming a parent there makes no child.
+  store.submit_sweep({"stray", "{\"fc_search_parent\": " + std::to_string(parent.sweep_id) + "}", 0, 3, {tiny_scene(0.04, 7)}});
 
   // Right after the submit: everything queued, nothing failed, no result fields.
   auto rows = store.list_sweep_jobs(parent.sweep_id);
@@ -456,9 +457,11 @@ TEST(JobStore, ChildSweepsLastEventsAndTheChangeStamp) {
   JobStore store = JobStore::open(dir.file("queue.db"));
   const SubmitResult parent =
       store.submit_sweep({"search", R"({"fc_search": {}})", 0, 3, {tiny_scene(0.0, 7), tiny_scene(0.01, 7)}});
-  const std::string names_parent = "{\"fc_search_parent\": " + std::to_string(parent.sweep_id) + "}";
-  const SubmitResult first = store.submit_sweep({"search/fc_search", names_parent, 0, 3, {tiny_scene(0.02, 7)}});
-  const SubmitResult second = store.submit_sweep({"search/fc_search", names_parent, 0, 3, {tiny_scene(0.03, 7)}});
+  SweepSubmission round{"search/fc_search", "{}", 0, 3, {tiny_scene(0.02, 7)}};
+  round.parent_id = parent.sweep_id;
+  const SubmitResult first = store.submit_sweep(round);
+  round.scenes = {tiny_scene(0.03, 7)};
+  const SubmitResult second = store.submit_sweep(round);
   const SubmitResult grid = store.submit_sweep({"grid", "not json", 0, 3, {tiny_scene(0.04, 7)}});
   const auto children = store.list_child_sweeps(parent.sweep_id);
   ASSERT_EQ(children.size(), 2u);

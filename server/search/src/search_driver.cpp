@@ -31,6 +31,7 @@ store::SweepSubmission child_round(const store::SweepInfo& root, const nlohmann:
   store::SweepSubmission next;
   next.name = root.name + "/fc_search";
   next.priority = root.priority;
+  next.parent_id = root.id;
   if (request_doc.contains("max_attempts")) next.max_attempts = request_doc.at("max_attempts").get<int>();
   return next;
 }
@@ -160,7 +161,7 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& root) {
     }
   }
   if (next.scenes.empty()) return 0;
-  next.request_json = nlohmann::json{{"fc_search_parent", root.id}, {"forces", forces}}.dump();
+  next.request_json = nlohmann::json{{"forces", forces}}.dump();
   const auto result = m_store.submit_sweep(next);
   (void)result;
   return static_cast<std::int64_t>(next.scenes.size());
@@ -188,7 +189,7 @@ std::int64_t FcSearchDriver::advance_f50(const store::SweepInfo& root, const nlo
     }
   }
   if (next.scenes.empty()) return 0;
-  next.request_json = nlohmann::json{{"fc_search_parent", root.id}, {"forces", forces}}.dump();
+  next.request_json = nlohmann::json{{"forces", forces}}.dump();
   (void)m_store.submit_sweep(next);
   return static_cast<std::int64_t>(next.scenes.size());
 }

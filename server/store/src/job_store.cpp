@@ -224,15 +224,6 @@ const char* const k_family_columns =
     "family_hash, family_text, phi0, H, prepared_path, preparing_worker, preparing_until, relaxed_plate_pressure, "
     "preparation_particle_steps";
 
-// The parent sweep an fc_search child names in its request ("fc_search_parent"), NULL for any
-// other sweep: the expression of the index sweeps_by_parent (schema/queue.sql, migration 3),
-// spelled exactly so, for the sweeps row `alias`, so that lookups by parent use the index.
-std::string parent_of_sweep(const std::string& alias) {
-  const std::string request = alias + ".request_json";
-  return "(CASE WHEN json_valid(" + request + ") THEN (CASE WHEN json_type(" + request +
-         ", '$.fc_search_parent') = 'integer' THEN json_extract(" + request + ", '$.fc_search_parent') END) END)";
-}
-
 const std::string k_sweep_query =
     "SELECT s.id, s.name, s.request_json, s.priority, s.created_at, s.cancelled_at, "
     "COALESCE(SUM(j.state = 'queued'), 0), COALESCE(SUM(j.state = 'running'), 0), "
@@ -241,8 +232,7 @@ const std::string k_sweep_query =
     "COALESCE(SUM(CASE WHEN j.state = 'done' THEN j.particle_steps END), 0), "
     "COALESCE(SUM(CASE WHEN j.state = 'running' AND json_valid(j.progress_json) AND "
     "json_type(j.progress_json, '$.particle_steps_per_s') IN ('integer', 'real') "
-    "THEN json_extract(j.progress_json, '$.particle_steps_per_s') END), 0), " +
-    parent_of_sweep("s") +
+    "THEN json_extract(j.progress_json, '$.particle_steps_per_s') END), 0), s.parent_id"
     ", COALESCE(MAX((SELECT MAX(e.id) FROM job_events e WHERE e.job_id = j.id)), 0) "
     "FROM sweeps s LEFT JOIN sweep_jobs sj ON sj.sweep_id = s.id LEFT JOIN jobs j ON j.id = sj.job_id ";
 
@@ -525,8 +515,8 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
   const auto write_sweep = [&](Database& db) {
     const double now = now_seconds();
     Statement insert_sweep =
-        db.prepare("INSERT INTO sweeps (name, request_json, priority, created_at) VALUES (?, ?, ?, ?)");
-    insert_sweep.bind_all(submission.name, submission.request_json, submission.priority, now);
+        db.prepare("INSERT INTO sweeps (name, request_json, priority, created_at, parent_id) VALUES (?, ?, ?, ?, ?)");
+    insert_sweep.bind_all(submission.name, submission.request_json, submission.priority, now, submission.parent_id);
     insert_sweep.run();
     SubmitResult out;
     out.sweep_id = db.last_insert_rowid();
@@ -657,8 +647,7 @@ std::vector<SweepInfo> JobStore::list_sweeps() {
 
 std::vector<SweepInfo> JobStore::list_child_sweeps(std::int64_t parent_id) {
   Impl::Reading reading(*m_impl);
-  Statement select = reading.db().prepare(k_sweep_query + "WHERE " + parent_of_sweep("s") +
-                                          " = ? GROUP BY s.id ORDER BY s.id DESC");
+  Statement select = reading.db().prepare(k_sweep_query + "WHERE s.parent_id = ? GROUP BY s.id ORDER BY s.id DESC");
   select.bind(1, parent_id);
   std::vector<SweepInfo> out;
   while (select.step()) out.push_back(read_sweep(select));
@@ -695,18 +684,15 @@ std::vector<JobInfo> JobStore::sweep_jobs(std::int64_t sweep_id) {
 
 namespace {
 
-// The members of sweep groups (a sweep and, when it is an fc_search, its child sweeps: those
-// whose request's "fc_search_parent" names it), as (root, sweep_id) rows: of the one sweep ?1
-// (`one` true) or of every sweep as a root. Children are found through the index on the parent
-// expression; CASE keeps json_* away from text that is not JSON.
+// The members of sweep groups (a sweep and its child sweeps: those whose parent_id is it), as
+// (root, sweep_id) rows: of the one sweep ?1 (`one` true) or of every sweep as a root. Children
+// are found through the index on parent_id.
 std::string group_members(bool one) {
   const std::string roots = one ? "SELECT id FROM sweeps WHERE id = ?1" : "SELECT id FROM sweeps";
   return "WITH root(id) AS (" + roots + "), member(root, sweep_id) AS ("
          " SELECT id, id FROM root"
          " UNION"
-         " SELECT p.id, c.id FROM root r JOIN sweeps p ON p.id = r.id JOIN sweeps c ON " + parent_of_sweep("c") +
-         " = p.id"
-         " WHERE (CASE WHEN json_valid(p.request_json) THEN json_type(p.request_json, '$.fc_search') END) IS NOT NULL)";
+         " SELECT r.id, c.id FROM root r JOIN sweeps c ON c.parent_id = r.id)";
 }
 
 // The particle-steps computed by each group's done jobs, each job once per group, each family's

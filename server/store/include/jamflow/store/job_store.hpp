@@ -89,6 +89,10 @@ struct SweepSubmission {
   // as the jobs queued now plus those this sweep would queue (new, or requeued from cancelled or
   // failed); past it the submission is refused with QueueFull.
   std::int64_t max_queued_jobs = 0;
+  // The sweep this one is a child of: the f_c search's driver submits each round so. Its jobs
+  // then count in the parent's group (list_sweep_jobs, computed_particle_steps). The store takes
+  // it as given and reads nothing of request_json.
+  std::optional<std::int64_t> parent_id;
 };
 
 struct SubmitResult {
@@ -114,8 +118,8 @@ struct SweepInfo {
   // per job. /v1/sweeps shows computed_particle_steps instead.
   std::int64_t particle_steps_done = 0;
   double particle_steps_per_s = 0.0;     // sum of its running jobs' last heartbeat rates
-  // The sweep its request names as "fc_search_parent" (an integer): set on an fc_search's child
-  // sweeps, nullopt on every other.
+  // The sweep it was submitted as a child of (SweepSubmission::parent_id): an fc_search's
+  // rounds; nullopt on every other.
   std::optional<std::int64_t> parent_id;
   // The newest history event (job_events id) of its jobs; 0 without one. It grows whenever one
   // of its jobs changes state, gets a result or an error, or is noted; never on a heartbeat. An
@@ -290,8 +294,7 @@ class JobStore {
   std::optional<SweepInfo> get_sweep(std::int64_t sweep_id);
   std::vector<JobInfo> sweep_jobs(std::int64_t sweep_id);  // by job id; empty for an unknown sweep
   std::optional<JobDetail> get_job(std::int64_t job_id);
-  // The jobs of a sweep and, when the sweep is an fc_search (its request has "fc_search"), of
-  // its child sweeps (those whose request's "fc_search_parent" is sweep_id), each job once, by
+  // The jobs of a sweep and of its child sweeps (those whose parent_id is sweep_id), each job once, by
   // job id. Only the given states when `states` is not empty. Empty for an unknown sweep.
   std::vector<SweepJobRow> list_sweep_jobs(std::int64_t sweep_id, const std::vector<JobState>& states = {});
   // The particle-steps the done jobs of the same group (the sweep and its fc_search children,
