@@ -116,3 +116,94 @@ TEST(F50Estimate, ARunAtTheMedianTeachesMoreThanOneFarOut) {
   EXPECT_LT(posterior.expected_variance(at_centre), posterior.expected_variance(far_out));
   EXPECT_NEAR(posterior.expected_variance(far_out), now, 1e-2 * now);
 }
+
+namespace {
+
+// n runs on fresh seeds as above, each with the latent ln(Q/Q_th) = b (ln f - ln f50) + b w eps
+// of the censored model (eps logistic): its side, and its steady Q where that lies in the window.
+std::vector<ja::SampleRun> band_with_Q(std::mt19937_64& rng, int n, double w, double slope) {
+  std::vector<ja::SampleRun> runs;
+  std::uniform_real_distribution<double> ln_f(std::log(k_f50 / 2), std::log(k_f50 * 2));
+  std::uniform_real_distribution<double> u(1e-12, 1.0 - 1e-12);
+  for (int k = 0; k < n; ++k) {
+    const double f = std::exp(ln_f(rng));
+    const double p = u(rng);
+    const double ln_Q = slope * (std::log(f / k_f50) + w * std::log(p / (1.0 - p)));
+    ja::SampleRun run{f, static_cast<std::uint64_t>(k + 1), ln_Q > 0.0};
+    if (std::exp(ln_Q) >= ja::k_steady_Q_low && std::exp(ln_Q) <= ja::k_steady_Q_high) run.Q = std::exp(ln_Q);
+    runs.push_back(run);
+  }
+  return runs;
+}
+
+std::vector<ja::SampleRun> sides_only(std::vector<ja::SampleRun> runs) {
+  for (auto& r : runs) r.Q.reset();
+  return runs;
+}
+
+}  // namespace
+
+TEST(F50Estimate, SteadyQNarrowsTheIntervalWhereTheFlowIsContinuous) {
+  std::mt19937_64 rng(17);
+  const auto prior = ja::prior_around(k_f50, 1e-9, 10.0);
+  double with_Q = 0.0, without = 0.0;
+  for (int s = 0; s < 20; ++s) {
+    const auto runs = band_with_Q(rng, 30, 0.1, 3.0);
+    const auto e = ja::estimate_f50(runs, prior);
+    const auto sides = ja::estimate_f50(sides_only(runs), prior);
+    ASSERT_GT(e.steady_Q_runs, 0);
+    EXPECT_EQ(sides.steady_Q_runs, 0);
+    EXPECT_EQ(sides.Q_slope, 0.0);
+    with_Q += e.half_width;
+    without += sides.half_width;
+  }
+  EXPECT_LT(with_Q, 0.95 * without);  // measured: 0.90
+  // Many runs: f_50, w and the slope d ln Q / d ln f come back.
+  const auto e = ja::estimate_f50(band_with_Q(rng, 300, 0.1, 3.0), prior);
+  EXPECT_NEAR(e.f_c / k_f50, 1.0, 0.03);
+  EXPECT_NEAR(e.w / 0.1, 1.0, 0.25);
+  EXPECT_NEAR(e.Q_slope / 3.0, 1.0, 0.25);
+}
+
+TEST(F50Estimate, TheIntervalWithSteadyQHoldsTheTrueF50OnFixedDesigns) {
+  // 100 sets of 30 runs at w = 0.1, b = 3 (the slope at H = 100): a 95 % interval misses about 5.
+  std::mt19937_64 rng(19);
+  int covered = 0;
+  for (int s = 0; s < 100; ++s) {
+    const auto e = ja::estimate_f50(band_with_Q(rng, 30, 0.1, 3.0), ja::prior_around(k_f50, 1e-9, 10.0));
+    covered += e.ci_low <= k_f50 && k_f50 <= e.ci_high;
+  }
+  EXPECT_GE(covered, 88);
+}
+
+TEST(F50Estimate, SteadyQOnlyAboveTheThresholdIsLeftOut) {
+  // H = 50: the runs below Q_th arrest, the flowing branch starts near 2.6 Q_th. No run flowed
+  // steadily below Q_th, so the flow is not known to be continuous and Q does not enter.
+  std::mt19937_64 rng(23);
+  auto runs = band(rng, 30, 0.1);
+  for (auto& r : runs) {
+    if (r.flows) r.Q = 2.6 * std::pow(r.f / k_f50, 0.5);
+  }
+  const auto prior = ja::prior_around(k_f50, 1e-9, 10.0);
+  const auto e = ja::estimate_f50(runs, prior);
+  const auto sides = ja::estimate_f50(sides_only(runs), prior);
+  EXPECT_EQ(e.steady_Q_runs, 0);
+  EXPECT_EQ(e.f_c, sides.f_c);
+  EXPECT_EQ(e.ci_low, sides.ci_low);
+  EXPECT_EQ(e.ci_high, sides.ci_high);
+  // One run that flowed steadily below Q_th turns the window on.
+  runs.push_back({0.9 * k_f50, 999, false, 0.7});
+  EXPECT_GT(ja::estimate_f50(runs, prior).steady_Q_runs, 1);
+}
+
+TEST(F50Estimate, ASteadyQMustAgreeWithItsSide) {
+  const auto prior = ja::prior_around(k_f50, 1e-9, 10.0);
+  try {
+    ja::estimate_f50({{1e-4, 1, true, 0.8}}, prior);
+    FAIL() << "a flowing run with Q = 0.8 Q_th accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("steady Q / Q_th and its side disagree"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(ja::estimate_f50({{1e-4, 1, false, -0.5}}, prior), std::invalid_argument);
+  EXPECT_THROW(ja::estimate_f50({{1e-4, 1, false, std::nan("")}}, prior), std::invalid_argument);
+}

@@ -40,6 +40,21 @@ void validate(const DesignOptions& options) {
   if (!(options.f_min > 0.0) || !(options.f_max > options.f_min) || !std::isfinite(options.f_max)) {
     throw std::invalid_argument("f_min and f_max must satisfy 0 < f_min < f_max");
   }
+  if (options.min_overlaps < 0 || options.min_overlaps > options.max_jobs) {
+    throw std::invalid_argument("min_overlaps must be in [0, max_jobs = " + std::to_string(options.max_jobs) +
+                                "], got " + std::to_string(options.min_overlaps));
+  }
+}
+
+int side_overlaps(std::span<const analysis::SampleRun> runs) {
+  std::vector<double> flowing, stuck;
+  for (const auto& r : runs) (r.flows ? flowing : stuck).push_back(r.f);
+  std::sort(flowing.begin(), flowing.end());
+  int count = 0;
+  for (double f : stuck) {
+    count += static_cast<int>(std::lower_bound(flowing.begin(), flowing.end(), f) - flowing.begin());
+  }
+  return count;
 }
 
 const char* phase_name(Phase phase) {
@@ -81,7 +96,9 @@ Round next_round(const DesignOptions& options, const SeriesRuns& series, std::sp
   out.estimate = posterior.estimate();
   const auto& e = out.estimate;
   const bool in_flight = !series.pending_f.empty();
-  if (e.ok && e.bounded && e.flowing > 0 && e.flowing < e.runs && e.half_width <= options.ci) {
+  const bool ci_met = e.ok && e.bounded && e.flowing > 0 && e.flowing < e.runs && e.half_width <= options.ci;
+  const int overlaps = options.min_overlaps > 0 ? side_overlaps(series.answered) : 0;
+  if (ci_met && overlaps >= options.min_overlaps) {
     out.phase = in_flight ? Phase::waiting : Phase::converged;
     out.reason = "the 95 % interval's half-width " + number_text(e.half_width) + " is at most ci = " +
                  number_text(options.ci) + (in_flight ? "; runs in flight finish first" : "");
@@ -89,8 +106,10 @@ Round next_round(const DesignOptions& options, const SeriesRuns& series, std::sp
   }
   const int used = static_cast<int>(series.answered.size() + series.pending_f.size()) + series.unanswered;
   const std::string short_of =
-      e.ok ? "the half-width is " + number_text(e.half_width) + " > ci = " + number_text(options.ci)
-           : std::string("no run has answered");
+      ci_met ? "the half-width " + number_text(e.half_width) + " meets ci but the sides overlap " +
+                   std::to_string(overlaps) + " times, fewer than min_overlaps = " + std::to_string(options.min_overlaps)
+      : e.ok ? "the half-width is " + number_text(e.half_width) + " > ci = " + number_text(options.ci)
+             : std::string("no run has answered");
   if (used >= options.max_jobs) {
     out.phase = in_flight ? Phase::waiting : Phase::stopped;
     out.reason = "max_jobs = " + std::to_string(options.max_jobs) + " reached; " + short_of;

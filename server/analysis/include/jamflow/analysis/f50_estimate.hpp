@@ -15,9 +15,23 @@
 // flowing_fit_coverage). Runs that share a seed share its packing and are not independent: each
 // run of a seed with n runs enters the likelihood with weight 1/n, so a seed counts as one sample
 // at most (conservative: the interval is wider than the data may allow). Units: d0 = m0 = k = 1.
+//
+// A run that flowed steadily near the threshold can also carry its steady Q. Where the flow is
+// continuous through Q_th (steady flow below Q_th as well as above, as at H = 100), the model is
+// a censored (Tobit) regression with the same logistic band (docs/analysis.md):
+//
+//   ln(Q / Q_th) = b (ln f - ln f_50) + b w eps,   eps logistic,
+//
+// so that P(Q > Q_th | f) is the band above. b = d ln Q / d ln f is a nuisance parameter,
+// marginalised under p(b) ~ 1/b on [0.3, 30]. A run whose steady Q lies in [0.3, 3] Q_th
+// enters with its density, p(Q) = logistic_pdf(eps) / (b w); every other run with its side.
+// Where the sides arrest below Q_th (H = 50), the flowing branch starts at about 2.6 Q_th and
+// is flat in f: the model is wrong there (docs/records/f50-steady-q-2026-12-25), so a series'
+// Q values enter only once one of its runs flowed steadily below Q_th in the window.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -26,10 +40,20 @@ namespace jamflow::analysis {
 
 // One answered run: its force, its seed and its side of Q_th as the f_c rule counts it.
 struct SampleRun {
+  SampleRun() = default;
+  // {f, seed, flows} as before the steady Q; a fourth value gives it.
+  SampleRun(double f_, std::uint64_t seed_, bool flows_, std::optional<double> Q_ = std::nullopt)
+      : f(f_), seed(seed_), flows(flows_), Q(Q_) {}
   double f = 0.0;
   std::uint64_t seed = 0;
   bool flows = false;
+  // The steady Q in units of Q_th (Q / Q_th), for a run that reached the steady rule (not a
+  // classified, arrested or capped run); none when the run gives only its side. It must agree
+  // with the side: flows exactly when Q > 1.
+  std::optional<double> Q;
 };
+// The steady Q that enters with its density: [low, high] in units of Q_th.
+inline constexpr double k_steady_Q_low = 0.3, k_steady_Q_high = 3.0;
 
 struct F50Prior {
   double ln_f_low = 0.0, ln_f_high = 0.0;  // flat prior on ln f_50 over [low, high]
@@ -53,11 +77,16 @@ struct F50Estimate {
   double half_width = 0.0;
   // False when the interval reaches an end of the prior's range: the runs do not bound f_c there.
   bool bounded = true;
+  // Runs whose steady Q entered the likelihood (0: sides only), and the posterior median of
+  // b = d ln Q / d ln f when they did (0 otherwise).
+  int steady_Q_runs = 0;
+  double Q_slope = 0.0;
 };
 
 // The posterior on a grid: a coarse pass over the prior's range, then a fine one over the
 // region that holds its mass. Throws std::invalid_argument for a force that is not finite and
-// positive, or a prior range that is empty.
+// positive, a Q that is not finite and positive or disagrees with its run's side, or a prior
+// range that is empty.
 class F50Posterior {
  public:
   F50Posterior(const std::vector<SampleRun>& runs, const F50Prior& prior);
@@ -75,10 +104,11 @@ class F50Posterior {
   const F50Prior& prior() const { return m_prior; }
 
  private:
-  void fill(const std::vector<SampleRun>& runs, double mu_low, double mu_high);
+  void fill(const std::vector<SampleRun>& runs, double mu_low, double mu_high, bool with_steady_Q);
   std::vector<double> mu_marginal() const;
   F50Prior m_prior;
-  int m_runs = 0, m_seeds = 0, m_flowing = 0;
+  int m_runs = 0, m_seeds = 0, m_flowing = 0, m_steady_Q_runs = 0;
+  double m_Q_slope = 0.0;
   std::vector<double> m_mu, m_w;
   std::vector<double> m_weight;  // normalised, m_mu.size() x m_w.size(), w fastest
 };
