@@ -6,13 +6,13 @@
 //
 //   build/bench/f50_coverage [--searches 1000] [--ci 0.1] [--max-jobs 64] [--workers 2]
 //                            [--w 0.02,0.05,0.1,0.15,0.2] [--seed 1] [--offset 0.5] [--grid]
-//                            [--min-overlaps 0] [--Q-slope 0] [--Q-fraction 1]
+//                            [--w-low W] [--Q-slope 0] [--Q-fraction 1]
 //
 // --Q-slope b > 0 gives the runs a steady Q from the censored model of analysis/f50_estimate.hpp,
 // ln(Q/Q_th) = b (ln f - ln f_50) + b w eps with the side's own logistic eps (Q > Q_th exactly
 // when the run flows); a run whose Q lies in the window [0.3, 3] Q_th reports it with probability
-// --Q-fraction (the others were classified early: a side only). --min-overlaps sets
-// DesignOptions::min_overlaps.
+// --Q-fraction (the others were classified early: a side only). --w-low sets the prior's
+// lower end on w (DesignOptions::w_low; default the estimator's).
 //
 // The continuum estimate the prior is centred on is off by a factor exp(U(-offset, offset)) from
 // the true f_50 (the recorded series: within 1.6). --grid also runs, per search, the fixed design
@@ -49,7 +49,8 @@ struct SteadyQModel {
 };
 
 // One run: its side, u < sigmoid(z) with one uniform u (the stream of the record's tables when
-// the model is off), and its steady Q from the same draw: u < sigmoid(z) exactly when z - logit(u) > 0, so eps = -logit(u).
+// the model is off), and its steady Q from the same draw: u < sigmoid(z) exactly when
+// z - logit(u) > 0, so eps = -logit(u).
 SampleRun draw_run(std::mt19937_64& rng, double f, std::uint64_t seed, double ln_f50, double w, const SteadyQModel& q) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const double z = (std::log(f) - ln_f50) / w;
@@ -154,7 +155,7 @@ int main(int argc, char** argv) {
     else if (arg == "--seed") seed = std::stoull(value());
     else if (arg == "--offset") offset = std::stod(value());
     else if (arg == "--grid") grid = true;
-    else if (arg == "--min-overlaps") options.min_overlaps = std::stoi(value());
+    else if (arg == "--w-low") options.w_low = std::stod(value());
     else if (arg == "--Q-slope") q.slope = std::stod(value());
     else if (arg == "--Q-fraction") q.fraction = std::stod(value());
     else {
@@ -165,11 +166,14 @@ int main(int argc, char** argv) {
   jamflow::search::validate(options);
   std::vector<std::uint64_t> pool(static_cast<std::size_t>(4 * options.max_jobs));
   for (std::size_t k = 0; k < pool.size(); ++k) pool[k] = k + 1;
-  std::printf("# f50_coverage: %d searches per w, ci %.3g, max_jobs %d, %d workers, prior centre off by exp(U(-%.2g, %.2g)), seed %llu, min_overlaps %d, Q slope %.3g, Q fraction %.3g\n",
-              searches, options.ci, options.max_jobs, workers, offset, offset, static_cast<unsigned long long>(seed),
-              options.min_overlaps, q.slope, q.fraction);
+  std::printf(
+      "# f50_coverage: %d searches per w, ci %.3g, max_jobs %d, %d workers, prior centre off by exp(U(-%.2g, %.2g)), "
+      "seed %llu, w_low %.3g, Q slope %.3g, Q fraction %.3g\n",
+      searches, options.ci, options.max_jobs, workers, offset, offset, static_cast<unsigned long long>(seed),
+      options.w_low, q.slope, q.fraction);
   std::printf("%-6s %-9s %-10s %-12s %-10s %-10s %-10s %-12s %-8s%s\n", "w", "covered", "converged", "conv_covered",
-              "runs_mean", "runs_med", "conv_runs", "half_width", "Q_runs", grid ? "  grid_covered grid_runs_mean ratio" : "");
+              "runs_mean", "runs_med", "conv_runs", "half_width", "Q_runs",
+              grid ? "  grid_covered grid_runs_mean ratio" : "");
   for (double w : widths) {
     std::mt19937_64 rng(seed * 1000003ULL + static_cast<std::uint64_t>(w * 1e6));
     std::uniform_real_distribution<double> shift(-offset, offset);

@@ -157,4 +157,13 @@ TEST(F50Design, ValidateNamesTheField) {
   options.ci = 0.1;
   options.max_jobs = 1;
   EXPECT_THROW(js::validate(options), std::invalid_argument);
+  options.max_jobs = 64;
+  options.w_low = 0.6;
+  try {
+    js::validate(options);
+    FAIL() << "w_low 0.6 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("w_low must be in (0, 0.5), got 0.6"), std::string::npos) << e.what();
+  }
 }
+

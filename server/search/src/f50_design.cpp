@@ -40,21 +40,10 @@ void validate(const DesignOptions& options) {
   if (!(options.f_min > 0.0) || !(options.f_max > options.f_min) || !std::isfinite(options.f_max)) {
     throw std::invalid_argument("f_min and f_max must satisfy 0 < f_min < f_max");
   }
-  if (options.min_overlaps < 0 || options.min_overlaps > options.max_jobs) {
-    throw std::invalid_argument("min_overlaps must be in [0, max_jobs = " + std::to_string(options.max_jobs) +
-                                "], got " + std::to_string(options.min_overlaps));
+  const double w_high = analysis::F50Prior{}.w_high;
+  if (!(options.w_low > 0.0 && options.w_low < w_high)) {
+    throw std::invalid_argument("w_low must be in (0, " + number_text(w_high) + "), got " + number_text(options.w_low));
   }
-}
-
-int side_overlaps(std::span<const analysis::SampleRun> runs) {
-  std::vector<double> flowing, stuck;
-  for (const auto& r : runs) (r.flows ? flowing : stuck).push_back(r.f);
-  std::sort(flowing.begin(), flowing.end());
-  int count = 0;
-  for (double f : stuck) {
-    count += static_cast<int>(std::lower_bound(flowing.begin(), flowing.end(), f) - flowing.begin());
-  }
-  return count;
 }
 
 const char* phase_name(Phase phase) {
@@ -91,14 +80,13 @@ std::vector<double> place_forces(const analysis::F50Posterior& posterior, std::s
 Round next_round(const DesignOptions& options, const SeriesRuns& series, std::span<const std::uint64_t> seed_pool,
                  int free_slots) {
   Round out;
-  const auto prior = analysis::prior_around(series.f_estimate, options.f_min, options.f_max);
+  auto prior = analysis::prior_around(series.f_estimate, options.f_min, options.f_max);
+  prior.w_low = options.w_low;
   const analysis::F50Posterior posterior(series.answered, prior);
   out.estimate = posterior.estimate();
   const auto& e = out.estimate;
   const bool in_flight = !series.pending_f.empty();
-  const bool ci_met = e.ok && e.bounded && e.flowing > 0 && e.flowing < e.runs && e.half_width <= options.ci;
-  const int overlaps = options.min_overlaps > 0 ? side_overlaps(series.answered) : 0;
-  if (ci_met && overlaps >= options.min_overlaps) {
+  if (e.ok && e.bounded && e.flowing > 0 && e.flowing < e.runs && e.half_width <= options.ci) {
     out.phase = in_flight ? Phase::waiting : Phase::converged;
     out.reason = "the 95 % interval's half-width " + number_text(e.half_width) + " is at most ci = " +
                  number_text(options.ci) + (in_flight ? "; runs in flight finish first" : "");
@@ -106,10 +94,8 @@ Round next_round(const DesignOptions& options, const SeriesRuns& series, std::sp
   }
   const int used = static_cast<int>(series.answered.size() + series.pending_f.size()) + series.unanswered;
   const std::string short_of =
-      ci_met ? "the half-width " + number_text(e.half_width) + " meets ci but the sides overlap " +
-                   std::to_string(overlaps) + " times, fewer than min_overlaps = " + std::to_string(options.min_overlaps)
-      : e.ok ? "the half-width is " + number_text(e.half_width) + " > ci = " + number_text(options.ci)
-             : std::string("no run has answered");
+      e.ok ? "the half-width is " + number_text(e.half_width) + " > ci = " + number_text(options.ci)
+           : std::string("no run has answered");
   if (used >= options.max_jobs) {
     out.phase = in_flight ? Phase::waiting : Phase::stopped;
     out.reason = "max_jobs = " + std::to_string(options.max_jobs) + " reached; " + short_of;

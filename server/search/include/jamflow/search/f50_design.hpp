@@ -26,14 +26,11 @@ struct DesignOptions {
   // Forced runs per series (answered, running and failed together) before it stops unconverged.
   int max_jobs = 64;
   double f_min = 1e-9, f_max = 10.0;  // no force outside [f_min, f_max]
-  // Besides ci, a search converges only once its sides overlap this many times: pairs of runs
-  // where one flowed at a force below one that did not. Runs that look separable say little
-  // about w, and a search stopping on them at a wide band held f_50 in 84-87 % of cases
-  // (docs/records/f50-early-stop-2026-12-25).
-  int min_overlaps = 0;
+  // The lower end of the prior on w, in (0, 0.5); the estimator's default (analysis::F50Prior),
+  // which /fc uses for grids as well. A benchmark's knob (bench/f50_coverage --w-low).
+  double w_low = analysis::F50Prior{}.w_low;
 };
-// Throws std::invalid_argument naming the field (ci, max_jobs, f_min, f_max, min_overlaps) and
-// its range.
+// Throws std::invalid_argument naming the field (ci, max_jobs, f_min, f_max, w_low) and its range.
 void validate(const DesignOptions& options);
 inline constexpr double k_ci_min = 0.01, k_ci_max = 1.0;
 
@@ -70,9 +67,6 @@ Round next_round(const DesignOptions& options, const SeriesRuns& series, std::sp
 // `count` forces in ln f placed one after the other, each where the expected posterior variance
 // of ln f_50 is least given `pending_ln_f` and the ones placed before it; inside [ln_f_min,
 // ln_f_max]. Forces are rounded to 4 significant digits (5e-4 in ln f, far below any band).
-// The pairs (a, b) of runs with a flowing, b not, and f_a < f_b.
-int side_overlaps(std::span<const analysis::SampleRun> runs);
-
 std::vector<double> place_forces(const analysis::F50Posterior& posterior, std::span<const double> pending_ln_f,
                                  int count, double ln_f_min, double ln_f_max);
 
