@@ -40,6 +40,10 @@ void validate(const DesignOptions& options) {
   if (!(options.f_min > 0.0) || !(options.f_max > options.f_min) || !std::isfinite(options.f_max)) {
     throw std::invalid_argument("f_min and f_max must satisfy 0 < f_min < f_max");
   }
+  const double w_high = analysis::F50Prior{}.w_high;
+  if (!(options.w_low > 0.0 && options.w_low < w_high)) {
+    throw std::invalid_argument("w_low must be in (0, " + number_text(w_high) + "), got " + number_text(options.w_low));
+  }
 }
 
 const char* phase_name(Phase phase) {
@@ -76,7 +80,8 @@ std::vector<double> place_forces(const analysis::F50Posterior& posterior, std::s
 Round next_round(const DesignOptions& options, const SeriesRuns& series, std::span<const std::uint64_t> seed_pool,
                  int free_slots) {
   Round out;
-  const auto prior = analysis::prior_around(series.f_estimate, options.f_min, options.f_max);
+  auto prior = analysis::prior_around(series.f_estimate, options.f_min, options.f_max);
+  prior.w_low = options.w_low;
   const analysis::F50Posterior posterior(series.answered, prior);
   out.estimate = posterior.estimate();
   const auto& e = out.estimate;

@@ -26,8 +26,11 @@ struct DesignOptions {
   // Forced runs per series (answered, running and failed together) before it stops unconverged.
   int max_jobs = 64;
   double f_min = 1e-9, f_max = 10.0;  // no force outside [f_min, f_max]
+  // The lower end of the prior on w, in (0, 0.5); the estimator's default (analysis::F50Prior),
+  // which /fc uses for grids as well. A benchmark's knob (bench/f50_coverage --w-low).
+  double w_low = analysis::F50Prior{}.w_low;
 };
-// Throws std::invalid_argument naming the field (ci, max_jobs, f_min, f_max) and its range.
+// Throws std::invalid_argument naming the field (ci, max_jobs, f_min, f_max, w_low) and its range.
 void validate(const DesignOptions& options);
 inline constexpr double k_ci_min = 0.01, k_ci_max = 1.0;
 
