@@ -182,6 +182,51 @@ TEST_F(ServerFixture, FcSearchF50ConvergesOnFreshSeedsAndListsEveryRun) {
   EXPECT_EQ(search.at("jobs_used").get<std::size_t>(), seeds.size() + 1);
   // The same runs as a grid sweep would analyse them: the grid's f50 is the same estimator.
   EXPECT_TRUE(fc.at("series").at(0).contains("f50"));
+  // Every run below arrested (the H = 50 regime): the steady Q of the flowing ones says nothing.
+  EXPECT_EQ(s.at("steady_Q_runs"), 0);
+  EXPECT_TRUE(s.at("Q_slope").is_null());
+}
+
+// Where the flow is continuous through Q_th (H = 100: runs flow steadily below it), a run's
+// steady Q near Q_th enters the estimate: ln(Q/Q_th) = b (ln f - ln f_50) + b w eps(seed). The
+// search that reads it converges on the true f_50 with no more runs than one that reads only the
+// same runs' sides (their Q hidden as classified answers), and recovers b.
+TEST_F(ServerFixture, FcSearchF50ReadsTheSteadyQNearTheThreshold) {
+  const double H = 100.0, b = 3.0, w = 0.08;
+  const double f50 = 1.2 * model_fc(0.85, H);
+  auto converge = [&](bool report_Q) {
+    start();
+    const auto id = post_sweep({{"phi0", {0.85}}, {"H", {H}}, {"fc_search", {{"ci", 0.1}}}});
+    auto material = [&](const json& scene, json& result) {
+      const double f = scene.at("f");
+      if (f == 0.0) return;
+      const auto seed = scene.at("seed").get<std::uint64_t>();
+      const double u = (static_cast<double>((seed * 2654435761ULL) % 1000003ULL) + 0.5) / 1000003.0;
+      const double Q = ja::flux_threshold(H) * std::exp(b * (std::log(f / f50) + w * std::log(u / (1.0 - u))));
+      result["Q"] = Q;
+      result["status"] = Q > ja::flux_threshold(H) ? "flowing" : "below_threshold";
+      if (!report_Q) result["stop_reason"] = "classified";
+    };
+    for (int rounds = 0; rounds < 200; ++rounds) {
+      work_all_with(material);
+      if (m_server->search_pass() == 0 && store().metrics().jobs.queued == 0) break;
+    }
+    const json s = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search").at("series").at(0);
+    m_instance.reset();
+    m_worker = 0;
+    return s;
+  };
+  const json with_Q = converge(true);
+  const json sides = converge(false);
+  for (const json& s : {with_Q, sides}) {
+    EXPECT_EQ(s.at("state"), "converged") << s.at("reason");
+    EXPECT_LE(s.at("ci_low").get<double>(), f50) << s.dump();
+    EXPECT_GE(s.at("ci_high").get<double>(), f50) << s.dump();
+  }
+  EXPECT_GT(with_Q.at("steady_Q_runs").get<int>(), 0);
+  EXPECT_EQ(sides.at("steady_Q_runs"), 0);
+  EXPECT_NEAR(with_Q.at("Q_slope").get<double>(), b, 0.5 * b);
+  EXPECT_LE(with_Q.at("runs").get<int>(), sides.at("runs").get<int>());
 }
 
 TEST_F(ServerFixture, FcSearchF50RefusesWhatItDoesNotTake) {

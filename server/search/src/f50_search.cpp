@@ -2,6 +2,7 @@
 #include "jamflow/search/f50_search.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <utility>
 
@@ -17,6 +18,16 @@ nlohmann::json opt(const std::optional<double>& value) {
 
 bool finished(const std::string& state) { return state != "run" && state != "waiting"; }
 
+// An answered run as the estimator reads it: its side, and its steady Q in units of Q_th where
+// the steady rule measured it (flowing or below the threshold; not a classified, arrested,
+// capped or unsettled run), which the estimator uses near Q_th (analysis/f50_estimate.hpp).
+analysis::SampleRun sample_of(const JobPoint& p, double Q_th) {
+  const bool flows = p.above_threshold(Q_th);
+  const bool measured = p.stop_reason == "steady" && (p.status == "flowing" || p.status == "below_threshold") &&
+                        p.Q > 0.0 && std::isfinite(p.Q);
+  return {p.f, p.seed, flows, measured ? std::optional<double>(p.Q / Q_th) : std::nullopt};
+}
+
 }  // namespace
 
 nlohmann::json f50_estimate_json(const analysis::F50Estimate& e) {
@@ -30,6 +41,8 @@ nlohmann::json f50_estimate_json(const analysis::F50Estimate& e) {
           {"runs", e.runs},
           {"seeds", e.seeds},
           {"flowing", e.flowing},
+          {"steady_Q_runs", e.steady_Q_runs},
+          {"Q_slope", e.steady_Q_runs > 0 ? nlohmann::json(e.Q_slope) : nlohmann::json(nullptr)},
           {"estimate_reason", e.reason}};
 }
 
@@ -37,7 +50,7 @@ analysis::F50Estimate grid_f50(double H, const std::vector<const JobPoint*>& ser
   std::vector<analysis::SampleRun> runs;
   const double Q_th = analysis::flux_threshold(H);
   for (const auto* p : series) {
-    if (p->f > 0.0 && p->answered() && !p->replica) runs.push_back({p->f, p->seed, p->above_threshold(Q_th)});
+    if (p->f > 0.0 && p->answered() && !p->replica) runs.push_back(sample_of(*p, Q_th));
   }
   if (runs.empty()) return {};
   return analysis::estimate_f50(runs, analysis::prior_of_runs(runs));
@@ -74,9 +87,8 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
       if (p->pending()) {
         s.runs.pending_f.push_back(p->f);
       } else if (p->answered()) {
-        const bool flows = p->above_threshold(Q_th);
-        s.runs.answered.push_back({p->f, p->seed, flows});
-        run.side = flows ? "above" : "below";
+        s.runs.answered.push_back(sample_of(*p, Q_th));
+        run.side = s.runs.answered.back().flows ? "above" : "below";
       } else {
         ++s.runs.unanswered;
       }

@@ -66,6 +66,8 @@ inline constexpr const char* k_f50_rule =
     "trajectory) are above Q_th = 1e-4 (H/d0)^2 Q0 in their steady state: the posterior median of a logistic band "
     "P(flow | f) = 1/(1 + exp(-(ln f - ln f_50)/w)) over the runs' sides, with its 95 % equal-tailed credible "
     "interval (flat prior on ln f_50 over f_est/30 .. 30 f_est, p(w) ~ w^-1/2 on [0.01, 0.5], w marginalised); "
-    "runs that share a seed weigh 1/n each";
+    "runs that share a seed weigh 1/n each; where a run of the series flowed steadily below Q_th, the steady Q of "
+    "the runs within 0.3-3 Q_th enters too, as ln(Q/Q_th) = b (ln f - ln f_50) + b w eps with the band's logistic "
+    "eps (b marginalised, p(b) ~ 1/b on [0.3, 30])";
 
 }  // namespace jamflow::search
