@@ -77,12 +77,16 @@ void ProfileBinning::add_particles(const State& state, ProfileSums& sums) const 
     sums.momentum_x[bin] += state.mass[i] * state.vx[i];
     sums.kinetic_xz[bin] += state.mass[i] * state.vx[i] * state.vz[i];
     sums.kinetic_zz[bin] += state.mass[i] * state.vz[i] * state.vz[i];
+    // The area inside bin b is A(t_b+1) - A(t_b), t_b the bin's lower edge relative to the
+    // centre: each edge's A once, shared by the two bins it separates.
     const double r = state.radius[i];
     const std::size_t first = bin_of(state.z[i] - r);
     const std::size_t last = bin_of(state.z[i] + r);
+    double below = disk_area_below(m_low + static_cast<double>(first) * m_width - state.z[i], r);
     for (std::size_t b = first; b <= last; ++b) {
-      const double lo = m_low + static_cast<double>(b) * m_width - state.z[i];
-      sums.area[b] += disk_area_below(lo + m_width, r) - disk_area_below(lo, r);
+      const double above = disk_area_below(m_low + static_cast<double>(b + 1) * m_width - state.z[i], r);
+      sums.area[b] += above - below;
+      below = above;
     }
   }
 }
@@ -98,13 +102,14 @@ void ProfileBinning::add_contact(double z_from, double z_to, double pi_xz, doubl
     sums.contact_zz[first] += pi_zz;
     return;
   }
+  const double per_length = 1.0 / span;
   for (std::size_t b = first; b <= last; ++b) {
     const double bin_lo = m_low + static_cast<double>(b) * m_width;
     const double inside = std::min(hi, bin_lo + m_width) - std::max(lo, bin_lo);
     // Parts of the segment beyond the outermost bins are folded into them.
-    double weight = inside / span;
-    if (b == first && lo < m_low) weight += (m_low - lo) / span;
-    if (b == last && hi > m_low + m_bins * m_width) weight += (hi - (m_low + m_bins * m_width)) / span;
+    double weight = inside * per_length;
+    if (b == first && lo < m_low) weight += (m_low - lo) * per_length;
+    if (b == last && hi > m_low + m_bins * m_width) weight += (hi - (m_low + m_bins * m_width)) * per_length;
     sums.contact_xz[b] += weight * pi_xz;
     sums.contact_zz[b] += weight * pi_zz;
   }

@@ -155,6 +155,71 @@ TEST_P(ForcesOnPath, FusedKickIsBitIdenticalToTheSeparateHalfStep) {
   }
 }
 
+// Records what an observer is shown, pair by pair and plate contact by plate contact.
+struct RecordingObserver {
+  static constexpr bool k_active = true;
+  struct Contact {
+    std::uint32_t i;
+    long other;  // j, or the plate disk's lattice index
+    double dx, dz, force_x, force_z;
+  };
+  std::vector<Contact> pairs, plates;
+  void pair(std::uint32_t i, std::uint32_t j, double dx, double dz, double fx, double fz) {
+    pairs.push_back({i, static_cast<long>(j), dx, dz, fx, fz});
+  }
+  void plate(std::uint32_t i, long n, bool, double dx, double dz, double fx, double fz) {
+    plates.push_back({i, n, dx, dz, fx, fz});
+  }
+};
+
+// The observer reads the pair forces the force pass stored instead of evaluating them again:
+// it must see exactly the contacts for_each_contact finds, in the same order, with the same
+// separations and the contact law's force (LinearSpringDashpot at v(n+1/2)) at round-off.
+TEST_P(ForcesOnPath, ObserverSeesEveryContactWithTheLawsForce) {
+  State state = random_dense_state(9, 17.0, 8.0, static_cast<std::size_t>(0.9 * 17.0 * 8.0));
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> velocity(0.0, 0.05);
+  for (std::size_t i = 0; i < state.size(); ++i) {
+    state.vx[i] = velocity(rng) + 0.2;
+    state.vz[i] = velocity(rng);
+  }
+  VerletList list(0.3);
+  list.rebuild(state);
+  list.rebuild(state);
+  const LinearSpringDashpot law{1.0, 0.7};
+  RecordingObserver seen;
+  compute_forces(state, list, law, 1e-3, seen);
+  RecordingObserver expected;
+  for_each_contact(
+      state, list,
+      [&](std::uint32_t i, std::uint32_t j, double dx, double dz, double r, double contact) {
+        const double normal_velocity = ((state.vx[i] - state.vx[j]) * dx + (state.vz[i] - state.vz[j]) * dz) / r;
+        const double magnitude = law.normal_force(r - contact, normal_velocity);
+        expected.pair(i, j, dx, dz, magnitude * dx / r, magnitude * dz / r);
+      },
+      [&](std::uint32_t i, long n, bool top, double dx, double dz, double r, double contact) {
+        const double magnitude = law.normal_force(r - contact, (state.vx[i] * dx + state.vz[i] * dz) / r);
+        expected.plate(i, n, top, dx, dz, magnitude * dx / r, magnitude * dz / r);
+      });
+  ASSERT_GT(expected.pairs.size(), state.size() / 2);  // a dense random placement: many overlaps
+  ASSERT_GT(expected.plates.size(), 5u);
+  for (const bool plates : {false, true}) {
+    const auto& got = plates ? seen.plates : seen.pairs;
+    const auto& want = plates ? expected.plates : expected.pairs;
+    ASSERT_EQ(got.size(), want.size());
+    for (std::size_t c = 0; c < got.size(); ++c) {
+      ASSERT_EQ(got[c].i, want[c].i) << "contact " << c;
+      ASSERT_EQ(got[c].other, want[c].other) << "contact " << c;
+      EXPECT_EQ(got[c].dx, want[c].dx) << "contact " << c;
+      EXPECT_EQ(got[c].dz, want[c].dz) << "contact " << c;
+      const double scale = std::hypot(want[c].force_x, want[c].force_z);
+      ASSERT_GT(scale, 0.0);
+      EXPECT_NEAR(got[c].force_x, want[c].force_x, 1e-12 * scale) << "contact " << c;
+      EXPECT_NEAR(got[c].force_z, want[c].force_z, 1e-12 * scale) << "contact " << c;
+    }
+  }
+}
+
 // A list asked for 2 threads but built inside a parallel region (nested parallelism off, so
 // its own regions get a team of one) must still cover every block: the same pairs and slots
 // as a one-thread build.

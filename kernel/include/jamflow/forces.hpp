@@ -28,28 +28,13 @@ struct NoObserver {
   void plate(std::uint32_t, long, bool, double, double, double, double) {}
 };
 
-// Visits every contact: calls visit_pair(i, j, dx, dz, r, d_ij) for listed pairs that overlap
-// and visit_plate(i, n, top, dx, dz, r, d_ij) for each plate disk n (at x = n, z = +-H/2) that
-// disk i overlaps. dx, dz point from j (or the plate disk) to i. This is the only place that
-// decides what touches what.
-template <class PairVisit, class PlateVisit>
-void for_each_contact(const State& state, const VerletList& list, PairVisit&& visit_pair,
-                      PlateVisit&& visit_plate) {
-  const Channel& channel = state.channel;
-  const auto& first = list.pair_first();
-  const auto& second = list.pair_second();
-  for (std::size_t p = 0; p < list.pairs(); ++p) {
-    const std::uint32_t i = first[p];
-    const std::uint32_t j = second[p];
-    const double dx = channel.minimum_image_x(state.x[i] - state.x[j]);
-    const double dz = state.z[i] - state.z[j];
-    const double rsq = dx * dx + dz * dz;
-    const double contact = state.radius[i] + state.radius[j];
-    if (rsq < contact * contact && rsq > 0.0) visit_pair(i, j, dx, dz, std::sqrt(rsq), contact);
-  }
-  // Plate disks sit at integer x, so the ones disk i can touch are found from the lattice
-  // itself; the list only narrows the disks that are near a plate at all.
-  const double half_height = channel.half_height();
+// Calls visit_plate(i, n, top, dx, dz, r, d_ij) for each plate disk n (at x = n, z = +-H/2)
+// that disk i overlaps; dx, dz point from the plate disk to i. Plate disks sit at integer x, so
+// the ones disk i can touch are found from the lattice itself; the list only narrows the disks
+// that are near a plate at all.
+template <class PlateVisit>
+void for_each_plate_contact(const State& state, const VerletList& list, PlateVisit&& visit_plate) {
+  const double half_height = state.channel.half_height();
   for (const std::uint32_t i : list.near_plates()) {
     const double xi = state.x[i];
     const double contact = state.radius[i] + 0.5 * k_plate_diameter;
@@ -66,6 +51,27 @@ void for_each_contact(const State& state, const VerletList& list, PairVisit&& vi
   }
 }
 
+// Visits every contact: calls visit_pair(i, j, dx, dz, r, d_ij) for listed pairs that overlap
+// (dx, dz point from j to i), then for_each_plate_contact. This and the step kernels' force
+// pass are the places that decide what touches what (the same test, r < d_ij and r > 0).
+template <class PairVisit, class PlateVisit>
+void for_each_contact(const State& state, const VerletList& list, PairVisit&& visit_pair,
+                      PlateVisit&& visit_plate) {
+  const Channel& channel = state.channel;
+  const auto& first = list.pair_first();
+  const auto& second = list.pair_second();
+  for (std::size_t p = 0; p < list.pairs(); ++p) {
+    const std::uint32_t i = first[p];
+    const std::uint32_t j = second[p];
+    const double dx = channel.minimum_image_x(state.x[i] - state.x[j]);
+    const double dz = state.z[i] - state.z[j];
+    const double rsq = dx * dx + dz * dz;
+    const double contact = state.radius[i] + state.radius[j];
+    if (rsq < contact * contact && rsq > 0.0) visit_pair(i, j, dx, dz, std::sqrt(rsq), contact);
+  }
+  for_each_plate_contact(state, list, visit_plate);
+}
+
 // Evaluates all forces: contacts by `law` with the velocities currently in `state` (the
 // integrator calls this with the half-step velocities v(n+1/2), as LAMMPS's velocity Verlet
 // does), plus the body force m_i f along +x. Overwrites state.fx, state.fz. Runs on
@@ -79,27 +85,35 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
 PlateTally compute_forces_and_kick(State& state, const VerletList& list, const LinearSpringDashpot& law,
                                    double body_force, double dt);
 
-// The same, and shows every contact once to `observer` (on one thread, after the forces).
+// The same, and shows every contact once to `observer` (on one thread, after the forces, in
+// list order: the pairs, then the plate contacts). A pair's force is the one the force pass
+// stored (list.pair_force_records(): the force on the pair's first disk, exactly 0 for a pair
+// that does not touch), so the pairs cost the observer no second force evaluation; the plate
+// contacts, a few per disk near a plate, are evaluated again by `law`.
 template <class Observer = NoObserver>
 PlateTally compute_forces(State& state, const VerletList& list, const LinearSpringDashpot& law,
                           double body_force, Observer&& observer = Observer{}) {
   const PlateTally tally = compute_contact_forces(state, list, law, body_force);
   if constexpr (std::decay_t<Observer>::k_active) {
-    for_each_contact(
-        state, list,
-        [&](std::uint32_t i, std::uint32_t j, double dx, double dz, double r, double contact) {
-          const double nx = dx / r;
-          const double nz = dz / r;
-          const double normal_velocity = (state.vx[i] - state.vx[j]) * nx + (state.vz[i] - state.vz[j]) * nz;
-          const double magnitude = law.normal_force(r - contact, normal_velocity);
-          observer.pair(i, j, dx, dz, magnitude * nx, magnitude * nz);
-        },
-        [&](std::uint32_t i, long plate, bool top, double dx, double dz, double r, double contact) {
-          const double nx = dx / r;
-          const double nz = dz / r;
-          const double magnitude = law.normal_force(r - contact, state.vx[i] * nx + state.vz[i] * nz);
-          observer.plate(i, plate, top, dx, dz, magnitude * nx, magnitude * nz);
-        });
+    const double* pair_forces = list.pair_force_records();
+    const auto& first = list.pair_first();
+    const auto& second = list.pair_second();
+    for (std::size_t p = 0; p < list.pairs(); ++p) {
+      const double force_x = pair_forces[2 * p];
+      const double force_z = pair_forces[2 * p + 1];
+      if (force_x == 0.0 && force_z == 0.0) continue;  // not touching (or touching with no force)
+      const std::uint32_t i = first[p];
+      const std::uint32_t j = second[p];
+      const double dx = state.channel.minimum_image_x(state.x[i] - state.x[j]);
+      observer.pair(i, j, dx, state.z[i] - state.z[j], force_x, force_z);
+    }
+    for_each_plate_contact(state, list, [&](std::uint32_t i, long plate, bool top, double dx, double dz, double r,
+                                            double contact) {
+      const double nx = dx / r;
+      const double nz = dz / r;
+      const double magnitude = law.normal_force(r - contact, state.vx[i] * nx + state.vz[i] * nz);
+      observer.plate(i, plate, top, dx, dz, magnitude * nx, magnitude * nz);
+    });
   }
   return tally;
 }
