@@ -14,16 +14,10 @@ namespace {
 // The force pass of the path in use (step_kernels.cpp), then the plate tallies summed in list
 // order on one thread, so they do not depend on the thread count.
 PlateTally contact_forces(State& state, const VerletList& list, const LinearSpringDashpot& law, double body_force,
-                          double dt, bool kick) {
+                          double dt, bool kick, bool records_packed) {
   // Scratch per calling thread: simulations on different threads never share it.
   static thread_local std::vector<double> plate_received_x, plate_received_z;
   static thread_local std::vector<std::uint8_t> plate_is_top;
-  // One 32-byte record (x, z, vx, vz) per disk, for the paths that pack the pair loop's inputs.
-  struct alignas(32) DiskRecord {
-    double values[4];
-  };
-  static thread_local std::vector<DiskRecord> disk_records;
-  disk_records.resize(state.size());
   const std::size_t near_count = list.near_plates().size();
   plate_received_x.resize(near_count);
   plate_received_z.resize(near_count);
@@ -53,7 +47,8 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
   arrays.plate_received_x = plate_received_x.data();
   arrays.plate_received_z = plate_received_z.data();
   arrays.plate_is_top = plate_is_top.data();
-  arrays.disk_records = disk_records.empty() ? nullptr : disk_records.data()->values;
+  arrays.disk_records = step_kernels::disk_record_scratch(state.size());
+  arrays.records_packed = records_packed;
   arrays.pair_force_records = list.pair_force_records();
   arrays.L = state.channel.L;
   arrays.half_height = state.channel.half_height();
@@ -82,14 +77,27 @@ PlateTally contact_forces(State& state, const VerletList& list, const LinearSpri
 
 }  // namespace
 
+namespace step_kernels {
+double* disk_record_scratch(std::size_t n) {
+  // One 32-byte record (x, z, vx, vz) per disk, for the paths that read the pair loop's inputs
+  // that way; per calling thread, so simulations on different threads never share it.
+  struct alignas(32) DiskRecord {
+    double values[4];
+  };
+  static thread_local std::vector<DiskRecord> records;
+  if (records.size() < n) records.resize(n);
+  return records.empty() ? nullptr : records.data()->values;
+}
+}  // namespace step_kernels
+
 PlateTally compute_contact_forces(State& state, const VerletList& list, const LinearSpringDashpot& law,
                                   double body_force) {
-  return contact_forces(state, list, law, body_force, 0.0, false);
+  return contact_forces(state, list, law, body_force, 0.0, false, false);
 }
 
 PlateTally compute_forces_and_kick(State& state, const VerletList& list, const LinearSpringDashpot& law,
-                                   double body_force, double dt) {
-  return contact_forces(state, list, law, body_force, dt, true);
+                                   double body_force, double dt, bool records_packed) {
+  return contact_forces(state, list, law, body_force, dt, true, records_packed);
 }
 
 double elastic_energy(const State& state, const VerletList& list, const LinearSpringDashpot& law) {

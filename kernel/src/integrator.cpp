@@ -31,7 +31,7 @@ void integrate_step_one(State& state, double dt, int threads) {
   step_kernels::active().first_half(half_step_arrays(state, dt, threads));
 }
 
-bool integrate_step_one(State& state, double dt, const VerletList& list) {
+bool integrate_step_one(State& state, double dt, const VerletList& list, bool pack_records) {
   const std::size_t n = state.size();
   const int threads = list.threads();
   const auto& row_start = list.row_start();
@@ -48,7 +48,9 @@ bool integrate_step_one(State& state, double dt, const VerletList& list) {
   rows.row_start = row_start.data();
   rows.rows = extremes.size();
   rows.out = extremes.data();
-  step_kernels::active().first_half_with_rows(half_step_arrays(state, dt, threads), rows);
+  step_kernels::HalfStepArrays arrays = half_step_arrays(state, dt, threads);
+  if (pack_records) arrays.disk_records = step_kernels::disk_record_scratch(n);
+  step_kernels::active().first_half_with_rows(arrays, rows);
   static thread_local std::vector<RowDisplacement> displacement;
   displacement.resize(extremes.size());
   for (std::size_t r = 0; r < extremes.size(); ++r) {

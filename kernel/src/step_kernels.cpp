@@ -368,12 +368,14 @@ ForceMaxima contact_forces(const ForceArrays& a) {
     // Each pair once (the half list), 8 pairs at a time (two blocks of 4 on AVX2), its inputs
     // read as one 32-byte record per disk, packed here, instead of eight gathers.
     double* records = a.disk_records;
+    if (!a.records_packed) {
 #pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      records[4 * i + 0] = x[i];
-      records[4 * i + 1] = z[i];
-      records[4 * i + 2] = vx[i];
-      records[4 * i + 3] = vz[i];
+      for (std::size_t i = 0; i < n; ++i) {
+        records[4 * i + 0] = x[i];
+        records[4 * i + 1] = z[i];
+        records[4 * i + 2] = vx[i];
+        records[4 * i + 3] = vz[i];
+      }
     }
     // One range of blocks per thread (the pair forces do not depend on how they are split).
     const std::size_t blocks = (pairs + lanes - 1) / lanes;
@@ -503,13 +505,17 @@ void first_half(const HalfStepArrays& a) {
   }
 }
 
-void first_half_with_rows(const HalfStepArrays& a, const RowArrays& rows) {
+// The first half-step of rows of cells with their displacement extremes; with records, also
+// each disk's (x, z, vx, vz) record for the force pass that follows (the record paths only).
+template <bool records>
+void first_half_rows(const HalfStepArrays& a, const RowArrays& rows) {
   const double dt = a.dt;
   const double half_dt = 0.5 * dt;
   double* x = a.x;
   double* z = a.z;
   double* vx = a.vx;
   double* vz = a.vz;
+  double* record = a.disk_records;
   const double* fx = a.fx;
   const double* fz = a.fz;
   const double* inv_mass = a.inv_mass;
@@ -533,6 +539,12 @@ void first_half_with_rows(const HalfStepArrays& a, const RowArrays& rows) {
       vz[i] += half_dt * fz[i] * inv_mass[i];
       x[i] += dt * vx[i];
       z[i] += dt * vz[i];
+      if constexpr (records) {
+        record[4 * i + 0] = x[i];
+        record[4 * i + 1] = z[i];
+        record[4 * i + 2] = vx[i];
+        record[4 * i + 3] = vz[i];
+      }
       const double dx = x[i] - x0[i];
       const double dz = z[i] - z0[i];
       low = low < dx ? low : dx;
@@ -546,6 +558,16 @@ void first_half_with_rows(const HalfStepArrays& a, const RowArrays& rows) {
     out[r].max_dz_squared = dz_max;
     out[r].not_finite = not_finite != 0;
   }
+}
+
+void first_half_with_rows(const HalfStepArrays& a, const RowArrays& rows) {
+#if defined(__AVX512F__) || defined(__AVX2__)
+  if (a.disk_records != nullptr) {
+    first_half_rows<true>(a, rows);
+    return;
+  }
+#endif
+  first_half_rows<false>(a, rows);
 }
 
 void second_half(const HalfStepArrays& a) {

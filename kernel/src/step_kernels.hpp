@@ -20,9 +20,12 @@ struct ForceArrays {
   const double* pair_contact = nullptr;
   const std::uint32_t *slot_pair = nullptr, *chunk_offset = nullptr, *chunk_width = nullptr;
   const std::uint32_t *near_plates = nullptr, *chunk_near_begin = nullptr;
-  // Scratch of 4 n doubles, 64-byte aligned: a path that reads the pair loop's inputs as one
-  // record per disk (x, z, vx, vz) packs them here first; the others leave it alone.
+  // Scratch of 4 n doubles, 32-byte aligned (disk_record_scratch): a path that reads the pair
+  // loop's inputs as one record per disk (x, z, vx, vz) packs them here first, unless
+  // records_packed says first_half_with_rows already wrote them for this state; the other
+  // paths leave it alone.
   double* disk_records = nullptr;
+  bool records_packed = false;
   // Each pair's force on its first disk as one (fx, fz) record: 2 (pairs + 1) doubles, 16-byte
   // aligned, entry `pairs` 0 (VerletList::pair_force_records).
   double* pair_force_records = nullptr;
@@ -45,6 +48,9 @@ struct ForceMaxima {
 struct HalfStepArrays {
   std::size_t n = 0;
   double *x = nullptr, *z = nullptr, *vx = nullptr, *vz = nullptr;
+  // When set, first_half_with_rows of a record path also writes each moved disk's record
+  // (x, z, vx, vz) here, as the force pass would pack it (ForceArrays::disk_records).
+  double* disk_records = nullptr;
   const double *fx = nullptr, *fz = nullptr, *inv_mass = nullptr;
   double dt = 0;
   int threads = 1;
@@ -80,5 +86,9 @@ extern const Kernels generic_kernels, avx2_kernels, avx512_kernels, native_kerne
 
 // The kernels of the path in use (see kernel_path.hpp).
 const Kernels& active();
+
+// The calling thread's record scratch for n disks (4 n doubles, 32-byte aligned), shared by the
+// first half-step and the force pass of one velocity_verlet_step.
+double* disk_record_scratch(std::size_t n);
 
 }  // namespace jamflow::step_kernels

@@ -81,9 +81,12 @@ PlateTally compute_contact_forces(State& state, const VerletList& list, const Li
                                   double body_force);
 
 // The same, then the second velocity-Verlet half-step v += dt F / 2m of every disk (as
-// integrate_step_two, bit for bit) in the same pass over the disks.
+// integrate_step_two, bit for bit) in the same pass over the disks. records_packed: the
+// first half-step just wrote the pair loop's disk records for this very state
+// (integrate_step_one with pack_records, no rebuild since), so the force pass skips packing
+// them; velocity_verlet_step is the only caller that may say so.
 PlateTally compute_forces_and_kick(State& state, const VerletList& list, const LinearSpringDashpot& law,
-                                   double body_force, double dt);
+                                   double body_force, double dt, bool records_packed = false);
 
 // The same, and shows every contact once to `observer` (on one thread, after the forces, in
 // list order: the pairs, then the plate contacts). A pair's force is the one the force pass
