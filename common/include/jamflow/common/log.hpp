@@ -5,7 +5,8 @@
 // an ISO 8601 UTC timestamp with milliseconds, a level (INFO, WARN, ERROR), then the message,
 // whose ids are key=value words (worker=, job=, sweep=, family=) so that `grep job=17` finds a
 // job's whole story. Each line is one write(2) of at most k_log_line_max bytes, so lines of
-// concurrent processes and threads never mix.
+// concurrent processes and threads never mix. A line takes no lock and allocates nothing, so a
+// process forked while another thread logs can log (spdlog cannot: docs/records/log-2026-12-25/).
 #pragma once
 
 #include <chrono>
