@@ -61,7 +61,8 @@ Report continuum_report(const json& answer) {
   for (const char* key : {"ok", "converged", "reason", "mu_s", "mu_s_err", "mu_2", "mu_2_err", "I_0", "I_0_err",
                           "chi2_reduced", "rheology_points", "flux_points", "delta_mu", "iterations"}) {
     const json value = at_or_null(fit, key);
-    if (std::string(key) == "reason" && (value.is_null() || value == "")) continue;
+    const bool blank = value.is_null() || (value.is_string() && value.get_ref<const std::string&>().empty());
+    if (std::string(key) == "reason" && blank) continue;
     report.notes.emplace_back(std::string("fit.") + key, cell_text(value));
   }
   const json fixed = at_or_null(answer, "fixed");

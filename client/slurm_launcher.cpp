@@ -16,8 +16,6 @@
 
 #include "api_client.hpp"
 
-extern char** environ;
-
 namespace jamflow::client {
 
 namespace {
@@ -185,6 +183,7 @@ ProgramOutput run_program(const std::vector<std::string>& argv) {
   posix_spawn_file_actions_addclose(&actions, pipe_fds[0]);
   std::vector<std::string> storage = argv;
   std::vector<char*> args;
+  args.reserve(storage.size() + 1);
   for (std::string& arg : storage) args.push_back(arg.data());
   args.push_back(nullptr);
   pid_t pid = 0;
