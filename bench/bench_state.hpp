@@ -45,8 +45,14 @@ inline Loaded read_lammps_data(const std::string& path) {
       words >> xlo >> xhi;
       continue;
     }
-    if (line.rfind("Atoms", 0) == 0) { section = "atoms"; continue; }
-    if (line.rfind("Velocities", 0) == 0) { section = "velocities"; continue; }
+    if (line.rfind("Atoms", 0) == 0) {
+      section = "atoms";
+      continue;
+    }
+    if (line.rfind("Velocities", 0) == 0) {
+      section = "velocities";
+      continue;
+    }
     long id;
     if (section.empty() || !(words >> id)) continue;
     if (section == "atoms") {
@@ -124,10 +130,12 @@ inline State prepare_flowing_state(int L, double H, double body_force, double ti
   compute_forces(state, list, law, body_force);
   const long steps = std::lround(time / k_dt);
   for (long step = 0; step < steps; ++step) velocity_verlet_step(state, list, law, body_force, k_dt);
-  std::fprintf(stderr, "prepared %zu disks: FIRE %lld iterations (max |F| %.2g, %d disks put back inside), %ld steps at f = %g, Q = %.6g\n",
-               state.size(), static_cast<long long>(fire.iterations), fire.max_force, escaped, steps, body_force, mass_flux(state));
+  std::fprintf(stderr,
+               "prepared %zu disks: FIRE %lld iterations (max |F| %.2g, %d disks put back inside), %ld steps at f = "
+               "%g, Q = %.6g\n",
+               state.size(), static_cast<long long>(fire.iterations), fire.max_force, escaped, steps, body_force,
+               mass_flux(state));
   return state;
 }
-
 
 }  // namespace jamflow::bench

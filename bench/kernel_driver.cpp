@@ -83,13 +83,12 @@ int run(const std::string& data, double body_force, long steps, int threads) {
   const double cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
-  std::printf(
-      "{\"mobile\": %zu, \"steps\": %ld, \"threads\": %d, \"seconds\": %.6g, \"particle_steps_per_s\": %.6g, "
-      "\"Q\": %.10g, \"builds\": %lld, \"peak_rss_mib\": %.1f, \"kernel_path\": \"%s\", \"pairs\": %zu, "
-      "\"slots\": %zu, \"near_plates\": %zu, \"cpu_seconds\": %.6g}\n",
-      state.size(), steps, threads, seconds, static_cast<double>(state.size()) * steps / seconds, mass_flux(state),
-      static_cast<long long>(list.builds() - builds_before), usage.ru_maxrss / 1024.0, kernel_path_name(kernel_path()),
-      list.pairs(), list.slots(), list.near_plates().size(), cpu_seconds);
+  std::printf("{\"mobile\": %zu, \"steps\": %ld, \"threads\": %d, \"seconds\": %.6g, \"particle_steps_per_s\": %.6g, "
+              "\"Q\": %.10g, \"builds\": %lld, \"peak_rss_mib\": %.1f, \"kernel_path\": \"%s\", \"pairs\": %zu, "
+              "\"slots\": %zu, \"near_plates\": %zu, \"cpu_seconds\": %.6g}\n",
+              state.size(), steps, threads, seconds, static_cast<double>(state.size()) * steps / seconds,
+              mass_flux(state), static_cast<long long>(list.builds() - builds_before), usage.ru_maxrss / 1024.0,
+              kernel_path_name(kernel_path()), list.pairs(), list.slots(), list.near_plates().size(), cpu_seconds);
   return 0;
 }
 
@@ -129,14 +128,13 @@ int scaling(const std::string& data, double body_force, long steps, int rounds) 
   }
   std::sort(speedups.begin(), speedups.end());
   const double median = speedups.size() % 2 ? speedups[speedups.size() / 2]
-                                             : 0.5 * (speedups[speedups.size() / 2 - 1] + speedups[speedups.size() / 2]);
+                                            : 0.5 * (speedups[speedups.size() / 2 - 1] + speedups[speedups.size() / 2]);
   const double n = static_cast<double>(start.size()) * static_cast<double>(steps);
-  std::printf(
-      "{\"mobile\": %zu, \"steps\": %ld, \"rounds\": %d, \"best_rate_1\": %.6g, \"best_rate_2\": %.6g, "
-      "\"speedup_of_bests\": %.4g, \"median_round_speedup\": %.4g, \"min_round_speedup\": %.4g, "
-      "\"max_round_speedup\": %.4g, \"bit_identical\": %s}\n",
-      start.size(), steps, rounds, n / best_one, n / best_two, best_one / best_two, median, speedups.front(),
-      speedups.back(), identical ? "true" : "false");
+  std::printf("{\"mobile\": %zu, \"steps\": %ld, \"rounds\": %d, \"best_rate_1\": %.6g, \"best_rate_2\": %.6g, "
+              "\"speedup_of_bests\": %.4g, \"median_round_speedup\": %.4g, \"min_round_speedup\": %.4g, "
+              "\"max_round_speedup\": %.4g, \"bit_identical\": %s}\n",
+              start.size(), steps, rounds, n / best_one, n / best_two, best_one / best_two, median, speedups.front(),
+              speedups.back(), identical ? "true" : "false");
   return identical ? 0 : 1;
 }
 
@@ -160,7 +158,8 @@ int main(int argc, char** argv) {
     if (verb == "prepare" && argc == 7) {
       return prepare(std::atoi(argv[2]), std::atof(argv[3]), std::atof(argv[4]), std::atof(argv[5]), argv[6]);
     }
-    std::fprintf(stderr, "usage: kernel_driver forces DATA F OUT | kernel_driver run DATA F STEPS THREADS | kernel_driver scaling DATA F STEPS ROUNDS | kernel_driver prepare L H F TIME OUT\n");
+    std::fprintf(stderr, "usage: kernel_driver forces DATA F OUT | kernel_driver run DATA F STEPS THREADS | "
+                         "kernel_driver scaling DATA F STEPS ROUNDS | kernel_driver prepare L H F TIME OUT\n");
     return 2;
   } catch (const std::exception& error) {
     std::fprintf(stderr, "error: %s\n", error.what());

@@ -19,8 +19,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // Best seconds per call of `work` over repetitions of at least 20 ms each.
-template <class Work>
-double best_seconds(Work&& work) {
+template <class Work> double best_seconds(Work&& work) {
   double best = 1e30;
   for (int repetition = 0; repetition < 7; ++repetition) {
     long calls = 0;
@@ -42,32 +41,32 @@ using Vec8 = double __attribute__((vector_size(64)));
 // 3 (in 12 quarters) with SSE2.
 constexpr long k_rounds = 4096;
 
-#define JAMFLOW_LIMIT_KERNELS(SUFFIX, TARGET, k_chains)                                                   \
-  TARGET void triad_##SUFFIX(double* a, const double* b, const double* c, std::size_t n, double s) { \
-    for (std::size_t i = 0; i < n; ++i) a[i] = b[i] + s * c[i];                                   \
-  }                                                                                               \
-  TARGET double fma_##SUFFIX(double seed) {                                                       \
-    Vec8 acc[k_chains];                                                                           \
-    for (int c = 0; c < k_chains; ++c) acc[c] = Vec8{} + seed * (c + 1);                          \
-    const Vec8 m = Vec8{} + 0.999999, add = Vec8{} + 1e-7;                                        \
-    for (long r = 0; r < k_rounds; ++r) {                                                         \
-      for (int c = 0; c < k_chains; ++c) acc[c] = acc[c] * m + add;                               \
-    }                                                                                             \
-    double total = 0;                                                                             \
-    for (int c = 0; c < k_chains; ++c) total += acc[c][0] + acc[c][7];                            \
-    return total;                                                                                 \
-  }                                                                                               \
-  TARGET double sqrt_div_##SUFFIX(double seed) {                                                  \
-    Vec8 acc[k_chains];                                                                           \
-    for (int c = 0; c < k_chains; ++c) acc[c] = Vec8{} + seed * (c + 1);                          \
-    for (long r = 0; r < k_rounds / 16; ++r) {                                                    \
-      for (int c = 0; c < k_chains; ++c) {                                                        \
-        for (int l = 0; l < 8; ++l) acc[c][l] = 1.0 / __builtin_sqrt(acc[c][l] + 1.5);            \
-      }                                                                                           \
-    }                                                                                             \
-    double total = 0;                                                                             \
-    for (int c = 0; c < k_chains; ++c) total += acc[c][0] + acc[c][7];                            \
-    return total;                                                                                 \
+#define JAMFLOW_LIMIT_KERNELS(SUFFIX, TARGET, k_chains)                                                                \
+  TARGET void triad_##SUFFIX(double* a, const double* b, const double* c, std::size_t n, double s) {                   \
+    for (std::size_t i = 0; i < n; ++i) a[i] = b[i] + s * c[i];                                                        \
+  }                                                                                                                    \
+  TARGET double fma_##SUFFIX(double seed) {                                                                            \
+    Vec8 acc[k_chains];                                                                                                \
+    for (int c = 0; c < k_chains; ++c) acc[c] = Vec8{} + seed * (c + 1);                                               \
+    const Vec8 m = Vec8{} + 0.999999, add = Vec8{} + 1e-7;                                                             \
+    for (long r = 0; r < k_rounds; ++r) {                                                                              \
+      for (int c = 0; c < k_chains; ++c) acc[c] = acc[c] * m + add;                                                    \
+    }                                                                                                                  \
+    double total = 0;                                                                                                  \
+    for (int c = 0; c < k_chains; ++c) total += acc[c][0] + acc[c][7];                                                 \
+    return total;                                                                                                      \
+  }                                                                                                                    \
+  TARGET double sqrt_div_##SUFFIX(double seed) {                                                                       \
+    Vec8 acc[k_chains];                                                                                                \
+    for (int c = 0; c < k_chains; ++c) acc[c] = Vec8{} + seed * (c + 1);                                               \
+    for (long r = 0; r < k_rounds / 16; ++r) {                                                                         \
+      for (int c = 0; c < k_chains; ++c) {                                                                             \
+        for (int l = 0; l < 8; ++l) acc[c][l] = 1.0 / __builtin_sqrt(acc[c][l] + 1.5);                                 \
+      }                                                                                                                \
+    }                                                                                                                  \
+    double total = 0;                                                                                                  \
+    for (int c = 0; c < k_chains; ++c) total += acc[c][0] + acc[c][7];                                                 \
+    return total;                                                                                                      \
   }
 
 JAMFLOW_LIMIT_KERNELS(generic, , 3)
@@ -88,9 +87,12 @@ int main(int argc, char** argv) {
   std::vector<double> a(n, 0.0), b(n, 1.0), c(n, 2.0);
   volatile double sink = 0;
   const auto triad = [&] {
-    if (wide) triad_avx512(a.data(), b.data(), c.data(), n, 0.5);
-    else if (avx2) triad_avx2(a.data(), b.data(), c.data(), n, 0.5);
-    else triad_generic(a.data(), b.data(), c.data(), n, 0.5);
+    if (wide)
+      triad_avx512(a.data(), b.data(), c.data(), n, 0.5);
+    else if (avx2)
+      triad_avx2(a.data(), b.data(), c.data(), n, 0.5);
+    else
+      triad_generic(a.data(), b.data(), c.data(), n, 0.5);
     sink = sink + a[n / 2];
   };
   const double triad_seconds = best_seconds(triad);

@@ -15,30 +15,18 @@ namespace {
 
 std::string reason_phrase(int status) {
   switch (status) {
-    case 400:
-      return "bad request";
-    case 401:
-      return "unauthorized";
-    case 403:
-      return "forbidden";
-    case 404:
-      return "not found";
-    case 405:
-      return "method not allowed";
-    case 409:
-      return "conflict";
-    case 413:
-      return "payload too large";
-    case 429:
-      return "too many requests";
-    case 500:
-      return "internal server error";
-    case 502:
-      return "bad gateway";
-    case 503:
-      return "service unavailable";
-    default:
-      return "http " + std::to_string(status);
+    case 400: return "bad request";
+    case 401: return "unauthorized";
+    case 403: return "forbidden";
+    case 404: return "not found";
+    case 405: return "method not allowed";
+    case 409: return "conflict";
+    case 413: return "payload too large";
+    case 429: return "too many requests";
+    case 500: return "internal server error";
+    case 502: return "bad gateway";
+    case 503: return "service unavailable";
+    default: return "http " + std::to_string(status);
   }
 }
 
@@ -53,19 +41,13 @@ std::string single_line(std::string text, std::size_t max_length = 300) {
 
 std::string transport_error(httplib::Error error) {
   switch (error) {
-    case httplib::Error::Connection:
-      return "connection refused";
-    case httplib::Error::ConnectionTimeout:
-      return "connection timed out";
-    case httplib::Error::Read:
-      return "no answer (read failed or timed out)";
-    case httplib::Error::Write:
-      return "request could not be sent";
+    case httplib::Error::Connection: return "connection refused";
+    case httplib::Error::ConnectionTimeout: return "connection timed out";
+    case httplib::Error::Read: return "no answer (read failed or timed out)";
+    case httplib::Error::Write: return "request could not be sent";
     case httplib::Error::SSLConnection:
-    case httplib::Error::SSLServerVerification:
-      return "tls connection failed";
-    default:
-      return single_line(httplib::to_string(error));
+    case httplib::Error::SSLServerVerification: return "tls connection failed";
+    default: return single_line(httplib::to_string(error));
   }
 }
 
@@ -139,7 +121,8 @@ const std::string& checked_body(const std::string& url, const std::string& metho
                    "request " + method + " " + path + ": " + describe_http_error(status, result->body));
   }
   if (status < 200 || status >= 300) {
-    throw CliError(k_exit_server, "request " + method + " " + path + ": unexpected http status " + std::to_string(status));
+    throw CliError(k_exit_server,
+                   "request " + method + " " + path + ": unexpected http status " + std::to_string(status));
   }
   return result->body;
 }

@@ -82,12 +82,14 @@ std::string short_number(double value) {
 std::string f50_sentence(const nlohmann::json& s) {
   const std::string counts =
       std::to_string(s.value("runs", 0)) + " runs over " + std::to_string(s.value("seeds", 0)) + " seeds";
-  if (!s.contains("f_c") || !s.at("f_c").is_number()) return "no f_c yet (" + counts + "; " + s.value("reason", std::string()) + ")";
-  std::string out = "f_c = " + short_number(s.at("f_c").get<double>()) + " (95 %: " +
-                    short_number(s.at("ci_low").get<double>()) + " to " + short_number(s.at("ci_high").get<double>()) +
-                    ", " + counts + ")";
+  if (!s.contains("f_c") || !s.at("f_c").is_number())
+    return "no f_c yet (" + counts + "; " + s.value("reason", std::string()) + ")";
+  std::string out = "f_c = " + short_number(s.at("f_c").get<double>()) +
+                    " (95 %: " + short_number(s.at("ci_low").get<double>()) + " to " +
+                    short_number(s.at("ci_high").get<double>()) + ", " + counts + ")";
   if (s.value("state", std::string()) != "converged") out += " [" + s.value("state", std::string()) + "]";
-  if (s.contains("bounded") && s.at("bounded") == false) out += " not bounded: " + s.value("estimate_reason", std::string());
+  if (s.contains("bounded") && s.at("bounded") == false)
+    out += " not bounded: " + s.value("estimate_reason", std::string());
   return out;
 }
 
@@ -125,15 +127,9 @@ Report select_tables(Report report, const std::string& name) {
 
 void print_answer(std::ostream& out, const nlohmann::json& answer, Format format, const Report& report) {
   switch (format) {
-    case Format::json:
-      out << answer.dump(2) << "\n";
-      break;
-    case Format::csv:
-      out << render_report_csv(report);
-      break;
-    case Format::table:
-      out << render_report(report);
-      break;
+    case Format::json: out << answer.dump(2) << "\n"; break;
+    case Format::csv: out << render_report_csv(report); break;
+    case Format::table: out << render_report(report); break;
   }
 }
 
@@ -216,7 +212,8 @@ Report pressure_report(const nlohmann::json& answer) {
                                              "(P_arrested: the family's dynamic f = 0 run where it arrested)";
   std::vector<Record> moving;
   if (answer.contains("moving") && answer["moving"].is_array()) moving = flatten_records(answer["moving"]);
-  Table moving_table = records_table(moving, {"job_id", "H", "phi0", "seed", "status", "stop_reason", "Q", "Q_threshold", "P"});
+  Table moving_table =
+      records_table(moving, {"job_id", "H", "phi0", "seed", "status", "stop_reason", "Q", "Q_threshold", "P"});
   moving_table.title = "f = 0 runs still moving at their end (left out of every fit)";
   report.tables.push_back(std::move(fit_table));
   report.tables.push_back(std::move(point_table));
@@ -286,7 +283,8 @@ void apply_fitted_mu_s(const ApiClient& api, const std::string& sweep, nlohmann:
   const auto answer = api.get("/v1/sweeps/" + checked_id(sweep) + "/continuum");
   const auto& fit = answer.at("fit");
   if (!fit.value("ok", false)) {
-    throw CliError(k_exit_usage, "sweep " + sweep + " has no fitted continuum model: " + fit.value("reason", std::string()));
+    throw CliError(k_exit_usage,
+                   "sweep " + sweep + " has no fitted continuum model: " + fit.value("reason", std::string()));
   }
   const double mu_s = fit.at("mu_s").get<double>();
   request["fc_search"]["mu_s"] = mu_s;
@@ -481,7 +479,6 @@ int watch(Verbs& v, std::ostream& out) {
   return watch_sweep(api, v.id, options, out);
 }
 
-
 // The query of GET /v1/sweeps/{id}/collapse from the verb's options (empty values are left out).
 std::vector<std::pair<std::string, std::string>> collapse_query(const Verbs& v, bool with_eps_max) {
   std::vector<std::pair<std::string, std::string>> query = {{"phi_c", number_text(v.phi_c)}};
@@ -495,11 +492,11 @@ std::vector<std::pair<std::string, std::string>> collapse_query(const Verbs& v, 
 int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
   const ApiClient api = make_api(v.global);
   std::string path = "/v1/sweeps/" + checked_id(v.id) + "/" + endpoint;
-  if (endpoint == "collapse")
-    path = with_query(path, collapse_query(v, true));
+  if (endpoint == "collapse") path = with_query(path, collapse_query(v, true));
   if (endpoint == "pressure")
-    path = with_query(path, {{"fit_min", number_text(v.fit_min)}, {"fit_max", number_text(v.fit_max)},
-                             {"source", v.pressure_source}});
+    path = with_query(
+        path,
+        {{"fit_min", number_text(v.fit_min)}, {"fit_max", number_text(v.fit_max)}, {"source", v.pressure_source}});
   const auto answer = api.get(path);
   Report report;
   if (endpoint == "pressure") {
@@ -532,8 +529,8 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
         report.notes.emplace_back("phi0 " + short_number(s.at("phi0")) + ", H " + short_number(s.at("H")),
                                   f50_sentence(s));
         Record r;
-        for (const char* key : {"phi0", "H", "state", "f_c", "ci_low", "ci_high", "w", "runs", "seeds", "jobs",
-                                "reason"}) {
+        for (const char* key :
+             {"phi0", "H", "state", "f_c", "ci_low", "ci_high", "w", "runs", "seeds", "jobs", "reason"}) {
           if (s.contains(key)) r.emplace_back(key, s[key]);
         }
         records.push_back(std::move(r));
@@ -589,7 +586,7 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
 int model(Verbs& v, std::ostream& out) {
   const ApiClient api = make_api(v.global);
   nlohmann::json body = v.model_body;
-  if (!body.contains("B")) body["B"] = 0.4;         // the paper's (Appendix A)
+  if (!body.contains("B")) body["B"] = 0.4;  // the paper's (Appendix A)
   if (!body.contains("phi_c")) body["phi_c"] = 0.843;
   if (v.model_eps) {
     if (body.contains("f")) throw CliError(k_exit_usage, "give either --f or --eps, not both");
@@ -677,9 +674,8 @@ std::string one_line(std::string text) {
 
 int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   Verbs v;
-  CLI::App app{
-      "jamflow: submit granular-flow sweeps to a jamflow-server and read back Q(f), f_c, phi_c "
-      "and the scaling collapses"};
+  CLI::App app{"jamflow: submit granular-flow sweeps to a jamflow-server and read back Q(f), f_c, phi_c "
+               "and the scaling collapses"};
   app.require_subcommand(1);
   app.fallthrough();
   app.set_version_flag("--version", "jamflow 0.1.0");
@@ -701,18 +697,22 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   submit_verb->add_flag("--fc-search", v.sweep_flags.fc_search, "search f_c adaptively instead of a force grid");
   submit_verb->add_option("--ci", v.sweep_flags.ci,
                           "the f_c search stops when f_c's 95 % interval has this relative half-width (default 0.1)");
-  submit_verb->add_option("--rel-tol", v.sweep_flags.rel_tol,
-                          "bisection search: relative bracket width it stops at (selects method bisection)")
+  submit_verb
+      ->add_option("--rel-tol", v.sweep_flags.rel_tol,
+                   "bisection search: relative bracket width it stops at (selects method bisection)")
       ->check(CLI::PositiveNumber);
-  submit_verb->add_option("--replicas", v.sweep_flags.replicas,
-                          "f_c search: rerun each end of the converged bracket K more times, f moved by 1..K ulps "
-                          "(0..8); `jamflow fc` then shows how many runs flowed at each end")
+  submit_verb
+      ->add_option("--replicas", v.sweep_flags.replicas,
+                   "f_c search: rerun each end of the converged bracket K more times, f moved by 1..K ulps "
+                   "(0..8); `jamflow fc` then shows how many runs flowed at each end")
       ->check(CLI::Range(0, 8));
-  submit_verb->add_option("--prep-force-factor", v.sweep_flags.prep_force_factor,
-                          "f_c search: prepare each series' flow at K x its continuum f_c estimate instead of "
-                          "0.05/H (2..1000; docs/records/time-to-answer-notebook/notebook.md)")
+  submit_verb
+      ->add_option("--prep-force-factor", v.sweep_flags.prep_force_factor,
+                   "f_c search: prepare each series' flow at K x its continuum f_c estimate instead of "
+                   "0.05/H (2..1000; docs/records/time-to-answer-notebook/notebook.md)")
       ->check(CLI::Range(2.0, 1000.0));
-  submit_verb->add_option("--mu-s-from", v.mu_s_from, "f_c search: first bracket from this sweep's fitted continuum model");
+  submit_verb->add_option("--mu-s-from", v.mu_s_from,
+                          "f_c search: first bracket from this sweep's fitted continuum model");
   submit_verb->add_option("--set", v.sweep_flags.settings, "scene default FIELD=VALUE, repeatable: --set L=20");
   submit_verb->add_option("--name", v.name_text, "sweep name");
   submit_verb->add_option("--seeds", v.seeds_text, "seeds: 1,2,3");
@@ -770,8 +770,9 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
 
   CLI::App* plot_verb = app.add_subcommand("plot", "write an SVG plot of a sweep");
   plot_verb->add_option("id", v.id, "sweep id")->required();
-  plot_verb->add_option("kind", v.plot_kind,
-                         "flux | fc | pressure | collapse | fc-collapse | profile | continuum | continuum-rheology")
+  plot_verb
+      ->add_option("kind", v.plot_kind,
+                   "flux | fc | pressure | collapse | fc-collapse | profile | continuum | continuum-rheology")
       ->required()
       ->check(CLI::IsMember(
           {"flux", "fc", "pressure", "collapse", "fc-collapse", "profile", "continuum", "continuum-rheology"}));
@@ -795,7 +796,8 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
            {"--rho-s", "rho_s", "solid density (default 4/pi)"},
            {"--d", "d", "mean diameter in I (default (1 + 1.4)/2)"},
            {"--dilatancy", "dilatancy", "b of phi = Pi^-1(p) - b I (default 0: uniform phi)"}}) {
-    model_verb->add_option_function<double>(flag, [&v, key = key](double x) { v.model_body[key] = x; }, help);
+    model_verb->add_option_function<double>(
+        flag, [&v, key = key](double x) { v.model_body[key] = x; }, help);
   }
   model_verb->add_option("--eps", v.model_eps, "force as (f - f_c)/f_c instead of --f");
   model_verb->add_flag("--profile", v.model_profile, "also print the profile table");
@@ -808,7 +810,8 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   continuum_verb->add_option("--use", v.continuum_use, "data to fit: all (default), flux, rheology")
       ->check(CLI::IsMember({"all", "flux", "rheology"}));
   continuum_verb->add_option("--min-I", v.continuum_min_I, "local points need I >= this (default 1e-3)");
-  continuum_verb->add_option("--slip", v.continuum_slip, "none (Eq:BC, default) or measured: each run's wall velocity as the BC")
+  continuum_verb
+      ->add_option("--slip", v.continuum_slip, "none (Eq:BC, default) or measured: each run's wall velocity as the BC")
       ->check(CLI::IsMember({"none", "measured"}));
   add_format_flags(continuum_verb, v.format);
   continuum_verb->add_option("--table", v.table_name, "only the table whose title contains this text");
@@ -835,12 +838,14 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   slurm_submit->add_option("--procs-per-node", v.pilots.procs_per_node, "worker processes per pilot")
       ->check(CLI::Range(1, 1024))
       ->capture_default_str();
-  slurm_submit->add_option("--signal-seconds", v.pilots.signal_seconds,
-                           "SIGTERM this long before walltime, to checkpoint and release (sbatch --signal=B:TERM@S)")
+  slurm_submit
+      ->add_option("--signal-seconds", v.pilots.signal_seconds,
+                   "SIGTERM this long before walltime, to checkpoint and release (sbatch --signal=B:TERM@S)")
       ->capture_default_str();
   v.pilots.worker = default_worker();
-  slurm_submit->add_option("--worker", v.pilots.worker,
-                           "jamflow-worker as the compute nodes find it (default: the one beside this jamflow)")
+  slurm_submit
+      ->add_option("--worker", v.pilots.worker,
+                   "jamflow-worker as the compute nodes find it (default: the one beside this jamflow)")
       ->capture_default_str();
   slurm_submit->add_option("--worker-options", v.pilots.worker_options,
                            "appended verbatim to each pilot's jamflow-worker command");

@@ -47,8 +47,8 @@ std::string printable(const std::string& text) {
 // would end its line, and whatever followed would run as a line of the script of its own.
 void refuse_control_characters(const std::string& option, const std::string& value) {
   for (unsigned char c : value) {
-    require(!(c < 0x20 || c == 0x7f), option + " must not contain control characters (newline, tab, ...); got '" +
-                                          printable(value) + "'");
+    require(!(c < 0x20 || c == 0x7f),
+            option + " must not contain control characters (newline, tab, ...); got '" + printable(value) + "'");
   }
 }
 
@@ -228,8 +228,9 @@ std::string resolved_worker(const std::string& worker) {
   };
   if (worker.find('/') != std::string::npos) {
     const std::filesystem::path path = std::filesystem::absolute(worker);
-    require(executable(path), "--worker " + worker + " is not an executable file; give the path of jamflow-worker "
-                              "as the compute nodes see it (a build tree's is build/worker/jamflow-worker)");
+    require(executable(path), "--worker " + worker +
+                                  " is not an executable file; give the path of jamflow-worker "
+                                  "as the compute nodes see it (a build tree's is build/worker/jamflow-worker)");
     return path.string();
   }
   const char* path_env = std::getenv("PATH");
@@ -253,7 +254,8 @@ int submit_pilots(PilotArray array, bool dry_run, std::ostream& out) {
     return k_exit_ok;
   }
   std::filesystem::create_directories(array.work_dir);
-  const std::string path = (std::filesystem::path(array.work_dir) / (pilot_job_name(array.sweep_id) + ".sbatch")).string();
+  const std::string path =
+      (std::filesystem::path(array.work_dir) / (pilot_job_name(array.sweep_id) + ".sbatch")).string();
   {
     std::ofstream file(path);
     file << script;

@@ -12,15 +12,15 @@ namespace jamflow::client {
 
 struct PilotArray {
   std::string sweep_id;
-  int nodes = 1;             // array tasks, one node each; 1..10000
-  std::string walltime;      // [D-]HH:MM:SS
+  int nodes = 1;         // array tasks, one node each; 1..10000
+  std::string walltime;  // [D-]HH:MM:SS
   std::optional<std::string> partition, account;
-  int procs_per_node = 1;    // worker processes per pilot; 1..1024
-  int signal_seconds = 300;  // sbatch --signal=B:TERM@S: checkpoint and release this early
-  std::string server_url;    // what the pilots lease from (reachable from the compute nodes)
-  std::string token_file;    // read by the pilots (on a file system the compute nodes see)
-  std::string worker = "jamflow-worker";  // the pilot executable on the compute nodes (default_worker())
-  std::string worker_options;  // appended verbatim to the pilot's command (e.g. --checkpoint-every 600)
+  int procs_per_node = 1;                   // worker processes per pilot; 1..1024
+  int signal_seconds = 300;                 // sbatch --signal=B:TERM@S: checkpoint and release this early
+  std::string server_url;                   // what the pilots lease from (reachable from the compute nodes)
+  std::string token_file;                   // read by the pilots (on a file system the compute nodes see)
+  std::string worker = "jamflow-worker";    // the pilot executable on the compute nodes (default_worker())
+  std::string worker_options;               // appended verbatim to the pilot's command (e.g. --checkpoint-every 600)
   std::string work_dir = "jamflow-pilots";  // sbatch script, pilot logs and result spools
 };
 

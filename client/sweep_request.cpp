@@ -73,7 +73,8 @@ std::optional<Range> parse_range_item(const std::string& item, const std::string
 }
 
 nlohmann::json range_json(const Range& range) {
-  return nlohmann::json{{"min", range.min}, {"max", range.max}, {"count", range.count}, {"spacing", range.log ? "log" : "lin"}};
+  return nlohmann::json{
+      {"min", range.min}, {"max", range.max}, {"count", range.count}, {"spacing", range.log ? "log" : "lin"}};
 }
 
 }  // namespace

@@ -17,12 +17,12 @@ struct SweepFlags {
   std::string H;                 // "20,40"
   std::optional<std::string> f;  // "0,1e-4" or "1e-5:1e-3:12log" or a mix of both
   bool fc_search = false;
-  std::optional<double> ci;           // for --fc-search: fc_search.ci (f50; the server checks 0.01..1)
-  std::optional<double> rel_tol;      // for --fc-search: selects the bisection
-  std::optional<int> replicas;        // for --fc-search: fc_search.replicas (the server checks 0..8)
+  std::optional<double> ci;                 // for --fc-search: fc_search.ci (f50; the server checks 0.01..1)
+  std::optional<double> rel_tol;            // for --fc-search: selects the bisection
+  std::optional<int> replicas;              // for --fc-search: fc_search.replicas (the server checks 0..8)
   std::optional<double> prep_force_factor;  // for --fc-search: fc_search.prep_force_factor (the server checks 2..1000)
-  std::vector<std::string> settings;  // "key=value" scene defaults (--set L=20)
-  std::optional<std::string> seeds;   // "1,2,3"
+  std::vector<std::string> settings;        // "key=value" scene defaults (--set L=20)
+  std::optional<std::string> seeds;         // "1,2,3"
   std::optional<int> priority;
 };
 

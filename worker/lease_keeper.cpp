@@ -10,12 +10,8 @@ namespace jamflow::worker {
 
 LeaseKeeper::LeaseKeeper(JobQueue& queue, const JobLease& lease, std::int64_t worker_id, double lease_seconds,
                          double interval_seconds)
-    : m_queue(queue),
-      m_lease(lease),
-      m_worker_id(worker_id),
-      m_lease_seconds(lease_seconds),
-      m_interval_seconds(interval_seconds),
-      m_thread([this] { loop(); }) {}
+    : m_queue(queue), m_lease(lease), m_worker_id(worker_id), m_lease_seconds(lease_seconds),
+      m_interval_seconds(interval_seconds), m_thread([this] { loop(); }) {}
 
 LeaseKeeper::~LeaseKeeper() {
   {

@@ -18,7 +18,9 @@ OutputTarget resolve_output_target(const std::string& option, const std::string&
     std::error_code ec;
     // The file the chain of links ends at (it may not exist yet: weakly_canonical).
     const std::filesystem::path resolved = std::filesystem::weakly_canonical(path, ec);
-    if (ec) throw std::invalid_argument(option + " '" + path + "' is a symbolic link that cannot be followed: " + ec.message());
+    if (ec)
+      throw std::invalid_argument(option + " '" + path +
+                                  "' is a symbolic link that cannot be followed: " + ec.message());
     target.path = resolved.string();
     target.notice = option + " '" + path + "' is a symbolic link: writing the file it names, '" + target.path + "'";
   }

@@ -8,8 +8,8 @@
 namespace jamflow::worker {
 
 struct OutputTarget {
-  std::string path;                  // what to write atomically (the link's target for a link)
-  std::optional<std::string> notice; // set for a symbolic link: says which file is written
+  std::string path;                   // what to write atomically (the link's target for a link)
+  std::optional<std::string> notice;  // set for a symbolic link: says which file is written
 };
 
 // Judged before the run starts, so a refusal costs nothing. Throws std::invalid_argument naming

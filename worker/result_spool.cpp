@@ -13,15 +13,14 @@
 
 namespace jamflow::worker {
 
-ResultSpool::ResultSpool(const std::string& data_dir)
-    : m_dir((std::filesystem::path(data_dir) / "spool").string()) {
+ResultSpool::ResultSpool(const std::string& data_dir) : m_dir((std::filesystem::path(data_dir) / "spool").string()) {
   std::filesystem::create_directories(m_dir);
 }
 
 SpooledResult ResultSpool::keep(const JobLease& lease, const std::string& result_json) {
-  const nlohmann::json entry = {{"job_id", lease.job_id}, {"token", lease.token}, {"hash", lease.hash},
-                                {"family_hash", lease.family_hash}, {"attempt", lease.attempt},
-                                {"result", nlohmann::json::parse(result_json)}};
+  const nlohmann::json entry = {{"job_id", lease.job_id},   {"token", lease.token},
+                                {"hash", lease.hash},       {"family_hash", lease.family_hash},
+                                {"attempt", lease.attempt}, {"result", nlohmann::json::parse(result_json)}};
   const std::string text = entry.dump();
   const std::string path =
       (std::filesystem::path(m_dir) / (std::to_string(lease.job_id) + "-" + lease.token + ".json")).string();

@@ -143,9 +143,8 @@ int export_command(const ExportOptions& options) {
       simulation.emplace(*scene);
       if (options.stage != "placed") {
         const Phase stop_before = options.stage == "relaxed" ? Phase::prepare : Phase::produce;
-        simulation->run([&](const Progress& progress) {
-          return static_cast<int>(progress.phase) < static_cast<int>(stop_before);
-        });
+        simulation->run(
+            [&](const Progress& progress) { return static_cast<int>(progress.phase) < static_cast<int>(stop_before); });
       }
     }
     if (!options.xyz_path.empty()) {

@@ -16,7 +16,7 @@ int run_scene_command(const RunOptions& options);
 
 struct ExportOptions {
   std::string scene_path;
-  std::string checkpoint_path;  // state to export; else the scene is run up to `stage`
+  std::string checkpoint_path;    // state to export; else the scene is run up to `stage`
   std::string stage = "relaxed";  // placed | relaxed | prepared
   std::string xyz_path;
   std::string lammps_data_path;

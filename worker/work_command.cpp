@@ -64,14 +64,14 @@ struct WorkOptions {
   std::string server_url;  // the server's lease API
   std::string token_file;
   std::string data_dir;
-  int procs = 0;  // 0: the number of cores
-  int threads = 1;  // per core the process holds (its own, and the idle siblings' it borrows)
+  int procs = 0;           // 0: the number of cores
+  int threads = 1;         // per core the process holds (its own, and the idle siblings' it borrows)
   bool lend_cores = true;  // a running job borrows the cores of sibling processes without a job
   // Lending only to scenes of at least this many disks: below a few thousand the kernel's
   // barriers eat the second thread (docs/performance.md: 1.02x at 1,828 disks, 1.38x at 7,312).
   std::int64_t lend_min_disks = 4000;
   bool idle_exit = false;
-  bool create = false;  // create the database when missing (otherwise only the server does)
+  bool create = false;     // create the database when missing (otherwise only the server does)
   double max_hours = 0.0;  // 0: no walltime
   double lease_seconds = 60.0;
   double checkpoint_every_s = 300.0;
@@ -158,8 +158,8 @@ bool deliver(JobQueue& queue, ResultSpool& spool, const SpooledResult& entry, lo
     const std::string status = result.value("status", std::string());
     if (status == "unstable") {
       log_error("worker=%lld fail job=%lld hash=%s: unstable, not retried: %s", worker_id,
-               static_cast<long long>(entry.lease.job_id), entry.lease.hash.c_str(),
-               result.value("reason", std::string()).c_str());
+                static_cast<long long>(entry.lease.job_id), entry.lease.hash.c_str(),
+                result.value("reason", std::string()).c_str());
       return true;
     }
     const double Q = result.contains("Q") && result["Q"].is_number() ? result["Q"].get<double>() : 0.0;
@@ -194,11 +194,7 @@ class JobRunner {
  public:
   JobRunner(JobQueue& queue, ResultSpool& spool, std::int64_t worker_id, const WorkOptions& options, JobLease lease,
             int slot)
-      : m_queue(queue),
-        m_spool(spool),
-        m_worker_id(worker_id),
-        m_options(options),
-        m_lease(std::move(lease)),
+      : m_queue(queue), m_spool(spool), m_worker_id(worker_id), m_options(options), m_lease(std::move(lease)),
         m_slot(slot) {
     m_scene = parse_scene_text(m_lease.scene_json);
     m_scene.threads = m_options.threads;
@@ -206,8 +202,8 @@ class JobRunner {
   }
 
   void run() {
-    log_line("worker=%lld claim job=%lld hash=%s attempt %d: phi0=%g H=%g L=%d f=%g N=%lld", worker(),
-             job(), m_lease.hash.c_str(), m_lease.attempt, m_scene.phi0, m_scene.H, m_scene.L, m_scene.f,
+    log_line("worker=%lld claim job=%lld hash=%s attempt %d: phi0=%g H=%g L=%d f=%g N=%lld", worker(), job(),
+             m_lease.hash.c_str(), m_lease.attempt, m_scene.phi0, m_scene.H, m_scene.L, m_scene.f,
              static_cast<long long>(particle_count(m_scene)));
     LeaseKeeper keeper(m_queue, m_lease, m_worker_id, m_options.lease_seconds, m_options.lease_seconds / 4.0);
     m_keeper = &keeper;
@@ -318,8 +314,8 @@ class JobRunner {
                error.what());
       return;
     } catch (const std::exception& error) {
-      log_line("worker=%lld checkpoint job=%lld not written (%s); the run goes on, next try in %g s", worker(),
-               job(), error.what(), m_options.checkpoint_every_s);
+      log_line("worker=%lld checkpoint job=%lld not written (%s); the run goes on, next try in %g s", worker(), job(),
+               error.what(), m_options.checkpoint_every_s);
       return;
     }
     log_line("worker=%lld checkpoint job=%lld hash=%s: %s t=%.1f step %lld, %zu bytes", worker(), job(),
@@ -336,7 +332,8 @@ class JobRunner {
 
   std::optional<Simulation> resume_from_checkpoint() {
     std::optional<Bytes> bytes;
-    const auto fetched = until_answered("fetch checkpoint", worker(), [&] { return m_queue.fetch_checkpoint(m_lease); });
+    const auto fetched =
+        until_answered("fetch checkpoint", worker(), [&] { return m_queue.fetch_checkpoint(m_lease); });
     if (!fetched) {
       m_interruption = Interruption::shutdown;
       return std::nullopt;
@@ -346,10 +343,10 @@ class JobRunner {
     try {
       Simulation simulation = Simulation::restore(m_scene, *bytes);
       const Progress p = simulation.progress();
-      const std::string where = std::string(phase_name(p.phase)) + " t=" + std::to_string(p.phase_time) + " step " +
-                                std::to_string(p.steps);
-      log_line("worker=%lld resume job=%lld hash=%s from its checkpoint at %s", worker(), job(),
-               m_lease.hash.c_str(), where.c_str());
+      const std::string where =
+          std::string(phase_name(p.phase)) + " t=" + std::to_string(p.phase_time) + " step " + std::to_string(p.steps);
+      log_line("worker=%lld resume job=%lld hash=%s from its checkpoint at %s", worker(), job(), m_lease.hash.c_str(),
+               where.c_str());
       note("resumed from checkpoint at " + where);
       return simulation;
     } catch (const CheckpointError& error) {
@@ -376,8 +373,8 @@ class JobRunner {
         turn = m_queue.claim_preparation(m_lease, m_worker_id, m_options.lease_seconds);
       } catch (const QueueUnavailable& error) {
         const double wait = backoff.next();
-        log_line("worker=%lld job=%lld: preparation lock unavailable, retrying in %.1f s: %s", worker(), job(),
-                 wait, error.what());
+        log_line("worker=%lld job=%lld: preparation lock unavailable, retrying in %.1f s: %s", worker(), job(), wait,
+                 error.what());
         sleep_interruptibly(wait);
         continue;
       }
@@ -392,8 +389,8 @@ class JobRunner {
         } catch (const QueueUnavailable& error) {
           sleep_interruptibly(backoff.next());
         } catch (const std::exception& error) {  // CheckpointError, or the file is gone
-          log_warn("worker=%lld job=%lld: prepared state of family=%s unusable (%s), preparing again", worker(),
-                   job(), m_lease.family_hash.c_str(), error.what());
+          log_warn("worker=%lld job=%lld: prepared state of family=%s unusable (%s), preparing again", worker(), job(),
+                   m_lease.family_hash.c_str(), error.what());
           note("prepared state of family " + m_lease.family_hash + " unusable, preparing again: " + error.what());
           try {
             m_queue.forget_prepared(m_lease);
@@ -464,8 +461,8 @@ class JobRunner {
     switch (m_interruption) {
       case Interruption::shutdown: {
         if (simulation) save_checkpoint(*simulation);
-        const std::string reason = "worker " + std::to_string(m_worker_id) + " stopped by signal " +
-                                   std::to_string(shutdown_signal());
+        const std::string reason =
+            "worker " + std::to_string(m_worker_id) + " stopped by signal " + std::to_string(shutdown_signal());
         std::optional<WriteVerdict> verdict;
         try {
           verdict = m_queue.release(m_lease, reason);
@@ -474,8 +471,7 @@ class JobRunner {
                    error.what());
           return;
         }
-        log_line("worker=%lld release job=%lld hash=%s: %s%s", worker(), job(), m_lease.hash.c_str(),
-                 reason.c_str(),
+        log_line("worker=%lld release job=%lld hash=%s: %s%s", worker(), job(), m_lease.hash.c_str(), reason.c_str(),
                  *verdict == WriteVerdict::applied ? ", back to queued" : ", but the lease was already lost");
         return;
       }
@@ -489,8 +485,7 @@ class JobRunner {
                  job(), m_lease.hash.c_str());
         if (simulation) save_checkpoint(*simulation);
         return;
-      case Interruption::none:
-        break;
+      case Interruption::none: break;
     }
     // Spooled first: from here on the result survives an unreachable queue, a signal or a crash.
     // A spool the disk cannot take (full, read-only) does not cost the result: it goes to the
@@ -529,7 +524,7 @@ class JobRunner {
   // How often a running job looks at the core table: the longest a sibling that claimed a job
   // waits for its core.
   static constexpr double k_rebalance_every_s = 0.2;
-  int m_slot;  // this process's index under the supervisor: its own core in g_cores
+  int m_slot;            // this process's index under the supervisor: its own core in g_cores
   bool m_lends = false;  // this job borrows idle cores (lending on, and the scene large enough)
   int m_cores_logged = 1;
   Clock::time_point m_last_rebalance{};
@@ -603,13 +598,14 @@ int worker_process(const WorkOptions& options, int slot) {
     try {
       // Its own core back first (a sibling may have borrowed it while this process waited): at
       // most a quarter lease (no heartbeat goes out yet) and 5 s; then it starts on one thread.
-      const CoreLease own_core(g_cores, slot,
-                               std::chrono::milliseconds(static_cast<long long>(
-                                   1000.0 * std::min(5.0, options.lease_seconds / 4.0))));
+      const CoreLease own_core(
+          g_cores, slot,
+          std::chrono::milliseconds(static_cast<long long>(1000.0 * std::min(5.0, options.lease_seconds / 4.0))));
       JobRunner(*queue, spool, worker_id, options, std::move(*lease), slot).run();
       environment_backoff.reset();
     } catch (const SceneError& error) {
-      until_answered("fail", id, [&] { return queue->fail(held, std::string("invalid scene: ") + error.what(), false); });
+      until_answered("fail", id,
+                     [&] { return queue->fail(held, std::string("invalid scene: ") + error.what(), false); });
       log_error("worker=%lld fail job=%lld: invalid scene: %s", id, job, error.what());
     } catch (const std::exception& error) {
       if (const auto fault = environment_fault(error)) {
@@ -731,8 +727,8 @@ int supervise(WorkOptions options) {
           log_warn("supervisor: worker process %zu (pid %d) %s %d; restarting in %.1f s", i + 1,
                    static_cast<int>(ended), WIFSIGNALED(status) ? "killed by signal" : "exited with code",
                    WIFSIGNALED(status) ? WTERMSIG(status) : WEXITSTATUS(status), slot.backoff_s);
-          slot.restart_at = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                               std::chrono::duration<double>(slot.backoff_s));
+          slot.restart_at =
+              Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(slot.backoff_s));
           slot.backoff_s = std::min(30.0, slot.backoff_s * 2.0);
         }
       }
@@ -768,20 +764,23 @@ void add_work_command(CLI::App& app) {
   g_verb->add_option("--token-file", g_options.token_file, "with --server: file holding the server's bearer token")
       ->needs(server)
       ->check(CLI::ExistingFile);
-  g_verb->add_option("--data", g_options.data_dir,
-                     "folder for checkpoints and prepared states (with --db) or for results not yet delivered "
-                     "(with --server)")
+  g_verb
+      ->add_option("--data", g_options.data_dir,
+                   "folder for checkpoints and prepared states (with --db) or for results not yet delivered "
+                   "(with --server)")
       ->required();
   g_verb->add_option("--procs", g_options.procs, "worker processes (default: the number of cores)")
       ->check(CLI::Range(1, 1024));
-  g_verb->add_option("--threads", g_options.threads,
-                     "kernel threads per core a worker process holds: its own, and those of idle sibling processes "
-                     "it borrows")
+  g_verb
+      ->add_option("--threads", g_options.threads,
+                   "kernel threads per core a worker process holds: its own, and those of idle sibling processes "
+                   "it borrows")
       ->check(CLI::Range(1, 256));
   g_verb->add_flag("!--no-core-lending", g_options.lend_cores,
                    "one core per worker process, never more: no borrowing of the cores of idle siblings");
-  g_verb->add_option("--lend-min-disks", g_options.lend_min_disks,
-                     "lend idle cores only to jobs of at least this many disks (smaller scenes gain nothing)")
+  g_verb
+      ->add_option("--lend-min-disks", g_options.lend_min_disks,
+                   "lend idle cores only to jobs of at least this many disks (smaller scenes gain nothing)")
       ->capture_default_str()
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));
   g_verb->add_flag("--idle-exit", g_options.idle_exit, "exit when nothing is left to claim");
@@ -793,8 +792,9 @@ void add_work_command(CLI::App& app) {
       ->check(CLI::Range(0.1, 86400.0));
   g_verb->add_option("--checkpoint-every", g_options.checkpoint_every_s, "seconds of wall time between checkpoints")
       ->check(CLI::PositiveNumber);
-  g_verb->add_option("--log-every", g_options.log_every_s,
-                     "seconds of wall time between a running job's progress lines (phase, time, Q, drift)")
+  g_verb
+      ->add_option("--log-every", g_options.log_every_s,
+                   "seconds of wall time between a running job's progress lines (phase, time, Q, drift)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   g_verb->add_option("--poll-seconds", g_options.poll_seconds, "wait between claims when the queue is empty")

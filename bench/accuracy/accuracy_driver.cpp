@@ -81,12 +81,12 @@ int restitution_command(double dt, double eta) {
     sum += e;
     error_sum += std::abs(e - exact) / exact;
   }
-  const nlohmann::json out = {{"dt", dt},
-                              {"eta", eta},
-                              {"restitution", std::isfinite(sum) ? nlohmann::json(sum / k_phases) : nlohmann::json(nullptr)},
-                              {"analytic", exact},
-                              {"relative_error", std::isfinite(error_sum) ? nlohmann::json(error_sum / k_phases)
-                                                                          : nlohmann::json(nullptr)}};
+  const nlohmann::json out = {
+      {"dt", dt},
+      {"eta", eta},
+      {"restitution", std::isfinite(sum) ? nlohmann::json(sum / k_phases) : nlohmann::json(nullptr)},
+      {"analytic", exact},
+      {"relative_error", std::isfinite(error_sum) ? nlohmann::json(error_sum / k_phases) : nlohmann::json(nullptr)}};
   std::cout << out.dump() << "\n";
   return 0;
 }

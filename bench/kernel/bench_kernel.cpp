@@ -26,8 +26,8 @@ const State& flowing_state(int L, int H) {
   auto found = cache.find({L, H});
   if (found != cache.end()) return found->second;
   const char* folder = std::getenv("JAMFLOW_BENCH_STATES");
-  const std::string path = std::string(folder ? folder : "vs-lammps") + "/state-" + std::to_string(L) + "x" +
-                           std::to_string(H) + ".data";
+  const std::string path =
+      std::string(folder ? folder : "vs-lammps") + "/state-" + std::to_string(L) + "x" + std::to_string(H) + ".data";
   State state;
   if (std::ifstream(path).good()) {
     state = jamflow::bench::read_lammps_data(path).state;
@@ -109,8 +109,12 @@ void sizes(benchmark::internal::Benchmark* bench) {
 
 BENCHMARK(BM_Forces)->Apply(sizes);
 BENCHMARK(BM_Rebuild)->Apply(sizes);
-BENCHMARK(BM_Integrate)->Args({100, 100, 1})->Args({200, 400, 1})->ArgNames({"L", "H", "threads"})
-    ->Unit(benchmark::kMicrosecond)->UseRealTime()
+BENCHMARK(BM_Integrate)
+    ->Args({100, 100, 1})
+    ->Args({200, 400, 1})
+    ->ArgNames({"L", "H", "threads"})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime()
     ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); });
 BENCHMARK(BM_Step)->Apply(sizes);
 

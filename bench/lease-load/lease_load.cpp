@@ -50,15 +50,23 @@ struct Samples {
   }
   void print(const char* name) {
     std::sort(seconds.begin(), seconds.end());
-    auto q = [&](double p) { return seconds.empty() ? 0.0 : seconds[static_cast<std::size_t>(p * (seconds.size() - 1))]; };
-    std::printf("  %-10s p50 %8.2f ms   p99 %8.2f ms   max %8.2f ms   (%zu calls)\n", name, 1e3 * q(0.5),
-                1e3 * q(0.99), 1e3 * q(1.0), seconds.size());
+    auto q = [&](double p) {
+      return seconds.empty() ? 0.0 : seconds[static_cast<std::size_t>(p * (seconds.size() - 1))];
+    };
+    std::printf("  %-10s p50 %8.2f ms   p99 %8.2f ms   max %8.2f ms   (%zu calls)\n", name, 1e3 * q(0.5), 1e3 * q(0.99),
+                1e3 * q(1.0), seconds.size());
   }
 };
 
 std::string tiny_scene(int seed) {
-  return nlohmann::json{{"phi0", 0.8}, {"H", 6}, {"L", 6}, {"f", 0.01}, {"seed", seed}, {"prep_time", 5},
-                        {"stop", {{"rule", "fixed"}, {"time", 20}}}, {"max_time", 1e6}}
+  return nlohmann::json{{"phi0", 0.8},
+                        {"H", 6},
+                        {"L", 6},
+                        {"f", 0.01},
+                        {"seed", seed},
+                        {"prep_time", 5},
+                        {"stop", {{"rule", "fixed"}, {"time", 20}}},
+                        {"max_time", 1e6}}
       .dump();
 }
 
@@ -74,7 +82,8 @@ struct Mode {
   bool keep_alive = false;
   std::string describe() const {
     return "read_connections " + std::to_string(read_connections) +
-           (read_connections == 0 ? " (reads share the writer's connection)" : " (readers have their own connections)") +
+           (read_connections == 0 ? " (reads share the writer's connection)"
+                                  : " (readers have their own connections)") +
            ", workers' connections " + (keep_alive ? "kept alive" : "one per request");
   }
 };
@@ -126,8 +135,10 @@ RoundFigures run_round(const Load& load, const Mode& mode) {
         client.set_read_timeout(std::chrono::seconds(30));
         const auto t = Clock::now();
         const auto answer = client.Get("/v1/sweeps/" + std::to_string(sweep_id));
-        if (answer && answer->status == 200) read_latency.add(since(t));
-        else ++read_errors;
+        if (answer && answer->status == 200)
+          read_latency.add(since(t));
+        else
+          ++read_errors;
         std::this_thread::sleep_for(std::chrono::duration<double>(load.read_every_s));
       }
     });
@@ -191,8 +202,10 @@ RoundFigures run_round(const Load& load, const Mode& mode) {
             const auto t = Clock::now();
             const auto verdict = queue->complete(*lease, R"({"status":"flowing","Q":0.0,"particle_steps":0})");
             complete_latency.add(since(t));
-            if (verdict == jamflow::worker::WriteVerdict::applied) ++completed;
-            else ++lost;
+            if (verdict == jamflow::worker::WriteVerdict::applied)
+              ++completed;
+            else
+              ++lost;
             break;
           } catch (const QueueUnavailable&) {
             ++unavailable;
@@ -221,8 +234,10 @@ RoundFigures run_round(const Load& load, const Mode& mode) {
       running_events += event.to_state == "running" ? 1 : 0;
     }
     if (running_events > 1) ++leased_again;
-    if (job.state == jamflow::store::JobState::done && done_events == 1 && running_events == 1) ++done_once;
-    else ++wrong;
+    if (job.state == jamflow::store::JobState::done && done_events == 1 && running_events == 1)
+      ++done_once;
+    else
+      ++wrong;
   }
   std::printf("round, %s:\n", mode.describe().c_str());
   std::printf("  wall %.2f s: %.1f claims/s (%d claims, %d completions applied, %d refused, %d unavailable answers "
@@ -269,28 +284,44 @@ int main(int argc, char** argv) {
   int rounds = 2, read_connections = 16;
   bool ab = false, ab_connections = false;
   std::string connections = "per-request";
-  app.add_option("--workers", load.workers, "simulated workers (threads)")->check(CLI::Range(1, 5000))->capture_default_str();
+  app.add_option("--workers", load.workers, "simulated workers (threads)")
+      ->check(CLI::Range(1, 5000))
+      ->capture_default_str();
   app.add_option("--jobs", load.jobs, "jobs in the sweep")->check(CLI::Range(1, 1000000))->capture_default_str();
-  app.add_option("--job-min", load.job_min_s, "shortest simulated job, s")->check(CLI::Range(0.0, 3600.0))->capture_default_str();
-  app.add_option("--job-max", load.job_max_s, "longest simulated job, s")->check(CLI::Range(0.0, 3600.0))->capture_default_str();
+  app.add_option("--job-min", load.job_min_s, "shortest simulated job, s")
+      ->check(CLI::Range(0.0, 3600.0))
+      ->capture_default_str();
+  app.add_option("--job-max", load.job_max_s, "longest simulated job, s")
+      ->check(CLI::Range(0.0, 3600.0))
+      ->capture_default_str();
   app.add_option("--heartbeat", load.heartbeat_s, "seconds between heartbeats of a running job")
-      ->check(CLI::Range(0.001, 3600.0))->capture_default_str();
+      ->check(CLI::Range(0.001, 3600.0))
+      ->capture_default_str();
   app.add_option("--server-threads", load.server_threads, "the server's request threads")
-      ->check(CLI::Range(3, 1024))->capture_default_str();
-  app.add_option("--readers", load.readers, "threads polling GET /v1/sweeps/{id}")->check(CLI::Range(0, 1000))
+      ->check(CLI::Range(3, 1024))
+      ->capture_default_str();
+  app.add_option("--readers", load.readers, "threads polling GET /v1/sweeps/{id}")
+      ->check(CLI::Range(0, 1000))
       ->capture_default_str();
   app.add_option("--read-every", load.read_every_s, "each reader's pause between polls, s")
-      ->check(CLI::Range(0.0, 60.0))->capture_default_str();
+      ->check(CLI::Range(0.0, 60.0))
+      ->capture_default_str();
   app.add_option("--read-connections", read_connections, "the server's read connections (0: share the writer's)")
-      ->check(CLI::Range(0, 1024))->capture_default_str();
+      ->check(CLI::Range(0, 1024))
+      ->capture_default_str();
   app.add_option("--max-connections", load.max_connections, "the server's cap on open connections")
-      ->check(CLI::Range(std::size_t{16}, std::size_t{65536}))->capture_default_str();
+      ->check(CLI::Range(std::size_t{16}, std::size_t{65536}))
+      ->capture_default_str();
   app.add_option("--connections", connections, "the workers' HTTP connections: keep-alive or per-request")
-      ->check(CLI::IsMember({"keep-alive", "per-request"}))->capture_default_str();
+      ->check(CLI::IsMember({"keep-alive", "per-request"}))
+      ->capture_default_str();
   app.add_flag("--ab", ab, "alternate rounds: read_connections 0, then --read-connections, ...");
   app.add_flag("--ab-connections", ab_connections, "alternate rounds: per-request connections, then keep-alive, ...")
-      ->excludes("--ab")->excludes("--connections");
-  app.add_option("--rounds", rounds, "with --ab or --ab-connections: rounds of each")->check(CLI::Range(1, 100))->capture_default_str();
+      ->excludes("--ab")
+      ->excludes("--connections");
+  app.add_option("--rounds", rounds, "with --ab or --ab-connections: rounds of each")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (load.job_min_s > load.job_max_s) {
     std::fprintf(stderr, "--job-min (%g) must not exceed --job-max (%g)\n", load.job_min_s, load.job_max_s);
@@ -320,9 +351,10 @@ int main(int argc, char** argv) {
     for (std::size_t m = 0; m < modes.size(); ++m) {
       std::printf("  %s:\n   ", modes[m].describe().c_str());
       for (const RoundFigures& f : figures[m]) {
-        std::printf("  [%.1f claims/s, claim p50 %.0f p99 %.0f ms, read p50 %.0f p99 %.0f ms, %d unavailable, %d failed reads]",
-                    f.claims_per_s, 1e3 * f.claim_p50, 1e3 * f.claim_p99, 1e3 * f.read_p50, 1e3 * f.read_p99,
-                    f.unavailable, f.read_errors);
+        std::printf(
+            "  [%.1f claims/s, claim p50 %.0f p99 %.0f ms, read p50 %.0f p99 %.0f ms, %d unavailable, %d failed reads]",
+            f.claims_per_s, 1e3 * f.claim_p50, 1e3 * f.claim_p99, 1e3 * f.read_p50, 1e3 * f.read_p99, f.unavailable,
+            f.read_errors);
       }
       std::printf("\n");
     }

@@ -45,7 +45,8 @@ struct Latencies {
 };
 
 std::string scene_text(double phi0, double H, int L, double f, double stop_time, std::optional<double> prep_time) {
-  nlohmann::json scene = {{"phi0", phi0}, {"H", H}, {"L", L}, {"f", f}, {"stop", {{"rule", "fixed"}, {"time", stop_time}}}};
+  nlohmann::json scene = {
+      {"phi0", phi0}, {"H", H}, {"L", L}, {"f", f}, {"stop", {{"rule", "fixed"}, {"time", stop_time}}}};
   if (prep_time) scene["prep_time"] = *prep_time;
   return scene.dump();
 }
@@ -89,8 +90,8 @@ void measure_queue(const std::string& db_path, int jobs, int heartbeats_per_job)
     store.complete(lease->job_id, lease->token, result);
     complete.add(seconds_since(start));
   }
-  std::printf("queue operations (SQLite WAL, synchronous=NORMAL, %s), %d tiny jobs, one process:\n",
-              db_path.c_str(), jobs);
+  std::printf("queue operations (SQLite WAL, synchronous=NORMAL, %s), %d tiny jobs, one process:\n", db_path.c_str(),
+              jobs);
   std::printf("  submit     %7.3f ms for the sweep of %d scenes (%.3f ms per scene)\n", 1e3 * submit_s, jobs,
               1e3 * submit_s / jobs);
   claim.print("claim");
@@ -158,8 +159,8 @@ void measure_shared_preparation(double phi0, double H, int L, double stop_time) 
   std::printf("  saved: (10 - 1) x %lld = %lld particle-steps, %.1f %% of the from-scratch sweep\n",
               static_cast<long long>(preparation), static_cast<long long>(9 * preparation),
               100.0 * static_cast<double>(9 * preparation) / static_cast<double>(from_scratch_total));
-  std::printf("  from-prepared result identical to from-scratch (f = %g: Q, pressure, particle-steps): %s\n",
-              forces[0], identical ? "yes" : "NO");
+  std::printf("  from-prepared result identical to from-scratch (f = %g: Q, pressure, particle-steps): %s\n", forces[0],
+              identical ? "yes" : "NO");
   std::printf("  Pi(phi0) = relaxed.plate_pressure = %.6g (FIRE-relaxed state at f = 0)\n",
               first_result["relaxed"]["plate_pressure"].get<double>());
 }

@@ -22,8 +22,8 @@
 #include <nlohmann/json.hpp>
 
 #include "jamflow/http/server.hpp"
-#include "jamflow/sweep/sweep_request.hpp"
 #include "jamflow/store/job_store.hpp"
+#include "jamflow/sweep/sweep_request.hpp"
 
 namespace {
 
@@ -72,9 +72,12 @@ Row measure(int searches, int series, int repeats) {
         submission.scenes.push_back(jamflow::sweep::make_scene(defaults, value, 10.0, 0.0, 1));
       }
       submission.name = "search " + std::to_string(k);
-      submission.request_json =
-          json{{"name", submission.name}, {"phi0", phi0}, {"H", {10}}, {"fc_search", json::object()}, {"defaults", defaults}}
-              .dump();
+      submission.request_json = json{
+          {"name", submission.name},
+          {"phi0", phi0},
+          {"H", {10}},
+          {"fc_search", json::object()},
+          {"defaults", defaults}}.dump();
       row.jobs += store.submit_sweep(submission).jobs;
     }
     row.fill_s = seconds_since(fill);

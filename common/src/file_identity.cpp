@@ -21,10 +21,13 @@ FileIdentity::FileIdentity(std::string path) : m_path(std::move(path)) {
 std::optional<std::string> FileIdentity::changed() const {
   struct stat info {};
   if (::stat(m_path.c_str(), &info) != 0) {
-    if (errno == ENOENT) return "the database file '" + m_path + "' was deleted (the open handle writes into a file no one will read again)";
+    if (errno == ENOENT)
+      return "the database file '" + m_path +
+             "' was deleted (the open handle writes into a file no one will read again)";
     return "cannot stat the database file '" + m_path + "': " + std::strerror(errno);
   }
-  if (static_cast<unsigned long long>(info.st_dev) != m_device || static_cast<unsigned long long>(info.st_ino) != m_inode) {
+  if (static_cast<unsigned long long>(info.st_dev) != m_device ||
+      static_cast<unsigned long long>(info.st_ino) != m_inode) {
     return "the database file '" + m_path + "' was replaced by another file since it was opened";
   }
   return std::nullopt;

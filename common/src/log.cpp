@@ -41,13 +41,13 @@ void write_line(LogLevel level, const char* format, std::va_list args) {
   line[size++] = '\n';
   [[maybe_unused]] const ssize_t written = ::write(STDERR_FILENO, line, size);
 }
-} // namespace
+}  // namespace
 
 const char* log_level_name(LogLevel level) {
   switch (level) {
-  case LogLevel::info: return "INFO";
-  case LogLevel::warn: return "WARN";
-  case LogLevel::error: return "ERROR";
+    case LogLevel::info: return "INFO";
+    case LogLevel::warn: return "WARN";
+    case LogLevel::error: return "ERROR";
   }
   return "INFO";
 }
@@ -78,4 +78,4 @@ void log_error(const char* format, ...) {
   va_end(args);
 }
 
-} // namespace jamflow::common
+}  // namespace jamflow::common

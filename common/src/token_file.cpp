@@ -40,7 +40,8 @@ TokenFile read_token_file(const std::string& path) {
   struct stat info {};
   if (::fstat(raw, &info) != 0) throw TokenFileError("cannot stat " + where + ": " + std::strerror(errno));
   if (!S_ISREG(info.st_mode)) {
-    throw TokenFileError(where + " is " + common::file_kind(info.st_mode) + "; it must be a regular file holding the token");
+    throw TokenFileError(where + " is " + common::file_kind(info.st_mode) +
+                         "; it must be a regular file holding the token");
   }
   if (static_cast<std::size_t>(info.st_size) > k_token_file_max_bytes) {
     throw TokenFileError(where + " holds " + std::to_string(info.st_size) + " bytes; a token file holds at most " +
@@ -74,9 +75,8 @@ TokenFile read_token_file(const std::string& path) {
   if ((info.st_mode & (S_IRGRP | S_IROTH)) != 0) {
     char mode[8];
     std::snprintf(mode, sizeof mode, "%03o", static_cast<unsigned>(info.st_mode & 0777));
-    out.warning = where + " is readable by " +
-                  std::string((info.st_mode & S_IROTH) != 0 ? "every user" : "its group") + " (mode " + mode +
-                  "); anyone who reads it can submit and cancel sweeps: chmod 600 '" + path + "'";
+    out.warning = where + " is readable by " + std::string((info.st_mode & S_IROTH) != 0 ? "every user" : "its group") +
+                  " (mode " + mode + "); anyone who reads it can submit and cancel sweeps: chmod 600 '" + path + "'";
   }
   return out;
 }

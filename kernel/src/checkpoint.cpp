@@ -5,8 +5,8 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <filesystem>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <utility>
 
@@ -22,8 +22,7 @@ constexpr std::size_t k_size_offset = k_physics_offset + sizeof(std::uint32_t);
 constexpr std::size_t k_header = k_size_offset + sizeof(std::uint64_t);
 constexpr std::size_t k_trailer = sizeof(std::uint64_t);
 
-template <class T>
-T load(const std::vector<unsigned char>& bytes, std::size_t offset) {
+template <class T> T load(const std::vector<unsigned char>& bytes, std::size_t offset) {
   T value;
   std::memcpy(&value, bytes.data() + offset, sizeof(T));
   return value;
@@ -78,12 +77,13 @@ CheckpointReader::CheckpointReader(const std::vector<unsigned char>& framed) : m
   const auto version = load<std::uint32_t>(framed, sizeof(k_magic));
   if (version == 1) {
     throw CheckpointError("checkpoint format version 1 was written before physics versions existed; this build "
-                          "(physics version " + std::to_string(k_physics_version) +
+                          "(physics version " +
+                          std::to_string(k_physics_version) +
                           ") cannot tell which physics made it and does not resume it");
   }
   if (version != k_checkpoint_version) {
-    throw CheckpointError("checkpoint format version " + std::to_string(version) + " is not supported (this build reads version " +
-                          std::to_string(k_checkpoint_version) + ")");
+    throw CheckpointError("checkpoint format version " + std::to_string(version) +
+                          " is not supported (this build reads version " + std::to_string(k_checkpoint_version) + ")");
   }
   const auto physics = load<std::uint32_t>(framed, k_physics_offset);
   if (physics != static_cast<std::uint32_t>(k_physics_version)) {
@@ -93,8 +93,8 @@ CheckpointReader::CheckpointReader(const std::vector<unsigned char>& framed) : m
   }
   const auto size = load<std::uint64_t>(framed, k_size_offset);
   if (size != framed.size() - k_header - k_trailer) {
-    throw CheckpointError("checkpoint is truncated or padded: payload says " + std::to_string(size) + " bytes, file holds " +
-                          std::to_string(framed.size() - k_header - k_trailer));
+    throw CheckpointError("checkpoint is truncated or padded: payload says " + std::to_string(size) +
+                          " bytes, file holds " + std::to_string(framed.size() - k_header - k_trailer));
   }
   const auto stored = load<std::uint64_t>(framed, k_header + size);
   if (stored != checksum64(framed.data() + k_header, size)) {

@@ -48,17 +48,20 @@ void write_lammps_data(const State& state, std::ostream& out) {
   for (int side = 0; side < 2; ++side) {
     const double z = side == 0 ? half_height : -half_height;
     for (std::size_t n = 0; n < plates; ++n) {
-      out << id++ << " 3 1 " << density(0.5, disk_mass(k_plate_diameter)) << ' ' << static_cast<double>(n) << ' ' << z << " 0\n";
+      out << id++ << " 3 1 " << density(0.5, disk_mass(k_plate_diameter)) << ' ' << static_cast<double>(n) << ' ' << z
+          << " 0\n";
     }
   }
   for (std::size_t i = 0; i < state.size(); ++i) {
     out << id++ << ' ' << (is_small(state, i) ? 1 : 2) << ' ' << 2.0 * state.radius[i] << ' '
-        << density(state.radius[i], state.mass[i]) << ' ' << state.channel.wrap_x(state.x[i]) << ' ' << state.z[i] << " 0\n";
+        << density(state.radius[i], state.mass[i]) << ' ' << state.channel.wrap_x(state.x[i]) << ' ' << state.z[i]
+        << " 0\n";
   }
   out << "\nVelocities\n\n";
   id = 1;
   for (std::size_t n = 0; n < 2 * plates; ++n) out << id++ << " 0 0 0 0 0 0\n";
-  for (std::size_t i = 0; i < state.size(); ++i) out << id++ << ' ' << state.vx[i] << ' ' << state.vz[i] << " 0 0 0 0\n";
+  for (std::size_t i = 0; i < state.size(); ++i)
+    out << id++ << ' ' << state.vx[i] << ' ' << state.vz[i] << " 0 0 0 0\n";
 }
 
 }  // namespace jamflow

@@ -104,7 +104,9 @@ double elastic_energy(const State& state, const VerletList& list, const LinearSp
   double energy = 0.0;
   for_each_contact(
       state, list,
-      [&](std::uint32_t, std::uint32_t, double, double, double r, double contact) { energy += law.energy(r - contact); },
+      [&](std::uint32_t, std::uint32_t, double, double, double r, double contact) {
+        energy += law.energy(r - contact);
+      },
       [&](std::uint32_t, long, bool, double, double, double r, double contact) { energy += law.energy(r - contact); });
   return energy;
 }

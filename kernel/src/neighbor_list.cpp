@@ -136,7 +136,8 @@ void VerletList::rebuild(State& state) {
   // The disks are now in cell order: cell c holds disks cell_start[c] .. cell_start[c + 1].
   const std::size_t cell_count = grid.count();
   for (std::size_t c = 0; c < cell_count; ++c) {
-    std::fill(m_cell_of.begin() + m_cell_start[c], m_cell_of.begin() + m_cell_start[c + 1], static_cast<std::uint32_t>(c));
+    std::fill(m_cell_of.begin() + m_cell_start[c], m_cell_of.begin() + m_cell_start[c + 1],
+              static_cast<std::uint32_t>(c));
   }
   ++m_builds;
   build_pairs(state, true);
@@ -210,7 +211,8 @@ void VerletList::build_pairs(const State& state, bool in_cell_order) {
   if (in_cell_order) {
     m_row_start.resize(static_cast<std::size_t>(grid.cells_z) + 1);
     for (int r = 0; r <= grid.cells_z; ++r) {
-      m_row_start[static_cast<std::size_t>(r)] = m_cell_start[static_cast<std::size_t>(r) * static_cast<std::size_t>(grid.cells_x)];
+      m_row_start[static_cast<std::size_t>(r)] =
+          m_cell_start[static_cast<std::size_t>(r) * static_cast<std::size_t>(grid.cells_x)];
     }
   } else {
     m_row_start = {0, static_cast<std::uint32_t>(n)};
@@ -258,12 +260,15 @@ void VerletList::build_pairs(const State& state, bool in_cell_order) {
           ranges.add(cell_start[above], cell_start[above + 1]);
         } else if (cx == 0) {
           ranges.add(cell_start[above], cell_start[above + 2]);
-          ranges.add(cell_start[above + static_cast<std::uint32_t>(cells_x) - 1], cell_start[above + static_cast<std::uint32_t>(cells_x)]);
+          ranges.add(cell_start[above + static_cast<std::uint32_t>(cells_x) - 1],
+                     cell_start[above + static_cast<std::uint32_t>(cells_x)]);
         } else if (cx == cells_x - 1) {
           ranges.add(cell_start[above], cell_start[above + 1]);
-          ranges.add(cell_start[above + static_cast<std::uint32_t>(cx) - 1], cell_start[above + static_cast<std::uint32_t>(cx) + 1]);
+          ranges.add(cell_start[above + static_cast<std::uint32_t>(cx) - 1],
+                     cell_start[above + static_cast<std::uint32_t>(cx) + 1]);
         } else {
-          ranges.add(cell_start[above + static_cast<std::uint32_t>(cx) - 1], cell_start[above + static_cast<std::uint32_t>(cx) + 2]);
+          ranges.add(cell_start[above + static_cast<std::uint32_t>(cx) - 1],
+                     cell_start[above + static_cast<std::uint32_t>(cx) + 2]);
         }
       }
       std::size_t candidates = 0;
@@ -292,7 +297,8 @@ void VerletList::build_pairs(const State& state, bool in_cell_order) {
   }
   std::vector<std::size_t> block_offset(static_cast<std::size_t>(blocks) + 1, 0);
   for (int b = 0; b < blocks; ++b) {
-    block_offset[static_cast<std::size_t>(b) + 1] = block_offset[static_cast<std::size_t>(b)] + m_block_pairs[static_cast<std::size_t>(b)].size();
+    block_offset[static_cast<std::size_t>(b) + 1] =
+        block_offset[static_cast<std::size_t>(b)] + m_block_pairs[static_cast<std::size_t>(b)].size();
   }
   const std::size_t total = block_offset.back();
   m_pair_first.resize(total);

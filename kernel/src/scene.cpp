@@ -53,9 +53,7 @@ std::string ascii_only(const std::string& text) {
 // -0 read as 0: the one double value with two spellings (f = -0.0 is the scene f = 0).
 double canonical_number(double x) { return x == 0.0 ? 0.0 : x; }
 
-[[noreturn]] void refuse(const std::string& field, const std::string& message) {
-  throw SceneError(field, message);
-}
+[[noreturn]] void refuse(const std::string& field, const std::string& message) { throw SceneError(field, message); }
 
 double read_number(const json& doc, const std::string& key, const std::string& field) {
   const json& value = doc.at(key);
@@ -66,36 +64,35 @@ double read_number(const json& doc, const std::string& key, const std::string& f
 }
 
 // Reads a number that must lie in [lo, hi] (or (lo, hi] when lo_open).
-double read_in_range(const json& doc, const std::string& key, const std::string& field, double lo,
-                     double hi, bool lo_open) {
+double read_in_range(const json& doc, const std::string& key, const std::string& field, double lo, double hi,
+                     bool lo_open) {
   const double x = read_number(doc, key, field);
   const bool below = lo_open ? !(x > lo) : !(x >= lo);
   if (below || !(x <= hi)) {
-    refuse(field, field + " must be in " + (lo_open ? "(" : "[") + format_number(lo) + ", " +
-                      format_number(hi) + "], got " + format_number(x));
+    refuse(field, field + " must be in " + (lo_open ? "(" : "[") + format_number(lo) + ", " + format_number(hi) +
+                      "], got " + format_number(x));
   }
   return x;
 }
 
-std::int64_t read_integer(const json& doc, const std::string& key, const std::string& field,
-                          std::int64_t lo, std::int64_t hi) {
+std::int64_t read_integer(const json& doc, const std::string& key, const std::string& field, std::int64_t lo,
+                          std::int64_t hi) {
   const json& value = doc.at(key);
   if (!value.is_number()) refuse(field, field + " must be an integer, got " + std::string(value.type_name()));
   if (value.is_number_float()) {
     const double x = value.get<double>();
     if (!std::isfinite(x) || x != std::floor(x) || std::abs(x) > 9.0e15) {
-      refuse(field, field + " must be an integer in [" + std::to_string(lo) + ", " +
-                        std::to_string(hi) + "], got " + format_number(x));
+      refuse(field, field + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                        format_number(x));
     }
   }
   if (value.is_number_unsigned() && value.get<std::uint64_t>() > static_cast<std::uint64_t>(hi)) {
     refuse(field, field + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
   }
-  const auto n = value.is_number_float() ? static_cast<std::int64_t>(value.get<double>())
-                                         : value.get<std::int64_t>();
+  const auto n = value.is_number_float() ? static_cast<std::int64_t>(value.get<double>()) : value.get<std::int64_t>();
   if (n < lo || n > hi) {
-    refuse(field, field + " must be an integer in [" + std::to_string(lo) + ", " +
-                      std::to_string(hi) + "], got " + std::to_string(n));
+    refuse(field, field + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                      std::to_string(n));
   }
   return n;
 }
@@ -161,8 +158,9 @@ StopRule parse_stop(const json& doc) {
 
 Scene parse_scene(const json& doc) {
   if (!doc.is_object()) refuse("", "a scene must be a JSON object");
-  refuse_unknown_keys(doc, {"phi0", "H", "f", "L", "size_ratio", "eta", "dt", "seed", "prep_force",
-                            "prep_time", "stop", "max_time", "threads", "accuracy", "physics_version"},
+  refuse_unknown_keys(doc,
+                      {"phi0", "H", "f", "L", "size_ratio", "eta", "dt", "seed", "prep_force", "prep_time", "stop",
+                       "max_time", "threads", "accuracy", "physics_version"},
                       "");
   for (const char* required : {"phi0", "H", "f"}) {
     if (!doc.contains(required)) refuse(required, std::string(required) + " is required");
@@ -194,14 +192,15 @@ Scene parse_scene(const json& doc) {
   scene.phi0 = read_in_range(doc, "phi0", "phi0", 0.0, SceneLimits::phi0_max, true);
   scene.H = read_in_range(doc, "H", "H", SceneLimits::H_min, SceneLimits::H_max, false);
   scene.f = read_in_range(doc, "f", "f", 0.0, SceneLimits::f_max, false);
-  if (doc.contains("L")) scene.L = static_cast<int>(read_integer(doc, "L", "L", SceneLimits::L_min, SceneLimits::L_max));
+  if (doc.contains("L"))
+    scene.L = static_cast<int>(read_integer(doc, "L", "L", SceneLimits::L_min, SceneLimits::L_max));
   if (doc.contains("size_ratio")) {
-    scene.size_ratio = read_in_range(doc, "size_ratio", "size_ratio", SceneLimits::size_ratio_min,
-                                     SceneLimits::size_ratio_max, false);
+    scene.size_ratio =
+        read_in_range(doc, "size_ratio", "size_ratio", SceneLimits::size_ratio_min, SceneLimits::size_ratio_max, false);
   }
   if (2.0 * scene.size_ratio > scene.L) {
-    refuse("L", "L must be at least two large diameters (2 x size_ratio = " +
-                    format_number(2.0 * scene.size_ratio) + "), got " + std::to_string(scene.L));
+    refuse("L", "L must be at least two large diameters (2 x size_ratio = " + format_number(2.0 * scene.size_ratio) +
+                    "), got " + std::to_string(scene.L));
   }
   if (doc.contains("eta")) scene.eta = read_in_range(doc, "eta", "eta", 0.0, SceneLimits::eta_max, false);
   if (doc.contains("dt")) {
@@ -214,25 +213,29 @@ Scene parse_scene(const json& doc) {
     scene.dt = dt;
   }
   if (!(scene.dt * scene.eta <= SceneLimits::dt_eta_max)) {
-    refuse("dt", "dt must be at most " + format_number(SceneLimits::dt_eta_max) + " / eta = " +
-                     format_number(SceneLimits::dt_eta_max / scene.eta) + " for eta = " + format_number(scene.eta) +
-                     ", got " + format_number(scene.dt) +
+    refuse("dt", "dt must be at most " + format_number(SceneLimits::dt_eta_max) +
+                     " / eta = " + format_number(SceneLimits::dt_eta_max / scene.eta) +
+                     " for eta = " + format_number(scene.eta) + ", got " + format_number(scene.dt) +
                      ": the explicit dashpot step amplifies pair velocities when dt eta >= 1 (docs/accuracy.md)");
   }
   if (doc.contains("seed")) {
     scene.seed = static_cast<std::uint64_t>(read_integer(doc, "seed", "seed", 0, (std::int64_t{1} << 53)));
   }
   scene.prep_force = 0.05 / scene.H;
-  if (doc.contains("prep_force")) scene.prep_force = read_in_range(doc, "prep_force", "prep_force", 0.0, SceneLimits::f_max, false);
+  if (doc.contains("prep_force"))
+    scene.prep_force = read_in_range(doc, "prep_force", "prep_force", 0.0, SceneLimits::f_max, false);
   scene.prep_time = 10.0 * scene.H;
-  if (doc.contains("prep_time")) scene.prep_time = read_in_range(doc, "prep_time", "prep_time", 0.0, SceneLimits::time_max, false);
+  if (doc.contains("prep_time"))
+    scene.prep_time = read_in_range(doc, "prep_time", "prep_time", 0.0, SceneLimits::time_max, false);
   if (doc.contains("stop")) scene.stop = parse_stop(doc.at("stop"));
   if (scene.stop.rule == StopRuleKind::static_packing && scene.f != 0.0) {
     refuse("stop.rule", "stop.rule \"static\" relaxes a packing at rest and needs f = 0, got f = " +
                             format_number(scene.f) + " (a forced run needs \"steady\", \"fixed\" or \"classify\")");
   }
-  if (doc.contains("max_time")) scene.max_time = read_in_range(doc, "max_time", "max_time", 0.0, SceneLimits::time_max, true);
-  if (doc.contains("threads")) scene.threads = static_cast<int>(read_integer(doc, "threads", "threads", 1, SceneLimits::threads_max));
+  if (doc.contains("max_time"))
+    scene.max_time = read_in_range(doc, "max_time", "max_time", 0.0, SceneLimits::time_max, true);
+  if (doc.contains("threads"))
+    scene.threads = static_cast<int>(read_integer(doc, "threads", "threads", 1, SceneLimits::threads_max));
 
   const std::int64_t n = particle_count(scene);
   if (n < 2) {
@@ -264,9 +267,9 @@ json canonical_json(const Scene& scene) {
   // nlohmann::json's default object is a std::map: keys come out sorted; doubles are written
   // in the shortest form that reads back to the same value.
   const char* rule = scene.stop.rule == StopRuleKind::steady           ? "steady"
-                     : scene.stop.rule == StopRuleKind::classify        ? "classify"
+                     : scene.stop.rule == StopRuleKind::classify       ? "classify"
                      : scene.stop.rule == StopRuleKind::static_packing ? "static"
-                                                                        : "fixed";
+                                                                       : "fixed";
   json stop = {{"rule", rule}};
   if (scene.stop.rule == StopRuleKind::static_packing) {
     // Written only when set: {"rule": "static"} is the relaxed placement.

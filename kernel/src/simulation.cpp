@@ -23,13 +23,13 @@ constexpr std::size_t k_max_chunks = 64;
 // classifier may answer on it (stop_rules.hpp).
 constexpr double k_classify_force_balance = 0.05;
 
-double seconds_since(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 std::size_t profile_bins(double H) { return static_cast<std::size_t>(std::max(4.0, std::round(H))); }
 
-nlohmann::json finite_or_null(double value) { return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr); }
+nlohmann::json finite_or_null(double value) {
+  return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr);
+}
 
 // This build computes only its own physics version.
 const Scene& computable(const Scene& scene) {
@@ -72,10 +72,7 @@ bool shares_preparation(const Scene& scene) {
 }
 
 Simulation::Simulation(const Scene& scene)
-    : m_scene(computable(scene)),
-      m_law{1.0, scene.eta},
-      m_state(random_placement(scene)),
-      m_list(scene.neighbor_skin),
+    : m_scene(computable(scene)), m_law{1.0, scene.eta}, m_state(random_placement(scene)), m_list(scene.neighbor_skin),
       m_binning(scene.H, profile_bins(scene.H)),
       m_sample_every(std::max<std::int64_t>(1, std::llround(1.0 / scene.dt))) {
   m_current_chunk.resize(m_binning.bins());
@@ -83,9 +80,7 @@ Simulation::Simulation(const Scene& scene)
   apply_growth_stage();
 }
 
-double Simulation::body_force() const {
-  return m_phase == Phase::prepare ? m_scene.prep_force : m_scene.f;
-}
+double Simulation::body_force() const { return m_phase == Phase::prepare ? m_scene.prep_force : m_scene.f; }
 
 void Simulation::start_phase(Phase phase) {
   m_phase = phase;
@@ -145,9 +140,8 @@ bool Simulation::advance_relax(const ProgressHook& hook) {
   const LinearSpringDashpot elastic{1.0, 0.0};
   while (true) {
     const bool last_stage = m_growth_stage == k_growth_stages - 1;
-    const FireParameters parameters{.dt_start = m_scene.dt,
-                                    .dt_max = 5.0 * m_scene.dt,
-                                    .force_tolerance = last_stage ? 1e-9 : 1e-5};
+    const FireParameters parameters{
+        .dt_start = m_scene.dt, .dt_max = 5.0 * m_scene.dt, .force_tolerance = last_stage ? 1e-9 : 1e-5};
     const std::int64_t cap = last_stage ? k_fire_max_iterations : k_fire_max_iterations / 10;
     while (!m_fire.converged && m_fire.iterations < cap) {
       const std::int64_t before = m_fire.iterations;
@@ -169,8 +163,8 @@ bool Simulation::advance_relax(const ProgressHook& hook) {
   if (m_phase == Phase::done) return true;
   // A static scene ends here: without stop.prepare, or after its second relaxation (the one
   // that follows the preparation flow: the only relaxation with MD steps before it).
-  if (is_static() && (!m_scene.stop.static_after_preparation || m_steps > 0 ||
-                      std::llround(m_scene.prep_time / m_scene.dt) == 0)) {
+  if (is_static() &&
+      (!m_scene.stop.static_after_preparation || m_steps > 0 || std::llround(m_scene.prep_time / m_scene.dt) == 0)) {
     finish(StopReason::relaxed);
     return true;
   }
@@ -289,8 +283,7 @@ void Simulation::take_sample(double virial) {
   PlateTally mean;
   mean.top_fz = m_plate_sum.top_fz / steps;
   mean.bottom_fz = m_plate_sum.bottom_fz / steps;
-  const Sample sample{mass_flux(m_state), plate_pressure(mean, L),
-                      (m_plate_sum.top_fx + m_plate_sum.bottom_fx) / steps,
+  const Sample sample{mass_flux(m_state), plate_pressure(mean, L), (m_plate_sum.top_fx + m_plate_sum.bottom_fx) / steps,
                       virial_pressure(virial, L, m_state.channel.H)};
   if (!std::isfinite(sample.flux)) {
     fail("mass_flux", sample.flux, 0.0);
@@ -575,7 +568,8 @@ nlohmann::json Simulation::result() const {
   out["sim_time"] = static_cast<double>(m_steps) * m_scene.dt;
   out["production_time"] = production_time;
   // Raw samples not yet stored (fewer than the span) are left out of the window's averages.
-  out["window"] = {{"start_time", static_cast<double>(begin * static_cast<std::size_t>(m_sample_span * m_sample_every)) * m_scene.dt},
+  out["window"] = {{"start_time",
+                    static_cast<double>(begin * static_cast<std::size_t>(m_sample_span * m_sample_every)) * m_scene.dt},
                    {"end_time", production_time},
                    {"samples", flux.size() * static_cast<std::size_t>(m_sample_span)}};
   out["flux_trace"] = flux_trace_json();
@@ -604,8 +598,7 @@ nlohmann::json Simulation::result() const {
 }
 
 // Every field that determines the continuation, in one order for writing and reading.
-template <class Io>
-void Simulation::visit_fields(Io& io) {
+template <class Io> void Simulation::visit_fields(Io& io) {
   io.field(m_state.x);
   io.field(m_state.z);
   io.field(m_state.vx);
@@ -701,7 +694,8 @@ Simulation Simulation::from_prepared(const Scene& scene, const std::vector<unsig
                           "not start from a prepared state");
   }
   Simulation simulation = restore_checked(scene, prepared_checkpoint, true);
-  if (!simulation.prepared()) throw CheckpointError("the checkpoint is not a prepared state (taken before the switch to f)");
+  if (!simulation.prepared())
+    throw CheckpointError("the checkpoint is not a prepared state (taken before the switch to f)");
   return simulation;
 }
 
@@ -734,9 +728,10 @@ Simulation Simulation::restore_checked(const Scene& scene, const std::vector<uns
   simulation.visit_fields(reader);
   if (!reader.at_end()) throw CheckpointError("checkpoint has trailing data after its fields");
   const std::size_t n = simulation.m_state.size();
-  for (const auto* column : {&simulation.m_state.z, &simulation.m_state.vx, &simulation.m_state.vz, &simulation.m_state.fx,
-                             &simulation.m_state.fz, &simulation.m_state.radius, &simulation.m_state.mass,
-                             &simulation.m_state.inv_mass, &simulation.m_list.x_reference, &simulation.m_list.z_reference}) {
+  for (const auto* column :
+       {&simulation.m_state.z, &simulation.m_state.vx, &simulation.m_state.vz, &simulation.m_state.fx,
+        &simulation.m_state.fz, &simulation.m_state.radius, &simulation.m_state.mass, &simulation.m_state.inv_mass,
+        &simulation.m_list.x_reference, &simulation.m_list.z_reference}) {
     if (column->size() != n) throw CheckpointError("checkpoint columns disagree in length");
   }
   if (n != static_cast<std::size_t>(particle_count(scene)) ||
@@ -744,7 +739,8 @@ Simulation Simulation::restore_checked(const Scene& scene, const std::vector<uns
     throw CheckpointError("checkpoint does not match the scene's disk count or profile bins");
   }
   for (const auto& chunk : simulation.m_chunks) {
-    if (chunk.bins() != simulation.m_binning.bins()) throw CheckpointError("checkpoint profile chunk has the wrong size");
+    if (chunk.bins() != simulation.m_binning.bins())
+      throw CheckpointError("checkpoint profile chunk has the wrong size");
   }
   const std::int64_t span = simulation.m_sample_span;
   if (simulation.m_samples.size() >= k_max_stored_samples || span < 1 || (span & (span - 1)) != 0 ||

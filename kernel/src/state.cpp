@@ -16,9 +16,7 @@ void State::resize(std::size_t n) {
 
 double State::total_mass() const { return std::accumulate(mass.begin(), mass.end(), 0.0); }
 
-double State::max_radius() const {
-  return radius.empty() ? 0.0 : *std::max_element(radius.begin(), radius.end());
-}
+double State::max_radius() const { return radius.empty() ? 0.0 : *std::max_element(radius.begin(), radius.end()); }
 
 namespace {
 // Uniform in [0, 1) from the top 53 bits: the same numbers from every standard library,

@@ -26,9 +26,9 @@ namespace jamflow::step_kernels {
 
 namespace {
 
-constexpr std::uint32_t k_lanes = 8;                   // VerletList::k_chunk
-constexpr std::uint32_t k_second = 0x80000000u;        // VerletList::k_second
-constexpr double k_plate_radius = 0.5;                 // k_plate_diameter / 2
+constexpr std::uint32_t k_lanes = 8;             // VerletList::k_chunk
+constexpr std::uint32_t k_second = 0x80000000u;  // VerletList::k_second
+constexpr double k_plate_radius = 0.5;           // k_plate_diameter / 2
 
 // The 8 lanes of a slot chunk as one vector (GCC/Clang vector extension: one AVX-512 register,
 // or two or four narrower ones, whatever the target has).
@@ -39,8 +39,8 @@ inline std::size_t smaller(std::size_t a, std::size_t b) { return a < b ? a : b;
 #if !defined(__AVX512F__) && !defined(__AVX2__)
 // Adds to the lanes the pair forces their slots name (see VerletList): record slot & ~k_second,
 // negated when k_second is set; `width` slots of 8 lanes each.
-inline void add_slot_records(const double* pair_forces, const std::uint32_t* slots, std::uint32_t width,
-                             Lanes& sum_x, Lanes& sum_z) {
+inline void add_slot_records(const double* pair_forces, const std::uint32_t* slots, std::uint32_t width, Lanes& sum_x,
+                             Lanes& sum_z) {
   for (std::uint32_t s = 0; s < width; ++s, slots += k_lanes) {
     for (std::uint32_t l = 0; l < k_lanes; ++l) {
       const std::uint32_t entry = slots[l] & ~k_second;
@@ -67,8 +67,9 @@ inline void add_slot_records(const double* pair_forces, const std::uint32_t* slo
 inline void load_records(const double* records, const std::uint32_t* index, __m512d& x, __m512d& z, __m512d& vx,
                          __m512d& vz) {
   const auto pair_of = [&](int low, int high) {
-    return _mm512_insertf64x4(_mm512_zextpd256_pd512(_mm256_load_pd(records + 4 * static_cast<std::size_t>(index[low]))),
-                              _mm256_load_pd(records + 4 * static_cast<std::size_t>(index[high])), 1);
+    return _mm512_insertf64x4(
+        _mm512_zextpd256_pd512(_mm256_load_pd(records + 4 * static_cast<std::size_t>(index[low]))),
+        _mm256_load_pd(records + 4 * static_cast<std::size_t>(index[high])), 1);
   };
   // a_l = (x_l z_l vx_l vz_l | x_l+4 z_l+4 vx_l+4 vz_l+4)
   const __m512d a0 = pair_of(0, 4), a1 = pair_of(1, 5), a2 = pair_of(2, 6), a3 = pair_of(3, 7);
@@ -86,8 +87,8 @@ inline void load_records(const double* records, const std::uint32_t* index, __m5
 
 // add_slots for pair forces stored as (fx, fz) records: the 8 lanes' records are two 128-bit
 // loads per 256-bit half, then one two-source permute for x and one for z.
-inline void add_slot_records(const double* pair_forces, const std::uint32_t* slots, std::uint32_t width,
-                             Lanes& sum_x, Lanes& sum_z) {
+inline void add_slot_records(const double* pair_forces, const std::uint32_t* slots, std::uint32_t width, Lanes& sum_x,
+                             Lanes& sum_z) {
   __m512d x_lanes, z_lanes;
   __builtin_memcpy(&x_lanes, &sum_x, sizeof(x_lanes));
   __builtin_memcpy(&z_lanes, &sum_z, sizeof(z_lanes));
@@ -110,8 +111,10 @@ inline void add_slot_records(const double* pair_forces, const std::uint32_t* slo
     // Lanes whose slot has k_second set (the sign bit of a 32-bit integer) take the negative.
     const __mmask8 second =
         _mm256_cmplt_epi32_mask(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots)), _mm256_setzero_si256());
-    x_lanes = _mm512_add_pd(x_lanes, _mm512_castsi512_pd(_mm512_mask_xor_epi64(_mm512_castpd_si512(gx), second, _mm512_castpd_si512(gx), sign_bit)));
-    z_lanes = _mm512_add_pd(z_lanes, _mm512_castsi512_pd(_mm512_mask_xor_epi64(_mm512_castpd_si512(gz), second, _mm512_castpd_si512(gz), sign_bit)));
+    x_lanes = _mm512_add_pd(x_lanes, _mm512_castsi512_pd(_mm512_mask_xor_epi64(_mm512_castpd_si512(gx), second,
+                                                                               _mm512_castpd_si512(gx), sign_bit)));
+    z_lanes = _mm512_add_pd(z_lanes, _mm512_castsi512_pd(_mm512_mask_xor_epi64(_mm512_castpd_si512(gz), second,
+                                                                               _mm512_castpd_si512(gz), sign_bit)));
   }
   __builtin_memcpy(&sum_x, &x_lanes, sizeof(x_lanes));
   __builtin_memcpy(&sum_z, &z_lanes, sizeof(z_lanes));
@@ -123,8 +126,7 @@ inline void add_slot_records(const double* pair_forces, const std::uint32_t* slo
 __attribute__((always_inline)) inline void pair_block(const double* records, const std::uint32_t* i_index,
                                                       const std::uint32_t* j_index, const double* pair_contact,
                                                       std::size_t begin, __mmask8 lanes_valid, __m512d length,
-                                                      __m512d k, __m512d eta, double* pair_forces,
-                                                      __m512d& largest) {
+                                                      __m512d k, __m512d eta, double* pair_forces, __m512d& largest) {
   __m512d xi, zi, vxi, vzi, xj, zj, vxj, vzj;
   load_records(records, i_index, xi, zi, vxi, vzi);
   load_records(records, j_index, xj, zj, vxj, vzj);
@@ -139,8 +141,8 @@ __attribute__((always_inline)) inline void pair_block(const double* records, con
   const __m512d rsq = _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dz, dz));
   const __m512d contact = _mm512_maskz_loadu_pd(lanes_valid, pair_contact + begin);
   const __m512d contact_sq = _mm512_mul_pd(contact, contact);
-  const __mmask8 touching = _mm512_cmp_pd_mask(rsq, contact_sq, _CMP_LT_OQ) &
-                            _mm512_cmp_pd_mask(rsq, zero, _CMP_GT_OQ) & lanes_valid;
+  const __mmask8 touching =
+      _mm512_cmp_pd_mask(rsq, contact_sq, _CMP_LT_OQ) & _mm512_cmp_pd_mask(rsq, zero, _CMP_GT_OQ) & lanes_valid;
   // Lanes that do not touch take sqrt(c^2), a finite positive r, as the scalar loop does
   // (lanes past `valid`, whose c is 0, take 1).
   const __m512d r = _mm512_sqrt_pd(
@@ -176,8 +178,8 @@ double pair_blocks(const double* records, const std::uint32_t* first, const std:
   std::size_t b = block_begin;
   for (; b < block_end && (b + 1) * k_lanes <= pairs; ++b) {
     const std::size_t begin = b * k_lanes;
-    pair_block(records, first + begin, second + begin, pair_contact, begin, 0xFF, length, spring, damping,
-               pair_forces, largest);
+    pair_block(records, first + begin, second + begin, pair_contact, begin, 0xFF, length, spring, damping, pair_forces,
+               largest);
   }
   if (b < block_end) {  // the last, partial block
     const std::size_t begin = b * k_lanes;
@@ -215,8 +217,8 @@ inline void load_records(const double* records, const std::uint32_t* index, __m2
   vz = _mm256_permute2f128_pd(z01, z23, 0x31);
 }
 
-inline void add_slot_records(const double* pair_forces, const std::uint32_t* slots, std::uint32_t width,
-                             Lanes& sum_x, Lanes& sum_z) {
+inline void add_slot_records(const double* pair_forces, const std::uint32_t* slots, std::uint32_t width, Lanes& sum_x,
+                             Lanes& sum_z) {
   __m256d x_lanes[2], z_lanes[2];
   __builtin_memcpy(x_lanes, &sum_x, sizeof(x_lanes));
   __builtin_memcpy(z_lanes, &sum_z, sizeof(z_lanes));
@@ -264,8 +266,8 @@ __attribute__((always_inline)) inline void pair_block(const double* records, con
   const __m256d contact_sq = _mm256_mul_pd(contact, contact);
   const __m256d touching = _mm256_and_pd(
       _mm256_and_pd(_mm256_cmp_pd(rsq, contact_sq, _CMP_LT_OQ), _mm256_cmp_pd(rsq, zero, _CMP_GT_OQ)), lanes_valid);
-  const __m256d r = _mm256_sqrt_pd(
-      _mm256_blendv_pd(_mm256_blendv_pd(_mm256_set1_pd(1.0), contact_sq, lanes_valid), rsq, touching));
+  const __m256d r =
+      _mm256_sqrt_pd(_mm256_blendv_pd(_mm256_blendv_pd(_mm256_set1_pd(1.0), contact_sq, lanes_valid), rsq, touching));
   const __m256d inv_r = _mm256_div_pd(_mm256_set1_pd(1.0), r);
   const __m256d nx = _mm256_mul_pd(dx, inv_r);
   const __m256d nz = _mm256_mul_pd(dz, inv_r);
@@ -321,8 +323,7 @@ double pair_blocks(const double* records, const std::uint32_t* first, const std:
 // The force loop; with kick, also the second velocity-Verlet half-step v += dt F / 2m of every
 // disk as soon as its force is complete (the disks near a plate after their plate contacts,
 // which see the half-step velocities), with second_half's arithmetic.
-template <bool kick>
-ForceMaxima contact_forces(const ForceArrays& a) {
+template <bool kick> ForceMaxima contact_forces(const ForceArrays& a) {
   const std::size_t n = a.n;
   const double* x = a.x;
   const double* z = a.z;
@@ -456,7 +457,7 @@ ForceMaxima contact_forces(const ForceArrays& a) {
             const double r = sqrt(rsq);
             const double nx = dx / r;
             const double nz = dz / r;
-            const double normal_velocity = vx[i] * nx + vz[i] * nz;  // plates never move
+            const double normal_velocity = vx[i] * nx + vz[i] * nz;                 // plates never move
             const double magnitude = -(k * (r - contact) + eta * normal_velocity);  // LinearSpringDashpot
             const double force_x = magnitude * nx;
             const double force_z = magnitude * nz;
@@ -507,8 +508,7 @@ void first_half(const HalfStepArrays& a) {
 
 // The first half-step of rows of cells with their displacement extremes; with records, also
 // each disk's (x, z, vx, vz) record for the force pass that follows (the record paths only).
-template <bool records>
-void first_half_rows(const HalfStepArrays& a, const RowArrays& rows) {
+template <bool records> void first_half_rows(const HalfStepArrays& a, const RowArrays& rows) {
   const double dt = a.dt;
   const double half_dt = 0.5 * dt;
   double* x = a.x;

@@ -276,7 +276,8 @@ TEST(FcSearch, ConvergesOnSyntheticModel) {
   for (int round = 0; round < 50; ++round) {
     step = ja::fc_search_step(options, H, estimate, points);
     if (step.state != "run") break;
-    for (double f : step.next_f) points.push_back({f, model_Q(phi0, H, f) > ja::flux_threshold(H) ? model_Q(phi0, H, f) : 0.0, 0.0});
+    for (double f : step.next_f)
+      points.push_back({f, model_Q(phi0, H, f) > ja::flux_threshold(H) ? model_Q(phi0, H, f) : 0.0, 0.0});
   }
   ASSERT_EQ(step.state, "converged") << step.reason;
   EXPECT_LT((*step.f_high - *step.f_low) / *step.f_c, options.rel_tol);
@@ -362,11 +363,12 @@ TEST(FcSearch, InterpolationEndsOnTheBisectionsBracketAndSavesRoundsOnSlowFlows)
       for (double estimate_error : {0.7, 1.0, 1.6}) {
         for (int flux = 0; flux < 2; ++flux) {
           std::vector<double> bisected, interpolated;
-          const auto b = flux == 0 ? search_flux(ja::FcPlacement::bisect, phi0, H, estimate_error, jammed_below, bisected)
-                                   : search_flux(ja::FcPlacement::bisect, phi0, H, estimate_error, slow_flows, bisected);
-          const auto i = flux == 0
-                             ? search_flux(ja::FcPlacement::interpolate, phi0, H, estimate_error, jammed_below, interpolated)
-                             : search_flux(ja::FcPlacement::interpolate, phi0, H, estimate_error, slow_flows, interpolated);
+          const auto b = flux == 0
+                             ? search_flux(ja::FcPlacement::bisect, phi0, H, estimate_error, jammed_below, bisected)
+                             : search_flux(ja::FcPlacement::bisect, phi0, H, estimate_error, slow_flows, bisected);
+          const auto i =
+              flux == 0 ? search_flux(ja::FcPlacement::interpolate, phi0, H, estimate_error, jammed_below, interpolated)
+                        : search_flux(ja::FcPlacement::interpolate, phi0, H, estimate_error, slow_flows, interpolated);
           const std::string where = std::to_string(phi0) + " " + std::to_string(H) + " " +
                                     std::to_string(estimate_error) + " flux " + std::to_string(flux);
           ASSERT_EQ(b.state, "converged") << where;
@@ -433,8 +435,8 @@ TEST(FcSearch, IllinoisHalvesTheEndThatSurvivedTwoRounds) {
   const double H = 100.0;
   const double r = std::pow(4.0, 1.0 / 32.0);
   const double lo = 1e-5, hi = lo * std::pow(r, 16);
-  const std::vector<ja::FluxPoint> crept = {{lo, 0.0, 0.0}, {hi, 16.0, 0.0}, {lo * r * r, 0.0, 0.0},
-                                            {lo * std::pow(r, 4), 0.0, 0.0}};
+  const std::vector<ja::FluxPoint> crept = {
+      {lo, 0.0, 0.0}, {hi, 16.0, 0.0}, {lo * r * r, 0.0, 0.0}, {lo * std::pow(r, 4), 0.0, 0.0}};
   const std::vector<ja::FluxPoint> direct = {{lo, 0.0, 0.0}, {hi, 16.0, 0.0}, {lo * std::pow(r, 4), 0.0, 0.0}};
   const auto weighted = ja::fc_search_step(options, H, 1e-5, crept);
   const auto plain = ja::fc_search_step(options, H, 1e-5, direct);
@@ -620,7 +622,8 @@ TEST(FcSearch, OnsetIntervalPlacesTheNextForcesInsideTheBracket) {
   EXPECT_NEAR(cut.next_f[1], std::sqrt(1.4e-5 * 2e-5), 1e-18);
   // An interval that does not narrow the bracket, or misses it, or a fit that is not ok:
   // plain bisection (placement bisect, the default; interpolate is tested above).
-  for (auto [low, high, ok] : {std::tuple{0.5e-5, 3e-5, true}, std::tuple{3e-5, 4e-5, true}, std::tuple{1.4e-5, 1.5e-5, false}}) {
+  for (auto [low, high, ok] :
+       {std::tuple{0.5e-5, 3e-5, true}, std::tuple{3e-5, 4e-5, true}, std::tuple{1.4e-5, 1.5e-5, false}}) {
     onset.f_low = low;
     onset.f_high = high;
     onset.ok = ok;

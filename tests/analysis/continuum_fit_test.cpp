@@ -34,7 +34,8 @@ Synthetic make_data(const ja::ContinuumParams& p, double q_noise, double mu_nois
   std::mt19937 rng(seed);
   std::normal_distribution<double> gauss(0.0, 1.0);
   Synthetic out;
-  for (const ja::ContinuumChannel c : {ja::ContinuumChannel{0.85, 40.0, std::nullopt}, ja::ContinuumChannel{0.82, 40.0, std::nullopt}}) {
+  for (const ja::ContinuumChannel c :
+       {ja::ContinuumChannel{0.85, 40.0, std::nullopt}, ja::ContinuumChannel{0.82, 40.0, std::nullopt}}) {
     const double fc = ja::continuum_critical_force(p, c);
     const double Pi = ja::channel_pressure(p, c);
     for (double ratio : {0.8, 1.1, 1.25, 1.5, 1.8, 2.2}) {
@@ -111,8 +112,9 @@ TEST(ContinuumFit, RecoversKnownParametersFromNoisyModelData) {
     EXPECT_LT(std::abs(fit.mu_s - p.mu_s), 3.0 * fit.mu_s_err) << seed;
     EXPECT_LT(std::abs(fit.mu_2 - p.mu_2), 3.0 * fit.mu_2_err) << seed;
     EXPECT_LT(std::abs(fit.I_0 - p.I_0), 3.0 * fit.I_0_err) << seed;
-    for (auto [value, err, true_value] : {std::tuple{fit.mu_s, fit.mu_s_err, p.mu_s}, std::tuple{fit.mu_2, fit.mu_2_err, p.mu_2},
-                                          std::tuple{fit.I_0, fit.I_0_err, p.I_0}}) {
+    for (auto [value, err, true_value] :
+         {std::tuple{fit.mu_s, fit.mu_s_err, p.mu_s}, std::tuple{fit.mu_2, fit.mu_2_err, p.mu_2},
+          std::tuple{fit.I_0, fit.I_0_err, p.I_0}}) {
       within += std::abs(value - true_value) < err ? 1 : 0;
       ++trials;
     }

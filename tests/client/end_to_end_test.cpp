@@ -12,10 +12,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <set>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -264,9 +264,9 @@ TEST_F(EndToEnd, TinySweepFromSubmitToPlots) {
 // A tiny f_c search from the CLI: `jamflow fc` shows each series' bracket beside flowing_fit's
 // f_50 and interval, the numbers of the server's JSON.
 TEST_F(EndToEnd, FcSearchTableShowsTheBracketBesideFHalf) {
-  const std::string id = search_to_the_end({"--name", "e2e search", "--phi0", "0.88", "--H", "10", "--set", "L=20",
-                                           "--set", "prep_time=20", "--fc-search", "--rel-tol", "0.3",
-                                           "--prep-force-factor", "4"});
+  const std::string id =
+      search_to_the_end({"--name", "e2e search", "--phi0", "0.88", "--H", "10", "--set", "L=20", "--set",
+                         "prep_time=20", "--fc-search", "--rel-tol", "0.3", "--prep-force-factor", "4"});
   ASSERT_FALSE(id.empty());
   const auto answer = run_cli(m_url, {"fc", id, "--json"});
   ASSERT_EQ(answer.code, 0) << answer.err;
@@ -302,7 +302,7 @@ TEST_F(EndToEnd, FcSearchTableShowsTheBracketBesideFHalf) {
 // interval, runs and seeds in one sentence per series, the numbers /fc has.
 TEST_F(EndToEnd, FcSearchF50SaysFcWithItsIntervalRunsAndSeeds) {
   const std::string id = search_to_the_end({"--name", "e2e f50", "--phi0", "0.88", "--H", "10", "--set", "L=20",
-                                           "--set", "prep_time=20", "--fc-search", "--ci", "0.3"});
+                                            "--set", "prep_time=20", "--fc-search", "--ci", "0.3"});
   ASSERT_FALSE(id.empty());
   const auto answer = run_cli(m_url, {"fc", id, "--json"});
   ASSERT_EQ(answer.code, 0) << answer.err;
@@ -360,8 +360,15 @@ TEST_F(EndToEnd, JobsShowsQueuedAndFailedJobs) {
   // 24 disks: f = 1e-3 runs in milliseconds; f = 10 goes unstable in its first production steps.
   const fs::path request = m_dir / "sweep.json";
   std::ofstream(request) << nlohmann::json{
-      {"name", "jobs"}, {"phi0", {0.8}}, {"H", {5}}, {"f", {1e-3, 10}},
-      {"defaults", {{"L", 6}, {"prep_time", 5}, {"stop", {{"rule", "fixed"}, {"time", 20}}}, {"max_time", 1e6}}}}.dump();
+      {"name", "jobs"},
+      {"phi0", {0.8}},
+      {"H", {5}},
+      {"f", {1e-3, 10}},
+      {"defaults",
+       {{"L", 6},
+        {"prep_time", 5},
+        {"stop", {{"rule", "fixed"}, {"time", 20}}},
+        {"max_time", 1e6}}}}.dump();
   const auto submitted = run_cli(m_url, {"submit", request.string()});
   ASSERT_EQ(submitted.code, 0) << submitted.err;
   const std::string id = submitted.out.substr(0, submitted.out.find('\n'));

@@ -11,11 +11,10 @@ namespace {
 
 TEST(Table, AlignedRightAlignsNumbersAndLeftAlignsText) {
   Table table{"", {"phi0", "status", "Q"}, {{"0.85", "flowing", "1.5"}, {"0.9", "jammed", ""}}};
-  EXPECT_EQ(render_aligned(table),
-            "phi0  status     Q\n"
-            "----  -------  ---\n"
-            "0.85  flowing  1.5\n"
-            " 0.9  jammed     -\n");
+  EXPECT_EQ(render_aligned(table), "phi0  status     Q\n"
+                                   "----  -------  ---\n"
+                                   "0.85  flowing  1.5\n"
+                                   " 0.9  jammed     -\n");
 }
 
 TEST(Table, AlignedCountsUtf8CodePointsAsOneColumn) {

@@ -6,9 +6,9 @@
 #include <unistd.h>
 
 #include <optional>
-#include <utility>
 #include <regex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -32,13 +32,15 @@ class Child : public store::testing::ChildProcess {
 // The port a jamflow-server printed in its log ("listening on http://ADDR:PORT"), once it did.
 inline std::optional<int> listening_port(const std::string& log_path, double timeout_s) {
   std::optional<int> port;
-  wait_until([&] {
-    std::smatch match;
-    const std::string text = read_text(log_path);
-    static const std::regex line(R"(listening on http://[^:\s]+:(\d+))");
-    if (std::regex_search(text, match, line)) port = std::stoi(match[1]);
-    return port.has_value();
-  }, timeout_s);
+  wait_until(
+      [&] {
+        std::smatch match;
+        const std::string text = read_text(log_path);
+        static const std::regex line(R"(listening on http://[^:\s]+:(\d+))");
+        if (std::regex_search(text, match, line)) port = std::stoi(match[1]);
+        return port.has_value();
+      },
+      timeout_s);
   return port;
 }
 

@@ -32,7 +32,8 @@ class LeaseTest : public ::testing::Test {
  protected:
   void SetUp() override {
     write_text(token_file(), std::string(k_token) + "\n");
-    std::filesystem::permissions(token_file(), std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+    std::filesystem::permissions(token_file(),
+                                 std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
   }
 
   std::string db() const { return m_dir.file("jobs.db"); }
@@ -43,8 +44,9 @@ class LeaseTest : public ::testing::Test {
 
   // Starts the server (on the previous port when restarting); returns false when it did not listen.
   bool start_server(const std::vector<std::string>& extra = {}, bool with_token = true) {
-    std::vector<std::string> argv = {JAMFLOW_SERVER_BIN, "--db", db(), "--data", m_dir.file("server-data"),
-                                     "--port", std::to_string(m_port), "--search-poll-ms", "100"};
+    std::vector<std::string> argv = {
+        JAMFLOW_SERVER_BIN, "--db", db(), "--data", m_dir.file("server-data"), "--port", std::to_string(m_port),
+        "--search-poll-ms", "100"};
     if (with_token) argv.insert(argv.end(), {"--token-file", token_file()});
     argv.insert(argv.end(), extra.begin(), extra.end());
     std::filesystem::remove(server_log());
@@ -56,9 +58,12 @@ class LeaseTest : public ::testing::Test {
   }
 
   std::unique_ptr<Child> start_worker(const std::string& name, int procs, std::vector<std::string> extra = {}) {
-    std::vector<std::string> argv = {JAMFLOW_WORKER_BIN, "work", "--server", url(), "--token-file", token_file(),
-                                     "--data", m_dir.file(name + "-data"), "--procs", std::to_string(procs),
-                                     "--poll-seconds", "0.05"};
+    std::vector<std::string> argv = {JAMFLOW_WORKER_BIN, "work",
+                                     "--server",         url(),
+                                     "--token-file",     token_file(),
+                                     "--data",           m_dir.file(name + "-data"),
+                                     "--procs",          std::to_string(procs),
+                                     "--poll-seconds",   "0.05"};
     argv.insert(argv.end(), extra.begin(), extra.end());
     return std::make_unique<Child>(argv, worker_log(name));
   }
@@ -144,8 +149,8 @@ TEST_F(LeaseTest, EveryWriteIsFencedOnTheLeaseTokenAndStatesCarryAContentHash) {
   ASSERT_TRUE(rejected);
   EXPECT_EQ(rejected->status, 422) << rejected->body;
   httplib::Headers good = {{"X-Content-Hash", hash128_hex(bytes)}};
-  auto stored = http.Put(("/v1/leases/" + job + "/checkpoint?token=" + token).c_str(), good, bytes,
-                         "application/octet-stream");
+  auto stored =
+      http.Put(("/v1/leases/" + job + "/checkpoint?token=" + token).c_str(), good, bytes, "application/octet-stream");
   ASSERT_TRUE(stored);
   EXPECT_EQ(stored->status, 200) << stored->body;
   auto fetched = http.Get(("/v1/leases/" + job + "/checkpoint?token=" + token).c_str());
@@ -201,11 +206,14 @@ TEST_F(LeaseTest, AJobOfAKilledNodeResumesOnAnotherNodeFromItsUploadedCheckpoint
   const std::int64_t job_id = sweep.job_ids[0];
   auto first = start_worker("node1", 1, {"--lease-seconds", "1.5", "--checkpoint-every", "0.1"});
   const std::string server_checkpoint = m_dir.file("server-data") + "/" + store.get_job(job_id)->job.hash + ".ckpt";
-  ASSERT_TRUE(wait_until([&] {
-    const auto job = store.get_job(job_id)->job;
-    return std::filesystem::exists(server_checkpoint) &&
-           nlohmann::json::parse(job.progress_json).value("production_time", 0.0) > 0.0;
-  }, 30.0)) << read_text(worker_log("node1"));
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const auto job = store.get_job(job_id)->job;
+        return std::filesystem::exists(server_checkpoint) &&
+               nlohmann::json::parse(job.progress_json).value("production_time", 0.0) > 0.0;
+      },
+      30.0))
+      << read_text(worker_log("node1"));
   first->kill_group();  // the node is gone: nothing releases the job
   first->wait(5.0);
 
@@ -232,11 +240,13 @@ TEST_F(LeaseTest, ResultsFinishedWhileTheServerIsDownArriveWhenItIsBack) {
   auto worker = start_worker("w", 2, {"--idle-exit", "--lease-seconds", "20"});
   // Killed once a run is computing (a job starts only while the server answers: it fetches its
   // checkpoint or prepared state first); from then on the run needs no server until its end.
-  ASSERT_TRUE(wait_until([&] {
-    const std::string log = read_text(worker_log("w"));
-    return log.find("starts from the prepared state") != std::string::npos ||
-           log.find("prepared family") != std::string::npos;
-  }, 30.0))
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const std::string log = read_text(worker_log("w"));
+        return log.find("starts from the prepared state") != std::string::npos ||
+               log.find("prepared family") != std::string::npos;
+      },
+      30.0))
       << read_text(worker_log("w"));
   m_server->signal(SIGKILL);
   m_server->wait(5.0);

@@ -74,10 +74,12 @@ class SlurmTest : public ::testing::Test {
       GTEST_SKIP() << "SLURM cannot run on this host (scripts/slurm-local start: " << g_slurm->start_log() << ")";
     }
     ASSERT_EQ(g_slurm->outcome(), LocalSlurm::Outcome::started)
-        << "the local SLURM did not start (scripts/slurm-local):\n" << g_slurm->start_log();
+        << "the local SLURM did not start (scripts/slurm-local):\n"
+        << g_slurm->start_log();
     m_slurm_up = true;
     write_text(token_file(), "slurm-test-token\n");
-    std::filesystem::permissions(token_file(), std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+    std::filesystem::permissions(token_file(),
+                                 std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
     ASSERT_TRUE(start_server()) << read_text(m_dir.file("server.log"));
   }
   void TearDown() override {
@@ -93,10 +95,10 @@ class SlurmTest : public ::testing::Test {
 
   bool start_server() {
     std::filesystem::remove(m_dir.file("server.log"));
-    m_server = std::make_unique<Child>(
-        std::vector<std::string>{JAMFLOW_SERVER_BIN, "--db", db(), "--data", m_dir.file("server-data"), "--port",
-                                 std::to_string(m_port), "--token-file", token_file()},
-        m_dir.file("server.log"));
+    m_server = std::make_unique<Child>(std::vector<std::string>{JAMFLOW_SERVER_BIN, "--db", db(), "--data",
+                                                                m_dir.file("server-data"), "--port",
+                                                                std::to_string(m_port), "--token-file", token_file()},
+                                       m_dir.file("server.log"));
     const auto port = listening_port(m_dir.file("server.log"), 20.0);
     if (port) m_port = *port;
     return port.has_value();
@@ -104,10 +106,11 @@ class SlurmTest : public ::testing::Test {
 
   // `jamflow slurm submit` of the sweep; returns its output.
   std::string submit_pilots(int nodes, const std::string& worker_options) {
-    const std::string command = "timeout 30 " + std::string(JAMFLOW_CLI_BIN) + " --server " + url() + " --token-file " + token_file() +
-                                " slurm submit " + std::to_string(m_sweep) + " --nodes " + std::to_string(nodes) +
-                                " --time 00:10:00 --signal-seconds 30 --worker " + JAMFLOW_WORKER_BIN + " --dir " +
-                                m_dir.file("pilots") + " --worker-options '" + worker_options + "' 2>&1";
+    const std::string command = "timeout 30 " + std::string(JAMFLOW_CLI_BIN) + " --server " + url() + " --token-file " +
+                                token_file() + " slurm submit " + std::to_string(m_sweep) + " --nodes " +
+                                std::to_string(nodes) + " --time 00:10:00 --signal-seconds 30 --worker " +
+                                JAMFLOW_WORKER_BIN + " --dir " + m_dir.file("pilots") + " --worker-options '" +
+                                worker_options + "' 2>&1";
     return shell(command);
   }
   // squeue lines of the sweep's pilots: "jobid state".
@@ -135,14 +138,14 @@ TEST_F(SlurmTest, AnArrayOfThreePilotsDrainsASweepEachJobDoneExactlyOnce) {
   m_sweep = store.submit_sweep({"slurm", "{}", 0, 3, scenes}).sweep_id;
   const std::string submitted = submit_pilots(3, "--poll-seconds 0.1");
   ASSERT_NE(submitted.find("submitted pilot array"), std::string::npos) << submitted;
-  ASSERT_TRUE(wait_until([&] { return store.get_sweep(m_sweep)->counts.done == 6; }, 90.0))
-      << pilots() << pilot_logs();
+  ASSERT_TRUE(wait_until([&] { return store.get_sweep(m_sweep)->counts.done == 6; }, 90.0)) << pilots() << pilot_logs();
   ASSERT_TRUE(wait_until([&] { return pilots().empty(); }, 30.0)) << "the pilots exit once the queue is empty\n"
                                                                   << pilots();
   EXPECT_EQ(exactly_once_problems(store, m_sweep), "");
   const std::string logs = pilot_logs();
   int pilot_count = 0;
-  for (std::size_t at = logs.find("supervisor pid"); at != std::string::npos; at = logs.find("supervisor pid", at + 1)) {
+  for (std::size_t at = logs.find("supervisor pid"); at != std::string::npos;
+       at = logs.find("supervisor pid", at + 1)) {
     ++pilot_count;
   }
   EXPECT_EQ(pilot_count, 3) << logs;
@@ -157,17 +160,19 @@ TEST_F(SlurmTest, AScancelledPilotReleasesItsJobAndAnotherPilotResumesItFromItsC
   const std::int64_t long_job = sweep.job_ids[0];
   // A 4 s lease: heartbeats (with progress) every second, so the test sees the run under way.
   ASSERT_NE(submit_pilots(1, "--poll-seconds 0.1 --lease-seconds 4").find("submitted"), std::string::npos);
-  ASSERT_TRUE(wait_until([&] {
-    const auto job = store.get_job(long_job)->job;
-    return job.state == JobState::running &&
-           nlohmann::json::parse(job.progress_json).value("production_time", 0.0) > 0.0;
-  }, 60.0)) << pilots() << pilot_logs();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const auto job = store.get_job(long_job)->job;
+        return job.state == JobState::running &&
+               nlohmann::json::parse(job.progress_json).value("production_time", 0.0) > 0.0;
+      },
+      60.0))
+      << pilots() << pilot_logs();
   const std::string first = pilots();
   ASSERT_FALSE(first.empty());
   const std::string first_id = first.substr(0, first.find(' '));
   shell("timeout 10 scancel " + first_id);
-  ASSERT_TRUE(wait_until([&] { return store.get_job(long_job)->job.state == JobState::queued; }, 20.0))
-      << pilot_logs();
+  ASSERT_TRUE(wait_until([&] { return store.get_job(long_job)->job.state == JobState::queued; }, 20.0)) << pilot_logs();
   // A second array picks the job up from the checkpoint the first pilot left at SIGTERM.
   // A 4 s lease: heartbeats (with progress) every second, so the test sees the run under way.
   ASSERT_NE(submit_pilots(1, "--poll-seconds 0.1 --lease-seconds 4").find("submitted"), std::string::npos);
@@ -204,7 +209,8 @@ TEST_F(SlurmTest, TheServerUnreachableForThirtySecondsEveryResultArrivesAfterwar
   for (int i = 0; i < 4; ++i) scenes.push_back(tiny_scene(0.002 * (i + 1), 9, 4000.0));
   m_sweep = store.submit_sweep({"outage", "{}", 0, 3, scenes}).sweep_id;
   ASSERT_NE(submit_pilots(2, "--poll-seconds 0.1 --lease-seconds 60").find("submitted"), std::string::npos);
-  ASSERT_TRUE(wait_until([&] { return pilot_logs().find("starts from the prepared state") != std::string::npos; }, 60.0))
+  ASSERT_TRUE(
+      wait_until([&] { return pilot_logs().find("starts from the prepared state") != std::string::npos; }, 60.0))
       << pilot_logs();
   m_server->signal(SIGKILL);
   m_server->wait(5.0);
@@ -213,7 +219,7 @@ TEST_F(SlurmTest, TheServerUnreachableForThirtySecondsEveryResultArrivesAfterwar
   ASSERT_TRUE(start_server());
   ASSERT_TRUE(wait_until([&] { return store.get_sweep(m_sweep)->counts.done == 4; }, 90.0)) << pilot_logs();
   EXPECT_NE(during.find("result kept in"), std::string::npos) << "a result finished during the outage was spooled\n"
-                                                               << during;
+                                                              << during;
   EXPECT_EQ(exactly_once_problems(store, m_sweep), "");
 }
 
@@ -240,8 +246,8 @@ std::string sh_quoted(const std::string& text) {
 TEST_F(SlurmTest, AWorkerThatCannotRunIsRefusedAndADeadPilotIsShownWithItsLog) {
   JobStore store = JobStore::open(db());
   m_sweep = store.submit_sweep({"dead pilots", "{}", 0, 3, {tiny_scene(0.002, 3)}}).sweep_id;
-  const std::string cli = "PATH=/usr/bin:/bin timeout 30 " + cli_exe() + " --server " + url() +
-                          " --token-file " + token_file() + " slurm ";
+  const std::string cli =
+      "PATH=/usr/bin:/bin timeout 30 " + cli_exe() + " --server " + url() + " --token-file " + token_file() + " slurm ";
   const std::string array = " --nodes 1 --time 00:10:00 --signal-seconds 30 ";
   const std::string id = std::to_string(m_sweep);
   for (const std::string worker : {"/nonexistent/jamflow-worker", "no-such-jamflow-worker"}) {

@@ -56,7 +56,7 @@ template <class Body> std::string capture_stderr(Body body) {
     while ((got = ::read(fds[0], buffer, sizeof buffer)) > 0) text.append(buffer, static_cast<std::size_t>(got));
   });
   body();
-  ::dup2(saved, STDERR_FILENO); // the last write end closes: the reader sees the end
+  ::dup2(saved, STDERR_FILENO);  // the last write end closes: the reader sees the end
   ::close(saved);
   reader.join();
   ::close(fds[0]);
@@ -85,7 +85,7 @@ TEST(Log, PrefixMatchesGmtimeOnLeapDaysAndRandomInstants) {
   EXPECT_EQ(log_prefix(LogLevel::info, at_ms(1797451460123)), "2026-12-16T20:04:20.123Z INFO ");
   EXPECT_EQ(log_prefix(LogLevel::warn, at_ms(0)), "1970-01-01T00:00:00.000Z WARN ");
   EXPECT_EQ(log_prefix(LogLevel::error, at_ms(951868799999)), "2000-02-29T23:59:59.999Z ERROR ");
-  EXPECT_EQ(log_prefix(LogLevel::info, at_ms(4107542400000)), "2100-03-01T00:00:00.000Z INFO "); // 2100: no Feb 29
+  EXPECT_EQ(log_prefix(LogLevel::info, at_ms(4107542400000)), "2100-03-01T00:00:00.000Z INFO ");  // 2100: no Feb 29
   std::mt19937_64 random(34);
   // 1970 to 2200 (system_clock counts nanoseconds in 64 bits: it ends in 2262)
   std::uniform_int_distribution<long long> instant(0, 7'258'118'400'000LL);
@@ -107,7 +107,7 @@ TEST(Log, OneLineIsOneWriteCutAtTheLineMaximum) {
   EXPECT_TRUE(std::regex_search(lines[0], prefix)) << lines[0];
   EXPECT_TRUE(lines[0].ends_with(" INFO short job=17")) << lines[0];
   EXPECT_TRUE(std::regex_search(lines[1], prefix));
-  EXPECT_EQ(lines[1].size() + 1, k_log_line_max - 1); // cut, and the newline still written
+  EXPECT_EQ(lines[1].size() + 1, k_log_line_max - 1);  // cut, and the newline still written
   EXPECT_EQ(text.back(), '\n');
 }
 
@@ -119,7 +119,7 @@ TEST(Log, LinesOfConcurrentProcessesNeverMix) {
     for (int p = 0; p < k_processes; ++p) {
       const pid_t pid = ::fork();
       if (pid == 0) {
-        const std::string body(1500, static_cast<char>('a' + p)); // most of a line, over 1 KiB
+        const std::string body(1500, static_cast<char>('a' + p));  // most of a line, over 1 KiB
         for (int i = 0; i < k_lines; ++i) log_info("worker=%d line=%d %s end", p, i, body.c_str());
         ::_exit(0);
       }
@@ -173,4 +173,4 @@ TEST(Log, AChildForkedWhileAnotherThreadLogsCanLog) {
   EXPECT_EQ(hung, 0) << hung << " of " << k_forks << " children hung at their first log line";
 }
 
-} // namespace
+}  // namespace

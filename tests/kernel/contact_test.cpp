@@ -63,9 +63,9 @@ TEST(Contact, RestitutionMatchesAnalyticAndConvergesFirstOrder) {
     const double error_coarse = mean_restitution_error(pair[0], pair[1], 0.05);
     const double error_mid = mean_restitution_error(pair[0], pair[1], 0.0125);
     const double error_fine = mean_restitution_error(pair[0], pair[1], 0.003125);
-    std::cout << "restitution " << pair[0] << "-" << pair[1] << ": analytic " << analytic_restitution(pair[0], pair[1], 1.0)
-              << ", mean relative error " << error_coarse << " at dt 0.05, " << error_mid << " at 0.0125, " << error_fine
-              << " at 0.003125\n";
+    std::cout << "restitution " << pair[0] << "-" << pair[1] << ": analytic "
+              << analytic_restitution(pair[0], pair[1], 1.0) << ", mean relative error " << error_coarse
+              << " at dt 0.05, " << error_mid << " at 0.0125, " << error_fine << " at 0.003125\n";
     // At dt = 0.05 the error is 7% to 17% of e for two small disks (e = 0.043 is small, so
     // that is 0.003 to 0.007 in e), depending on the phase; LAMMPS's velocity Verlet gives
     // about 7% for one phase.

@@ -60,8 +60,8 @@ State random_dense_state(std::uint64_t seed, double L, double H, std::size_t n) 
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   State state = testing::empty_state(n, L, H);
   for (std::size_t i = 0; i < n; ++i) {
-    testing::set_disk(state, i, i % 2 ? 1.4 : 1.0, unit(rng) * L, (unit(rng) - 0.5) * (H - 1.0),
-                      unit(rng) - 0.5, unit(rng) - 0.5);
+    testing::set_disk(state, i, i % 2 ? 1.4 : 1.0, unit(rng) * L, (unit(rng) - 0.5) * (H - 1.0), unit(rng) - 0.5,
+                      unit(rng) - 0.5);
   }
   return state;
 }
@@ -328,8 +328,8 @@ TEST_P(ForcesOnPath, ThreadCountDoesNotChangeTheTrajectory) {
   }
 }
 
-// The path in use against the baseline path (generic; the only path of a native build): the forces of one evaluation within round-off
-// (1e-13 of the largest force), and a short flowing run within what round-off grows to.
+// The path in use against the baseline path (generic; the only path of a native build): the forces of one evaluation
+// within round-off (1e-13 of the largest force), and a short flowing run within what round-off grows to.
 TEST_P(ForcesOnPath, AgreesWithTheBaselinePathAtRoundOff) {
   const State start = random_dense_state(21, 17.0, 8.0, static_cast<std::size_t>(0.5 * 17.0 * 8.0));
   const LinearSpringDashpot law{1.0, 0.7};
@@ -348,18 +348,22 @@ TEST_P(ForcesOnPath, AgreesWithTheBaselinePathAtRoundOff) {
     double scale = 0.0, force_difference = 0.0, position_difference = 0.0;
     for (std::size_t i = 0; i < start.size(); ++i) {
       scale = std::max(scale, std::hypot(generic.fx[i], generic.fz[i]));
-      force_difference = std::max(force_difference, std::hypot(tested.fx[i] - generic.fx[i], tested.fz[i] - generic.fz[i]));
-      position_difference = std::max(position_difference, std::hypot(tested.x[i] - generic.x[i], tested.z[i] - generic.z[i]));
+      force_difference =
+          std::max(force_difference, std::hypot(tested.fx[i] - generic.fx[i], tested.fz[i] - generic.fz[i]));
+      position_difference =
+          std::max(position_difference, std::hypot(tested.x[i] - generic.x[i], tested.z[i] - generic.z[i]));
     }
     ASSERT_GT(scale, 0.1);
-    std::cout << kernel_path_name(GetParam()) << " vs " << kernel_path_name(supported_kernel_paths().front()) << " after " << steps << " steps: force "
-              << force_difference / scale << " of the largest, position " << position_difference << "\n";
+    std::cout << kernel_path_name(GetParam()) << " vs " << kernel_path_name(supported_kernel_paths().front())
+              << " after " << steps << " steps: force " << force_difference / scale << " of the largest, position "
+              << position_difference << "\n";
     EXPECT_LT(force_difference, (steps == 0 ? 1e-13 : 1e-9) * scale) << steps << " steps";
     EXPECT_LT(position_difference, steps == 0 ? 1e-300 : 1e-10) << steps << " steps";
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(EverySupportedPath, ForcesOnPath, ::testing::ValuesIn(supported_kernel_paths()), path_test_name);
+INSTANTIATE_TEST_SUITE_P(EverySupportedPath, ForcesOnPath, ::testing::ValuesIn(supported_kernel_paths()),
+                         path_test_name);
 
 TEST(KernelPath, BestSupportedPathIsUsedAndUnknownPathsAreRefusedByName) {
   const std::vector<KernelPath> supported = supported_kernel_paths();

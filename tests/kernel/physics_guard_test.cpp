@@ -40,17 +40,23 @@ Fingerprint run_reference(const Scene& scene) {
   double z2 = 0.0;
   for (std::size_t i = 0; i < state.size(); ++i) z2 += state.z[i] * state.z[i];
   auto number = [](const nlohmann::json& value) { return value.is_number() ? value.get<double>() : std::nan(""); };
-  return {number(result["relaxed"]["plate_pressure"]), number(result["Q"]), number(result["plate_pressure"]),
-          number(result["virial_pressure"]), number(result["force_balance"]), z2 / static_cast<double>(state.size()),
-          result["N"].get<std::int64_t>(), result["steps"].get<std::int64_t>()};
+  return {number(result["relaxed"]["plate_pressure"]),
+          number(result["Q"]),
+          number(result["plate_pressure"]),
+          number(result["virial_pressure"]),
+          number(result["force_balance"]),
+          z2 / static_cast<double>(state.size()),
+          result["N"].get<std::int64_t>(),
+          result["steps"].get<std::int64_t>()};
 }
 
 std::string describe(const Fingerprint& f) {
   char text[512];
-  std::snprintf(text, sizeof text,
-                "{%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %lld, %lld} (relaxed P, Q, P, virial, balance, <z^2>, N, steps)",
-                f.relaxed_plate_pressure, f.Q, f.plate_pressure, f.virial_pressure, f.force_balance, f.mean_z_squared,
-                static_cast<long long>(f.N), static_cast<long long>(f.steps));
+  std::snprintf(
+      text, sizeof text,
+      "{%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %lld, %lld} (relaxed P, Q, P, virial, balance, <z^2>, N, steps)",
+      f.relaxed_plate_pressure, f.Q, f.plate_pressure, f.virial_pressure, f.force_balance, f.mean_z_squared,
+      static_cast<long long>(f.N), static_cast<long long>(f.steps));
   return text;
 }
 
@@ -61,15 +67,18 @@ double worst_difference(const Fingerprint& a, const Fingerprint& b, double H) {
     return std::abs(x - y) / std::max({std::abs(x), std::abs(y), scale});
   };
   const double q_scale = 1e-4 * H * H;
-  return std::max({relative(a.relaxed_plate_pressure, b.relaxed_plate_pressure, 0.0), relative(a.Q, b.Q, q_scale),
-                   relative(a.plate_pressure, b.plate_pressure, 0.0), relative(a.virial_pressure, b.virial_pressure, 0.0),
-                   relative(a.force_balance, b.force_balance, 1e-3), relative(a.mean_z_squared, b.mean_z_squared, 0.0)});
+  return std::max(
+      {relative(a.relaxed_plate_pressure, b.relaxed_plate_pressure, 0.0), relative(a.Q, b.Q, q_scale),
+       relative(a.plate_pressure, b.plate_pressure, 0.0), relative(a.virial_pressure, b.virial_pressure, 0.0),
+       relative(a.force_balance, b.force_balance, 1e-3), relative(a.mean_z_squared, b.mean_z_squared, 0.0)});
 }
 
 void expect_pinned(const Scene& scene, const Fingerprint& pinned) {
   const Fingerprint now = run_reference(scene);
-  const std::string message = "the kernel's output on a reference scene changed beyond round-off: bump k_physics_version "
-                              "(now " + std::to_string(k_physics_version) + ") and pin the new values: " + describe(now);
+  const std::string message =
+      "the kernel's output on a reference scene changed beyond round-off: bump k_physics_version "
+      "(now " +
+      std::to_string(k_physics_version) + ") and pin the new values: " + describe(now);
   EXPECT_EQ(now.N, pinned.N) << message;
   EXPECT_EQ(now.steps, pinned.steps) << message;
   EXPECT_LE(worst_difference(now, pinned, scene.H), k_tolerance) << message;
@@ -81,9 +90,13 @@ Scene flowing_scene() {
       R"({"phi0": 0.84, "H": 8, "L": 16, "f": 5e-3, "seed": 7, "prep_time": 10, "stop": {"rule": "fixed", "time": 20}})");
 }
 // 50 disks under the default steady rule (stops at t = 384 by the rule, not by a fixed time).
-Scene steady_scene() { return testing::scene_from(R"({"phi0": 0.8, "H": 6, "L": 12, "f": 5e-3, "seed": 3, "prep_time": 10})"); }
+Scene steady_scene() {
+  return testing::scene_from(R"({"phi0": 0.8, "H": 6, "L": 12, "f": 5e-3, "seed": 3, "prep_time": 10})");
+}
 // 54 disks at f = 0: the jammed rule stops the run.
-Scene jammed_scene() { return testing::scene_from(R"({"phi0": 0.86, "H": 6, "L": 12, "f": 0, "seed": 3, "prep_time": 10})"); }
+Scene jammed_scene() {
+  return testing::scene_from(R"({"phi0": 0.86, "H": 6, "L": 12, "f": 0, "seed": 3, "prep_time": 10})");
+}
 
 // Pinned with k_physics_version = 1 (commit f05c1d8's kernel); unchanged by 2 (these runs
 // store fewer samples than the series cap).

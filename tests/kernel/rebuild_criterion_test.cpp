@@ -135,8 +135,8 @@ std::vector<std::string> missing_contacts(const State& state, const VerletList& 
     double dx = state.x[i] - std::round(state.x[i]);  // nearest plate disk (integer x)
     if (dx * dx + dz * dz < contact * contact && !near[i]) {
       char text[200];
-      std::snprintf(text, sizeof text, "disk %zu touches a plate (distance %.12g < %.12g) but is not near_plates",
-                    i, std::sqrt(dx * dx + dz * dz), contact);
+      std::snprintf(text, sizeof text, "disk %zu touches a plate (distance %.12g < %.12g) but is not near_plates", i,
+                    std::sqrt(dx * dx + dz * dz), contact);
       missing.emplace_back(text);
     }
   }
@@ -246,7 +246,8 @@ void check_flowing_channel(const Scene& scene) {
 TEST(RebuildCriterion, ListStaysCompleteAlongAFlowingChannelWithFewerRebuilds) {
   for (const char* f : {"1e-3", "1e-2"}) {
     SCOPED_TRACE(std::string("f = ") + f);
-    check_flowing_channel(testing::scene_from(std::string(R"({"phi0": 0.85, "H": 20, "L": 20, "seed": 3, "f": )") + f + "}"));
+    check_flowing_channel(
+        testing::scene_from(std::string(R"({"phi0": 0.85, "H": 20, "L": 20, "seed": 3, "f": )") + f + "}"));
     if (HasFatalFailure()) return;
   }
 }

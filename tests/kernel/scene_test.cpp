@@ -1,7 +1,7 @@
 // Scene validation: every refusal names its field and the allowed range.
-#include "jamflow/scene.hpp"
 #include "jamflow/hash.hpp"
 #include "jamflow/memory_estimate.hpp"
+#include "jamflow/scene.hpp"
 #include "jamflow/simulation.hpp"
 
 #include <gtest/gtest.h>
@@ -43,7 +43,8 @@ TEST(Scene, RefusesWithTheFieldNamed) {
   EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "soon"}})").substr(0, 11), "stop.rule: ");
   EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "steady", "rel_tol": 0}})").substr(0, 14),
             "stop.rel_tol: ");
-  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "fixed"}})").substr(0, 11), "stop.time: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "fixed"}})").substr(0, 11),
+            "stop.time: ");
   EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "threads": 0})").substr(0, 9), "threads: ");
   EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "seed": -3})").substr(0, 6), "seed: ");
   EXPECT_EQ(refused_field(R"([1, 2])").substr(0, 2), ": ");
@@ -70,8 +71,8 @@ TEST(Scene, IdentityIncludesThePhysicsVersion) {
   EXPECT_NE(family_hash(older), family_hash(scene));
   // A canonical text names its version and reads back; another version is refused by name.
   EXPECT_EQ(canonical_text(parse_scene_text(canonical_text(scene))), canonical_text(scene));
-  const std::string next = R"({"phi0": 0.85, "H": 20, "f": 1e-4, "physics_version": )" +
-                           std::to_string(k_physics_version + 1) + "}";
+  const std::string next =
+      R"({"phi0": 0.85, "H": 20, "f": 1e-4, "physics_version": )" + std::to_string(k_physics_version + 1) + "}";
   EXPECT_EQ(refused_field(next).substr(0, 17), "physics_version: ");
   EXPECT_THROW(Simulation{older}, SceneError);
 }
@@ -135,8 +136,9 @@ TEST(Scene, TheStaticRuleIsARelaxationAtZeroForce) {
   EXPECT_TRUE(prepared.stop.static_after_preparation);
   EXPECT_EQ(canonical_json(relaxed).at("stop"), nlohmann::json({{"rule", "static"}}));
   EXPECT_EQ(canonical_json(prepared).at("stop").at("prepare"), true);
-  EXPECT_EQ(scene_hash(parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static", "prepare": false}})")),
-            scene_hash(relaxed));
+  EXPECT_EQ(
+      scene_hash(parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static", "prepare": false}})")),
+      scene_hash(relaxed));
   EXPECT_NE(scene_hash(relaxed), scene_hash(dynamic));
   EXPECT_NE(scene_hash(relaxed), scene_hash(prepared));
   EXPECT_EQ(family_hash(relaxed), family_hash(dynamic));
@@ -147,8 +149,9 @@ TEST(Scene, TheStaticRuleIsARelaxationAtZeroForce) {
   EXPECT_NE(forced.find("needs f = 0"), std::string::npos) << forced;
   EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static", "prepare": 1}})").substr(0, 14),
             "stop.prepare: ");
-  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static", "rel_tol": 0.1}})").substr(0, 14),
-            "stop.rel_tol: ");
+  EXPECT_EQ(
+      refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static", "rel_tol": 0.1}})").substr(0, 14),
+      "stop.rel_tol: ");
 }
 
 // The scene that once aborted a worker with std::bad_alloc (43,014 disks, a 3 GB cell grid) is

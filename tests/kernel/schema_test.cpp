@@ -37,12 +37,14 @@ TEST(Schema, SceneSchemaListsExactlyTheValidatorsFields) {
 
 TEST(Schema, ResultHasEveryRequiredField) {
   const nlohmann::json schema = load_schema("result.schema.json");
-  Simulation simulation(parse_scene_text(R"({"phi0": 0.85, "H": 6, "L": 6, "f": 1e-3, "prep_time": 5, "stop": {"rule": "fixed", "time": 20}})"));
+  Simulation simulation(parse_scene_text(
+      R"({"phi0": 0.85, "H": 6, "L": 6, "f": 1e-3, "prep_time": 5, "stop": {"rule": "fixed", "time": 20}})"));
   ASSERT_TRUE(simulation.run());
   const nlohmann::json result = simulation.result();
   for (const auto& key : schema.at("required")) EXPECT_TRUE(result.contains(key.get<std::string>())) << key;
   for (const auto& item : result.items()) {
-    EXPECT_TRUE(schema.at("properties").contains(item.key())) << item.key() << " is not documented in result.schema.json";
+    EXPECT_TRUE(schema.at("properties").contains(item.key()))
+        << item.key() << " is not documented in result.schema.json";
   }
 }
 

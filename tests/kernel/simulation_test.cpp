@@ -103,8 +103,8 @@ TEST(JammedPacking, PressuresAgreeAndVanishBelowJamming) {
   // as a mean over seeds.
   double ratio_sum = 0.0;
   for (int seed : {1, 2, 3}) {
-    const nlohmann::json r = run_to_end(R"({"phi0": 0.86, "H": 30, "L": 40, "f": 0, "prep_time": 0, "seed": )" +
-                                        std::to_string(seed) + "}");
+    const nlohmann::json r =
+        run_to_end(R"({"phi0": 0.86, "H": 30, "L": 40, "f": 0, "prep_time": 0, "seed": )" + std::to_string(seed) + "}");
     EXPECT_EQ(r.at("status"), "jammed");
     const double plate = r.at("plate_pressure").get<double>();
     const double virial = r.at("virial_pressure").get<double>();

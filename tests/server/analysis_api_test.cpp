@@ -137,9 +137,9 @@ TEST_F(ServerFixture, CollapseTakesPhiCFromAnotherSweepCombinedOrPerH) {
   const auto low_id = post_sweep({{"phi0", {0.85, 0.86}}, {"H", {100}}, {"f", forces}});
   const auto high_id = post_sweep({{"phi0", {0.85, 0.86}}, {"H", {200}}, {"f", forces}});
   work_all();
-  const auto joined = get_json("/v1/sweeps/" + std::to_string(low_id) + "/collapse?pressure_sweep=" +
-                               std::to_string(pressure_id) + "&with=" + std::to_string(high_id) + "," +
-                               std::to_string(force_id));
+  const auto joined =
+      get_json("/v1/sweeps/" + std::to_string(low_id) + "/collapse?pressure_sweep=" + std::to_string(pressure_id) +
+               "&with=" + std::to_string(high_id) + "," + std::to_string(force_id));
   EXPECT_EQ(joined.at("with").size(), 2u);
   EXPECT_EQ(joined.at("fc_scaling").at("rows").size(), 4u);  // shared jobs counted once
   EXPECT_EQ(joined.at("flux_scaling").at("rows").size(), combined.at("flux_scaling").at("rows").size());
@@ -162,8 +162,12 @@ TEST_F(ServerFixture, PressureIsTheStaticPressureAndNamesMovingRuns) {
     return std::max(0.0, k_B * (phi0 - phi_c_of(H)) + 2e-4 * (static_cast<double>(seed) - 2.0) * (phi0 - 0.82));
   };
   const std::vector<double> phi0s{0.80, 0.81, 0.82, 0.83, 0.84, 0.85, 0.86, 0.87};
-  const auto static_id = post_sweep({{"phi0", phi0s}, {"H", {25, 50, 100}}, {"f", {0}}, {"seeds", {1, 2, 3}},
-                                     {"pressure_jobs", "static"}, {"defaults", {{"L", 100}}}});
+  const auto static_id = post_sweep({{"phi0", phi0s},
+                                     {"H", {25, 50, 100}},
+                                     {"f", {0}},
+                                     {"seeds", {1, 2, 3}},
+                                     {"pressure_jobs", "static"},
+                                     {"defaults", {{"L", 100}}}});
   for (const auto& job : store().sweep_jobs(static_id)) {
     EXPECT_EQ(json::parse(job.scene_json).at("stop"), json({{"rule", "static"}})) << job.scene_json;
   }
@@ -173,14 +177,21 @@ TEST_F(ServerFixture, PressureIsTheStaticPressureAndNamesMovingRuns) {
     const double Pi = Pi_of(phi0, H, scene.at("seed").get<std::uint64_t>());
     result["relaxed"]["plate_pressure"] = Pi;
     if (scene.at("stop").at("rule") == "static") {
-      result.update({{"status", "static"}, {"stop_reason", "relaxed"}, {"Q", 0.0}, {"plate_pressure", Pi},
-                     {"plate_pressure_err", 0.0}, {"steps", 0}});
+      result.update({{"status", "static"},
+                     {"stop_reason", "relaxed"},
+                     {"Q", 0.0},
+                     {"plate_pressure", Pi},
+                     {"plate_pressure_err", 0.0},
+                     {"steps", 0}});
     } else if (phi0 <= 0.85) {  // a plug still sliding at max_time: a kinetic pressure
-      result.update({{"status", "flowing"}, {"stop_reason", "max_time"}, {"Q", 20.0 * ja::flux_threshold(H)},
-                     {"plate_pressure", 5.0 * Pi + 0.01}, {"production_time", 5000.0}});
+      result.update({{"status", "flowing"},
+                     {"stop_reason", "max_time"},
+                     {"Q", 20.0 * ja::flux_threshold(H)},
+                     {"plate_pressure", 5.0 * Pi + 0.01},
+                     {"production_time", 5000.0}});
     } else {
-      result.update({{"status", "jammed"}, {"stop_reason", "jammed"}, {"plate_pressure", Pi + 1e-6},
-                     {"production_time", 800.0}});
+      result.update(
+          {{"status", "jammed"}, {"stop_reason", "jammed"}, {"plate_pressure", Pi + 1e-6}, {"production_time", 800.0}});
     }
   });
 

@@ -13,10 +13,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "in_process_server.hpp"
 #include "jamflow/analysis/analysis.hpp"
 #include "jamflow/http/server.hpp"
 #include "jamflow/store/job_store.hpp"
-#include "in_process_server.hpp"
 
 namespace {
 
@@ -42,9 +42,16 @@ json model_result(const json& scene, std::mt19937& rng, double slip_fraction = 0
   const ja::ContinuumChannel channel{phi0, H, std::nullopt};
   const double Pi = ja::channel_pressure(p, channel);
   std::normal_distribution<double> gauss(0.0, 1.0);
-  json result = {{"phi0", phi0}, {"N", 1000}, {"plate_pressure", Pi}, {"plate_pressure_err", 1e-6},
-                 {"relaxed", {{"plate_pressure", Pi}, {"converged", true}}}, {"stop_reason", "steady"},
-                 {"steps", 100}, {"sim_time", 5.0}, {"particle_steps", 1000}, {"wall_seconds", 0.01}};
+  json result = {{"phi0", phi0},
+                 {"N", 1000},
+                 {"plate_pressure", Pi},
+                 {"plate_pressure_err", 1e-6},
+                 {"relaxed", {{"plate_pressure", Pi}, {"converged", true}}},
+                 {"stop_reason", "steady"},
+                 {"steps", 100},
+                 {"sim_time", 5.0},
+                 {"particle_steps", 1000},
+                 {"wall_seconds", 0.01}};
   if (f == 0.0) {
     result["status"] = "jammed";
     result["Q"] = 0.0;
@@ -78,7 +85,8 @@ class ContinuumApi : public ::testing::Test {
  protected:
   void SetUp() override {
     m_instance = std::make_unique<jamflow::test::InProcessServer>(
-        "jamflow_continuum_test", [](jamflow::http::ServerOptions& options) { options.search_poll = std::chrono::milliseconds(0); });
+        "jamflow_continuum_test",
+        [](jamflow::http::ServerOptions& options) { options.search_poll = std::chrono::milliseconds(0); });
     m_server = &m_instance->server();
   }
   void TearDown() override { m_instance.reset(); }
@@ -109,7 +117,8 @@ class ContinuumApi : public ::testing::Test {
 };
 
 json paper_model(double f) {
-  return {{"mu_s", 0.1}, {"mu_2", 0.3}, {"I_0", 0.3}, {"B", 0.4}, {"phi_c", 0.843}, {"phi0", 0.85}, {"H", 200}, {"f", f}};
+  return {{"mu_s", 0.1},    {"mu_2", 0.3},  {"I_0", 0.3}, {"B", 0.4},
+          {"phi_c", 0.843}, {"phi0", 0.85}, {"H", 200},   {"f", f}};
 }
 
 // The top-level keys of a body are exactly the schema definition's required keys.
@@ -234,7 +243,8 @@ TEST_F(ContinuumApi, SweepFitRecoversTheMaterialAndPredictsQ) {
   expect_schema_keys(body, "sweep_continuum");
   ASSERT_FALSE(body.at("rheology").empty());
   const auto& point = body.at("rheology")[0];
-  for (const char* key : {"job_id", "z", "I", "mu", "mu_model", "p", "shear_rate"}) EXPECT_TRUE(point.contains(key)) << key;
+  for (const char* key : {"job_id", "z", "I", "mu", "mu_model", "p", "shear_rate"})
+    EXPECT_TRUE(point.contains(key)) << key;
   // Query checks.
   EXPECT_EQ(get(path + "?use=sideways").first, 400);
   EXPECT_EQ(get(path + "?min_I=-1").second.at("field"), "min_I");
@@ -262,7 +272,8 @@ TEST_F(ContinuumApi, MeasuredSlipAsBoundaryCondition) {
   ASSERT_EQ(status, 200) << body.dump();
   ASSERT_TRUE(body.at("fit").at("ok").get<bool>()) << body.at("fit").dump();
   EXPECT_EQ(body.at("rheology_options").at("slip"), "measured");
-  EXPECT_LT(std::abs(body.at("fit").at("mu_s").get<double>() - p.mu_s), 4.0 * body.at("fit").at("mu_s_err").get<double>() + 0.02 * p.mu_s);
+  EXPECT_LT(std::abs(body.at("fit").at("mu_s").get<double>() - p.mu_s),
+            4.0 * body.at("fit").at("mu_s_err").get<double>() + 0.02 * p.mu_s);
   EXPECT_LT(body.at("Q_rms_rel_diff").get<double>(), 0.05);
   for (const auto& row : body.at("series")[0].at("points")) {
     EXPECT_GT(row.at("u_wall").get<double>(), 0.0);
@@ -294,14 +305,20 @@ TEST_F(ContinuumApi, QueryNumbersAreDecimalAndGivenOnce) {
   const auto [submitted, created] = post("/v1/sweeps", sweep.dump());
   ASSERT_EQ(submitted, 201);
   const std::string path = "/v1/sweeps/" + std::to_string(created.at("id").get<int>()) + "/continuum";
-  for (const auto& [query, field] : std::vector<std::pair<std::string, std::string>>{
-           {"?plate_bins=0x10", "plate_bins"}, {"?min_I=0x1p-3", "min_I"}, {"?min_I=inf", "min_I"},
-           {"?min_I=%200.1", "min_I"}, {"?min_I=0.1&min_I=0.2", "min_I"}, {"?plate_bins=4&plate_bins=8", "plate_bins"},
-           {"?min_I=-1", "min_I"}, {"?plate_bins=1001", "plate_bins"}}) {
+  for (const auto& [query, field] :
+       std::vector<std::pair<std::string, std::string>>{{"?plate_bins=0x10", "plate_bins"},
+                                                        {"?min_I=0x1p-3", "min_I"},
+                                                        {"?min_I=inf", "min_I"},
+                                                        {"?min_I=%200.1", "min_I"},
+                                                        {"?min_I=0.1&min_I=0.2", "min_I"},
+                                                        {"?plate_bins=4&plate_bins=8", "plate_bins"},
+                                                        {"?min_I=-1", "min_I"},
+                                                        {"?plate_bins=1001", "plate_bins"}}) {
     const auto [status, body] = get(path + query);
     EXPECT_EQ(status, 400) << query << " " << body.dump();
     EXPECT_EQ(body.value("field", json()), field) << query;
-    EXPECT_NE(body.value("error", std::string()).find("decimal number in ["), std::string::npos) << query << body.dump();
+    EXPECT_NE(body.value("error", std::string()).find("decimal number in ["), std::string::npos)
+        << query << body.dump();
   }
   const auto [fraction, fraction_body] = get(path + "?plate_bins=2.5");
   EXPECT_EQ(fraction, 400);

@@ -68,7 +68,8 @@ TEST_F(DashboardRoutes, EveryEmbeddedFileHasItsTypeAndBytes) {
   const auto names = jamflow::http::dashboard_assets();
   if (!names.empty()) {
     bool script = false;
-    for (const auto& a : names) script = script || (a.name == "app.js" && a.content_type == "text/javascript; charset=utf-8");
+    for (const auto& a : names)
+      script = script || (a.name == "app.js" && a.content_type == "text/javascript; charset=utf-8");
     EXPECT_TRUE(script);
   }
 }

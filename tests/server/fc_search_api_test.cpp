@@ -6,7 +6,9 @@ using namespace jamflow::test;  // NOLINT(google-build-using-namespace): the fix
 
 TEST_F(ServerFixture, FcSearchConvergesOnSyntheticModel) {
   start(std::nullopt, 10000, std::chrono::milliseconds(20));
-  const json request = {{"name", "search"}, {"phi0", {0.85, 0.86}}, {"H", {100, 200}},
+  const json request = {{"name", "search"},
+                        {"phi0", {0.85, 0.86}},
+                        {"H", {100, 200}},
                         {"fc_search", {{"rel_tol", 0.03}, {"mu_s", 0.15}, {"placement", "interpolate"}}},
                         {"defaults", {{"L", 20}}}};
   auto res = client().Post("/v1/sweeps", request.dump(), "application/json");
@@ -46,7 +48,8 @@ TEST_F(ServerFixture, FcSearchConvergesOnSyntheticModel) {
   const json all_jobs = get_json("/v1/sweeps/" + id + "/jobs");  // by name: the loop walks it
   for (const auto& job : all_jobs.at("jobs")) {
     if (job.at("f").get<double>() > 0.0) {
-      forced_jobs[{job.at("phi0").get<double>(), job.at("H").get<double>()}].emplace_back(job.at("job_id"), job.at("f"));
+      forced_jobs[{job.at("phi0").get<double>(), job.at("H").get<double>()}].emplace_back(job.at("job_id"),
+                                                                                          job.at("f"));
     }
   }
   ASSERT_EQ(forced_jobs.size(), 4u);
@@ -56,7 +59,8 @@ TEST_F(ServerFixture, FcSearchConvergesOnSyntheticModel) {
     const double A = std::min(jobs[0].second, jobs[1].second), B = std::max(jobs[0].second, jobs[1].second);
     for (const auto& [job_id, f] : jobs) {
       const double j = std::log(f / A) / std::log(B / A) * 64.0;
-      EXPECT_NEAR(j, std::round(j), 1e-6) << "job " << job_id << " f " << f << " of " << series.first << ", " << series.second;
+      EXPECT_NEAR(j, std::round(j), 1e-6)
+          << "job " << job_id << " f " << f << " of " << series.first << ", " << series.second;
     }
   }
   // The parent sweep counts its children's jobs; the list shows the parent only.
@@ -92,7 +96,10 @@ TEST_F(ServerFixture, FcSearchConvergesOnARealSmallScene) {
   // near 2e-4 (by hand with jamflow-worker run); in so small a system the jammed Q noise is
   // close to Q_th = 0.01, so only the order of magnitude is asserted: this checks the loop.
   start(std::nullopt, 10000, std::chrono::milliseconds(20));
-  const json request = {{"name", "real"}, {"phi0", {0.87}}, {"H", {10}}, {"fc_search", {{"rel_tol", 0.1}}},
+  const json request = {{"name", "real"},
+                        {"phi0", {0.87}},
+                        {"H", {10}},
+                        {"fc_search", {{"rel_tol", 0.1}}},
                         {"defaults", {{"L", 10}, {"prep_time", 50}, {"max_time", 300}}}};
   const auto id = std::to_string(post_sweep(request));
   json search;
@@ -340,10 +347,11 @@ TEST_F(ServerFixture, FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
     return widest;
   };
   // forces_per_round 0: the free workers within a series (P-section).
-  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"rel_tol", 0.01}, {"forces_per_round", 0}}}});
-  work_all();                                  // the f = 0 job (one worker registered)
+  const auto id =
+      post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"rel_tol", 0.01}, {"forces_per_round", 0}}}});
+  work_all();                                     // the f = 0 job (one worker registered)
   store().register_worker("second", ::getpid());  // two workers alive, both free
-  EXPECT_EQ(widest_round_after_the_first(), 2);  // two free workers: two forces per round, never more
+  EXPECT_EQ(widest_round_after_the_first(), 2);   // two free workers: two forces per round, never more
   const auto search = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search");
   ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
   EXPECT_EQ(search.at("classify"), true);
@@ -364,7 +372,8 @@ TEST_F(ServerFixture, FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
     std::vector<json> scenes;
     const json sweep = get_json("/v1/sweeps/" + std::to_string(sweep_id));
     for (const auto& child : sweep.at("children")) {
-      for (const auto& job : store().sweep_jobs(child.get<std::int64_t>())) scenes.push_back(json::parse(job.scene_json));
+      for (const auto& job : store().sweep_jobs(child.get<std::int64_t>()))
+        scenes.push_back(json::parse(job.scene_json));
     }
     return scenes;
   };
@@ -373,7 +382,8 @@ TEST_F(ServerFixture, FcSearchUsesEveryFreeWorkerAndTheClassifyRule) {
   for (const auto& scene : forced) EXPECT_EQ(scene.at("stop").at("rule"), "classify");
 
   // Today's search: the full steady rule, one force per round whatever the free workers.
-  const auto old_id = post_sweep({{"phi0", {0.86}}, {"H", {100}},
+  const auto old_id = post_sweep({{"phi0", {0.86}},
+                                  {"H", {100}},
                                   {"fc_search", {{"rel_tol", 0.01}, {"classify", false}, {"forces_per_round", 1}}}});
   work_all();
   for (int round = 0; round < 40; ++round) {
@@ -509,8 +519,9 @@ TEST_F(ServerFixture, FcSearchOnsetProbesRunToTheSteadyRuleAndPlaceForcesInItsIn
   EXPECT_GE(onset.at("f_high").get<double>(), lo);
   EXPECT_TRUE(placed);
   // The option is validated by name.
-  auto res = client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"onset", "yes"}}}}).dump(),
-                           "application/json");
+  auto res =
+      client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"onset", "yes"}}}}).dump(),
+                    "application/json");
   EXPECT_EQ(res->status, 400);
   EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.onset");
 }
@@ -630,9 +641,9 @@ TEST_F(ServerFixture, FcSearchConfirmsAClassifiedFcWithTheFullRule) {
       EXPECT_FALSE(stop_on_below(json::parse(job.scene_json))) << job.scene_json;  // nothing to confirm
     }
   }
-  auto res = client().Post("/v1/sweeps",
-                           json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"confirm_f_c", 1}}}}).dump(),
-                           "application/json");
+  auto res =
+      client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"confirm_f_c", 1}}}}).dump(),
+                    "application/json");
   EXPECT_EQ(res->status, 400);
   EXPECT_EQ(json::parse(res->body).at("field"), "fc_search.confirm_f_c");
 }
@@ -729,8 +740,8 @@ TEST_F(ServerFixture, FcSearchReportsHowTheRoundInFlightWasPlaced) {
     int all = 0, interpolated = 0, final = 0;
   };
   auto run = [&](double phi0, const char* placement) {
-    const auto id = post_sweep(
-        {{"phi0", {phi0}}, {"H", {50}}, {"fc_search", {{"rel_tol", 0.01}, {"placement", placement}}}});
+    const auto id =
+        post_sweep({{"phi0", {phi0}}, {"H", {50}}, {"fc_search", {{"rel_tol", 0.01}, {"placement", placement}}}});
     Rounds rounds;
     work_all();  // the f = 0 job
     while (m_server->search_pass() > 0) {
@@ -762,7 +773,7 @@ TEST_F(ServerFixture, FcSearchReportsHowTheRoundInFlightWasPlaced) {
   };
   const Rounds interpolated = run(0.86, "interpolate");
   EXPECT_GT(interpolated.all, 2);
-  EXPECT_GT(interpolated.interpolated, 0);  // the synthetic onset law puts the secant inside the bracket
+  EXPECT_GT(interpolated.interpolated, 0);                 // the synthetic onset law puts the secant inside the bracket
   EXPECT_LT(interpolated.interpolated, interpolated.all);  // the first bracket is no interpolation
   const Rounds bisected = run(0.87, "bisect");
   EXPECT_EQ(bisected.interpolated, 0);
@@ -887,9 +898,9 @@ TEST_F(ServerFixture, FcSearchReplicasReportTheFlowingFractionAtEachEndAndLeaveT
     below_the_cap = below_the_cap || job.at("f").get<double>() == std::nextafter(f_max, 0.0);
   }
   EXPECT_TRUE(below_the_cap);
-  auto res = client().Post("/v1/sweeps",
-                           json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"replicas", 9}}}}).dump(),
-                           "application/json");
+  auto res =
+      client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"replicas", 9}}}}).dump(),
+                    "application/json");
   EXPECT_EQ(res->status, 400);
   const json refused = json::parse(res->body);
   EXPECT_EQ(refused.at("field"), "fc_search.replicas");
@@ -909,17 +920,17 @@ TEST_F(ServerFixture, FcSearchPrepareAtAFactorOfTheEstimateAndFailWhenItIsNotLar
       {{"phi0", {0.86}}, {"H", {50}}, {"seeds", {2}}, {"fc_search", {{"rel_tol", 0.03}, {"prep_force_factor", 4}}}});
   const double f_est = ja::continuum_fc(0.1, model_Pi(0.86), 0.86, 50);
   int pi_jobs = 0, forced_jobs = 0;
-  for (int round = 0; round < 60 && m_server->search_pass() + work_all_with([&](const json& scene, json&) {
-                                     if (scene.at("seed") != 2) return;
-                                     if (scene.at("f").get<double>() == 0.0) {
-                                       ++pi_jobs;
-                                       EXPECT_EQ(scene.at("prep_time").get<double>(), 0.0) << scene.dump();
-                                       return;
-                                     }
-                                     ++forced_jobs;
-                                     EXPECT_EQ(scene.at("prep_force").get<double>(), 4 * f_est) << scene.dump();
-                                     EXPECT_EQ(scene.at("prep_time").get<double>(), 10.0 * 50) << scene.dump();
-                                   }) > 0;
+  for (int round = 0; round < 60 && m_server->search_pass() + work_all_with([&](const json&scene, json&) {
+                                      if (scene.at("seed") != 2) return;
+                                      if (scene.at("f").get<double>() == 0.0) {
+                                        ++pi_jobs;
+                                        EXPECT_EQ(scene.at("prep_time").get<double>(), 0.0) << scene.dump();
+                                        return;
+                                      }
+                                      ++forced_jobs;
+                                      EXPECT_EQ(scene.at("prep_force").get<double>(), 4 * f_est) << scene.dump();
+                                      EXPECT_EQ(scene.at("prep_time").get<double>(), 10.0 * 50) << scene.dump();
+                                    }) > 0;
        ++round) {
   }
   EXPECT_EQ(pi_jobs, 1);
@@ -936,8 +947,8 @@ TEST_F(ServerFixture, FcSearchPrepareAtAFactorOfTheEstimateAndFailWhenItIsNotLar
 
   // mu_s 0.01 puts f_est ten times below the material's f_c (mu_s 0.1), so a preparation at
   // 2 f_est lies under f_c: the series climbs, and fails once f_low reaches prep_force/2.
-  const auto low = post_sweep({{"phi0", {0.86}}, {"H", {50}}, {"seeds", {3}},
-                               {"fc_search", {{"mu_s", 0.01}, {"prep_force_factor", 2}}}});
+  const auto low = post_sweep(
+      {{"phi0", {0.86}}, {"H", {50}}, {"seeds", {3}}, {"fc_search", {{"mu_s", 0.01}, {"prep_force_factor", 2}}}});
   for (int round = 0; round < 60 && m_server->search_pass() + work_all() > 0; ++round) {
   }
   const json failed = get_json("/v1/sweeps/" + std::to_string(low) + "/fc").at("search");
@@ -951,7 +962,10 @@ TEST_F(ServerFixture, FcSearchPrepareAtAFactorOfTheEstimateAndFailWhenItIsNotLar
 
   // A factor that puts prep_force past the scene's limit (10) fails the series by name at once,
   // instead of a scene refused on every pass: mu_s 5 at phi0 0.9, H 5 gives f_est 0.04.
-  const auto over = post_sweep({{"phi0", {0.9}}, {"H", {5}}, {"seeds", {4}}, {"defaults", {{"L", 10}}},
+  const auto over = post_sweep({{"phi0", {0.9}},
+                                {"H", {5}},
+                                {"seeds", {4}},
+                                {"defaults", {{"L", 10}}},
                                 {"fc_search", {{"mu_s", 5}, {"prep_force_factor", 1000}}}});
   for (int round = 0; round < 5 && m_server->search_pass() + work_all() > 0; ++round) {
   }
@@ -963,8 +977,8 @@ TEST_F(ServerFixture, FcSearchPrepareAtAFactorOfTheEstimateAndFailWhenItIsNotLar
   EXPECT_NE(over_reason.find("fc_search.prep_force_factor must be at most"), std::string::npos) << over_reason;
 
   const auto before = footprint();
-  for (const json& fc_search : {json{{"prep_force_factor", 1.5}}, json{{"prep_force_factor", "4"}},
-                                json{{"prep_force_factor", 1e4}}}) {
+  for (const json& fc_search :
+       {json{{"prep_force_factor", 1.5}}, json{{"prep_force_factor", "4"}}, json{{"prep_force_factor", 1e4}}}) {
     auto res = client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", fc_search}}).dump(),
                              "application/json");
     ASSERT_EQ(res->status, 400) << fc_search.dump();
@@ -975,7 +989,9 @@ TEST_F(ServerFixture, FcSearchPrepareAtAFactorOfTheEstimateAndFailWhenItIsNotLar
     }
   }
   auto both = client().Post("/v1/sweeps",
-                            json({{"phi0", {0.85}}, {"H", {100}}, {"defaults", {{"prep_force", 1e-4}}},
+                            json({{"phi0", {0.85}},
+                                  {"H", {100}},
+                                  {"defaults", {{"prep_force", 1e-4}}},
                                   {"fc_search", {{"prep_force_factor", 4}}}})
                                 .dump(),
                             "application/json");
@@ -985,19 +1001,21 @@ TEST_F(ServerFixture, FcSearchPrepareAtAFactorOfTheEstimateAndFailWhenItIsNotLar
   // (and stop): a bad one is refused by name, not on every pass later; prep_time 0 would leave
   // the factor nothing to set.
   for (const json& defaults : {json{{"prep_time", -5}}, json{{"prep_time", 0}}}) {
-    auto res = client().Post("/v1/sweeps",
-                             json({{"phi0", {0.85}}, {"H", {100}}, {"defaults", defaults},
-                                   {"fc_search", {{"prep_force_factor", 4}}}})
-                                 .dump(),
-                             "application/json");
+    auto res = client().Post(
+        "/v1/sweeps",
+        json({{"phi0", {0.85}}, {"H", {100}}, {"defaults", defaults}, {"fc_search", {{"prep_force_factor", 4}}}})
+            .dump(),
+        "application/json");
     ASSERT_EQ(res->status, 400) << defaults.dump();
     EXPECT_EQ(json::parse(res->body).at("field"), "defaults.prep_time") << res->body;
   }
-  auto bad_stop = client().Post(
-      "/v1/sweeps",
-      json({{"phi0", {0.85}}, {"H", {100}}, {"defaults", {{"stop", {{"rule", "steady"}, {"rel_tol", 5}}}}}, {"fc_search", json::object()}})
-          .dump(),
-      "application/json");
+  auto bad_stop = client().Post("/v1/sweeps",
+                                json({{"phi0", {0.85}},
+                                      {"H", {100}},
+                                      {"defaults", {{"stop", {{"rule", "steady"}, {"rel_tol", 5}}}}},
+                                      {"fc_search", json::object()}})
+                                    .dump(),
+                                "application/json");
   ASSERT_EQ(bad_stop->status, 400) << bad_stop->body;
   EXPECT_NE(json::parse(bad_stop->body).at("field").get<std::string>().find("defaults.stop"), std::string::npos)
       << bad_stop->body;
@@ -1054,10 +1072,12 @@ TEST_F(ServerFixture, FcSearchPiJobStopsAfterThePreparationAndStaysOutOfThePress
   EXPECT_EQ(search.at("series").at(0).at("state"), "run");  // its first bracket comes from that Pi
   EXPECT_EQ(get_json("/v1/sweeps/" + std::to_string(static_run) + "/fc").at("search").at("pi_job"), "static_run");
 
-  auto res = client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"pi_job", "fast"}}}}).dump(),
-                           "application/json");
+  auto res =
+      client().Post("/v1/sweeps", json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"pi_job", "fast"}}}}).dump(),
+                    "application/json");
   EXPECT_EQ(res->status, 400);
   const json error = json::parse(res->body);
   EXPECT_EQ(error.at("field"), "fc_search.pi_job");
-  EXPECT_NE(error.at("error").get<std::string>().find("\"relaxation\" or \"static_run\""), std::string::npos) << error.dump();
+  EXPECT_NE(error.at("error").get<std::string>().find("\"relaxation\" or \"static_run\""), std::string::npos)
+      << error.dump();
 }

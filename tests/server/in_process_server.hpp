@@ -25,8 +25,7 @@ class InProcessServer {
  public:
   // prefix names the temporary folder (<tmp>/<prefix>_<pid>_<n>); configure sets options beyond
   // the store's paths (token, search poll, limits) before the server opens the store.
-  explicit InProcessServer(const std::string& prefix,
-                           const std::function<void(http::ServerOptions&)>& configure = {}) {
+  explicit InProcessServer(const std::string& prefix, const std::function<void(http::ServerOptions&)>& configure = {}) {
     static std::atomic<int> counter{0};
     m_dir = std::filesystem::temp_directory_path() /
             (prefix + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));

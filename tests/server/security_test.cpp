@@ -34,8 +34,8 @@ std::string server_exe() {
 const std::string k_sweep = R"({"name":"t","phi0":[0.85],"H":[10],"f":[0,1e-3],"defaults":{"L":20}})";
 
 std::string post_head(int port, const std::string& extra = "", const std::string& host = "") {
-  return "POST /v1/sweeps HTTP/1.1\r\nHost: " + (host.empty() ? "127.0.0.1:" + std::to_string(port) : host) +
-         "\r\n" + extra;
+  return "POST /v1/sweeps HTTP/1.1\r\nHost: " + (host.empty() ? "127.0.0.1:" + std::to_string(port) : host) + "\r\n" +
+         extra;
 }
 
 json body_of(const std::string& answer) {
@@ -48,7 +48,8 @@ class Security : public ::testing::Test {
  protected:
   void SetUp() override {
     static int counter = 0;
-    m_dir = fs::temp_directory_path() / ("jamflow_security_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    m_dir = fs::temp_directory_path() /
+            ("jamflow_security_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
     fs::remove_all(m_dir);
     fs::create_directories(m_dir);
   }
@@ -58,7 +59,8 @@ class Security : public ::testing::Test {
     fs::remove_all(m_dir, ec);
   }
   std::vector<std::string> args(const std::string& name, std::vector<std::string> more = {}) const {
-    std::vector<std::string> out{"--db", (m_dir / (name + ".db")).string(), "--data", (m_dir / (name + "-data")).string()};
+    std::vector<std::string> out{"--db", (m_dir / (name + ".db")).string(), "--data",
+                                 (m_dir / (name + "-data")).string()};
     if (std::find(more.begin(), more.end(), "--port") == more.end()) {
       out.push_back("--port");
       out.push_back("0");
@@ -96,8 +98,7 @@ TEST_F(Security, BusyPortRefusesASecondServer) {
   EXPECT_EQ(second.exit_code(), 1);
   EXPECT_NE(second.stderr_text().find("in use"), std::string::npos) << second.stderr_text();
   for (int i = 0; i < 20; ++i) {
-    const std::string answer =
-        raw_request(port, post_head(port, "Content-Type: application/json\r\n"), k_sweep);
+    const std::string answer = raw_request(port, post_head(port, "Content-Type: application/json\r\n"), k_sweep);
     EXPECT_EQ(status_of(answer), 401) << "POST " << i << " reached a tokenless server: " << answer;
   }
 }
@@ -140,13 +141,15 @@ TEST_F(Security, CrossSiteRequestsAndForeignHostsAreRefused) {
   answer = raw_request(port, post_head(port, "Content-Type: application/x-www-form-urlencoded\r\n"), k_sweep);
   EXPECT_EQ(status_of(answer), 415) << answer;
 
-  answer = raw_request(port, post_head(port, "Content-Type: application/json\r\nOrigin: http://evil.example\r\n"), k_sweep);
+  answer =
+      raw_request(port, post_head(port, "Content-Type: application/json\r\nOrigin: http://evil.example\r\n"), k_sweep);
   EXPECT_EQ(status_of(answer), 403) << answer;
   EXPECT_EQ(body_of(answer).value("field", ""), "Origin");
   answer = raw_request(port, post_head(port, "Content-Type: application/json\r\nOrigin: null\r\n"), k_sweep);
   EXPECT_EQ(status_of(answer), 403) << answer;
   // Another local port is another origin.
-  answer = raw_request(port, post_head(port, "Content-Type: application/json\r\nOrigin: http://127.0.0.1:1\r\n"), k_sweep);
+  answer =
+      raw_request(port, post_head(port, "Content-Type: application/json\r\nOrigin: http://127.0.0.1:1\r\n"), k_sweep);
   EXPECT_EQ(status_of(answer), 403) << answer;
 
   // DNS rebinding: the page's own name in Host, the server's address underneath.
@@ -156,22 +159,24 @@ TEST_F(Security, CrossSiteRequestsAndForeignHostsAreRefused) {
   answer = raw_request(port, "GET /v1/sweeps HTTP/1.1\r\nHost: evil.example\r\n");
   EXPECT_EQ(status_of(answer), 403) << answer;
   // The finding's exact request: all three at once.
-  answer = raw_request(port, post_head(port, "Content-Type: text/plain\r\nOrigin: http://evil.example\r\n", "evil.example"),
-                       k_sweep);
+  answer = raw_request(
+      port, post_head(port, "Content-Type: text/plain\r\nOrigin: http://evil.example\r\n", "evil.example"), k_sweep);
   EXPECT_NE(status_of(answer), 201) << answer;
   EXPECT_EQ(sweep_count(port), 0u) << "a refused request created a sweep";
 
   // What a user's own tools and pages send is accepted.
-  answer = raw_request(port,
-                       post_head(port, "Content-Type: Application/JSON; charset=utf-8\r\nOrigin: http://localhost:" + p + "\r\n",
-                                 "localhost:" + p),
-                       k_sweep);
+  answer = raw_request(
+      port,
+      post_head(port, "Content-Type: Application/JSON; charset=utf-8\r\nOrigin: http://localhost:" + p + "\r\n",
+                "localhost:" + p),
+      k_sweep);
   EXPECT_EQ(status_of(answer), 201) << answer;
   answer = raw_request(port, "GET /healthz HTTP/1.1\r\nHost: [::1]:" + p + "\r\n");
   EXPECT_EQ(status_of(answer), 200) << answer;
   EXPECT_EQ(sweep_count(port), 1u);
   // A DELETE from a foreign page is refused too.
-  answer = raw_request(port, "DELETE /v1/sweeps/1 HTTP/1.1\r\nHost: 127.0.0.1:" + p + "\r\nOrigin: http://evil.example\r\n");
+  answer =
+      raw_request(port, "DELETE /v1/sweeps/1 HTTP/1.1\r\nHost: 127.0.0.1:" + p + "\r\nOrigin: http://evil.example\r\n");
   EXPECT_EQ(status_of(answer), 403) << answer;
 }
 
@@ -180,9 +185,11 @@ TEST_F(Security, AllowHostAddsAName) {
   const int port = server.wait_listening();
   ASSERT_GT(port, 0) << server.stderr_text();
   const std::string p = std::to_string(port);
-  std::string answer = raw_request(port, post_head(port, "Content-Type: application/json\r\n", "JAMFLOW.lab:" + p), k_sweep);
+  std::string answer =
+      raw_request(port, post_head(port, "Content-Type: application/json\r\n", "JAMFLOW.lab:" + p), k_sweep);
   EXPECT_EQ(status_of(answer), 201) << answer;
-  answer = raw_request(port, post_head(port, "Content-Type: application/json\r\nOrigin: http://jamflow.lab:9999\r\n"), k_sweep);
+  answer = raw_request(port, post_head(port, "Content-Type: application/json\r\nOrigin: http://jamflow.lab:9999\r\n"),
+                       k_sweep);
   EXPECT_EQ(status_of(answer), 201) << answer;
   answer = raw_request(port, post_head(port, "Content-Type: application/json\r\n", "other.lab:" + p), k_sweep);
   EXPECT_EQ(status_of(answer), 403) << answer;
@@ -236,8 +243,8 @@ TEST_F(Security, BearerSchemeIsCaseInsensitive) {
   const int port = server.wait_listening();
   ASSERT_GT(port, 0) << server.stderr_text();
   for (const std::string scheme : {"Bearer", "bearer", "BEARER"}) {
-    const std::string answer =
-        raw_request(port, post_head(port, "Content-Type: application/json\r\nAuthorization: " + scheme + " s3cret\r\n"), k_sweep);
+    const std::string answer = raw_request(
+        port, post_head(port, "Content-Type: application/json\r\nAuthorization: " + scheme + " s3cret\r\n"), k_sweep);
     EXPECT_EQ(status_of(answer), 201) << scheme << ": " << answer;
   }
   const std::string wrong =
@@ -472,15 +479,20 @@ TEST_F(Security, OnlyLeaseStateUploadsTakeBigBodies) {
   const std::vector<std::pair<std::string, std::string>> cases{
       {"/v1/leases/claim", "2097152"}, {"/v1/continuum", "5242880"}, {"/v1/sweeps", "5242880"}};
   for (const auto& [path, length] : cases) {
-    const std::string answer = raw_request(
-        port, "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
-              "Content-Length: " + length + "\r\n", "", 4.0);
+    const std::string answer = raw_request(port,
+                                           "POST " + path +
+                                               " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                                               "Content-Length: " +
+                                               length + "\r\n",
+                                           "", 4.0);
     EXPECT_EQ(status_of(answer), 413) << path << ": " << answer;
   }
   // A chunked body has no length to check: routes that do not count their body refuse it.
-  const std::string chunked = raw_request(
-      port, "POST /v1/leases/claim HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
-            "Transfer-Encoding: chunked\r\n", "", 4.0);
+  const std::string chunked =
+      raw_request(port,
+                  "POST /v1/leases/claim HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                  "Transfer-Encoding: chunked\r\n",
+                  "", 4.0);
   EXPECT_EQ(status_of(chunked), 411) << chunked;
 }
 
@@ -507,7 +519,8 @@ TEST_F(Security, ContinuumBodyIsCappedAsItArrives) {
 // The "field" of an error answer; empty when it has none (or null).
 std::string field_of(const std::string& answer) {
   const json body = body_of(answer);
-  return body.is_object() && body.contains("field") && body["field"].is_string() ? body["field"].get<std::string>() : "";
+  return body.is_object() && body.contains("field") && body["field"].is_string() ? body["field"].get<std::string>()
+                                                                                 : "";
 }
 
 struct TestLease {
@@ -518,8 +531,8 @@ struct TestLease {
 };
 
 std::string lease_post(int port, const std::string& path, const json& body, const std::string& extra = "") {
-  return raw_request(port, "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n" + extra,
-                     body.dump());
+  return raw_request(
+      port, "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n" + extra, body.dump());
 }
 
 std::int64_t register_worker(int port) {
@@ -531,7 +544,8 @@ std::int64_t register_worker(int port) {
 std::optional<TestLease> lease_a_job(int port, std::int64_t worker_id = 0) {
   TestLease lease;
   lease.worker_id = worker_id != 0 ? worker_id : register_worker(port);
-  const json answer = body_of(lease_post(port, "/v1/leases/claim", {{"worker_id", lease.worker_id}, {"lease_seconds", 120}}));
+  const json answer =
+      body_of(lease_post(port, "/v1/leases/claim", {{"worker_id", lease.worker_id}, {"lease_seconds", 120}}));
   if (!answer.contains("lease") || !answer["lease"].is_object()) return std::nullopt;
   lease.job_id = answer["lease"]["job_id"];
   lease.token = answer["lease"]["token"];
@@ -546,8 +560,9 @@ bool submit_sweep(int port) {
 
 // The head of a state upload, up to and including the blank line.
 std::string state_put_head(const std::string& path, const std::string& hash, const std::string& framing) {
-  return "PUT " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\nX-Content-Hash: " +
-         hash + "\r\n" + framing + "Connection: close\r\n\r\n";
+  return "PUT " + path +
+         " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\nX-Content-Hash: " + hash + "\r\n" +
+         framing + "Connection: close\r\n\r\n";
 }
 
 std::string chunk_of(const std::string& bytes) {
@@ -557,8 +572,7 @@ std::string chunk_of(const std::string& bytes) {
 }
 
 // The server's largest resident set size while `work` runs (sampled every 10 ms).
-template <class Work>
-std::size_t peak_rss_during(const ServerProcess& server, Work work) {
+template <class Work> std::size_t peak_rss_during(const ServerProcess& server, Work work) {
   std::atomic<bool> done{false};
   std::atomic<std::size_t> peak{server.rss_bytes()};
   std::thread sampler([&] {
@@ -665,7 +679,8 @@ TEST_F(Security, ParallelUploadsOfOneStateEachUseATemporaryFileOfTheirOwn) {
   for (std::size_t i = 0; i < bytes.size(); i += 4096) bytes[i] = static_cast<char>(i / 4096);
   const std::string head = "PUT /v1/leases/" + lease->job() + "/checkpoint?token=" + lease->token +
                            " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\n"
-                           "X-Content-Hash: " + jamflow::hash128_hex(bytes) + "\r\n";
+                           "X-Content-Hash: " +
+                           jamflow::hash128_hex(bytes) + "\r\n";
   std::vector<std::string> answers(8);
   std::vector<std::thread> threads;
   for (auto& answer : answers) threads.emplace_back([&] { answer = raw_request(port, head, bytes, 20.0); });
@@ -692,8 +707,10 @@ TEST_F(Security, TrickledStateUploadsDoNotHoldTheHealthAndLeaseThreads) {
   const std::string framing = "Content-Length: 1048576\r\n";
   RawSocket a(port), b(port);
   ASSERT_TRUE(a.ok() && b.ok());
-  a.send(state_put_head("/v1/leases/" + first->job() + "/checkpoint?token=" + first->token, std::string(32, '0'), framing));
-  b.send(state_put_head("/v1/leases/" + second->job() + "/checkpoint?token=" + second->token, std::string(32, '0'), framing));
+  a.send(state_put_head("/v1/leases/" + first->job() + "/checkpoint?token=" + first->token, std::string(32, '0'),
+                        framing));
+  b.send(state_put_head("/v1/leases/" + second->job() + "/checkpoint?token=" + second->token, std::string(32, '0'),
+                        framing));
   std::atomic<bool> stop{false};
   std::thread trickle([&] {
     const std::string bytes(100, 'x');
@@ -729,7 +746,8 @@ TEST_F(Security, AStateUploadsDeadlineFollowsItsProgress) {
   const std::string bytes(6 * k_mib, 'p');
   RawSocket paced(port);
   ASSERT_TRUE(paced.ok());
-  paced.send(state_put_head(route, jamflow::hash128_hex(bytes), "Content-Length: " + std::to_string(bytes.size()) + "\r\n"));
+  paced.send(
+      state_put_head(route, jamflow::hash128_hex(bytes), "Content-Length: " + std::to_string(bytes.size()) + "\r\n"));
   const auto start_time = Clock::now();
   const std::size_t slice = 64 * 1024;
   for (std::size_t at = 0; at < bytes.size(); at += slice) {
@@ -770,11 +788,12 @@ TEST_F(Security, AnUnwritableDataFolderIsAnEnvironmentFaultNotABug) {
   fs::remove_all(data);
   std::ofstream(data) << "not a folder\n";
   const std::string bytes = "checkpoint bytes";
-  const std::string answer = raw_request(
-      port, "PUT /v1/leases/" + lease->job() + "/checkpoint?token=" + lease->token +
-                " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\nX-Content-Hash: " +
-                jamflow::hash128_hex(bytes) + "\r\n",
-      bytes);
+  const std::string answer =
+      raw_request(port,
+                  "PUT /v1/leases/" + lease->job() + "/checkpoint?token=" + lease->token +
+                      " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/octet-stream\r\nX-Content-Hash: " +
+                      jamflow::hash128_hex(bytes) + "\r\n",
+                  bytes);
   EXPECT_EQ(status_of(answer), 503) << answer;
   const std::string message = body_of(answer).value("error", "");
   EXPECT_NE(message.find(data.string()), std::string::npos) << "the answer names the data folder: " << message;
@@ -795,18 +814,22 @@ TEST_F(Security, PreparedStatesAreFencedOnTheFamilyLock) {
   ASSERT_EQ(holder->family_hash, other->family_hash) << "k_sweep's two jobs share one preparation";
   const std::string family = "/v1/leases/families/" + holder->family_hash;
   const auto claim = [&](const TestLease& lease) {
-    return body_of(lease_post(port, family + "/claim", {{"job_id", lease.job_id}, {"token", lease.token},
-                                                        {"worker_id", lease.worker_id}, {"lock_seconds", 60}}))
+    return body_of(lease_post(port, family + "/claim",
+                              {{"job_id", lease.job_id},
+                               {"token", lease.token},
+                               {"worker_id", lease.worker_id},
+                               {"lock_seconds", 60}}))
         .value("turn", "");
   };
   ASSERT_EQ(claim(*holder), "yours");
   ASSERT_EQ(claim(*other), "busy");
   const auto publish = [&](const TestLease& lease, const std::string& bytes) {
-    return raw_request(port, "PUT " + family + "/prepared?job_id=" + lease.job() + "&token=" + lease.token +
-                                 "&worker_id=" + std::to_string(lease.worker_id) +
-                                 "&particle_steps=10 HTTP/1.1\r\nHost: 127.0.0.1\r\n"
-                                 "Content-Type: application/octet-stream\r\nX-Content-Hash: " +
-                                 jamflow::hash128_hex(bytes) + "\r\n",
+    return raw_request(port,
+                       "PUT " + family + "/prepared?job_id=" + lease.job() + "&token=" + lease.token +
+                           "&worker_id=" + std::to_string(lease.worker_id) +
+                           "&particle_steps=10 HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+                           "Content-Type: application/octet-stream\r\nX-Content-Hash: " +
+                           jamflow::hash128_hex(bytes) + "\r\n",
                        bytes);
   };
   const std::string prepared = m_dir / "fenced-data" / ("prepared-" + holder->family_hash + ".ckpt");
@@ -861,12 +884,12 @@ TEST_F(Security, LeaseRoutesTakeTheBearerSchemeInAnyCase) {
     const std::string answer = raw_request(
         port, "GET /v1/leases/backlog HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: " + scheme + " s3cret\r\n");
     EXPECT_EQ(status_of(answer), 200) << scheme << ": " << answer;
-    const std::string post = lease_post(port, "/v1/leases/workers", {{"host", "h"}, {"pid", 1}},
-                                        "Authorization: " + scheme + " s3cret\r\n");
+    const std::string post =
+        lease_post(port, "/v1/leases/workers", {{"host", "h"}, {"pid", 1}}, "Authorization: " + scheme + " s3cret\r\n");
     EXPECT_EQ(status_of(post), 201) << scheme << ": " << post;
   }
-  const std::string wrong = raw_request(
-      port, "GET /v1/leases/backlog HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Basic s3cret\r\n");
+  const std::string wrong =
+      raw_request(port, "GET /v1/leases/backlog HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Basic s3cret\r\n");
   EXPECT_EQ(status_of(wrong), 401) << wrong;
 }
 
@@ -950,7 +973,10 @@ TEST_F(Security, AThousandIdleSearchesLeaveTheServerIdleAndListInOneGo) {
   for (int k = 0; k < k_searches; ++k) {
     json phi0 = json::array();
     for (int i = 0; i < 10; ++i) phi0.push_back(0.85 + 0.00001 * (10 * k + i));
-    const json body = {{"name", "search " + std::to_string(k)}, {"phi0", phi0}, {"H", {10}}, {"fc_search", json::object()},
+    const json body = {{"name", "search " + std::to_string(k)},
+                       {"phi0", phi0},
+                       {"H", {10}},
+                       {"fc_search", json::object()},
                        {"defaults", {{"L", 20}}}};
     const std::string answer = raw_request(port, head, body.dump(), 30.0);
     ASSERT_EQ(status_of(answer), 201) << k << ": " << answer;
@@ -985,17 +1011,22 @@ TEST_F(Security, ASubmissionRefusedOnAFullDiskLeavesNothingToClaim) {
     fs::path path;
     ~Unmount() { [[maybe_unused]] const int status = std::system(("umount -l " + path.string()).c_str()); }
   } unmount{disk};
-  m_servers.push_back(std::make_unique<ServerProcess>(
-      m_dir, std::vector<std::string>{"--db", (disk / "jobs.db").string(), "--data", (m_dir / "full-data").string(),
-                                      "--port", "0"},
-      server_exe()));
+  m_servers.push_back(
+      std::make_unique<ServerProcess>(m_dir,
+                                      std::vector<std::string>{"--db", (disk / "jobs.db").string(), "--data",
+                                                               (m_dir / "full-data").string(), "--port", "0"},
+                                      server_exe()));
   ServerProcess& server = *m_servers.back();
   const int port = server.wait_listening();
   ASSERT_GT(port, 0) << server.stderr_text();
   const std::string head = post_head(port, "Content-Type: application/json\r\n");
   auto sweep = [](int k, int count) {
-    return json{{"name", "full " + std::to_string(k)}, {"phi0", {0.85}}, {"H", {10 + k}},
-                {"f_range", {{"min", 1e-5}, {"max", 1e-2}, {"count", count}}}, {"defaults", {{"L", 20}}}}.dump();
+    return json{{"name", "full " + std::to_string(k)},
+                {"phi0", {0.85}},
+                {"H", {10 + k}},
+                {"f_range", {{"min", 1e-5}, {"max", 1e-2}, {"count", count}}},
+                {"defaults", {{"L", 20}}}}
+        .dump();
   };
   ASSERT_EQ(status_of(raw_request(port, head, sweep(0, 10))), 201);
   struct statvfs room {};
@@ -1011,8 +1042,10 @@ TEST_F(Security, ASubmissionRefusedOnAFullDiskLeavesNothingToClaim) {
   int refused = 0;
   for (int k = 1; k <= 20 && refused == 0; ++k) {
     const std::string answer = raw_request(port, head, sweep(k, 3000), 60.0);
-    if (status_of(answer) == 507) refused = k;
-    else ASSERT_EQ(status_of(answer), 201) << answer;
+    if (status_of(answer) == 507)
+      refused = k;
+    else
+      ASSERT_EQ(status_of(answer), 201) << answer;
   }
   ASSERT_GT(refused, 0) << "the disk never filled";
   fs::remove(disk / "filler");

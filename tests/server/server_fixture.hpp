@@ -16,8 +16,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <iostream>
 #include <functional>
+#include <iostream>
 #include <limits>
 #include <map>
 #include <random>
@@ -28,16 +28,15 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "in_process_server.hpp"
 #include "jamflow/analysis/analysis.hpp"
 #include "jamflow/http/server.hpp"
-#include "jamflow/sweep/sweep_request.hpp"
 #include "jamflow/scene.hpp"
 #include "jamflow/simulation.hpp"
 #include "jamflow/store/job_store.hpp"
-#include "in_process_server.hpp"
+#include "jamflow/sweep/sweep_request.hpp"
 
 namespace jamflow::test {
-
 
 using nlohmann::json;
 namespace ja = jamflow::analysis;
@@ -61,10 +60,20 @@ inline json synthetic_result(const json& scene) {
   const double phi0 = scene.at("phi0"), H = scene.at("H"), f = scene.at("f");
   const double Q = f > 0.0 ? model_Q(phi0, H, f) : 0.0;
   const double Pi = model_Pi(phi0);
-  return {{"status", Q > 0.0 ? "flowing" : "jammed"}, {"N", 1000}, {"phi0", phi0}, {"Q", Q}, {"Q_err", 0.01 * Q},
-          {"Q_threshold", ja::flux_threshold(H)}, {"plate_pressure", Pi + 1e-7}, {"plate_pressure_err", 1e-6},
-          {"virial_pressure", Pi}, {"relaxed", {{"plate_pressure", Pi}, {"virial_pressure", Pi}, {"converged", true}}},
-          {"steps", 100}, {"sim_time", 5.0}, {"particle_steps", 1000}, {"wall_seconds", 0.01},
+  return {{"status", Q > 0.0 ? "flowing" : "jammed"},
+          {"N", 1000},
+          {"phi0", phi0},
+          {"Q", Q},
+          {"Q_err", 0.01 * Q},
+          {"Q_threshold", ja::flux_threshold(H)},
+          {"plate_pressure", Pi + 1e-7},
+          {"plate_pressure_err", 1e-6},
+          {"virial_pressure", Pi},
+          {"relaxed", {{"plate_pressure", Pi}, {"virial_pressure", Pi}, {"converged", true}}},
+          {"steps", 100},
+          {"sim_time", 5.0},
+          {"particle_steps", 1000},
+          {"wall_seconds", 0.01},
           {"stop_reason", "steady"}};
 }
 
@@ -72,11 +81,12 @@ class ServerFixture : public ::testing::Test {
  protected:
   void start(std::optional<std::string> token = std::nullopt, std::int64_t max_jobs = 10000,
              std::chrono::milliseconds poll = std::chrono::milliseconds(0)) {
-    m_instance = std::make_unique<jamflow::test::InProcessServer>("jamflow_server_test", [&](jh::ServerOptions& options) {
-      options.token = std::move(token);
-      options.max_jobs_per_sweep = max_jobs;
-      options.search_poll = poll;
-    });
+    m_instance =
+        std::make_unique<jamflow::test::InProcessServer>("jamflow_server_test", [&](jh::ServerOptions& options) {
+          options.token = std::move(token);
+          options.max_jobs_per_sweep = max_jobs;
+          options.search_poll = poll;
+        });
     m_server = &m_instance->server();
     m_port = m_instance->port();
   }
@@ -111,7 +121,8 @@ class ServerFixture : public ::testing::Test {
     while (auto lease = s.claim(m_worker, 600.0)) {
       jamflow::Simulation simulation(jamflow::parse_scene_text(lease->scene_json));
       simulation.run();
-      EXPECT_EQ(s.complete(lease->job_id, lease->token, simulation.result().dump()), jamflow::store::WriteOutcome::applied);
+      EXPECT_EQ(s.complete(lease->job_id, lease->token, simulation.result().dump()),
+                jamflow::store::WriteOutcome::applied);
       ++n;
     }
     return n;
@@ -146,7 +157,8 @@ class ServerFixture : public ::testing::Test {
 };
 
 inline json grid_request() {
-  return {{"name", "grid"}, {"phi0", {0.85, 0.86}}, {"H", {100, 200}}, {"f", {0, 1e-5, 2e-5}}, {"defaults", {{"L", 20}}}};
+  return {
+      {"name", "grid"}, {"phi0", {0.85, 0.86}}, {"H", {100, 200}}, {"f", {0, 1e-5, 2e-5}}, {"defaults", {{"L", 20}}}};
 }
 
 }  // namespace jamflow::test

@@ -42,7 +42,8 @@ inline double seconds_since(Clock::time_point start) {
 class ServerProcess {
  public:
   ServerProcess(const fs::path& dir, std::vector<std::string> args, const std::string& exe = JAMFLOW_SERVER_EXE)
-      : m_out(dir / ("server" + std::to_string(s_count) + ".out")), m_err(dir / ("server" + std::to_string(s_count) + ".err")) {
+      : m_out(dir / ("server" + std::to_string(s_count) + ".out")),
+        m_err(dir / ("server" + std::to_string(s_count) + ".err")) {
     ++s_count;
     m_pid = ::fork();
     if (m_pid == 0) {

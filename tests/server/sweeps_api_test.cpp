@@ -106,8 +106,8 @@ TEST_F(ServerFixture, FRangeExpands) {
   EXPECT_EQ(*forces.begin(), 1e-6);  // the ends exactly, the middle to rounding
   EXPECT_NEAR(*std::next(forces.begin()), 1e-5, 1e-18);
   EXPECT_EQ(*forces.rbegin(), 1e-4);
-  json lin_request = {{"phi0", {0.85}}, {"H", {100}},
-                      {"f_range", {{"min", 0.0}, {"max", 2e-4}, {"count", 3}, {"spacing", "lin"}}}};
+  json lin_request = {
+      {"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 0.0}, {"max", 2e-4}, {"count", 3}, {"spacing", "lin"}}}};
   const auto lin = post_sweep(lin_request);
   forces.clear();
   for (const auto& job : store().sweep_jobs(lin)) forces.insert(json::parse(job.scene_json).at("f").get<double>());
@@ -166,14 +166,19 @@ TEST_F(ServerFixture, BadRequestsAre400WithFieldAndChangeNothing) {
       {with("f_range", {{"min", 0.0}, {"max", 1e-5}, {"count", 3}}), "f"},
       {both.dump(), "f"},
       {no_force.dump(), "f"},
-      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 0.0}, {"max", 1e-5}, {"count", 3}}}}).dump(), "f_range.min"},
-      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-5}, {"max", 1e-6}, {"count", 3}}}}).dump(), "f_range.max"},
-      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-6}, {"max", 1e-5}, {"count", 0}}}}).dump(), "f_range.count"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 0.0}, {"max", 1e-5}, {"count", 3}}}}).dump(),
+       "f_range.min"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-5}, {"max", 1e-6}, {"count", 3}}}}).dump(),
+       "f_range.max"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-6}, {"max", 1e-5}, {"count", 0}}}}).dump(),
+       "f_range.count"},
       {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"rel_tol", 0.0}}}}).dump(), "fc_search.rel_tol"},
       {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"speed", 1}}}}).dump(), "fc_search.speed"},
-      {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"method", "bisection"}}}, {"seeds", {1, 2}}}).dump(), "seeds"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"method", "bisection"}}}, {"seeds", {1, 2}}}).dump(),
+       "seeds"},
       // Too many jobs: 51 > the configured 50.
-      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-6}, {"max", 1e-5}, {"count", 51}}}}).dump(), nullptr},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-6}, {"max", 1e-5}, {"count", 51}}}}).dump(),
+       nullptr},
   };
   for (const auto& c : cases) {
     auto res = client().Post("/v1/sweeps", c.body, "application/json");
@@ -197,7 +202,8 @@ TEST_F(ServerFixture, BodiesOverOneMebibyteAre413ChunkedOrNot) {
   start();
   const auto before = footprint();
   // A valid-looking JSON document padded past the cap.
-  const std::string big = "{\"name\": \"" + std::string((1 << 20) + 10, 'x') + "\", \"phi0\": [0.85], \"H\": [100], \"f\": [0]}";
+  const std::string big =
+      "{\"name\": \"" + std::string((1 << 20) + 10, 'x') + "\", \"phi0\": [0.85], \"H\": [100], \"f\": [0]}";
   auto res = client().Post("/v1/sweeps", big, "application/json");
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 413);
@@ -342,9 +348,13 @@ TEST_F(ServerFixture, SweepJobsShowsFailedReasonsResultsAndFiltersByState) {
   // The first claimed job goes unstable (the store fails it at once, no retry).
   const auto bad = s.claim(worker, 60.0);
   ASSERT_TRUE(bad);
-  const json unstable = {{"status", "unstable"}, {"Q", 0.0}, {"Q_err", 0.0}, {"particle_steps", 10},
-                         {"reason", "overlap_fraction = 0.7 beyond the limit 0.5 at step 42 (produce)"},
-                         {"unstable", {{"step", 42}, {"phase", "produce"}, {"quantity", "overlap_fraction"}, {"value", 0.7}}}};
+  const json unstable = {
+      {"status", "unstable"},
+      {"Q", 0.0},
+      {"Q_err", 0.0},
+      {"particle_steps", 10},
+      {"reason", "overlap_fraction = 0.7 beyond the limit 0.5 at step 42 (produce)"},
+      {"unstable", {{"step", 42}, {"phase", "produce"}, {"quantity", "overlap_fraction"}, {"value", 0.7}}}};
   ASSERT_EQ(s.complete(bad->job_id, bad->token, unstable.dump()), jamflow::store::WriteOutcome::applied);
   // The second one is done with the synthetic material, the third is left running.
   const auto good = s.claim(worker, 60.0);
@@ -370,7 +380,8 @@ TEST_F(ServerFixture, SweepJobsShowsFailedReasonsResultsAndFiltersByState) {
       EXPECT_EQ(job.at("attempts"), 1);
       ASSERT_TRUE(job.at("reason").is_string()) << job.dump();
       EXPECT_NE(job.at("reason").get<std::string>().find("overlap_fraction = 0.7 beyond the limit 0.5"),
-                std::string::npos) << job.dump();
+                std::string::npos)
+          << job.dump();
     } else if (job_id == good->job_id) {
       EXPECT_EQ(job.at("status"), result.at("status"));
       EXPECT_EQ(job.at("Q"), result.at("Q"));
@@ -456,8 +467,8 @@ TEST_F(ServerFixture, ConcurrentOverlappingSubmissionsLoseAndDuplicateNothing) {
       httplib::Client c("127.0.0.1", m_port);
       c.set_read_timeout(30, 0);
       for (int i = 0; i < k_sweeps; ++i) {
-        const json body = {{"name", "t" + std::to_string(t)}, {"phi0", {0.85, 0.86}}, {"H", {100}},
-                           {"f", forces_of(t, i)}};
+        const json body = {
+            {"name", "t" + std::to_string(t)}, {"phi0", {0.85, 0.86}}, {"H", {100}}, {"f", forces_of(t, i)}};
         auto res = c.Post("/v1/sweeps", body.dump(), "application/json");
         if (!res || res->status != 201) {
           ++failures;
@@ -513,7 +524,8 @@ TEST(ServerProcess, SigtermStopsCleanly) {
   if (pid == 0) {
     ::dup2(out[1], 1);
     ::close(out[0]);
-    const std::string db = (dir / "db.sqlite").string(), data = (dir / "data").string(), token = (dir / "token").string();
+    const std::string db = (dir / "db.sqlite").string(), data = (dir / "data").string(),
+                      token = (dir / "token").string();
     ::execl(JAMFLOW_SERVER_EXE, JAMFLOW_SERVER_EXE, "--db", db.c_str(), "--data", data.c_str(), "--port", "0",
             "--token-file", token.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);

@@ -112,9 +112,10 @@ TEST(Identity, APhysicsVersionBumpRecomputesInsteadOfReusing) {
   previous.physics_version = k_physics_version - 1;
   {
     RawDatabase raw(path);
-    raw.exec("UPDATE jobs SET scene_json = " + quoted(canonical_text(previous)) + ", hash = " +
-             quoted(scene_hash(previous)) + ", family_hash = " + quoted(family_hash(previous)) +
-             ", physics_version = " + std::to_string(previous.physics_version) + " WHERE id = " + std::to_string(old_job));
+    raw.exec("UPDATE jobs SET scene_json = " + quoted(canonical_text(previous)) +
+             ", hash = " + quoted(scene_hash(previous)) + ", family_hash = " + quoted(family_hash(previous)) +
+             ", physics_version = " + std::to_string(previous.physics_version) +
+             " WHERE id = " + std::to_string(old_job));
     raw.exec("UPDATE results SET physics_version = " + std::to_string(previous.physics_version));
   }
   JobStore store = JobStore::open(path);
@@ -194,9 +195,11 @@ std::string read_text(const std::string& path) {
 TEST(Identity, ASchemaOneDatabaseMigratesWithEveryResultIntact) {
   TempDir dir;
   const std::string path = dir.file("queue.db");
-  const std::string jobs_sql = "SELECT id, hash, family_hash, scene_json, state, attempts, created_at FROM jobs ORDER BY id";
+  const std::string jobs_sql =
+      "SELECT id, hash, family_hash, scene_json, state, attempts, created_at FROM jobs ORDER BY id";
   const std::string results_sql = "SELECT job_id, kind, status, result_json, created_at FROM results ORDER BY job_id";
-  const std::string sweeps_sql = "SELECT id, name, request_json, priority, created_at, cancelled_at FROM sweeps ORDER BY id";
+  const std::string sweeps_sql =
+      "SELECT id, name, request_json, priority, created_at, cancelled_at FROM sweeps ORDER BY id";
   std::vector<std::vector<std::string>> jobs_before, results_before, sweeps_before, events_before, families_before;
   {
     RawDatabase raw(path);
@@ -243,7 +246,6 @@ TEST(Identity, ASchemaOneDatabaseMigratesWithEveryResultIntact) {
   EXPECT_EQ(again.reused, 0);
   EXPECT_EQ(store.get_job(again.job_ids[0])->job.physics_version, k_physics_version);
 }
-
 
 // Migration 4: an fc_search's rounds named their parent in their request ("fc_search_parent")
 // up to schema 3; the column parent_id is filled from it, for a parent that is an fc_search only,

@@ -6,8 +6,8 @@
 #include <sqlite3.h>
 
 #include <algorithm>
-#include <cstdio>
 #include <atomic>
+#include <cstdio>
 #include <memory>
 #include <thread>
 
@@ -27,10 +27,8 @@ int count_events(const JobDetail& detail, const std::string& to_state) {
 }
 
 std::string fake_result(const std::string& status, double relaxed_pressure = 0.05) {
-  nlohmann::json result = {{"status", status},
-                           {"particle_steps", 1000},
-                           {"Q", 0.5},
-                           {"relaxed", {{"plate_pressure", relaxed_pressure}}}};
+  nlohmann::json result = {
+      {"status", status}, {"particle_steps", 1000}, {"Q", 0.5}, {"relaxed", {{"plate_pressure", relaxed_pressure}}}};
   if (status == "unstable") result["reason"] = "step_displacement = 0.5 beyond the limit 0.25 at step 120 (produce)";
   return result.dump();
 }
@@ -312,14 +310,15 @@ TEST(JobStore, UnstableResultFailsAtOnceAndResubmitDoesNotRerunIt) {
 TEST(JobStore, ListSweepJobsShowsEveryStateWithReasonsAndFcSearchChildren) {
   TempDir dir;
   JobStore store = JobStore::open(dir.file("queue.db"));
-  const SubmitResult parent =
-      store.submit_sweep({"search", R"({"fc_search": {"rel_tol": 0.05}})", 0, 3, {tiny_scene(0.0, 7), tiny_scene(0.01, 7)}});
+  const SubmitResult parent = store.submit_sweep(
+      {"search", R"({"fc_search": {"rel_tol": 0.05}})", 0, 3, {tiny_scene(0.0, 7), tiny_scene(0.01, 7)}});
   SweepSubmission round{"search/fc_search", "{}", 0, 3, {tiny_scene(0.02, 7)}};
   round.parent_id = parent.sweep_id;
   const SubmitResult child = store.submit_sweep(round);
   const SubmitResult other = store.submit_sweep({"other", "{}", 0, 3, {tiny_scene(0.03, 7)}});
   // The store reads no request JSON: a request naming a parent there makes no child.
-  store.submit_sweep({"stray", "{\"fc_search_parent\": " + std::to_string(parent.sweep_id) + "}", 0, 3, {tiny_scene(0.04, 7)}});
+  store.submit_sweep(
+      {"stray", "{\"fc_search_parent\": " + std::to_string(parent.sweep_id) + "}", 0, 3, {tiny_scene(0.04, 7)}});
 
   // Right after the submit: everything queued, nothing failed, no result fields.
   auto rows = store.list_sweep_jobs(parent.sweep_id);
@@ -364,7 +363,8 @@ TEST(JobStore, ListSweepJobsShowsEveryStateWithReasonsAndFcSearchChildren) {
   EXPECT_EQ(rows[1].state, JobState::failed);
   EXPECT_EQ(rows[1].status, "unstable");
   EXPECT_EQ(rows[1].unstable_quantity, "step_displacement");
-  EXPECT_NE(rows[1].last_error.find("step_displacement = 0.5 beyond the limit"), std::string::npos) << rows[1].last_error;
+  EXPECT_NE(rows[1].last_error.find("step_displacement = 0.5 beyond the limit"), std::string::npos)
+      << rows[1].last_error;
   EXPECT_EQ(rows[2].state, JobState::running);
 
   const auto failed = store.list_sweep_jobs(parent.sweep_id, {JobState::failed});

@@ -51,9 +51,14 @@ class TempDir {
 // A scene small enough to run in milliseconds (24 disks); stop_time sets how long it runs
 // (about 40 us of wall time per unit).
 inline std::string tiny_scene(double f, int seed = 1, double stop_time = 20.0, double H = 6.0) {
-  nlohmann::json scene = {{"phi0", 0.8},   {"H", H},           {"L", 6},
-                          {"f", f},        {"seed", seed},     {"prep_time", 5},
-                          {"stop", {{"rule", "fixed"}, {"time", stop_time}}}, {"max_time", 1e6}};
+  nlohmann::json scene = {{"phi0", 0.8},
+                          {"H", H},
+                          {"L", 6},
+                          {"f", f},
+                          {"seed", seed},
+                          {"prep_time", 5},
+                          {"stop", {{"rule", "fixed"}, {"time", stop_time}}},
+                          {"max_time", 1e6}};
   return scene.dump();
 }
 
@@ -146,11 +151,13 @@ class ChildProcess {
   // The wait status once the process ended within timeout_s; nullopt if it still runs.
   std::optional<int> wait(double timeout_s) {
     if (m_status) return m_status;
-    wait_until([&] {
-      int status = 0;
-      if (::waitpid(m_pid, &status, WNOHANG) == m_pid) m_status = status;
-      return m_status.has_value();
-    }, timeout_s);
+    wait_until(
+        [&] {
+          int status = 0;
+          if (::waitpid(m_pid, &status, WNOHANG) == m_pid) m_status = status;
+          return m_status.has_value();
+        },
+        timeout_s);
     return m_status;
   }
   // True when it ended by exit(0) within timeout_s.

@@ -20,8 +20,8 @@ const std::vector<double> k_ladder = {0.0125, 0.025, 0.05, 0.1, 0.15, 0.2, 0.3, 
                                       0.6,    0.7,   0.8,  1.0, 1.2,  1.4, 1.7, 2.0};
 
 struct Climb {
-  double first_unstable = 0.0;    // smallest dt reported unstable (0 if none)
-  double first_wrong = 0.0;       // smallest dt whose result neither holds nor says unstable
+  double first_unstable = 0.0;  // smallest dt reported unstable (0 if none)
+  double first_wrong = 0.0;     // smallest dt whose result neither holds nor says unstable
 };
 
 // Runs the scene at every dt of the ladder. Up to the validator's bound every run must hold or

@@ -34,7 +34,8 @@ std::string run_accepted(const std::string& text, double balance_tolerance = 0.0
   const std::string status = stress::check_result(simulation, balance_tolerance);
   const nlohmann::json result = simulation.result();
   std::cout << text << "\n  -> " << status << " (" << result.at("stop_reason").get<std::string>() << "), N "
-            << result.at("N") << ", Q " << result.at("Q").dump() << ", plate_pressure " << result.at("plate_pressure").dump()
+            << result.at("N") << ", Q " << result.at("Q").dump() << ", plate_pressure "
+            << result.at("plate_pressure").dump()
             << (status == "unstable" ? ", " + result.at("reason").get<std::string>() : std::string()) << "\n";
   return status;
 }

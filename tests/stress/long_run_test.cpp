@@ -6,8 +6,8 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
-#include <string>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>

@@ -6,8 +6,8 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <random>
 #include <sstream>
@@ -27,9 +27,19 @@ namespace {
 using Fields = std::vector<std::pair<std::string, std::string>>;  // key, raw JSON text of the value
 
 Fields valid_fields() {
-  return {{"phi0", "0.85"}, {"H", "6"},           {"f", "0.001"},  {"L", "6"},         {"size_ratio", "1.4"},
-          {"eta", "1"},     {"dt", "0.05"},       {"seed", "7"},   {"prep_force", "0.01"}, {"prep_time", "5"},
-          {"stop", R"({"rule": "fixed", "time": 2})"}, {"max_time", "10"}, {"threads", "1"}};
+  return {{"phi0", "0.85"},
+          {"H", "6"},
+          {"f", "0.001"},
+          {"L", "6"},
+          {"size_ratio", "1.4"},
+          {"eta", "1"},
+          {"dt", "0.05"},
+          {"seed", "7"},
+          {"prep_force", "0.01"},
+          {"prep_time", "5"},
+          {"stop", R"({"rule": "fixed", "time": 2})"},
+          {"max_time", "10"},
+          {"threads", "1"}};
 }
 
 std::string join(const Fields& fields) {
@@ -45,18 +55,61 @@ class Fuzzer {
   explicit Fuzzer(std::uint64_t seed) : m_rng(seed) {}
 
   std::size_t below(std::size_t n) { return static_cast<std::size_t>(m_rng() % n); }
-  template <class T>
-  const T& pick(const std::vector<T>& options) { return options[below(options.size())]; }
+  template <class T> const T& pick(const std::vector<T>& options) { return options[below(options.size())]; }
 
   // A value that is wrong in type or range, or at the edge of what a double holds.
   std::string bad_value() {
-    static const std::vector<std::string> values = {
-        "NaN", "nan", "Infinity", "-Infinity", "inf", "1e400", "-1e400", "1e308", "-1e308", "4.9e-324",
-        "-0.0", "0", "-1", "-0.5", "1e-320", "18446744073709551615", "18446744073709551616",
-        "99999999999999999999999999", "-9223372036854775808", "9223372036854775807", "2147483648",
-        "\"0.85\"", "\"\"", "null", "true", "false", "[]", "[0.85]", "{}", R"({"value": 1})", "1.5", "3.0",
-        "0.2", "0.20000000000000001", "0.95", "0.9500000000001", "1e-4", "5", "4.999999999", "100000.5",
-        "1e15", "9007199254740993", "0x10", "01", "+1", ".5", "1.", "1e", "--1", "\"\\u0000\"", "\"\\ud800\""};
+    static const std::vector<std::string> values = {"NaN",
+                                                    "nan",
+                                                    "Infinity",
+                                                    "-Infinity",
+                                                    "inf",
+                                                    "1e400",
+                                                    "-1e400",
+                                                    "1e308",
+                                                    "-1e308",
+                                                    "4.9e-324",
+                                                    "-0.0",
+                                                    "0",
+                                                    "-1",
+                                                    "-0.5",
+                                                    "1e-320",
+                                                    "18446744073709551615",
+                                                    "18446744073709551616",
+                                                    "99999999999999999999999999",
+                                                    "-9223372036854775808",
+                                                    "9223372036854775807",
+                                                    "2147483648",
+                                                    "\"0.85\"",
+                                                    "\"\"",
+                                                    "null",
+                                                    "true",
+                                                    "false",
+                                                    "[]",
+                                                    "[0.85]",
+                                                    "{}",
+                                                    R"({"value": 1})",
+                                                    "1.5",
+                                                    "3.0",
+                                                    "0.2",
+                                                    "0.20000000000000001",
+                                                    "0.95",
+                                                    "0.9500000000001",
+                                                    "1e-4",
+                                                    "5",
+                                                    "4.999999999",
+                                                    "100000.5",
+                                                    "1e15",
+                                                    "9007199254740993",
+                                                    "0x10",
+                                                    "01",
+                                                    "+1",
+                                                    ".5",
+                                                    "1.",
+                                                    "1e",
+                                                    "--1",
+                                                    "\"\\u0000\"",
+                                                    "\"\\ud800\""};
     if (below(4) == 0) {  // a random number over many decades, either sign
       const double magnitude = std::pow(10.0, static_cast<double>(below(40)) - 20.0);
       const double x = (below(2) ? -1.0 : 1.0) * magnitude * (static_cast<double>(below(1000)) / 100.0);
@@ -69,8 +122,15 @@ class Fuzzer {
   }
 
   std::string invalid_utf8() {
-    static const std::vector<std::string> sequences = {"\xff", "\xfe\xff", "\xc0\xaf", "\xe0\x80\xaf", "\xed\xa0\x80",
-                                                       "\x80", "\xc3",     "\xf8\x88\x80\x80\x80", "\xf4\x90\x80\x80"};
+    static const std::vector<std::string> sequences = {"\xff",
+                                                       "\xfe\xff",
+                                                       "\xc0\xaf",
+                                                       "\xe0\x80\xaf",
+                                                       "\xed\xa0\x80",
+                                                       "\x80",
+                                                       "\xc3",
+                                                       "\xf8\x88\x80\x80\x80",
+                                                       "\xf4\x90\x80\x80"};
     return pick(sequences);
   }
 
@@ -90,9 +150,7 @@ class Fuzzer {
     const std::size_t strategy = below(11);
     switch (strategy) {
       case 0:  // one field gets a bad value
-      case 1:
-        pick_field(fields).second = bad_value();
-        break;
+      case 1: pick_field(fields).second = bad_value(); break;
       case 2: {  // several fields get bad values
         const std::size_t count = 2 + below(4);
         for (std::size_t k = 0; k < count; ++k) pick_field(fields).second = bad_value();
@@ -106,7 +164,8 @@ class Fuzzer {
         if (below(3) == 0) {
           fields.push_back({"stop", R"({"rule": "steady", "rel_tol": 0.01, "colour": "red"})"});
         } else if (below(2)) {
-          fields.push_back({pick(std::vector<std::string>{"colour", "PHI0", "phi0 ", "", "stop.rel_tol", "accuracy", "\\u00e9t\\u00e9"}),
+          fields.push_back({pick(std::vector<std::string>{"colour", "PHI0", "phi0 ", "", "stop.rel_tol", "accuracy",
+                                                          "\\u00e9t\\u00e9"}),
                             bad_value()});
         } else {
           fields.push_back(pick_field(fields));
@@ -142,12 +201,22 @@ class Fuzzer {
         return text;
       }
       case 8: {  // the stop rule in every wrong shape
-        static const std::vector<std::string> stops = {
-            R"({"rule": "steady", "rel_tol": 0})", R"({"rule": "steady", "rel_tol": 1e400})",
-            R"({"rule": "steady", "rel_tol": "0.1"})", R"({"rule": "fixed"})", R"({"rule": "fixed", "time": -1})",
-            R"({"rule": "fixed", "time": 0})", R"({"rule": 1})", R"({"rule": null})", R"({})", R"([])", R"("steady")",
-            R"({"rule": "steady", "time": 5})", R"({"rule": "fixed", "time": 1e9})", R"({"rule": "fixed", "time": 2, "rel_tol": 0.1})",
-            R"({"rule": "steady"})", R"({"rule": "STEADY"})"};
+        static const std::vector<std::string> stops = {R"({"rule": "steady", "rel_tol": 0})",
+                                                       R"({"rule": "steady", "rel_tol": 1e400})",
+                                                       R"({"rule": "steady", "rel_tol": "0.1"})",
+                                                       R"({"rule": "fixed"})",
+                                                       R"({"rule": "fixed", "time": -1})",
+                                                       R"({"rule": "fixed", "time": 0})",
+                                                       R"({"rule": 1})",
+                                                       R"({"rule": null})",
+                                                       R"({})",
+                                                       R"([])",
+                                                       R"("steady")",
+                                                       R"({"rule": "steady", "time": 5})",
+                                                       R"({"rule": "fixed", "time": 1e9})",
+                                                       R"({"rule": "fixed", "time": 2, "rel_tol": 0.1})",
+                                                       R"({"rule": "steady"})",
+                                                       R"({"rule": "STEADY"})"};
         pick_field(fields).second = bad_value();
         for (auto& field : fields) {
           if (field.first == "stop") field.second = pick(stops);
@@ -155,8 +224,8 @@ class Fuzzer {
         break;
       }
       case 9:  // not an object at all
-        return pick(std::vector<std::string>{"", " ", "null", "[]", "1", "\"scene\"", "[{\"phi0\": 0.85}]", "{", "}", "{}",
-                                             "{\"phi0\": 0.85, \"H\": 6, \"f\": 0}garbage", "\xef\xbb\xbf{}"});
+        return pick(std::vector<std::string>{"", " ", "null", "[]", "1", "\"scene\"", "[{\"phi0\": 0.85}]", "{", "}",
+                                             "{}", "{\"phi0\": 0.85, \"H\": 6, \"f\": 0}garbage", "\xef\xbb\xbf{}"});
       default: {  // plausible scenes with numbers near and across the limits, so that many are accepted
         auto number = [&](double lo, double hi) {
           std::ostringstream out;
@@ -164,10 +233,17 @@ class Fuzzer {
           out << lo + (hi - lo) * static_cast<double>(below(10001)) / 10000.0;
           return out.str();
         };
-        fields = {{"phi0", number(-0.05, 1.0)}, {"H", number(4.0, 12.0)}, {"f", number(-0.01, 0.05)},
-                  {"L", std::to_string(static_cast<int>(below(12)))}, {"size_ratio", number(0.9, 3.2)},
-                  {"eta", number(-0.5, 12.0)}, {"dt", number(0.0, 0.25)}, {"seed", std::to_string(below(100))},
-                  {"stop", R"({"rule": "fixed", "time": 1})"}, {"max_time", "2"}, {"prep_time", number(0.0, 3.0)}};
+        fields = {{"phi0", number(-0.05, 1.0)},
+                  {"H", number(4.0, 12.0)},
+                  {"f", number(-0.01, 0.05)},
+                  {"L", std::to_string(static_cast<int>(below(12)))},
+                  {"size_ratio", number(0.9, 3.2)},
+                  {"eta", number(-0.5, 12.0)},
+                  {"dt", number(0.0, 0.25)},
+                  {"seed", std::to_string(below(100))},
+                  {"stop", R"({"rule": "fixed", "time": 1})"},
+                  {"max_time", "2"},
+                  {"prep_time", number(0.0, 3.0)}};
         const std::size_t drops = below(3);
         for (std::size_t k = 0; k < drops && fields.size() > 3; ++k) {
           fields.erase(fields.begin() + 3 + static_cast<long>(below(fields.size() - 3)));
@@ -188,7 +264,8 @@ void expect_within_limits(const Scene& scene, const std::string& text) {
   EXPECT_TRUE(scene.phi0 > 0.0 && scene.phi0 <= SceneLimits::phi0_max) << text;
   EXPECT_TRUE(scene.H >= SceneLimits::H_min && scene.H <= SceneLimits::H_max) << text;
   EXPECT_TRUE(scene.f >= 0.0 && scene.f <= SceneLimits::f_max) << text;
-  EXPECT_TRUE(scene.L >= SceneLimits::L_min && scene.L <= SceneLimits::L_max && 2.0 * scene.size_ratio <= scene.L) << text;
+  EXPECT_TRUE(scene.L >= SceneLimits::L_min && scene.L <= SceneLimits::L_max && 2.0 * scene.size_ratio <= scene.L)
+      << text;
   EXPECT_TRUE(scene.dt > 0.0 && scene.dt <= SceneLimits::dt_max) << text;
   EXPECT_TRUE(scene.dt * scene.eta <= SceneLimits::dt_eta_max) << text;
   EXPECT_TRUE(scene.eta >= 0.0 && scene.eta <= SceneLimits::eta_max) << text;
@@ -243,7 +320,8 @@ TEST(SceneFuzz, ThousandDocumentsAreRefusedWithAMessageOrAccepted) {
     }
   }
   std::cout << accepted << " accepted (" << ran << " run), " << refused << " refused; refusals by field:";
-  for (const auto& [field, count] : refused_by_field) std::cout << " " << (field.empty() ? "(document)" : field) << " " << count;
+  for (const auto& [field, count] : refused_by_field)
+    std::cout << " " << (field.empty() ? "(document)" : field) << " " << count;
   std::cout << "\n";
   EXPECT_EQ(accepted + refused, 1000);
   EXPECT_GE(accepted, 20);

@@ -21,9 +21,12 @@ jamflow::store::JobInfo job_with(const json& scene, const json& result) {
 }
 
 TEST(JobPoints, AStoredResultGivesItsSideAndPressure) {
-  const json scene = {{"phi0", 0.85}, {"H", 50}, {"f", 4e-5}, {"seed", 9}, {"max_time", 3000},
-                      {"stop", {{"rule", "classify"}}}};
-  const json result = {{"status", "flowing"}, {"stop_reason", "classified"}, {"Q", 0.5}, {"production_time", 120.0},
+  const json scene = {{"phi0", 0.85}, {"H", 50},          {"f", 4e-5},
+                      {"seed", 9},    {"max_time", 3000}, {"stop", {{"rule", "classify"}}}};
+  const json result = {{"status", "flowing"},
+                       {"stop_reason", "classified"},
+                       {"Q", 0.5},
+                       {"production_time", 120.0},
                        {"relaxed", {{"plate_pressure", 0.0127}}}};
   const js::JobPoint p = js::to_point(job_with(scene, result));
   EXPECT_EQ(p.seed, 9u);

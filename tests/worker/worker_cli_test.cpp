@@ -40,7 +40,8 @@ class WorkerCli : public ::testing::Test {
   }
   // Runs the worker with stdout and stderr to files; returns the exit status.
   int worker(const std::string& arguments) {
-    const std::string command = std::string(JAMFLOW_WORKER) + " " + arguments + " >" + path("stdout") + " 2>" + path("stderr");
+    const std::string command =
+        std::string(JAMFLOW_WORKER) + " " + arguments + " >" + path("stdout") + " 2>" + path("stderr");
     const int status = std::system(command.c_str());
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   }
@@ -50,7 +51,8 @@ class WorkerCli : public ::testing::Test {
   fs::path m_dir;
 };
 
-constexpr const char* k_small = R"({"phi0": 0.85, "H": 10, "L": 10, "f": 2e-3, "seed": 4, "prep_time": 50, "stop": {"rule": "fixed", "time": 400}})";
+constexpr const char* k_small =
+    R"({"phi0": 0.85, "H": 10, "L": 10, "f": 2e-3, "seed": 4, "prep_time": 50, "stop": {"rule": "fixed", "time": 400}})";
 
 nlohmann::json without_wall_clock(nlohmann::json result) {
   result.erase("wall_seconds");
@@ -63,7 +65,9 @@ TEST_F(WorkerCli, RunsASceneAndPrintsItsResult) {
   const auto result = nlohmann::json::parse(out());
   EXPECT_EQ(result.at("status"), "flowing");
   EXPECT_EQ(result.at("N").get<int>() % 2, 0);
-  EXPECT_EQ(worker("run " + file("scene.json", k_small) + " --out " + path("result.json") + " --snapshot " + path("final.xyz")), 0);
+  EXPECT_EQ(worker("run " + file("scene.json", k_small) + " --out " + path("result.json") + " --snapshot " +
+                   path("final.xyz")),
+            0);
   EXPECT_EQ(without_wall_clock(nlohmann::json::parse(slurp(path("result.json")))), without_wall_clock(result));
   std::istringstream xyz(slurp(path("final.xyz")));
   int atoms = 0;
@@ -104,7 +108,8 @@ TEST_F(WorkerCli, AScenePastTheMemoryLimitExitsTwoNamingTheField) {
 }
 
 TEST_F(WorkerCli, UnstableRunExitsThreeWithItsReason) {
-  EXPECT_EQ(worker("run " + file("wild.json", R"({"phi0": 0.9, "H": 6, "L": 6, "f": 10, "dt": 0.2, "prep_time": 0})")), 3);
+  EXPECT_EQ(worker("run " + file("wild.json", R"({"phi0": 0.9, "H": 6, "L": 6, "f": 10, "dt": 0.2, "prep_time": 0})")),
+            3);
   const auto result = nlohmann::json::parse(out());
   EXPECT_EQ(result.at("status"), "unstable");
   EXPECT_NE(err().find("unstable"), std::string::npos);
@@ -129,7 +134,8 @@ TEST_F(WorkerCli, SigtermCheckpointsAndTheResumedRunIsBitIdentical) {
   if (WEXITSTATUS(status) == 0) GTEST_SKIP() << "the run finished before the signal; machine too fast for this test";
   EXPECT_EQ(WEXITSTATUS(status), 5);
   ASSERT_TRUE(fs::exists(path("run.ckpt")));
-  EXPECT_EQ(worker("run " + scene + " --checkpoint " + path("run.ckpt") + " --out " + path("resumed.json")), 0) << err();
+  EXPECT_EQ(worker("run " + scene + " --checkpoint " + path("run.ckpt") + " --out " + path("resumed.json")), 0)
+      << err();
   EXPECT_NE(err().find("resumed from checkpoint"), std::string::npos) << err();
   EXPECT_EQ(without_wall_clock(nlohmann::json::parse(slurp(path("resumed.json")))),
             without_wall_clock(nlohmann::json::parse(slurp(path("reference.json")))));
@@ -145,7 +151,9 @@ TEST_F(WorkerCli, DamagedCheckpointIsRefused) {
 
 TEST_F(WorkerCli, ExportsXyzAndLammpsData) {
   const std::string scene = file("scene.json", k_small);
-  EXPECT_EQ(worker("export " + scene + " --stage relaxed --xyz " + path("s.xyz") + " --lammps-data " + path("s.data")), 0) << err();
+  EXPECT_EQ(worker("export " + scene + " --stage relaxed --xyz " + path("s.xyz") + " --lammps-data " + path("s.data")),
+            0)
+      << err();
   const std::string data = slurp(path("s.data"));
   EXPECT_NE(data.find("3 atom types"), std::string::npos);
   EXPECT_NE(data.find("Atoms # sphere"), std::string::npos);

@@ -8,8 +8,8 @@
 #include <map>
 #include <memory>
 #include <regex>
-#include <sstream>
 #include <set>
+#include <sstream>
 
 #include "jamflow/scene.hpp"
 #include "jamflow/store/job_store.hpp"
@@ -38,7 +38,7 @@ class WorkerTest : public ::testing::Test {
   std::string log_text() const { return read_text(log()); }
 
   std::unique_ptr<Process> start_worker(int procs, std::vector<std::string> extra = {}) {
-    std::vector<std::string> args = {"work", "--db", db(), "--data", data(), "--procs", std::to_string(procs),
+    std::vector<std::string> args = {"work",           "--db", db(), "--data", data(), "--procs", std::to_string(procs),
                                      "--poll-seconds", "0.05"};
     args.insert(args.end(), extra.begin(), extra.end());
     return std::make_unique<Process>(args, log());
@@ -141,11 +141,14 @@ TEST_F(WorkerTest, KillNineMidJobResumesFromCheckpointBitIdentical) {
       start_worker(2, {"--idle-exit", "--lease-seconds", "1.5", "--checkpoint-every", "0.3"});
 
   const std::string checkpoint = checkpoint_of(store.get_job(job_id)->job);
-  ASSERT_TRUE(wait_until([&] {
-    const JobInfo job = store.get_job(job_id)->job;
-    return job.state == JobState::running && std::filesystem::exists(checkpoint) &&
-           nlohmann::json::parse(job.progress_json).value("production_time", 0.0) > 0.0;
-  }, 20.0)) << log_text();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const JobInfo job = store.get_job(job_id)->job;
+        return job.state == JobState::running && std::filesystem::exists(checkpoint) &&
+               nlohmann::json::parse(job.progress_json).value("production_time", 0.0) > 0.0;
+      },
+      20.0))
+      << log_text();
   const JobInfo running = store.get_job(job_id)->job;
   const std::optional<pid_t> victim = owner_pid(store, running);
   ASSERT_TRUE(victim);
@@ -207,10 +210,13 @@ TEST_F(WorkerTest, SigtermReleasesAtOnceWithoutCountingAnAttempt) {
   JobStore store = JobStore::open(db());
   const std::int64_t job_id = store.submit_sweep({"term", "{}", 0, 3, {scene}}).job_ids[0];
   std::unique_ptr<Process> worker = start_worker(1, {"--lease-seconds", "2"});
-  ASSERT_TRUE(wait_until([&] {
-    const JobInfo job = store.get_job(job_id)->job;
-    return job.state == JobState::running && nlohmann::json::parse(job.progress_json).value("steps", 0) > 0;
-  }, 20.0)) << log_text();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const JobInfo job = store.get_job(job_id)->job;
+        return job.state == JobState::running && nlohmann::json::parse(job.progress_json).value("steps", 0) > 0;
+      },
+      20.0))
+      << log_text();
 
   const auto signalled = std::chrono::steady_clock::now();
   worker->signal(SIGTERM);
@@ -278,10 +284,13 @@ TEST_F(WorkerTest, StaleWorkerProcessCannotWriteItsResult) {
   JobStore store = JobStore::open(db());
   const std::int64_t job_id = store.submit_sweep({"stale", "{}", 0, 3, {scene}}).job_ids[0];
   std::unique_ptr<Process> stale = start_worker(1, {"--lease-seconds", "1", "--checkpoint-every", "0.2"});
-  ASSERT_TRUE(wait_until([&] {
-    const JobInfo job = store.get_job(job_id)->job;
-    return job.state == JobState::running && nlohmann::json::parse(job.progress_json).value("steps", 0) > 0;
-  }, 20.0)) << log_text();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const JobInfo job = store.get_job(job_id)->job;
+        return job.state == JobState::running && nlohmann::json::parse(job.progress_json).value("steps", 0) > 0;
+      },
+      20.0))
+      << log_text();
   const JobInfo first = store.get_job(job_id)->job;
   const pid_t frozen = *owner_pid(store, first);
   // Freeze it just after a heartbeat committed, so it holds no SQLite lock while stopped.
@@ -434,8 +443,7 @@ TEST_F(WorkerTest, UnwritableDataFolderReleasesJobsWithoutSpendingAttempts) {
 // a non-empty directory, so every rename onto it fails: the run goes on and completes.
 TEST_F(WorkerTest, FailedPeriodicCheckpointIsLoggedAndTheRunGoesOn) {
   JobStore store = JobStore::open(db());
-  const std::int64_t job_id =
-      store.submit_sweep({"checkpoint", "{}", 0, 3, {tiny_scene(0.01, 23, 5000.0)}}).job_ids[0];
+  const std::int64_t job_id = store.submit_sweep({"checkpoint", "{}", 0, 3, {tiny_scene(0.01, 23, 5000.0)}}).job_ids[0];
   const std::string blocked = checkpoint_of(store.get_job(job_id)->job);
   std::filesystem::create_directories(blocked);
   testing::write_text(blocked + "/keep", "the checkpoint path is a directory\n");

@@ -42,8 +42,7 @@ class ConnectionPool {
 
   ConnectionPool(std::string url, HttpQueueOptions options) : m_url(std::move(url)), m_options(options) {}
 
-  template <class Request>
-  httplib::Result send(Request request) {
+  template <class Request> httplib::Result send(Request request) {
     std::unique_ptr<httplib::Client> client = take();
     httplib::Result result = request(*client);
     if (result && m_options.keep_alive) give_back(std::move(client));
@@ -111,15 +110,19 @@ class HttpQueue final : public JobQueue {
     const json body = post("/v1/leases/claim", {{"worker_id", worker_id}, {"lease_seconds", lease_seconds}});
     const json& lease = body.at("lease");
     if (lease.is_null()) return std::nullopt;
-    return JobLease{lease.at("job_id").get<std::int64_t>(), lease.at("token").get<std::string>(),
-                    lease.at("expires_at").get<double>(),   lease.at("hash").get<std::string>(),
-                    lease.at("family_hash").get<std::string>(), lease.at("scene").dump(),
-                    lease.at("attempt").get<int>(),         lease.value("max_attempts", 0)};
+    return JobLease{lease.at("job_id").get<std::int64_t>(),
+                    lease.at("token").get<std::string>(),
+                    lease.at("expires_at").get<double>(),
+                    lease.at("hash").get<std::string>(),
+                    lease.at("family_hash").get<std::string>(),
+                    lease.at("scene").dump(),
+                    lease.at("attempt").get<int>(),
+                    lease.value("max_attempts", 0)};
   }
   LeaseVerdict heartbeat(const JobLease& lease, const std::string& progress_json, double lease_seconds) override {
-    const auto body = fenced(lease, "heartbeat",
-                             {{"token", lease.token}, {"progress", json::parse(progress_json)},
-                              {"lease_seconds", lease_seconds}});
+    const auto body =
+        fenced(lease, "heartbeat",
+               {{"token", lease.token}, {"progress", json::parse(progress_json)}, {"lease_seconds", lease_seconds}});
     if (!body) return LeaseVerdict::lease_lost;
     return body->at("verdict") == "cancelled" ? LeaseVerdict::cancelled : LeaseVerdict::proceed;
   }
@@ -136,9 +139,7 @@ class HttpQueue final : public JobQueue {
     return written(fenced(lease, "note", {{"token", lease.token}, {"reason", reason}}));
   }
 
-  std::optional<Bytes> fetch_checkpoint(const JobLease& lease) override {
-    return download(checkpoint_route(lease));
-  }
+  std::optional<Bytes> fetch_checkpoint(const JobLease& lease) override { return download(checkpoint_route(lease)); }
   void store_checkpoint(const JobLease& lease, const Bytes& bytes) override {
     const std::string route = checkpoint_route(lease);
     const httplib::Result result = upload(route, bytes);
@@ -152,9 +153,9 @@ class HttpQueue final : public JobQueue {
   }
 
   PreparationTurn claim_preparation(const JobLease& lease, std::int64_t worker_id, double lock_seconds) override {
-    const json body = post("/v1/leases/families/" + lease.family_hash + "/claim",
-                           {{"job_id", lease.job_id}, {"token", lease.token}, {"worker_id", worker_id},
-                            {"lock_seconds", lock_seconds}});
+    const json body = post(
+        "/v1/leases/families/" + lease.family_hash + "/claim",
+        {{"job_id", lease.job_id}, {"token", lease.token}, {"worker_id", worker_id}, {"lock_seconds", lock_seconds}});
     const std::string turn = body.at("turn").get<std::string>();
     if (turn == "ready") return PreparationTurn::ready;
     if (turn == "yours") return PreparationTurn::yours;
@@ -165,8 +166,8 @@ class HttpQueue final : public JobQueue {
   }
   void store_prepared(const JobLease& lease, std::int64_t worker_id, const Bytes& bytes,
                       std::int64_t preparation_particle_steps) override {
-    const std::string route = "/v1/leases/families/" + lease.family_hash + "/prepared?job_id=" +
-                              std::to_string(lease.job_id) + "&token=" + lease.token +
+    const std::string route = "/v1/leases/families/" + lease.family_hash +
+                              "/prepared?job_id=" + std::to_string(lease.job_id) + "&token=" + lease.token +
                               "&worker_id=" + std::to_string(worker_id) +
                               "&particle_steps=" + std::to_string(preparation_particle_steps);
     const httplib::Result result = upload(route, bytes);
@@ -183,10 +184,7 @@ class HttpQueue final : public JobQueue {
 
  private:
   // One request on a pooled connection (see ConnectionPool).
-  template <class Request>
-  httplib::Result request(Request send) const {
-    return m_connections.send(send);
-  }
+  template <class Request> httplib::Result request(Request send) const { return m_connections.send(send); }
   httplib::Headers headers() const {
     httplib::Headers h;
     if (!m_token.empty()) h.emplace("Authorization", "Bearer " + m_token);
@@ -214,8 +212,8 @@ class HttpQueue final : public JobQueue {
     }
   }
   json post(const std::string& route, const json& body) const {
-    const httplib::Result result = request(
-        [&](httplib::Client& c) { return c.Post(route.c_str(), headers(), body.dump(), "application/json"); });
+    const httplib::Result result =
+        request([&](httplib::Client& c) { return c.Post(route.c_str(), headers(), body.dump(), "application/json"); });
     checked(result, "POST " + route);
     if (result->status == 409) throw std::runtime_error("POST " + route + ": " + error_text(result));
     return parse(result);
@@ -223,8 +221,8 @@ class HttpQueue final : public JobQueue {
   // A fenced write: the body, or nullopt when the token lost the job (409).
   std::optional<json> fenced(const JobLease& lease, const char* verb, const json& body) const {
     const std::string route = "/v1/leases/" + std::to_string(lease.job_id) + "/" + verb;
-    const httplib::Result result = request(
-        [&](httplib::Client& c) { return c.Post(route.c_str(), headers(), body.dump(), "application/json"); });
+    const httplib::Result result =
+        request([&](httplib::Client& c) { return c.Post(route.c_str(), headers(), body.dump(), "application/json"); });
     checked(result, "POST " + route);
     if (result->status == 409) return std::nullopt;
     return parse(result);

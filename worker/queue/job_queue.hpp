@@ -43,7 +43,7 @@ class QueueGone : public std::runtime_error {
 // What a claim hands the worker.
 struct JobLease {
   std::int64_t job_id = 0;
-  std::string token;  // fences every later write about this job
+  std::string token;        // fences every later write about this job
   double expires_at = 0.0;  // wall-clock seconds since the epoch
   std::string hash;         // the job's scene hash
   std::string family_hash;  // jobs sharing one preparation

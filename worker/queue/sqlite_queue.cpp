@@ -29,8 +29,7 @@ WriteVerdict verdict_of(store::WriteOutcome outcome) {
 }
 
 // Runs a store call; a busy database is the queue being unavailable for now.
-template <class Call>
-auto retryable(Call call) -> decltype(call()) {
+template <class Call> auto retryable(Call call) -> decltype(call()) {
   try {
     return call();
   } catch (const StoreError& error) {
@@ -76,8 +75,8 @@ class SqliteQueue final : public JobQueue {
     if (auto changed = m_identity.changed()) throw QueueGone(*changed);
     const std::optional<store::Lease> lease = retryable([&] { return m_store.claim(worker_id, lease_seconds); });
     if (!lease) return std::nullopt;
-    return JobLease{lease->job_id, lease->token, lease->expires_at, lease->hash,
-                    lease->family_hash, lease->scene_json, lease->attempt, lease->max_attempts};
+    return JobLease{lease->job_id,      lease->token,      lease->expires_at, lease->hash,
+                    lease->family_hash, lease->scene_json, lease->attempt,    lease->max_attempts};
   }
   LeaseVerdict heartbeat(const JobLease& lease, const std::string& progress_json, double lease_seconds) override {
     return verdict_of(
@@ -122,8 +121,7 @@ class SqliteQueue final : public JobQueue {
                       std::int64_t preparation_particle_steps) override {
     const std::string path = prepared_path(lease);
     write_file_atomically(path, bytes);
-    retryable(
-        [&] { m_store.finish_preparation(lease.family_hash, worker_id, path, preparation_particle_steps); });
+    retryable([&] { m_store.finish_preparation(lease.family_hash, worker_id, path, preparation_particle_steps); });
   }
   void abandon_preparation(const JobLease& lease, std::int64_t worker_id) override {
     retryable([&] { m_store.abandon_preparation(lease.family_hash, worker_id); });

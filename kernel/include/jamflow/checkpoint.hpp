@@ -26,8 +26,7 @@ class CheckpointError : public std::runtime_error {
 // Appends values to a payload.
 class CheckpointWriter {
  public:
-  template <class T>
-  void field(const T& value) {
+  template <class T> void field(const T& value) {
     if constexpr (std::is_arithmetic_v<T> || std::is_enum_v<T>) {
       const auto* bytes = reinterpret_cast<const unsigned char*>(&value);
       m_payload.insert(m_payload.end(), bytes, bytes + sizeof(T));
@@ -55,8 +54,7 @@ class CheckpointReader {
   // CheckpointError naming the defect.
   explicit CheckpointReader(const std::vector<unsigned char>& framed);
 
-  template <class T>
-  void field(T& value) {
+  template <class T> void field(T& value) {
     if constexpr (std::is_arithmetic_v<T> || std::is_enum_v<T>) {
       take(&value, sizeof(T));
     } else if constexpr (std::is_same_v<T, std::string>) {

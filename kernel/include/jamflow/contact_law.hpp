@@ -15,9 +15,7 @@ struct LinearSpringDashpot {
   double eta = 1.0;
 
   // Normal force magnitude along n_ij on particle i (positive pushes i away from j).
-  double normal_force(double overlap, double normal_velocity) const {
-    return -(k * overlap + eta * normal_velocity);
-  }
+  double normal_force(double overlap, double normal_velocity) const { return -(k * overlap + eta * normal_velocity); }
   // Elastic energy of a contact, k u^2 / 2 (the dashpot stores none).
   double energy(double overlap) const { return 0.5 * k * overlap * overlap; }
 };

@@ -55,8 +55,7 @@ void for_each_plate_contact(const State& state, const VerletList& list, PlateVis
 // (dx, dz point from j to i), then for_each_plate_contact. This and the step kernels' force
 // pass are the places that decide what touches what (the same test, r < d_ij and r > 0).
 template <class PairVisit, class PlateVisit>
-void for_each_contact(const State& state, const VerletList& list, PairVisit&& visit_pair,
-                      PlateVisit&& visit_plate) {
+void for_each_contact(const State& state, const VerletList& list, PairVisit&& visit_pair, PlateVisit&& visit_plate) {
   const Channel& channel = state.channel;
   const auto& first = list.pair_first();
   const auto& second = list.pair_second();
@@ -94,8 +93,8 @@ PlateTally compute_forces_and_kick(State& state, const VerletList& list, const L
 // that does not touch), so the pairs cost the observer no second force evaluation; the plate
 // contacts, a few per disk near a plate, are evaluated again by `law`.
 template <class Observer = NoObserver>
-PlateTally compute_forces(State& state, const VerletList& list, const LinearSpringDashpot& law,
-                          double body_force, Observer&& observer = Observer{}) {
+PlateTally compute_forces(State& state, const VerletList& list, const LinearSpringDashpot& law, double body_force,
+                          Observer&& observer = Observer{}) {
   const PlateTally tally = compute_contact_forces(state, list, law, body_force);
   if constexpr (std::decay_t<Observer>::k_active) {
     const double* pair_forces = list.pair_force_records();
@@ -110,13 +109,13 @@ PlateTally compute_forces(State& state, const VerletList& list, const LinearSpri
       const double dx = state.channel.minimum_image_x(state.x[i] - state.x[j]);
       observer.pair(i, j, dx, state.z[i] - state.z[j], force_x, force_z);
     }
-    for_each_plate_contact(state, list, [&](std::uint32_t i, long plate, bool top, double dx, double dz, double r,
-                                            double contact) {
-      const double nx = dx / r;
-      const double nz = dz / r;
-      const double magnitude = law.normal_force(r - contact, state.vx[i] * nx + state.vz[i] * nz);
-      observer.plate(i, plate, top, dx, dz, magnitude * nx, magnitude * nz);
-    });
+    for_each_plate_contact(
+        state, list, [&](std::uint32_t i, long plate, bool top, double dx, double dz, double r, double contact) {
+          const double nx = dx / r;
+          const double nz = dz / r;
+          const double magnitude = law.normal_force(r - contact, state.vx[i] * nx + state.vz[i] * nz);
+          observer.plate(i, plate, top, dx, dz, magnitude * nx, magnitude * nz);
+        });
   }
   return tally;
 }

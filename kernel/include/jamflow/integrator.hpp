@@ -20,8 +20,8 @@ void integrate_step_two(State& state, double dt, int threads = 1);
 // its build no longer prove it complete (rows_need_rebuild: motion common to a row of cells,
 // such as a rigid plug's, does not count). Runs on list.threads() threads, with the same result on any number.
 template <class Observer = NoObserver>
-PlateTally velocity_verlet_step(State& state, VerletList& list, const LinearSpringDashpot& law,
-                                double body_force, double dt, Observer&& observer = Observer{}) {
+PlateTally velocity_verlet_step(State& state, VerletList& list, const LinearSpringDashpot& law, double body_force,
+                                double dt, Observer&& observer = Observer{}) {
   if constexpr (!std::decay_t<Observer>::k_active) {
     // The first half-step writes the force pass's disk records too, unless a rebuild (which
     // permutes the disks) follows it; observers need v(n+1/2), so they take the unfused path.

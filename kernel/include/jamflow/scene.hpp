@@ -38,7 +38,7 @@ struct StopRule {
   // default: a window whose plates do not yet carry the body force to 1% is not steady
   // (docs/accuracy.md, "Force balance of the steady rule").
   double balance_tol = 0.01;
-  double time = 0.0;      // fixed: production time to run
+  double time = 0.0;  // fixed: production time to run
   // classify: the settled sides that end the run. false: either ("above" or "below"); true:
   // only "below" (stop.stop_on "below"): an "above" verdict is recorded (the result's
   // classification) and the run goes on to the steady rule, as a steady-rule run of the same

@@ -64,7 +64,7 @@ using ProgressHook = std::function<bool(const Progress&)>;
 
 // Numerical-safety limits: a run crossing one stops at once and is reported unstable.
 struct StabilityLimits {
-  static constexpr double max_overlap_fraction = 0.5;  // (d_ij - r_ij) / d_ij
+  static constexpr double max_overlap_fraction = 0.5;    // (d_ij - r_ij) / d_ij
   static constexpr double max_step_displacement = 0.25;  // |v| dt, in d0
   static constexpr double max_plate_escape = 1.0;        // |z| - H/2, in d0
 };

@@ -125,8 +125,7 @@ FcCollapse fc_collapse(const std::vector<FcInput>& inputs, const CriticalFractio
   return out;
 }
 
-FluxCollapse flux_collapse(const std::vector<FluxSeriesInput>& inputs, const CriticalFraction& phi_c,
-                           double eps_max) {
+FluxCollapse flux_collapse(const std::vector<FluxSeriesInput>& inputs, const CriticalFraction& phi_c, double eps_max) {
   FluxCollapse out;
   out.onset.eps_max = eps_max;
   std::vector<Series> series;
@@ -157,8 +156,9 @@ FluxCollapse flux_collapse(const std::vector<FluxSeriesInput>& inputs, const Cri
 
   out.onset.points_used = static_cast<int>(onset.size());
   if (onset.size() < 2) {
-    out.onset.reason = "the onset fit needs at least 2 flowing points with 0 < (f - f_c)/f_c <= " +
-                       std::to_string(eps_max) + ", got " + std::to_string(onset.size());
+    out.onset.reason =
+        "the onset fit needs at least 2 flowing points with 0 < (f - f_c)/f_c <= " + std::to_string(eps_max) +
+        ", got " + std::to_string(onset.size());
     return out;
   }
   const auto n = static_cast<Eigen::Index>(onset.size());

@@ -198,13 +198,14 @@ ContinuumFit fit_continuum(const ContinuumFitInput& input) {
     const ResidualFn rheology_only = [&](const Eigen::Vector3d& t) {
       const ContinuumParams p = with_theta(fixed, t);
       Eigen::VectorXd r(static_cast<Eigen::Index>(rheology.size()));
-      for (std::size_t i = 0; i < rheology.size(); ++i) r(static_cast<Eigen::Index>(i)) = mu_model(p, rheology[i].I) - rheology[i].mu;
+      for (std::size_t i = 0; i < rheology.size(); ++i)
+        r(static_cast<Eigen::Index>(i)) = mu_model(p, rheology[i].I) - rheology[i].mu;
       return r;
     };
     double best = std::numeric_limits<double>::infinity();
     for (double I0 : {0.03, 0.3, 3.0}) {
-      const auto lm = levenberg_marquardt(rheology_only, Eigen::Vector3d(std::log(mu_s0), std::log(mu_20 - mu_s0), std::log(I0)),
-                                          input.max_iterations);
+      const auto lm = levenberg_marquardt(
+          rheology_only, Eigen::Vector3d(std::log(mu_s0), std::log(mu_20 - mu_s0), std::log(I0)), input.max_iterations);
       best = std::min(best, lm.cost);
     }
     fit.delta_mu = std::max(1e-3, std::sqrt(best / static_cast<double>(rheology.size())));
@@ -227,8 +228,8 @@ ContinuumFit fit_continuum(const ContinuumFitInput& input) {
   LmResult best;
   bool have_converged = false;
   for (double I0 : {0.03, 0.3, 3.0}) {
-    const auto lm = levenberg_marquardt(residuals, Eigen::Vector3d(std::log(mu_s0), std::log(mu_20 - mu_s0), std::log(I0)),
-                                        input.max_iterations);
+    const auto lm = levenberg_marquardt(
+        residuals, Eigen::Vector3d(std::log(mu_s0), std::log(mu_20 - mu_s0), std::log(I0)), input.max_iterations);
     const bool better = (lm.converged && !have_converged) || (lm.converged == have_converged && lm.cost < best.cost);
     if (better) {
       best = lm;

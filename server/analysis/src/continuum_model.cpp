@@ -238,8 +238,8 @@ ContinuumSolution solve_continuum(const ContinuumParams& p, const ContinuumChann
   if (p.dilatancy == 0.0) {
     layer = integrate_layer(p, Pi0, c.phi0, c.H, f, c.phi0, steps);
     if (!layer.valid) {
-      s.reason = "no steady flow at f = " + text(f) + ": " + layer.why + " (uniform phi: f must be below f_c mu_2/mu_s = " +
-                 text(s.f_c * p.mu_2 / p.mu_s) + ")";
+      s.reason = "no steady flow at f = " + text(f) + ": " + layer.why +
+                 " (uniform phi: f must be below f_c mu_2/mu_s = " + text(s.f_c * p.mu_2 / p.mu_s) + ")";
       return s;
     }
   } else {
@@ -253,8 +253,10 @@ ContinuumSolution solve_continuum(const ContinuumParams& p, const ContinuumChann
     for (int k = 1; k <= 60 && !bracketed; ++k) {
       hi = c.phi0 + (1.0 - c.phi0) * (1.0 - std::ldexp(1.0, -k));
       top = integrate_layer(p, Pi0, c.phi0, c.H, f, hi, steps);
-      if (excess(top) > 0.0) bracketed = true;
-      else lo = hi;
+      if (excess(top) > 0.0)
+        bracketed = true;
+      else
+        lo = hi;
     }
     if (!bracketed) {
       s.reason = "no steady flow at f = " + text(f) + ": no plug packing phi_S < 1 keeps mu below mu_2 with mean phi0";
@@ -325,7 +327,7 @@ ContinuumAsymptotics continuum_asymptotics(const ContinuumParams& p, const Conti
   a.alpha = p.mu_s * p.I_0 * c.phi0 * std::sqrt(p.rho_s * p.B) / (4.0 * (p.mu_2 - p.mu_s) * p.d);
   a.beta = p.rho_s * c.phi0 / (2.0 * p.mu_s * p.B);
   if (a.eps <= 0.0) return a;
-  a.fluid_width = 0.5 * c.H * a.eps;  // Eq:le
+  a.fluid_width = 0.5 * c.H * a.eps;                                                                         // Eq:le
   const double U_tilde = p.mu_s * p.I_0 * std::sqrt(Pi0 / p.rho_s) * c.H / (4.0 * (p.mu_2 - p.mu_s) * p.d);  // Eq:umaxe
   a.U_M = U_tilde * a.eps * a.eps;
   a.Q = p.rho_s * c.phi0 * c.H * a.U_M;  // Eq:Qe
@@ -337,7 +339,7 @@ double asymptotic_velocity(const ContinuumAsymptotics& a, double H, double z) {
   if (az >= 0.5 * H) return 0.0;
   if (a.fluid_width <= 0.0 || az <= 0.5 * H - a.fluid_width) return a.U_M;
   const double zeta = (az - 0.5 * H + a.fluid_width) / a.fluid_width;  // Eq:zeta
-  return a.U_M * std::abs(1.0 - zeta * zeta);                           // Eq:ue
+  return a.U_M * std::abs(1.0 - zeta * zeta);                          // Eq:ue
 }
 
 }  // namespace jamflow::analysis

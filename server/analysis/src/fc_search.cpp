@@ -26,13 +26,16 @@ double continuum_fc(double mu_s, double Pi, double phi0, double H) {
 
 void validate(const FcSearchOptions& o) {
   auto refuse = [](const std::string& message) { throw std::invalid_argument(message); };
-  if (!(o.rel_tol >= 1e-4 && o.rel_tol <= 1.0)) refuse("fc_search.rel_tol must be in [0.0001, 1], got " + std::to_string(o.rel_tol));
+  if (!(o.rel_tol >= 1e-4 && o.rel_tol <= 1.0))
+    refuse("fc_search.rel_tol must be in [0.0001, 1], got " + std::to_string(o.rel_tol));
   if (!(o.bracket_factor > 1.0 && o.bracket_factor <= 100.0)) {
     refuse("fc_search.bracket_factor must be in (1, 100], got " + std::to_string(o.bracket_factor));
   }
   if (!(o.f_min > 0.0)) refuse("fc_search.f_min must be > 0, got " + std::to_string(o.f_min));
-  if (!(o.f_max > o.f_min && o.f_max <= 10.0)) refuse("fc_search.f_max must be in (f_min, 10], got " + std::to_string(o.f_max));
-  if (!(o.max_jobs >= 2 && o.max_jobs <= 1000)) refuse("fc_search.max_jobs must be in [2, 1000], got " + std::to_string(o.max_jobs));
+  if (!(o.f_max > o.f_min && o.f_max <= 10.0))
+    refuse("fc_search.f_max must be in (f_min, 10], got " + std::to_string(o.f_max));
+  if (!(o.max_jobs >= 2 && o.max_jobs <= 1000))
+    refuse("fc_search.max_jobs must be in [2, 1000], got " + std::to_string(o.max_jobs));
 }
 
 namespace {
@@ -182,7 +185,8 @@ std::optional<double> interpolated_force(const FcSearchOptions& options, double 
 FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_estimate,
                             const std::vector<FluxPoint>& points, int forces, const OnsetExtrapolation* onset) {
   validate(options);
-  if (forces < 1 || forces > 64) throw std::invalid_argument("forces per round must be in [1, 64], got " + std::to_string(forces));
+  if (forces < 1 || forces > 64)
+    throw std::invalid_argument("forces per round must be in [1, 64], got " + std::to_string(forces));
   std::vector<FluxPoint> forced;
   for (const auto& p : points) {
     if (p.f > 0.0) forced.push_back(p);
@@ -252,7 +256,7 @@ FcSearchStep fc_search_step(const FcSearchOptions& options, double H, double f_e
       const double f = clamp(top * std::pow(options.bracket_factor, k));
       if (step.next_f.empty() || f > step.next_f.back()) step.next_f.push_back(f);
     }
-  } else {  // all_above
+  } else {                                  // all_above
     const double bottom = *crossing.above;  // the smallest force tried, already flowing
     step.f_c = bottom;
     if (bottom <= options.f_min) return fail("still flowing at f_min = " + std::to_string(options.f_min));

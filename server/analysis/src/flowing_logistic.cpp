@@ -107,8 +107,8 @@ FlowingLogisticFit fit_flowing_logistic(const std::vector<SideSample>& samples) 
     return out;
   }
   if (out.flowing == 0 || out.flowing == out.runs) {
-    out.reason = "every run " + std::string(out.flowing == 0 ? "stays below" : "flows above") +
-                 " Q_th: no crossing to fit";
+    out.reason =
+        "every run " + std::string(out.flowing == 0 ? "stays below" : "flows above") + " Q_th: no crossing to fit";
     return out;
   }
   const auto [lowest, highest] =

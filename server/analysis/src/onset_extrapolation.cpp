@@ -32,8 +32,9 @@ OnsetExtrapolation extrapolate_onset(double H, const std::vector<FluxPoint>& set
   out.points = static_cast<int>(used.size());
   const bool distinct = used.size() >= 2 && used.front().f < used.back().f;
   if (!distinct) {
-    out.reason = "the onset fit needs settled runs at two forces or more with Q >= " +
-                 std::to_string(k_onset_min_Q_ratio) + " Q_th; it has " + std::to_string(used.size());
+    out.reason =
+        "the onset fit needs settled runs at two forces or more with Q >= " + std::to_string(k_onset_min_Q_ratio) +
+        " Q_th; it has " + std::to_string(used.size());
     return out;
   }
   // Weighted line y = c + b (f - f_bar) about the weighted mean force, so c and b are uncorrelated.
@@ -81,13 +82,13 @@ OnsetExtrapolation extrapolate_onset(double H, const std::vector<FluxPoint>& set
   out.f_low = out.f_threshold - half;
   out.f_high = out.f_threshold + half;
   if (!(out.f_threshold > 0.0) || !std::isfinite(half)) {
-    out.reason = "the line through sqrt(Q) reaches Q_th at f = " + std::to_string(out.f_threshold) +
-                 ", not a positive force";
+    out.reason =
+        "the line through sqrt(Q) reaches Q_th at f = " + std::to_string(out.f_threshold) + ", not a positive force";
     return out;
   }
   out.ok = true;
-  out.reason = "sqrt(Q) linear in f through " + std::to_string(out.points) + " settled runs with Q >= " +
-               std::to_string(k_onset_min_Q_ratio) + " Q_th";
+  out.reason = "sqrt(Q) linear in f through " + std::to_string(out.points) +
+               " settled runs with Q >= " + std::to_string(k_onset_min_Q_ratio) + " Q_th";
   return out;
 }
 

@@ -10,8 +10,8 @@ namespace jamflow::analysis {
 
 FlowingFraction flowing_fraction(int flowing, int runs) {
   if (runs < 0 || flowing < 0 || flowing > runs) {
-    throw std::invalid_argument("flowing_fraction: need 0 <= flowing <= runs, got " + std::to_string(flowing) +
-                                " of " + std::to_string(runs));
+    throw std::invalid_argument("flowing_fraction: need 0 <= flowing <= runs, got " + std::to_string(flowing) + " of " +
+                                std::to_string(runs));
   }
   FlowingFraction out;
   out.runs = runs;

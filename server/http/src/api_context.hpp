@@ -21,7 +21,7 @@ struct ApiContext {
   store::JobStore& store;
   search::FcSearchDriver& driver;
   const common::FileIdentity& db_identity;  // the file opened at start-up
-  const std::string& startup_check;          // PRAGMA quick_check at start-up: "ok" or the defects
+  const std::string& startup_check;         // PRAGMA quick_check at start-up: "ok" or the defects
 
   // The sweep (with its fc_search children) of a path id; RequestError(404, field) when none.
   sweep::SweepGroup group_or_404(const std::string& id_text, const std::string& field = "id") const;

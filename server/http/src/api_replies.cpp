@@ -73,21 +73,28 @@ int json_depth(const std::string& text) {
   bool in_string = false, escaped = false;
   for (char c : text) {
     if (in_string) {
-      if (escaped) escaped = false;
-      else if (c == '\\') escaped = true;
-      else if (c == '"') in_string = false;
+      if (escaped)
+        escaped = false;
+      else if (c == '\\')
+        escaped = true;
+      else if (c == '"')
+        in_string = false;
       continue;
     }
-    if (c == '"') in_string = true;
-    else if (c == '[' || c == '{') max_depth = std::max(max_depth, ++depth);
-    else if (c == ']' || c == '}') --depth;
+    if (c == '"')
+      in_string = true;
+    else if (c == '[' || c == '{')
+      max_depth = std::max(max_depth, ++depth);
+    else if (c == ']' || c == '}')
+      --depth;
   }
   return max_depth;
 }
 
 json parse_json_body(const std::string& body) {
   if (json_depth(body) > k_max_json_depth) {
-    throw RequestError(400, std::nullopt, "the request nests deeper than " + std::to_string(k_max_json_depth) + " levels");
+    throw RequestError(400, std::nullopt,
+                       "the request nests deeper than " + std::to_string(k_max_json_depth) + " levels");
   }
   try {
     return json::parse(body);
@@ -118,8 +125,9 @@ sweep::PressureSource query_pressure_source(const httplib::Request& req) {
   const std::string text = req.get_param_value("source");
   const auto source = sweep::parse_pressure_source(text);
   if (req.get_param_value_count("source") > 1 || !source) {
-    throw RequestError(400, "source", std::string("source must be one of ") + sweep::k_pressure_source_values +
-                                          " (given once); got '" + text + "'");
+    throw RequestError(400, "source",
+                       std::string("source must be one of ") + sweep::k_pressure_source_values +
+                           " (given once); got '" + text + "'");
   }
   return *source;
 }

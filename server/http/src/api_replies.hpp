@@ -29,8 +29,7 @@ void write_error_body(httplib::Response& res, int status, const std::optional<st
 void write_error(httplib::Response& res, const std::exception_ptr& error);
 
 // A handler whose exceptions go to write_error.
-template <class Handler>
-auto guarded(Handler handler) {
+template <class Handler> auto guarded(Handler handler) {
   return [handler](const httplib::Request& req, httplib::Response& res) {
     try {
       handler(req, res);

@@ -44,9 +44,9 @@ struct ApiServer::Impl {
         server_lock(options.db_path + ".server-lock", "the job store " + options.db_path,
                     "another jamflow-server serves it; stop that one, or give this one another --db"),
         store(store::JobStore::open(options.db_path, 10000, options.read_connections)),
-        driver(store, options.search_poll), db_identity(options.db_path), startup_check(store.quick_check()),
-        guard{options.allowed_hosts, options.allowed_origins, options.token}, server(listener_limits(options)),
-        leases(store, {options.data_dir, options.bind, options.token}) {
+        driver(store, options.search_poll), db_identity(options.db_path),
+        startup_check(store.quick_check()), guard{options.allowed_hosts, options.allowed_origins, options.token},
+        server(listener_limits(options)), leases(store, {options.data_dir, options.bind, options.token}) {
     install();
   }
 
@@ -78,7 +78,8 @@ struct ApiServer::Impl {
     if (!route->allows(req.method)) {
       res.set_header("Allow", route->allow());
       write_error_body(res, 405, std::nullopt,
-                       "method " + req.method + " is not allowed on " + req.path + " (allowed: " + route->allow() + ")");
+                       "method " + req.method + " is not allowed on " + req.path + " (allowed: " + route->allow() +
+                           ")");
       return httplib::Server::HandlerResponse::Handled;
     }
     GuardedRequest view;
@@ -122,7 +123,8 @@ struct ApiServer::Impl {
       if (req.has_header("Transfer-Encoding") && !counts_its_body) {
         write_error_body(res, 411, "Content-Length",
                          "a body sent to " + req.path + " needs a Content-Length (at most " +
-                             std::to_string(options.max_body_bytes) + " bytes); chunked bodies are taken only by "
+                             std::to_string(options.max_body_bytes) +
+                             " bytes); chunked bodies are taken only by "
                              "POST /v1/sweeps and POST /v1/continuum");
         res.set_header("Connection", "close");
         return httplib::Server::HandlerResponse::Handled;
@@ -131,7 +133,8 @@ struct ApiServer::Impl {
     if (is_mutating(req.method)) {
       if (auto changed = db_identity.changed()) {
         // Writing on would land in a file nobody reads again (deleted) or not in the one at the path.
-        write_error_body(res, 503, std::nullopt, *changed + "; nothing was written: restart the server on the right file");
+        write_error_body(res, 503, std::nullopt,
+                         *changed + "; nothing was written: restart the server on the right file");
         return httplib::Server::HandlerResponse::Handled;
       }
     }
@@ -154,15 +157,15 @@ struct ApiServer::Impl {
       if (verdict == httplib::Server::HandlerResponse::Handled && declares_body) close_connection_after_response();
       return verdict;
     });
-    server.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr error) {
-      write_error(res, error);
-    });
+    server.set_exception_handler(
+        [](const httplib::Request&, httplib::Response& res, std::exception_ptr error) { write_error(res, error); });
     // Responses httplib makes itself (a body over the cap with Content-Length, a bad request
     // line) get the same JSON shape.
     server.set_error_handler([this](const httplib::Request&, httplib::Response& res) {
       if (!res.body.empty()) return;
       if (res.status == 413) {
-        write_error_body(res, 413, std::nullopt, "the request body exceeds " + std::to_string(options.max_body_bytes) + " bytes");
+        write_error_body(res, 413, std::nullopt,
+                         "the request body exceeds " + std::to_string(options.max_body_bytes) + " bytes");
       } else {
         write_error_body(res, res.status, std::nullopt, "request refused with status " + std::to_string(res.status));
       }

@@ -28,9 +28,8 @@ void ensure_descriptors_for(std::size_t max_connections) {
   const rlim_t needed = static_cast<rlim_t>(max_connections) + k_descriptors_besides_connections;
   if (limit.rlim_cur == RLIM_INFINITY || limit.rlim_cur >= needed) return;
   if (limit.rlim_max != RLIM_INFINITY && limit.rlim_max < needed) {
-    const rlim_t fits = limit.rlim_max > k_descriptors_besides_connections
-                            ? limit.rlim_max - k_descriptors_besides_connections
-                            : 0;
+    const rlim_t fits =
+        limit.rlim_max > k_descriptors_besides_connections ? limit.rlim_max - k_descriptors_besides_connections : 0;
     throw std::runtime_error("--max-connections " + std::to_string(max_connections) + " needs " +
                              std::to_string(needed) + " open files, and this process may open at most " +
                              std::to_string(limit.rlim_max) + " (ulimit -Hn): raise that limit" +
@@ -55,7 +54,9 @@ int run(int argc, char** argv) {
   app.add_option("--db", options.db_path, "SQLite job store file (created if missing)")->required();
   app.add_option("--data", options.data_dir, "data folder shared with the workers (created if missing)")->required();
   app.add_option("--bind", options.bind, "address to listen on (an IP address or a host name)")->capture_default_str();
-  app.add_option("--port", options.port, "port (0 picks a free one)")->capture_default_str()->check(CLI::Range(0, 65535));
+  app.add_option("--port", options.port, "port (0 picks a free one)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 65535));
   app.add_option("--token-file", token_file, "file holding the bearer token mutating requests need");
   app.add_flag("--allow-unauthenticated-remote", allow_unauthenticated_remote,
                "listen on a non-loopback address without --token-file (anyone who reaches it can submit and cancel)");

@@ -4,8 +4,8 @@
 #include "jamflow/sweep/pressure_source.hpp"
 
 #include <algorithm>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <set>
 #include <sstream>
@@ -42,8 +42,9 @@ double required_number(const json& doc, const char* key, double lo, double hi, b
   const double x = v.get<double>();
   const bool ok = std::isfinite(x) && (lo_open ? x > lo : x >= lo) && (hi_open ? x < hi : x <= hi);
   if (!ok) {
-    throw RequestError(400, key, std::string(key) + " must be in " + (lo_open ? "(" : "[") + text(lo) + ", " + text(hi) +
-                                     (hi_open ? ")" : "]") + ", got " + text(x));
+    throw RequestError(400, key,
+                       std::string(key) + " must be in " + (lo_open ? "(" : "[") + text(lo) + ", " + text(hi) +
+                           (hi_open ? ")" : "]") + ", got " + text(x));
   }
   return x;
 }
@@ -68,8 +69,8 @@ json profile_json(const ja::ContinuumSolution& s) {
 }
 
 json params_json(const ja::ContinuumParams& p) {
-  return {{"mu_s", p.mu_s}, {"mu_2", p.mu_2}, {"I_0", p.I_0}, {"B", p.B}, {"phi_c", p.phi_c},
-          {"rho_s", p.rho_s}, {"d", p.d}, {"dilatancy", p.dilatancy}};
+  return {{"mu_s", p.mu_s},   {"mu_2", p.mu_2},   {"I_0", p.I_0}, {"B", p.B},
+          {"phi_c", p.phi_c}, {"rho_s", p.rho_s}, {"d", p.d},     {"dilatancy", p.dilatancy}};
 }
 
 json number_or_null(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
@@ -127,7 +128,8 @@ std::vector<Measured> measured_of(const std::vector<store::JobInfo>& jobs) {
     m.H = number_in(scene, "H", 0.0);
     m.f = number_in(scene, "f", 0.0);
     m.size_ratio = number_in(scene, "size_ratio", k_default_size_ratio);
-    m.status = result.contains("status") && result.at("status").is_string() ? result.at("status").get<std::string>() : "";
+    m.status =
+        result.contains("status") && result.at("status").is_string() ? result.at("status").get<std::string>() : "";
     if (m.status == "unstable") continue;
     m.Q = number_in(result, "Q", std::nan(""));
     m.Q_err = number_in(result, "Q_err", 0.0);
@@ -184,7 +186,8 @@ SweepFitData prepare(const std::vector<store::JobInfo>& jobs, const ContinuumQue
   std::vector<sweep::JobPoint> points;
   points.reserve(jobs.size());
   for (const auto& job : jobs) points.push_back(sweep::to_point(job));
-  const auto pfit = ja::fit_pressure(sweep::pressure_data(sweep::select_pressure(points, sweep::PressureSource::static_relaxed).rows));
+  const auto pfit = ja::fit_pressure(
+      sweep::pressure_data(sweep::select_pressure(points, sweep::PressureSource::static_relaxed).rows));
   double smallest_phi0 = 1.0;
   for (const auto& m : data.measured) smallest_phi0 = std::min(smallest_phi0, m.phi0);
   if (pfit.ok && pfit.phi_c < smallest_phi0) {
@@ -240,10 +243,12 @@ double wall_velocity(const std::vector<const Measured*>& sorted_by_f, double f) 
 
 json continuum_model_json(const json& request) {
   if (!request.is_object()) throw RequestError(400, std::nullopt, "the body must be a JSON object");
-  static const std::set<std::string> known{"mu_s", "mu_2", "I_0", "B", "phi_c", "phi0", "H", "f", "rho_s", "d", "dilatancy"};
+  static const std::set<std::string> known{"mu_s", "mu_2", "I_0",   "B", "phi_c",    "phi0",
+                                           "H",    "f",    "rho_s", "d", "dilatancy"};
   for (const auto& [key, value] : request.items()) {
     if (!known.count(key)) {
-      throw RequestError(400, key, "unknown field '" + key + "'; allowed: mu_s, mu_2, I_0, B, phi_c, phi0, H, f, rho_s, d, dilatancy");
+      throw RequestError(
+          400, key, "unknown field '" + key + "'; allowed: mu_s, mu_2, I_0, B, phi_c, phi0, H, f, rho_s, d, dilatancy");
     }
   }
   ja::ContinuumParams p;
@@ -263,9 +268,13 @@ json continuum_model_json(const json& request) {
   if (!s.ok) throw RequestError(422, "f", s.reason);
   const auto a = ja::continuum_asymptotics(p, channel, f);
   json asym = {{"equations", "Eq:le, Eq:ue, Eq:umaxe, Eq:Qe with (mu_2 - mu_s); collapse alpha, beta after Eq:scaling"},
-               {"f_c", a.f_c}, {"alpha", a.alpha}, {"beta", a.beta},
+               {"f_c", a.f_c},
+               {"alpha", a.alpha},
+               {"beta", a.beta},
                {"plug_half_width", s.flowing ? json(0.5 * H - a.fluid_width) : json(0.5 * H)},
-               {"fluid_width", a.fluid_width}, {"U_M", a.U_M}, {"Q", a.Q}};
+               {"fluid_width", a.fluid_width},
+               {"U_M", a.U_M},
+               {"Q", a.Q}};
   json body = {{"params", params_json(p)},
                {"phi0", phi0},
                {"H", H},
@@ -339,7 +348,8 @@ std::vector<store::JobInfo> group_jobs(store::JobStore& store, const sweep::Swee
   return jobs;
 }
 
-std::optional<FittedContinuum> fit_sweep_continuum(const std::vector<store::JobInfo>& jobs, const ContinuumQuery& query) {
+std::optional<FittedContinuum> fit_sweep_continuum(const std::vector<store::JobInfo>& jobs,
+                                                   const ContinuumQuery& query) {
   const SweepFitData data = prepare(jobs, query);
   const auto fit = ja::fit_continuum(data.input);
   if (!fit.ok) return std::nullopt;
@@ -417,9 +427,15 @@ json continuum_sweep_json(std::int64_t sweep_id, const std::vector<store::JobInf
         }
       }
       f_top = std::max(f_top, m->f);
-      rows.push_back({{"job_id", m->job_id}, {"f", m->f}, {"Q", m->Q}, {"Q_err", m->Q_err}, {"status", m->status},
-                      {"plate_pressure", number_or_null(m->plate_pressure)}, {"u_wall", m->u_wall},
-                      {"Q_slip", slip_flux}, {"Q_model", Q_model},
+      rows.push_back({{"job_id", m->job_id},
+                      {"f", m->f},
+                      {"Q", m->Q},
+                      {"Q_err", m->Q_err},
+                      {"status", m->status},
+                      {"plate_pressure", number_or_null(m->plate_pressure)},
+                      {"u_wall", m->u_wall},
+                      {"Q_slip", slip_flux},
+                      {"Q_model", Q_model},
                       {"Q_rel_diff", rel}});
     }
     if (can_predict) {
@@ -429,15 +445,19 @@ json continuum_sweep_json(std::int64_t sweep_id, const std::vector<store::JobInf
         const double f = fc * std::pow(f_end / fc, static_cast<double>(k) / k_curve_points);
         const auto s = ja::solve_continuum(p, channel, f, {200, false});
         if (!s.ok) break;
-        curve.push_back({{"f", f}, {"Q", s.Q + (query.slip_measured ? p.rho_s * key.first * key.second * wall_velocity(list, f) : 0.0)}});
+        curve.push_back(
+            {{"f", f},
+             {"Q", s.Q + (query.slip_measured ? p.rho_s * key.first * key.second * wall_velocity(list, f) : 0.0)}});
       }
     }
     series.push_back({{"phi0", key.first},
                       {"phi0_requested", list.front()->phi0_requested},
                       {"H", key.second},
                       {"Pi", Pi ? json(*Pi) : json(nullptr)},
-                      {"f_c_measured", {{"state", measured_fc.state}, {"f_c", measured_fc.crossing ? json(*measured_fc.crossing) : json(nullptr)},
-                                        {"f_low", measured_fc.below ? json(*measured_fc.below) : json(nullptr)}}},
+                      {"f_c_measured",
+                       {{"state", measured_fc.state},
+                        {"f_c", measured_fc.crossing ? json(*measured_fc.crossing) : json(nullptr)},
+                        {"f_low", measured_fc.below ? json(*measured_fc.below) : json(nullptr)}}},
                       {"f_c_predicted", predicted_fc},
                       {"points", rows},
                       {"curve", curve}});
@@ -446,22 +466,37 @@ json continuum_sweep_json(std::int64_t sweep_id, const std::vector<store::JobInf
   json rheology = json::array();
   for (std::size_t i = 0; i < data.input.rheology.size(); ++i) {
     const auto& q = data.input.rheology[i];
-    rheology.push_back({{"job_id", data.rheology_jobs[i]}, {"z", q.z}, {"shear_rate", q.shear_rate}, {"p", q.p},
-                        {"I", q.I}, {"mu", q.mu}, {"mu_model", have_params ? json(ja::friction_of_inertial_number(p, q.I)) : json(nullptr)}});
+    rheology.push_back({{"job_id", data.rheology_jobs[i]},
+                        {"z", q.z},
+                        {"shear_rate", q.shear_rate},
+                        {"p", q.p},
+                        {"I", q.I},
+                        {"mu", q.mu},
+                        {"mu_model", have_params ? json(ja::friction_of_inertial_number(p, q.I)) : json(nullptr)}});
   }
   const auto& fx = data.input.fixed;
-  return {{"sweep_id", sweep_id},
-          {"model", "section IV: Eq:x, Eq:z, Eq:mcI, Eq:BC, Def:Q with uniform phi = phi0 and p = Pi(phi0) measured per (phi0, H)"},
-          {"fixed", {{"rho_s", fx.rho_s}, {"d", fx.d}, {"B", fx.B}, {"phi_c", fx.phi_c}, {"pressure_source", data.pressure_source},
-                     {"dilatancy", fx.dilatancy}}},
-          {"rheology_options", {{"min_I", query.rheology.min_I}, {"plate_bins", query.rheology.plate_bins},
-                                {"use_rheology", query.use_rheology}, {"use_flux", query.use_flux},
-                                {"slip", query.slip_measured ? "measured" : "none"}}},
-          {"fit", fit_body},
-          {"Q_rms_rel_diff", compared > 0 ? json(std::sqrt(sum_sq / compared)) : json(nullptr)},
-          {"Q_compared", compared},
-          {"series", series},
-          {"rheology", rheology}};
+  return {
+      {"sweep_id", sweep_id},
+      {"model",
+       "section IV: Eq:x, Eq:z, Eq:mcI, Eq:BC, Def:Q with uniform phi = phi0 and p = Pi(phi0) measured per (phi0, H)"},
+      {"fixed",
+       {{"rho_s", fx.rho_s},
+        {"d", fx.d},
+        {"B", fx.B},
+        {"phi_c", fx.phi_c},
+        {"pressure_source", data.pressure_source},
+        {"dilatancy", fx.dilatancy}}},
+      {"rheology_options",
+       {{"min_I", query.rheology.min_I},
+        {"plate_bins", query.rheology.plate_bins},
+        {"use_rheology", query.use_rheology},
+        {"use_flux", query.use_flux},
+        {"slip", query.slip_measured ? "measured" : "none"}}},
+      {"fit", fit_body},
+      {"Q_rms_rel_diff", compared > 0 ? json(std::sqrt(sum_sq / compared)) : json(nullptr)},
+      {"Q_compared", compared},
+      {"series", series},
+      {"rheology", rheology}};
 }
 
 }  // namespace jamflow::http

@@ -23,8 +23,8 @@ nlohmann::json continuum_model_json(const nlohmann::json& request);
 // Options of GET /v1/sweeps/{id}/continuum.
 struct ContinuumQuery {
   analysis::LocalRheologyOptions rheology;
-  bool use_rheology = true;   // fit the local mu(I) points (else Q(f) alone)
-  bool use_flux = true;       // fit Q(f) (else the local points alone)
+  bool use_rheology = true;  // fit the local mu(I) points (else Q(f) alone)
+  bool use_flux = true;      // fit Q(f) (else the local points alone)
   // Eq:BC is u(+-H/2) = 0. With slip_measured the boundary condition is each result's measured
   // wall velocity u_wall (each side's first two bins extrapolated to the plate, averaged): the
   // model's Q is then
@@ -50,7 +50,8 @@ struct FittedContinuum {
   analysis::ContinuumParams params;
   analysis::ContinuumFit fit;
 };
-std::optional<FittedContinuum> fit_sweep_continuum(const std::vector<store::JobInfo>& jobs, const ContinuumQuery& query = {});
+std::optional<FittedContinuum> fit_sweep_continuum(const std::vector<store::JobInfo>& jobs,
+                                                   const ContinuumQuery& query = {});
 // The hook for the f_c search's first bracket: the fitted model's f_c for (phi0, H) with
 // Pi(phi0) = Pi (the plug yielding at the plates, = Eq:fc with the fitted mu_s); nullopt when
 // phi0 is not above the model's phi_c or Pi is not positive. Today `jamflow submit --fc-search

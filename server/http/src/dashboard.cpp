@@ -49,7 +49,8 @@ std::string html_escape(std::string_view text) {
 }
 
 std::string not_built_page() {
-  return "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>jamflow: no dashboard</title></head>\n"
+  return "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>jamflow: no "
+         "dashboard</title></head>\n"
          "<body><h1>This jamflow-server was built without its dashboard</h1>\n<p>" +
          html_escape(dashboard_build_note()) +
          "</p>\n<p>To build it: install Node.js and npm (<code>scripts/install-deps</code> does), run "
@@ -97,9 +98,8 @@ void install_dashboard(RouteTable& routes) {
   const auto page = [](const httplib::Request&, httplib::Response& res) { serve(res, "index.html"); };
   routes.get("/", page);
   routes.get("/index.html", page);
-  routes.get(R"(/dashboard/([^/]+))", [](const httplib::Request& req, httplib::Response& res) {
-    serve(res, req.matches[1].str());
-  });
+  routes.get(R"(/dashboard/([^/]+))",
+             [](const httplib::Request& req, httplib::Response& res) { serve(res, req.matches[1].str()); });
 }
 
 }  // namespace jamflow::http

@@ -295,7 +295,8 @@ class GuardedServer::Gate {
     if (skip > 0) buffer.erase(0, skip);
     if (buffer.empty()) return Verdict::wait;
     const std::size_t blank = buffer.find("\r\n\r\n");
-    if (blank == std::string::npos) return buffer.size() > m_limits.max_header_bytes ? Verdict::too_large : Verdict::wait;
+    if (blank == std::string::npos)
+      return buffer.size() > m_limits.max_header_bytes ? Verdict::too_large : Verdict::wait;
     const std::size_t header_end = blank + 4;
     if (header_end > m_limits.max_header_bytes) return Verdict::too_large;
     const std::string_view head(buffer.data(), header_end);
@@ -493,7 +494,8 @@ GuardedServer::GuardedServer(ListenerLimits limits) : m_limits(std::move(limits)
   // SO_REUSEADDR only: a restart may bind over TIME_WAIT connections, but a port another
   // process listens on stays its own (no SO_REUSEPORT).
   set_keep_alive_max_count(static_cast<std::size_t>(std::max(1, m_limits.max_requests_per_connection)));
-  set_keep_alive_timeout(std::max<time_t>(1, std::chrono::duration_cast<std::chrono::seconds>(m_limits.keep_alive).count()));
+  set_keep_alive_timeout(
+      std::max<time_t>(1, std::chrono::duration_cast<std::chrono::seconds>(m_limits.keep_alive).count()));
   set_socket_options([](socket_t sock) {
     int yes = 1;
     ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);

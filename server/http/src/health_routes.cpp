@@ -25,9 +25,11 @@ constexpr double k_min_free_bytes = 8.0 * 1024 * 1024;  // below this /healthz c
 // a disk with (nearly) no room left.
 std::vector<std::string> store_problems(const ApiContext& context) {
   std::vector<std::string> problems;
-  if (auto changed = context.db_identity.changed()) problems.push_back(*changed + "; restart the server on the right file");
+  if (auto changed = context.db_identity.changed())
+    problems.push_back(*changed + "; restart the server on the right file");
   if (context.startup_check != "ok") {
-    problems.push_back("PRAGMA quick_check of '" + context.options.db_path + "' at start-up found: " + context.startup_check);
+    problems.push_back("PRAGMA quick_check of '" + context.options.db_path +
+                       "' at start-up found: " + context.startup_check);
   }
   const std::filesystem::path folder = std::filesystem::absolute(context.options.db_path).parent_path();
   struct statvfs disk {};
@@ -46,22 +48,23 @@ std::vector<std::string> store_problems(const ApiContext& context) {
 
 void install_health_routes(RouteTable& routes, ApiContext& context) {
   routes.get("/healthz", guarded([&context](const httplib::Request&, httplib::Response& res) {
-    std::vector<std::string> problems = store_problems(context);
-    if (problems.empty()) {
-      try {
-        context.store.metrics();  // proves the database answers
-      } catch (const store::StoreError& e) {
-        problems.push_back(std::string("the database does not answer: ") + e.what());
-      }
-    }
-    json body{{"status", problems.empty() ? "ok" : "unhealthy"}, {"schema_version", store::JobStore::schema_version()},
-              {"data_dir", context.options.data_dir}};
-    if (!problems.empty()) body["problems"] = problems;
-    write_json(res, problems.empty() ? 200 : 503, body);
-  }));
+               std::vector<std::string> problems = store_problems(context);
+               if (problems.empty()) {
+                 try {
+                   context.store.metrics();  // proves the database answers
+                 } catch (const store::StoreError& e) {
+                   problems.push_back(std::string("the database does not answer: ") + e.what());
+                 }
+               }
+               json body{{"status", problems.empty() ? "ok" : "unhealthy"},
+                         {"schema_version", store::JobStore::schema_version()},
+                         {"data_dir", context.options.data_dir}};
+               if (!problems.empty()) body["problems"] = problems;
+               write_json(res, problems.empty() ? 200 : 503, body);
+             }));
   routes.get("/metrics", guarded([&context](const httplib::Request&, httplib::Response& res) {
-    res.set_content(metrics_text(context.store), "text/plain; version=0.0.4");
-  }));
+               res.set_content(metrics_text(context.store), "text/plain; version=0.0.4");
+             }));
 }
 
 }  // namespace jamflow::http

@@ -10,15 +10,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "guarded_listener.hpp"
 #include "jamflow/checkpoint.hpp"
 #include "jamflow/hash.hpp"
 #include "jamflow/http/request_error.hpp"
 #include "jamflow/http/server.hpp"
 #include "jamflow/store/job_store.hpp"
-#include "guarded_listener.hpp"
 #include "request_guard.hpp"
-#include "route_table.hpp"
 #include "result_check.hpp"
+#include "route_table.hpp"
 #include "state_upload.hpp"
 
 namespace jamflow::http {
@@ -94,9 +94,10 @@ void reply_write(httplib::Response& res, store::WriteOutcome outcome) {
   if (outcome == store::WriteOutcome::applied) {
     reply(res, 200, {{"verdict", "applied"}});
   } else {
-    reply(res, 409, {{"verdict", "lease_lost"},
-                     {"error", "the lease token no longer holds this job (expired and taken over, or finished)"},
-                     {"field", "token"}});
+    reply(res, 409,
+          {{"verdict", "lease_lost"},
+           {"error", "the lease token no longer holds this job (expired and taken over, or finished)"},
+           {"field", "token"}});
   }
 }
 
@@ -109,68 +110,72 @@ class LeaseRoutes {
     // route caps its own body as it reads it.
     routes.server().set_payload_max_length(m_options.max_state_bytes);
     routes.post("/v1/leases/workers", wrap([this](const httplib::Request& req, httplib::Response& res) {
-      const json doc = body_of(req);
-      const std::int64_t pid = doc.value("pid", std::int64_t{0});
-      reply(res, 201, {{"worker_id", m_store.register_worker(text_field(doc, "host"), pid)}});
-    }));
+                  const json doc = body_of(req);
+                  const std::int64_t pid = doc.value("pid", std::int64_t{0});
+                  reply(res, 201, {{"worker_id", m_store.register_worker(text_field(doc, "host"), pid)}});
+                }));
     routes.post(R"(/v1/leases/workers/([^/]+)/(alive|stopped))",
                 wrap([this](const httplib::Request& req, httplib::Response& res) {
                   const std::int64_t id = path_id(req.matches[1], "worker_id");
-                  if (req.matches[2] == "alive") m_store.worker_heartbeat(id);
-                  else m_store.worker_stopped(id);
+                  if (req.matches[2] == "alive")
+                    m_store.worker_heartbeat(id);
+                  else
+                    m_store.worker_stopped(id);
                   reply(res, 200, {{"worker_id", id}});
                 }));
     routes.get("/v1/leases/backlog", wrap([this](const httplib::Request&, httplib::Response& res) {
-      const store::Metrics metrics = m_store.metrics();
-      reply(res, 200, {{"queued", metrics.jobs.queued}, {"running", metrics.jobs.running}});
-    }));
+                 const store::Metrics metrics = m_store.metrics();
+                 reply(res, 200, {{"queued", metrics.jobs.queued}, {"running", metrics.jobs.running}});
+               }));
     routes.post("/v1/leases/claim", wrap([this](const httplib::Request& req, httplib::Response& res) {
-      const json doc = body_of(req);
-      const auto lease = m_store.claim(worker_field(doc), seconds_field(doc, "lease_seconds"));
-      if (!lease) {
-        reply(res, 200, {{"lease", nullptr}});
-        return;
-      }
-      reply(res, 200, {{"lease",
-                        {{"job_id", lease->job_id},
-                         {"token", lease->token},
-                         {"expires_at", lease->expires_at},
-                         {"hash", lease->hash},
-                         {"family_hash", lease->family_hash},
-                         {"scene", json::parse(lease->scene_json)},
-                         {"attempt", lease->attempt},
-                         {"max_attempts", lease->max_attempts}}}});
-    }));
+                  const json doc = body_of(req);
+                  const auto lease = m_store.claim(worker_field(doc), seconds_field(doc, "lease_seconds"));
+                  if (!lease) {
+                    reply(res, 200, {{"lease", nullptr}});
+                    return;
+                  }
+                  reply(res, 200,
+                        {{"lease",
+                          {{"job_id", lease->job_id},
+                           {"token", lease->token},
+                           {"expires_at", lease->expires_at},
+                           {"hash", lease->hash},
+                           {"family_hash", lease->family_hash},
+                           {"scene", json::parse(lease->scene_json)},
+                           {"attempt", lease->attempt},
+                           {"max_attempts", lease->max_attempts}}}});
+                }));
     routes.post(R"(/v1/leases/([^/]+)/heartbeat)", wrap([this](const httplib::Request& req, httplib::Response& res) {
-      const json doc = body_of(req);
-      const std::int64_t job = path_id(req.matches[1], "job_id");
-      const json progress = doc.contains("progress") ? doc["progress"] : json::object();
-      switch (m_store.heartbeat(job, text_field(doc, "token"), progress.dump(), seconds_field(doc, "lease_seconds"))) {
-        case store::HeartbeatVerdict::proceed: reply(res, 200, {{"verdict", "proceed"}}); return;
-        case store::HeartbeatVerdict::cancelled: reply(res, 200, {{"verdict", "cancelled"}}); return;
-        case store::HeartbeatVerdict::lease_lost: reply_write(res, store::WriteOutcome::lease_lost); return;
-      }
-    }));
+                  const json doc = body_of(req);
+                  const std::int64_t job = path_id(req.matches[1], "job_id");
+                  const json progress = doc.contains("progress") ? doc["progress"] : json::object();
+                  switch (m_store.heartbeat(job, text_field(doc, "token"), progress.dump(),
+                                            seconds_field(doc, "lease_seconds"))) {
+                    case store::HeartbeatVerdict::proceed: reply(res, 200, {{"verdict", "proceed"}}); return;
+                    case store::HeartbeatVerdict::cancelled: reply(res, 200, {{"verdict", "cancelled"}}); return;
+                    case store::HeartbeatVerdict::lease_lost: reply_write(res, store::WriteOutcome::lease_lost); return;
+                  }
+                }));
     routes.post(R"(/v1/leases/([^/]+)/complete)", wrap([this](const httplib::Request& req, httplib::Response& res) {
-      const json doc = body_of(req);
-      if (!doc.contains("result") || !doc["result"].is_object()) {
-        throw RequestError(400, "result", "result must be the run's result JSON object");
-      }
-      // What is stored is read by the dashboard and the analysis as the schema says.
-      if (const auto violation = check_result(doc["result"])) {
-        throw RequestError(422, violation->field, violation->message + " (schema/result.schema.json)");
-      }
-      reply_write(res, m_store.complete(path_id(req.matches[1], "job_id"), text_field(doc, "token"),
-                                        doc["result"].dump()));
-    }));
+                  const json doc = body_of(req);
+                  if (!doc.contains("result") || !doc["result"].is_object()) {
+                    throw RequestError(400, "result", "result must be the run's result JSON object");
+                  }
+                  // What is stored is read by the dashboard and the analysis as the schema says.
+                  if (const auto violation = check_result(doc["result"])) {
+                    throw RequestError(422, violation->field, violation->message + " (schema/result.schema.json)");
+                  }
+                  reply_write(res, m_store.complete(path_id(req.matches[1], "job_id"), text_field(doc, "token"),
+                                                    doc["result"].dump()));
+                }));
     routes.post(R"(/v1/leases/([^/]+)/fail)", wrap([this](const httplib::Request& req, httplib::Response& res) {
-      const json doc = body_of(req);
-      if (!doc.contains("retryable") || !doc["retryable"].is_boolean()) {
-        throw RequestError(400, "retryable", "retryable must be true or false");
-      }
-      reply_write(res, m_store.fail(path_id(req.matches[1], "job_id"), text_field(doc, "token"),
-                                    text_field(doc, "error"), doc["retryable"].get<bool>()));
-    }));
+                  const json doc = body_of(req);
+                  if (!doc.contains("retryable") || !doc["retryable"].is_boolean()) {
+                    throw RequestError(400, "retryable", "retryable must be true or false");
+                  }
+                  reply_write(res, m_store.fail(path_id(req.matches[1], "job_id"), text_field(doc, "token"),
+                                                text_field(doc, "error"), doc["retryable"].get<bool>()));
+                }));
     routes.post(R"(/v1/leases/([^/]+)/(release|note))",
                 wrap([this](const httplib::Request& req, httplib::Response& res) {
                   const json doc = body_of(req);
@@ -181,29 +186,28 @@ class LeaseRoutes {
                 }));
     // A job's checkpoint, fenced on its lease token (?token=).
     routes.get(R"(/v1/leases/([^/]+)/checkpoint)", wrap([this](const httplib::Request& req, httplib::Response& res) {
-      send_file(res, checkpoint_path(held(req)));
-    }));
-    routes.put(R"(/v1/leases/([^/]+)/checkpoint)",
-               wrap_upload([this](const httplib::Request& req, httplib::Response& res,
-                                  const httplib::ContentReader& reader) {
-                 const std::string path = checkpoint_path(held(req));  // before a byte of the body
-                 ReceivedState state = receive_state(req, reader, path, m_options.max_state_bytes);
-                 held(req);  // the lease may have been lost while the body arrived
-                 state.install();
-                 reply_stored(res, state);
+                 send_file(res, checkpoint_path(held(req)));
                }));
-    routes.del(R"(/v1/leases/([^/]+)/checkpoint)",
-                  wrap([this](const httplib::Request& req, httplib::Response& res) {
-                    std::error_code ignored;
-                    std::filesystem::remove(checkpoint_path(held(req)), ignored);
-                    reply(res, 200, {{"removed", true}});
-                  }));
+    routes.put(
+        R"(/v1/leases/([^/]+)/checkpoint)",
+        wrap_upload([this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
+          const std::string path = checkpoint_path(held(req));  // before a byte of the body
+          ReceivedState state = receive_state(req, reader, path, m_options.max_state_bytes);
+          held(req);  // the lease may have been lost while the body arrived
+          state.install();
+          reply_stored(res, state);
+        }));
+    routes.del(R"(/v1/leases/([^/]+)/checkpoint)", wrap([this](const httplib::Request& req, httplib::Response& res) {
+                 std::error_code ignored;
+                 std::filesystem::remove(checkpoint_path(held(req)), ignored);
+                 reply(res, 200, {{"removed", true}});
+               }));
     // A family's preparation: the lock, the prepared state (fenced on a job of the family).
     routes.post(R"(/v1/leases/families/([^/]+)/claim)",
                 wrap([this](const httplib::Request& req, httplib::Response& res) {
                   const json doc = body_of(req);
-                  const store::Lease lease = held_job(id_field(doc, "job_id"), text_field(doc, "token"),
-                                                      family_of(req.matches[1]));
+                  const store::Lease lease =
+                      held_job(id_field(doc, "job_id"), text_field(doc, "token"), family_of(req.matches[1]));
                   const auto turn = m_store.claim_preparation(lease.family_hash, lease.scene_json, worker_field(doc),
                                                               seconds_field(doc, "lock_seconds"));
                   const char* name = turn == store::PreparationClaim::ready   ? "ready"
@@ -237,35 +241,34 @@ class LeaseRoutes {
                }));
     // Fenced on the family's lock: only the worker that holds it (claim answered yours) may
     // publish, and only while nothing is published.
-    routes.put(R"(/v1/leases/families/([^/]+)/prepared)",
-               wrap_upload([this](const httplib::Request& req, httplib::Response& res,
-                                  const httplib::ContentReader& reader) {
-                 const std::string family = family_of(req.matches[1]);
-                 held_job(query_id(req, "job_id"), query_text(req, "token"), family);
-                 const std::int64_t worker_id = query_id(req, "worker_id");
-                 const std::int64_t particle_steps = query_id(req, "particle_steps");
-                 lock_holder(family, worker_id);  // before a byte of the body
-                 const std::string path = prepared_path(family);
-                 ReceivedState state = receive_state(req, reader, path, m_options.max_state_bytes);
-                 if (!m_store.finish_preparation(family, worker_id, path, particle_steps)) {
-                   lock_holder(family, worker_id);  // names what changed while the body arrived
-                   throw RequestError(409, "worker_id", "the preparation lock of family " + family +
-                                                            " was lost while the state arrived");
-                 }
-                 try {
-                   state.install();
-                 } catch (...) {
-                   m_store.forget_prepared(family);  // recorded, but not in place: the next asker prepares
-                   throw;
-                 }
-                 reply_stored(res, state);
-               }));
+    routes.put(
+        R"(/v1/leases/families/([^/]+)/prepared)",
+        wrap_upload([this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
+          const std::string family = family_of(req.matches[1]);
+          held_job(query_id(req, "job_id"), query_text(req, "token"), family);
+          const std::int64_t worker_id = query_id(req, "worker_id");
+          const std::int64_t particle_steps = query_id(req, "particle_steps");
+          lock_holder(family, worker_id);  // before a byte of the body
+          const std::string path = prepared_path(family);
+          ReceivedState state = receive_state(req, reader, path, m_options.max_state_bytes);
+          if (!m_store.finish_preparation(family, worker_id, path, particle_steps)) {
+            lock_holder(family, worker_id);  // names what changed while the body arrived
+            throw RequestError(409, "worker_id",
+                               "the preparation lock of family " + family + " was lost while the state arrived");
+          }
+          try {
+            state.install();
+          } catch (...) {
+            m_store.forget_prepared(family);  // recorded, but not in place: the next asker prepares
+            throw;
+          }
+          reply_stored(res, state);
+        }));
   }
 
  private:
   // Authentication, then the handler; errors go to the server's exception handler.
-  template <class Handler>
-  httplib::Server::Handler wrap(Handler handler) {
+  template <class Handler> httplib::Server::Handler wrap(Handler handler) {
     return [this, handler](const httplib::Request& req, httplib::Response& res) {
       authenticate(req);
       handler(req, res);
@@ -274,8 +277,7 @@ class LeaseRoutes {
 
   // The same for a state upload, whose handler reads the body itself (state_upload.hpp). A
   // refused upload's connection is closed: what is left of its body is no next request.
-  template <class Handler>
-  httplib::Server::HandlerWithContentReader wrap_upload(Handler handler) {
+  template <class Handler> httplib::Server::HandlerWithContentReader wrap_upload(Handler handler) {
     return [this, handler](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
       try {
         authenticate(req);
@@ -296,8 +298,9 @@ class LeaseRoutes {
     const std::int64_t id = id_field(doc, "worker_id");
     if (!m_store.has_worker(id)) {
       throw RequestError(404, "worker_id",
-                         "worker_id " + std::to_string(id) + " is not a registered worker; register with "
-                         "POST /v1/leases/workers and use the worker_id it answers");
+                         "worker_id " + std::to_string(id) +
+                             " is not a registered worker; register with "
+                             "POST /v1/leases/workers and use the worker_id it answers");
     }
     return id;
   }
@@ -306,14 +309,19 @@ class LeaseRoutes {
   void lock_holder(const std::string& family, std::int64_t worker_id) {
     const auto info = m_store.get_family(family);
     if (info && !info->prepared_path.empty()) {
-      throw RequestError(409, "family", "family " + family + " has a published prepared state already; it is "
-                                        "replaced only after POST .../forget");
+      throw RequestError(409, "family",
+                         "family " + family +
+                             " has a published prepared state already; it is "
+                             "replaced only after POST .../forget");
     }
     const bool holds = info && info->preparing_worker == std::to_string(worker_id) && info->preparing_until &&
                        *info->preparing_until > now_seconds();
     if (!holds) {
-      throw RequestError(409, "worker_id", "worker " + std::to_string(worker_id) + " does not hold the preparation "
-                                           "lock of family " + family + " (claim answered busy, or the lock expired)");
+      throw RequestError(409, "worker_id",
+                         "worker " + std::to_string(worker_id) +
+                             " does not hold the preparation "
+                             "lock of family " +
+                             family + " (claim answered busy, or the lock expired)");
     }
   }
 

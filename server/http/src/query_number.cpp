@@ -25,8 +25,7 @@ std::string shortest(double x) {
 std::optional<double> query_number(const httplib::Request& req, const std::string& key, double lo, double hi,
                                    LowerEnd lower) {
   if (!req.has_param(key.c_str())) return std::nullopt;
-  const std::string range =
-      std::string(lower == LowerEnd::open ? "(" : "[") + shortest(lo) + ", " + shortest(hi) + "]";
+  const std::string range = std::string(lower == LowerEnd::open ? "(" : "[") + shortest(lo) + ", " + shortest(hi) + "]";
   if (req.get_param_value_count(key.c_str()) > 1) {
     throw RequestError(400, key, key + " is given more than once; give one decimal number in " + range);
   }

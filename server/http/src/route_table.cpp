@@ -14,7 +14,8 @@ bool RouteTable::Route::allows(const std::string& method) const {
 std::string RouteTable::Route::allow() const {
   std::string out;
   for (const char* m : {"GET", "POST", "PUT", "DELETE"}) {  // one order, whatever the registration's
-    if (std::find(methods.begin(), methods.end(), m) != methods.end()) out += (out.empty() ? "" : ", ") + std::string(m);
+    if (std::find(methods.begin(), methods.end(), m) != methods.end())
+      out += (out.empty() ? "" : ", ") + std::string(m);
   }
   return out;
 }

@@ -13,7 +13,6 @@
 #include <memory>
 #include <utility>
 
-
 #include "guarded_listener.hpp"
 #include "jamflow/hash.hpp"
 #include "jamflow/http/request_error.hpp"
@@ -48,8 +47,8 @@ ReceivedState::ReceivedState(std::string target) : m_target(std::move(target)) {
 
 ReceivedState::ReceivedState(ReceivedState&& other) noexcept
     : m_target(std::move(other.m_target)), m_temporary(std::move(other.m_temporary)),
-      m_fd(std::exchange(other.m_fd, -1)), m_installed(std::exchange(other.m_installed, true)),
-      m_bytes(other.m_bytes), m_content_hash(std::move(other.m_content_hash)) {}
+      m_fd(std::exchange(other.m_fd, -1)), m_installed(std::exchange(other.m_installed, true)), m_bytes(other.m_bytes),
+      m_content_hash(std::move(other.m_content_hash)) {}
 
 ReceivedState::~ReceivedState() {
   if (m_fd >= 0) ::close(m_fd);
@@ -128,7 +127,8 @@ ReceivedState receive_state(const httplib::Request& req, const httplib::ContentR
                          "the state arrived too slowly: " + std::to_string(received) +
                              " bytes within the request deadline and its allowance for large bodies");
     }
-    throw RequestError(400, std::nullopt, "the body ended before it was complete (" + std::to_string(received) + " bytes)");
+    throw RequestError(400, std::nullopt,
+                       "the body ended before it was complete (" + std::to_string(received) + " bytes)");
   }
   const std::string actual = hash.hex();
   if (actual != expected) {

@@ -1,8 +1,8 @@
 // Response bodies: the sweep summaries, the paper's analysis tables, jobs and metrics.
 #include "views.hpp"
 
-#include "jamflow/search/f50_search.hpp"
 #include "jamflow/search/bisection_search.hpp"
+#include "jamflow/search/f50_search.hpp"
 #include "jamflow/search/search_driver.hpp"
 
 #include <algorithm>
@@ -37,13 +37,14 @@ const char* k_quality_definition =
     "rms_log_scatter is the root mean square of the differences in ln y";
 
 json quality_json(const ja::CollapseQuality& q) {
-  return {{"rms_log_scatter", opt(q.rms_log_scatter)}, {"comparisons", q.comparisons},
+  return {{"rms_log_scatter", opt(q.rms_log_scatter)},
+          {"comparisons", q.comparisons},
           {"definition", k_quality_definition}};
 }
 
 // Finished forced points with a usable result, by (phi0, H).
-std::map<std::pair<double, double>, std::vector<const sweep::JobPoint*>> flux_series(const std::vector<sweep::JobPoint>& points,
-                                                                              bool include_unstable) {
+std::map<std::pair<double, double>, std::vector<const sweep::JobPoint*>>
+flux_series(const std::vector<sweep::JobPoint>& points, bool include_unstable) {
   std::map<std::pair<double, double>, std::vector<const sweep::JobPoint*>> out;
   for (const auto& p : points) {
     if (p.f <= 0.0 || !p.has_result) continue;
@@ -81,11 +82,24 @@ std::vector<ja::FluxPoint> to_flux(const std::vector<const sweep::JobPoint*>& se
 
 json fit_json(const ja::PressureFit& fit) {
   if (!fit.ok) {
-    return {{"ok", false}, {"reason", fit.reason}, {"B", nullptr}, {"B_err", nullptr}, {"phi_c", nullptr},
-            {"phi_c_err", nullptr}, {"residual_rms", nullptr}, {"points_used", fit.points_used}, {"range", nullptr}};
+    return {{"ok", false},
+            {"reason", fit.reason},
+            {"B", nullptr},
+            {"B_err", nullptr},
+            {"phi_c", nullptr},
+            {"phi_c_err", nullptr},
+            {"residual_rms", nullptr},
+            {"points_used", fit.points_used},
+            {"range", nullptr}};
   }
-  return {{"ok", true}, {"reason", ""}, {"B", fit.B}, {"B_err", fit.B_err}, {"phi_c", fit.phi_c},
-          {"phi_c_err", fit.phi_c_err}, {"residual_rms", fit.residual_rms}, {"points_used", fit.points_used},
+  return {{"ok", true},
+          {"reason", ""},
+          {"B", fit.B},
+          {"B_err", fit.B_err},
+          {"phi_c", fit.phi_c},
+          {"phi_c_err", fit.phi_c_err},
+          {"residual_rms", fit.residual_rms},
+          {"points_used", fit.points_used},
           {"range", {{"min", fit.range_min}, {"max", fit.range_max}}}};
 }
 
@@ -170,11 +184,16 @@ json flux_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points
   for (const auto& [key, list] : flux_series(points, true)) {
     json rows = json::array();
     for (const auto* p : list) {
-      rows.push_back({{"f", p->f}, {"Q", p->Q}, {"Q_err", p->Q_err}, {"status", p->status},
-                      {"stop_reason", p->stop_reason}, {"seed", p->seed}, {"job_id", p->id}});
+      rows.push_back({{"f", p->f},
+                      {"Q", p->Q},
+                      {"Q_err", p->Q_err},
+                      {"status", p->status},
+                      {"stop_reason", p->stop_reason},
+                      {"seed", p->seed},
+                      {"job_id", p->id}});
     }
-    series.push_back({{"phi0", key.first}, {"H", key.second}, {"Q_threshold", ja::flux_threshold(key.second)},
-                      {"points", rows}});
+    series.push_back(
+        {{"phi0", key.first}, {"H", key.second}, {"Q_threshold", ja::flux_threshold(key.second)}, {"points", rows}});
   }
   return {{"sweep_id", sweep_id}, {"series", series}};
 }
@@ -184,8 +203,13 @@ json fc_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points, 
   for (const auto& [key, list] : flux_series(points, false)) {
     const auto c = ja::critical_force(key.second, to_flux(list));
     // A bracket end resting on a run that hit max_time while Q still drifted is not settled.
-    series.push_back({{"phi0", key.first}, {"H", key.second}, {"Q_threshold", c.threshold}, {"state", c.state},
-                      {"f_c", opt(c.crossing)}, {"f_low", opt(c.below)}, {"f_high", opt(c.above)},
+    series.push_back({{"phi0", key.first},
+                      {"H", key.second},
+                      {"Q_threshold", c.threshold},
+                      {"state", c.state},
+                      {"f_c", opt(c.crossing)},
+                      {"f_low", opt(c.below)},
+                      {"f_high", opt(c.above)},
                       {"unsettled", search::unsettled_bracket_ends(answering(list), c.below, c.above)},
                       {"points", list.size()},
                       {"f50", search::f50_estimate_json(search::grid_f50(key.second, answering(list)))}});
@@ -210,8 +234,12 @@ json pressure_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& po
     json rows = json::array();
     for (const auto& row : list) {
       const sweep::JobPoint* a = row.arrested;
-      rows.push_back({{"phi0", row.job->phi0_realised}, {"phi0_requested", row.job->phi0}, {"P", row.P},
-                      {"P_err", row.P_err}, {"seed", row.job->seed}, {"job_id", row.job->id},
+      rows.push_back({{"phi0", row.job->phi0_realised},
+                      {"phi0_requested", row.job->phi0},
+                      {"P", row.P},
+                      {"P_err", row.P_err},
+                      {"seed", row.job->seed},
+                      {"job_id", row.job->id},
                       {"stop_rule", row.job->stop_rule},
                       {"P_arrested", a ? json(a->P) : json(nullptr)},
                       {"P_arrested_err", a ? json(a->P_err) : json(nullptr)},
@@ -220,10 +248,8 @@ json pressure_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& po
     const auto data = sweep::pressure_data(list);
     const auto fit = ja::fit_pressure(data, {fit_min, fit_max});
     if (fit.ok) channels.push_back({H, fit.phi_c, fit.phi_c_err});
-    series.push_back({{"H", H},
-                      {"points", rows},
-                      {"fit", fit_json(fit)},
-                      {"threshold", threshold_json(ja::threshold_phi_c(data))}});
+    series.push_back(
+        {{"H", H}, {"points", rows}, {"fit", fit_json(fit)}, {"threshold", threshold_json(ja::threshold_phi_c(data))}});
   }
   json moving = json::array();
   for (const auto* p : selection.moving) {
@@ -231,9 +257,17 @@ json pressure_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& po
     std::ostringstream reason;
     reason << "still moving at its end (status " << p->status << ", stop_reason " << p->stop_reason << ", Q = " << p->Q
            << " against Q_th = " << Q_th << "): its plate pressure is that of a flow, left out of every fit";
-    moving.push_back({{"job_id", p->id}, {"phi0", p->phi0_realised}, {"phi0_requested", p->phi0}, {"H", p->H},
-                      {"seed", p->seed}, {"status", p->status}, {"stop_reason", p->stop_reason}, {"Q", p->Q},
-                      {"Q_threshold", Q_th}, {"P", p->P}, {"reason", reason.str()}});
+    moving.push_back({{"job_id", p->id},
+                      {"phi0", p->phi0_realised},
+                      {"phi0_requested", p->phi0},
+                      {"H", p->H},
+                      {"seed", p->seed},
+                      {"status", p->status},
+                      {"stop_reason", p->stop_reason},
+                      {"Q", p->Q},
+                      {"Q_threshold", Q_th},
+                      {"P", p->P},
+                      {"reason", reason.str()}});
   }
   const auto all = sweep::pressure_data(selection.rows);
   const auto finite = ja::fit_finite_size(channels);
@@ -247,8 +281,9 @@ json pressure_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& po
                       {"channels", used},
                       {"phi_c_inf", finite.ok ? json(finite.phi_c_inf) : json(nullptr)},
                       {"phi_c_inf_err", finite.ok ? json(finite.phi_c_inf_err) : json(nullptr)},
-                      {"interval95", finite.ok ? json({{"low", finite.interval95_low}, {"high", finite.interval95_high}})
-                                               : json(nullptr)},
+                      {"interval95", finite.ok
+                                         ? json({{"low", finite.interval95_low}, {"high", finite.interval95_high}})
+                                         : json(nullptr)},
                       {"c", finite.ok ? json(finite.c) : json(nullptr)},
                       {"c_err", finite.ok ? json(finite.c_err) : json(nullptr)},
                       {"chi2", finite.ok ? json(finite.chi2) : json(nullptr)},
@@ -291,7 +326,8 @@ json collapse_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& po
   } else {
     throw RequestError(409, phi_c_source.pressure_sweep ? "pressure_sweep" : "phi_c",
                        "phi_c is unknown: pass ?phi_c= or give the sweep (or ?pressure_sweep=) f = 0 points with "
-                       "P > 1e-5 at 2 or more phi0 values (pressure fit: " + fit.reason + ")");
+                       "P > 1e-5 at 2 or more phi0 values (pressure fit: " +
+                           fit.reason + ")");
   }
   std::map<double, double> phi_c_per_H;
   if (phi_c_source.per_H) {
@@ -340,55 +376,72 @@ json collapse_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& po
 
   json fc_rows = json::array();
   for (const auto& r : fc.rows) {
-    fc_rows.push_back({{"phi0", r.phi0}, {"phi0_requested", requested_of(r.phi0, r.H)}, {"H", r.H}, {"phi0_minus_phi_c", r.dphi}, {"fc_H", r.fcH}, {"mu_s", opt(r.mu_s)}});
+    fc_rows.push_back({{"phi0", r.phi0},
+                       {"phi0_requested", requested_of(r.phi0, r.H)},
+                       {"H", r.H},
+                       {"phi0_minus_phi_c", r.dphi},
+                       {"fc_H", r.fcH},
+                       {"mu_s", opt(r.mu_s)}});
   }
   json flux_rows = json::array();
   for (const auto& r : fl.rows) {
-    flux_rows.push_back({{"phi0", r.phi0}, {"phi0_requested", requested_of(r.phi0, r.H)}, {"H", r.H}, {"f", r.f}, {"Q", r.Q}, {"x", r.x}, {"y", r.y}});
+    flux_rows.push_back({{"phi0", r.phi0},
+                         {"phi0_requested", requested_of(r.phi0, r.H)},
+                         {"H", r.H},
+                         {"f", r.f},
+                         {"Q", r.Q},
+                         {"x", r.x},
+                         {"y", r.y}});
   }
   const auto& on = fl.onset;
-  json onset = {{"ok", on.ok}, {"reason", on.reason}, {"alpha", on.ok ? json(on.alpha) : json(nullptr)},
+  json onset = {{"ok", on.ok},
+                {"reason", on.reason},
+                {"alpha", on.ok ? json(on.alpha) : json(nullptr)},
                 {"alpha_err", on.ok ? json(on.alpha_err) : json(nullptr)},
-                {"beta", on.ok ? json(on.beta) : json(nullptr)}, {"beta_err", on.ok ? json(on.beta_err) : json(nullptr)},
-                {"points_used", on.points_used}, {"eps_max", on.eps_max}};
-  return {{"sweep_id", sweep_id},
-          {"phi_c", phi_c},
-          {"phi_c_source", source},
-          {"phi_c_per_H", per_H_json(phi_c_per_H, phi_c_source.per_H)},
-          {"pressure_sweep", phi_c_source.pressure_sweep ? json(*phi_c_source.pressure_sweep) : json(nullptr)},
-          {"pressure_source", sweep::pressure_source_name(phi_c_source.source)},
-          {"B", opt(B)},
-          {"rho_s", ja::k_rho_s},
-          {"fc_scaling",
-           {{"equation", "Eq:scaling_fc"},
-            {"rows", fc_rows},
-            {"F_slope", opt(fc.slope)},
-            {"F_slope_err", opt(fc.slope_err)},
-            {"F_slope_rms_log", opt(fc.slope_rms_log)},
-            {"F_slope_points", fc.slope_points},
-            {"quality", quality_json(fc.quality)},
-            {"mu_s", {{"mean", opt(fc.mu_s_mean)}, {"std", opt(fc.mu_s_std)}, {"from_slope", opt(fc.mu_s_from_slope)}}}}},
-          {"flux_scaling",
-           {{"equation", "Eq:scaling"}, {"rows", flux_rows}, {"quality", quality_json(fl.quality)}, {"onset_fit", onset}}}};
+                {"beta", on.ok ? json(on.beta) : json(nullptr)},
+                {"beta_err", on.ok ? json(on.beta_err) : json(nullptr)},
+                {"points_used", on.points_used},
+                {"eps_max", on.eps_max}};
+  return {
+      {"sweep_id", sweep_id},
+      {"phi_c", phi_c},
+      {"phi_c_source", source},
+      {"phi_c_per_H", per_H_json(phi_c_per_H, phi_c_source.per_H)},
+      {"pressure_sweep", phi_c_source.pressure_sweep ? json(*phi_c_source.pressure_sweep) : json(nullptr)},
+      {"pressure_source", sweep::pressure_source_name(phi_c_source.source)},
+      {"B", opt(B)},
+      {"rho_s", ja::k_rho_s},
+      {"fc_scaling",
+       {{"equation", "Eq:scaling_fc"},
+        {"rows", fc_rows},
+        {"F_slope", opt(fc.slope)},
+        {"F_slope_err", opt(fc.slope_err)},
+        {"F_slope_rms_log", opt(fc.slope_rms_log)},
+        {"F_slope_points", fc.slope_points},
+        {"quality", quality_json(fc.quality)},
+        {"mu_s", {{"mean", opt(fc.mu_s_mean)}, {"std", opt(fc.mu_s_std)}, {"from_slope", opt(fc.mu_s_from_slope)}}}}},
+      {"flux_scaling",
+       {{"equation", "Eq:scaling"}, {"rows", flux_rows}, {"quality", quality_json(fl.quality)}, {"onset_fit", onset}}}};
 }
 
 json sweep_jobs_json(std::int64_t sweep_id, const std::vector<store::SweepJobRow>& jobs) {
   json rows = json::array();
   for (const auto& job : jobs) {
     const bool failed = job.state == store::JobState::failed;
-    rows.push_back({{"job_id", job.id},
-                    {"state", store::job_state_name(job.state)},
-                    {"phi0", job.phi0},
-                    {"H", job.H},
-                    {"f", job.f},
-                    {"seed", job.seed ? json(*job.seed) : json(nullptr)},
-                    {"attempts", job.attempts},
-                    {"max_attempts", job.max_attempts},
-                    {"status", job.status.empty() ? json(nullptr) : json(job.status)},
-                    {"Q", opt(job.Q)},
-                    {"Q_err", opt(job.Q_err)},
-                    {"reason", failed && !job.last_error.empty() ? json(job.last_error) : json(nullptr)},
-                    {"unstable_quantity", job.unstable_quantity.empty() ? json(nullptr) : json(job.unstable_quantity)}});
+    rows.push_back(
+        {{"job_id", job.id},
+         {"state", store::job_state_name(job.state)},
+         {"phi0", job.phi0},
+         {"H", job.H},
+         {"f", job.f},
+         {"seed", job.seed ? json(*job.seed) : json(nullptr)},
+         {"attempts", job.attempts},
+         {"max_attempts", job.max_attempts},
+         {"status", job.status.empty() ? json(nullptr) : json(job.status)},
+         {"Q", opt(job.Q)},
+         {"Q_err", opt(job.Q_err)},
+         {"reason", failed && !job.last_error.empty() ? json(job.last_error) : json(nullptr)},
+         {"unstable_quantity", job.unstable_quantity.empty() ? json(nullptr) : json(job.unstable_quantity)}});
   }
   return {{"sweep_id", sweep_id}, {"jobs", rows}};
 }
@@ -397,7 +450,8 @@ json job_json(const store::JobDetail& detail) {
   const auto& job = detail.job;
   json events = json::array();
   for (const auto& e : detail.events) {
-    events.push_back({{"at", e.at}, {"from", e.from_state}, {"to", e.to_state}, {"reason", e.reason}, {"worker", e.worker}});
+    events.push_back(
+        {{"at", e.at}, {"from", e.from_state}, {"to", e.to_state}, {"reason", e.reason}, {"worker", e.worker}});
   }
   // A job or result from before physics versions (store schema 1) is labelled so.
   auto version = [](const std::optional<int>& v) { return v ? json(*v) : json("pre-versioning"); };
@@ -437,11 +491,14 @@ std::string metrics_text(store::JobStore& store) {
   out << "jamflow_jobs{state=\"cancelled\"} " << m.jobs.cancelled << "\n";
   out << "# HELP jamflow_sweeps Sweeps in the store.\n# TYPE jamflow_sweeps gauge\njamflow_sweeps " << m.sweeps << "\n";
   out << "# HELP jamflow_workers_alive Workers seen within the last 60 s and not stopped.\n"
-         "# TYPE jamflow_workers_alive gauge\njamflow_workers_alive " << m.workers_alive << "\n";
+         "# TYPE jamflow_workers_alive gauge\njamflow_workers_alive "
+      << m.workers_alive << "\n";
   out << "# HELP jamflow_families_prepared Scene families with a prepared checkpoint.\n"
-         "# TYPE jamflow_families_prepared gauge\njamflow_families_prepared " << m.families_prepared << "\n";
+         "# TYPE jamflow_families_prepared gauge\njamflow_families_prepared "
+      << m.families_prepared << "\n";
   out << "# HELP jamflow_particle_steps_per_second Sum of the running jobs' last reported rates.\n"
-         "# TYPE jamflow_particle_steps_per_second gauge\njamflow_particle_steps_per_second " << rate << "\n";
+         "# TYPE jamflow_particle_steps_per_second gauge\njamflow_particle_steps_per_second "
+      << rate << "\n";
   return out.str();
 }
 

@@ -22,15 +22,16 @@ nlohmann::json flux_json(std::int64_t sweep_id, const std::vector<sweep::JobPoin
 nlohmann::json fc_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points, nlohmann::json search);
 // GET /pressure: P per (phi0, H, seed) from `source` (pressure_source.hpp), the fits and
 // threshold phi_c per H and combined, the finite-size fit of phi_c(H), and the moving runs.
-nlohmann::json pressure_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points, sweep::PressureSource source,
-                             std::optional<double> fit_min, std::optional<double> fit_max);
+nlohmann::json pressure_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points,
+                             sweep::PressureSource source, std::optional<double> fit_min,
+                             std::optional<double> fit_max);
 // Where the collapse takes phi_c from when the query gives none: the f = 0 points of
 // `pressure_points` (this sweep's own, or another sweep's: ?pressure_sweep=), their combined fit,
 // or with `per_H` each H's own fit (H without one fall back to the combined phi_c).
 struct PhiCSource {
   std::optional<double> query;
   const std::vector<sweep::JobPoint>* pressure_points = nullptr;  // null: the sweep's own points
-  std::optional<std::int64_t> pressure_sweep;              // reported back when set
+  std::optional<std::int64_t> pressure_sweep;                     // reported back when set
   bool per_H = false;
   sweep::PressureSource source = sweep::PressureSource::static_relaxed;  // the pressure the fits read (?source=)
 };

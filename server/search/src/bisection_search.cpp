@@ -36,15 +36,9 @@ nlohmann::json opt(const std::optional<double>& value) {
 // The onset extrapolation beside the bisection's bracket: f_threshold with its 95 % interval.
 nlohmann::json onset_json(const analysis::OnsetExtrapolation& fit) {
   if (!fit.ok) return {{"ok", false}, {"points", fit.points}, {"reason", fit.reason}};
-  return {{"ok", true},
-          {"points", fit.points},
-          {"f_threshold", fit.f_threshold},
-          {"f_low", fit.f_low},
-          {"f_high", fit.f_high},
-          {"f_zero", fit.f_zero},
-          {"slope", fit.slope},
-          {"slope_err", fit.slope_err},
-          {"chi2_per_dof", fit.chi2_per_dof},
+  return {{"ok", true},          {"points", fit.points},       {"f_threshold", fit.f_threshold},
+          {"f_low", fit.f_low},  {"f_high", fit.f_high},       {"f_zero", fit.f_zero},
+          {"slope", fit.slope},  {"slope_err", fit.slope_err}, {"chi2_per_dof", fit.chi2_per_dof},
           {"reason", fit.reason}};
 }
 
@@ -61,18 +55,17 @@ void fail_on_unfit_preparation(SeriesSearch& s, double factor) {
     s.reason = "prep_force exceeds the scene's limit " + exact_number(SceneLimits::f_max) + what +
                ": fc_search.prep_force_factor must be at most " +
                exact_number(SceneLimits::f_max / (*s.prep_force / factor)) + " for this series (allowed [" +
-               exact_number(sweep::k_prep_force_factor_min) + ", " + exact_number(sweep::k_prep_force_factor_max) + "])";
+               exact_number(sweep::k_prep_force_factor_min) + ", " + exact_number(sweep::k_prep_force_factor_max) +
+               "])";
     return;
   }
   if (!s.step.f_low || *s.step.f_low * sweep::k_prep_force_margin < *s.prep_force) return;
   s.state = "failed";
   s.reason = "the bracket's lower end f_low = " + exact_number(*s.step.f_low) + " is at or above prep_force/" +
-             exact_number(sweep::k_prep_force_margin) + what + ": the preparation flow is not large enough above f_c; " +
-             "raise fc_search.prep_force_factor (allowed [" + exact_number(sweep::k_prep_force_factor_min) + ", " +
-             exact_number(sweep::k_prep_force_factor_max) + "])";
+             exact_number(sweep::k_prep_force_margin) + what +
+             ": the preparation flow is not large enough above f_c; " + "raise fc_search.prep_force_factor (allowed [" +
+             exact_number(sweep::k_prep_force_factor_min) + ", " + exact_number(sweep::k_prep_force_factor_max) + "])";
 }
-
-
 
 nlohmann::json fraction_json(double f, const analysis::FlowingFraction& fraction) {
   return {{"f", f},
@@ -112,7 +105,6 @@ nlohmann::json replicas_json(const SeriesSearch& s) {
 }
 
 }  // namespace
-
 
 std::vector<int> forces_per_series(const FcSearchRequest& request, std::size_t running, std::int64_t free_workers) {
   std::vector<int> out(running, 1);
@@ -194,7 +186,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         if (p->answered()) s.sides.push_back({p->f, p->above_threshold(Q_th)});
         continue;
       }
-      if (p->extension && p->pending()) s.extend.push_back({p->f, p->max_time});  // reported while in flight
+      if (p->extension && p->pending()) s.extend.emplace_back(p->f, p->max_time);  // reported while in flight
       if (p->extension && !p->pending() && !p->answered()) {
         extension_trouble += " The extension job " + std::to_string(p->id) + " at f = " + exact_number(p->f) +
                              " to max_time " + exact_number(p->max_time) + " did not answer (" + why_unanswered(*p) +
@@ -210,8 +202,8 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         ++out.forced_done;
         out.forced_particle_steps += p->particle_steps - p->preparation_particle_steps;
       } else if (!p->pending()) {
-        failure = "the job " + std::to_string(p->id) + " at f = " + std::to_string(p->f) + " did not finish: " +
-                  (p->last_error.empty() ? store::job_state_name(p->state) : p->last_error);
+        failure = "the job " + std::to_string(p->id) + " at f = " + std::to_string(p->f) +
+                  " did not finish: " + (p->last_error.empty() ? store::job_state_name(p->state) : p->last_error);
       }
     }
     if (s.Pi) s.f_estimate = analysis::continuum_fc(request.mu_s, *s.Pi, s.phi0, s.H);
@@ -244,8 +236,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     fail_on_unfit_preparation(s, request.prep_force_factor.value_or(1.0));
     if (s.state != "run" && s.state != "converged") {
       // Report the bracket so far even while waiting or after a failure.
-      std::vector<analysis::FluxPoint> done = flux;
-      const auto crossing = analysis::critical_force(s.H, done);
+      const auto crossing = analysis::critical_force(s.H, flux);
       if (s.step.state.empty()) {
         s.step.f_low = crossing.below;
         s.step.f_high = crossing.above;
@@ -329,7 +320,7 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
                                        [&](const JobPoint* q) { return q->f == end && q->max_time >= longer_time; });
         if (!tried && longer_time <= sweep::k_max_extension * request.max_time * (1.0 + 1e-12) &&
             longer_time <= jamflow::SceneLimits::time_max) {
-          s.extend.push_back({end, longer_time});
+          s.extend.emplace_back(end, longer_time);
         }
         break;
       }
@@ -339,8 +330,10 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     s.step.next_f.clear();
     s.reason = "the bracket converged, but";
     for (const auto& [f, time] : s.extend) {
-      s.reason += " f = " + exact_number(f) + " rests on a run stopped by max_time while Q still drifted: it runs on "
-                  "to max_time " + exact_number(time) + " (extend_unsettled);";
+      s.reason += " f = " + exact_number(f) +
+                  " rests on a run stopped by max_time while Q still drifted: it runs on "
+                  "to max_time " +
+                  exact_number(time) + " (extend_unsettled);";
     }
     s.reason.pop_back();
   }
@@ -381,8 +374,8 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
         }
         const JobPoint& p = *it->second;
         if (!p.answered()) {  // failed, cancelled or unstable: reported, not counted
-          unanswered += (unanswered.empty() ? "" : "; ") + std::string("job ") + std::to_string(p.id) + " at f = " +
-                        exact_number(f) + ": " + why_unanswered(p);
+          unanswered += (unanswered.empty() ? "" : "; ") + std::string("job ") + std::to_string(p.id) +
+                        " at f = " + exact_number(f) + ": " + why_unanswered(p);
           continue;
         }
         ++runs;
@@ -417,15 +410,15 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
     for (const auto* p : by_series[{s.phi0, s.H}]) {
       if (p->f > *s.step.f_high && p->stop_rule == "steady") ++probes_done;
     }
-    s.probe_f = analysis::onset_probe_forces(s.onset, *s.step.f_low, *s.step.f_high, probes_done,
-                                             request.options.rel_tol);
+    s.probe_f =
+        analysis::onset_probe_forces(s.onset, *s.step.f_low, *s.step.f_high, probes_done, request.options.rel_tol);
   }
   // From the series' final states (confirmation, extension and replicas set "run"; the second
   // look or the preparation check may have failed one).
   const bool any_running = std::any_of(out.series.begin(), out.series.end(),
                                        [](const SeriesSearch& s) { return s.state == "waiting" || s.state == "run"; });
-  const bool any_failed = std::any_of(out.series.begin(), out.series.end(),
-                                      [](const SeriesSearch& s) { return s.state == "failed"; });
+  const bool any_failed =
+      std::any_of(out.series.begin(), out.series.end(), [](const SeriesSearch& s) { return s.state == "failed"; });
   if (cancelled) {
     out.state = "cancelled";
   } else if (any_running) {
@@ -439,22 +432,31 @@ SearchState evaluate_search(const FcSearchRequest& request, const std::vector<Jo
 nlohmann::json search_json(const SearchState& state) {
   nlohmann::json series = nlohmann::json::array();
   for (const auto& s : state.series) {
-    series.push_back({{"phi0", s.phi0}, {"H", s.H}, {"state", s.state}, {"f_estimate", opt(s.f_estimate)},
-                      {"Pi", opt(s.Pi)}, {"prep_force", opt(s.prep_force)}, {"f_low", opt(s.step.f_low)},
-                      {"f_high", opt(s.step.f_high)},
-                      {"f_c", s.state == "converged" ? opt(s.step.f_c) : opt(s.step.f_high)}, {"jobs", s.jobs},
-                      {"unsettled", s.unsettled}, {"mu_s_source", s.mu_s_source}, {"reason", s.reason},
-                      {"onset", onset_json(s.onset)}, {"onset_placed", s.step.onset_placed},
-                      {"onset_probes", s.probe_f}, {"confirming", s.confirm_f},
-                      {"replicating", s.replica_f},
-                      {"extending", extending_json(s)},
-                      {"replicas", replicas_json(s)},
-                      {"flowing_fit", flowing_fit_json(s)},
-                      {"interpolated", s.state == "run" ? s.step.interpolated
-                                                        : s.state == "waiting" && s.in_flight_interpolated},
-                      {"final_round", s.state == "run" ? s.step.final_round && state.request.classify &&
-                                                             state.request.confirm_f_c
-                                                       : s.state == "waiting" && s.in_flight_final_round}});
+    series.push_back(
+        {{"phi0", s.phi0},
+         {"H", s.H},
+         {"state", s.state},
+         {"f_estimate", opt(s.f_estimate)},
+         {"Pi", opt(s.Pi)},
+         {"prep_force", opt(s.prep_force)},
+         {"f_low", opt(s.step.f_low)},
+         {"f_high", opt(s.step.f_high)},
+         {"f_c", s.state == "converged" ? opt(s.step.f_c) : opt(s.step.f_high)},
+         {"jobs", s.jobs},
+         {"unsettled", s.unsettled},
+         {"mu_s_source", s.mu_s_source},
+         {"reason", s.reason},
+         {"onset", onset_json(s.onset)},
+         {"onset_placed", s.step.onset_placed},
+         {"onset_probes", s.probe_f},
+         {"confirming", s.confirm_f},
+         {"replicating", s.replica_f},
+         {"extending", extending_json(s)},
+         {"replicas", replicas_json(s)},
+         {"flowing_fit", flowing_fit_json(s)},
+         {"interpolated", s.state == "run" ? s.step.interpolated : s.state == "waiting" && s.in_flight_interpolated},
+         {"final_round", s.state == "run" ? s.step.final_round && state.request.classify && state.request.confirm_f_c
+                                          : s.state == "waiting" && s.in_flight_final_round}});
   }
   const std::int64_t grid_jobs =
       analysis::uniform_grid_jobs(state.request.options) * static_cast<std::int64_t>(state.series.size());
@@ -476,14 +478,13 @@ nlohmann::json search_json(const SearchState& state) {
           {"prep_force_factor", opt(state.request.prep_force_factor)},
           {"placement", analysis::fc_placement_name(state.request.options.placement)},
           {"mu_s_learned", opt(state.mu_s_learned)},
-          {"forces_per_round", state.request.forces_per_round ? nlohmann::json(*state.request.forces_per_round)
-                                                              : nlohmann::json(nullptr)},
+          {"forces_per_round",
+           state.request.forces_per_round ? nlohmann::json(*state.request.forces_per_round) : nlohmann::json(nullptr)},
           {"series", series},
           {"jobs_used", state.jobs_used},
           {"particle_steps_used", state.particle_steps_used},
           {"uniform_grid_jobs", grid_jobs},
           {"uniform_grid_particle_steps", grid_steps}};
 }
-
 
 }  // namespace jamflow::search

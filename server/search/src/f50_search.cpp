@@ -81,8 +81,8 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
         }
         continue;
       }
-      F50Run run{p->id, p->f, p->seed, "", p->has_result ? p->status : store::job_state_name(p->state), p->Q,
-                 p->classified()};
+      F50Run run{p->id, p->f,           p->seed, "", p->has_result ? p->status : store::job_state_name(p->state),
+                 p->Q,  p->classified()};
       s.runs.seeds_used.push_back(p->seed);
       if (p->pending()) {
         s.runs.pending_f.push_back(p->f);
@@ -129,8 +129,9 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
       s.reason = s.round.reason;
     } else if (!s.runs.answered.empty()) {
       // A failed or cancelled series still reports what its runs say.
-      const auto prior = s.f_estimate ? analysis::prior_around(*s.f_estimate, request.design.f_min, request.design.f_max)
-                                      : analysis::prior_of_runs(s.runs.answered);
+      const auto prior = s.f_estimate
+                             ? analysis::prior_around(*s.f_estimate, request.design.f_min, request.design.f_max)
+                             : analysis::prior_of_runs(s.runs.answered);
       s.round.estimate = analysis::estimate_f50(s.runs.answered, prior);
     }
   }
@@ -162,8 +163,8 @@ nlohmann::json f50_search_json(const F50SearchState& state) {
                          {"Q", r.side.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.Q)},
                          {"classified", r.classified}});
     }
-    nlohmann::json row = {{"phi0", s.phi0},          {"H", s.H},           {"state", s.state},
-                          {"reason", s.reason},      {"Pi", opt(s.Pi)},    {"f_estimate", opt(s.f_estimate)},
+    nlohmann::json row = {{"phi0", s.phi0},          {"H", s.H},          {"state", s.state},
+                          {"reason", s.reason},      {"Pi", opt(s.Pi)},   {"f_estimate", opt(s.f_estimate)},
                           {"jobs", s.listed.size()}, {"samples", samples}};
     row.update(f50_estimate_json(s.round.estimate));
     series.push_back(std::move(row));
@@ -177,9 +178,10 @@ nlohmann::json f50_search_json(const F50SearchState& state) {
           {"mu_s", state.request.mu_s},
           {"classify", state.request.classify},
           {"pi_job", pi_job_name(state.request.pi_job)},
-          {"seed_pool", {{"size", state.request.seed_pool.size()},
-                         {"first", state.request.seed_pool.front()},
-                         {"last", state.request.seed_pool.back()}}},
+          {"seed_pool",
+           {{"size", state.request.seed_pool.size()},
+            {"first", state.request.seed_pool.front()},
+            {"last", state.request.seed_pool.back()}}},
           {"series", series},
           {"jobs_used", state.jobs_used},
           {"particle_steps_used", state.particle_steps_used}};

@@ -122,8 +122,8 @@ std::int64_t FcSearchDriver::advance(const store::SweepInfo& root) {
   // The round that closes the bracket: its "above" would be confirmed by a second, full run,
   // so the classifier may end such a run only on "below" (stop_on, FcSearchStep::final_round).
   nlohmann::json final_defaults = defaults;
-  const bool classified_final = request->classify && request->confirm_f_c &&
-                                defaults.at("stop").value("rule", std::string()) == "classify";
+  const bool classified_final =
+      request->classify && request->confirm_f_c && defaults.at("stop").value("rule", std::string()) == "classify";
   if (classified_final) final_defaults["stop"]["stop_on"] = "below";
   for (const auto& s : state.series) {
     if (s.state != "run") continue;
@@ -239,7 +239,10 @@ std::int64_t FcSearchDriver::pass() {
       }
     }
   }
-  if (idle && submitted == 0) m_idle_at = changes; else m_idle_at.reset();
+  if (idle && submitted == 0)
+    m_idle_at = changes;
+  else
+    m_idle_at.reset();
   return submitted;
 }
 

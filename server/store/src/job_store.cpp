@@ -7,9 +7,9 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
-#include <thread>
 #include <random>
 #include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -126,8 +126,14 @@ void add_event(Database& db, std::int64_t job_id, const char* from_state, const 
   Statement insert = db.prepare(
       "INSERT INTO job_events (job_id, at, from_state, to_state, reason, worker_id) VALUES (?, ?, ?, ?, ?, ?)");
   insert.bind(1, job_id).bind(2, now_seconds());
-  if (from_state) insert.bind(3, from_state); else insert.bind_null(3);
-  if (to_state) insert.bind(4, to_state); else insert.bind_null(4);
+  if (from_state)
+    insert.bind(3, from_state);
+  else
+    insert.bind_null(3);
+  if (to_state)
+    insert.bind(4, to_state);
+  else
+    insert.bind_null(4);
   insert.bind(5, reason).bind(6, worker_id);
   insert.run();
 }
@@ -142,9 +148,8 @@ struct HeldJob {
 };
 
 std::optional<HeldJob> held_job(Database& db, std::int64_t job_id, const std::string& token) {
-  Statement select = db.prepare(
-      "SELECT owner, attempts, max_attempts, stop_requested, family_hash FROM jobs "
-      "WHERE id = ? AND state = 'running' AND lease_token = ?");
+  Statement select = db.prepare("SELECT owner, attempts, max_attempts, stop_requested, family_hash FROM jobs "
+                                "WHERE id = ? AND state = 'running' AND lease_token = ?");
   select.bind_all(job_id, token);
   if (!select.step()) return std::nullopt;
   return HeldJob{select.is_null(0) ? 0 : select.int64(0), static_cast<int>(select.int64(1)),
@@ -157,7 +162,10 @@ void leave_running(Database& db, std::int64_t job_id, const char* state, int att
       "UPDATE jobs SET state = ?, owner = NULL, lease_token = NULL, lease_expires_at = NULL, stop_requested = 0, "
       "attempts = ?, last_error = COALESCE(?, last_error), updated_at = ? WHERE id = ?");
   update.bind(1, state).bind(2, attempts);
-  if (last_error) update.bind(3, *last_error); else update.bind_null(3);
+  if (last_error)
+    update.bind(3, *last_error);
+  else
+    update.bind_null(3);
   update.bind(4, now_seconds()).bind(5, job_id);
   update.run();
 }
@@ -177,9 +185,8 @@ std::int64_t requeue_expired_locked(Database& db) {
   };
   std::vector<Expired> expired;
   {
-    Statement select = db.prepare(
-        "SELECT id, owner, attempts, max_attempts, stop_requested FROM jobs "
-        "WHERE state = 'running' AND lease_expires_at < ?");
+    Statement select = db.prepare("SELECT id, owner, attempts, max_attempts, stop_requested FROM jobs "
+                                  "WHERE state = 'running' AND lease_expires_at < ?");
     select.bind(1, now_seconds());
     while (select.step()) {
       expired.push_back({select.int64(0), select.is_null(1) ? 0 : select.int64(1), static_cast<int>(select.int64(2)),
@@ -274,7 +281,6 @@ common::FileIdentity pin_writers_file(const std::string& path, const Database& w
 
 }  // namespace
 
-
 const char* job_state_name(JobState state) {
   switch (state) {
     case JobState::queued: return "queued";
@@ -295,10 +301,10 @@ std::optional<JobState> parse_job_state(std::string_view name) {
 
 struct JobStore::Impl {
   Impl(Database database, std::unique_ptr<ReaderPool> pool) : db(std::move(database)), readers(std::move(pool)) {}
-  std::mutex mutex;  // serialises the writer connection
-  Database db;       // every write, and every read when readers is null
+  std::mutex mutex;                     // serialises the writer connection
+  Database db;                          // every write, and every read when readers is null
   std::unique_ptr<ReaderPool> readers;  // declared after db: closed before it
-  std::atomic<std::int64_t> reads{0};  // read method calls (read_count)
+  std::atomic<std::int64_t> reads{0};   // read method calls (read_count)
   // Jobs a failed multi-chunk submission created and could not delete (guarded by mutex).
   std::vector<std::int64_t> unlinked_jobs;
 
@@ -420,7 +426,8 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
         if (inserted) distinct.push_back({scene, canonical_text(scene), std::move(hash), i, 0});
         distinct_of[i] = at->second;
       } catch (const SceneError& error) {
-        const std::string field = "scenes[" + std::to_string(i) + "]" + (error.field().empty() ? "" : "." + error.field());
+        const std::string field =
+            "scenes[" + std::to_string(i) + "]" + (error.field().empty() ? "" : "." + error.field());
         throw SceneError(field, field + ": " + error.what());
       }
     }
@@ -444,9 +451,9 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
     Transaction transaction(db, Transaction::Mode::deferred);
     for (std::size_t k = begin; k < end; ++k) {
       const Prepared& item = distinct[k];
-      Statement select = db.prepare(
-          "SELECT j.id, j.state, r.status, j.scene_json FROM jobs j LEFT JOIN results r ON r.job_id = j.id "
-          "WHERE j.hash = ?");
+      Statement select =
+          db.prepare("SELECT j.id, j.state, r.status, j.scene_json FROM jobs j LEFT JOIN results r ON r.job_id = j.id "
+                     "WHERE j.hash = ?");
       select.bind(1, item.hash);
       if (!select.step()) {
         ++adding;
@@ -455,8 +462,8 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
       // A hash names the text; only the text is the identity.
       if (select.text(3) != item.text) {
         throw StoreError("scenes[" + std::to_string(item.position) + "] has the hash " + item.hash + " of job " +
-                         std::to_string(select.int64(0)) + " but another canonical text (a hash collision): " +
-                         item.text + " vs " + select.text(3) +
+                         std::to_string(select.int64(0)) +
+                         " but another canonical text (a hash collision): " + item.text + " vs " + select.text(3) +
                          "; it is not reused, and cannot be stored until the hash changes");
       }
       const std::string state = select.text(1);
@@ -501,8 +508,8 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
       Statement insert_job = db.prepare(
           "INSERT INTO jobs (hash, family_hash, scene_json, state, priority, max_attempts, created_at, updated_at, "
           "physics_version) VALUES (?, ?, ?, 'cancelled', ?, ?, ?, ?, ?)");
-      insert_job.bind_all(item.hash, family_hash(item.scene), item.text, submission.priority,
-                          submission.max_attempts, now, now, item.scene.physics_version);
+      insert_job.bind_all(item.hash, family_hash(item.scene), item.text, submission.priority, submission.max_attempts,
+                          now, now, item.scene.physics_version);
       insert_job.run();
       item.job_id = db.last_insert_rowid();
       created[k] = true;
@@ -540,9 +547,9 @@ SubmitResult JobStore::submit_sweep(const SweepSubmission& submission) {
       }
       if (!created[k]) ++out.reused;
       if (state == "cancelled" || (state == "failed" && !unstable)) {
-        Statement requeue = db.prepare(
-            "UPDATE jobs SET state = 'queued', attempts = 0, max_attempts = ?, last_error = '', "
-            "priority = MAX(priority, ?), updated_at = ? WHERE id = ?");
+        Statement requeue =
+            db.prepare("UPDATE jobs SET state = 'queued', attempts = 0, max_attempts = ?, last_error = '', "
+                       "priority = MAX(priority, ?), updated_at = ? WHERE id = ?");
         requeue.bind_all(submission.max_attempts, submission.priority, now, item.job_id);
         requeue.run();
         events.push_back({item.job_id, state == "cancelled" ? "cancelled" : "failed", "queued", "submitted again by "});
@@ -674,8 +681,8 @@ std::optional<SweepInfo> JobStore::get_sweep(std::int64_t sweep_id) {
 std::vector<JobInfo> JobStore::sweep_jobs(std::int64_t sweep_id) {
   Impl::Reading reading(*m_impl);
   Statement select = reading.db().prepare(std::string("SELECT ") + k_job_columns +
-                                        " FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id "
-                                        "LEFT JOIN results r ON r.job_id = j.id WHERE sj.sweep_id = ? ORDER BY j.id");
+                                          " FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id "
+                                          "LEFT JOIN results r ON r.job_id = j.id WHERE sj.sweep_id = ? ORDER BY j.id");
   select.bind(1, sweep_id);
   std::vector<JobInfo> out;
   while (select.step()) out.push_back(read_job(select));
@@ -689,7 +696,8 @@ namespace {
 // are found through the index on parent_id.
 std::string group_members(bool one) {
   const std::string roots = one ? "SELECT id FROM sweeps WHERE id = ?1" : "SELECT id FROM sweeps";
-  return "WITH root(id) AS (" + roots + "), member(root, sweep_id) AS ("
+  return "WITH root(id) AS (" + roots +
+         "), member(root, sweep_id) AS ("
          " SELECT id, id FROM root"
          " UNION"
          " SELECT r.id, c.id FROM root r JOIN sweeps c ON c.parent_id = r.id)";
@@ -732,7 +740,8 @@ std::vector<SweepJobRow> JobStore::list_sweep_jobs(std::int64_t sweep_id, const 
   // Numbers are taken only when the result holds numbers there.
   std::string sql =
       group_members(true) +
-      ", listed AS (SELECT j.*, CASE WHEN json_valid(r.result_json) THEN r.result_json END AS result, r.status AS status"
+      ", listed AS (SELECT j.*, CASE WHEN json_valid(r.result_json) THEN r.result_json END AS result, r.status AS "
+      "status"
       " FROM jobs j LEFT JOIN results r ON r.job_id = j.id"
       " WHERE j.id IN (SELECT sj.job_id FROM sweep_jobs sj WHERE sj.sweep_id IN (SELECT sweep_id FROM member)))"
       " SELECT id, state, json_extract(scene_json, '$.phi0'), json_extract(scene_json, '$.H'),"
@@ -787,8 +796,8 @@ std::optional<JobDetail> JobStore::get_job(std::int64_t job_id) {
   if (!select.step()) return std::nullopt;
   JobDetail detail;
   detail.job = read_job(select);
-  Statement events = db.prepare(
-      "SELECT id, at, from_state, to_state, reason, worker_id FROM job_events WHERE job_id = ? ORDER BY id");
+  Statement events =
+      db.prepare("SELECT id, at, from_state, to_state, reason, worker_id FROM job_events WHERE job_id = ? ORDER BY id");
   events.bind(1, job_id);
   while (events.step()) {
     detail.events.push_back({events.int64(0), events.real(1), events.text(2), events.text(3), events.text(4),
@@ -822,12 +831,13 @@ std::optional<CancelResult> JobStore::cancel_sweep(std::int64_t sweep_id) {
   };
   std::vector<Member> members;
   {
-    Statement select = db.prepare(
-        "SELECT j.id, j.state, EXISTS (SELECT 1 FROM sweep_jobs o JOIN sweeps s ON s.id = o.sweep_id "
-        "WHERE o.job_id = j.id AND o.sweep_id <> ?1 AND s.cancelled_at IS NULL), j.stop_requested "
-        "FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id WHERE sj.sweep_id = ?1");
+    Statement select =
+        db.prepare("SELECT j.id, j.state, EXISTS (SELECT 1 FROM sweep_jobs o JOIN sweeps s ON s.id = o.sweep_id "
+                   "WHERE o.job_id = j.id AND o.sweep_id <> ?1 AND s.cancelled_at IS NULL), j.stop_requested "
+                   "FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id WHERE sj.sweep_id = ?1");
     select.bind(1, sweep_id);
-    while (select.step()) members.push_back({select.int64(0), select.text(1), select.int64(2) != 0, select.int64(3) != 0});
+    while (select.step())
+      members.push_back({select.int64(0), select.text(1), select.int64(2) != 0, select.int64(3) != 0});
   }
   CancelResult out;
   const std::string reason = "sweep " + std::to_string(sweep_id) + " cancelled";
@@ -896,8 +906,8 @@ std::vector<WorkerInfo> JobStore::list_workers() {
       reading.db().prepare("SELECT id, host, pid, started_at, last_seen, stopped_at FROM workers ORDER BY id");
   std::vector<WorkerInfo> out;
   while (select.step()) {
-    out.push_back({select.int64(0), select.text(1), select.int64(2), select.real(3), select.real(4),
-                   select.optional_real(5)});
+    out.push_back(
+        {select.int64(0), select.text(1), select.int64(2), select.real(3), select.real(4), select.optional_real(5)});
   }
   return out;
 }
@@ -996,9 +1006,9 @@ std::optional<Lease> JobStore::claim(std::int64_t worker_id, double lease_second
 
 std::optional<Lease> JobStore::held_lease(std::int64_t job_id, const std::string& token) {
   Impl::Reading reading(*m_impl);
-  Statement select = reading.db().prepare(
-      "SELECT hash, family_hash, scene_json, attempts, progress_json, lease_expires_at FROM jobs "
-      "WHERE id = ? AND state = 'running' AND lease_token = ?");
+  Statement select =
+      reading.db().prepare("SELECT hash, family_hash, scene_json, attempts, progress_json, lease_expires_at FROM jobs "
+                           "WHERE id = ? AND state = 'running' AND lease_token = ?");
   select.bind_all(job_id, token);
   if (!select.step()) return std::nullopt;
   Lease lease;
@@ -1021,7 +1031,8 @@ HeartbeatVerdict JobStore::heartbeat(std::int64_t job_id, const std::string& tok
   const std::optional<HeldJob> held = held_job(db, job_id, token);
   if (!held) return HeartbeatVerdict::lease_lost;
   const double now = now_seconds();
-  Statement progress = db.prepare("UPDATE jobs SET progress_json = ?, lease_expires_at = ?, updated_at = ? WHERE id = ?");
+  Statement progress =
+      db.prepare("UPDATE jobs SET progress_json = ?, lease_expires_at = ?, updated_at = ? WHERE id = ?");
   progress.bind_all(progress_json, now + lease_seconds, now, job_id);
   progress.run();
   Statement seen = db.prepare("UPDATE workers SET last_seen = ? WHERE id = ?");
@@ -1068,9 +1079,9 @@ WriteOutcome JobStore::complete(std::int64_t job_id, const std::string& token, c
   const std::optional<HeldJob> held = held_job(db, job_id, token);
   if (!held) return WriteOutcome::lease_lost;
   const double now = now_seconds();
-  Statement store = db.prepare(
-      "INSERT OR REPLACE INTO results (job_id, kind, status, result_json, created_at, physics_version) "
-      "VALUES (?, 'scene', ?, ?, ?, ?)");
+  Statement store =
+      db.prepare("INSERT OR REPLACE INTO results (job_id, kind, status, result_json, created_at, physics_version) "
+                 "VALUES (?, 'scene', ?, ?, ?, ?)");
   store.bind_all(job_id, status, result_json, now, physics_version);
   store.run();
   Statement steps = db.prepare("UPDATE jobs SET particle_steps = ? WHERE id = ?");
@@ -1204,9 +1215,8 @@ bool JobStore::finish_preparation(const std::string& family_hash_text, std::int6
 
 void JobStore::abandon_preparation(const std::string& family_hash_text, std::int64_t worker_id) {
   std::lock_guard lock(m_impl->mutex);
-  Statement update = m_impl->db.prepare(
-      "UPDATE families SET preparing_worker = NULL, preparing_until = NULL "
-      "WHERE family_hash = ? AND preparing_worker = ?");
+  Statement update = m_impl->db.prepare("UPDATE families SET preparing_worker = NULL, preparing_until = NULL "
+                                        "WHERE family_hash = ? AND preparing_worker = ?");
   update.bind_all(family_hash_text, worker_id);
   update.run();
 }

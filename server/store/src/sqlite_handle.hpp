@@ -65,13 +65,11 @@ class Statement {
   Statement& bind(int index, const std::string& value) { return bind(index, std::string_view(value)); }
   Statement& bind(int index, const char* value) { return bind(index, std::string_view(value)); }
   Statement& bind_null(int index);
-  template <class T>
-  Statement& bind(int index, const std::optional<T>& value) {
+  template <class T> Statement& bind(int index, const std::optional<T>& value) {
     return value ? bind(index, *value) : bind_null(index);
   }
   // Binds the arguments to parameters 1, 2, ...
-  template <class... Args>
-  Statement& bind_all(const Args&... args) {
+  template <class... Args> Statement& bind_all(const Args&... args) {
     int index = 0;
     (bind(++index, args), ...);
     return *this;

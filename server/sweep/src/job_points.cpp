@@ -204,7 +204,8 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
   return points;
 }
 
-std::map<std::pair<double, double>, std::vector<const JobPoint*>> points_by_series(const std::vector<JobPoint>& points) {
+std::map<std::pair<double, double>, std::vector<const JobPoint*>>
+points_by_series(const std::vector<JobPoint>& points) {
   std::map<std::pair<double, double>, std::vector<const JobPoint*>> out;
   for (const auto& p : points) out[{p.phi0, p.H}].push_back(&p);
   return out;

@@ -50,7 +50,8 @@ PressureSelection select_pressure(const std::vector<JobPoint>& points, PressureS
     for (const auto& [family, job] : arrested) out.rows.push_back({job, job->P, job->P_err, job});
   }
   std::sort(out.rows.begin(), out.rows.end(), [](const PressureRow& a, const PressureRow& b) {
-    return std::tuple(a.job->H, a.job->phi0, a.job->seed, a.job->id) < std::tuple(b.job->H, b.job->phi0, b.job->seed, b.job->id);
+    return std::tuple(a.job->H, a.job->phi0, a.job->seed, a.job->id) <
+           std::tuple(b.job->H, b.job->phi0, b.job->seed, b.job->id);
   });
   std::sort(out.moving.begin(), out.moving.end(), [](const JobPoint* a, const JobPoint* b) {
     return std::tuple(a->H, a->phi0, a->seed, a->id) < std::tuple(b->H, b->phi0, b->seed, b->id);

@@ -7,8 +7,8 @@
 #include <set>
 #include <sstream>
 
-#include "jamflow/sweep/invalid_request.hpp"
 #include "jamflow/scene.hpp"
+#include "jamflow/sweep/invalid_request.hpp"
 
 namespace jamflow::sweep {
 
@@ -16,9 +16,7 @@ namespace {
 
 using nlohmann::json;
 
-[[noreturn]] void refuse(const std::string& field, const std::string& message) {
-  throw InvalidRequest(field, message);
-}
+[[noreturn]] void refuse(const std::string& field, const std::string& message) { throw InvalidRequest(field, message); }
 
 std::string number_text(double x) {
   std::ostringstream out;
@@ -37,7 +35,8 @@ void refuse_unknown_keys(const json& doc, const std::set<std::string>& allowed, 
 }
 
 const json& require_array(const json& request, const std::string& key, std::size_t max_items) {
-  if (!request.contains(key)) refuse(key, key + " is required: a list of 1 to " + std::to_string(max_items) + " numbers");
+  if (!request.contains(key))
+    refuse(key, key + " is required: a list of 1 to " + std::to_string(max_items) + " numbers");
   const json& value = request.at(key);
   if (!value.is_array() || value.empty() || value.size() > max_items) {
     refuse(key, key + " must be a list of 1 to " + std::to_string(max_items) + " values");
@@ -89,7 +88,9 @@ std::vector<double> expand_range(const json& range, const std::string& field, do
   }
   const double min = read_number(range, "min", field + ".min", lo, hi, false);
   const double max = read_number(range, "max", field + ".max", lo, hi, false);
-  if (max < min) refuse(field + ".max", field + ".max must be >= " + field + ".min (" + number_text(min) + "), got " + number_text(max));
+  if (max < min)
+    refuse(field + ".max",
+           field + ".max must be >= " + field + ".min (" + number_text(min) + "), got " + number_text(max));
   const std::int64_t count = read_integer(range, "count", field + ".count", 1, 10000);
   bool log_spacing = true;
   if (range.contains("spacing")) {
@@ -99,7 +100,8 @@ std::vector<double> expand_range(const json& range, const std::string& field, do
     }
     log_spacing = spacing == "log";
   }
-  if (log_spacing && !(min > 0.0)) refuse(field + ".min", field + ".min must be > 0 for log spacing, got " + number_text(min));
+  if (log_spacing && !(min > 0.0))
+    refuse(field + ".min", field + ".min must be > 0 for log spacing, got " + number_text(min));
   return expand_f_range(min, max, count, log_spacing);
 }
 
@@ -134,8 +136,8 @@ Axis parse_forces(const json& request) {
 }
 
 // Maps a scene field the kernel refused to the request field that supplied it.
-std::string request_field(const std::string& scene_field, const Axis& phi0, std::size_t i, const Axis& H,
-                          std::size_t j, const Axis& f, std::size_t k, std::size_t l) {
+std::string request_field(const std::string& scene_field, const Axis& phi0, std::size_t i, const Axis& H, std::size_t j,
+                          const Axis& f, std::size_t k, std::size_t l) {
   if (scene_field == "phi0") return phi0.sources[i];
   if (scene_field == "H") return H.sources[j];
   if (scene_field == "f") return f.sources[k];
@@ -148,15 +150,16 @@ std::string request_field(const std::string& scene_field, const Axis& phi0, std:
 
 FcSearchRequest parse_fc_search(const json& doc, const json* seeds) {
   if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"ci\": 0.1}");
-  refuse_unknown_keys(doc, {"method", "ci", "rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs",
-                            "classify", "confirm_f_c", "extend_unsettled", "forces_per_round", "onset", "pi_job",
-                            "placement", "prep_force_factor", "replicas"},
+  refuse_unknown_keys(doc,
+                      {"method", "ci", "rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs", "classify",
+                       "confirm_f_c", "extend_unsettled", "forces_per_round", "onset", "pi_job", "placement",
+                       "prep_force_factor", "replicas"},
                       "fc_search.");
   FcSearchRequest out;
   auto& o = out.options;
-  static const char* const bisection_keys[] = {"rel_tol", "bracket_factor", "confirm_f_c", "extend_unsettled",
-                                               "forces_per_round", "onset", "placement", "replicas",
-                                               "prep_force_factor"};
+  static const char* const bisection_keys[] = {"rel_tol",          "bracket_factor",   "confirm_f_c",
+                                               "extend_unsettled", "forces_per_round", "onset",
+                                               "placement",        "replicas",         "prep_force_factor"};
   const char* bisection_key = nullptr;
   for (const char* key : bisection_keys) {
     if (doc.contains(key) && !bisection_key) bisection_key = key;
@@ -177,9 +180,9 @@ FcSearchRequest parse_fc_search(const json& doc, const json* seeds) {
   }
   if (out.method == Method::f50) {
     if (bisection_key) {
-      refuse(std::string("fc_search.") + bisection_key,
-             std::string("fc_search.") + bisection_key + " belongs to method \"bisection\"; the f50 method takes " +
-                 "ci, max_jobs, mu_s, classify, f_min, f_max and pi_job");
+      refuse(std::string("fc_search.") + bisection_key, std::string("fc_search.") + bisection_key +
+                                                            " belongs to method \"bisection\"; the f50 method takes " +
+                                                            "ci, max_jobs, mu_s, classify, f_min, f_max and pi_job");
     }
     if (doc.contains("ci")) {
       out.design.ci = read_number(doc, "ci", "fc_search.ci", search::k_ci_min, search::k_ci_max, false);
@@ -195,10 +198,11 @@ FcSearchRequest parse_fc_search(const json& doc, const json* seeds) {
   if (doc.contains("f_min")) o.f_min = read_number(doc, "f_min", "fc_search.f_min", 0.0, SceneLimits::f_max, true);
   if (doc.contains("f_max")) o.f_max = read_number(doc, "f_max", "fc_search.f_max", 0.0, SceneLimits::f_max, true);
   if (!(o.f_max > o.f_min)) {
-    refuse("fc_search.f_max", "fc_search.f_max must exceed fc_search.f_min (" + number_text(o.f_min) + "), got " +
-                                  number_text(o.f_max));
+    refuse("fc_search.f_max",
+           "fc_search.f_max must exceed fc_search.f_min (" + number_text(o.f_min) + "), got " + number_text(o.f_max));
   }
-  if (doc.contains("max_jobs")) o.max_jobs = static_cast<int>(read_integer(doc, "max_jobs", "fc_search.max_jobs", 2, 1000));
+  if (doc.contains("max_jobs"))
+    o.max_jobs = static_cast<int>(read_integer(doc, "max_jobs", "fc_search.max_jobs", 2, 1000));
   out.design.max_jobs = doc.contains("max_jobs") ? o.max_jobs : out.design.max_jobs;
   out.design.f_min = o.f_min > 0.0 ? o.f_min : out.design.f_min;
   out.design.f_max = o.f_max;
@@ -208,7 +212,8 @@ FcSearchRequest parse_fc_search(const json& doc, const json* seeds) {
       for (std::size_t l = 0; l < seeds->size(); ++l) {
         const json& seed = (*seeds)[l];
         if (!seed.is_number_unsigned()) {
-          refuse("seeds[" + std::to_string(l) + "]", "seeds[" + std::to_string(l) + "] must be an integer in [0, 2^53]");
+          refuse("seeds[" + std::to_string(l) + "]",
+                 "seeds[" + std::to_string(l) + "] must be an integer in [0, 2^53]");
         }
         out.seed_pool.push_back(seed.get<std::uint64_t>());
       }
@@ -216,7 +221,8 @@ FcSearchRequest parse_fc_search(const json& doc, const json* seeds) {
       if (distinct.size() != out.seed_pool.size()) refuse("seeds", "the seeds of an f50 fc_search must be distinct");
       if (out.seed_pool.size() < 2) {
         refuse("seeds", "an f50 fc_search draws a fresh seed for every run: give at least 2 seeds (each run takes "
-                        "one), or none for the pool 1.." + std::to_string(out.design.max_jobs));
+                        "one), or none for the pool 1.." +
+                            std::to_string(out.design.max_jobs));
       }
     } else {
       for (int k = 1; k <= out.design.max_jobs; ++k) out.seed_pool.push_back(static_cast<std::uint64_t>(k));
@@ -227,7 +233,8 @@ FcSearchRequest parse_fc_search(const json& doc, const json* seeds) {
     out.classify = doc.at("classify").get<bool>();
   }
   if (doc.contains("confirm_f_c")) {
-    if (!doc.at("confirm_f_c").is_boolean()) refuse("fc_search.confirm_f_c", "fc_search.confirm_f_c must be true or false");
+    if (!doc.at("confirm_f_c").is_boolean())
+      refuse("fc_search.confirm_f_c", "fc_search.confirm_f_c must be true or false");
     out.confirm_f_c = doc.at("confirm_f_c").get<bool>();
   }
   if (doc.contains("extend_unsettled")) {
@@ -244,8 +251,7 @@ FcSearchRequest parse_fc_search(const json& doc, const json* seeds) {
     out.onset = doc.at("onset").get<bool>();
   }
   if (doc.contains("forces_per_round")) {
-    out.forces_per_round =
-        static_cast<int>(read_integer(doc, "forces_per_round", "fc_search.forces_per_round", 0, 16));
+    out.forces_per_round = static_cast<int>(read_integer(doc, "forces_per_round", "fc_search.forces_per_round", 0, 16));
   }
   if (doc.contains("placement")) {
     const json& placement = doc.at("placement");
@@ -302,15 +308,17 @@ std::string make_scene(const json& defaults, const json& phi0, const json& H, co
 
 SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   if (!request.is_object()) refuse("", "a sweep request must be a JSON object");
-  refuse_unknown_keys(request, {"name", "phi0", "H", "f", "f_range", "fc_search", "defaults", "seeds", "priority",
-                                "max_attempts", "pressure_jobs"},
+  refuse_unknown_keys(request,
+                      {"name", "phi0", "H", "f", "f_range", "fc_search", "defaults", "seeds", "priority",
+                       "max_attempts", "pressure_jobs"},
                       "");
   SweepPlan plan;
   if (request.contains("name")) {
     const json& name = request.at("name");
     // Characters, not bytes: the parser has checked the text is UTF-8, so count non-continuation bytes.
     const auto characters = [](const std::string& text) {
-      return std::count_if(text.begin(), text.end(), [](char c) { return (static_cast<unsigned char>(c) & 0xC0U) != 0x80U; });
+      return std::count_if(text.begin(), text.end(),
+                           [](char c) { return (static_cast<unsigned char>(c) & 0xC0U) != 0x80U; });
     };
     if (!name.is_string() || name.get<std::string>().empty() || characters(name.get<std::string>()) > 200) {
       refuse("name", "name must be a string of 1 to 200 characters");
@@ -322,7 +330,8 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   const int force_keys = static_cast<int>(request.contains("f")) + static_cast<int>(request.contains("f_range")) +
                          static_cast<int>(request.contains("fc_search"));
   if (force_keys != 1) refuse("f", "give exactly one of f, f_range or fc_search");
-  if (request.contains("priority")) plan.priority = static_cast<int>(read_integer(request, "priority", "priority", 0, 1000));
+  if (request.contains("priority"))
+    plan.priority = static_cast<int>(read_integer(request, "priority", "priority", 0, 1000));
   if (request.contains("max_attempts")) {
     plan.max_attempts = static_cast<int>(read_integer(request, "max_attempts", "max_attempts", 1, 100));
   }
@@ -334,7 +343,8 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
     for (const char* own : {"phi0", "H", "f", "seed"}) {
       if (defaults.contains(own)) {
         refuse(std::string("defaults.") + own, std::string("defaults.") + own + " is not allowed: give " +
-                                                   (std::string(own) == "seed" ? "seeds" : own) + " as a top-level list");
+                                                   (std::string(own) == "seed" ? "seeds" : own) +
+                                                   " as a top-level list");
       }
     }
     plan.defaults = defaults;
@@ -380,21 +390,22 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   const auto series = static_cast<std::int64_t>(phi0s.values.size() * Hs.values.size());
   const std::int64_t jobs = series * static_cast<std::int64_t>(forces.values.size() * seeds.size());
   if (jobs > max_jobs) {
-    throw InvalidRequest(std::nullopt,
-                       "the sweep expands to " + std::to_string(jobs) + " jobs (phi0 x H x f x seeds), more than the " +
-                           "server's maximum of " + std::to_string(max_jobs) + " per sweep");
+    throw InvalidRequest(std::nullopt, "the sweep expands to " + std::to_string(jobs) +
+                                           " jobs (phi0 x H x f x seeds), more than the " + "server's maximum of " +
+                                           std::to_string(max_jobs) + " per sweep");
   }
   if (plan.fc_search && series * (plan.fc_search->options.max_jobs + 1) > max_jobs) {
     throw InvalidRequest("fc_search.max_jobs",
-                       "the fc_search may run up to " + std::to_string(series) + " x (fc_search.max_jobs + 1) = " +
-                           std::to_string(series * (plan.fc_search->options.max_jobs + 1)) +
-                           " jobs, more than the server's maximum of " + std::to_string(max_jobs) + " per sweep");
+                         "the fc_search may run up to " + std::to_string(series) + " x (fc_search.max_jobs + 1) = " +
+                             std::to_string(series * (plan.fc_search->options.max_jobs + 1)) +
+                             " jobs, more than the server's maximum of " + std::to_string(max_jobs) + " per sweep");
   }
 
   plan.seeds.clear();
   for (std::size_t l = 0; l < seeds.size(); ++l) {
     const json& seed = seeds[l];
-    if (!seed.is_number_integer() || (seed.is_number_integer() && !seed.is_number_unsigned() && seed.get<std::int64_t>() < 0)) {
+    if (!seed.is_number_integer() ||
+        (seed.is_number_integer() && !seed.is_number_unsigned() && seed.get<std::int64_t>() < 0)) {
       refuse("seeds[" + std::to_string(l) + "]", "seeds[" + std::to_string(l) + "] must be an integer in [0, 2^53]");
     }
     plan.seeds.push_back(seed.get<std::uint64_t>());
@@ -427,10 +438,10 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
       for (std::size_t k = 0; k < forces.values.size(); ++k) {
         for (std::size_t l = 0; l < seeds.size(); ++l) {
           try {
-            const bool at_rest = plan.static_pressure_jobs && forces.values[k].is_number() &&
-                                 forces.values[k].get<double>() == 0.0;
-            plan.scenes.push_back(make_scene(at_rest ? static_defaults : scene_defaults, phi0s.values[i],
-                                             Hs.values[j], forces.values[k], seeds[l]));
+            const bool at_rest =
+                plan.static_pressure_jobs && forces.values[k].is_number() && forces.values[k].get<double>() == 0.0;
+            plan.scenes.push_back(make_scene(at_rest ? static_defaults : scene_defaults, phi0s.values[i], Hs.values[j],
+                                             forces.values[k], seeds[l]));
           } catch (const SceneError& e) {
             refuse(request_field(e.field(), phi0s, i, Hs, j, forces, k, l), e.what());
           }

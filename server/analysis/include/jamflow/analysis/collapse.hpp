@@ -61,15 +61,15 @@ struct FcRow {
   std::optional<double> mu_s;  // f_c rho_s phi0 H/(2 Pi(phi0)), when Pi(phi0) > 0 is known
 };
 struct FcCollapse {
-  std::vector<FcRow> rows;                 // every input, sorted by (H, phi0)
-  std::optional<double> slope;             // least squares of fcH = slope dphi through 0 (dphi > 0)
+  std::vector<FcRow> rows;      // every input, sorted by (H, phi0)
+  std::optional<double> slope;  // least squares of fcH = slope dphi through 0 (dphi > 0)
   std::optional<double> slope_err;
   int slope_points = 0;
-  std::optional<double> slope_rms_log;     // RMS of ln(fcH/(slope dphi)) over the rows used
-  CollapseQuality quality;                 // series = one per H, x = dphi, y = fcH
-  std::optional<double> mu_s_mean;         // mean and sample standard deviation of the rows' mu_s
+  std::optional<double> slope_rms_log;  // RMS of ln(fcH/(slope dphi)) over the rows used
+  CollapseQuality quality;              // series = one per H, x = dphi, y = fcH
+  std::optional<double> mu_s_mean;      // mean and sample standard deviation of the rows' mu_s
   std::optional<double> mu_s_std;
-  std::optional<double> mu_s_from_slope;   // slope rho_s phi_c/(2 B), when B is known
+  std::optional<double> mu_s_from_slope;  // slope rho_s phi_c/(2 B), when B is known
 };
 // B (optional) is the pressure-fit slope used both for Pi(phi0) = B (phi0 - phi_c) where a row
 // has no measured Pi and for mu_s_from_slope (which takes phi_c.common).

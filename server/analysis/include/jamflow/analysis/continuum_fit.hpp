@@ -26,8 +26,8 @@ struct LocalRheologyPoint {
   double I = 0.0;           // shear rate d/sqrt(p/rho_s) (Def:I)
 };
 struct LocalRheologyOptions {
-  double min_I = 1e-3;    // below this the bin counts as plug (velocity noise dominates)
-  int plate_bins = 2;     // bins next to each plate left out (wall layering, slip)
+  double min_I = 1e-3;  // below this the bin counts as plug (velocity noise dominates)
+  int plate_bins = 2;   // bins next to each plate left out (wall layering, slip)
 };
 // Points of the sheared bins with p > 0 and I >= min_I. Throws std::invalid_argument when the
 // columns differ in length.

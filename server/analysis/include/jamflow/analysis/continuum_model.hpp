@@ -33,14 +33,14 @@
 namespace jamflow::analysis {
 
 struct ContinuumParams {
-  double mu_s = 0.0;        // static yield coefficient, (0, 10]
-  double mu_2 = 0.0;        // limiting friction, (mu_s, 10]
-  double I_0 = 0.0;         // (0, 1000]
-  double B = 0.0;           // Pi(phi) = B (phi - phi_c), (0, 1e6]
-  double phi_c = 0.0;       // (0, 1)
-  double rho_s = k_rho_s;   // solid density, (0, 1000]; 4/pi for m0 = d0 = 1
-  double d = 1.2;           // mean diameter in I, (0, 1000]; (1 + s)/2 with s = 1.4
-  double dilatancy = 0.0;   // b in phi = Pi^-1(p) - b I, [0, 10]; 0 = uniform phi
+  double mu_s = 0.0;       // static yield coefficient, (0, 10]
+  double mu_2 = 0.0;       // limiting friction, (mu_s, 10]
+  double I_0 = 0.0;        // (0, 1000]
+  double B = 0.0;          // Pi(phi) = B (phi - phi_c), (0, 1e6]
+  double phi_c = 0.0;      // (0, 1)
+  double rho_s = k_rho_s;  // solid density, (0, 1000]; 4/pi for m0 = d0 = 1
+  double d = 1.2;          // mean diameter in I, (0, 1000]; (1 + s)/2 with s = 1.4
+  double dilatancy = 0.0;  // b in phi = Pi^-1(p) - b I, [0, 10]; 0 = uniform phi
 };
 
 struct ContinuumChannel {
@@ -72,14 +72,14 @@ struct ContinuumSolution {
   std::string reason;
   bool flowing = false;
   double f = 0.0, f_c = 0.0, eps = 0.0;  // eps = (f - f_c)/f_c (Def:ep)
-  double P_b = 0.0;              // plate pressure (Eq:pd)
-  double phi_S = 0.0;            // plug packing (Eq:Phi)
-  double plug_half_width = 0.0;  // H/2 - l
-  double fluid_width = 0.0;      // l, each side
-  double mu_plate = 0.0;         // mu at z = +-H/2
-  double U_M = 0.0;              // u(0)
-  double Q = 0.0;                // Def:Q
-  double mean_phi = 0.0;         // int phi dz/H, phi0 up to the solver's tolerance
+  double P_b = 0.0;                      // plate pressure (Eq:pd)
+  double phi_S = 0.0;                    // plug packing (Eq:Phi)
+  double plug_half_width = 0.0;          // H/2 - l
+  double fluid_width = 0.0;              // l, each side
+  double mu_plate = 0.0;                 // mu at z = +-H/2
+  double U_M = 0.0;                      // u(0)
+  double Q = 0.0;                        // Def:Q
+  double mean_phi = 0.0;                 // int phi dz/H, phi0 up to the solver's tolerance
   // Profiles on z from -H/2 to H/2 (increasing; the plug sampled coarsely, each sheared layer
   // finely): u, sigma, mu, phi, shear rate.
   std::vector<double> z, u, sigma, mu, phi, shear_rate;

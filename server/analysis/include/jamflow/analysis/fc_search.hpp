@@ -40,11 +40,11 @@ enum class FcPlacement {
 const char* fc_placement_name(FcPlacement placement);
 
 struct FcSearchOptions {
-  double rel_tol = 0.05;          // stop when (f_high - f_low)/f_c < rel_tol
-  double bracket_factor = 2.0;    // first bracket [f_est/factor, f_est*factor]; expansion step
-  double f_min = 1e-9;            // the search never goes outside [f_min, f_max]
+  double rel_tol = 0.05;        // stop when (f_high - f_low)/f_c < rel_tol
+  double bracket_factor = 2.0;  // first bracket [f_est/factor, f_est*factor]; expansion step
+  double f_min = 1e-9;          // the search never goes outside [f_min, f_max]
   double f_max = 10.0;
-  int max_jobs = 40;              // per (phi0, H), the f = 0 pressure job not counted
+  int max_jobs = 40;  // per (phi0, H), the f = 0 pressure job not counted
   // One-force rounds on a bracket. Bisection by default: interpolation saves runs but, where
   // the runs' sides are not monotone in f near f_c (measured at H = 50 and 100,
   // docs/records/time-to-answer-notebook/notebook.md), ends on another crossing than the bisection of the same runs.

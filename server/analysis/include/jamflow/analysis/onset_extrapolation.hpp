@@ -21,7 +21,7 @@ inline constexpr int k_onset_max_points = 4;
 // sqrt(Q) linear in f at fixed (phi0, H): sqrt(Q) = b (f - f_zero). The fit gives
 // f_threshold, where that line reaches sqrt(Q_th), with a 95 % interval.
 struct OnsetExtrapolation {
-  bool ok = false;           // false: too few points or no rising line; reason says which
+  bool ok = false;  // false: too few points or no rising line; reason says which
   std::string reason;
   int points = 0;            // runs the fit used
   double f_threshold = 0.0;  // where the line gives Q = Q_th: the onset's estimate of f_c

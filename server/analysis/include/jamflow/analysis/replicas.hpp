@@ -15,7 +15,7 @@ namespace jamflow::analysis {
 struct FlowingFraction {
   int runs = 0;
   int flowing = 0;
-  double fraction = 0.0;  // flowing / runs; 0 when runs = 0
+  double fraction = 0.0;         // flowing / runs; 0 when runs = 0
   double low = 0.0, high = 1.0;  // the 95 % interval; [0, 1] when runs = 0
 };
 

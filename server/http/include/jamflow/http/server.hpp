@@ -36,7 +36,7 @@ struct ServerOptions {
   // How often the fc_search driver looks at live searches; zero disables the thread (call
   // ApiServer::search_pass() instead).
   std::chrono::milliseconds search_poll{1000};
-  int threads = 16;          // request threads
+  int threads = 16;  // request threads
   // Idle read-only SQLite connections kept for the store's read methods (JobStore::open); 0
   // sends every read through the writer's connection, serialised with the writes.
   int read_connections = 16;

@@ -87,5 +87,4 @@ std::vector<double> unsettled_bracket_ends(const std::vector<const JobPoint*>& s
                                            std::optional<double> f_high);
 nlohmann::json search_json(const SearchState& state);
 
-
 }  // namespace jamflow::search

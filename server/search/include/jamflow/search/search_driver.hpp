@@ -44,8 +44,7 @@ class FcSearchDriver {
   std::int64_t pass();
   void stop();
   // Runs f while no pass runs (so a cancel cannot race a submission).
-  template <class F>
-  void exclusive(F&& f) {
+  template <class F> void exclusive(F&& f) {
     std::lock_guard guard(m_pass_mutex);
     f();
   }
@@ -59,7 +58,7 @@ class FcSearchDriver {
   store::JobStore& m_store;
   std::chrono::milliseconds m_poll;
   std::mutex m_pass_mutex;
-  std::set<std::int64_t> m_finished;  // searches no longer running; guarded by m_pass_mutex
+  std::set<std::int64_t> m_finished;                 // searches no longer running; guarded by m_pass_mutex
   std::map<std::int64_t, std::string> m_last_error;  // per search that could not advance; guarded by m_pass_mutex
   // What each search's last evaluation saw (free workers, its sweeps' last events): it is not
   // evaluated again until that changes. Guarded by m_pass_mutex.

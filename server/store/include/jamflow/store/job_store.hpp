@@ -117,7 +117,7 @@ struct SweepInfo {
   // Sum of result particle_steps over its done jobs: each job's family preparation counted once
   // per job. /v1/sweeps shows computed_particle_steps instead.
   std::int64_t particle_steps_done = 0;
-  double particle_steps_per_s = 0.0;     // sum of its running jobs' last heartbeat rates
+  double particle_steps_per_s = 0.0;  // sum of its running jobs' last heartbeat rates
   // The sweep it was submitted as a child of (SweepSubmission::parent_id): an fc_search's
   // rounds; nullopt on every other.
   std::optional<std::int64_t> parent_id;
@@ -136,11 +136,11 @@ struct JobInfo {
   int priority = 0;  // the highest priority of the sweeps that need it
   int attempts = 0;  // claims that counted (a release does not count)
   int max_attempts = 3;
-  std::string owner;                    // worker id text of the lease holder; empty when none
+  std::string owner;  // worker id text of the lease holder; empty when none
   std::optional<double> lease_expires_at;
-  bool stop_requested = false;          // cancelled while running: the next heartbeat stops it
-  std::string progress_json;            // last heartbeat's progress ("{}" before any)
-  std::string result_json;              // empty until done (or failed with a result: unstable)
+  bool stop_requested = false;  // cancelled while running: the next heartbeat stops it
+  std::string progress_json;    // last heartbeat's progress ("{}" before any)
+  std::string result_json;      // empty until done (or failed with a result: unstable)
   std::string last_error;
   double created_at = 0.0;
   double updated_at = 0.0;
@@ -161,7 +161,7 @@ struct SweepJobRow {
   std::optional<std::int64_t> seed;     // the scene's seed, when it has one
   int attempts = 0;
   int max_attempts = 0;
-  std::string status;  // the result's "status" (flowing, jammed, unstable); empty without a result
+  std::string status;              // the result's "status" (flowing, jammed, unstable); empty without a result
   std::optional<double> Q, Q_err;  // the result's, when numbers
   std::string last_error;          // why it failed (or why its last attempt did); empty when none
   std::string unstable_quantity;   // the result's unstable.quantity (e.g. overlap_fraction); empty when none
@@ -185,7 +185,7 @@ struct JobDetail {
 struct CancelResult {
   std::int64_t cancelled = 0;  // queued jobs no other live sweep needs, now cancelled
   std::int64_t stopping = 0;   // running jobs marked: their next heartbeat says stop
-  std::int64_t kept = 0;       // queued or running jobs still needed by another live sweep (finished ones count nowhere)
+  std::int64_t kept = 0;  // queued or running jobs still needed by another live sweep (finished ones count nowhere)
 };
 
 // ---- the worker's side ----
@@ -198,15 +198,15 @@ struct Lease {
   std::string hash;
   std::string family_hash;
   std::string scene_json;
-  int attempt = 0;             // 1 for the first counted claim
-  int max_attempts = 0;        // a retryable failure of attempt max_attempts fails the job
-  std::string progress_json;   // progress of the previous attempt ("{}" when none)
+  int attempt = 0;            // 1 for the first counted claim
+  int max_attempts = 0;       // a retryable failure of attempt max_attempts fails the job
+  std::string progress_json;  // progress of the previous attempt ("{}" when none)
 };
 
 enum class HeartbeatVerdict {
-  proceed,    // keep going; the lease was extended
-  lease_lost, // the token no longer holds the job (expired and taken, or finished): stop, write nothing
-  cancelled,  // the job was cancelled: stop; the job is now cancelled and the lease dropped
+  proceed,     // keep going; the lease was extended
+  lease_lost,  // the token no longer holds the job (expired and taken, or finished): stop, write nothing
+  cancelled,   // the job was cancelled: stop; the job is now cancelled and the lease dropped
 };
 
 // Outcome of complete / fail / release: applied, or refused because the lease was lost.
@@ -218,7 +218,7 @@ struct FamilyInfo {
   std::string family_text;
   double phi0 = 0.0;  // requested phi0 and H, from the scene, for Pi(phi0) tables
   double H = 0.0;
-  std::string prepared_path;  // empty until a worker stored the prepared checkpoint
+  std::string prepared_path;     // empty until a worker stored the prepared checkpoint
   std::string preparing_worker;  // who holds the preparation lock now; empty when none
   std::optional<double> preparing_until;
   // Pi(phi0): plate pressure of the FIRE-relaxed state at f = 0 (result field

@@ -28,7 +28,7 @@ struct JobPoint {
   std::uint64_t seed = 0;
   std::string stop_rule;  // the scene's stop.rule (the kernel's default when the scene leaves it out)
   bool has_result = false;
-  std::string status;  // the result's: flowing, below_threshold, unsettled, jammed, unstable
+  std::string status;       // the result's: flowing, below_threshold, unsettled, jammed, unstable
   std::string stop_reason;  // the result's; "classified": Q is a side, not a measurement
   double drift = 0.0;       // the result's relative drift of Q across its window (0 when absent)
   bool classified() const { return stop_reason == "classified"; }
@@ -40,9 +40,9 @@ struct JobPoint {
   // flowing_fit count it.
   bool above_threshold(double Q_th) const { return threshold_Q() > Q_th; }
   double Q = 0.0, Q_err = 0.0;
-  double P = 0.0, P_err = 0.0;  // plate_pressure of the production run
+  double P = 0.0, P_err = 0.0;            // plate_pressure of the production run
   double production_time = std::nan("");  // the result's; NaN when it does not say
-  std::optional<double> Pi;     // relaxed.plate_pressure: Pi(phi0) of the family
+  std::optional<double> Pi;               // relaxed.plate_pressure: Pi(phi0) of the family
   std::int64_t particle_steps = 0;
   // The part of particle_steps before the switch (the family's preparation, shared by the jobs
   // of the family: family_hash); 0 when the result does not say.
@@ -66,6 +66,7 @@ struct JobPoint {
 };
 
 // A sweep as the client sees it: the sweep itself and, for an fc_search, its child sweeps.
+// NOLINTNEXTLINE(bugprone-exception-escape): its members' moves do not throw (json's is noexcept)
 struct SweepGroup {
   store::SweepInfo root;
   nlohmann::json request;  // the root's request document

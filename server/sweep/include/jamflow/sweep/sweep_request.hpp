@@ -42,8 +42,8 @@ struct FcSearchRequest {
   // Replicas of the converged bracket's ends: K more full steady-rule runs at each of f_low and
   // f_high, with f moved up by 1..K units in the last place (the same physics; another sample of
   // the chaotic trajectory), whose flowing fraction /fc reports beside the bracket. Near f_c a
-  // bracket end is a coin flip at H = 50-100 (docs/records/time-to-answer-notebook/notebook.md): this is what it costs to
-  // know. 0 (the default): none. They never move the bracket.
+  // bracket end is a coin flip at H = 50-100 (docs/records/time-to-answer-notebook/notebook.md): this is what it costs
+  // to know. 0 (the default): none. They never move the bracket.
   int replicas = 0;
   // A converged bracket end resting on an unsettled run (stopped by max_time while Q still
   // drifted) is not trusted: that scene runs on, from the start, to twice its max_time with the
@@ -76,8 +76,8 @@ struct FcSearchRequest {
   // the learned one, so a series' family never changes). nullopt (the default): the scene's
   // prep_force (0.05/H, some 20 f_c). The paper only asks for "an external force large enough
   // to generate flow"; a gentler one carries less momentum into the switch, so the deceleration
-  // after it is shorter (docs/records/time-to-answer-notebook/notebook.md, "Gentle preparation"). A series whose bracket
-  // climbs to f_low >= prep_force/k_prep_force_margin fails: the preparation was not large.
+  // after it is shorter (docs/records/time-to-answer-notebook/notebook.md, "Gentle preparation"). A series whose
+  // bracket climbs to f_low >= prep_force/k_prep_force_margin fails: the preparation was not large.
   std::optional<double> prep_force_factor;
 };
 
