@@ -3,7 +3,7 @@
 // runs that reached the steady rule). Prints the estimate as one JSON object. For records whose
 // runs come from several sweeps (bench/f50-real's reference design): the same estimator as /fc.
 //
-//   build/bench/f50_estimate < runs.txt
+//   build/bench/f50_estimate [--w-low W] < runs.txt      (W: the prior's lower end on w)
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -13,7 +13,14 @@
 
 #include "jamflow/analysis/f50_estimate.hpp"
 
-int main() {
+int main(int argc, char** argv) {
+  double w_low = jamflow::analysis::F50Prior{}.w_low;
+  if (argc == 3 && std::string(argv[1]) == "--w-low") {
+    w_low = std::stod(argv[2]);
+  } else if (argc != 1) {
+    std::fprintf(stderr, "usage: f50_estimate [--w-low W] < runs (lines of: f seed flows [Q/Q_th])\n");
+    return 2;
+  }
   std::vector<jamflow::analysis::SampleRun> runs;
   std::string line;
   while (std::getline(std::cin, line)) {
@@ -31,7 +38,9 @@ int main() {
     return 2;
   }
   try {
-    const auto e = jamflow::analysis::estimate_f50(runs, jamflow::analysis::prior_of_runs(runs));
+    auto prior = jamflow::analysis::prior_of_runs(runs);
+    prior.w_low = w_low;
+    const auto e = jamflow::analysis::estimate_f50(runs, prior);
     std::printf(
         "{\"ok\": %s, \"f_c\": %.6g, \"ci_low\": %.6g, \"ci_high\": %.6g, \"w\": %.4g, \"half_width\": %.4g, "
         "\"bounded\": %s, \"runs\": %d, \"seeds\": %d, \"flowing\": %d, \"steady_Q_runs\": %d, \"Q_slope\": %.4g, "

@@ -24,8 +24,8 @@ def walk(o, ctx, out):
             if k in o and not isinstance(o[k], (dict, list)):
                 c[k] = o[k]
         if 'f' in o and isinstance(o.get('Q'), (int, float)) and 'status' in o:
-            key = (c.get('phi0'), float(c.get('H') or 0), c.get('preparation') or 'default', o.get('seed', c.get('seed')),
-                   o['f'], o.get('stop_reason'), round(o['Q'], 9))
+            key = (c.get('phi0'), float(c.get('H') or 0), c.get('preparation') or 'default',
+                   o.get('seed', c.get('seed')), o['f'], o.get('stop_reason'), round(o['Q'], 9))
             out[key] = dict(phi0=key[0], H=key[1], prep=key[2], seed=key[3], f=o['f'], stop=o.get('stop_reason'),
                             status=o['status'], Q=o['Q'], flows=o.get('flows'))
         for v in o.values():
@@ -100,13 +100,14 @@ for phi0 in (0.85, 0.86):
         if r['phi0'] == phi0 and 0.3 <= r['Q'] <= 3.0:
             groups[(r['prep'], r['seed'])].append((math.log(r['f']), math.log(r['Q'])))
     b, be, sd, n = ols(groups)
-    print('phi0 %.2f: d ln Q / d ln f = %.2f +- %.2f, residual sd of ln Q at one seed %.3f (%d runs, %d seeds x preparations)' % (
-        phi0, b, be, sd, n, len(groups)))
+    print('phi0 %.2f: d ln Q / d ln f = %.2f +- %.2f, residual sd of ln Q at one seed %.3f '
+          '(%d runs, %d seeds x preparations)' % (phi0, b, be, sd, n, len(groups)))
     for key, g in sorted(groups.items()):
         mx = sum(x for x, _ in g) / len(g); my = sum(y for _, y in g) / len(g)
         print('  %s seed %s: Q = Q_th at f = %.4g; ' % (key[0], key[1], math.exp(mx - my / b)) +
               '  '.join('%.4g:%.2f' % (math.exp(x), math.exp(y)) for x, y in sorted(g)))
     lines = []
+    sample_id = {}  # one id per (preparation, seed): its runs share a packing
     for r in h100:
         if r['phi0'] != phi0 or r['status'] not in ('flowing', 'below_threshold', 'jammed', 'unsettled'):
             continue
@@ -114,6 +115,8 @@ for phi0 in (0.85, 0.86):
             continue
         flows = r['status'] == 'flowing' or (r['status'] == 'unsettled' and r['Q'] > 1.0)
         q = ' %r' % r['Q'] if r['stop'] == 'steady' else ''
-        lines.append('%r %d %d%s' % (r['f'], hash((r['prep'], r['seed'])) % 1000, flows, q))
-    print('  f50_estimate over these runs (a seed and preparation counts once), sides only:', estimate([' '.join(l.split()[:3]) for l in lines]))
-    print('  with steady Q:                                                            ', estimate(lines))
+        lines.append('%r %d %d%s' % (r['f'], sample_id.setdefault((r['prep'], r['seed']), len(sample_id) + 1),
+                                     flows, q))
+    print('  f50_estimate over these runs (a seed and preparation counts once)')
+    print('    sides only:    ', estimate([' '.join(l.split()[:3]) for l in lines]))
+    print('    with steady Q: ', estimate(lines))

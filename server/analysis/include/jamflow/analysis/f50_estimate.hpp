@@ -9,7 +9,7 @@
 //
 // each independent sample (a fresh seed: its own placement, preparation and trajectory) a
 // Bernoulli draw. The posterior of (ln f_50, w) is computed on a grid under a flat prior on
-// ln f_50 over F50Prior's range and p(w) ~ w^(-1/2) on [0.01, 0.5]; f_c is the posterior median of f_50,
+// ln f_50 over F50Prior's range and p(w) ~ w^(-1/2) on [0.04, 0.5]; f_c is the posterior median of f_50,
 // the interval its 2.5 % and 97.5 % quantiles with w marginalised out (not profiled: with a
 // search's few runs a profile interval is too narrow when the band is wide, bench/
 // flowing_fit_coverage). Runs that share a seed share its packing and are not independent: each
@@ -57,7 +57,11 @@ inline constexpr double k_steady_Q_low = 0.3, k_steady_Q_high = 3.0;
 
 struct F50Prior {
   double ln_f_low = 0.0, ln_f_high = 0.0;  // flat prior on ln f_50 over [low, high]
-  double w_low = 0.01, w_high = 0.5;       // prior p(w) ~ w^(-1/2) (uniform in sqrt w) on [w_low, w_high]
+  // p(w) ~ w^(-1/2) (uniform in sqrt w) on [w_low, w_high]. The floor is the narrowest band
+  // recorded on real scenes (w = 0.04-0.22): below it a search's few runs that happen to look
+  // separable would stop it early with too small an interval, as the first ci 0.1 search at
+  // (0.85, 50, 50) did with w = 0.023 (docs/records/f50-early-stop-2026-12-25).
+  double w_low = 0.04, w_high = 0.5;
 };
 // The range a search assumes around a continuum estimate f_est (Eq:fc): f_est/30 to 30 f_est,
 // clipped to [f_min, f_max]. With mu_s = 0.1 the estimate was 0.8-1.55 times the measured f_c
