@@ -4,7 +4,7 @@
 // and counts how often the interval it stops with holds the true f_50 (conv_covered: among the
 // searches that met ci, the ones an early stop on runs that look sharp would hurt).
 //
-//   build/bench/f50_coverage [--searches 1000] [--ci 0.1] [--max-jobs 64] [--workers 2]
+//   build/bench/f50_coverage [--searches 1000] [--ci 0.1] [--max-jobs 128] [--workers 2]
 //                            [--w 0.02,0.05,0.1,0.15,0.2] [--seed 1] [--offset 0.5] [--grid]
 //                            [--w-low W] [--Q-slope 0] [--Q-fraction 1]
 //

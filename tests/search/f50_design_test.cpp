@@ -85,12 +85,14 @@ TEST(F50Design, TheIntervalHoldsTheTruthOnMostSearches) {
   // 100 searches of a wide band (w = 0.15) to ci 0.1; a 95 % interval misses about 5.
   std::mt19937_64 rng(4);
   const auto pool = pool_of(400);
+  js::DesignOptions options;
+  options.max_jobs = 64;  // most stop there: a fast test
   int covered = 0;
   for (int s = 0; s < 100; ++s) {
     const Band band{1e-4 * std::exp(std::uniform_real_distribution<double>(-0.5, 0.5)(rng)), 0.15};
     js::SeriesRuns series;
     series.f_estimate = 1e-4;
-    const auto last = run({}, series, band, rng, pool, 2);
+    const auto last = run(options, series, band, rng, pool, 2);
     covered += last.estimate.ci_low <= band.f50 && band.f50 <= last.estimate.ci_high;
   }
   EXPECT_GE(covered, 88);

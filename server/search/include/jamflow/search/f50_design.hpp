@@ -24,7 +24,9 @@ struct DesignOptions {
   // ci (and is bounded by runs on both sides).
   double ci = 0.1;
   // Forced runs per series (answered, running and failed together) before it stops unconverged.
-  int max_jobs = 64;
+  // 128: a band as wide as (0.85, 50, 50)'s (w = 0.2) needs 80-100 runs for ci 0.1, and the
+  // searches that converge that late hold f_50 (docs/records/f50-max-jobs-2026-12-25).
+  int max_jobs = 128;
   double f_min = 1e-9, f_max = 10.0;  // no force outside [f_min, f_max]
   // The lower end of the prior on w, in (0, 0.5); the estimator's default (analysis::F50Prior),
   // which /fc uses for grids as well. A benchmark's knob (bench/f50_coverage --w-low).
