@@ -80,8 +80,8 @@ Outcome run_search(std::mt19937_64& rng, double w, double ln_f50, double f_est, 
       out.runs = static_cast<int>(series.answered.size());
       out.half_width = round.estimate.half_width;
       out.steady_Q_runs = round.estimate.steady_Q_runs;
-      out.covered = round.estimate.ok && std::log(round.estimate.ci_low) <= ln_f50 &&
-                    ln_f50 <= std::log(round.estimate.ci_high);
+      out.covered =
+          round.estimate.ok && std::log(round.estimate.ci_low) <= ln_f50 && ln_f50 <= std::log(round.estimate.ci_high);
       return out;
     }
     for (const auto& [f, seed] : round.runs) {
@@ -147,17 +147,28 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (arg == "--searches") searches = std::stoi(value());
-    else if (arg == "--ci") options.ci = std::stod(value());
-    else if (arg == "--max-jobs") options.max_jobs = std::stoi(value());
-    else if (arg == "--workers") workers = std::stoi(value());
-    else if (arg == "--w") widths = parse_list(value());
-    else if (arg == "--seed") seed = std::stoull(value());
-    else if (arg == "--offset") offset = std::stod(value());
-    else if (arg == "--grid") grid = true;
-    else if (arg == "--w-low") options.w_low = std::stod(value());
-    else if (arg == "--Q-slope") q.slope = std::stod(value());
-    else if (arg == "--Q-fraction") q.fraction = std::stod(value());
+    if (arg == "--searches")
+      searches = std::stoi(value());
+    else if (arg == "--ci")
+      options.ci = std::stod(value());
+    else if (arg == "--max-jobs")
+      options.max_jobs = std::stoi(value());
+    else if (arg == "--workers")
+      workers = std::stoi(value());
+    else if (arg == "--w")
+      widths = parse_list(value());
+    else if (arg == "--seed")
+      seed = std::stoull(value());
+    else if (arg == "--offset")
+      offset = std::stod(value());
+    else if (arg == "--grid")
+      grid = true;
+    else if (arg == "--w-low")
+      options.w_low = std::stod(value());
+    else if (arg == "--Q-slope")
+      q.slope = std::stod(value());
+    else if (arg == "--Q-fraction")
+      q.fraction = std::stod(value());
     else {
       std::fprintf(stderr, "unknown argument %s (see the comment at the top of bench/f50_coverage.cpp)\n", arg.c_str());
       return 2;

@@ -94,7 +94,7 @@ TEST(F50Estimate, OneSidedRunsAreNotBounded) {
 
 TEST(F50Estimate, SeparableRunsPutF50InTheirGap) {
   // A bisection's runs: every run below lies at a lower f than every run that flows.
-  const std::vector<ja::SampleRun> runs{{0.5e-4, 1, false}, {2e-4, 2, true}, {1e-4, 3, false},
+  const std::vector<ja::SampleRun> runs{{0.5e-4, 1, false}, {2e-4, 2, true},   {1e-4, 3, false},
                                         {1.4e-4, 4, true},  {1.2e-4, 5, true}, {1.1e-4, 6, false}};
   const auto e = ja::estimate_f50(runs, ja::prior_around(1e-4, 1e-9, 10.0));
   ASSERT_TRUE(e.ok);

@@ -168,4 +168,3 @@ TEST(F50Design, ValidateNamesTheField) {
     EXPECT_NE(std::string(e.what()).find("w_low must be in (0, 0.5), got 0.6"), std::string::npos) << e.what();
   }
 }
-

@@ -161,7 +161,7 @@ void F50Posterior::fill(const std::vector<SampleRun>& runs, double mu_low, doubl
           const double z = q_z[r];
           const double eps = q_ln_Q[r] / scale - z;
           const double term = q_ln_Q[r] > 0.0 ? log_logistic_density(eps) - log_sigmoid(high - z) - log_norm_high
-                                               : log_logistic_density(eps) - log_sigmoid(z - low) - log_norm_low;
+                                              : log_logistic_density(eps) - log_sigmoid(z - low) - log_norm_low;
           log_q += q_weight[r] * term;
         }
         log_weight[cell + j] = log_l + log_q;

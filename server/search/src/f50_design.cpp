@@ -16,7 +16,6 @@ constexpr int k_candidates = 41;
 // The forces already in flight or chosen that a new force is placed beside (2^(n+1) outcomes).
 constexpr std::size_t k_context = 3;
 
-
 std::string number_text(double x) {
   char text[32];
   std::snprintf(text, sizeof text, "%.4g", x);
@@ -67,9 +66,11 @@ std::vector<double> place_forces(const analysis::F50Posterior& posterior, std::s
     std::vector<double> beside(context.end() - static_cast<std::ptrdiff_t>(std::min(context.size(), k_context)),
                                context.end());
     std::vector<double> candidates(k_candidates);
-    for (int c = 0; c < k_candidates; ++c) candidates[c] = high > low ? low + (high - low) * c / (k_candidates - 1) : low;
+    for (int c = 0; c < k_candidates; ++c)
+      candidates[c] = high > low ? low + (high - low) * c / (k_candidates - 1) : low;
     const auto variance = posterior.expected_variances(beside, candidates);
-    const double best_x = candidates[static_cast<std::size_t>(std::min_element(variance.begin(), variance.end()) - variance.begin())];
+    const double best_x =
+        candidates[static_cast<std::size_t>(std::min_element(variance.begin(), variance.end()) - variance.begin())];
     const double f = std::clamp(round_significant(std::exp(best_x)), std::exp(ln_f_min), std::exp(ln_f_max));
     out.push_back(f);
     context.push_back(std::log(f));
@@ -88,8 +89,8 @@ Round next_round(const DesignOptions& options, const SeriesRuns& series, std::sp
   const bool in_flight = !series.pending_f.empty();
   if (e.ok && e.bounded && e.flowing > 0 && e.flowing < e.runs && e.half_width <= options.ci) {
     out.phase = in_flight ? Phase::waiting : Phase::converged;
-    out.reason = "the 95 % interval's half-width " + number_text(e.half_width) + " is at most ci = " +
-                 number_text(options.ci) + (in_flight ? "; runs in flight finish first" : "");
+    out.reason = "the 95 % interval's half-width " + number_text(e.half_width) +
+                 " is at most ci = " + number_text(options.ci) + (in_flight ? "; runs in flight finish first" : "");
     return out;
   }
   const int used = static_cast<int>(series.answered.size() + series.pending_f.size()) + series.unanswered;

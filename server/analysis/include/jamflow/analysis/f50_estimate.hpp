@@ -65,7 +65,8 @@ struct F50Prior {
 };
 // The range a search assumes around a continuum estimate f_est (Eq:fc): f_est/30 to 30 f_est,
 // clipped to [f_min, f_max]. With mu_s = 0.1 the estimate was 0.8-1.55 times the measured f_c
-// on the nine recorded series (docs/records/time-to-answer-notebook/notebook.md): the range leaves room for a poor mu_s.
+// on the nine recorded series (docs/records/time-to-answer-notebook/notebook.md): the range leaves room for a poor
+// mu_s.
 F50Prior prior_around(double f_estimate, double f_min, double f_max);
 // For runs without an estimate (a grid sweep): a factor 3 beyond the forces run.
 F50Prior prior_of_runs(const std::vector<SampleRun>& runs);

@@ -38,11 +38,11 @@ inline constexpr double k_ci_min = 0.01, k_ci_max = 1.0;
 
 // One series (phi0, H) as the design sees it.
 struct SeriesRuns {
-  double f_estimate = 0.0;                     // the continuum estimate (Eq:fc) the prior is centred on
+  double f_estimate = 0.0;                    // the continuum estimate (Eq:fc) the prior is centred on
   std::vector<analysis::SampleRun> answered;  // runs with a side of Q_th
-  std::vector<double> pending_f;               // forces queued or running
-  int unanswered = 0;                          // failed, cancelled or unstable runs: they count to max_jobs
-  std::vector<std::uint64_t> seeds_used;       // every seed a forced run of the series has taken
+  std::vector<double> pending_f;              // forces queued or running
+  int unanswered = 0;                         // failed, cancelled or unstable runs: they count to max_jobs
+  std::vector<std::uint64_t> seeds_used;      // every seed a forced run of the series has taken
 };
 
 enum class Phase {

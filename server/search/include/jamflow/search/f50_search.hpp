@@ -65,7 +65,7 @@ inline constexpr const char* k_f50_rule =
     "f_c is f_50, the force at which half of independent samples (fresh seeds: a new placement, preparation and "
     "trajectory) are above Q_th = 1e-4 (H/d0)^2 Q0 in their steady state: the posterior median of a logistic band "
     "P(flow | f) = 1/(1 + exp(-(ln f - ln f_50)/w)) over the runs' sides, with its 95 % equal-tailed credible "
-    "interval (flat prior on ln f_50 over f_est/30 .. 30 f_est, p(w) ~ w^-1/2 on [0.01, 0.5], w marginalised); "
+    "interval (flat prior on ln f_50 over f_est/30 .. 30 f_est, p(w) ~ w^-1/2 on [0.04, 0.5], w marginalised); "
     "runs that share a seed weigh 1/n each; where a run of the series flowed steadily below Q_th, the steady Q of "
     "the runs within 0.3-3 Q_th enters too, as ln(Q/Q_th) = b (ln f - ln f_50) + b w eps with the band's logistic "
     "eps (b marginalised, p(b) ~ 1/b on [0.3, 30])";
