@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """f_c by the paper's threshold rule at Q_th/4, Q_th and 4 Q_th (Q_th = 1e-4 H^2) from the stored
-/flux answers of docs/reproduction/ (no new runs).
+/flux answers of docs/records/reproduction-2026-12-19/ (no new runs).
 
 A point's Q: 0 for a jammed run (the jammed rule fired), else its window mean. A classified run
 (stop_reason classified) knows only its side of Q_th: it counts where that side implies the side
@@ -15,7 +15,7 @@ import pathlib
 import sys
 from collections import defaultdict
 
-root = pathlib.Path(__file__).resolve().parents[3] / "docs" / "reproduction"
+root = pathlib.Path(__file__).resolve().parents[3] / "docs" / "records" / "reproduction-2026-12-19"
 series = defaultdict(list)  # (source, phi0, H) -> points
 for path in sorted(root.glob("*.flux.json")):
     for s in json.loads(path.read_text())["series"]:
