@@ -147,130 +147,127 @@ def slug(entry):
 
 
 def fetch(args):
-    """Every answer behind the report, committed beside it: <file>.<endpoint>.json."""
+    """Every answer behind the report, into the record folder: <file>.<endpoint>.json, the main
+    Q collapse with phi_c per H and with phi_c_inf, the slip of every flowing grid run, f_c at
+    Q_th/4, and the costs."""
     index = load_index(args.out)
+    endpoints = {"pressure": ("pressure",), "fc": ("fc", "flux"), "flux": ("flux",)}
     for entry in index:
         base = os.path.join(args.out, slug(entry))
         sid = entry["id"]
         write_json(base + ".sweep.json", request(args.server, "GET", f"/v1/sweeps/{sid}"))
         write_json(base + ".jobs.json", request(args.server, "GET", f"/v1/sweeps/{sid}/jobs"))
-        for endpoint in ("flux", "fc", "pressure"):
+        for endpoint in endpoints[entry["role"]]:
             write_json(f"{base}.{endpoint}.json", request(args.server, "GET", f"/v1/sweeps/{sid}/{endpoint}"))
     pressure_id = pressure_sweep_id(index)
-    phi_c = None
+    phi_c_inf = None
     if pressure_id is not None:
-        combined = request(args.server, "GET", f"/v1/sweeps/{pressure_id}/pressure")["combined"]["fit"]
-        phi_c = combined["phi_c"] if combined.get("ok") else None
-    for entry in index:
-        if entry["role"] == "pressure" or pressure_id is None:
-            continue
-        base = os.path.join(args.out, slug(entry))
-        sid = entry["id"]
-        # With one common phi_c (the combined fit of every H) and with each H's own phi_c.
-        for suffix, query in (("collapse", ""), ("collapse-per-H", "&phi_c_per_H=true")):
-            try:
-                answer = request(args.server, "GET", f"/v1/sweeps/{sid}/collapse?pressure_sweep={pressure_id}{query}")
-            except ServerError as error:
-                answer = {"unavailable": str(error)}
-            write_json(f"{base}.{suffix}.json", answer)
-        # The model's no-slip boundary (Eq:BC) and the plates' measured slip as the boundary
-        # condition (docs/continuum.md: at small H the plates slip, and the no-slip fit fails).
-        for suffix, query in (("continuum", ""), ("continuum-slip", "?slip=measured")):
-            try:
-                write_json(f"{base}.{suffix}.json", request(args.server, "GET", f"/v1/sweeps/{sid}/continuum{query}"))
-            except ServerError as error:
-                write_json(f"{base}.{suffix}.json", {"unavailable": str(error)})
-    # The page's main collapse: the first f_c search with every Q(f) grid joined (?with=), so the
-    # f_c rows and the flux rows of every H are in one pair of tables.
-    fc_ids = [e["id"] for e in index if e["role"] == "fc"]
-    flux_ids = [e["id"] for e in index if e["role"] == "flux"]
-    if pressure_id is not None and (fc_ids or flux_ids):
-        main_id = (fc_ids or flux_ids)[0]
-        others = [i for i in flux_ids if i != main_id]
-        joined = f"&with={','.join(str(i) for i in others)}" if others else ""
-        for suffix, query in (("collapse", ""), ("collapse-per-H", "&phi_c_per_H=true")):
-            path = f"/v1/sweeps/{main_id}/collapse?pressure_sweep={pressure_id}{joined}{query}"
+        finite = request(args.server, "GET", f"/v1/sweeps/{pressure_id}/pressure").get("finite_size") or {}
+        phi_c_inf = finite.get("phi_c_inf") if finite.get("ok") else None
+    # The Q collapse (Eq:scaling) over every sweep's points: the first sweep with the others joined.
+    ids = [e["id"] for e in index if e["role"] != "pressure"]
+    if pressure_id is not None and ids:
+        joined = f"&with={','.join(str(i) for i in ids[1:])}" if len(ids) > 1 else ""
+        queries = {"collapse-per-H": f"pressure_sweep={pressure_id}&phi_c_per_H=true"}
+        if phi_c_inf is not None:
+            queries["collapse-phi-c-inf"] = f"phi_c={phi_c_inf:.6f}"
+        for suffix, query in queries.items():
+            path = f"/v1/sweeps/{ids[0]}/collapse?{query}{joined}"
             try:
                 answer = request(args.server, "GET", path)
             except ServerError as error:
                 answer = {"unavailable": str(error)}
             answer["request_path"] = path
             write_json(os.path.join(args.out, f"main.{suffix}.json"), answer)
-        try:
-            write_json(os.path.join(args.out, "main.continuum.json"),
-                       request(args.server, "GET", f"/v1/sweeps/{main_id}/continuum"))
-        except ServerError as error:
-            write_json(os.path.join(args.out, "main.continuum.json"), {"unavailable": str(error)})
     profiles(args, index)
+    thresholds(args, index)
     costs(args, index)
-    plots(args, index, phi_c)
+    plots(args, index, phi_c_inf)
 
 
-def profile_summary(result):
-    """U_M, slip and plug half-width of one result's u(z) (bins of width H/round(H)).
+def slip_summary(result):
+    """Slip and layer of one flowing run's u(z) (bins of width H/round(H), about d0).
 
-    The plug is the central region where u stays within 1% of U_M (u is flat there, Eq:u);
-    the slip is the mean u of the two bins next to the plates over U_M (0 for no slip)."""
+    U_M is the mean u of the central fifth (the plug); slip is the mean u of the two bins next
+    to the plates (the first layer of mobile disks: plate disks sit at z = +-H/2, a mobile disk's
+    centre is at least 0.85 d0 from them) over U_M; u2 the same for the second bins; the sheared
+    layer is the number of bins per side with u < 0.95 U_M, averaged over both sides."""
     z = result["velocity_profile"]["z"]
     u = result["velocity_profile"]["u"]
-    if len(u) < 4:
+    n = len(u)
+    if n < 10:
         return None
-    centre = len(u) // 2
-    U_M = max(u)
+    centre = u[2 * n // 5: 3 * n // 5 + 1]
+    U_M = sum(centre) / len(centre)
     if U_M <= 0:
         return None
-    plug = [zi for zi, ui in zip(z, u) if ui >= 0.99 * U_M]
-    H = result["scene"]["H"]
-    plug_half_width = 0.5 * (max(plug) - min(plug)) if plug else 0.0
-    slip = 0.5 * (u[0] + u[-1]) / U_M
-    return {"U_M": U_M, "slip_fraction": slip, "plug_half_width_over_H": plug_half_width / H,
-            "u_centre": u[centre], "eq_u_rms": eq_u_rms(z, u, U_M, H, plug_half_width, 0.0),
-            "eq_u_rms_with_slip": eq_u_rms(z, u, U_M, H, plug_half_width, slip)}
-
-
-def eq_u_rms(z, u, U_M, H, plug_half_width, slip):
-    """rms over the sheared layers of (u - u_model)/U_M for the paper's Eq:u with the measured plug:
-    u_model = U_M (1 - zeta^2), zeta = (|z| - H/2 + l)/l, l = H/2 - plug half-width; with slip > 0
-    the layers run from slip U_M at the plates instead of 0 (u_model = U_M (slip + (1 - slip)(1 - zeta^2)))."""
-    layer = H / 2 - plug_half_width
-    if layer <= 0:
-        return None
-    residuals = []
-    for zi, ui in zip(z, u):
-        zeta = (abs(zi) - H / 2 + layer) / layer
-        if zeta <= 0:
-            continue
-        model = U_M * (slip + (1 - slip) * (1 - zeta * zeta))
-        residuals.append((ui - model) / U_M)
-    return math.sqrt(sum(r * r for r in residuals) / len(residuals)) if residuals else None
+    half = n // 2
+    layer = [sum(1 for x in side if x < 0.95 * U_M) for side in (u[:half], u[n - half:])]
+    return {"U_M": U_M, "slip": 0.5 * (u[0] + u[-1]) / U_M, "u2_over_U_M": 0.5 * (u[1] + u[-2]) / U_M,
+            "u3_over_U_M": 0.5 * (u[2] + u[-3]) / U_M, "sheared_bins_per_side": 0.5 * (layer[0] + layer[1]),
+            "bin_width": z[1] - z[0], "z": z, "u": u}
 
 
 def profiles(args, index):
-    """The velocity profile just above f_c at every H of the first f_c search (the page plots
-    the largest; the table gives plug width and slip against H): the flowing end (f_high) of
-    each converged bracket, fetched whole from /v1/jobs/{id}."""
+    """Slip against f/f_c: every flowing run of the Q(f) grids, summarised by slip_summary."""
     found = []
+    for entry in index:
+        if entry["role"] != "flux":
+            continue
+        for job in load_json(os.path.join(args.out, f"{slug(entry)}.jobs.json"))["jobs"]:
+            if job["state"] != "done" or job["f"] <= 0:
+                continue
+            result = request(args.server, "GET", f"/v1/jobs/{job['job_id']}").get("result") or {}
+            if result.get("status") not in ("flowing", "unsettled") or result.get("Q", 0) <= result.get("Q_threshold", 0):
+                continue
+            summary = slip_summary(result)
+            if summary:
+                found.append(dict(summary, job_id=job["job_id"], phi0=job["phi0"], H=job["H"], f=job["f"],
+                                  seed=job["seed"], status=result["status"], Q=result["Q"], Q_err=result.get("Q_err"),
+                                  Q_threshold=result["Q_threshold"], stop_reason=result.get("stop_reason")))
+    write_json(os.path.join(args.out, "profiles.json"), {"profiles": found})
+
+
+def thresholds(args, index):
+    """The paper's claim that f_c does not change at a smaller Q_th: each search's runs refitted by
+    bench/f50_estimate (the /fc estimator) with their side of Q_th and of Q_th/4. A run's side of
+    Q_th/4: above when it flows above Q_th; below when it jammed or its steady Q is below Q_th/4;
+    otherwise (a classified or settled run between Q_th/4 and Q_th, whose Q the classify rule did
+    not settle against Q_th/4) it is counted as above when its Q > Q_th/4 and its stop was the full
+    steady rule, and left out (and counted) when the classify rule stopped it."""
+    estimator = os.path.join(args.build, "bench", "f50_estimate")
+    rows = []
     for entry in index:
         if entry["role"] != "fc":
             continue
         fc = load_json(os.path.join(args.out, f"{slug(entry)}.fc.json"))
-        flux = load_json(os.path.join(args.out, f"{slug(entry)}.flux.json"))
-        for series in fc["series"]:
-            if series.get("f_high") is None:
-                continue
-            points = next((s["points"] for s in flux["series"] if s["phi0"] == series["phi0"] and s["H"] == series["H"]), [])
-            point = next((p for p in points if p["f"] == series["f_high"]), None)
-            if point is None:
-                continue
-            job = request(args.server, "GET", f"/v1/jobs/{point['job_id']}")
-            summary = profile_summary(job["result"]) if job.get("result") else None
-            if summary:
-                write_json(os.path.join(args.out, f"job-{point['job_id']}.json"), job)
-                found.append(dict(summary, phi0=series["phi0"], H=series["H"], f=point["f"],
-                                  f_over_fc=point["f"] / series["f_c"] if series.get("f_c") else None,
-                                  job_id=point["job_id"]))
-        break
-    write_json(os.path.join(args.out, "profile.json"), {"profiles": found})
+        for series in (fc.get("search") or {}).get("series", []):
+            Q_th = 1e-4 * series["H"] ** 2
+            at_th, at_quarter, left_out = [], [], 0
+            for sample in series.get("samples", []):
+                if sample.get("side") is None:
+                    continue
+                at_th.append((sample["f"], sample["seed"], sample["side"] == "above"))
+                Q = 0.0 if sample.get("status") == "jammed" else (sample.get("Q") or 0.0)
+                if sample["side"] == "above" or Q <= Q_th / 4:
+                    at_quarter.append((sample["f"], sample["seed"], sample["side"] == "above"))
+                elif not sample.get("classified"):
+                    at_quarter.append((sample["f"], sample["seed"], True))
+                else:
+                    left_out += 1
+            row = {"sweep": entry["name"], "phi0": series["phi0"], "H": series["H"], "api": {
+                k: series.get(k) for k in ("f_c", "ci_low", "ci_high", "w", "runs", "state")}, "left_out_at_quarter": left_out,
+                "changed_side": sum(1 for a, b in zip(at_th, at_quarter) if a[2] != b[2])}
+            for name, runs in (("Q_th", at_th), ("Q_th/4", at_quarter)):
+                if not runs or not os.path.exists(estimator):
+                    row[name] = None
+                    continue
+                text = "".join(f"{f!r} {seed} {1 if flows else 0}\n" for f, seed, flows in runs)
+                out = subprocess.run([estimator], input=text, capture_output=True, text=True)
+                row[name] = json.loads(out.stdout) if out.returncode == 0 else {"error": out.stderr.strip()}
+            rows.append(row)
+    write_json(os.path.join(args.out, "thresholds.json"), {"rule":
+                                                           " ".join(thresholds.__doc__.split()), "series": rows})
 
 
 def costs(args, index):
@@ -315,39 +312,35 @@ def load_json(path):
 
 
 def plots(args, index, phi_c):
-    """The CLI's SVG plots; each command is recorded in plots.json so the page can quote it."""
+    """The CLI's SVG plots the page shows, into --plots; each command is recorded in plots.json (in
+    --out) so the page can quote it."""
     env = dict(os.environ, JAMFLOW_SERVER=args.server)
     commands = []
 
     def draw(name, arguments):
-        svg = os.path.join(args.out, name)
+        svg = os.path.join(args.plots, name)
         command = [args.jamflow, "plot"] + arguments + ["-o", svg]
         result = subprocess.run(command, env=env, capture_output=True, text=True)
-        shown = " ".join(["jamflow"] + command[1:]).replace(args.out + "/", "")
+        shown = " ".join(["jamflow"] + command[1:]).replace(args.plots + "/", "")
         commands.append({"file": name, "command": shown, "ok": result.returncode == 0,
                          "error": result.stderr.strip() if result.returncode else None})
         if result.returncode != 0:
             print(f"  (no plot {name}: {result.stderr.strip()})", flush=True)
 
+    pressure_id = pressure_sweep_id(index)
     for entry in index:
-        kinds = {"pressure": ["pressure"], "fc": ["fc", "flux", "continuum"],
-                 "flux": ["flux", "continuum"]}[entry["role"]]
-        for kind in kinds:
-            draw(f"{slug(entry)}-{kind}.svg", [str(entry["id"]), kind])
-        if entry["role"] == "flux":
+        if entry["role"] == "pressure":
+            draw(f"{slug(entry)}-pressure.svg", [str(entry["id"]), "pressure"])
+        elif entry["role"] == "flux":
             draw(f"{slug(entry)}-profile.svg", [str(entry["id"]), "profile", "--max-jobs", "8",
                                                 "--H", f"{max(entry['request']['H']):g}"])
-    # The main collapse (the first f_c search with every Q(f) grid joined), common and per-H phi_c.
-    pressure_id = pressure_sweep_id(index)
     fc_ids = [e["id"] for e in index if e["role"] == "fc"]
     flux_ids = [e["id"] for e in index if e["role"] == "flux"]
     if pressure_id is not None and (fc_ids or flux_ids):
         main_id = (fc_ids or flux_ids)[0]
-        others = [str(i) for i in flux_ids if i != main_id]
+        others = [str(i) for i in fc_ids + flux_ids if i != main_id]
         source = ["--pressure-sweep", str(pressure_id)] + (["--with", ",".join(others)] if others else [])
-        for kind in ("collapse", "fc-collapse"):
-            draw(f"main-{kind}.svg", [str(main_id), kind] + source)
-            draw(f"main-{kind}-per-H.svg", [str(main_id), kind] + source + ["--phi-c-per-H"])
+        draw("main-collapse-per-H.svg", [str(main_id), "collapse"] + source + ["--phi-c-per-H"])
     write_json(os.path.join(args.out, "plots.json"), {"plots": commands})
 
 
@@ -356,11 +349,15 @@ def main():
     parser.add_argument("step", choices=["submit", "wait", "fetch"])
     parser.add_argument("--server", required=True)
     parser.add_argument("--sweeps", required=True)
-    parser.add_argument("--out", required=True)
+    parser.add_argument("--out", required=True, help="folder of the fetched answers (the record)")
+    parser.add_argument("--plots", help="folder of the page's SVG plots (default: --out)")
     parser.add_argument("--jamflow", default="build/client/jamflow")
+    parser.add_argument("--build", default="build", help="build folder (bench/f50_estimate refits f_c at Q_th/4)")
     parser.add_argument("--interval", type=float, default=30.0, help="seconds between progress lines")
     args = parser.parse_args()
     args.server = args.server.rstrip("/")
+    args.plots = args.plots or args.out
+    os.makedirs(args.plots, exist_ok=True)
     try:
         {"submit": submit, "wait": wait, "fetch": fetch}[args.step](args)
     except ServerError as error:
