@@ -1,26 +1,53 @@
 #!/usr/bin/env python3
-"""Writes the reproduction page (docs/reproduction.md, or var/reproduction-quick.md) from the API
-answers that pipeline.py fetched into the output folder. Every number on the page is read from
-those JSON files (they are committed beside the page); nothing here fits or tunes anything, except
-the finite-size extrapolation of phi_c(H), which is labelled as this script's own least squares.
+"""Writes the reproduction page (docs/reproduction.md, or var/reproduction-quick.md): ONE table of
+the paper's claims with jamflow's number, its interval and a verdict, from the answers pipeline.py
+fetched into the record folder. The verdict rules (RULES below) are fixed in this file before the
+run's data exist; the page prints them. What this script computes itself (the slope of Pi at
+phi_c, mu_s, the f_c H ratios, the cost extrapolation) is named as its own on the page.
 
-Usage: report.py --out DIR --page FILE --set NAME --command TEXT
+Usage: report.py --out RECORD_DIR --plots PLOT_DIR --page FILE --set NAME --command TEXT
 """
 
 import argparse
 import json
 import math
 import os
+import statistics
 import time
 
-import estimate as cost_model  # scripts/reproduction/estimate.py, beside this script
+import pressure_slope  # scripts/reproduction/pressure_slope.py, beside this script
 
-PAPER = {"phi_c": 0.843, "phi_c_per_H": {200: 0.8425, 300: 0.8430, 400: 0.8430}, "B": 0.4, "mu_s": 0.1,
-         "rho_s": 4 / math.pi}
+RHO_S = 4 / math.pi
+PAPER = {"phi_c": 0.843, "phi_c_H": {200: 0.8425, 300: 0.8430, 400: 0.8430}, "B": 0.4}
+SLIP_RANGE = 2.0  # slip is judged over the flowing runs with f/f_c <= 2 (issue 31, 3(b))
+
+RULES = [
+    ("phi_c", "reproduced when the paper's 0.843 lies inside the 95 % interval of phi_c_inf, the "
+              "API's weighted fit of phi_c(H) = phi_c_inf - c/H over the per-H fits of the static Pi."),
+    ("phi_c at H = 200", "the paper's 0.8425 against this run's H = 200 static sweep (L = 100): reproduced "
+                         "when 0.8425 lies within phi_c(200) -+ 1.96 s.e. of its linear fit; the 1/H law of "
+                         "the row above predicts phi_c_inf - c/200, shown beside it."),
+    ("B", "Lim:Pi is a limit: B is the slope of Pi at phi_c, from the quadratic Pi = B x + C x^2 "
+          "(x = phi0 - phi_c, phi_c free) over the phi0 levels where every seed is jammed, 95 % bootstrap "
+          "over seeds (pressure_slope.py). Reproduced when 0.4 lies inside the interval at every H, "
+          "undecided where an interval also holds the linear fit's B (the data then do not tell 0.4 from it). "
+          "(This rule was chosen after the L = 100 record of 2026-12-25 had been fitted; the run here is new data.)"),
+    ("Eq:fc, one mu_s", "mu_s = f_c rho_s phi0 H / (2 Pi) per (phi0, H), its interval from f_c's 95 % "
+                        "interval (Pi's seed error is below 2 %). Reproduced when all intervals share a value."),
+    ("f_c H collapse", "R = f_c H / (phi0 - phi_c) per (phi0, H); interval from f_c's and phi_c's 95 % "
+                       "intervals together. Reproduced when all intervals share a value; judged once with "
+                       "phi_c(H) of each H, once with phi_c_inf."),
+    ("Q collapse", "the API's rms_log_scatter of Q/(H^2 sqrt(phi0 - phi_c)) against f H/(phi0 - phi_c) "
+                   "over every flowing point; reproduced when <= 0.1 (curves within about 10 %)."),
+    ("Eq:u", "no slip: reproduced when the median first-layer velocity over the plug's, u_1/U_M, over the "
+             "flowing grid runs with f/f_c <= 2 is below 0.1."),
+    ("Q_th", "reproduced when, for every f_c series, the f_50 at Q_th lies inside the 95 % interval of the "
+             "f_50 refitted with each run's side of Q_th/4 (the same estimator, bench/f50_estimate)."),
+]
 
 
-def load(out, name):
-    path = os.path.join(out, name)
+def load(folder, name):
+    path = os.path.join(folder, name)
     if not os.path.exists(path):
         return None
     with open(path, encoding="utf-8") as f:
@@ -30,19 +57,17 @@ def load(out, name):
 def fmt(x, digits=3):
     if x is None:
         return "–"
-    if isinstance(x, (int,)) and not isinstance(x, bool):
+    if isinstance(x, int) and not isinstance(x, bool):
         return str(x)
     if x == 0:
         return "0"
-    if abs(x) >= 1e-3 and abs(x) < 1e4:
+    if 1e-3 <= abs(x) < 1e4:
         return f"{x:.{digits}g}"
     return f"{x:.{digits - 1}e}"
 
 
-def pm(x, err, digits=3):
-    if x is None:
-        return "–"
-    return fmt(x, digits) + ("" if err is None else f" ± {fmt(err, 2)}")
+def interval(low, high, digits=3):
+    return f"{fmt(low, digits)}–{fmt(high, digits)}"
 
 
 def table(headers, rows):
@@ -55,416 +80,296 @@ def slug(entry):
     return os.path.splitext(entry["file"])[0]
 
 
-def figure(out_rel, plots, name, caption):
-    entry = next((p for p in plots if p["file"] == name), None)
-    if entry is None or not entry["ok"]:
-        why = entry["error"] if entry else "not drawn"
-        return f"*({caption}: no plot — {why})*"
-    return f"![{caption}]({out_rel}/{name})\n\n*{caption}.* Regenerate: `{entry['command']}`"
+def common_value(intervals):
+    """Whether closed intervals [(low, high)] share a point, and the span of lows and highs."""
+    lows = [lo for lo, _ in intervals]
+    highs = [hi for _, hi in intervals]
+    return max(lows) <= min(highs), max(lows), min(highs)
 
 
-def linear_fit(xs, ys):
-    """Ordinary least squares y = a + b x: (a, b, a_err, b_err), or None with fewer than 3 points."""
-    n = len(xs)
-    if n < 3:
+class Run:
+    """The fetched answers of one reproduction run, and the quantities the claims need."""
+
+    def __init__(self, out):
+        self.out = out
+        self.index = load(out, "sweeps.json")["sweeps"]
+        self.by_role = {}
+        for entry in self.index:
+            self.by_role.setdefault(entry["role"], []).append(entry)
+        self.pressure = None
+        for entry in self.by_role.get("pressure", [])[:1]:
+            self.pressure = load(out, f"{slug(entry)}.pressure.json")
+        self.finite = (self.pressure or {}).get("finite_size") or {}
+        self.phi_c_large_H = {}  # the per-H fits of the set's other pressure sweeps (H beyond the main one's)
+        for entry in self.by_role.get("pressure", [])[1:]:
+            other = load(out, f"{slug(entry)}.pressure.json") or {}
+            for s in other.get("series", []):
+                if s["fit"].get("ok"):
+                    self.phi_c_large_H[s["H"]] = s["fit"]
+        self.phi_c_H = {s["H"]: s["fit"] for s in (self.pressure or {}).get("series", []) if s["fit"].get("ok")}
+        self.series = []  # every f50 series: (entry, series, search)
+        for entry in self.by_role.get("fc", []):
+            fc = load(out, f"{slug(entry)}.fc.json") or {}
+            search = fc.get("search") or {}
+            for s in search.get("series", []):
+                self.series.append((entry, s, search))
+
+    def Pi(self, phi0, H):
+        """Mean static Pi over seeds at (phi0 requested, H), its standard error, and the realised phi0."""
+        for s in (self.pressure or {}).get("series", []):
+            if s["H"] != H:
+                continue
+            pts = [p for p in s["points"] if abs(p["phi0_requested"] - phi0) < 1e-9 and p["P"] is not None]
+            if not pts:
+                return None
+            Ps = [p["P"] for p in pts]
+            se = statistics.stdev(Ps) / math.sqrt(len(Ps)) if len(Ps) > 1 else None
+            return statistics.fmean(Ps), se, statistics.fmean(p["phi0"] for p in pts)
         return None
-    mx, my = sum(xs) / n, sum(ys) / n
-    sxx = sum((x - mx) ** 2 for x in xs)
-    if sxx == 0:
-        return None
-    b = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx
-    a = my - b * mx
-    s2 = sum((y - a - b * x) ** 2 for x, y in zip(xs, ys)) / (n - 2)
-    return a, b, math.sqrt(s2 * (1 / n + mx * mx / sxx)), math.sqrt(s2 / sxx)
+
+    def slopes(self):
+        """pressure_slope.slope_at_phi_c per H over the pressure sweep's points."""
+        out = {}
+        for s in (self.pressure or {}).get("series", []):
+            pts = [(p["phi0"], p["P"]) for p in s["points"] if p["P"] is not None]
+            out[s["H"]] = pressure_slope.slope_at_phi_c(pts)
+        return out
+
+    def fc_rows(self):
+        """Per f50 series: f_c with its interval, mu_s (Eq:fc), R with phi_c(H) and with phi_c_inf."""
+        rows = []
+        for entry, s, search in self.series:
+            row = {"name": entry["name"], "phi0": s["phi0"], "H": s["H"], "state": s["state"], "reason": s.get("reason"),
+                   "f_c": s.get("f_c"), "low": s.get("ci_low"), "high": s.get("ci_high"), "runs": s.get("runs"),
+                   "seeds": s.get("seeds"), "w": s.get("w"), "particle_steps": search.get("particle_steps_used")}
+            pi = self.Pi(s["phi0"], s["H"])
+            if row["f_c"] and row["low"] and pi:
+                P, _, phi_real = pi
+                k = RHO_S * phi_real * s["H"] / (2 * P)
+                row.update(mu_s=row["f_c"] * k, mu_low=row["low"] * k, mu_high=row["high"] * k, Pi=P, phi_real=phi_real)
+                fit = self.phi_c_H.get(s["H"])
+                for key, phi_c, err in (("R_H", fit and fit["phi_c"], fit and fit.get("phi_c_err")),
+                                        ("R_inf", self.finite.get("phi_c_inf"), self.finite.get("phi_c_inf_err"))):
+                    if phi_c is None or err is None or phi_real - phi_c - 1.96 * err <= 0:
+                        continue
+                    d = phi_real - phi_c
+                    row[key] = (row["f_c"] * s["H"] / d, row["low"] * s["H"] / (d + 1.96 * err),
+                                row["high"] * s["H"] / (d - 1.96 * err))
+            rows.append(row)
+        return rows
+
+    def slip_rows(self, fc_rows):
+        fc_of = {(r["phi0"], r["H"]): r for r in fc_rows if r.get("f_c")}
+        rows = []
+        for p in (load(self.out, "profiles.json") or {"profiles": []})["profiles"]:
+            r = fc_of.get((p["phi0"], p["H"]))
+            ratio = p["f"] / r["f_c"] if r else None
+            rows.append(dict(p, f_over_fc=ratio))
+        return sorted(rows, key=lambda p: (p["H"], p["phi0"], p["f"]))
 
 
-def verdict(value, err, paper, err_name="standard errors"):
-    """'yes' when value lies within 2 errors (err_name says which) of paper, else how many it is away."""
-    if value is None:
-        return "not measured"
-    if not err:
-        return f"{fmt(value)} against {fmt(paper)} (no error estimate)"
-    if err >= abs(value):
-        return "undetermined: the error is as large as the value"
-    sigmas = abs(value - paper) / err
-    return f"yes (within 2 {err_name})" if sigmas <= 2 else f"no: {sigmas:.1f} {err_name} away"
-
-
-def collapse_verdict(scatter):
-    if scatter is None:
-        return "not measured (too few curves overlap)"
-    return "yes (scatter <= 0.1)" if scatter <= 0.1 else f"no: scatter {scatter:.2f} > 0.1"
-
-
-def small_sizes(out, by_role, fc_by_key):
-    """The section's bullets, with the numbers read from the fetched answers."""
-    lines = []
-    for entry in by_role.get("pressure", [])[:1]:
-        pressure = load(out, f"{slug(entry)}.pressure.json")
-        shifts = [(s["H"], s["fit"]["phi_c"]) for s in pressure["series"] if s["fit"].get("ok")]
-        if shifts:
-            lines.append("- **phi_c shift**: " + "; ".join(
-                f"H = {h:g}: phi_c = {p:.4f}, {PAPER['phi_c'] - p:.3f} below the paper's {PAPER['phi_c']}" for h, p in shifts)
-                + ". phi_c rises with H towards the paper's value (the 1/H extrapolation is in the pressure "
-                  "section); the collapses are shown with the common phi_c and with each H's own.")
-        seeds = sorted({p["seed"] for s in pressure["series"] for p in s["points"]})
-        lines.append(f"- **Seeds of the pressure points**: {len(seeds)} ({', '.join(map(str, seeds))}) per (phi0, H).")
-    profile = load(out, "profile.json") or {"profiles": []}
-    by_H = {}
-    for p in profile["profiles"]:
-        by_H.setdefault(p["H"], []).append(p)
-    if by_H:
-        lines.append("- **Plug width and slip against H** (the flowing end of each converged f_c bracket of the first "
-                     "search, f/f_c just above 1): " + "; ".join(
-                         f"H = {h:g}: plug half-width/H {fmt(sum(p['plug_half_width_over_H'] for p in ps) / len(ps), 2)}, "
-                         f"slip u(plates)/U_M {fmt(sum(p['slip_fraction'] for p in ps) / len(ps), 2)} ({len(ps)} runs)"
-                         for h, ps in sorted(by_H.items()))
-                     + ". The paper's Eq:u has no slip (u = 0 at the plates) and a plug between two parabolic layers.")
-    else:
-        lines.append("- **Plug width and slip against H**: no converged f_c bracket with a flowing run yet.")
-    spreads = []
-    for (phi0, H), found in sorted(fc_by_key.items(), key=lambda kv: (kv[0][1], kv[0][0])):
-        values = [s["f_c"] for _, s in found if s.get("f_c")]
-        if len(values) > 1:
-            spreads.append((phi0, H, len(values), (max(values) - min(values)) / (sum(values) / len(values))))
-    if spreads:
-        ordered = sorted(x[3] for x in spreads)
-        lines.append("- **Scatter of f_c between seeds**: (max - min)/mean " + ", ".join(
-            f"{fmt(x[3], 2)} at (phi0 {fmt(x[0])}, H {fmt(x[1])}, {x[2]} seeds)" for x in spreads)
-            + f"; median {fmt(ordered[len(ordered) // 2], 2)}. Near f_c the steady state depends on the packing, "
-              "so a single seed's f_c is uncertain by about this much.")
-    else:
-        lines.append("- **Scatter of f_c between seeds**: no (phi0, H) has converged f_c searches on two seeds yet.")
-    counts = {}
-    for (phi0, H), found in fc_by_key.items():
-        counts.setdefault(H, set()).update(seed for seed, s in found if s.get("f_c"))
-    if counts:
-        lines.append("- **Seeds of each f_c**: " + "; ".join(f"H = {h:g}: {len(sd)} seed(s) converged" for h, sd in sorted(counts.items()))
-                     + " (the f_c table gives the seeds of each point).")
-    return "\n".join(lines)
-
-
-def claims_table(out, by_role):
-    """One row per claim of the paper: its value, jamflow's, and whether the rule says it holds."""
+def claims(run, fc_rows, slopes, slips, thresholds, collapses):
     rows = []
-    pressure = None
-    for entry in by_role.get("pressure", [])[:1]:
-        pressure = load(out, f"{slug(entry)}.pressure.json")
-    if pressure:
-        comb = pressure["combined"]["fit"]
-        largest = max((s for s in pressure["series"] if s["fit"].get("ok")), key=lambda s: s["H"], default=None)
-        if largest:
-            rows.append([f"phi_c = 0.843 (Appendix A)", f"{pm(largest['fit']['phi_c'], largest['fit'].get('phi_c_err'), 4)} at H = {largest['H']:g} (largest here)",
-                         verdict(largest["fit"]["phi_c"], largest["fit"].get("phi_c_err"), PAPER["phi_c"])])
-        fits = [(s["H"], s["fit"]["phi_c"]) for s in pressure["series"] if s["fit"].get("ok")]
-        line = linear_fit([1 / h for h, _ in fits], [p for _, p in fits])
-        if line:
-            rows.append(["phi_c = 0.843, extrapolated here to H -> inf", f"{pm(line[0], line[2], 4)} (straight line in 1/H over {len(fits)} H)",
-                         verdict(line[0], line[2], PAPER["phi_c"])])
-        rows.append(["B = 0.4 (P = B (phi0 - phi_c))", pm(comb.get("B"), comb.get("B_err")) + " (all H)",
-                     verdict(comb.get("B"), comb.get("B_err"), PAPER["B"])])
-    main = load(out, "main.collapse.json")
-    main_per_H = load(out, "main.collapse-per-H.json")
-    for label, c in (("common phi_c", main), ("phi_c per H", main_per_H)):
+    f = run.finite
+    if f.get("ok"):
+        lo, hi = f["interval95"]["low"], f["interval95"]["high"]
+        rows.append(["phi_c = 0.843 (Appendix A)", "0.843",
+                     f"phi_c_inf = {f['phi_c_inf']:.4f} (95 %: {lo:.4f}–{hi:.4f}), c = {f['c']:.2f} ± {f['c_err']:.2f}; "
+                     + ", ".join(f"phi_c({h:g}) = {c['phi_c']:.4f}" for h, c in sorted(run.phi_c_H.items())),
+                     "reproduced" if lo <= PAPER["phi_c"] <= hi else "not reproduced", "no"])
+        pred = f["phi_c_inf"] - f["c"] / 200
+        err = math.hypot(f["phi_c_inf_err"], f["c_err"] / 200)
+        big = run.phi_c_large_H.get(200.0)
+        if big:
+            lo2, hi2 = big["phi_c"] - 1.96 * big["phi_c_err"], big["phi_c"] + 1.96 * big["phi_c_err"]
+            rows.append(["phi_c(H) = 0.8425 at H = 200 (0.8430 at 300, 400)", "0.8425",
+                         f"phi_c(200) = {big['phi_c']:.4f} (95 %: {lo2:.4f}–{hi2:.4f}), L = 100; the 1/H law predicted "
+                         f"{pred:.4f} ± {err:.4f}", "reproduced" if lo2 <= 0.8425 <= hi2 else "not reproduced",
+                         "H = 200 measured; 300, 400 not run"])
+        else:
+            rows.append(["phi_c(H) = 0.8425 at H = 200 (0.8430 at 300, 400)", "0.8425",
+                         f"not run; the 1/H law predicts phi_c(200) = {pred:.4f} ± {err:.4f}", "needs H >= 200", "yes"])
+    else:
+        rows.append(["phi_c = 0.843 (Appendix A)", "0.843", "no finite-size fit: " + str(f.get("reason")), "not measured", "no"])
+    good = {h: s for h, s in slopes.items() if s}
+    if good:
+        ok = all(s["B_low"] <= PAPER["B"] <= s["B_high"] for s in good.values())
+        undecided = any(s["B_low"] <= s["B_linear"] <= s["B_high"] for s in good.values())
+        rows.append(["Pi = B (phi0 - phi_c), B = 0.4 (Lim:Pi, Fig. Pi)", "0.4",
+                     "slope at phi_c " + "; ".join(f"H {h:g}: {s['B']:.2f} ({s['B_low']:.2f}–{s['B_high']:.2f})" for h, s in sorted(good.items()))
+                     + "; linear fit over all phi0 " + ", ".join(f"{s['B_linear']:.2f}" for _, s in sorted(good.items())),
+                     ("undecided" if undecided else "reproduced") if ok else "not reproduced", "no"])
+    with_mu = [r for r in fc_rows if r.get("mu_s")]
+    if with_mu:
+        shared, lo, hi = common_value([(r["mu_low"], r["mu_high"]) for r in with_mu])
+        rows.append(["Eq:fc: f_c = 2 mu_s Pi / (rho_s phi0 H) with one mu_s", "(no number given)",
+                     "mu_s " + "; ".join(f"({r['phi0']:g}, {r['H']:g}): {r['mu_s']:.3f} ({r['mu_low']:.3f}–{r['mu_high']:.3f})" for r in with_mu),
+                     ("reproduced" if shared else "not reproduced") + f" ({len(with_mu)} series)", "no"])
+    for key, label in (("R_H", "phi_c(H)"), ("R_inf", "phi_c_inf")):
+        have = [r for r in fc_rows if r.get(key)]
+        if len(have) >= 2:
+            shared, lo, hi = common_value([(r[key][1], r[key][2]) for r in have])
+            rows.append([f"f_c H = F(phi0 - phi_c) collapses (Eq:scaling_fc), with {label}", "collapse",
+                         "f_c H/(phi0 - phi_c) " + "; ".join(f"({r['phi0']:g}, {r['H']:g}): {r[key][0]:.3g} ({r[key][1]:.3g}–{r[key][2]:.3g})" for r in have),
+                         "reproduced" if shared else "not reproduced", "no"])
+    for suffix, label in (("collapse-per-H", "phi_c(H)"), ("collapse-phi-c-inf", "phi_c_inf")):
+        c = collapses.get(suffix)
         if c and "unavailable" not in c:
-            q = c["fc_scaling"]["quality"].get("rms_log_scatter")
-            rows.append([f"f_c H = F(phi0 - phi_c) collapses (Eq:scaling_fc), {label}",
-                         f"rms log scatter {fmt(q)} over {c['fc_scaling']['quality'].get('comparisons')} comparisons",
-                         collapse_verdict(q)])
-    if main and "unavailable" not in main:
-        mu = main["fc_scaling"]["mu_s"]
-        rows.append(["mu_s ~ 0.1 from Eq:fc", f"{pm(mu.get('mean'), mu.get('std'))} (mean ± std over rows); from the slope {fmt(mu.get('from_slope'))}",
-                     verdict(mu.get("mean"), mu.get("std"), PAPER["mu_s"], "standard deviations of the rows")
-                     if mu.get("mean") is not None else "not measured"])
-        fl = main["flux_scaling"]
-        rows.append(["Q/(H^2 sqrt(phi0 - phi_c)) collapses against f H/(phi0 - phi_c) (Eq:scaling)",
-                     f"rms log scatter {fmt(fl['quality'].get('rms_log_scatter'))}", collapse_verdict(fl["quality"].get("rms_log_scatter"))])
-        on = fl["onset_fit"]
-        beta_paper = PAPER["rho_s"] * 0.85 / (2 * PAPER["mu_s"] * PAPER["B"])
-        rows.append([f"onset Q ~ (beta x - 1)^2 with beta = rho_s phi0/(2 mu_s B) = {beta_paper:.3g}",
-                     pm(on.get("beta"), on.get("beta_err")) if on.get("ok") else f"no fit: {on.get('reason')}",
-                     verdict(on.get("beta"), on.get("beta_err"), beta_paper) if on.get("ok") else "not measured"])
-    profile = load(out, "profile.json") or {"profiles": []}
-    if profile["profiles"]:
-        largest_H = max(p["H"] for p in profile["profiles"])
-        ps = [p for p in profile["profiles"] if p["H"] == largest_H]
-        plug = sum(p["plug_half_width_over_H"] for p in ps) / len(ps)
-        slip = sum(p["slip_fraction"] for p in ps) / len(ps)
-        shape = [p["eq_u_rms_with_slip"] for p in ps if p.get("eq_u_rms_with_slip") is not None]
-        shape_text = f"; Eq:u's parabolic layers (with the measured slip) within rms {fmt(sum(shape) / len(shape), 2)} U_M" if shape else ""
-        rows.append(["just above f_c a plug flows between two sheared layers, no slip at the plates (Eq:u)",
-                     f"H = {largest_H:g}: plug half-width/H {fmt(plug, 2)}, slip u(plates)/U_M {fmt(slip, 2)}{shape_text}",
-                     ("plug: yes" if plug > 0.05 else "plug: no (u peaks without a flat centre)") + "; " +
-                     ("no slip: yes" if slip < 0.05 else f"no slip: no (the plates slip at {fmt(slip, 2)} U_M)")])
-    for entry in by_role.get("flux", [])[-1:]:
-        c = load(out, f"{slug(entry)}.continuum.json")
-        if c and "unavailable" not in c:
-            fit = c.get("fit", {})
-            rows.append([f"the continuum model (section IV) gives Q(f) ({entry['name']}, no slip)",
-                         (f"mu_s {pm(fit.get('mu_s'), fit.get('mu_s_err'))}, rms (Q_model - Q)/Q {fmt(c.get('Q_rms_rel_diff'))}"
-                          if fit.get("ok") else f"fit failed: {fit.get('reason', '')[:80]}"),
-                         (("yes (within 20 %)" if (c.get("Q_rms_rel_diff") or 1) <= 0.2 else f"no: Q off by {fmt(c.get('Q_rms_rel_diff'), 2)} rms")
-                          if fit.get("ok") else "not measured")])
-    return table(["claim of the paper", "jamflow, reduced set", "reproduced?"], rows)
+            q = c["flux_scaling"]["quality"]
+            s = q.get("rms_log_scatter")
+            rows.append([f"Q/(H^2 sqrt(phi0 - phi_c)) collapses against f H/(phi0 - phi_c) (Eq:scaling), with {label}", "collapse",
+                         f"rms log scatter {fmt(s)} over {q.get('comparisons')} comparisons, {len(c['flux_scaling']['rows'])} points",
+                         "not measured" if s is None else ("reproduced" if s <= 0.1 else "not reproduced"), "no"])
+    near = [p for p in slips if p.get("f_over_fc") and p["f_over_fc"] <= SLIP_RANGE]
+    if near:
+        med = statistics.median(p["slip"] for p in near)
+        rows.append(["Eq:u: plug between two sheared layers, u = 0 at the plates (Fig. Velocity)", "u_1/U_M = 0",
+                     f"median u_1/U_M = {med:.2f} over {len(near)} runs at f/f_c <= {SLIP_RANGE:g} (range "
+                     f"{min(p['slip'] for p in near):.2f}–{max(p['slip'] for p in near):.2f})",
+                     "reproduced" if med < 0.1 else "not reproduced", "yes (the paper's own H = 400)"])
+    elif slips:
+        rows.append(["Eq:u: u = 0 at the plates", "u_1/U_M = 0", "no flowing grid run with a measured f_c and f/f_c <= 2",
+                     "not measured", "yes"])
+    series = [t for t in (thresholds or {}).get("series", []) if t.get("Q_th") and t.get("Q_th/4")
+              and t["Q_th"].get("ok") and t["Q_th/4"].get("ok")]
+    if series:
+        held = [t for t in series if t["Q_th/4"]["ci_low"] <= t["Q_th"]["f_c"] <= t["Q_th/4"]["ci_high"]]
+        rows.append(["f_c unchanged for a smaller Q_th", "unchanged",
+                     "; ".join(f"({t['phi0']:g}, {t['H']:g}): {fmt(t['Q_th']['f_c'])} at Q_th, {fmt(t['Q_th/4']['f_c'])} "
+                               f"({interval(t['Q_th/4']['ci_low'], t['Q_th/4']['ci_high'])}) at Q_th/4" for t in series),
+                     ("reproduced" if len(held) == len(series) else "not reproduced") + f" ({len(held)} of {len(series)})", "no"])
+    return rows
+
+
+def cost_rows(run, fc_rows, costs):
+    """Measured particle-steps per f50 series against H, the power law through them, and the paper's sizes."""
+    per_H = {}
+    for r in fc_rows:
+        if r.get("particle_steps") and r["state"] in ("converged", "stopped"):
+            per_H.setdefault(r["H"], []).append(r["particle_steps"] / max(1, sum(1 for q in fc_rows if q["name"] == r["name"])))
+    rates = [j["particle_steps_per_s"] for j in (costs or {}).get("jobs", []) if j.get("particle_steps_per_s")]
+    rate = statistics.median(rates) if rates else None
+    points = sorted((h, statistics.fmean(v)) for h, v in per_H.items())
+    fit = None
+    if len(points) >= 2:
+        xs = [math.log(h) for h, _ in points]
+        ys = [math.log(c) for _, c in points]
+        mx, my = statistics.fmean(xs), statistics.fmean(ys)
+        b = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
+        fit = (math.exp(my - b * mx), b)
+    return points, fit, rate
 
 
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--out", required=True)
+    parser.add_argument("--plots", required=True)
     parser.add_argument("--page", required=True)
     parser.add_argument("--set", required=True)
     parser.add_argument("--command", required=True)
     args = parser.parse_args()
-    out = args.out
-    out_rel = os.path.relpath(out, os.path.dirname(os.path.abspath(args.page)))
-    index = load(out, "sweeps.json")["sweeps"]
-    plots = (load(out, "plots.json") or {"plots": []})["plots"]
-    by_role = {}
-    for entry in index:
-        by_role.setdefault(entry["role"], []).append(entry)
+    page_dir = os.path.dirname(os.path.abspath(args.page))
+    out_rel = os.path.relpath(args.out, page_dir)
+    plots_rel = os.path.relpath(args.plots, page_dir)
+    run = Run(args.out)
+    fc_rows = run.fc_rows()
+    slopes = run.slopes()
+    slips = run.slip_rows(fc_rows)
+    thresholds = load(args.out, "thresholds.json")
+    collapses = {k: load(args.out, f"main.{k}.json") for k in ("collapse-per-H", "collapse-phi-c-inf")}
+    costs = load(args.out, "costs.json")
     md = []
     w = md.append
 
     w(f"# Reproducing the paper with jamflow ({args.set} set)\n")
-    w(f"Generated by `{args.command}` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} from the "
-      f"server's answers in `{out_rel}/` (one JSON file per endpoint and sweep, committed beside the "
-      "plots). Every number below is the API's, through jamflow's own server and workers; the paper "
-      "(Otsuki, Hayashi, Yoshii) works at L = 200, H = 200-400, these runs at the sizes in the table.\n")
+    w(f"Generated by `{args.command}` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} from the server's "
+      f"answers in `{out_rel}/` (one JSON file per endpoint and sweep). Every number is the API's, through "
+      "jamflow's own server and workers, or computed from those answers by `scripts/reproduction/report.py` "
+      "where a row says so. The paper (Otsuki, Hayashi, Yoshii) works at L = 200, H = 200-400; this run at "
+      "L = 50, H = 25, 50, 100. f_c is f_50 with its 95 % interval over fresh seeds (docs/analysis.md, "
+      "\"f_c as a measurement\"); Pi is the static FIRE-relaxed pressure (`/pressure` source=static).\n")
 
-    # ---- what ran ----
-    w("## What ran\n")
+    w("## The paper's claims\n")
+    w("Verdicts follow the rules below, written into `scripts/reproduction/report.py` before this run's "
+      "data existed. The last column says whether deciding the claim needs H >= 200.\n")
+    w(table(["claim", "paper", "jamflow (95 % intervals)", "verdict", "needs H >= 200"],
+            claims(run, fc_rows, slopes, slips, thresholds, collapses)))
+    w("")
+    w("Rules:\n")
+    for name, rule in RULES:
+        w(f"- **{name}**: {rule}")
+    w("")
+
+    w("## Behind the rows\n")
+    w("**Pressure** (static Pi, `/pressure`): per H the API's linear fit and this page's slope at phi_c.\n")
     rows = []
-    total_steps = 0
-    for entry in index:
-        sweep = load(out, f"{slug(entry)}.sweep.json") or {}
-        jobs = (load(out, f"{slug(entry)}.jobs.json") or {"jobs": []})["jobs"]
+    for s in (run.pressure or {}).get("series", []):
+        fit, sl = s["fit"], slopes.get(s["H"])
+        rows.append([fmt(s["H"]), f"{fit['phi_c']:.4f} ± {fit['phi_c_err']:.4f}" if fit.get("ok") else "–",
+                     f"{fit['B']:.3f} ± {fit['B_err']:.3f}" if fit.get("ok") else "–",
+                     f"{sl['B']:.3f} ({sl['B_low']:.3f}–{sl['B_high']:.3f})" if sl else "–",
+                     f"{sl['phi_c']:.4f}" if sl else "–", s["threshold"].get("state"),
+                     len({p["seed"] for p in s["points"]})])
+    w(table(["H", "phi_c (linear fit)", "B (linear fit)", "B = slope at phi_c (quadratic)", "phi_c (quadratic)",
+             "P > 1e-5 rule", "seeds"], rows))
+    w("")
+    w("**f_c** (f50 searches): mu_s from Eq:fc with the static Pi of the same (phi0, H); R = f_c H/(phi0 - phi_c).\n")
+    w(table(["sweep", "phi0", "H", "state", "f_c (95 %)", "runs/seeds", "w", "mu_s (95 %)", "R, phi_c(H)", "R, phi_c_inf",
+             "particle-steps"],
+            [[r["name"], fmt(r["phi0"]), fmt(r["H"]), r["state"], f"{fmt(r['f_c'])} ({interval(r['low'], r['high'])})",
+              f"{r['runs']}/{r['seeds']}", fmt(r["w"], 2),
+              f"{r['mu_s']:.3f} ({r['mu_low']:.3f}–{r['mu_high']:.3f})" if r.get("mu_s") else "–",
+              f"{r['R_H'][0]:.3g} ({r['R_H'][1]:.3g}–{r['R_H'][2]:.3g})" if r.get("R_H") else "–",
+              f"{r['R_inf'][0]:.3g} ({r['R_inf'][1]:.3g}–{r['R_inf'][2]:.3g})" if r.get("R_inf") else "–",
+              fmt(r["particle_steps"])] for r in fc_rows]))
+    w("")
+    w("**Slip** (every flowing run of the Q(f) grids; u(z) in bins of d0; u_1, u_2: the bins next to the "
+      "plates, i.e. the first and second layers of mobile disks; U_M: the mean u of the central fifth; "
+      "sheared bins: bins per side with u < 0.95 U_M; Eq:u's layer l = H (f/f_c - 1)/2):\n")
+    w(table(["phi0", "H", "f", "f/f_c", "status", "u_1/U_M", "u_2/U_M", "u_3/U_M", "sheared bins", "Eq:u l", "job"],
+            [[fmt(p["phi0"]), fmt(p["H"]), fmt(p["f"]), fmt(p.get("f_over_fc")), p["status"], f"{p['slip']:.2f}",
+              f"{p['u2_over_U_M']:.2f}", f"{p['u3_over_U_M']:.2f}", fmt(p["sheared_bins_per_side"]),
+              fmt(p["H"] * (p["f_over_fc"] - 1) / 2) if p.get("f_over_fc") else "–", p["job_id"]] for p in slips]))
+    w("")
+    if thresholds:
+        w("**Q_th/4** (`thresholds.json`; " + thresholds["rule"].split(": ", 1)[-1][:400] + ")\n")
+        w(table(["sweep", "phi0", "H", "f_50 at Q_th (95 %)", "f_50 at Q_th/4 (95 %)", "runs changing side", "left out"],
+                [[t["sweep"], fmt(t["phi0"]), fmt(t["H"]),
+                  f"{fmt(t['Q_th']['f_c'])} ({interval(t['Q_th']['ci_low'], t['Q_th']['ci_high'])})" if (t.get("Q_th") or {}).get("ok") else "–",
+                  f"{fmt(t['Q_th/4']['f_c'])} ({interval(t['Q_th/4']['ci_low'], t['Q_th/4']['ci_high'])})" if (t.get("Q_th/4") or {}).get("ok") else "–",
+                  t["changed_side"], t["left_out_at_quarter"]] for t in thresholds["series"]]))
+        w("")
+
+    w("## What ran, what it cost, and what H >= 200 would cost\n")
+    rows, total = [], 0
+    for entry in run.index:
+        sweep = load(args.out, f"{slug(entry)}.sweep.json") or {}
         counts = sweep.get("counts", {})
         steps = sweep.get("particle_steps_done") or 0
-        total_steps += steps
+        total += steps
         req = entry["request"]
-        forces = ("fc_search rel_tol " + fmt(req["fc_search"].get("rel_tol", 0.05))) if "fc_search" in req else (
-            "f = 0" if entry["role"] == "pressure" else
-            (f"{len(req['f'])} forces" if "f" in req else f"{req['f_range']['count']} forces {fmt(req['f_range']['min'])}..{fmt(req['f_range']['max'])}"))
-        rows.append([f"`sweeps/{args.set}/{entry['file']}`", entry["id"], ", ".join(fmt(p) for p in req["phi0"]),
-                     ", ".join(fmt(h) for h in req["H"]), fmt(req.get("defaults", {}).get("L", 200)),
-                     ", ".join(str(s) for s in req.get("seeds", [1])), forces,
-                     f"{counts.get('done', 0)}/{counts.get('total', len(jobs))}", counts.get("failed", 0), f"{steps:.3g}"])
-    w(table(["file", "sweep", "phi0", "H", "L", "seeds", "forces", "done", "failed", "particle-steps"], rows))
-    w(f"\nIn all {total_steps:.3g} particle-steps. Failed jobs (unstable runs) are left out of every fit, "
-      "as the API does.\n")
-
-    # ---- pressure and phi_c ----
-    w("## Pressure P(phi0) at f = 0 and phi_c (paper: Appendix A, Fig. Pi; phi_c = 0.843, B = 0.4)\n")
-    for entry in by_role.get("pressure", []):
-        pressure = load(out, f"{slug(entry)}.pressure.json")
-        rows = []
-        Hs, phis, errs = [], [], []
-        for series in pressure["series"]:
-            fit, thr = series["fit"], series["threshold"]
-            seeds = sorted({p["seed"] for p in series["points"]})
-            rows.append([fmt(series["H"]), pm(fit.get("phi_c"), fit.get("phi_c_err"), 4), pm(fit.get("B"), fit.get("B_err")),
-                         fmt(fit.get("residual_rms")), fit.get("points_used"), fmt(thr.get("phi_c"), 4) + f" ({thr['state']})",
-                         len(seeds)])
-            if fit.get("ok"):
-                Hs.append(series["H"])
-                phis.append(fit["phi_c"])
-                errs.append(fit["phi_c_err"])
-        comb = pressure["combined"]["fit"]
-        rows.append(["all", pm(comb.get("phi_c"), comb.get("phi_c_err"), 4), pm(comb.get("B"), comb.get("B_err")),
-                     fmt(comb.get("residual_rms")), comb.get("points_used"), fmt(pressure["combined"]["threshold"].get("phi_c"), 4), ""])
-        rows.append(["paper (H = 200, 300, 400)", "0.8425, 0.8430, 0.8430", "0.4", "", "", "0.843", ""])
-        w(table(["H", "phi_c (fit P = B (phi0 - phi_c))", "B", "rms residual", "points", "phi_c (P > 1e-5 rule)", "seeds"], rows))
-        w("")
-        w(figure(out_rel, plots, f"{slug(entry)}-pressure.svg", "P against phi0 with the fit per H"))
-        w("")
-        finite = pressure.get("finite_size") or {}
-        source = pressure.get("source", "dynamic f = 0 plate pressure (an answer from before source=)")
-        if finite.get("ok"):
-            low, high = finite["interval95"]["low"], finite["interval95"]["high"]
-            w(f"**Finite-size shift** (P from the {source} pressure). phi_c per H: "
-              f"{', '.join(f'{p:.4f} at H = {h:g}' for h, p in zip(Hs, phis))}. The API's weighted fit of "
-              f"phi_c(H) = phi_c_inf - c/H over {len(finite['channels'])} H (`/pressure` finite_size) gives "
-              f"phi_c_inf = {finite['phi_c_inf']:.4f} ± {finite['phi_c_inf_err']:.4f} (95 %: {low:.4f} to {high:.4f}), "
-              f"c = {finite['c']:.3g} ± {finite['c_err']:.2g}, against the paper's 0.843.\n")
-        elif len(Hs) >= 2:
-            fit = linear_fit([1 / h for h in Hs], phis)
-            if fit:
-                a, b, a_err, b_err = fit
-                w(f"**Finite-size shift.** phi_c grows with H: {', '.join(f'{p:.4f} at H = {h:g}' for h, p in zip(Hs, phis))}. "
-                  f"A straight line in 1/H (this page's own least squares over {len(Hs)} values of H, unweighted) gives "
-                  f"phi_c(H) = {a:.4f} ± {a_err:.4f} {'-' if b < 0 else '+'} {abs(b):.3g}/H, so phi_c(H -> inf) = {a:.4f} ± {a_err:.4f} "
-                  f"against the paper's 0.843.\n")
-            else:
-                w(f"**Finite-size shift.** phi_c {', '.join(f'{p:.4f} at H = {h:g}' for h, p in zip(Hs, phis))}; "
-                  "too few H for an extrapolation (needs 3).\n")
-
-    # ---- f_c ----
-    fc_entries = by_role.get("fc", [])
-    w("## Critical force f_c against phi0 per H (paper: Fig. f_phi)\n")
-    w("The paper's rule: f_c is the smallest force with Q > Q_th = 1e-4 H^2 (bracket: largest force below "
-      "it with Q <= Q_th). One f_c search per seed; the spread between seeds is the scatter near f_c.\n")
-    fc_by_key = {}
-    for entry in fc_entries:
-        fc = load(out, f"{slug(entry)}.fc.json")
-        seed = entry["request"].get("seeds", [1])[0]
-        for s in (fc.get("search") or {}).get("series", []):
-            fc_by_key.setdefault((s["phi0"], s["H"]), []).append((seed, s))
-    rows = []
-    for (phi0, H), found in sorted(fc_by_key.items(), key=lambda kv: (kv[0][1], kv[0][0])):
-        values = [s["f_c"] for _, s in found if s.get("f_c")]
-        mean = sum(values) / len(values) if values else None
-        spread = (max(values) - min(values)) / mean if len(values) > 1 else None
-        per_seed = "; ".join(f"seed {seed}: {fmt(s.get('f_low'))}..{fmt(s.get('f_high'))} ({s['state']}, {s.get('jobs')} jobs)"
-                             for seed, s in found)
-        rows.append([fmt(phi0), fmt(H), fmt(mean), fmt(spread, 2) if spread is not None else "–", len(values), per_seed])
-    w(table(["phi0", "H", "f_c (mean over seeds)", "(max - min)/mean", "seeds", "brackets"], rows))
-    w("")
-    for entry in fc_entries[:1]:
-        w(figure(out_rel, plots, f"{slug(entry)}-fc.svg", "f_c against phi0 per H"))
-        w("")
-
-    # ---- f_c collapse ----
-    w("## Collapse f_c H = F(phi0 - phi_c) (paper: Eq:scaling_fc, Fig. phi-phi_cH_VS_f_c) and mu_s from Eq:fc\n")
-    w("Quality: the API's `rms_log_scatter` (0 is a perfect collapse, 0.1 about 10% scatter between the "
-      "curves of different H). mu_s per row is f_c rho_s phi0 H/(2 Pi(phi0)) with Pi the family's relaxed "
-      "plate pressure (Eq:fc); the paper's data give about 0.1. The first rows are the page's main "
-      "collapse (the first f_c search with every Q(f) grid joined); then one row per f_c search (seed).\n")
-
-    def fc_row(label, c):
-        fcs = c["fc_scaling"]
-        if c.get("phi_c_per_H"):
-            phi_c_text = "per H: " + ", ".join(f"{p['phi_c']:.4f} (H {p['H']:g})" for p in c["phi_c_per_H"])
-        else:
-            phi_c_text = f"common {fmt(c['phi_c'], 4)}"
-        return [label, phi_c_text, len(fcs["rows"]), fmt(fcs["quality"].get("rms_log_scatter")),
-                fcs["quality"].get("comparisons"), pm(fcs.get("F_slope"), fcs.get("F_slope_err")),
-                pm(fcs["mu_s"].get("mean"), fcs["mu_s"].get("std")), fmt(fcs["mu_s"].get("from_slope"))]
-
-    rows = []
-    for suffix in ("collapse", "collapse-per-H"):
-        c = load(out, f"main.{suffix}.json")
-        if c and "unavailable" not in c:
-            rows.append(fc_row("main", c))
-        elif c:
-            rows.append(["main", c["unavailable"], "", "", "", "", "", ""])
-    for entry in fc_entries:
-        seed = entry["request"].get("seeds", [1])[0]
-        for suffix in ("collapse", "collapse-per-H"):
-            c = load(out, f"{slug(entry)}.{suffix}.json")
-            if c and "unavailable" not in c:
-                rows.append(fc_row(f"{entry['name']} (seed {seed})", c))
-    w(table(["collapse", "phi_c", "rows", "rms log scatter", "comparisons", "F slope (f_c H per unit phi0 - phi_c)",
-             "mu_s (mean ± std)", "mu_s from slope"], rows))
-    w("")
-    w(figure(out_rel, plots, "main-fc-collapse.svg", "f_c H against phi0 - phi_c, one common phi_c"))
-    w("")
-    w(figure(out_rel, plots, "main-fc-collapse-per-H.svg", "f_c H against phi0 - phi_c(H), each H its own phi_c"))
-    w("")
-
-    # ---- flux collapse ----
-    w("## Collapse of Q (paper: Eq:scaling, Fig. f_c_Q_scalinng)\n")
-    w("Q/(H^2 sqrt(phi0 - phi_c)) against f H/(phi0 - phi_c); the onset fit y = alpha (beta x - 1)^2 over "
-      "flowing points with 0 < (f - f_c)/f_c <= 1. The paper's beta = rho_s phi0/(2 mu_s B) "
-      f"is {PAPER['rho_s'] * 0.85 / (2 * PAPER['mu_s'] * PAPER['B']):.3g} for phi0 = 0.85, mu_s = 0.1, B = 0.4.\n")
-    rows = []
-    for suffix in ("collapse", "collapse-per-H"):
-        c = load(out, f"main.{suffix}.json")
-        if not c or "unavailable" in c:
-            continue
-        fl = c["flux_scaling"]
-        on = fl["onset_fit"]
-        label = "per H" if c.get("phi_c_per_H") else f"common {fmt(c['phi_c'], 4)}"
-        rows.append([label, len(fl["rows"]), fmt(fl["quality"].get("rms_log_scatter")), fl["quality"].get("comparisons"),
-                     pm(on.get("alpha"), on.get("alpha_err")), pm(on.get("beta"), on.get("beta_err")),
-                     on.get("points_used"), "" if on.get("ok") else on.get("reason")])
-    w(table(["phi_c", "rows", "rms log scatter", "comparisons", "alpha", "beta", "onset points", "fit note"], rows))
-    w("")
-    w(figure(out_rel, plots, "main-collapse.svg", "Q collapse, one common phi_c"))
-    w("")
-    w(figure(out_rel, plots, "main-collapse-per-H.svg", "Q collapse, each H its own phi_c"))
-    w("")
-    for entry in by_role.get("flux", []):
-        w(figure(out_rel, plots, f"{slug(entry)}-flux.svg", f"Q(f) of {entry['name']} with the Q_th line"))
-        w("")
-
-    # ---- velocity profile ----
-    w("## Velocity profile just above f_c at the largest H (paper: Fig. Velocity, Eq:u)\n")
-    for entry in by_role.get("flux", [])[-1:]:
-        w(figure(out_rel, plots, f"{slug(entry)}-profile.svg", "u(z) of the flowing runs at the largest H"))
-        w("")
-    profile = load(out, "profile.json")
-    if profile:
-        w("Against Eq:u (u = U_M (1 - zeta^2) in the sheared layers, zeta = (|z| - H/2 + l)/l, a plug of "
-          "half-width H/2 - l, u = 0 at the plates), with l taken from the measured plug: the rms of "
-          "(u - u_Eq:u)/U_M over the layers, once with the paper's no-slip boundary and once with the layers "
-          "starting from the measured slip velocity.\n")
-        w(table(["phi0", "H", "f", "f/f_c", "U_M (centre)", "u at the plates / U_M (slip)", "plug half-width / H",
-                 "Eq:u rms (no slip)", "Eq:u rms (measured slip)", "source job"],
-                [[fmt(p["phi0"]), fmt(p["H"]), fmt(p["f"]), fmt(p.get("f_over_fc")), fmt(p["U_M"]),
-                  fmt(p["slip_fraction"]), fmt(p["plug_half_width_over_H"]), fmt(p.get("eq_u_rms"), 2),
-                  fmt(p.get("eq_u_rms_with_slip"), 2), p["job_id"]] for p in profile["profiles"]]))
-        w("")
-
-    # ---- continuum ----
-    w("## The continuum model of section IV against the measurement\n")
-    w("Fitted by `GET /v1/sweeps/{id}/continuum` (docs/continuum.md): mu_s, mu_2 and I_0 of Eq:mcI from the "
-      "measured local rheology (mu against I) and Q(f), with the pressure Pi(phi0) measured per (phi0, H). "
-      "Two boundary conditions: the model's no-slip Eq:BC, and the plates' measured slip velocity added to "
-      "the model's flux (`?slip=measured`). The paper's values are not fitted numbers but the model's "
-      "assumptions (mu_s ~ 0.1 in its estimate of f_c).\n")
-    rows, channel_rows = [], []
-    for entry in by_role.get("flux", []) + fc_entries:
-        for suffix, boundary in (("continuum", "no slip"), ("continuum-slip", "measured slip")):
-            c = load(out, f"{slug(entry)}.{suffix}.json")
-            if not c:
-                continue
-            if "unavailable" in c:
-                rows.append([entry["name"], boundary, "unavailable: " + c["unavailable"][:80]] + ["–"] * 6)
-                continue
-            fit = c.get("fit", {})
-
-            rows.append([entry["name"], boundary, "ok" if fit.get("ok") else f"failed: {fit.get('reason', '')[:110]}",
-                         pm(fit.get("mu_s"), fit.get("mu_s_err")), pm(fit.get("mu_2"), fit.get("mu_2_err")),
-                         pm(fit.get("I_0"), fit.get("I_0_err")), fmt(fit.get("chi2_reduced")),
-                         fmt(c.get("Q_rms_rel_diff")), fmt(c.get("Q_compared"))])
-            for series in c.get("series", []):
-                measured = series.get("f_c_measured", {})
-                channel_rows.append([entry["name"], boundary, fmt(series.get("phi0")), fmt(series.get("H")),
-                                     fmt(measured.get("f_c")), fmt(series.get("f_c_predicted")),
-                                     str(sum(1 for p in series.get("points", []) if p.get("status") == "flowing"))])
-    if rows:
-        w(table(["sweep", "boundary", "fit", "mu_s", "mu_2", "I_0", "chi2/dof", "rms (Q_model - Q)/Q", "Q points"], rows))
-        w("")
-        w(table(["sweep", "boundary", "phi0", "H", "f_c measured", "f_c predicted", "flowing runs"], channel_rows))
-        w("")
-        for entry in by_role.get("flux", [])[-1:]:
-            w(figure(out_rel, plots, f"{slug(entry)}-continuum.svg", "measured Q(f) and the fitted model (no slip)"))
-            w("")
-    else:
-        w("No sweep has a continuum fit yet.\n")
-
-    # ---- small sizes ----
-    w("## What the small sizes change\n")
-    w(small_sizes(out, by_role, fc_by_key))
-    w("")
-    w("## The paper's own sizes: what they would cost\n")
-    w("`sweeps/paper/` holds the paper's sweeps (L = 200, H = 200, 300, 400). Their cost, estimated by "
-      "`scripts/reproduction/estimate.py --costs " + os.path.join(out, "costs.json") + " sweeps/paper --markdown` "
-      "from the jobs of this run (its model is in the script's docstring):\n")
-    try:
-        w("\n".join(cost_model.estimate(os.path.join(out, "costs.json"), os.path.join(
-            os.path.dirname(os.path.abspath(__file__)), "..", "..", "sweeps", "paper"), markdown=True)))
-    except (OSError, ValueError, KeyError, cost_model.EstimateError) as error:
-        w(f"*(no estimate: {error})*")
-    w("")
-    w("## The paper's claims, one by one\n")
-    w("The rule of the last column, fixed before the data: a number with a standard error agrees when it "
-      "lies within 2 standard errors of the paper's value; a collapse holds when its rms log scatter is at "
-      "most 0.1 (curves of different H within about 10 % of each other). Nothing was tuned to pass it.\n")
-    w(claims_table(out, by_role))
-    w("")
-
-    os.makedirs(os.path.dirname(os.path.abspath(args.page)), exist_ok=True)
+        rows.append([f"`{entry['file']}`", ", ".join(fmt(p) for p in req["phi0"]), ", ".join(fmt(h) for h in req["H"]),
+                     entry["role"], f"{counts.get('done', 0)}/{counts.get('total', 0)}", counts.get("failed", 0), f"{steps:.3g}"])
+    w(table(["sweep file", "phi0", "H", "role", "done/total", "failed", "particle-steps"], rows))
+    points, fit, rate = cost_rows(run, fc_rows, costs)
+    w(f"\nIn all {total:.3g} particle-steps" + (f"; median rate {rate:.3g} particle-steps/s per worker process "
+                                               "(each job's own, on this machine under its load)" if rate else "") + ".\n")
+    if fit and rate:
+        a, b = fit
+        w(f"An f50 series cost (this run, L = 50): " + ", ".join(f"{c:.3g} at H = {h:g}" for h, c in points)
+          + f"; a power law through them: {a:.3g} H^{b:.2f} (this page's fit). At the paper's L = 200 (4x the disks "
+          "of L = 50 at the same H, so 4x the particle-steps per run) one series would cost:\n")
+        w(table(["H", "particle-steps per f50 series", "core-hours at the rate above", "5 phi0 (sweeps/paper)"],
+                [[h, f"{4 * a * h ** b:.2g}", f"{4 * a * h ** b / rate / 3600:.0f}", f"{5 * 4 * a * h ** b / rate / 3600:.0f}"]
+                 for h in (200, 300, 400)]))
+        w("\nThe claims marked \"needs H >= 200\" are decided by such runs: phi_c(200-400) needs only static "
+          "pressure jobs (minutes each); the no-slip claim needs flowing runs at f/f_c <= 2 at H = 400.\n")
+    w("## Plots\n")
+    for name, caption in (("10-pressure-pressure.svg", "static Pi against phi0 per H with the linear fits"),
+                          ("main-collapse-per-H.svg", "Q collapse with phi_c(H)")):
+        if os.path.exists(os.path.join(args.plots, name)):
+            w(f"![{caption}]({plots_rel}/{name})\n")
+    os.makedirs(page_dir, exist_ok=True)
     with open(args.page, "w", encoding="utf-8") as f:
         f.write("\n".join(md).rstrip() + "\n")
     print(f"  wrote {args.page}")

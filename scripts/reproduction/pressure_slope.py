@@ -12,7 +12,8 @@ Rules, fixed before the fits were run:
   - variants: phi0 counted over H - 1 (phi0' = phi0 H / (H - 1), the plates' excluded layer),
     and the virial pressure (Appendix A's formula) instead of the plate pressure;
   - intervals: 95 % percentile bootstrap (400 resamples of seeds within each phi0 level).
-Standard library only. Usage: b_fit.py points.csv [more.csv ...] > table.txt
+Standard library only. Usage: pressure_slope.py points.csv [more.csv ...] > table.txt
+(scripts/reproduction/report.py imports slope_at_phi_c for the page's B row.)
 """
 import csv
 import collections
@@ -89,6 +90,22 @@ def bootstrap(levels, model, rng, n=400):
     pcs = sorted(c for _, c in out)
     q = lambda xs, f: xs[min(len(xs) - 1, int(f * len(xs)))]
     return (q(Bs, 0.025), q(Bs, 0.975)), (q(pcs, 0.025), q(pcs, 0.975))
+
+
+def slope_at_phi_c(points, seed=31):
+    """The page's B: [(phi0, P)] of one H -> {B, B_low, B_high, phi_c, phi_c_low, phi_c_high, levels,
+    B_linear, B_linear_low, B_linear_high} by the quadratic and the linear-all rules, or None."""
+    levels = collections.defaultdict(list)
+    for phi0, P in points:
+        levels[round(phi0, 6)].append(P)
+    quad, lin = estimate(levels, "quadratic"), estimate(levels, "linear all")
+    if not quad or not lin:
+        return None
+    rng = random.Random(seed)
+    (bl, bh), (cl, ch) = bootstrap(levels, "quadratic", rng)
+    (ll, lh), _ = bootstrap(levels, "linear all", rng)
+    return {"B": quad[0], "B_low": bl, "B_high": bh, "phi_c": quad[1], "phi_c_low": cl, "phi_c_high": ch,
+            "levels": len(entering(levels)), "B_linear": lin[0], "B_linear_low": ll, "B_linear_high": lh}
 
 
 def main():
