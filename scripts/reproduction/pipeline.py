@@ -188,10 +188,13 @@ def fetch(args):
 def slip_summary(result):
     """Slip and layer of one flowing run's u(z) (bins of width H/round(H), about d0).
 
-    U_M is the mean u of the central fifth (the plug); slip is the mean u of the two bins next
-    to the plates (the first layer of mobile disks: plate disks sit at z = +-H/2, a mobile disk's
-    centre is at least 0.85 d0 from them) over U_M; u2 the same for the second bins; the sheared
-    layer is the number of bins per side with u < 0.95 U_M, averaged over both sides."""
+    U_M is the mean u of the central fifth (the plug); u1 is the mean u of the two bins next to
+    the plates (the first layer of mobile disks: plate disks sit at z = +-H/2, a mobile disk's
+    centre is at least 0.85 d0 from them) over U_M, u2 the same for the second bins; slip is the
+    velocity at the plates' line extrapolated linearly from the first two bin centres (0.5 and 1.5
+    bins away), (1.5 u1 - 0.5 u2), over U_M: about 0 for Eq:u's no-slip parabola at any layer
+    width, 1 for a plug sliding on the plates. The sheared layer is the number of bins per side
+    with u < 0.95 U_M, averaged over both sides."""
     z = result["velocity_profile"]["z"]
     u = result["velocity_profile"]["u"]
     n = len(u)
@@ -203,7 +206,8 @@ def slip_summary(result):
         return None
     half = n // 2
     layer = [sum(1 for x in side if x < 0.95 * U_M) for side in (u[:half], u[n - half:])]
-    return {"U_M": U_M, "slip": 0.5 * (u[0] + u[-1]) / U_M, "u2_over_U_M": 0.5 * (u[1] + u[-2]) / U_M,
+    u1, u2 = 0.5 * (u[0] + u[-1]) / U_M, 0.5 * (u[1] + u[-2]) / U_M
+    return {"U_M": U_M, "slip": 1.5 * u1 - 0.5 * u2, "u1_over_U_M": u1, "u2_over_U_M": u2,
             "u3_over_U_M": 0.5 * (u[2] + u[-3]) / U_M, "sheared_bins_per_side": 0.5 * (layer[0] + layer[1]),
             "bin_width": z[1] - z[0], "z": z, "u": u}
 

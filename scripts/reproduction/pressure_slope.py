@@ -11,7 +11,7 @@ Rules, fixed before the fits were run:
                      the limit Lim:Pi states;
   - variants: phi0 counted over H - 1 (phi0' = phi0 H / (H - 1), the plates' excluded layer),
     and the virial pressure (Appendix A's formula) instead of the plate pressure;
-  - intervals: 95 % percentile bootstrap (400 resamples of seeds within each phi0 level).
+  - intervals: 95 % residual bootstrap (400 redraws of the fit's residuals onto the fitted curve).
 Standard library only. Usage: pressure_slope.py points.csv [more.csv ...] > table.txt
 (scripts/reproduction/report.py imports slope_at_phi_c for the page's B row.)
 """
@@ -78,14 +78,45 @@ def estimate(levels, model):
     return fit_quadratic(pts)
 
 
+def predict(points, model):
+    """The fitted P at each point's phi0 under model (for the residual bootstrap)."""
+    pts = list(points)
+    if model == "quadratic":
+        a, b, c = solve([[1.0, p, p * p] for p, _ in pts], [P for _, P in pts])
+        return [a + b * p + c * p * p for p, _ in pts], 3
+    if model == "linear near":
+        _, phi_c = fit_linear(pts)
+        pts = [(p, P) for p, P in pts if p - phi_c <= 0.02]
+    a, s = solve([[1.0, p] for p, _ in pts], [P for _, P in pts])
+    return [a + s * p for p, _ in pts], 2
+
+
 def bootstrap(levels, model, rng, n=400):
+    """95 % percentile interval of (B, phi_c) by a residual bootstrap: the fit's residuals over the
+    entering points, scaled by sqrt(n/(n - parameters)), redrawn onto the fitted curve. (Resampling
+    the 3 seeds of each level alone gives intervals that miss the truth too often.)"""
+    pts = [(p, P) for p, v in entering(levels).items() for P in v]
+    if model == "linear near":
+        _, phi_c = fit_linear(pts)
+        pts = [(p, P) for p, P in pts if p - phi_c <= 0.02]
+    fitted, k = predict(pts, "linear all" if model == "linear near" else model)
+    if len(pts) <= k:
+        return (None, None), (None, None)
+    scale = (len(pts) / (len(pts) - k)) ** 0.5
+    residuals = [(P - f) * scale for (_, P), f in zip(pts, fitted)]
     out = []
     for _ in range(n):
-        sample = {p: [rng.choice(v) for _ in v] for p, v in levels.items()}
-        e = estimate(sample, model)
+        sample = collections.defaultdict(list)
+        for (p, _), f in zip(pts, fitted):
+            sample[p].append(f + rng.choice(residuals))
+        if model == "linear near":  # the window stays the one the data chose
+            e = fit_linear([(p, P) for p, v in sample.items() for P in v])
+        else:
+            e = estimate(sample, model)
         if e:
             out.append(e)
-    out.sort()
+    if not out:
+        return (None, None), (None, None)
     Bs = sorted(b for b, _ in out)
     pcs = sorted(c for _, c in out)
     q = lambda xs, f: xs[min(len(xs) - 1, int(f * len(xs)))]

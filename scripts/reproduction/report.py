@@ -39,8 +39,9 @@ RULES = [
                        "phi_c(H) of each H, once with phi_c_inf."),
     ("Q collapse", "the API's rms_log_scatter of Q/(H^2 sqrt(phi0 - phi_c)) against f H/(phi0 - phi_c) "
                    "over every flowing point; reproduced when <= 0.1 (curves within about 10 %)."),
-    ("Eq:u", "no slip: reproduced when the median first-layer velocity over the plug's, u_1/U_M, over the "
-             "flowing grid runs with f/f_c <= 2 is below 0.1."),
+    ("Eq:u", "no slip: u_w/U_M, the velocity at the plates' line extrapolated from the first two bins "
+             "(1.5 u_1 - 0.5 u_2) over the plug's; reproduced when its median over the flowing grid runs with "
+             "f/f_c <= 2 is below 0.1 (Eq:u's parabola gives about 0 at any layer width, a sliding plug 1)."),
     ("Q_th", "reproduced when, for every f_c series, the f_50 at Q_th lies inside the 95 % interval of the "
              "f_50 refitted with each run's side of Q_th/4 (the same estimator, bench/f50_estimate)."),
 ]
@@ -223,12 +224,12 @@ def claims(run, fc_rows, slopes, slips, thresholds, collapses):
     near = [p for p in slips if p.get("f_over_fc") and p["f_over_fc"] <= SLIP_RANGE]
     if near:
         med = statistics.median(p["slip"] for p in near)
-        rows.append(["Eq:u: plug between two sheared layers, u = 0 at the plates (Fig. Velocity)", "u_1/U_M = 0",
-                     f"median u_1/U_M = {med:.2f} over {len(near)} runs at f/f_c <= {SLIP_RANGE:g} (range "
+        rows.append(["Eq:u: plug between two sheared layers, u = 0 at the plates (Fig. Velocity)", "u_w/U_M = 0",
+                     f"median u_w/U_M = {med:.2f} over {len(near)} runs at f/f_c <= {SLIP_RANGE:g} (range "
                      f"{min(p['slip'] for p in near):.2f}–{max(p['slip'] for p in near):.2f})",
                      "reproduced" if med < 0.1 else "not reproduced", "yes (the paper's own H = 400)"])
     elif slips:
-        rows.append(["Eq:u: u = 0 at the plates", "u_1/U_M = 0", "no flowing grid run with a measured f_c and f/f_c <= 2",
+        rows.append(["Eq:u: u = 0 at the plates", "u_w/U_M = 0", "no flowing grid run with a measured f_c and f/f_c <= 2",
                      "not measured", "yes"])
     series = [t for t in (thresholds or {}).get("series", []) if t.get("Q_th") and t.get("Q_th/4")
               and t["Q_th"].get("ok") and t["Q_th/4"].get("ok")]
@@ -324,10 +325,12 @@ def main():
               fmt(r["particle_steps"])] for r in fc_rows]))
     w("")
     w("**Slip** (every flowing run of the Q(f) grids; u(z) in bins of d0; u_1, u_2: the bins next to the "
-      "plates, i.e. the first and second layers of mobile disks; U_M: the mean u of the central fifth; "
+      "plates, i.e. the first and second layers of mobile disks; u_w = 1.5 u_1 - 0.5 u_2, the velocity at the "
+      "plates' line; U_M: the mean u of the central fifth; "
       "sheared bins: bins per side with u < 0.95 U_M; Eq:u's layer l = H (f/f_c - 1)/2):\n")
-    w(table(["phi0", "H", "f", "f/f_c", "status", "u_1/U_M", "u_2/U_M", "u_3/U_M", "sheared bins", "Eq:u l", "job"],
+    w(table(["phi0", "H", "f", "f/f_c", "status", "u_w/U_M", "u_1/U_M", "u_2/U_M", "u_3/U_M", "sheared bins", "Eq:u l", "job"],
             [[fmt(p["phi0"]), fmt(p["H"]), fmt(p["f"]), fmt(p.get("f_over_fc")), p["status"], f"{p['slip']:.2f}",
+              f"{p['u1_over_U_M']:.2f}",
               f"{p['u2_over_U_M']:.2f}", f"{p['u3_over_U_M']:.2f}", fmt(p["sheared_bins_per_side"]),
               fmt(p["H"] * (p["f_over_fc"] - 1) / 2) if p.get("f_over_fc") else "–", p["job_id"]] for p in slips]))
     w("")

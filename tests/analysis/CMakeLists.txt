@@ -15,3 +15,11 @@ if(TARGET jamflow_analysis)
   target_link_libraries(f50_estimate_test PRIVATE jamflow_analysis GTest::gtest_main)
   gtest_discover_tests(f50_estimate_test TEST_PREFIX "Analysis." PROPERTIES LABELS "unit;physics" DISCOVERY_TIMEOUT 60)
 endif()
+# The reproduction page's own analyses (scripts/reproduction: the slope of Pi at phi_c, the slip).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME Analysis.ReproductionScripts
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/reproduction_scripts_test.py
+                   ${PROJECT_SOURCE_DIR}/scripts/reproduction)
+  set_tests_properties(Analysis.ReproductionScripts PROPERTIES LABELS "unit;physics")
+endif()
