@@ -164,8 +164,9 @@ def fetch(args):
     if pressure_id is not None:
         finite = request(args.server, "GET", f"/v1/sweeps/{pressure_id}/pressure").get("finite_size") or {}
         phi_c_inf = finite.get("phi_c_inf") if finite.get("ok") else None
-    # The Q collapse (Eq:scaling) over every sweep's points: the first sweep with the others joined.
-    ids = [e["id"] for e in index if e["role"] != "pressure"]
+    # The Q collapse (Eq:scaling) over the Q(f) grids' points (full steady rule; a search's runs
+    # may stop early by the classify rule, their Q is not a steady one): the first grid, the others joined.
+    ids = [e["id"] for e in index if e["role"] == "flux"]
     if pressure_id is not None and ids:
         joined = f"&with={','.join(str(i) for i in ids[1:])}" if len(ids) > 1 else ""
         queries = {"collapse-per-H": f"pressure_sweep={pressure_id}&phi_c_per_H=true"}
