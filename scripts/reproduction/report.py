@@ -20,6 +20,10 @@ import pressure_slope  # scripts/reproduction/pressure_slope.py, beside this scr
 RHO_S = 4 / math.pi
 PAPER = {"phi_c": 0.843, "phi_c_H": {200: 0.8425, 300: 0.8430, 400: 0.8430}, "B": 0.4}
 SLIP_RANGE = 2.0  # slip is judged over the flowing runs with f/f_c <= 2 (issue 31, 3(b))
+# f_c measured elsewhere with the same estimator and the same scene (L = 50), used for a (phi0, H) whose
+# own search in this run has no interval yet; the page marks such rows.
+REFERENCE_FC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs", "records",
+                            "f50-real-2026-12-25", "results.jsonl")
 
 RULES = [
     ("phi_c", "reproduced when the paper's 0.843 lies inside the 95 % interval of phi_c_inf, the "
@@ -42,6 +46,8 @@ RULES = [
     ("Eq:u", "no slip: u_w/U_M, the velocity at the plates' line extrapolated from the first two bins "
              "(1.5 u_1 - 0.5 u_2) over the plug's; reproduced when its median over the flowing grid runs with "
              "f/f_c <= 2 is below 0.1 (Eq:u's parabola gives about 0 at any layer width, a sliding plug 1)."),
+    ("f_c series", "only finished series (converged, or stopped at max_jobs with the interval they have) "
+                   "enter the verdicts; a series still running is listed below and left out."),
     ("Q_th", "reproduced when, for every f_c series, the f_50 at Q_th lies inside the 95 % interval of the "
              "f_50 refitted with each run's side of Q_th/4 (the same estimator, bench/f50_estimate)."),
 ]
@@ -136,6 +142,24 @@ class Run:
             out[s["H"]] = pressure_slope.slope_at_phi_c(pts)
         return out
 
+    def derived(self, row):
+        """mu_s (Eq:fc) and R = f_c H/(phi0 - phi_c) with phi_c(H) and with phi_c_inf, added to an f_c row."""
+        pi = self.Pi(row["phi0"], row["H"])
+        if not (row.get("f_c") and row.get("low") and pi):
+            return row
+        P, _, phi_real = pi
+        H = row["H"]
+        k = RHO_S * phi_real * H / (2 * P)
+        row.update(mu_s=row["f_c"] * k, mu_low=row["low"] * k, mu_high=row["high"] * k, Pi=P, phi_real=phi_real)
+        fit = self.phi_c_H.get(H)
+        for key, phi_c, err in (("R_H", fit and fit["phi_c"], fit and fit.get("phi_c_err")),
+                                ("R_inf", self.finite.get("phi_c_inf"), self.finite.get("phi_c_inf_err"))):
+            if phi_c is None or err is None or phi_real - phi_c - 1.96 * err <= 0:
+                continue
+            d = phi_real - phi_c
+            row[key] = (row["f_c"] * H / d, row["low"] * H / (d + 1.96 * err), row["high"] * H / (d - 1.96 * err))
+        return row
+
     def fc_rows(self):
         """Per f50 series: f_c with its interval, mu_s (Eq:fc), R with phi_c(H) and with phi_c_inf."""
         rows = []
@@ -143,20 +167,12 @@ class Run:
             row = {"name": entry["name"], "phi0": s["phi0"], "H": s["H"], "state": s["state"], "reason": s.get("reason"),
                    "f_c": s.get("f_c"), "low": s.get("ci_low"), "high": s.get("ci_high"), "runs": s.get("runs"),
                    "seeds": s.get("seeds"), "w": s.get("w"), "particle_steps": search.get("particle_steps_used")}
-            pi = self.Pi(s["phi0"], s["H"])
-            if row["f_c"] and row["low"] and pi:
-                P, _, phi_real = pi
-                k = RHO_S * phi_real * s["H"] / (2 * P)
-                row.update(mu_s=row["f_c"] * k, mu_low=row["low"] * k, mu_high=row["high"] * k, Pi=P, phi_real=phi_real)
-                fit = self.phi_c_H.get(s["H"])
-                for key, phi_c, err in (("R_H", fit and fit["phi_c"], fit and fit.get("phi_c_err")),
-                                        ("R_inf", self.finite.get("phi_c_inf"), self.finite.get("phi_c_inf_err"))):
-                    if phi_c is None or err is None or phi_real - phi_c - 1.96 * err <= 0:
-                        continue
-                    d = phi_real - phi_c
-                    row[key] = (row["f_c"] * s["H"] / d, row["low"] * s["H"] / (d + 1.96 * err),
-                                row["high"] * s["H"] / (d - 1.96 * err))
-            rows.append(row)
+            rows.append(self.derived(row))
+        have = {(r["phi0"], r["H"]) for r in rows if r.get("f_c") and r["state"] in ("converged", "stopped")}
+        for ref in reference_fc():
+            if (ref["phi0"], ref["H"]) not in have:
+                rows = [r for r in rows if (r["phi0"], r["H"]) != (ref["phi0"], ref["H"])]
+                rows.append(self.derived(ref))
         return rows
 
     def slip_rows(self, fc_rows):
@@ -169,8 +185,29 @@ class Run:
         return sorted(rows, key=lambda p: (p["H"], p["phi0"], p["f"]))
 
 
+def reference_fc():
+    """The f_c rows of REFERENCE_FC (bench/f50-real's reference design), in fc_rows' shape."""
+    if not os.path.exists(REFERENCE_FC):
+        return []
+    out = []
+    with open(REFERENCE_FC, encoding="utf-8") as f:
+        for line in f:
+            r = json.loads(line)
+            if r.get("step") != "reference":
+                continue
+            e = r["estimate"]
+            out.append({"name": "record f50-real-2026-12-25 (8 forces x 8 seeds)", "phi0": r["phi0"], "H": r["H"],
+                        "state": "reference", "reason": "", "f_c": e["f_c"], "low": e["ci_low"], "high": e["ci_high"],
+                        "runs": e["runs"], "seeds": e["seeds"], "w": e["w"], "particle_steps": r["particle_steps"]})
+    return out
+
+
+FINISHED = ("converged", "stopped", "reference")  # series whose interval the verdicts use
+
+
 def claims(run, fc_rows, slopes, slips, thresholds, collapses):
     rows = []
+    fc_rows = [r for r in fc_rows if r["state"] in FINISHED]
     f = run.finite
     if f.get("ok"):
         lo, hi = f["interval95"]["low"], f["interval95"]["high"]
@@ -231,7 +268,8 @@ def claims(run, fc_rows, slopes, slips, thresholds, collapses):
     elif slips:
         rows.append(["Eq:u: u = 0 at the plates", "u_w/U_M = 0", "no flowing grid run with a measured f_c and f/f_c <= 2",
                      "not measured", "yes"])
-    series = [t for t in (thresholds or {}).get("series", []) if t.get("Q_th") and t.get("Q_th/4")
+    series = [t for t in (thresholds or {}).get("series", []) if t["api"].get("state") in FINISHED
+              and t.get("Q_th") and t.get("Q_th/4")
               and t["Q_th"].get("ok") and t["Q_th/4"].get("ok")]
     if series:
         held = [t for t in series if t["Q_th/4"]["ci_low"] <= t["Q_th"]["f_c"] <= t["Q_th/4"]["ci_high"]]
