@@ -392,6 +392,19 @@ def main():
         rows.append([f"`{entry['file']}`", ", ".join(fmt(p) for p in req["phi0"]), ", ".join(fmt(h) for h in req["H"]),
                      entry["role"], f"{counts.get('done', 0)}/{counts.get('total', 0)}", counts.get("failed", 0), f"{steps:.3g}"])
     w(table(["sweep file", "phi0", "H", "role", "done/total", "failed", "particle-steps"], rows))
+    unfinished = []
+    for entry in run.index:
+        sweep = load(args.out, f"{slug(entry)}.sweep.json") or {}
+        counts = sweep.get("counts", {})
+        live = counts.get("queued", 0) + counts.get("running", 0)
+        if live:
+            unfinished.append(f"`{entry['file']}` ({live} jobs queued or running)")
+    for r in fc_rows:
+        if r["state"] not in FINISHED:
+            unfinished.append(f"the f50 series ({fmt(r['phi0'])}, {fmt(r['H'])}) of `{r['name']}` ({r['state']}, {r['runs']} runs)")
+    if unfinished:
+        w("\n**Not finished when this page was written** (their rows above are partial or absent; "
+          "`scripts/reproduce` continues them from the store): " + "; ".join(unfinished) + ".")
     points, fit, rate = cost_rows(run, fc_rows, costs)
     w(f"\nIn all {total:.3g} particle-steps" + (f"; median rate {rate:.3g} particle-steps/s per worker process "
                                                "(each job's own, on this machine under its load)" if rate else "") + ".\n")
