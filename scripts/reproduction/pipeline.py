@@ -159,6 +159,15 @@ def fetch(args):
         write_json(base + ".jobs.json", request(args.server, "GET", f"/v1/sweeps/{sid}/jobs"))
         for endpoint in endpoints[entry["role"]]:
             write_json(f"{base}.{endpoint}.json", request(args.server, "GET", f"/v1/sweeps/{sid}/{endpoint}"))
+        if entry["role"] == "pressure":  # whether each FIRE relaxation met max |F| < 1e-9
+            relaxed = []
+            for job in load_json(base + ".jobs.json")["jobs"]:
+                result = request(args.server, "GET", f"/v1/jobs/{job['job_id']}").get("result") or {}
+                if "relaxed" in result:
+                    relaxed.append({"job_id": job["job_id"], "H": job["H"], "phi0": result["phi0"], "seed": job["seed"],
+                                    **{k: result["relaxed"].get(k) for k in ("converged", "iterations", "max_force",
+                                                                             "plate_pressure", "virial_pressure")}})
+            write_json(base + ".relaxed.json", {"jobs": relaxed})
     pressure_id = pressure_sweep_id(index)
     phi_c_inf = None
     if pressure_id is not None:

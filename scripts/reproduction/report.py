@@ -108,11 +108,15 @@ class Run:
             self.pressure = load(out, f"{slug(entry)}.pressure.json")
         self.finite = (self.pressure or {}).get("finite_size") or {}
         self.phi_c_large_H = {}  # the per-H fits of the set's other pressure sweeps (H beyond the main one's)
+        self.large_H_threshold, self.large_H_relaxed = {}, {}
         for entry in self.by_role.get("pressure", [])[1:]:
             other = load(out, f"{slug(entry)}.pressure.json") or {}
             for s in other.get("series", []):
+                self.large_H_threshold[s["H"]] = s["threshold"]
                 if s["fit"].get("ok"):
                     self.phi_c_large_H[s["H"]] = s["fit"]
+            for j in (load(out, f"{slug(entry)}.relaxed.json") or {"jobs": []})["jobs"]:
+                self.large_H_relaxed.setdefault(j["H"], []).append(j)
         self.phi_c_H = {s["H"]: s["fit"] for s in (self.pressure or {}).get("series", []) if s["fit"].get("ok")}
         self.series = []  # every f50 series: (entry, series, search)
         for entry in self.by_role.get("fc", []):
@@ -224,6 +228,20 @@ def claims(run, fc_rows, slopes, slips, thresholds, collapses):
                          f"phi_c(200) = {big['phi_c']:.4f} (95 %: {lo2:.4f}–{hi2:.4f}), L = 100; the 1/H law predicted "
                          f"{pred:.4f} ± {err:.4f}", "reproduced" if lo2 <= 0.8425 <= hi2 else "not reproduced",
                          "H = 200 measured; 300, 400 not run"])
+        elif run.large_H_threshold.get(200.0):
+            t, relaxed = run.large_H_threshold[200.0], run.large_H_relaxed.get(200.0, [])
+            unconverged = [j for j in relaxed if not j["converged"]]
+            text = (f"P > 1e-5 rule: {t.get('state')}, phi0 below {fmt(t.get('phi0_below'), 4)}, above {fmt(t.get('phi0_above'), 4)}"
+                    f" (L = 100, {len(relaxed)} jobs); the 1/H law predicted {pred:.4f} ± {err:.4f}")
+            if unconverged:
+                text += (f"; FIRE did not reach max |F| < 1e-9 on {len(unconverged)} jobs (phi0 "
+                         + ", ".join(sorted({f"{j['phi0']:.4f}" for j in unconverged})) + ", max |F| "
+                         + f"{min(j['max_force'] for j in unconverged):.1e}–{max(j['max_force'] for j in unconverged):.1e})")
+            decided = t.get("state") == "bracketed" and not any(j["phi0"] >= (t.get("phi0_above") or 9) - 1e-9 for j in unconverged)
+            verdict = "needs H >= 200 (no fit at H = 200)"
+            if decided:
+                verdict = "reproduced" if t["phi0_below"] < 0.8425 <= t["phi0_above"] else "not reproduced"
+            rows.append(["phi_c(H) = 0.8425 at H = 200 (0.8430 at 300, 400)", "0.8425", text, verdict, "yes"])
         else:
             rows.append(["phi_c(H) = 0.8425 at H = 200 (0.8430 at 300, 400)", "0.8425",
                          f"not run; the 1/H law predicts phi_c(200) = {pred:.4f} ± {err:.4f}", "needs H >= 200", "yes"])
