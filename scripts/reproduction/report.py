@@ -357,6 +357,15 @@ def main():
         w(f"- **{name}**: {rule}")
     w("")
 
+    w("Where the rows come from, and what else was checked:\n")
+    w("- B: docs/records/pressure-B-2026-12-25 fits Pi under every variant the issue names: the phi0 range, "
+      "phi0 counted over H - 1, the virial for the plate pressure, static against flowed packings, and H. "
+      "Only the phi0 range moves B by more than 3 %.")
+    w("- Slip: the u(z) of the grids' runs, table below. u_1 is the first layer of mobile disks. When "
+      "u_1 and u_2 are both near U_M, the plug slides on the plate disks. A sheared layer thinner than "
+      "the bins would instead show as u_1 well below u_2.")
+    w("- Q_th: docs/records/fc-threshold-2026-12-25 made the same check with the 2026-12-19 one-seed "
+      "brackets.\n")
     w("## Behind the rows\n")
     w("**Pressure** (static Pi, `/pressure`): per H the API's linear fit and this page's slope at phi_c.\n")
     rows = []
