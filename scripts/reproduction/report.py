@@ -32,8 +32,8 @@ RULES = [
                          "when 0.8425 lies within phi_c(200) -+ 1.96 s.e. of its linear fit; the 1/H law of "
                          "the row above predicts phi_c_inf - c/200, shown beside it."),
     ("B", "Lim:Pi is a limit: B is the slope of Pi at phi_c, from the quadratic Pi = B x + C x^2 "
-          "(x = phi0 - phi_c, phi_c free) over the phi0 levels where every seed is jammed, 95 % bootstrap "
-          "over seeds (pressure_slope.py). Reproduced when 0.4 lies inside the interval at every H, "
+          "(x = phi0 - phi_c, phi_c free) over the phi0 levels where every seed is jammed, 95 % residual "
+          "bootstrap (pressure_slope.py). Reproduced when 0.4 lies inside the interval at every H, "
           "undecided where an interval also holds the linear fit's B (the data then do not tell 0.4 from it). "
           "(This rule was chosen after the L = 100 record of 2026-12-25 had been fitted; the run here is new data.)"),
     ("Eq:fc, one mu_s", "mu_s = f_c rho_s phi0 H / (2 Pi) per (phi0, H), its interval from f_c's 95 % "
@@ -400,7 +400,7 @@ def main():
               fmt(p["H"] * (p["f_over_fc"] - 1) / 2) if p.get("f_over_fc") else "–", p["job_id"]] for p in slips]))
     w("")
     if thresholds:
-        w("**Q_th/4** (`thresholds.json`; " + thresholds["rule"].split(": ", 1)[-1][:400] + ")\n")
+        w("**Q_th/4** (`thresholds.json`): " + thresholds["rule"] + "\n")
         w(table(["sweep", "phi0", "H", "f_50 at Q_th (95 %)", "f_50 at Q_th/4 (95 %)", "runs changing side", "left out"],
                 [[t["sweep"], fmt(t["phi0"]), fmt(t["H"]),
                   f"{fmt(t['Q_th']['f_c'])} ({interval(t['Q_th']['ci_low'], t['Q_th']['ci_high'])})" if (t.get("Q_th") or {}).get("ok") else "–",
