@@ -446,10 +446,13 @@ def main():
         w("\nThe claims marked \"needs H >= 200\" are decided by such runs: phi_c(200-400) needs only static "
           "pressure jobs (minutes each); the no-slip claim needs flowing runs at f/f_c <= 2 at H = 400.\n")
     w("## Plots\n")
-    for name, caption in (("10-pressure-pressure.svg", "static Pi against phi0 per H with the linear fits"),
-                          ("main-collapse-per-H.svg", "Q collapse with phi_c(H)")):
-        if os.path.exists(os.path.join(args.plots, name)):
-            w(f"![{caption}]({plots_rel}/{name})\n")
+    captions = {"pressure": "static Pi against phi0 per H with the API's linear fits",
+                "profile": "u(z) of the grid's runs (the slip rows above)", "collapse": "the Q collapse"}
+    for plot in (load(args.out, "plots.json") or {"plots": []})["plots"]:
+        if plot["ok"] and os.path.exists(os.path.join(args.plots, plot["file"])):
+            kind = next((k for k in captions if k in plot["file"]), "plot")
+            w(f"![{plot['file']}]({plots_rel}/{plot['file']})\n")
+            w(f"*{plot['file']}: {captions.get(kind, kind)}.* `{plot['command']}`\n")
     os.makedirs(page_dir, exist_ok=True)
     with open(args.page, "w", encoding="utf-8") as f:
         f.write("\n".join(md).rstrip() + "\n")
