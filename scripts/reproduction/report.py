@@ -43,7 +43,7 @@ RULES = [
                        "phi_c(H) of each H, once with phi_c_inf."),
     ("Q collapse", "the API's rms_log_scatter of Q/(H^2 sqrt(phi0 - phi_c)) against f H/(phi0 - phi_c) "
                    "over every flowing point; reproduced when <= 0.1 (curves within about 10 %)."),
-    ("Eq:u", "no slip: u_w/U_M, the velocity at the plates' line extrapolated from the first two bins "
+    ("Eq:u", "no slip (f/f_c from finished f_c series only): u_w/U_M, the velocity at the plates' line extrapolated from the first two bins "
              "(1.5 u_1 - 0.5 u_2) over the plug's; reproduced when its median over the flowing grid runs with "
              "f/f_c <= 2 is below 0.1 (Eq:u's parabola gives about 0 at any layer width, a sliding plug 1)."),
     ("f_c series", "only finished series (converged, or stopped at max_jobs with the interval they have) "
@@ -185,7 +185,7 @@ class Run:
         for p in (load(self.out, "profiles.json") or {"profiles": []})["profiles"]:
             r = fc_of.get((p["phi0"], p["H"]))
             ratio = p["f"] / r["f_c"] if r else None
-            rows.append(dict(p, f_over_fc=ratio))
+            rows.append(dict(p, f_over_fc=ratio, fc_final=bool(r) and r["state"] in FINISHED))
         return sorted(rows, key=lambda p: (p["H"], p["phi0"], p["f"]))
 
 
@@ -276,7 +276,7 @@ def claims(run, fc_rows, slopes, slips, thresholds, collapses):
             rows.append([f"Q/(H^2 sqrt(phi0 - phi_c)) collapses against f H/(phi0 - phi_c) (Eq:scaling), with {label}", "collapse",
                          f"rms log scatter {fmt(s)} over {q.get('comparisons')} comparisons, {len(c['flux_scaling']['rows'])} points",
                          "not measured" if s is None else ("reproduced" if s <= 0.1 else "not reproduced"), "no"])
-    near = [p for p in slips if p.get("f_over_fc") and p["f_over_fc"] <= SLIP_RANGE]
+    near = [p for p in slips if p.get("f_over_fc") and p["fc_final"] and p["f_over_fc"] <= SLIP_RANGE]
     if near:
         med = statistics.median(p["slip"] for p in near)
         rows.append(["Eq:u: plug between two sheared layers, u = 0 at the plates (Fig. Velocity)", "u_w/U_M = 0",
@@ -394,7 +394,7 @@ def main():
       "plates' line; U_M: the mean u of the central fifth; "
       "sheared bins: bins per side with u < 0.95 U_M; Eq:u's layer l = H (f/f_c - 1)/2):\n")
     w(table(["phi0", "H", "f", "f/f_c", "status", "u_w/U_M", "u_1/U_M", "u_2/U_M", "u_3/U_M", "sheared bins", "Eq:u l", "job"],
-            [[fmt(p["phi0"]), fmt(p["H"]), fmt(p["f"]), fmt(p.get("f_over_fc")), p["status"], f"{p['slip']:.2f}",
+            [[fmt(p["phi0"]), fmt(p["H"]), fmt(p["f"]), fmt(p.get("f_over_fc")) + ("" if p["fc_final"] or not p.get("f_over_fc") else " (interim f_c)"), p["status"], f"{p['slip']:.2f}",
               f"{p['u1_over_U_M']:.2f}",
               f"{p['u2_over_U_M']:.2f}", f"{p['u3_over_U_M']:.2f}", fmt(p["sheared_bins_per_side"]),
               fmt(p["H"] * (p["f_over_fc"] - 1) / 2) if p.get("f_over_fc") else "–", p["job_id"]] for p in slips]))
