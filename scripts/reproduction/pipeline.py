@@ -257,21 +257,23 @@ def thresholds(args, index):
         fc = load_json(os.path.join(args.out, f"{slug(entry)}.fc.json"))
         for series in (fc.get("search") or {}).get("series", []):
             Q_th = 1e-4 * series["H"] ** 2
-            at_th, at_quarter, left_out = [], [], 0
+            at_th, at_quarter, left_out, changed = [], [], 0, 0
             for sample in series.get("samples", []):
                 if sample.get("side") is None:
                     continue
-                at_th.append((sample["f"], sample["seed"], sample["side"] == "above"))
+                above = sample["side"] == "above"
+                at_th.append((sample["f"], sample["seed"], above))
                 Q = 0.0 if sample.get("status") == "jammed" else (sample.get("Q") or 0.0)
-                if sample["side"] == "above" or Q <= Q_th / 4:
-                    at_quarter.append((sample["f"], sample["seed"], sample["side"] == "above"))
+                if above or Q <= Q_th / 4:
+                    at_quarter.append((sample["f"], sample["seed"], above))
                 elif not sample.get("classified"):
                     at_quarter.append((sample["f"], sample["seed"], True))
+                    changed += 1
                 else:
                     left_out += 1
             row = {"sweep": entry["name"], "phi0": series["phi0"], "H": series["H"], "api": {
                 k: series.get(k) for k in ("f_c", "ci_low", "ci_high", "w", "runs", "state")}, "left_out_at_quarter": left_out,
-                "changed_side": sum(1 for a, b in zip(at_th, at_quarter) if a[2] != b[2])}
+                "changed_side": changed}
             for name, runs in (("Q_th", at_th), ("Q_th/4", at_quarter)):
                 if not runs or not os.path.exists(estimator):
                     row[name] = None
