@@ -294,7 +294,7 @@ def claims(run, fc_rows, slopes, slips, thresholds, collapses):
         rows.append(["f_c unchanged for a smaller Q_th", "unchanged",
                      "; ".join(f"({t['phi0']:g}, {t['H']:g}): {fmt(t['Q_th']['f_c'])} at Q_th, {fmt(t['Q_th/4']['f_c'])} "
                                f"({interval(t['Q_th/4']['ci_low'], t['Q_th/4']['ci_high'])}) at Q_th/4" for t in series),
-                     ("reproduced" if len(held) == len(series) else "not reproduced") + f" ({len(held)} of {len(series)})", "no"])
+                     ("reproduced" if len(held) == len(series) else "not reproduced") + f" (held in {len(held)} of {len(series)})", "no"])
     return rows
 
 
