@@ -133,9 +133,9 @@ struct SweepPlan {
 // out-of-range value, and when the sweep would expand to more than max_jobs jobs.
 SweepPlan parse_sweep_request(const nlohmann::json& request, std::int64_t max_jobs);
 
-// The fc_search object of a request and its seeds (nullptr: none given); throws
+// The fc_search object `doc` of a request and its seeds (nullptr: none given); throws
 // InvalidRequest naming "fc_search.<key>" or "seeds".
-FcSearchRequest parse_fc_search(const nlohmann::json& fc_search, const nlohmann::json* seeds = nullptr);
+FcSearchRequest parse_fc_search(const nlohmann::json& doc, const nlohmann::json* seeds = nullptr);
 
 // The fc_search options stored in a sweep's request (validated when it was submitted, read
 // again), its defaults.max_time as FcSearchRequest::max_time; nullopt when it is not an fc_search.
