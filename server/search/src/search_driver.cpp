@@ -13,11 +13,10 @@ namespace jamflow::search {
 
 namespace {
 
-// The stop rule of an onset probe and of a confirmation: the steady rule with the request's
-// rel_tol (its Q must be a measurement; a confirmation is the job the plain search runs at that
-// force); a fixed rule the request asked for is kept.
-nlohmann::json steady_stop(const nlohmann::json& defaults) {
-  nlohmann::json stop = {{"rule", "steady"}};
+// `rule` with the rel_tol of the request's defaults.stop; a fixed rule the request asked for is
+// kept (a fixed run has nothing to settle or classify).
+nlohmann::json stop_with_request_tol(const char* rule, const nlohmann::json& defaults) {
+  nlohmann::json stop = {{"rule", rule}};
   if (defaults.contains("stop") && defaults.at("stop").is_object()) {
     const auto& given = defaults.at("stop");
     if (given.value("rule", std::string()) == "fixed") return given;
@@ -25,6 +24,10 @@ nlohmann::json steady_stop(const nlohmann::json& defaults) {
   }
   return stop;
 }
+
+// The stop rule of an onset probe and of a confirmation: the steady rule (its Q must be a
+// measurement; a confirmation is the job the plain search runs at that force).
+nlohmann::json steady_stop(const nlohmann::json& defaults) { return stop_with_request_tol("steady", defaults); }
 
 // A search's next round as a child sweep of `root` (its scenes and request filled by the caller).
 store::SweepSubmission child_round(const store::SweepInfo& root, const nlohmann::json& request_doc) {
@@ -43,15 +46,7 @@ std::int64_t idle_workers(const store::Metrics& metrics) {
 
 }  // namespace
 
-nlohmann::json classify_stop(const nlohmann::json& defaults) {
-  nlohmann::json stop = {{"rule", "classify"}};
-  if (defaults.contains("stop") && defaults.at("stop").is_object()) {
-    const auto& given = defaults.at("stop");
-    if (given.value("rule", std::string()) == "fixed") return given;
-    if (given.contains("rel_tol")) stop["rel_tol"] = given.at("rel_tol");
-  }
-  return stop;
-}
+nlohmann::json classify_stop(const nlohmann::json& defaults) { return stop_with_request_tol("classify", defaults); }
 
 nlohmann::json search_report(const sweep::FcSearchRequest& request, const std::vector<sweep::JobPoint>& points,
                              bool cancelled) {
