@@ -1,4 +1,8 @@
-// jamflow-worker: forwards to the testable entry point.
+// jamflow-worker: sets OpenMP's wait policy, then forwards to the testable entry point.
+#include "openmp_wait_default.hpp"
 #include "worker_cli.hpp"
 
-int main(int argc, char** argv) { return jamflow::worker::run(argc, argv); }
+int main(int argc, char** argv) {
+  jamflow::worker::use_passive_openmp_wait_unless_set(argv);
+  return jamflow::worker::run(argc, argv);
+}

@@ -10,6 +10,12 @@ target_compile_definitions(worker_cli_test PRIVATE JAMFLOW_WORKER="$<TARGET_FILE
 add_dependencies(worker_cli_test jamflow-worker)
 gtest_discover_tests(worker_cli_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
 
+add_executable(openmp_wait_test openmp_wait_test.cpp)
+target_link_libraries(openmp_wait_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(openmp_wait_test PRIVATE JAMFLOW_WORKER="$<TARGET_FILE:jamflow-worker>")
+add_dependencies(openmp_wait_test jamflow-worker)
+gtest_discover_tests(openmp_wait_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
+
 # The work loop shares a store with the test: the store's test support (tests/store) is its fixture.
 if(TARGET jamflow_store)
   find_package(SQLite3 REQUIRED)
