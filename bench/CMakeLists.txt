@@ -24,9 +24,6 @@ endif()
 add_executable(machine_limits machine_limits.cpp)
 target_link_libraries(machine_limits PRIVATE jamflow_kernel)
 
-# Coverage of the server's flowing_fit interval on runs drawn as a search or a grid draws them.
-add_executable(flowing_fit_coverage flowing_fit_coverage.cpp)
-target_link_libraries(flowing_fit_coverage PRIVATE jamflow_analysis)
 # The f_c search's interval coverage on synthetic sides (docs/analysis.md, "f_c as a measurement").
 add_executable(f50_coverage f50_coverage.cpp)
 target_link_libraries(f50_coverage PRIVATE jamflow_search_design)

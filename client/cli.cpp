@@ -518,12 +518,10 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
       table = records_table(records, {});
       table.title = "f_c per (phi0, H)";
     }
-    // An f50 search's series: f_c with its 95 % interval over fresh seeds, one line each, and a
+    // A search's series: f_c with its 95 % interval over fresh seeds, one line each, and a
     // table of the estimate; every run (samples) is --json's.
-    const bool f50 = answer.contains("search") && answer.at("search").is_object() &&
-                     answer.at("search").value("method", std::string()) == "f50";
     for (auto& table : report.tables) {
-      if (table.title != "search.series" || !f50) continue;
+      if (table.title != "search.series") continue;
       std::vector<Record> records;
       for (const auto& s : answer.at("search").value("series", nlohmann::json::array())) {
         report.notes.emplace_back("phi0 " + short_number(s.at("phi0")) + ", H " + short_number(s.at("H")),
@@ -537,29 +535,6 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
       }
       table = records_table(records, {});
       table.title = "f_c search per (phi0, H): f_50 over fresh seeds with its 95 % interval";
-    }
-    // A bisection search's series: the bracket beside flowing_fit (f_50 where half the series'
-    // runs flow, with its 95 % interval); the rest of a series' fields are --json's.
-    for (auto& table : report.tables) {
-      if (table.title != "search.series" || f50) continue;
-      std::vector<Record> records;
-      for (const auto& s : answer.at("search").value("series", nlohmann::json::array())) {
-        Record r;
-        for (const char* key : {"phi0", "H", "state", "f_c", "f_low", "f_high"}) {
-          if (s.contains(key)) r.emplace_back(key, s[key]);
-        }
-        const nlohmann::json fit = s.value("flowing_fit", nlohmann::json::object());
-        const bool fitted = fit.value("ok", false);
-        r.emplace_back("f_50", fitted ? fit.at("f_50") : nlohmann::json(nullptr));
-        r.emplace_back("f_50_low", fitted ? fit.at("interval").at(0) : nlohmann::json(nullptr));
-        r.emplace_back("f_50_high", fitted ? fit.at("interval").at(1) : nlohmann::json(nullptr));
-        r.emplace_back("fit_runs", fit.value("runs", 0));
-        r.emplace_back("jobs", s.value("jobs", 0));
-        r.emplace_back("reason", s.value("reason", std::string()));
-        records.push_back(std::move(r));
-      }
-      table = records_table(records, {});
-      table.title = "f_c search per (phi0, H): bracket and f_50 [95 %] of the logistic fit over its runs";
     }
   } else if (endpoint == "collapse") {
     report =
@@ -697,20 +672,6 @@ int run(int argc, char** argv, std::ostream& out, std::ostream& err) {
   submit_verb->add_flag("--fc-search", v.sweep_flags.fc_search, "search f_c adaptively instead of a force grid");
   submit_verb->add_option("--ci", v.sweep_flags.ci,
                           "the f_c search stops when f_c's 95 % interval has this relative half-width (default 0.1)");
-  submit_verb
-      ->add_option("--rel-tol", v.sweep_flags.rel_tol,
-                   "bisection search: relative bracket width it stops at (selects method bisection)")
-      ->check(CLI::PositiveNumber);
-  submit_verb
-      ->add_option("--replicas", v.sweep_flags.replicas,
-                   "f_c search: rerun each end of the converged bracket K more times, f moved by 1..K ulps "
-                   "(0..8); `jamflow fc` then shows how many runs flowed at each end")
-      ->check(CLI::Range(0, 8));
-  submit_verb
-      ->add_option("--prep-force-factor", v.sweep_flags.prep_force_factor,
-                   "f_c search: prepare each series' flow at K x its continuum f_c estimate instead of "
-                   "0.05/H (2..1000; docs/records/time-to-answer-notebook/notebook.md)")
-      ->check(CLI::Range(2.0, 1000.0));
   submit_verb->add_option("--mu-s-from", v.mu_s_from,
                           "f_c search: first bracket from this sweep's fitted continuum model");
   submit_verb->add_option("--set", v.sweep_flags.settings, "scene default FIELD=VALUE, repeatable: --set L=20");

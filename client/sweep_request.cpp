@@ -130,17 +130,10 @@ nlohmann::json sweep_request_from_flags(const SweepFlags& flags) {
   if (flags.fc_search) {
     nlohmann::json search = nlohmann::json::object();
     if (flags.ci) search["ci"] = *flags.ci;
-    if (flags.rel_tol) search["rel_tol"] = *flags.rel_tol;
-    if (flags.replicas) search["replicas"] = *flags.replicas;
-    if (flags.prep_force_factor) search["prep_force_factor"] = *flags.prep_force_factor;
     request["fc_search"] = search;
     if (flags.f) throw CliError(k_exit_usage, "--f and --fc-search exclude each other");
   } else if (flags.ci) {
     throw CliError(k_exit_usage, "--ci needs --fc-search (the f_c search stops when its interval is that narrow)");
-  } else if (flags.replicas && *flags.replicas > 0) {
-    throw CliError(k_exit_usage, "--replicas needs --fc-search (it reruns the ends of a converged f_c bracket)");
-  } else if (flags.prep_force_factor) {
-    throw CliError(k_exit_usage, "--prep-force-factor needs --fc-search (it scales each series' f_c estimate)");
   } else if (flags.f) {
     if (const auto range = parse_range(*flags.f, "--f")) {
       request["f_range"] = *range;

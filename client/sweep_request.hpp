@@ -17,12 +17,9 @@ struct SweepFlags {
   std::string H;                 // "20,40"
   std::optional<std::string> f;  // "0,1e-4" or "1e-5:1e-3:12log" or a mix of both
   bool fc_search = false;
-  std::optional<double> ci;                 // for --fc-search: fc_search.ci (f50; the server checks 0.01..1)
-  std::optional<double> rel_tol;            // for --fc-search: selects the bisection
-  std::optional<int> replicas;              // for --fc-search: fc_search.replicas (the server checks 0..8)
-  std::optional<double> prep_force_factor;  // for --fc-search: fc_search.prep_force_factor (the server checks 2..1000)
-  std::vector<std::string> settings;        // "key=value" scene defaults (--set L=20)
-  std::optional<std::string> seeds;         // "1,2,3"
+  std::optional<double> ci;           // for --fc-search: fc_search.ci (f50; the server checks 0.01..1)
+  std::vector<std::string> settings;  // "key=value" scene defaults (--set L=20)
+  std::optional<std::string> seeds;   // "1,2,3"
   std::optional<int> priority;
 };
 
@@ -42,7 +39,7 @@ std::vector<std::int64_t> parse_integer_list(const std::string& text, const std:
 std::optional<nlohmann::json> parse_range(const std::string& text, const std::string& what);
 
 // The request body. A lone f range is sent as f_range; several items as an f list of numbers
-// and range objects (the server expands both the same way). --fc-search sends fc_search ({rel_tol} when given);
+// and range objects (the server expands both the same way). --fc-search sends fc_search ({ci} when given);
 // both or neither of --f and --fc-search is a usage error. Scene defaults go under
 // "defaults", numbers parsed as JSON ("L=20", "stop={\"rule\":\"fixed\",\"time\":100}").
 nlohmann::json sweep_request_from_flags(const SweepFlags& flags);

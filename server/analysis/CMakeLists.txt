@@ -4,10 +4,6 @@ add_library(jamflow_analysis STATIC
   src/threshold.cpp
   src/pressure_fit.cpp
   src/collapse.cpp
-  src/fc_search.cpp
-  src/onset_extrapolation.cpp
-  src/replicas.cpp
-  src/flowing_logistic.cpp
   src/f50_estimate.cpp
   src/continuum_model.cpp
   src/continuum_fit.cpp

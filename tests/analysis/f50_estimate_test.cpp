@@ -30,6 +30,14 @@ std::vector<ja::SampleRun> band(std::mt19937_64& rng, int n, double w) {
 
 }  // namespace
 
+// Eq:fc, f_c = 2 mu_s Pi/(rho_s phi0 H) with rho_s = 4/pi: the prior's centre.
+TEST(F50Estimate, TheContinuumEstimateIsEqFc) {
+  EXPECT_NEAR(ja::continuum_fc(0.1, 0.0127, 0.85, 50.0), 2.0 * 0.1 * 0.0127 / (4.0 / M_PI * 0.85 * 50.0), 1e-18);
+  EXPECT_DOUBLE_EQ(ja::continuum_fc(0.2, 0.0127, 0.85, 50.0), 2.0 * ja::continuum_fc(0.1, 0.0127, 0.85, 50.0));
+  EXPECT_THROW(ja::continuum_fc(0.1, 0.0127, 0.85, 0.0), std::invalid_argument);
+  EXPECT_THROW(ja::continuum_fc(0.1, 0.0127, 0.0, 50.0), std::invalid_argument);
+}
+
 TEST(F50Estimate, RecoversTheBandFromManyRuns) {
   std::mt19937_64 rng(7);
   const auto runs = band(rng, 2000, 0.1);

@@ -256,48 +256,6 @@ TEST_F(EndToEnd, TinySweepFromSubmitToPlots) {
   EXPECT_EQ(cancelled.out.rfind("sweep " + id + ": 0 queued job(s) cancelled", 0), 0U) << cancelled.out;
 }
 
-// One force is one job however it was spelled: a lone range (sent as f_range), the same range
-// in a list with a number (sent as a list holding the range), and -0 for 0. The client used to
-// expand mixed lists itself (min * pow(max/min, t)) while the server expanded f_range with
-// exp(log ...): 9 of the 10 interior forces differed in the last bits and ran again. Nothing runs
-// here: reuse is decided at submission.
-// A tiny f_c search from the CLI: `jamflow fc` shows each series' bracket beside flowing_fit's
-// f_50 and interval, the numbers of the server's JSON.
-TEST_F(EndToEnd, FcSearchTableShowsTheBracketBesideFHalf) {
-  const std::string id =
-      search_to_the_end({"--name", "e2e search", "--phi0", "0.88", "--H", "10", "--set", "L=20", "--set",
-                         "prep_time=20", "--fc-search", "--rel-tol", "0.3", "--prep-force-factor", "4"});
-  ASSERT_FALSE(id.empty());
-  const auto answer = run_cli(m_url, {"fc", id, "--json"});
-  ASSERT_EQ(answer.code, 0) << answer.err;
-  const auto search = nlohmann::json::parse(answer.out).at("search");
-  ASSERT_EQ(search.at("state"), "converged") << search.dump(2);
-  const auto& series = search.at("series").at(0);
-  const auto& fit = series.at("flowing_fit");
-  ASSERT_TRUE(fit.at("ok").get<bool>()) << fit.dump();
-  const auto table = run_cli(m_url, {"fc", id, "--csv", "--table", "f_c search"});
-  ASSERT_EQ(table.code, 0) << table.err;
-  const auto rows = lines_of(table.out);
-  ASSERT_GE(rows.size(), 2U) << table.out;
-  EXPECT_EQ(rows[0], "phi0,H,state,f_c,f_low,f_high,f_50,f_50_low,f_50_high,fit_runs,jobs,reason") << table.out;
-  std::vector<std::string> cells;
-  std::istringstream row(rows[1]);
-  for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
-  ASSERT_GE(cells.size(), 11U) << rows[1];
-  EXPECT_EQ(cells[2], "converged");
-  const auto near = [](const std::string& text, double value) {
-    return std::abs(std::stod(text) / value - 1.0) < 1e-5;
-  };
-  EXPECT_TRUE(near(cells[3], series.at("f_c"))) << rows[1];
-  EXPECT_TRUE(near(cells[4], series.at("f_low"))) << rows[1];
-  EXPECT_TRUE(near(cells[5], series.at("f_high"))) << rows[1];
-  EXPECT_TRUE(near(cells[6], fit.at("f_50"))) << rows[1];
-  EXPECT_TRUE(near(cells[7], fit.at("interval").at(0))) << rows[1];
-  EXPECT_TRUE(near(cells[8], fit.at("interval").at(1))) << rows[1];
-  EXPECT_EQ(std::stoi(cells[9]), fit.at("runs").get<int>());
-  EXPECT_EQ(std::stoi(cells[10]), series.at("jobs").get<int>());
-}
-
 // The default search (f50) from the CLI on real workers: `jamflow fc` says f_c with its 95 %
 // interval, runs and seeds in one sentence per series, the numbers /fc has.
 TEST_F(EndToEnd, FcSearchF50SaysFcWithItsIntervalRunsAndSeeds) {
@@ -327,8 +285,33 @@ TEST_F(EndToEnd, FcSearchF50SaysFcWithItsIntervalRunsAndSeeds) {
   for (const auto& run : s.at("samples")) seeds.insert(run.at("seed").get<std::uint64_t>());
   EXPECT_EQ(seeds.size(), s.at("samples").size());
   EXPECT_GE(s.at("runs").get<int>(), 2);
+  // The search's table as CSV: the estimate's columns, the numbers of the JSON.
+  const auto table = run_cli(m_url, {"fc", id, "--csv", "--table", "f_c search"});
+  ASSERT_EQ(table.code, 0) << table.err;
+  const auto rows = lines_of(table.out);
+  ASSERT_GE(rows.size(), 2U) << table.out;
+  EXPECT_EQ(rows[0], "phi0,H,state,f_c,ci_low,ci_high,w,runs,seeds,jobs,reason") << table.out;
+  std::vector<std::string> cells;
+  std::istringstream row(rows[1]);
+  for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
+  ASSERT_GE(cells.size(), 10U) << rows[1];
+  EXPECT_EQ(cells[2], s.at("state").get<std::string>());
+  const auto near = [](const std::string& text, double value) {
+    return std::abs(std::stod(text) / value - 1.0) < 1e-5;
+  };
+  EXPECT_TRUE(near(cells[3], s.at("f_c"))) << rows[1];
+  EXPECT_TRUE(near(cells[4], s.at("ci_low"))) << rows[1];
+  EXPECT_TRUE(near(cells[5], s.at("ci_high"))) << rows[1];
+  EXPECT_EQ(std::stoi(cells[7]), s.at("runs").get<int>());
+  EXPECT_EQ(std::stoi(cells[8]), s.at("seeds").get<int>());
+  EXPECT_EQ(std::stoi(cells[9]), s.at("jobs").get<int>());
 }
 
+// One force is one job however it was spelled: a lone range (sent as f_range), the same range
+// in a list with a number (sent as a list holding the range), and -0 for 0. The client used to
+// expand mixed lists itself (min * pow(max/min, t)) while the server expanded f_range with
+// exp(log ...): 9 of the 10 interior forces differed in the last bits and ran again. Nothing runs
+// here: reuse is decided at submission.
 TEST_F(EndToEnd, EverySpellingOfAForceRangeReusesEveryJob) {
   const std::vector<std::string> common = {"--phi0", "0.8", "--H", "6", "--set", "L=6", "--json"};
   auto submit = [&](std::vector<std::string> args) {

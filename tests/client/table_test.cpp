@@ -127,20 +127,16 @@ TEST(SweepFlags, ALoneRangeIsSentAsFRange) {
   EXPECT_EQ(request["defaults"]["stop"]["time"], 100);
 }
 
-TEST(SweepFlags, FcSearchSendsItsTolerance) {
+TEST(SweepFlags, FcSearchSendsItsInterval) {
   SweepFlags flags;
   flags.phi0 = "0.85";
   flags.H = "20";
   flags.fc_search = true;
-  flags.rel_tol = 0.1;
+  EXPECT_EQ(sweep_request_from_flags(flags)["fc_search"], nlohmann::json::object());  // the server's defaults
+  flags.ci = 0.1;
   const auto request = sweep_request_from_flags(flags);
-  EXPECT_EQ(request["fc_search"], nlohmann::json::parse(R"({"rel_tol": 0.1})"));
+  EXPECT_EQ(request["fc_search"], nlohmann::json::parse(R"({"ci": 0.1})"));
   EXPECT_FALSE(request.contains("f"));
-  flags.replicas = 3;
-  EXPECT_EQ(sweep_request_from_flags(flags)["fc_search"], nlohmann::json::parse(R"({"rel_tol": 0.1, "replicas": 3})"));
-  flags.prep_force_factor = 4;
-  EXPECT_EQ(sweep_request_from_flags(flags)["fc_search"],
-            nlohmann::json::parse(R"({"rel_tol": 0.1, "replicas": 3, "prep_force_factor": 4.0})"));
 }
 
 TEST(SweepFlags, BadInputIsAUsageError) {
@@ -166,12 +162,9 @@ TEST(SweepFlags, BadInputIsAUsageError) {
   flags.fc_search = true;
   EXPECT_EQ(code_of(flags), k_exit_usage);  // both
   flags.fc_search = false;
-  flags.replicas = 2;
-  EXPECT_EQ(code_of(flags), k_exit_usage);  // replicas of a bracket only a search makes
-  flags.replicas.reset();
-  flags.prep_force_factor = 4;
-  EXPECT_EQ(code_of(flags), k_exit_usage);  // a factor of the estimate only a search makes
-  flags.prep_force_factor.reset();
+  flags.ci = 0.1;
+  EXPECT_EQ(code_of(flags), k_exit_usage);  // an interval only a search has
+  flags.ci.reset();
   flags.settings = {"L"};
   EXPECT_EQ(code_of(flags), k_exit_usage);
 }

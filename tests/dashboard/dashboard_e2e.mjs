@@ -87,9 +87,6 @@ async function api(base, method, path, body) {
 // The tiny sweep: 3 packing fractions x 1 channel x (f = 0 and 3 forces), seconds of compute.
 const grid = { phi0: [0.8, 0.84, 0.88], H: [10], f: [0, 1e-4, 1e-3, 1e-2] };
 const tiny = { name: 'dashboard e2e', ...grid, defaults: { L: 20, prep_time: 20, stop: { rule: 'fixed', time: 100 } } };
-// A tiny f_c search (one series, a coarse rel_tol, the gentle preparation): seconds of compute.
-const tinySearch = { name: 'dashboard e2e search', phi0: [0.88], H: [10], seeds: [1], defaults: { L: 20, prep_time: 20 },
-  fc_search: { rel_tol: 0.3, prep_force_factor: 4 } };
 // A tiny f50 search: f_c over fresh seeds to a coarse ci, at most 16 runs.
 const tinyF50 = { name: 'dashboard e2e f50', phi0: [0.88], H: [10], defaults: { L: 20, prep_time: 20 },
   fc_search: { ci: 0.3, max_jobs: 16 } };
@@ -271,39 +268,6 @@ try {
   await page.screenshot({ path: join(args.out, 'dashboard-narrow.png') });
   await page.setViewportSize({ width: 1280, height: 900 });
 
-  // An f_c search: its page names the preparation and shows each series' bracket as /fc has it.
-  const searchId = (await api(base, 'POST', '/v1/sweeps', tinySearch)).id;
-  await page.goto(`${base}/#/sweep/${searchId}`);
-  await page.locator('.search h2', { hasText: 'f_c search: converged' }).waitFor({ timeout: k_compute_ms });
-  await page.waitForSelector('main[data-finished="true"]', { timeout: 20000 });
-  const answer = (await api(base, 'GET', `/v1/sweeps/${searchId}/fc`)).search;
-  assert.equal(answer.state, 'converged');
-  const summaryLine = await page.locator('.search p').first().textContent();
-  assert.match(summaryLine, new RegExp(`rel_tol ${tinySearch.fc_search.rel_tol}\\b`));
-  assert.match(summaryLine, /preparation flow at 4 × f estimate/, 'the summary names the gentle preparation');
-  assert.match(summaryLine, new RegExp(`; ${answer.jobs_used} jobs used, a uniform grid of the same resolution would need ${answer.uniform_grid_jobs}\\.`));
-  const cells = await page.locator('table.search-series tbody tr').evaluateAll((rows) => rows.map((r) => [...r.cells].map((c) => c.textContent)));
-  assert.equal(cells.length, answer.series.length, 'one table row per series');
-  const close = (text, value) => Math.abs(Number(text) - value) <= 1e-3 * Math.abs(value);
-  answer.series.forEach((s, i) => {
-    const [phi0, H, state, fEstimate, fLow, fHigh, fC, fit, jobs] = cells[i];
-    assert.equal(Number(phi0), s.phi0);
-    assert.equal(Number(H), s.H);
-    assert.equal(state, s.state);
-    assert.ok(s.f_low > 0 && s.f_high > s.f_low && s.f_c === s.f_high, `series ${i} converged on a bracket`);
-    for (const [text, value, name] of [[fEstimate, s.f_estimate, 'f estimate'], [fLow, s.f_low, 'f_low'], [fHigh, s.f_high, 'f_high'], [fC, s.f_c, 'f_c']]) {
-      assert.ok(close(text, value), `series ${i}: the page's ${name} ${text} is /fc's ${value}`);
-    }
-    assert.equal(Number(jobs), s.jobs);
-    assert.ok(s.flowing_fit.ok, `series ${i} has a logistic fit: ${s.flowing_fit.reason}`);
-    const [f50, lo, hi, open] = fit.match(/^(\S+) \[(\S+), (\S+)\]( \(open\))?$/)?.slice(1) ?? [];
-    assert.equal(Boolean(open), !s.flowing_fit.bounded, `series ${i}: "(open)" exactly when the fit is not bounded (${fit})`);
-    assert.ok(close(f50, s.flowing_fit.f_50) && close(lo, s.flowing_fit.interval[0]) && close(hi, s.flowing_fit.interval[1]),
-      `series ${i}: the page's f_50 [95 %] ${fit} is /fc's ${JSON.stringify(s.flowing_fit)}`);
-  });
-  log(`search ${searchId}: ${cells.map((c) => c.join(' | ')).join('; ')}`);
-  await page.screenshot({ path: join(args.out, 'dashboard-search.png'), fullPage: true });
-
   // An f50 search: its table says f_c with its interval as /fc has it, and its figure draws every
   // answered run's side (one point each) beside the fitted band.
   const f50Id = (await api(base, 'POST', '/v1/sweeps', tinyF50)).id;
@@ -311,6 +275,7 @@ try {
   await page.locator('.search h2', { hasText: /f_c search: (converged|stopped)/ }).waitFor({ timeout: k_compute_ms });
   await page.waitForSelector('main[data-finished="true"]', { timeout: 20000 });
   const f50 = (await api(base, 'GET', `/v1/sweeps/${f50Id}/fc`)).search;
+  const close = (text, value) => Math.abs(Number(text) - value) <= 1e-3 * Math.abs(value);
   assert.equal(f50.method, 'f50');
   assert.match(await page.locator('.search p').first().textContent(), new RegExp(`half-width of ${tinyF50.fc_search.ci};.*; ${f50.jobs_used} jobs used\\.`));
   const f50Cells = await page.locator('table.search-series tbody tr').evaluateAll((rows) => rows.map((r) => [...r.cells].map((c) => c.textContent)));

@@ -81,6 +81,24 @@ TEST(F50Design, ConvergesOnTheTrueF50WithEverySeedFresh) {
   EXPECT_EQ(last.estimate.seeds, static_cast<int>(series.answered.size()));
 }
 
+// The bisection's "expands when the estimate is far off", for the design: a continuum estimate
+// 8 times too high or too low (a poor mu_s) still ends on an interval that holds f_50, since the
+// prior spans f_est/30 to 30 f_est and every round goes where the posterior is.
+TEST(F50Design, ConvergesWhenTheEstimateIsFarOff) {
+  const Band band{2e-5, 0.05};
+  for (const double off : {8.0, 1.0 / 8.0}) {
+    std::mt19937_64 rng(5);
+    js::SeriesRuns series;
+    series.f_estimate = band.f50 * off;
+    js::DesignOptions options;
+    options.ci = 0.15;
+    const auto last = run(options, series, band, rng, pool_of(200), 2);
+    ASSERT_EQ(last.phase, js::Phase::converged) << "estimate x " << off << ": " << last.reason;
+    EXPECT_LE(last.estimate.ci_low, band.f50) << "estimate x " << off;
+    EXPECT_GE(last.estimate.ci_high, band.f50) << "estimate x " << off;
+  }
+}
+
 TEST(F50Design, TheIntervalHoldsTheTruthOnMostSearches) {
   // 100 searches of a wide band (w = 0.15) to ci 0.1; a 95 % interval misses about 5.
   std::mt19937_64 rng(4);

@@ -172,10 +172,9 @@ TEST_F(ServerFixture, BadRequestsAre400WithFieldAndChangeNothing) {
        "f_range.max"},
       {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-6}, {"max", 1e-5}, {"count", 0}}}}).dump(),
        "f_range.count"},
-      {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"rel_tol", 0.0}}}}).dump(), "fc_search.rel_tol"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"rel_tol", 0.05}}}}).dump(), "fc_search.rel_tol"},
       {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"speed", 1}}}}).dump(), "fc_search.speed"},
-      {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", {{"method", "bisection"}}}, {"seeds", {1, 2}}}).dump(),
-       "seeds"},
+      {json({{"phi0", {0.85}}, {"H", {100}}, {"fc_search", json::object()}, {"seeds", {1}}}).dump(), "seeds"},
       // Too many jobs: 51 > the configured 50.
       {json({{"phi0", {0.85}}, {"H", {100}}, {"f_range", {{"min", 1e-6}, {"max", 1e-5}, {"count", 51}}}}).dump(),
        nullptr},

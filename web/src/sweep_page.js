@@ -6,7 +6,7 @@ import { figure } from './plot.js';
 import { poll } from './poller.js';
 import { progressBar, sweepRate, sweepState } from './sweep_list.js';
 import {
-  bracketFigure, f50Figure, replicaTest, fcCollapseFigure, fcFigure, fluxCollapseFigure, fluxFigure, pairColours,
+  bracketFigure, f50Figure, fcCollapseFigure, fcFigure, fluxCollapseFigure, fluxFigure, pairColours,
   pressureFigure,
 } from './sweep_plots.js';
 
@@ -111,41 +111,22 @@ export function sweepPage(main, id) {
           empty: `No collapse yet: ${collapseError}`, sources: [{ href: `/v1/sweeps/${id}/collapse${query}`, label: 'JSON /collapse' }] });
       }
     }
-    figures.push(fc.search?.method === 'f50' ? f50Figure(id, fc.search, colourOf)
-      : bracketFigure(id, jobs.jobs, colourOf, replicaTest(fc.search)));
+    // A search draws its runs' sides with the fitted band; a grid its bracket job by job.
+    figures.push(fc.search ? f50Figure(id, fc.search, colourOf) : bracketFigure(id, jobs.jobs, colourOf));
     plots.replaceChildren(...figures.map(figure));
     searchState = fc.search?.state ?? null;
     renderSearch(fc.search);
   }
 
-  // fc_search.replicas: the runs that flowed at each end, e.g. "f_low 2/4, f_high 4/4 (did not hold)".
-  function replicaText(r) {
-    if (r.replicas) {
-      const { f_low: lo, f_high: hi, agree } = r.replicas;
-      return `f_low ${lo.flowing}/${lo.runs}, f_high ${hi.flowing}/${hi.runs} flow${agree ? '' : ' (did not hold)'}`;
-    }
-    return r.replicating?.length ? `${r.replicating.length} running` : '–';
-  }
-
-  // flowing_fit: f_50 where half the series' runs flow, e.g. "1.62e-5 [1.48e-5, 1.7e-5]".
-  function fitText(fit) {
-    if (!fit?.ok) return '–';
-    return `${num(fit.f_50)} [${num(fit.interval[0])}, ${num(fit.interval[1])}]${fit.bounded ? '' : ' (open)'}`;
-  }
-  function fitTitle(fit) {
-    if (!fit) return '';
-    return fit.ok ? `logistic fit over ${fit.runs} runs, ${fit.flowing} flowing; width ${num(fit.width)} in ln f${fit.reason ? `; ${fit.reason}` : ''}`
-      : fit.reason;
-  }
-
-  // An f50 search's series: f_c with its 95 % interval over fresh seeds, as jamflow fc says it.
+  // A search's series: f_c with its 95 % interval over fresh seeds, as jamflow fc says it.
   function intervalText(r) {
     if (r.f_c == null) return '–';
     return `${num(r.f_c)} [${num(r.ci_low)}, ${num(r.ci_high)}]${r.bounded ? '' : ' (open)'}`;
   }
-  function renderF50Search(s) {
+  function renderSearch(s) {
+    if (!s) { search.replaceChildren(); return; }
     search.replaceChildren(el('h2', {}, `f_c search: ${s.state}`),
-      el('p', {}, `f_c = f_50 over fresh seeds, to a 95 % half-width of ${num(s.ci)}; μ_s ${num(s.mu_s)}; seeds ${s.seed_pool.first}..${s.seed_pool.last} (${s.seed_pool.size}); ${s.jobs_used} jobs used.`),
+      el('p', {}, `f_c = f_50 over fresh seeds, ${s.bisection_record ? 'from the runs of a stored bisection search (not advanced)' : `to a 95 % half-width of ${num(s.ci)}`}; μ_s ${num(s.mu_s)}; seeds ${s.seed_pool.first}..${s.seed_pool.last} (${s.seed_pool.size}); ${s.jobs_used} jobs used.`),
       el('div', { className: 'scroll' }, el('table', { className: 'search-series' },
         el('thead', {}, el('tr', {}, ['φ0', 'H', 'state', 'f estimate', 'f_c [95 %]', 'half-width', 'w', 'runs', 'seeds', 'jobs', 'reason'].map((h) => el('th', { scope: 'col' }, h)))),
         el('tbody', {}, ...s.series.map((r) => el('tr', {},
@@ -154,21 +135,6 @@ export function sweepPage(main, id) {
           el('td', { className: 'num' }, num(r.half_width)), el('td', { className: 'num' }, num(r.w)),
           el('td', { className: 'num' }, r.runs), el('td', { className: 'num' }, r.seeds), el('td', { className: 'num' }, r.jobs),
           el('td', {}, r.reason ?? '')))))));
-  }
-
-  function renderSearch(s) {
-    if (!s) { search.replaceChildren(); return; }
-    if (s.method === 'f50') { renderF50Search(s); return; }
-    search.replaceChildren(el('h2', {}, `f_c search: ${s.state}`),
-      el('p', {}, `rel_tol ${num(s.rel_tol)}, μ_s ${num(s.mu_s)}${s.prep_force_factor != null ? `, preparation flow at ${num(s.prep_force_factor)} × f estimate` : ''}; ${s.jobs_used} jobs used, a uniform grid of the same resolution would need ${s.uniform_grid_jobs}.`),
-      el('div', { className: 'scroll' }, el('table', { className: 'search-series' },
-        el('thead', {}, el('tr', {}, ['φ0', 'H', 'state', 'f estimate', 'f_low', 'f_high', 'f_c', 'f_50 [95 %]', 'jobs', 'replicas', 'reason'].map((h) => el('th', { scope: 'col' }, h)))),
-        el('tbody', {}, ...s.series.map((r) => el('tr', {},
-          el('td', { className: 'num' }, num(r.phi0)), el('td', { className: 'num' }, num(r.H)), el('td', {}, r.extending?.length ? `${r.state} (extending ${r.extending.length} unsettled)` : r.state),
-          el('td', { className: 'num' }, num(r.f_estimate)), el('td', { className: 'num' }, num(r.f_low)),
-          el('td', { className: 'num' }, num(r.f_high)), el('td', { className: 'num' }, num(r.f_c)),
-          el('td', { className: 'num', title: fitTitle(r.flowing_fit) }, fitText(r.flowing_fit)),
-          el('td', { className: 'num' }, r.jobs), el('td', {}, replicaText(r)), el('td', {}, r.reason ?? '')))))));
   }
 
   function renderSummary(sweep) {

@@ -6,6 +6,8 @@
 #include <map>
 #include <stdexcept>
 
+#include "jamflow/analysis/threshold.hpp"
+
 namespace jamflow::analysis {
 
 namespace {
@@ -44,6 +46,11 @@ std::vector<double> log_spaced(double low, double high, int n) {
 }
 
 }  // namespace
+
+double continuum_fc(double mu_s, double Pi, double phi0, double H) {
+  if (!(phi0 > 0.0) || !(H > 0.0)) throw std::invalid_argument("phi0 and H must be > 0");
+  return 2.0 * mu_s * Pi / (k_rho_s * phi0 * H);
+}
 
 F50Prior prior_around(double f_estimate, double f_min, double f_max) {
   if (!(f_estimate > 0.0) || !std::isfinite(f_estimate)) {

@@ -1,7 +1,6 @@
 // Response bodies: the sweep summaries, the paper's analysis tables, jobs and metrics.
 #include "views.hpp"
 
-#include "jamflow/search/bisection_search.hpp"
 #include "jamflow/search/f50_search.hpp"
 #include "jamflow/search/search_driver.hpp"
 
@@ -210,7 +209,7 @@ json fc_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points, 
                       {"f_c", opt(c.crossing)},
                       {"f_low", opt(c.below)},
                       {"f_high", opt(c.above)},
-                      {"unsettled", search::unsettled_bracket_ends(answering(list), c.below, c.above)},
+                      {"unsettled", sweep::unsettled_bracket_ends(answering(list), c.below, c.above)},
                       {"points", list.size()},
                       {"f50", search::f50_estimate_json(search::grid_f50(key.second, answering(list)))}});
   }

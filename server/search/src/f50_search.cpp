@@ -65,6 +65,9 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
   out.jobs_used = steps.jobs;
   out.particle_steps_used = steps.particle_steps;
   for (const auto& [key, jobs] : by_series) {
+    // A run and the runs it supersedes at the same force and seed (a bisection record's
+    // classified run and its full-rule confirmation: one trajectory) answer once.
+    const auto superseded = sweep::superseded_points(jobs);
     F50Series s;
     s.phi0 = key.first;
     s.H = key.second;
@@ -81,6 +84,7 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
         }
         continue;
       }
+      if (superseded.contains(p)) continue;
       F50Run run{p->id, p->f,           p->seed, "", p->has_result ? p->status : store::job_state_name(p->state),
                  p->Q,  p->classified()};
       s.runs.seeds_used.push_back(p->seed);
@@ -101,6 +105,10 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
     if (cancelled) {
       s.state = "cancelled";
       s.reason = "the sweep was cancelled";
+    } else if (request.bisection_record) {
+      s.state = "stopped";
+      s.reason = "a search of the bisection method (removed 2026-12-25; one seed): its runs answer through the f50 "
+                 "estimator and it runs no more; submit an f50 fc_search for fresh seeds";
     } else if (!failure.empty()) {
       s.state = "failed";
       s.reason = failure;
@@ -128,7 +136,7 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
       s.state = phase_name(s.round.phase);
       s.reason = s.round.reason;
     } else if (!s.runs.answered.empty()) {
-      // A failed or cancelled series still reports what its runs say.
+      // A failed, cancelled or recorded (bisection) series still reports what its runs say.
       const auto prior = s.f_estimate
                              ? analysis::prior_around(*s.f_estimate, request.design.f_min, request.design.f_max)
                              : analysis::prior_of_runs(s.runs.answered);
@@ -170,10 +178,11 @@ nlohmann::json f50_search_json(const F50SearchState& state) {
     series.push_back(std::move(row));
   }
   nlohmann::json pool = state.request.seed_pool;
-  return {{"method", method_name(state.request.method)},
+  return {{"method", sweep::k_fc_search_method},
+          {"bisection_record", state.request.bisection_record},
           {"state", state.state},
           {"rule", k_f50_rule},
-          {"ci", state.request.design.ci},
+          {"ci", state.request.bisection_record ? nlohmann::json(nullptr) : nlohmann::json(state.request.design.ci)},
           {"max_jobs", state.request.design.max_jobs},
           {"mu_s", state.request.mu_s},
           {"classify", state.request.classify},

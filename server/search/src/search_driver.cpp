@@ -6,28 +6,11 @@
 #include <utility>
 
 #include "jamflow/common/log.hpp"
-#include "jamflow/search/bisection_search.hpp"
 #include "jamflow/search/f50_search.hpp"
 
 namespace jamflow::search {
 
 namespace {
-
-// `rule` with the rel_tol of the request's defaults.stop; a fixed rule the request asked for is
-// kept (a fixed run has nothing to settle or classify).
-nlohmann::json stop_with_request_tol(const char* rule, const nlohmann::json& defaults) {
-  nlohmann::json stop = {{"rule", rule}};
-  if (defaults.contains("stop") && defaults.at("stop").is_object()) {
-    const auto& given = defaults.at("stop");
-    if (given.value("rule", std::string()) == "fixed") return given;
-    if (given.contains("rel_tol")) stop["rel_tol"] = given.at("rel_tol");
-  }
-  return stop;
-}
-
-// The stop rule of an onset probe and of a confirmation: the steady rule (its Q must be a
-// measurement; a confirmation is the job the plain search runs at that force).
-nlohmann::json steady_stop(const nlohmann::json& defaults) { return stop_with_request_tol("steady", defaults); }
 
 // A search's next round as a child sweep of `root` (its scenes and request filled by the caller).
 store::SweepSubmission child_round(const store::SweepInfo& root, const nlohmann::json& request_doc) {
@@ -46,14 +29,19 @@ std::int64_t idle_workers(const store::Metrics& metrics) {
 
 }  // namespace
 
-nlohmann::json classify_stop(const nlohmann::json& defaults) { return stop_with_request_tol("classify", defaults); }
+nlohmann::json classify_stop(const nlohmann::json& defaults) {
+  nlohmann::json stop = {{"rule", "classify"}};
+  if (defaults.contains("stop") && defaults.at("stop").is_object()) {
+    const auto& given = defaults.at("stop");
+    if (given.value("rule", std::string()) == "fixed") return given;
+    if (given.contains("rel_tol")) stop["rel_tol"] = given.at("rel_tol");
+  }
+  return stop;
+}
 
 nlohmann::json search_report(const sweep::FcSearchRequest& request, const std::vector<sweep::JobPoint>& points,
                              bool cancelled) {
-  if (request.method == sweep::FcSearchRequest::Method::f50) {
-    return f50_search_json(evaluate_f50_search(request, points, cancelled, 0));
-  }
-  return search_json(evaluate_search(request, points, cancelled));
+  return f50_search_json(evaluate_f50_search(request, points, cancelled, 0));
 }
 
 FcSearchDriver::FcSearchDriver(store::JobStore& store, std::chrono::milliseconds poll) : m_store(store), m_poll(poll) {
@@ -86,95 +74,30 @@ void FcSearchDriver::loop() {
   }
 }
 
-// One step of one search sweep: evaluate it, submit its next round as a child sweep; returns
-// the scenes submitted.
+// One step of one search sweep: evaluate it, submit the round every series' design asks for as
+// a child sweep; returns the scenes submitted.
 std::int64_t FcSearchDriver::advance(const store::SweepInfo& root) {
   const auto request_doc = nlohmann::json::parse(root.request_json, nullptr, false);
   const auto request = sweep::stored_fc_search(request_doc);
-  if (!request) {
-    m_finished.insert(root.id);  // not a search
+  // Not a search, or a record of the removed bisection method: its runs answer /fc, and it
+  // takes no new run (its one seed has no fresh sample to give).
+  if (!request || request->bisection_record) {
+    m_finished.insert(root.id);
     return 0;
   }
   const auto group = sweep::load_group(m_store, root.id);
   if (!group) return 0;
-  if (request->method == sweep::FcSearchRequest::Method::f50) return advance_f50(root, request_doc, *request, *group);
-  // Workers alive and not busy: the forces this round may submit (all searches share them);
-  // counted once per pass, and again after a submission (pass).
-  const std::int64_t free_workers = std::max<std::int64_t>(1, m_free_workers);
-  const SearchState state =
-      evaluate_search(*request, sweep::load_points(m_store, *group), root.cancelled_at.has_value(), free_workers);
-  if (state.state != "running") {
-    m_finished.insert(root.id);
-    return 0;
-  }
-  store::SweepSubmission next = child_round(root, request_doc);
-  nlohmann::json forces = nlohmann::json::array();
-  nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
-  if (request->classify) defaults["stop"] = classify_stop(defaults);
-  const nlohmann::json seed = request_doc.contains("seeds") ? request_doc.at("seeds").at(0) : nlohmann::json(1);
-  nlohmann::json probe_defaults = request_doc.value("defaults", nlohmann::json::object());
-  probe_defaults["stop"] = steady_stop(probe_defaults);
-  // The round that closes the bracket: its "above" would be confirmed by a second, full run,
-  // so the classifier may end such a run only on "below" (stop_on, FcSearchStep::final_round).
-  nlohmann::json final_defaults = defaults;
-  const bool classified_final =
-      request->classify && request->confirm_f_c && defaults.at("stop").value("rule", std::string()) == "classify";
-  if (classified_final) final_defaults["stop"]["stop_on"] = "below";
-  for (const auto& s : state.series) {
-    if (s.state != "run") continue;
-    // Every forced job of the series prepares at its prep_force (prep_force_factor): one family.
-    auto series_scene = [&s](nlohmann::json scene_defaults, double phi0, double H, double f,
-                             const nlohmann::json& seed) {
-      if (s.prep_force) scene_defaults["prep_force"] = *s.prep_force;
-      return sweep::make_scene(scene_defaults, phi0, H, f, seed);
-    };
-    const bool final_round = classified_final && s.step.final_round;
-    for (double f : s.step.next_f) {
-      next.scenes.push_back(series_scene(final_round ? final_defaults : defaults, s.phi0, s.H, f, seed));
-      nlohmann::json force = {{"phi0", s.phi0}, {"H", s.H}, {"f", f}};
-      if (final_round) force["final_round"] = true;
-      if (s.step.interpolated) force["interpolated"] = true;
-      forces.push_back(std::move(force));
-    }
-    for (double f : s.probe_f) {
-      next.scenes.push_back(series_scene(probe_defaults, s.phi0, s.H, f, seed));
-      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"onset_probe", true}});
-    }
-    for (double f : s.confirm_f) {
-      next.scenes.push_back(series_scene(probe_defaults, s.phi0, s.H, f, seed));
-      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"confirm", true}});
-    }
-    for (double f : s.replica_f) {
-      next.scenes.push_back(series_scene(probe_defaults, s.phi0, s.H, f, seed));
-      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"replica", true}});
-    }
-    for (const auto& [f, time] : s.extend) {
-      nlohmann::json extend_defaults = probe_defaults;
-      extend_defaults["max_time"] = time;
-      next.scenes.push_back(series_scene(extend_defaults, s.phi0, s.H, f, seed));
-      forces.push_back({{"phi0", s.phi0}, {"H", s.H}, {"f", f}, {"extend", true}, {"max_time", time}});
-    }
-  }
-  if (next.scenes.empty()) return 0;
-  next.request_json = nlohmann::json{{"forces", forces}}.dump();
-  const auto result = m_store.submit_sweep(next);
-  (void)result;
-  return static_cast<std::int64_t>(next.scenes.size());
-}
-
-std::int64_t FcSearchDriver::advance_f50(const store::SweepInfo& root, const nlohmann::json& request_doc,
-                                         const sweep::FcSearchRequest& request, const sweep::SweepGroup& group) {
   // Workers alive and not busy; a series with nothing in flight runs one even when none is free.
   const std::int64_t free_workers = std::max<std::int64_t>(0, m_free_workers);
   const F50SearchState state =
-      evaluate_f50_search(request, sweep::load_points(m_store, group), root.cancelled_at.has_value(), free_workers);
+      evaluate_f50_search(*request, sweep::load_points(m_store, *group), root.cancelled_at.has_value(), free_workers);
   if (state.state != "running") {
     m_finished.insert(root.id);
     return 0;
   }
   store::SweepSubmission next = child_round(root, request_doc);
   nlohmann::json defaults = request_doc.value("defaults", nlohmann::json::object());
-  if (request.classify) defaults["stop"] = classify_stop(defaults);
+  if (request->classify) defaults["stop"] = classify_stop(defaults);
   nlohmann::json forces = nlohmann::json::array();
   for (const auto& s : state.series) {
     if (s.state != "run") continue;

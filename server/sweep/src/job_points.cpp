@@ -141,6 +141,18 @@ std::set<const JobPoint*> superseded_points(const std::vector<const JobPoint*>& 
   return out;
 }
 
+std::vector<double> unsettled_bracket_ends(const std::vector<const JobPoint*>& series, std::optional<double> f_low,
+                                           std::optional<double> f_high) {
+  std::vector<double> out;
+  for (const auto& end : {f_low, f_high}) {
+    if (!end) continue;
+    const bool unsettled =
+        std::any_of(series.begin(), series.end(), [&](const JobPoint* p) { return p->f == *end && p->unsettled(); });
+    if (unsettled) out.push_back(*end);
+  }
+  return out;
+}
+
 std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& group) {
   // The scene's phi0, H and f are the numbers the force entry names, bit for bit (both written
   // from the same doubles; canonical numbers round-trip).

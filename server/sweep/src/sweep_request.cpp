@@ -148,126 +148,90 @@ std::string request_field(const std::string& scene_field, const Axis& phi0, std:
 
 }  // namespace
 
-FcSearchRequest parse_fc_search(const json& doc, const json* seeds) {
-  if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"ci\": 0.1}");
-  refuse_unknown_keys(doc,
-                      {"method", "ci", "rel_tol", "mu_s", "bracket_factor", "f_min", "f_max", "max_jobs", "classify",
-                       "confirm_f_c", "extend_unsettled", "forces_per_round", "onset", "pi_job", "placement",
-                       "prep_force_factor", "replicas"},
-                      "fc_search.");
-  FcSearchRequest out;
-  auto& o = out.options;
-  static const char* const bisection_keys[] = {"rel_tol",          "bracket_factor",   "confirm_f_c",
-                                               "extend_unsettled", "forces_per_round", "onset",
-                                               "placement",        "replicas",         "prep_force_factor"};
-  const char* bisection_key = nullptr;
-  for (const char* key : bisection_keys) {
-    if (doc.contains(key) && !bisection_key) bisection_key = key;
-  }
-  using Method = FcSearchRequest::Method;
+namespace {
+
+// The options removed with the bisection method (2026-12-25) and since, each with what to use
+// instead: a request that names one is refused with this, not as an unknown field.
+struct RemovedOption {
+  const char* key;
+  const char* instead;
+};
+constexpr RemovedOption k_removed_options[] = {
+    {"rel_tol", "give fc_search.ci, the relative half-width of f_c's 95 % interval at which the search stops"},
+    {"bracket_factor", "the prior on f_50 spans f_est/30 to 30 f_est around the continuum estimate; move it with "
+                       "fc_search.mu_s"},
+    {"confirm_f_c", "f_c rests on every run's side, each a fresh seed; give fc_search.classify false to run every "
+                    "job to the full steady rule"},
+    {"extend_unsettled", "give defaults.max_time to let every run settle longer"},
+    {"forces_per_round", "every round runs as many forces as there are free workers"},
+    {"onset", "a run's steady Q near Q_th enters the estimate by itself"},
+    {"placement", "each round places its forces where they shrink f_c's interval most"},
+    {"replicas", "every run is a fresh seed (the request's seeds are the pool); give fc_search.max_jobs for more runs"},
+    {"prep_force_factor", "give defaults.prep_force"},
+    {"f_min", "the forces stay within f_est/30 to 30 f_est of the continuum estimate; move it with fc_search.mu_s"},
+    {"f_max", "the forces stay within f_est/30 to 30 f_est of the continuum estimate; move it with fc_search.mu_s"},
+};
+// The keys only the bisection method took: a stored request with one of them is a bisection record.
+constexpr const char* k_bisection_keys[] = {"rel_tol",          "bracket_factor",   "confirm_f_c",
+                                            "extend_unsettled", "forces_per_round", "onset",
+                                            "placement",        "replicas",         "prep_force_factor"};
+
+void refuse_removed_options(const json& doc) {
   if (doc.contains("method")) {
     const json& method = doc.at("method");
-    const std::string text = method.is_string() ? method.get<std::string>() : std::string();
-    if (text == method_name(Method::f50)) {
-      out.method = Method::f50;
-    } else if (text == method_name(Method::bisection)) {
-      out.method = Method::bisection;
-    } else {
-      refuse("fc_search.method", "fc_search.method must be \"f50\" or \"bisection\"");
+    if (method == "bisection") {
+      refuse("fc_search.method", "fc_search.method \"bisection\" was removed on 2026-12-25: f_c is f_50 over fresh "
+                                 "seeds with its 95 % interval; give \"f50\" or leave method out");
     }
-  } else if (bisection_key) {
-    out.method = Method::bisection;
+    if (method != k_fc_search_method) refuse("fc_search.method", "fc_search.method must be \"f50\"");
   }
-  if (out.method == Method::f50) {
-    if (bisection_key) {
-      refuse(std::string("fc_search.") + bisection_key, std::string("fc_search.") + bisection_key +
-                                                            " belongs to method \"bisection\"; the f50 method takes " +
-                                                            "ci, max_jobs, mu_s, classify, f_min, f_max and pi_job");
-    }
-    if (doc.contains("ci")) {
-      out.design.ci = read_number(doc, "ci", "fc_search.ci", search::k_ci_min, search::k_ci_max, false);
-    }
-  } else if (doc.contains("ci")) {
-    refuse("fc_search.ci", "fc_search.ci belongs to method \"f50\"; the bisection takes rel_tol");
+  for (const auto& [key, instead] : k_removed_options) {
+    if (!doc.contains(key)) continue;
+    const std::string field = std::string("fc_search.") + key;
+    const bool bisection_only = std::any_of(std::begin(k_bisection_keys), std::end(k_bisection_keys),
+                                            [&](const char* k) { return std::string(k) == key; });
+    refuse(field, field +
+                      (bisection_only ? " was removed with the bisection method on 2026-12-25: "
+                                      : " was removed on 2026-12-25 (the search keeps six options): ") +
+                      instead);
   }
-  if (doc.contains("rel_tol")) o.rel_tol = read_number(doc, "rel_tol", "fc_search.rel_tol", 1e-4, 1.0, false);
+}
+
+}  // namespace
+
+FcSearchRequest parse_fc_search(const json& doc, const json* seeds) {
+  if (!doc.is_object()) refuse("fc_search", "fc_search must be an object like {\"ci\": 0.1}");
+  refuse_removed_options(doc);
+  refuse_unknown_keys(doc, {"method", "ci", "max_jobs", "mu_s", "classify", "pi_job"}, "fc_search.");
+  FcSearchRequest out;
+  if (doc.contains("ci"))
+    out.design.ci = read_number(doc, "ci", "fc_search.ci", search::k_ci_min, search::k_ci_max, false);
   if (doc.contains("mu_s")) out.mu_s = read_number(doc, "mu_s", "fc_search.mu_s", 0.0, 10.0, true);
-  if (doc.contains("bracket_factor")) {
-    o.bracket_factor = read_number(doc, "bracket_factor", "fc_search.bracket_factor", 1.0, 100.0, true);
+  if (doc.contains("max_jobs")) {
+    out.design.max_jobs = static_cast<int>(read_integer(doc, "max_jobs", "fc_search.max_jobs", 2, 1000));
   }
-  if (doc.contains("f_min")) o.f_min = read_number(doc, "f_min", "fc_search.f_min", 0.0, SceneLimits::f_max, true);
-  if (doc.contains("f_max")) o.f_max = read_number(doc, "f_max", "fc_search.f_max", 0.0, SceneLimits::f_max, true);
-  if (!(o.f_max > o.f_min)) {
-    refuse("fc_search.f_max",
-           "fc_search.f_max must exceed fc_search.f_min (" + number_text(o.f_min) + "), got " + number_text(o.f_max));
-  }
-  if (doc.contains("max_jobs"))
-    o.max_jobs = static_cast<int>(read_integer(doc, "max_jobs", "fc_search.max_jobs", 2, 1000));
-  out.design.max_jobs = doc.contains("max_jobs") ? o.max_jobs : out.design.max_jobs;
-  out.design.f_min = o.f_min > 0.0 ? o.f_min : out.design.f_min;
-  out.design.f_max = o.f_max;
-  if (out.method == Method::f50) {
-    o.max_jobs = out.design.max_jobs;  // the sweep's job cap reads options.max_jobs
-    if (seeds) {
-      for (std::size_t l = 0; l < seeds->size(); ++l) {
-        const json& seed = (*seeds)[l];
-        if (!seed.is_number_unsigned()) {
-          refuse("seeds[" + std::to_string(l) + "]",
-                 "seeds[" + std::to_string(l) + "] must be an integer in [0, 2^53]");
-        }
-        out.seed_pool.push_back(seed.get<std::uint64_t>());
+  out.design.f_max = SceneLimits::f_max;
+  if (seeds) {
+    for (std::size_t l = 0; l < seeds->size(); ++l) {
+      const json& seed = (*seeds)[l];
+      if (!seed.is_number_unsigned()) {
+        refuse("seeds[" + std::to_string(l) + "]", "seeds[" + std::to_string(l) + "] must be an integer in [0, 2^53]");
       }
-      std::set<std::uint64_t> distinct(out.seed_pool.begin(), out.seed_pool.end());
-      if (distinct.size() != out.seed_pool.size()) refuse("seeds", "the seeds of an f50 fc_search must be distinct");
-      if (out.seed_pool.size() < 2) {
-        refuse("seeds", "an f50 fc_search draws a fresh seed for every run: give at least 2 seeds (each run takes "
-                        "one), or none for the pool 1.." +
-                            std::to_string(out.design.max_jobs));
-      }
-    } else {
-      for (int k = 1; k <= out.design.max_jobs; ++k) out.seed_pool.push_back(static_cast<std::uint64_t>(k));
+      out.seed_pool.push_back(seed.get<std::uint64_t>());
     }
+    const std::set<std::uint64_t> distinct(out.seed_pool.begin(), out.seed_pool.end());
+    if (distinct.size() != out.seed_pool.size()) refuse("seeds", "the seeds of an fc_search must be distinct");
+    if (out.seed_pool.size() < 2) {
+      refuse("seeds", "an fc_search draws a fresh seed for every run: give at least 2 seeds (each run takes one), or "
+                      "none for the pool 1.." +
+                          std::to_string(out.design.max_jobs));
+    }
+  } else {
+    for (int k = 1; k <= out.design.max_jobs; ++k) out.seed_pool.push_back(static_cast<std::uint64_t>(k));
   }
   if (doc.contains("classify")) {
     if (!doc.at("classify").is_boolean()) refuse("fc_search.classify", "fc_search.classify must be true or false");
     out.classify = doc.at("classify").get<bool>();
-  }
-  if (doc.contains("confirm_f_c")) {
-    if (!doc.at("confirm_f_c").is_boolean())
-      refuse("fc_search.confirm_f_c", "fc_search.confirm_f_c must be true or false");
-    out.confirm_f_c = doc.at("confirm_f_c").get<bool>();
-  }
-  if (doc.contains("extend_unsettled")) {
-    if (!doc.at("extend_unsettled").is_boolean()) {
-      refuse("fc_search.extend_unsettled", "fc_search.extend_unsettled must be true or false");
-    }
-    out.extend_unsettled = doc.at("extend_unsettled").get<bool>();
-  }
-  if (doc.contains("replicas")) {
-    out.replicas = static_cast<int>(read_integer(doc, "replicas", "fc_search.replicas", 0, k_max_replicas));
-  }
-  if (doc.contains("onset")) {
-    if (!doc.at("onset").is_boolean()) refuse("fc_search.onset", "fc_search.onset must be true or false");
-    out.onset = doc.at("onset").get<bool>();
-  }
-  if (doc.contains("forces_per_round")) {
-    out.forces_per_round = static_cast<int>(read_integer(doc, "forces_per_round", "fc_search.forces_per_round", 0, 16));
-  }
-  if (doc.contains("placement")) {
-    const json& placement = doc.at("placement");
-    const std::string text = placement.is_string() ? placement.get<std::string>() : std::string();
-    using analysis::FcPlacement;
-    if (text == analysis::fc_placement_name(FcPlacement::interpolate)) {
-      o.placement = FcPlacement::interpolate;
-    } else if (text == analysis::fc_placement_name(FcPlacement::bisect)) {
-      o.placement = FcPlacement::bisect;
-    } else {
-      refuse("fc_search.placement", "fc_search.placement must be \"interpolate\" or \"bisect\"");
-    }
-  }
-  if (doc.contains("prep_force_factor")) {
-    out.prep_force_factor = read_number(doc, "prep_force_factor", "fc_search.prep_force_factor",
-                                        k_prep_force_factor_min, k_prep_force_factor_max, false);
   }
   if (doc.contains("pi_job")) {
     const json& pi_job = doc.at("pi_job");
@@ -364,17 +328,8 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   if (request.contains("seeds")) seeds = require_array(request, "seeds", request.contains("fc_search") ? 1000 : 100);
   if (request.contains("fc_search")) {
     plan.fc_search = parse_fc_search(request.at("fc_search"), request.contains("seeds") ? &seeds : nullptr);
-    if (plan.fc_search->method == FcSearchRequest::Method::f50) {
-      // The f = 0 job that measures Pi(phi0) runs on the pool's first seed.
-      seeds = json::array({plan.fc_search->seed_pool.front()});
-    } else if (seeds.size() != 1) {
-      refuse("seeds", "a bisection fc_search takes exactly one seed, got " + std::to_string(seeds.size()));
-    }
-    if (plan.fc_search->prep_force_factor && plan.defaults.contains("prep_force")) {
-      refuse("fc_search.prep_force_factor",
-             "fc_search.prep_force_factor sets each series' prep_force from its continuum estimate: give it or "
-             "defaults.prep_force, not both");
-    }
+    // The f = 0 job that measures Pi(phi0) runs on the pool's first seed.
+    seeds = json::array({plan.fc_search->seed_pool.front()});
   }
 
   const Axis forces = plan.fc_search ? Axis{{json(0.0)}, {"fc_search"}} : parse_forces(request);
@@ -384,9 +339,6 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
   if (plan.fc_search && plan.fc_search->pi_job == FcSearchRequest::PiJob::relaxation) {
     scene_defaults["stop"] = {{"rule", "fixed"}, {"time", k_pi_job_production_time}};
   }
-  // Under prep_force_factor the forced jobs prepare at K f_est, which this job's Pi gives: its
-  // own preparation flow at the scene default would be computed for nothing.
-  if (plan.fc_search && plan.fc_search->prep_force_factor) scene_defaults["prep_time"] = 0.0;
   const auto series = static_cast<std::int64_t>(phi0s.values.size() * Hs.values.size());
   const std::int64_t jobs = series * static_cast<std::int64_t>(forces.values.size() * seeds.size());
   if (jobs > max_jobs) {
@@ -394,10 +346,10 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
                                            " jobs (phi0 x H x f x seeds), more than the " + "server's maximum of " +
                                            std::to_string(max_jobs) + " per sweep");
   }
-  if (plan.fc_search && series * (plan.fc_search->options.max_jobs + 1) > max_jobs) {
+  if (plan.fc_search && series * (plan.fc_search->design.max_jobs + 1) > max_jobs) {
     throw InvalidRequest("fc_search.max_jobs",
                          "the fc_search may run up to " + std::to_string(series) + " x (fc_search.max_jobs + 1) = " +
-                             std::to_string(series * (plan.fc_search->options.max_jobs + 1)) +
+                             std::to_string(series * (plan.fc_search->design.max_jobs + 1)) +
                              " jobs, more than the server's maximum of " + std::to_string(max_jobs) + " per sweep");
   }
 
@@ -410,16 +362,11 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
     }
     plan.seeds.push_back(seed.get<std::uint64_t>());
   }
-  // The search's forced jobs take the request's defaults as they are (the f = 0 job's stop and,
-  // under prep_force_factor, its prep_time are the search's own): checked here once per
-  // (phi0, H), at f_max, so a bad default is refused by name now and not on every later pass.
+  // The search's forced jobs take the request's defaults as they are (the f = 0 job's stop is
+  // the search's own): checked here once per (phi0, H), at the largest force the design may
+  // place, so a bad default is refused by name now and not on every later pass.
   if (plan.fc_search) {
-    if (plan.fc_search->prep_force_factor && plan.defaults.contains("prep_time") &&
-        plan.defaults.at("prep_time").is_number() && plan.defaults.at("prep_time").get<double>() == 0.0) {
-      refuse("defaults.prep_time", "defaults.prep_time 0 means no preparation flow, which leaves "
-                                   "fc_search.prep_force_factor nothing to set: give prep_time > 0 or drop the factor");
-    }
-    const Axis forced{{json(plan.fc_search->options.f_max)}, {"fc_search.f_max"}};
+    const Axis forced{{json(plan.fc_search->design.f_max)}, {"fc_search"}};
     for (std::size_t i = 0; i < phi0s.values.size(); ++i) {
       for (std::size_t j = 0; j < Hs.values.size(); ++j) {
         try {
@@ -455,12 +402,23 @@ SweepPlan parse_sweep_request(const json& request, std::int64_t max_jobs) {
 std::optional<FcSearchRequest> stored_fc_search(const nlohmann::json& request) {
   if (!request.is_object() || !request.contains("fc_search")) return std::nullopt;
   try {
-    // Validated at submit; read again.
-    FcSearchRequest out =
-        parse_fc_search(request.at("fc_search"), request.contains("seeds") ? &request.at("seeds") : nullptr);
-    if (request.contains("defaults") && request.at("defaults").is_object() &&
-        request.at("defaults").contains("max_time") && request.at("defaults").at("max_time").is_number()) {
-      out.max_time = request.at("defaults").at("max_time").get<double>();
+    // Validated at submit and read again, but read by today's rules: the options removed since
+    // are left out (a stored f50 search's f_min and f_max; the prior then spans the default
+    // range), and a bisection search is read as its record.
+    const json& stored = request.at("fc_search");
+    json doc = json::object();
+    for (const char* key : {"ci", "max_jobs", "mu_s", "classify", "pi_job"}) {
+      if (stored.contains(key)) doc[key] = stored.at(key);
+    }
+    const bool bisection = stored.value("method", std::string(k_fc_search_method)) == "bisection" ||
+                           std::any_of(std::begin(k_bisection_keys), std::end(k_bisection_keys),
+                                       [&](const char* key) { return stored.contains(key); });
+    const json* seeds = request.contains("seeds") ? &request.at("seeds") : nullptr;
+    FcSearchRequest out = parse_fc_search(doc, bisection ? nullptr : seeds);
+    if (bisection) {
+      // One seed (the bisection took exactly one): the pool its runs came from.
+      out.bisection_record = true;
+      out.seed_pool = {seeds && !seeds->empty() ? seeds->at(0).get<std::uint64_t>() : std::uint64_t{1}};
     }
     return out;
   } catch (const std::exception&) {

@@ -1,5 +1,5 @@
 // The paper's analysis as pure functions over measured points: f_c, the pressure fit, phi_c,
-// both scaling collapses, and the step logic of the adaptive f_c search.
+// both scaling collapses, and f_c as f_50 over fresh seeds (f50_estimate).
 //
 // Units are the kernel's (d0 = m0 = k = 1, so f0 = k d0/m0 = 1 and Q0 = sqrt(m0 k) = 1).
 // Nothing here does I/O or touches the store; every function is deterministic. Functions
@@ -22,9 +22,6 @@
 #include "jamflow/analysis/collapse.hpp"
 #include "jamflow/analysis/continuum_fit.hpp"
 #include "jamflow/analysis/continuum_model.hpp"
-#include "jamflow/analysis/fc_search.hpp"
-#include "jamflow/analysis/flowing_logistic.hpp"
-#include "jamflow/analysis/onset_extrapolation.hpp"
+#include "jamflow/analysis/f50_estimate.hpp"
 #include "jamflow/analysis/pressure_fit.hpp"
-#include "jamflow/analysis/replicas.hpp"
 #include "jamflow/analysis/threshold.hpp"

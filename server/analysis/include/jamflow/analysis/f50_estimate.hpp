@@ -11,10 +11,11 @@
 // Bernoulli draw. The posterior of (ln f_50, w) is computed on a grid under a flat prior on
 // ln f_50 over F50Prior's range and p(w) ~ w^(-1/2) on [0.04, 0.5]; f_c is the posterior median of f_50,
 // the interval its 2.5 % and 97.5 % quantiles with w marginalised out (not profiled: with a
-// search's few runs a profile interval is too narrow when the band is wide, bench/
-// flowing_fit_coverage). Runs that share a seed share its packing and are not independent: each
-// run of a seed with n runs enters the likelihood with weight 1/n, so a seed counts as one sample
-// at most (conservative: the interval is wider than the data may allow). Units: d0 = m0 = k = 1.
+// search's few runs a profile interval is too narrow when the band is wide, as the removed
+// bisection's flowing_fit showed on simulated searches, docs/records/time-to-answer-notebook/notebook.md). Runs that
+// share a seed share its packing and are not independent: each run of a seed with n runs enters the likelihood with
+// weight 1/n, so a seed counts as one sample at most (conservative: the interval is wider than the data may allow).
+// Units: d0 = m0 = k = 1.
 //
 // A run that flowed steadily near the threshold can also carry its steady Q. Where the flow is
 // continuous through Q_th (steady flow below Q_th as well as above, as at H = 100), the model is
@@ -54,6 +55,10 @@ struct SampleRun {
 };
 // The steady Q that enters with its density: [low, high] in units of Q_th.
 inline constexpr double k_steady_Q_low = 0.3, k_steady_Q_high = 3.0;
+
+// The continuum estimate f_c = 2 mu_s Pi/(rho_s phi0 H) (Eq. Eq:fc, rho_s = 4/pi): the centre
+// of a search's prior (prior_around). Throws std::invalid_argument unless phi0 > 0 and H > 0.
+double continuum_fc(double mu_s, double Pi, double phi0, double H);
 
 struct F50Prior {
   double ln_f_low = 0.0, ln_f_high = 0.0;  // flat prior on ln f_50 over [low, high]

@@ -1,4 +1,4 @@
-// The f50 fc_search (the default method): each series' runs read from the store's jobs for the
+// The fc_search (method f50): each series' runs read from the store's jobs for the
 // design (f50_design.hpp), its next round, and its /fc answer (docs/api.md).
 #pragma once
 
@@ -50,7 +50,8 @@ struct F50SearchState {
 };
 
 // Pure: every series of an f50 search from its jobs; `free_workers` runs are shared out among
-// the series that run (a series with nothing in flight always gets one).
+// the series that run (a series with nothing in flight always gets one). A bisection record's
+// series are "stopped" at once: their runs give the estimate, and no round is placed.
 F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::vector<JobPoint>& points, bool cancelled,
                                    std::int64_t free_workers);
 nlohmann::json f50_search_json(const F50SearchState& state);

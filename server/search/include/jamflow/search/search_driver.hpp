@@ -1,5 +1,5 @@
 // The driver of every live fc_search: a thread that, every poll interval, submits each search's
-// next round (bisection or f50) as its results arrive (docs/api.md, "fc_search").
+// next round as its results arrive (docs/api.md, "fc_search").
 #pragma once
 
 #include <chrono>
@@ -25,7 +25,7 @@ namespace jamflow::search {
 // fallback); a fixed rule the request asked for is kept (a fixed run has nothing to settle).
 nlohmann::json classify_stop(const nlohmann::json& defaults);
 
-// /fc's "search" object of an fc_search (either method) from its jobs, as the driver would see
+// /fc's "search" object of an fc_search (or a stored bisection record) from its jobs, as the driver would see
 // it with no free worker.
 nlohmann::json search_report(const sweep::FcSearchRequest& request, const std::vector<sweep::JobPoint>& points,
                              bool cancelled);
@@ -51,9 +51,6 @@ class FcSearchDriver {
 
  private:
   std::int64_t advance(const store::SweepInfo& root);
-  // advance() for an f50 search: submits the round every series' design asks for.
-  std::int64_t advance_f50(const store::SweepInfo& root, const nlohmann::json& request_doc,
-                           const sweep::FcSearchRequest& request, const sweep::SweepGroup& group);
   void loop();
   store::JobStore& m_store;
   std::chrono::milliseconds m_poll;

@@ -103,6 +103,11 @@ ComputedSteps computed_steps(const std::vector<JobPoint>& points);
 // Replicas (fc_search.replicas) are left out of the ranking; callers skip them anyway.
 std::set<const JobPoint*> superseded_points(const std::vector<const JobPoint*>& series);
 
+// The forces (f_low, f_high) of a grid's bracket that rest on an unsettled run (stopped by
+// max_time while Q still drifted): /fc lists them beside the bracket.
+std::vector<double> unsettled_bracket_ends(const std::vector<const JobPoint*>& series, std::optional<double> f_low,
+                                           std::optional<double> f_high);
+
 // The (phi0, H, f) of every replica an fc_search's child sweeps submitted (their request's
 // forces with "replica": true; fc_search.replicas): runs that never enter an f_c bracket.
 std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& group);
