@@ -23,7 +23,7 @@ std::vector<ja::SampleRun> band(std::mt19937_64& rng, int n, double w) {
   std::uniform_real_distribution<double> ln_f(std::log(k_f50 / 2), std::log(k_f50 * 2));
   for (int k = 0; k < n; ++k) {
     const double f = std::exp(ln_f(rng));
-    runs.push_back({f, static_cast<std::uint64_t>(k + 1), flows(rng, f, k_f50, w)});
+    runs.emplace_back(f, static_cast<std::uint64_t>(k + 1), flows(rng, f, k_f50, w));
   }
   return runs;
 }
@@ -200,7 +200,7 @@ TEST(F50Estimate, SteadyQOnlyAboveTheThresholdIsLeftOut) {
   EXPECT_EQ(e.ci_low, sides.ci_low);
   EXPECT_EQ(e.ci_high, sides.ci_high);
   // One run that flowed steadily below Q_th turns the window on.
-  runs.push_back({0.9 * k_f50, 999, false, 0.7});
+  runs.emplace_back(0.9 * k_f50, 999, false, 0.7);
   EXPECT_GT(ja::estimate_f50(runs, prior).steady_Q_runs, 1);
 }
 

@@ -38,6 +38,7 @@ struct Outcome {
 Outcome run_cli(const std::string& server, std::vector<std::string> args) {
   args.insert(args.begin(), {"jamflow", "--server", server});
   std::vector<char*> argv;
+  argv.reserve(args.size() + 1);
   for (auto& a : args) argv.push_back(a.data());
   std::ostringstream out;
   std::ostringstream err;
@@ -56,6 +57,7 @@ pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
       ::close(fd);
     }
     std::vector<char*> argv;
+    argv.reserve(args.size() + 1);
     for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
     ::execv(argv[0], argv.data());
@@ -231,7 +233,7 @@ TEST_F(EndToEnd, TinySweepFromSubmitToPlots) {
 
   // The same sweep again is answered from the store: every job reused, nothing to run.
   std::vector<std::string> again = sweep;
-  again.push_back("--json");
+  again.emplace_back("--json");
   const auto resubmitted = run_cli(m_url, again);
   ASSERT_EQ(resubmitted.code, 0) << resubmitted.err;
   const auto answer = nlohmann::json::parse(resubmitted.out);

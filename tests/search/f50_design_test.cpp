@@ -33,7 +33,7 @@ js::Round run(const js::DesignOptions& options, js::SeriesRuns& series, const Ba
     auto round = js::next_round(options, series, pool, workers);
     if (round.phase != js::Phase::run) return round;
     for (const auto& [f, seed] : round.runs) {
-      series.answered.push_back({f, seed, band.flows(rng, f)});
+      series.answered.emplace_back(f, seed, band.flows(rng, f));
       series.seeds_used.push_back(seed);
     }
   }

@@ -158,7 +158,7 @@ TEST_F(ServerFixture, FcSearchF50ConvergesOnFreshSeedsAndListsEveryRun) {
     if (m_server->search_pass() == 0 && store().metrics().jobs.queued == 0) break;
   }
   const json fc = get_json("/v1/sweeps/" + std::to_string(id) + "/fc");
-  const json search = fc.at("search");
+  const json& search = fc.at("search");
   ASSERT_EQ(search.at("method"), "f50") << search.dump();
   EXPECT_EQ(search.at("state"), "converged") << search.dump();
   EXPECT_NE(search.at("rule").get<std::string>().find("f_50"), std::string::npos);
@@ -213,7 +213,7 @@ TEST_F(ServerFixture, FcSearchF50ReadsTheSteadyQNearTheThreshold) {
       work_all_with(material);
       if (m_server->search_pass() == 0 && store().metrics().jobs.queued == 0) break;
     }
-    const json s = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search").at("series").at(0);
+    json s = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("search").at("series").at(0);
     m_instance.reset();
     m_worker = 0;
     return s;
@@ -313,7 +313,7 @@ TEST_F(ServerFixture, FcSearchStopsWhenCancelledAndFailsBelowJamming) {
       EXPECT_NE(s.at("reason").get<std::string>().find("below jamming"), std::string::npos);
     }
   }
-  auto res = client().Delete(("/v1/sweeps/" + std::to_string(id)).c_str());
+  auto res = client().Delete("/v1/sweeps/" + std::to_string(id));
   ASSERT_EQ(res->status, 200);
   EXPECT_EQ(json::parse(res->body).at("cancelled"), 1);  // the child's queued run
   EXPECT_EQ(m_server->search_pass(), 0);
@@ -408,7 +408,7 @@ TEST_F(ServerFixture, FcSearchPiJobStopsAfterThePreparationAndStaysOutOfThePress
   auto f0_scene = [&](std::int64_t sweep_id) {
     const auto jobs = store().sweep_jobs(sweep_id);
     EXPECT_EQ(jobs.size(), 1u);
-    const json scene = json::parse(jobs.at(0).scene_json);
+    json scene = json::parse(jobs.at(0).scene_json);
     EXPECT_EQ(scene.at("f"), 0.0);
     return scene;
   };

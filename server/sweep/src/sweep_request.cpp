@@ -185,15 +185,16 @@ void refuse_removed_options(const json& doc) {
     }
     if (method != k_fc_search_method) refuse("fc_search.method", "fc_search.method must be \"f50\"");
   }
-  for (const auto& [key, instead] : k_removed_options) {
-    if (!doc.contains(key)) continue;
-    const std::string field = std::string("fc_search.") + key;
+  for (const RemovedOption& removed : k_removed_options) {
+    if (!doc.contains(removed.key)) continue;
+    const std::string field = std::string("fc_search.") + removed.key;
+    const std::string key = removed.key;
     const bool bisection_only = std::any_of(std::begin(k_bisection_keys), std::end(k_bisection_keys),
-                                            [&](const char* k) { return std::string(k) == key; });
+                                            [&key](const char* k) { return key == k; });
     refuse(field, field +
                       (bisection_only ? " was removed with the bisection method on 2026-12-25: "
                                       : " was removed on 2026-12-25 (the search keeps six options): ") +
-                      instead);
+                      removed.instead);
   }
 }
 
