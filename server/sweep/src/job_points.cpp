@@ -171,39 +171,29 @@ std::set<std::tuple<double, double, double>> replica_forces(const SweepGroup& gr
 std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& group) {
   std::vector<JobPoint> points;
   std::map<std::int64_t, std::size_t> index_of;  // job id -> its point
-  // A child sweep's force entries say how the search placed them (replica, interpolated,
-  // final_round); they name the jobs of that child sweep, matched by (phi0, H, f): a force of
-  // one round is one job per series.
+  // A child sweep's force entries say which forces are replicas (a stored bisection search's);
+  // they name the jobs of that child sweep, matched by (phi0, H, f): a force of one round is one
+  // job per series.
   auto add = [&](std::int64_t sweep_id, const nlohmann::json& forces) {
-    struct Tags {
-      bool replica = false, interpolated = false, final_round = false, extension = false;
-    };
-    std::map<std::tuple<double, double, double>, Tags> tags;
+    std::map<std::tuple<double, double, double>, bool> replica;
     if (forces.is_array()) {
       for (const auto& force : forces) {
         if (!force.is_object()) continue;
-        Tags& t = tags[{number_or(force, "phi0", -1.0), number_or(force, "H", -1.0), number_or(force, "f", -1.0)}];
-        t.replica = t.replica || flag(force, "replica");
-        t.interpolated = t.interpolated || flag(force, "interpolated");
-        t.final_round = t.final_round || flag(force, "final_round");
-        t.extension = t.extension || flag(force, "extend");
+        bool& r = replica[{number_or(force, "phi0", -1.0), number_or(force, "H", -1.0), number_or(force, "f", -1.0)}];
+        r = r || flag(force, "replica");
       }
     }
     for (const auto& job : store.sweep_jobs(sweep_id)) {
       auto [it, fresh] = index_of.try_emplace(job.id, points.size());
       if (fresh) points.push_back(to_point(job));
       JobPoint& p = points[it->second];
-      const auto found = tags.find({p.phi0, p.H, p.f});
-      if (found == tags.end()) continue;
-      p.replica = p.replica || found->second.replica;
-      p.interpolated = p.interpolated || found->second.interpolated;
-      p.final_round = p.final_round || found->second.final_round;
-      p.extension = p.extension || found->second.extension;
+      const auto found = replica.find({p.phi0, p.H, p.f});
+      if (found != replica.end()) p.replica = p.replica || found->second;
     }
   };
-  // Round by round, as the search submitted them (its interpolation replays its rounds): the
-  // root, then each child sweep (one round) in the order it was made. Not by job id: a job
-  // reused from an earlier sweep of the same scene keeps its older id.
+  // Round by round, as the search submitted them: the root, then each child sweep (one round)
+  // in the order it was made. Not by job id: a job reused from an earlier sweep of the same
+  // scene keeps its older id.
   add(group.root.id, nullptr);
   std::vector<const store::SweepInfo*> children;
   for (const auto& child : group.children) children.push_back(&child);

@@ -52,16 +52,10 @@ struct JobPoint {
   bool pending() const { return state == store::JobState::queued || state == store::JobState::running; }
   // Finished with a usable result: done, and not unstable.
   bool answered() const { return state == store::JobState::done && has_result && status != "unstable"; }
-  // A replica of a converged bracket's end (fc_search.replicas): its child sweep's force says
-  // so. It never enters the bracket.
+  // A replica of a converged bracket's end (a stored bisection search's fc_search.replicas: its
+  // child sweep's force says so). Runs of the same seed one unit in the last place away: /fc's
+  // grid rule and a grid's f50 leave it out; a record's search reads it as a run of its seed.
   bool replica = false;
-  // How the search placed this force (its child sweep's force entry): by interpolation
-  // (placement interpolate), and in the round whose "above" closes the bracket (final_round).
-  bool interpolated = false;
-  bool final_round = false;
-  // An extension of an unsettled bracket end (fc_search.extend_unsettled): the same scene run
-  // to a longer max_time.
-  bool extension = false;
   double max_time = Scene{}.max_time;  // the scene's production-time cap
 };
 
@@ -98,9 +92,9 @@ struct ComputedSteps {
 ComputedSteps computed_steps(const std::vector<JobPoint>& points);
 // The finished points of one series that do not answer at their force (and seed), because
 // another run there does: a full-rule run's answer comes before a classified one's, and of
-// several full-rule runs (an unsettled run and its extension, fc_search.extend_unsettled: the
+// several full-rule runs (an unsettled run and its extension, a stored bisection search's: the
 // same trajectory run on) the one with the longest max_time, then the longest production time.
-// Replicas (fc_search.replicas) are left out of the ranking; callers skip them anyway.
+// Replicas (JobPoint::replica) are left out of the ranking.
 std::set<const JobPoint*> superseded_points(const std::vector<const JobPoint*>& series);
 
 // The forces (f_low, f_high) of a grid's bracket that rest on an unsettled run (stopped by
