@@ -23,12 +23,20 @@ std::vector<ja::SampleRun> band(std::mt19937_64& rng, int n, double w) {
   std::uniform_real_distribution<double> ln_f(std::log(k_f50 / 2), std::log(k_f50 * 2));
   for (int k = 0; k < n; ++k) {
     const double f = std::exp(ln_f(rng));
-    runs.push_back({f, static_cast<std::uint64_t>(k + 1), flows(rng, f, k_f50, w)});
+    runs.emplace_back(f, static_cast<std::uint64_t>(k + 1), flows(rng, f, k_f50, w));
   }
   return runs;
 }
 
 }  // namespace
+
+// Eq:fc, f_c = 2 mu_s Pi/(rho_s phi0 H) with rho_s = 4/pi: the prior's centre.
+TEST(F50Estimate, TheContinuumEstimateIsEqFc) {
+  EXPECT_NEAR(ja::continuum_fc(0.1, 0.0127, 0.85, 50.0), 2.0 * 0.1 * 0.0127 / (4.0 / M_PI * 0.85 * 50.0), 1e-18);
+  EXPECT_DOUBLE_EQ(ja::continuum_fc(0.2, 0.0127, 0.85, 50.0), 2.0 * ja::continuum_fc(0.1, 0.0127, 0.85, 50.0));
+  EXPECT_THROW(ja::continuum_fc(0.1, 0.0127, 0.85, 0.0), std::invalid_argument);
+  EXPECT_THROW(ja::continuum_fc(0.1, 0.0127, 0.0, 50.0), std::invalid_argument);
+}
 
 TEST(F50Estimate, RecoversTheBandFromManyRuns) {
   std::mt19937_64 rng(7);
@@ -192,7 +200,7 @@ TEST(F50Estimate, SteadyQOnlyAboveTheThresholdIsLeftOut) {
   EXPECT_EQ(e.ci_low, sides.ci_low);
   EXPECT_EQ(e.ci_high, sides.ci_high);
   // One run that flowed steadily below Q_th turns the window on.
-  runs.push_back({0.9 * k_f50, 999, false, 0.7});
+  runs.emplace_back(0.9 * k_f50, 999, false, 0.7);
   EXPECT_GT(ja::estimate_f50(runs, prior).steady_Q_runs, 1);
 }
 
