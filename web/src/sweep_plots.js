@@ -173,12 +173,11 @@ export function fluxCollapseFigure(id, collapse, query, colourOf) {
 // The f_c bracket of each (phi0, H) after each of its finished forced jobs, in job order:
 // f_high = the smallest f with Q > Q_th so far, f_low = the largest f below it with Q <= Q_th
 // (the /fc rule applied to the first n jobs). Drawn as the bracket's geometric centre with the
-// bracket as error bar; a one-sided bracket shows its known end. Replicas of a converged
-// search's ends (fc_search.replicas; `isReplica`) are not points of the bracket, as in /fc.
-export function bracketHistory(jobs, isReplica = () => false) {
+// bracket as error bar; a one-sided bracket shows its known end.
+export function bracketHistory(jobs) {
   const bySeries = new Map();
   for (const j of [...jobs].sort((a, b) => a.job_id - b.job_id)) {
-    if (!(j.f > 0) || j.state !== 'done' || j.Q === null || j.status === 'unstable' || isReplica(j)) continue;
+    if (!(j.f > 0) || j.state !== 'done' || j.Q === null || j.status === 'unstable') continue;
     const key = pairKey(j.phi0, j.H);
     if (!bySeries.has(key)) bySeries.set(key, { phi0: j.phi0, H: j.H, seen: [], steps: [] });
     const s = bySeries.get(key);
@@ -193,20 +192,8 @@ export function bracketHistory(jobs, isReplica = () => false) {
   return [...bySeries.values()];
 }
 
-// A job that replicates an end of a converged search bracket: f within 1e-12 of f_low or f_high
-// of its (phi0, H) but not equal (replicas sit 1..8 units in the last place away, ~2e-15
-// relative; no bisection force comes that close to an end).
-export function replicaTest(search) {
-  const ends = [];
-  for (const s of search?.series ?? []) {
-    if (!s.replicas && !(s.replicating?.length)) continue;
-    for (const end of [s.f_low, s.f_high]) if (end > 0) ends.push({ phi0: s.phi0, H: s.H, f: end });
-  }
-  return (j) => ends.some((e) => e.phi0 === j.phi0 && e.H === j.H && j.f !== e.f && Math.abs(j.f / e.f - 1) <= 1e-12);
-}
-
-export function bracketFigure(id, jobs, colourOf, isReplica = () => false) {
-  const series = bracketHistory(jobs, isReplica).map((s) => ({
+export function bracketFigure(id, jobs, colourOf) {
+  const series = bracketHistory(jobs).map((s) => ({
     label: pairLabel(s.phi0, s.H),
     style: 'linepoints',
     colourIndex: colourOf(s.phi0, s.H),
