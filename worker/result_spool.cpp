@@ -3,12 +3,10 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 
-#include "jamflow/checkpoint.hpp"
+#include "jamflow/common/file_io.hpp"
 #include "log_line.hpp"
 
 namespace jamflow::worker {
@@ -24,7 +22,7 @@ SpooledResult ResultSpool::keep(const JobLease& lease, const std::string& result
   const std::string text = entry.dump();
   const std::string path =
       (std::filesystem::path(m_dir) / (std::to_string(lease.job_id) + "-" + lease.token + ".json")).string();
-  write_file_atomically(path, std::vector<unsigned char>(text.begin(), text.end()));
+  common::write_file_atomically(path, text);
   return {lease, result_json, path};
 }
 
@@ -33,10 +31,7 @@ std::vector<SpooledResult> ResultSpool::pending() const {
   for (const auto& file : std::filesystem::directory_iterator(m_dir)) {
     if (file.path().extension() != ".json") continue;  // skips write_file_atomically's temporaries
     try {
-      std::ifstream in(file.path());
-      std::stringstream text;
-      text << in.rdbuf();
-      const nlohmann::json entry = nlohmann::json::parse(text.str());
+      const nlohmann::json entry = nlohmann::json::parse(common::read_file(file.path().string()));
       SpooledResult result;
       result.lease.job_id = entry.at("job_id").get<std::int64_t>();
       result.lease.token = entry.at("token").get<std::string>();

@@ -4,13 +4,13 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
 
 #include "jamflow/checkpoint.hpp"
+#include "jamflow/common/file_io.hpp"
 #include "jamflow/export.hpp"
 #include "jamflow/simulation.hpp"
 #include "output_target.hpp"
@@ -20,24 +20,12 @@
 
 namespace jamflow::worker {
 
-std::string read_text_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot read '" + path + "'");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
 namespace {
-
-void write_text_atomically(const std::string& path, const std::string& text) {
-  write_file_atomically(path, std::vector<unsigned char>(text.begin(), text.end()));
-}
 
 // Loads and validates the scene, printing the refusal; nullopt on an invalid scene.
 std::optional<Scene> load_scene(const std::string& path) {
   try {
-    return parse_scene_text(read_text_file(path));
+    return parse_scene_text(common::read_file(path));
   } catch (const SceneError& error) {
     std::fprintf(stderr, "error: invalid scene%s%s: %s\n", error.field().empty() ? "" : ", field ",
                  error.field().c_str(), error.what());
@@ -45,6 +33,15 @@ std::optional<Scene> load_scene(const std::string& path) {
     std::fprintf(stderr, "error: %s\n", error.what());
   }
   return std::nullopt;
+}
+
+// The checkpoint file's bytes; an unreadable one is refused like a damaged one (CheckpointError).
+std::vector<unsigned char> read_checkpoint_file(const std::string& path) {
+  try {
+    return common::read_file_bytes(path);
+  } catch (const common::FileError& error) {
+    throw CheckpointError(error.what());
+  }
 }
 
 }  // namespace
@@ -69,7 +66,7 @@ int run_scene_command(const RunOptions& options) {
   std::optional<Simulation> simulation;
   if (!options.checkpoint_path.empty() && std::filesystem::exists(options.checkpoint_path)) {
     try {
-      simulation.emplace(Simulation::restore(*scene, read_file_bytes(options.checkpoint_path)));
+      simulation.emplace(Simulation::restore(*scene, read_checkpoint_file(options.checkpoint_path)));
       std::fprintf(stderr, "resumed from checkpoint '%s' at step %lld\n", options.checkpoint_path.c_str(),
                    static_cast<long long>(simulation->progress().steps));
     } catch (const CheckpointError& error) {
@@ -85,7 +82,7 @@ int run_scene_command(const RunOptions& options) {
   auto last_checkpoint = std::chrono::steady_clock::now();
   auto save_checkpoint = [&]() {
     if (options.checkpoint_path.empty()) return;
-    write_file_atomically(options.checkpoint_path, simulation->checkpoint());
+    common::write_file_atomically(options.checkpoint_path, simulation->checkpoint());
     last_checkpoint = std::chrono::steady_clock::now();
   };
   try {
@@ -109,12 +106,12 @@ int run_scene_command(const RunOptions& options) {
     if (options.out_path.empty()) {
       std::fwrite(text.data(), 1, text.size(), stdout);
     } else {
-      write_text_atomically(out_target->path, text);
+      common::write_file_atomically(out_target->path, text);
     }
     if (!options.snapshot_path.empty()) {
       std::ostringstream xyz;
       write_extended_xyz(simulation->state(), xyz, result.value("sim_time", 0.0));
-      write_text_atomically(snapshot_target->path, xyz.str());
+      common::write_file_atomically(snapshot_target->path, xyz.str());
     }
     if (result.at("status") == "unstable") {
       std::fprintf(stderr, "unstable: %s\n", result.value("reason", std::string()).c_str());
@@ -138,7 +135,7 @@ int export_command(const ExportOptions& options) {
   try {
     std::optional<Simulation> simulation;
     if (!options.checkpoint_path.empty()) {
-      simulation.emplace(Simulation::restore(*scene, read_file_bytes(options.checkpoint_path)));
+      simulation.emplace(Simulation::restore(*scene, read_checkpoint_file(options.checkpoint_path)));
     } else {
       simulation.emplace(*scene);
       if (options.stage != "placed") {
@@ -150,12 +147,12 @@ int export_command(const ExportOptions& options) {
     if (!options.xyz_path.empty()) {
       std::ostringstream xyz;
       write_extended_xyz(simulation->state(), xyz, simulation->progress().phase_time);
-      write_text_atomically(options.xyz_path, xyz.str());
+      common::write_file_atomically(options.xyz_path, xyz.str());
     }
     if (!options.lammps_data_path.empty()) {
       std::ostringstream data;
       write_lammps_data(simulation->state(), data);
-      write_text_atomically(options.lammps_data_path, data.str());
+      common::write_file_atomically(options.lammps_data_path, data.str());
     }
     return k_exit_ok;
   } catch (const CheckpointError& error) {

@@ -23,7 +23,4 @@ struct ExportOptions {
 };
 int export_command(const ExportOptions& options);
 
-// Reads a whole file; throws std::runtime_error naming it.
-std::string read_text_file(const std::string& path);
-
 }  // namespace jamflow::worker

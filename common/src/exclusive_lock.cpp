@@ -26,15 +26,13 @@ std::string holder_of(int fd) {
 }  // namespace
 
 ExclusiveLock::ExclusiveLock(const std::string& lock_path, const std::string& what, const std::string& remedy) {
-  m_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0600);
-  if (m_fd < 0) {
+  m_fd = FileDescriptor(::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0600));
+  if (!m_fd.valid()) {
     throw std::runtime_error("cannot open the lock file " + lock_path + " for " + what + ": " + std::strerror(errno));
   }
-  if (::flock(m_fd, LOCK_EX | LOCK_NB) != 0) {
+  if (::flock(m_fd.get(), LOCK_EX | LOCK_NB) != 0) {
     const int error = errno;
-    const std::string holder = holder_of(m_fd);
-    ::close(m_fd);
-    m_fd = -1;
+    const std::string holder = holder_of(m_fd.get());
     if (error == EWOULDBLOCK) {
       throw std::runtime_error(what + " is locked by " + holder + " (lock file " + lock_path + "): " + remedy);
     }
@@ -43,13 +41,9 @@ ExclusiveLock::ExclusiveLock(const std::string& lock_path, const std::string& wh
   // The holder's pid for a refused neighbour's message; when this write fails the lock holds
   // all the same and that message says "an unknown process".
   const std::string pid = std::to_string(::getpid()) + "\n";
-  const bool written =
-      ::ftruncate(m_fd, 0) == 0 && ::pwrite(m_fd, pid.data(), pid.size(), 0) == static_cast<ssize_t>(pid.size());
+  const bool written = ::ftruncate(m_fd.get(), 0) == 0 &&
+                       ::pwrite(m_fd.get(), pid.data(), pid.size(), 0) == static_cast<ssize_t>(pid.size());
   (void)written;
-}
-
-ExclusiveLock::~ExclusiveLock() {
-  if (m_fd >= 0) ::close(m_fd);  // closing the last descriptor drops the flock
 }
 
 }  // namespace jamflow::common

@@ -1,6 +1,7 @@
 // Reading a token file without blocking on odd files, and judging its permissions.
 #include "jamflow/common/token_file.hpp"
 #include "jamflow/common/file_identity.hpp"
+#include "jamflow/common/file_io.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -11,25 +12,6 @@
 #include <cstring>
 
 namespace jamflow::common {
-
-namespace {
-
-// Owns a file descriptor.
-class FileDescriptor {
- public:
-  explicit FileDescriptor(int fd) : m_fd(fd) {}
-  ~FileDescriptor() {
-    if (m_fd >= 0) ::close(m_fd);
-  }
-  FileDescriptor(const FileDescriptor&) = delete;
-  FileDescriptor& operator=(const FileDescriptor&) = delete;
-  int get() const { return m_fd; }
-
- private:
-  int m_fd;
-};
-
-}  // namespace
 
 TokenFile read_token_file(const std::string& path) {
   const std::string where = "the token file '" + path + "'";

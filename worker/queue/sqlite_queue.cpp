@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <utility>
 
-#include "jamflow/checkpoint.hpp"
+#include "jamflow/common/file_io.hpp"
 #include "jamflow/store/job_store.hpp"
 
 namespace jamflow::worker {
@@ -43,7 +43,7 @@ std::optional<Bytes> read_if_present(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) return std::nullopt;
   try {
-    return read_file_bytes(path);
+    return common::read_file_bytes(path);
   } catch (const std::exception&) {  // removed between the check and the read, or unreadable
     return std::nullopt;
   }
@@ -99,7 +99,7 @@ class SqliteQueue final : public JobQueue {
     return read_if_present(checkpoint_path(lease));
   }
   void store_checkpoint(const JobLease& lease, const Bytes& bytes) override {
-    write_file_atomically(checkpoint_path(lease), bytes);
+    common::write_file_atomically(checkpoint_path(lease), bytes);
   }
   void drop_checkpoint(const JobLease& lease) override {
     std::error_code ignored;
@@ -120,7 +120,7 @@ class SqliteQueue final : public JobQueue {
   void store_prepared(const JobLease& lease, std::int64_t worker_id, const Bytes& bytes,
                       std::int64_t preparation_particle_steps) override {
     const std::string path = prepared_path(lease);
-    write_file_atomically(path, bytes);
+    common::write_file_atomically(path, bytes);
     retryable([&] { m_store.finish_preparation(lease.family_hash, worker_id, path, preparation_particle_steps); });
   }
   void abandon_preparation(const JobLease& lease, std::int64_t worker_id) override {

@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "guarded_listener.hpp"
-#include "jamflow/checkpoint.hpp"
+#include "jamflow/common/file_io.hpp"
 #include "jamflow/hash.hpp"
 #include "jamflow/http/request_error.hpp"
 #include "jamflow/http/server.hpp"
@@ -379,8 +379,7 @@ class LeaseRoutes {
 
   static void send_file(httplib::Response& res, const std::string& path) {
     if (!std::filesystem::exists(path)) throw RequestError(404, std::nullopt, "no such state on the server");
-    const std::vector<unsigned char> bytes = read_file_bytes(path);
-    std::string body(bytes.begin(), bytes.end());
+    std::string body = common::read_file(path);
     res.status = 200;
     res.set_header(k_content_hash_header, content_hash(body));
     res.set_content(std::move(body), "application/octet-stream");

@@ -23,54 +23,42 @@ namespace {
 
 constexpr const char* k_content_hash_header = "X-Content-Hash";
 
-std::string folder_of(const std::string& path) {
-  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-  return parent.empty() ? std::string(".") : parent.string();
-}
-
 }  // namespace
 
 void throw_storage_fault(int error, const std::string& what, const std::string& path) {
   const bool full = error == ENOSPC || error == EDQUOT || error == EFBIG;
   throw RequestError(full ? 507 : 503, std::nullopt,
-                     what + " " + path + ": " + std::strerror(error) + "; the server's data folder " + folder_of(path) +
+                     what + " " + path + ": " + std::strerror(error) + "; the server's data folder " +
+                         common::folder_of(path) +
                          (full ? " is full: free space there and retry"
                                : " cannot take states now (read-only, no permission, or gone): fix it and retry"));
 }
 
 ReceivedState::ReceivedState(std::string target) : m_target(std::move(target)) {
   std::string name = m_target + ".upload.XXXXXX";
-  m_fd = ::mkostemp(name.data(), O_CLOEXEC);
-  if (m_fd < 0) throw_storage_fault(errno, "cannot create a temporary file beside", m_target);
+  m_fd = common::FileDescriptor(::mkostemp(name.data(), O_CLOEXEC));
+  if (!m_fd.valid()) throw_storage_fault(errno, "cannot create a temporary file beside", m_target);
   m_temporary = std::move(name);
 }
 
 ReceivedState::ReceivedState(ReceivedState&& other) noexcept
-    : m_target(std::move(other.m_target)), m_temporary(std::move(other.m_temporary)),
-      m_fd(std::exchange(other.m_fd, -1)), m_installed(std::exchange(other.m_installed, true)), m_bytes(other.m_bytes),
+    : m_target(std::move(other.m_target)), m_temporary(std::move(other.m_temporary)), m_fd(std::move(other.m_fd)),
+      m_installed(std::exchange(other.m_installed, true)), m_bytes(other.m_bytes),
       m_content_hash(std::move(other.m_content_hash)) {}
 
 ReceivedState::~ReceivedState() {
-  if (m_fd >= 0) ::close(m_fd);
+  m_fd.close();  // before the unlink
   if (!m_installed && !m_temporary.empty()) ::unlink(m_temporary.c_str());
 }
 
-bool ReceivedState::append(const char* data, std::size_t size) {
-  while (size > 0) {
-    const ssize_t n = ::write(m_fd, data, size);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return false;
-    data += n;
-    size -= static_cast<std::size_t>(n);
-  }
-  return true;
+int ReceivedState::append(const char* data, std::size_t size) {
+  return common::write_all(m_fd.get(), std::string_view(data, size));
 }
 
 void ReceivedState::finish(std::size_t bytes, std::string content_hash) {
   // On disk before it is renamed into place: a crash leaves the old state or the whole new one.
-  if (::fsync(m_fd) != 0) throw_storage_fault(errno, "cannot fsync", m_temporary);
-  const int fd = std::exchange(m_fd, -1);
-  if (::close(fd) != 0) throw_storage_fault(errno, "cannot close", m_temporary);
+  if (::fsync(m_fd.get()) != 0) throw_storage_fault(errno, "cannot fsync", m_temporary);
+  if (const int error = m_fd.close(); error != 0) throw_storage_fault(error, "cannot close", m_temporary);
   m_bytes = bytes;
   m_content_hash = std::move(content_hash);
 }
@@ -78,11 +66,7 @@ void ReceivedState::finish(std::size_t bytes, std::string content_hash) {
 void ReceivedState::install() {
   if (::rename(m_temporary.c_str(), m_target.c_str()) != 0) throw_storage_fault(errno, "cannot rename onto", m_target);
   m_installed = true;
-  const int folder = ::open(folder_of(m_target).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (folder >= 0) {
-    ::fsync(folder);  // the rename itself on disk; best effort
-    ::close(folder);
-  }
+  common::sync_folder_of(m_target);  // the rename itself on disk; best effort
 }
 
 ReceivedState receive_state(const httplib::Request& req, const httplib::ContentReader& reader,
@@ -113,11 +97,8 @@ ReceivedState receive_state(const httplib::Request& req, const httplib::ContentR
       return false;
     }
     hash.update(data, size);
-    if (!state.append(data, size)) {
-      write_error = errno;
-      return false;
-    }
-    return true;
+    write_error = state.append(data, size);
+    return write_error == 0;
   });
   if (too_big) throw RequestError(413, std::nullopt, cap + "; the body passed that and was cut off");
   if (write_error != 0) throw_storage_fault(write_error, "cannot write", state.m_temporary);

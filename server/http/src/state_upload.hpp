@@ -10,6 +10,8 @@
 #include <cstddef>
 #include <string>
 
+#include "jamflow/common/file_io.hpp"
+
 namespace jamflow::http {
 
 // A received state not yet in place. Its temporary file is removed by the destructor unless
@@ -32,12 +34,12 @@ class ReceivedState {
   friend ReceivedState receive_state(const httplib::Request&, const httplib::ContentReader&, const std::string&,
                                      std::size_t);
   explicit ReceivedState(std::string target);
-  bool append(const char* data, std::size_t size);  // false with errno set when the write failed
+  int append(const char* data, std::size_t size);  // 0, or the errno of the failed write
   void finish(std::size_t bytes, std::string content_hash);
 
   std::string m_target;
   std::string m_temporary;
-  int m_fd = -1;
+  common::FileDescriptor m_fd;
   bool m_installed = false;
   std::size_t m_bytes = 0;
   std::string m_content_hash;

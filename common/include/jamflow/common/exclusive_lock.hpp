@@ -5,6 +5,8 @@
 
 #include <string>
 
+#include "jamflow/common/file_io.hpp"
+
 namespace jamflow::common {
 
 class ExclusiveLock {
@@ -12,12 +14,11 @@ class ExclusiveLock {
   // Takes the lock on `lock_path` (created 0600 if missing) or throws std::runtime_error naming
   // the holder's pid as written in the file: "<what> is locked by pid N (lock file P): <remedy>".
   ExclusiveLock(const std::string& lock_path, const std::string& what, const std::string& remedy);
-  ~ExclusiveLock();
   ExclusiveLock(const ExclusiveLock&) = delete;
   ExclusiveLock& operator=(const ExclusiveLock&) = delete;
 
  private:
-  int m_fd = -1;
+  FileDescriptor m_fd;  // closing the last descriptor drops the flock
 };
 
 }  // namespace jamflow::common
