@@ -5,6 +5,7 @@ add_library(jamflow_sweep STATIC
   src/sweep_request.cpp
   src/job_points.cpp
   src/pressure_source.cpp
+  src/continuum_inputs.cpp
 )
 target_include_directories(jamflow_sweep PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(jamflow_sweep

@@ -84,12 +84,12 @@ void install_analysis_routes(RouteTable& routes, ApiContext& context) {
                answer["with"] = std::move(with);
                write_json(res, 200, answer);
              }));
-  routes.get(R"(/v1/sweeps/([^/]+)/continuum)",
-             guarded([&context](const httplib::Request& req, httplib::Response& res) {
-               const auto group = context.group_or_404(req.matches[1]);
-               write_json(res, 200,
-                          continuum_sweep_json(group.root.id, group_jobs(context.store, group), continuum_query(req)));
-             }));
+  routes.get(
+      R"(/v1/sweeps/([^/]+)/continuum)", guarded([&context](const httplib::Request& req, httplib::Response& res) {
+        const auto group = context.group_or_404(req.matches[1]);
+        write_json(res, 200,
+                   continuum_sweep_json(group.root.id, sweep::group_jobs(context.store, group), continuum_query(req)));
+      }));
   routes.post("/v1/continuum",
               [&context](const httplib::Request&, httplib::Response& res, const httplib::ContentReader& reader) {
                 try {
