@@ -147,7 +147,7 @@ class HttpQueue final : public JobQueue {
   }
   void drop_checkpoint(const JobLease& lease) override {
     const std::string route = checkpoint_route(lease);
-    const httplib::Result result = request([&](httplib::Client& c) { return c.Delete(route.c_str(), headers()); });
+    const httplib::Result result = request([&](httplib::Client& c) { return c.Delete(route, headers()); });
     if (!result) throw unavailable("DELETE checkpoint", result);
     if (result->status >= 500) throw QueueUnavailable("the server answered " + std::to_string(result->status));
   }
@@ -213,7 +213,7 @@ class HttpQueue final : public JobQueue {
   }
   json post(const std::string& route, const json& body) const {
     const httplib::Result result =
-        request([&](httplib::Client& c) { return c.Post(route.c_str(), headers(), body.dump(), "application/json"); });
+        request([&](httplib::Client& c) { return c.Post(route, headers(), body.dump(), "application/json"); });
     checked(result, "POST " + route);
     if (result->status == 409) throw std::runtime_error("POST " + route + ": " + error_text(result));
     return parse(result);
@@ -222,7 +222,7 @@ class HttpQueue final : public JobQueue {
   std::optional<json> fenced(const JobLease& lease, const char* verb, const json& body) const {
     const std::string route = "/v1/leases/" + std::to_string(lease.job_id) + "/" + verb;
     const httplib::Result result =
-        request([&](httplib::Client& c) { return c.Post(route.c_str(), headers(), body.dump(), "application/json"); });
+        request([&](httplib::Client& c) { return c.Post(route, headers(), body.dump(), "application/json"); });
     checked(result, "POST " + route);
     if (result->status == 409) return std::nullopt;
     return parse(result);
@@ -236,7 +236,7 @@ class HttpQueue final : public JobQueue {
   // The state at `route`; nullopt when the server has none (404). A body whose content hash
   // differs from the header is damaged in transit: QueueUnavailable (fetched again later).
   std::optional<Bytes> download(const std::string& route) const {
-    const httplib::Result result = request([&](httplib::Client& c) { return c.Get(route.c_str(), headers()); });
+    const httplib::Result result = request([&](httplib::Client& c) { return c.Get(route, headers()); });
     if (result && result->status == 404) return std::nullopt;
     checked(result, "GET " + route);
     if (result->status == 409) throw std::runtime_error("GET " + route + ": " + error_text(result));
@@ -253,7 +253,7 @@ class HttpQueue final : public JobQueue {
     httplib::Headers h = headers();
     h.emplace(k_content_hash_header, hash128_hex(body));
     httplib::Result result =
-        request([&](httplib::Client& c) { return c.Put(route.c_str(), h, body, "application/octet-stream"); });
+        request([&](httplib::Client& c) { return c.Put(route, h, body, "application/octet-stream"); });
     checked(result, "PUT " + route);
     return result;
   }

@@ -113,8 +113,8 @@ std::int64_t parse_id(const std::string& text, const std::string& field) {
 }
 
 bool query_flag(const httplib::Request& req, const std::string& key) {
-  if (!req.has_param(key.c_str())) return false;
-  const std::string text = req.get_param_value(key.c_str());
+  if (!req.has_param(key)) return false;
+  const std::string text = req.get_param_value(key);
   if (text == "true" || text == "1") return true;
   if (text == "false" || text == "0") return false;
   throw RequestError(400, key, key + " must be true, false, 1 or 0; got '" + text + "'");

@@ -157,8 +157,9 @@ struct ApiServer::Impl {
       if (verdict == httplib::Server::HandlerResponse::Handled && declares_body) close_connection_after_response();
       return verdict;
     });
-    server.set_exception_handler(
-        [](const httplib::Request&, httplib::Response& res, std::exception_ptr error) { write_error(res, error); });
+    server.set_exception_handler([](const httplib::Request&, httplib::Response& res, const std::exception_ptr& error) {
+      write_error(res, error);
+    });
     // Responses httplib makes itself (a body over the cap with Content-Length, a bad request
     // line) get the same JSON shape.
     server.set_error_handler([this](const httplib::Request&, httplib::Response& res) {

@@ -348,7 +348,7 @@ class GuardedServer::Gate {
   void poll_loop() {
     std::vector<Connection> watched;
     std::vector<pollfd> fds;
-    std::vector<char> chunk(16 * 1024);
+    std::vector<char> chunk(std::size_t{16} * 1024);
     while (!m_stopping.load()) {
       std::vector<Connection> incoming;
       {

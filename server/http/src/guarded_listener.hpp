@@ -39,10 +39,11 @@ struct ListenerLimits {
   int request_threads = 16;
   int reserved_threads = 2;
   int upload_threads = 4;
-  std::size_t min_upload_rate = 256 * 1024;  // bytes per second a state upload is allowed beyond its deadline
-  std::size_t max_header_bytes = 16 * 1024;
-  std::size_t max_buffered_body = 64 * 1024;  // bodies up to this size are read before dispatch
-  std::size_t max_connections = 256;          // open at once; more are answered 503 and closed
+  std::size_t min_upload_rate =
+      std::size_t{256} * 1024;  // bytes per second a state upload is allowed beyond its deadline
+  std::size_t max_header_bytes = std::size_t{16} * 1024;
+  std::size_t max_buffered_body = std::size_t{64} * 1024;  // bodies up to this size are read before dispatch
+  std::size_t max_connections = 256;                       // open at once; more are answered 503 and closed
   int max_requests_per_connection = 100;
   std::function<bool(std::string_view path)> is_reserved_path;
   std::function<bool(std::string_view method, std::string_view path)> is_upload;

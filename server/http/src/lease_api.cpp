@@ -382,7 +382,7 @@ class LeaseRoutes {
     std::string body = common::read_file(path);
     res.status = 200;
     res.set_header(k_content_hash_header, content_hash(body));
-    res.set_content(std::move(body), "application/octet-stream");
+    res.set_content(body, "application/octet-stream");  // httplib 0.11 takes no rvalue
   }
 
   store::JobStore& m_store;

@@ -24,12 +24,12 @@ std::string shortest(double x) {
 
 std::optional<double> query_number(const httplib::Request& req, const std::string& key, double lo, double hi,
                                    LowerEnd lower) {
-  if (!req.has_param(key.c_str())) return std::nullopt;
+  if (!req.has_param(key)) return std::nullopt;
   const std::string range = std::string(lower == LowerEnd::open ? "(" : "[") + shortest(lo) + ", " + shortest(hi) + "]";
-  if (req.get_param_value_count(key.c_str()) > 1) {
+  if (req.get_param_value_count(key) > 1) {
     throw RequestError(400, key, key + " is given more than once; give one decimal number in " + range);
   }
-  const std::string text = req.get_param_value(key.c_str());
+  const std::string text = req.get_param_value(key);
   double x = 0.0;
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), x, std::chars_format::general);
   const bool above_lo = lower == LowerEnd::open ? x > lo : x >= lo;

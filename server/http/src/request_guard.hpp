@@ -8,6 +8,8 @@
 #include <string_view>
 #include <vector>
 
+#include "jamflow/http/server.hpp"  // constant_time_equal
+
 namespace jamflow::http {
 
 struct GuardPolicy {
@@ -52,8 +54,5 @@ std::optional<Refusal> check_request(const GuardedRequest& request, const GuardP
 // True when an Authorization header value is "Bearer <token>": the scheme in any case (RFC 7235),
 // spaces or tabs around the token, the token compared in constant time.
 bool bearer_token_matches(std::string_view header_value, std::string_view token);
-
-// Compares two secrets in time that depends only on their lengths.
-bool constant_time_equal(std::string_view a, std::string_view b);
 
 }  // namespace jamflow::http

@@ -42,7 +42,7 @@ class Checker {
     if (schema.contains("$ref")) {
       const std::string ref = schema["$ref"].get<std::string>();
       if (ref.rfind("#/$defs/", 0) == 0) {
-        const std::optional<SchemaViolation> inner = check(value, m_root.at("$defs").at(ref.substr(8)), field);
+        std::optional<SchemaViolation> inner = check(value, m_root.at("$defs").at(ref.substr(8)), field);
         if (inner) return inner;
       } else if (!value.is_object()) {
         return SchemaViolation{field, field + " must be an object (" + ref + "), got " + shown(value)};
