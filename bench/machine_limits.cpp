@@ -40,38 +40,41 @@ using Vec8 = double __attribute__((vector_size(64)));
 // ports, few enough not to spill): 12 Vec8 in AVX-512 registers, 6 (in 12 halves) with AVX2,
 // 3 (in 12 quarters) with SSE2.
 constexpr long k_rounds = 4096;
+// Rounds of the square-root and division chains, each round far slower than an FMA round.
+constexpr long k_sqrt_rounds = k_rounds / 16;
 
-#define JAMFLOW_LIMIT_KERNELS(SUFFIX, TARGET, k_chains)                                                                \
-  TARGET void triad_##SUFFIX(double* a, const double* b, const double* c, std::size_t n, double s) {                   \
+#define JAMFLOW_LIMIT_KERNELS(SUFFIX, TARGET, CHAINS)                                                                  \
+  __attribute__((target(TARGET))) void triad_##SUFFIX(double* a, const double* b, const double* c, std::size_t n,      \
+                                                      double s) {                                                      \
     for (std::size_t i = 0; i < n; ++i) a[i] = b[i] + s * c[i];                                                        \
   }                                                                                                                    \
-  TARGET double fma_##SUFFIX(double seed) {                                                                            \
-    Vec8 acc[k_chains];                                                                                                \
-    for (int c = 0; c < k_chains; ++c) acc[c] = Vec8{} + seed * (c + 1);                                               \
+  __attribute__((target(TARGET))) double fma_##SUFFIX(double seed) {                                                   \
+    Vec8 acc[(CHAINS)];                                                                                                \
+    for (int c = 0; c < (CHAINS); ++c) acc[c] = Vec8{} + seed * (c + 1);                                               \
     const Vec8 m = Vec8{} + 0.999999, add = Vec8{} + 1e-7;                                                             \
     for (long r = 0; r < k_rounds; ++r) {                                                                              \
-      for (int c = 0; c < k_chains; ++c) acc[c] = acc[c] * m + add;                                                    \
+      for (int c = 0; c < (CHAINS); ++c) acc[c] = acc[c] * m + add;                                                    \
     }                                                                                                                  \
     double total = 0;                                                                                                  \
-    for (int c = 0; c < k_chains; ++c) total += acc[c][0] + acc[c][7];                                                 \
+    for (int c = 0; c < (CHAINS); ++c) total += acc[c][0] + acc[c][7];                                                 \
     return total;                                                                                                      \
   }                                                                                                                    \
-  TARGET double sqrt_div_##SUFFIX(double seed) {                                                                       \
-    Vec8 acc[k_chains];                                                                                                \
-    for (int c = 0; c < k_chains; ++c) acc[c] = Vec8{} + seed * (c + 1);                                               \
-    for (long r = 0; r < k_rounds / 16; ++r) {                                                                         \
-      for (int c = 0; c < k_chains; ++c) {                                                                             \
+  __attribute__((target(TARGET))) double sqrt_div_##SUFFIX(double seed) {                                              \
+    Vec8 acc[(CHAINS)];                                                                                                \
+    for (int c = 0; c < (CHAINS); ++c) acc[c] = Vec8{} + seed * (c + 1);                                               \
+    for (long r = 0; r < k_sqrt_rounds; ++r) {                                                                         \
+      for (int c = 0; c < (CHAINS); ++c) {                                                                             \
         for (int l = 0; l < 8; ++l) acc[c][l] = 1.0 / __builtin_sqrt(acc[c][l] + 1.5);                                 \
       }                                                                                                                \
     }                                                                                                                  \
     double total = 0;                                                                                                  \
-    for (int c = 0; c < k_chains; ++c) total += acc[c][0] + acc[c][7];                                                 \
+    for (int c = 0; c < (CHAINS); ++c) total += acc[c][0] + acc[c][7];                                                 \
     return total;                                                                                                      \
   }
 
-JAMFLOW_LIMIT_KERNELS(generic, , 3)
-JAMFLOW_LIMIT_KERNELS(avx2, __attribute__((target("arch=x86-64-v3"))), 6)
-JAMFLOW_LIMIT_KERNELS(avx512, __attribute__((target("arch=x86-64-v4,prefer-vector-width=512"))), 12)
+JAMFLOW_LIMIT_KERNELS(generic, "arch=x86-64", 3)
+JAMFLOW_LIMIT_KERNELS(avx2, "arch=x86-64-v3", 6)
+JAMFLOW_LIMIT_KERNELS(avx512, "arch=x86-64-v4,prefer-vector-width=512", 12)
 
 }  // namespace
 
@@ -106,7 +109,7 @@ int main(int argc, char** argv) {
   // each on the same ports); without FMA (generic) the chain is a multiply and an add.
   const int chains = wide ? 12 : avx2 ? 6 : 3;
   const double fma_ops = static_cast<double>(k_rounds) * chains * 8 * (wide || avx2 ? 1 : 2);
-  const double sqrt_ops = static_cast<double>(k_rounds / 16) * chains * 8;  // lane sqrt + division pairs
+  const double sqrt_ops = static_cast<double>(k_sqrt_rounds) * chains * 8;  // lane sqrt + division pairs
   std::printf("{\"kernel_path\": \"%s\", \"triad_bytes\": %zu, \"triad_bytes_per_s\": %.4g, "
               "\"lane_ops_per_s\": %.4g, \"sqrt_div_per_s\": %.4g}\n",
               jamflow::kernel_path_name(path), 3 * n * sizeof(double), 3.0 * n * sizeof(double) / triad_seconds,

@@ -18,6 +18,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <mutex>
 #include <random>
@@ -127,6 +128,7 @@ RoundFigures run_round(const Load& load, const Mode& mode) {
   std::atomic<bool> draining{true};
   const auto start = Clock::now();
   std::vector<std::thread> readers;
+  readers.reserve(static_cast<std::size_t>(load.readers));
   for (int r = 0; r < load.readers; ++r) {
     readers.emplace_back([&] {
       while (draining) {
@@ -144,6 +146,7 @@ RoundFigures run_round(const Load& load, const Mode& mode) {
     });
   }
   std::vector<std::thread> threads;
+  threads.reserve(static_cast<std::size_t>(load.workers));
   for (int w = 0; w < load.workers; ++w) {
     threads.emplace_back([&, w] {
       std::mt19937_64 random(static_cast<unsigned>(w) * 7919U + 1U);
@@ -278,7 +281,10 @@ double load_average() {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+
+// The bench itself; main() turns an escaped error into a message and exit status 1.
+int run(int argc, char** argv) {
   CLI::App app{"lease_load: simulated workers against the lease API over loopback"};
   Load load;
   int rounds = 2, read_connections = 16;
@@ -360,4 +366,17 @@ int main(int argc, char** argv) {
     }
   }
   return wrong == 0 ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "lease_load: %s\n", error.what());
+  } catch (...) {
+    std::fprintf(stderr, "lease_load: an unknown error\n");
+  }
+  return 1;
 }

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -56,6 +57,7 @@ std::string scene_text(double phi0, double H, int L, double f, double stop_time,
 void measure_queue(const std::string& db_path, int jobs, int heartbeats_per_job) {
   JobStore store = JobStore::open(db_path);
   std::vector<std::string> scenes;
+  scenes.reserve(static_cast<std::size_t>(jobs));
   for (int i = 0; i < jobs; ++i) scenes.push_back(scene_text(0.8, 6, 6, 0.0005 * (i + 1), 20, 5.0));
   auto start = Clock::now();
   store.submit_sweep({"bench", "{}", 0, 3, scenes});
@@ -157,7 +159,7 @@ void measure_shared_preparation(double phi0, double H, int L, double stop_time) 
   std::printf("  1 preparation + 10 from prepared: %lld particle-steps (10 productions took %.2f s)\n",
               static_cast<long long>(shared_total), production_s);
   std::printf("  saved: (10 - 1) x %lld = %lld particle-steps, %.1f %% of the from-scratch sweep\n",
-              static_cast<long long>(preparation), static_cast<long long>(9 * preparation),
+              static_cast<long long>(preparation), 9 * static_cast<long long>(preparation),
               100.0 * static_cast<double>(9 * preparation) / static_cast<double>(from_scratch_total));
   std::printf("  from-prepared result identical to from-scratch (f = %g: Q, pressure, particle-steps): %s\n", forces[0],
               identical ? "yes" : "NO");
@@ -167,7 +169,10 @@ void measure_shared_preparation(double phi0, double H, int L, double stop_time) 
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+
+// The bench itself; main() turns an escaped error into a message and exit status 1.
+int run(int argc, char** argv) {
   CLI::App app{"queue_overhead: the job queue's cost per job, and what shared preparation saves"};
   std::string db_dir = std::filesystem::temp_directory_path().string();
   int jobs = 200, heartbeats = 4;
@@ -187,4 +192,17 @@ int main(int argc, char** argv) {
   for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(db_path + suffix);
   measure_shared_preparation(phi0, H, L, stop_time);
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "queue_overhead: %s\n", error.what());
+  } catch (...) {
+    std::fprintf(stderr, "queue_overhead: an unknown error\n");
+  }
+  return 1;
 }

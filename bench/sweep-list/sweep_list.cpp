@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <sstream>
 #include <string>
@@ -132,7 +133,10 @@ Row measure(int searches, int series, int repeats) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+
+// The bench itself; main() turns an escaped error into a message and exit status 1.
+int run(int argc, char** argv) {
   std::vector<int> sizes{100, 1000, 10000};
   int series = 10, repeats = 5;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -163,4 +167,17 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "sweep_list: %s\n", error.what());
+  } catch (...) {
+    std::fprintf(stderr, "sweep_list: an unknown error\n");
+  }
+  return 1;
 }

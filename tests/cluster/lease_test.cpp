@@ -144,20 +144,19 @@ TEST_F(LeaseTest, EveryWriteIsFencedOnTheLeaseTokenAndStatesCarryAContentHash) {
   // A checkpoint: refused when its content hash does not match, stored and returned when it does.
   const std::string bytes = "checkpoint bytes \x01\x02\x03";
   httplib::Headers damaged = {{"X-Content-Hash", hash128_hex("other bytes")}};
-  auto rejected = http.Put(("/v1/leases/" + job + "/checkpoint?token=" + token).c_str(), damaged, bytes,
-                           "application/octet-stream");
+  auto rejected =
+      http.Put("/v1/leases/" + job + "/checkpoint?token=" + token, damaged, bytes, "application/octet-stream");
   ASSERT_TRUE(rejected);
   EXPECT_EQ(rejected->status, 422) << rejected->body;
   httplib::Headers good = {{"X-Content-Hash", hash128_hex(bytes)}};
-  auto stored =
-      http.Put(("/v1/leases/" + job + "/checkpoint?token=" + token).c_str(), good, bytes, "application/octet-stream");
+  auto stored = http.Put("/v1/leases/" + job + "/checkpoint?token=" + token, good, bytes, "application/octet-stream");
   ASSERT_TRUE(stored);
   EXPECT_EQ(stored->status, 200) << stored->body;
-  auto fetched = http.Get(("/v1/leases/" + job + "/checkpoint?token=" + token).c_str());
+  auto fetched = http.Get("/v1/leases/" + job + "/checkpoint?token=" + token);
   ASSERT_TRUE(fetched);
   EXPECT_EQ(fetched->body, bytes);
   EXPECT_EQ(fetched->get_header_value("X-Content-Hash"), hash128_hex(bytes));
-  auto stranger = http.Get(("/v1/leases/" + job + "/checkpoint?token=nope").c_str());
+  auto stranger = http.Get("/v1/leases/" + job + "/checkpoint?token=nope");
   ASSERT_TRUE(stranger);
   EXPECT_EQ(stranger->status, 409) << "a state is served only to the lease holder";
 

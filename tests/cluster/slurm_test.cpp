@@ -5,7 +5,9 @@
 // does not fails. Every slurm and munge command is bounded by `timeout`, so nothing here hangs.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -318,8 +320,15 @@ TEST(SlurmScript, AControlCharacterInAnyValueIsRefusedNamingTheOption) {
 }  // namespace jamflow
 
 int main(int argc, char** argv) {
-  ::testing::InitGoogleTest(&argc, argv);
-  jamflow::g_slurm = new jamflow::LocalSlurm;
-  ::testing::AddGlobalTestEnvironment(jamflow::g_slurm);  // gtest owns it
-  return RUN_ALL_TESTS();
+  try {
+    ::testing::InitGoogleTest(&argc, argv);
+    jamflow::g_slurm = new jamflow::LocalSlurm;
+    ::testing::AddGlobalTestEnvironment(jamflow::g_slurm);  // gtest owns it
+    return RUN_ALL_TESTS();
+  } catch (const std::exception& error) {  // the local Slurm could not be set up
+    std::fprintf(stderr, "slurm_test: %s\n", error.what());
+  } catch (...) {
+    std::fprintf(stderr, "slurm_test: an unknown error\n");
+  }
+  return 1;
 }

@@ -92,13 +92,13 @@ class ContinuumApi : public ::testing::Test {
   void TearDown() override { m_instance.reset(); }
   httplib::Client client() const { return m_instance->client(60); }
   std::pair<int, json> post(const std::string& path, const std::string& body) {
-    auto res = client().Post(path.c_str(), body, "application/json");
+    auto res = client().Post(path, body, "application/json");
     EXPECT_TRUE(res);
     if (!res) return {0, json()};
     return {res->status, json::parse(res->body)};
   }
   std::pair<int, json> get(const std::string& path) {
-    auto res = client().Get(path.c_str());
+    auto res = client().Get(path);
     EXPECT_TRUE(res);
     if (!res) return {0, json()};
     return {res->status, json::parse(res->body)};
@@ -174,7 +174,7 @@ TEST_F(ContinuumApi, ModelBelowFcIsJammed) {
 }
 
 TEST_F(ContinuumApi, ModelRefusesBadInputNamingTheField) {
-  auto expect = [&](json body, int code, const std::string& field, const std::string& start) {
+  auto expect = [&](const json& body, int code, const std::string& field, const std::string& start) {
     const auto [status, answer] = post("/v1/continuum", body.dump());
     EXPECT_EQ(status, code) << answer.dump();
     EXPECT_EQ(answer.at("field"), field) << answer.dump();

@@ -62,8 +62,8 @@ class Security : public ::testing::Test {
     std::vector<std::string> out{"--db", (m_dir / (name + ".db")).string(), "--data",
                                  (m_dir / (name + "-data")).string()};
     if (std::find(more.begin(), more.end(), "--port") == more.end()) {
-      out.push_back("--port");
-      out.push_back("0");
+      out.emplace_back("--port");
+      out.emplace_back("0");
     }
     out.insert(out.end(), more.begin(), more.end());
     return out;
@@ -505,7 +505,7 @@ TEST_F(Security, ContinuumBodyIsCappedAsItArrives) {
   ASSERT_TRUE(socket.ok());
   socket.send("POST /v1/continuum HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
               "Transfer-Encoding: chunked\r\nConnection: close\r\n\r\n");
-  const std::string chunk(64 * 1024, ' ');
+  const std::string chunk(std::size_t{64} * 1024, ' ');
   char size[32];
   std::snprintf(size, sizeof size, "%zx\r\n", chunk.size());
   for (int i = 0; i < 24; ++i) socket.send(size + chunk + "\r\n");  // 1.5 MiB of blanks
@@ -749,7 +749,7 @@ TEST_F(Security, AStateUploadsDeadlineFollowsItsProgress) {
   paced.send(
       state_put_head(route, jamflow::hash128_hex(bytes), "Content-Length: " + std::to_string(bytes.size()) + "\r\n"));
   const auto start_time = Clock::now();
-  const std::size_t slice = 64 * 1024;
+  const std::size_t slice = std::size_t{64} * 1024;
   for (std::size_t at = 0; at < bytes.size(); at += slice) {
     ASSERT_EQ(paced.send_within(bytes.substr(at, slice), 5.0), slice);
     const auto due = start_time + std::chrono::duration<double>(static_cast<double>(at + slice) / (3.0 * k_mib));

@@ -143,7 +143,7 @@ class ServerFixture : public ::testing::Test {
   }
 
   json get_json(const std::string& path, int expected_status = 200) {
-    auto res = client().Get(path.c_str());
+    auto res = client().Get(path);
     EXPECT_TRUE(res);
     if (!res) return json();
     EXPECT_EQ(res->status, expected_status) << path << ": " << res->body;

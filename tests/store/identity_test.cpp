@@ -47,7 +47,7 @@ class RawDatabase {
       std::vector<std::string> row;
       for (int c = 0; c < sqlite3_column_count(statement); ++c) {
         const auto* text = sqlite3_column_text(statement, c);
-        row.push_back(text ? reinterpret_cast<const char*>(text) : "NULL");
+        row.emplace_back(text ? reinterpret_cast<const char*>(text) : "NULL");
       }
       out.push_back(std::move(row));
     }

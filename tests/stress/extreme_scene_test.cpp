@@ -31,7 +31,7 @@ std::string run_accepted(const std::string& text, double balance_tolerance = 0.0
   });
   EXPECT_TRUE(finished) << "did not finish within " << wall_limit_s << " s: " << text;
   if (!finished) return "hung";
-  const std::string status = stress::check_result(simulation, balance_tolerance);
+  std::string status = stress::check_result(simulation, balance_tolerance);
   const nlohmann::json result = simulation.result();
   std::cout << text << "\n  -> " << status << " (" << result.at("stop_reason").get<std::string>() << "), N "
             << result.at("N") << ", Q " << result.at("Q").dump() << ", plate_pressure "

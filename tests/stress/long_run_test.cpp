@@ -150,8 +150,9 @@ TEST(LongRun, SeriesCheckpointAndMemoryStayBounded) {
   EXPECT_NEAR(result.at("Q").get<double>(), sum / static_cast<double>(count), 1e-12 * std::abs(sum / count));
   // The series adds at most its cap (32 bytes a sample) to the checkpoint; the profile chunks
   // (at most 64 of 7 columns over 5 bins) add a few KB.
-  const std::size_t bound = first_checkpoint + Simulation::k_max_stored_samples * 32 + 64 * (7 * 5 * 8 + 64) + 4096;
-  EXPECT_LE(largest_checkpoint, bound) << "unbounded it would reach " << first_checkpoint + 40000 * 32;
+  const std::size_t bound =
+      first_checkpoint + Simulation::k_max_stored_samples * 32 + std::size_t{64} * (7 * 5 * 8 + 64) + 4096;
+  EXPECT_LE(largest_checkpoint, bound) << "unbounded it would reach " << first_checkpoint + std::size_t{40000} * 32;
   // The dashboard's Q(t) is bounded with the series.
   EXPECT_LE(result.at("flux_trace").at("Q").size(), 200u);
   EXPECT_NEAR(result.at("flux_trace").at("t").back().get<double>(), k_production, k_production / 100.0);

@@ -27,7 +27,7 @@ class WorkerCli : public ::testing::Test {
   void TearDown() override { fs::remove_all(m_dir); }
 
   std::string file(const std::string& name, const std::string& text) {
-    const std::string path = (m_dir / name).string();
+    std::string path = (m_dir / name).string();
     std::ofstream(path) << text;
     return path;
   }
@@ -103,7 +103,7 @@ TEST_F(WorkerCli, InvalidSceneExitsTwoNamingTheField) {
 // worker with an uncaught std::bad_alloc; now it is an invalid scene, refused before allocating.
 TEST_F(WorkerCli, AScenePastTheMemoryLimitExitsTwoNamingTheField) {
   EXPECT_EQ(worker("run " + file("giant.json", R"({"phi0": 1e-4, "H": 5000, "L": 100000, "f": 1e-3})")), 2);
-  EXPECT_NE(err().find("L"), std::string::npos) << err();
+  EXPECT_NE(err().find('L'), std::string::npos) << err();
   EXPECT_NE(err().find("more than the limit of 2 GiB"), std::string::npos) << err();
 }
 

@@ -42,6 +42,7 @@ double interpolate(const std::vector<std::pair<double, double>>& curve, double u
 
 CollapseQuality collapse_quality(const std::vector<Series>& series) {
   std::vector<std::vector<std::pair<double, double>>> curves;
+  curves.reserve(series.size());
   for (const auto& s : series) curves.push_back(log_points(s));
   CollapseQuality out;
   double sum = 0.0;
@@ -106,6 +107,7 @@ FcCollapse fc_collapse(const std::vector<FcInput>& inputs, const CriticalFractio
     s.points.push_back({row.dphi, row.fcH});
   }
   std::vector<Series> series;
+  series.reserve(by_H.size());
   for (auto& [H, s] : by_H) series.push_back(std::move(s));
   out.quality = collapse_quality(series);
 

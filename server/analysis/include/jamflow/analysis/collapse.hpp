@@ -102,7 +102,7 @@ struct FluxCollapse {
 // The onset fit: sqrt(y) = sqrt(alpha) (beta x - 1) is linear in x, sqrt(y) = a x + c with
 // alpha = c^2 and beta = -a/c (c < 0 required); least squares over the rows of flowing points
 // (Q > Q_th) with 0 < (f - f_c)/f_c <= eps_max, errors propagated from the fit covariance.
-FluxCollapse flux_collapse(const std::vector<FluxSeriesInput>& series, const CriticalFraction& phi_c,
+FluxCollapse flux_collapse(const std::vector<FluxSeriesInput>& inputs, const CriticalFraction& phi_c,
                            double eps_max = 1.0);
 
 }  // namespace jamflow::analysis
