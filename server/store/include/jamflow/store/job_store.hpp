@@ -92,7 +92,7 @@ struct SweepSubmission {
   // The sweep this one is a child of: the f_c search's driver submits each round so. Its jobs
   // then count in the parent's group (list_sweep_jobs, computed_particle_steps). The store takes
   // it as given and reads nothing of request_json.
-  std::optional<std::int64_t> parent_id;
+  std::optional<std::int64_t> parent_id = std::nullopt;
 };
 
 struct SubmitResult {
