@@ -138,8 +138,12 @@ StopRule parse_stop(const json& doc) {
     if (!doc.contains("time")) refuse("stop.time", "stop.time is required for the fixed rule, in (0, 1e9]");
     stop.time = read_in_range(doc, "time", "stop.time", 0.0, SceneLimits::time_max, true);
   } else if (rule.get<std::string>() == "static") {
-    refuse_unknown_keys(doc, {"rule", "prepare"}, "stop.");
+    refuse_unknown_keys(doc, {"rule", "prepare", "max_iterations"}, "stop.");
     stop.rule = StopRuleKind::static_packing;
+    if (doc.contains("max_iterations")) {
+      stop.max_iterations = read_integer(doc, "max_iterations", "stop.max_iterations", SceneLimits::fire_iterations_min,
+                                         SceneLimits::fire_iterations_max);
+    }
     if (doc.contains("prepare")) {
       if (!doc.at("prepare").is_boolean()) {
         refuse("stop.prepare", "stop.prepare must be true (run the preparation flow before the final FIRE "
@@ -274,6 +278,7 @@ json canonical_json(const Scene& scene) {
   if (scene.stop.rule == StopRuleKind::static_packing) {
     // Written only when set: {"rule": "static"} is the relaxed placement.
     if (scene.stop.static_after_preparation) stop["prepare"] = true;
+    if (scene.stop.max_iterations != k_default_fire_max_iterations) stop["max_iterations"] = scene.stop.max_iterations;
   } else if (scene.stop.rule != StopRuleKind::fixed) {
     stop["rel_tol"] = canonical_number(scene.stop.rel_tol);
     stop["balance_tol"] = canonical_number(scene.stop.balance_tol);

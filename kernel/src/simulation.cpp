@@ -17,7 +17,6 @@ namespace jamflow {
 namespace {
 using Clock = std::chrono::steady_clock;
 constexpr std::int64_t k_fire_iterations_per_hook = 100;
-constexpr std::int64_t k_fire_max_iterations = 200000;
 constexpr std::size_t k_max_chunks = 64;
 // The x-momentum balance |<F_plates,x> + M f|/(M f) a window must close to before the threshold
 // classifier may answer on it (stop_rules.hpp).
@@ -142,7 +141,8 @@ bool Simulation::advance_relax(const ProgressHook& hook) {
     const bool last_stage = m_growth_stage == k_growth_stages - 1;
     const FireParameters parameters{
         .dt_start = m_scene.dt, .dt_max = 5.0 * m_scene.dt, .force_tolerance = last_stage ? 1e-9 : 1e-5};
-    const std::int64_t cap = last_stage ? k_fire_max_iterations : k_fire_max_iterations / 10;
+    const std::int64_t stage_cap = relaxation_ends_run() ? m_scene.stop.max_iterations : k_default_fire_max_iterations;
+    const std::int64_t cap = last_stage ? stage_cap : stage_cap / 10;
     while (!m_fire.converged && m_fire.iterations < cap) {
       const std::int64_t before = m_fire.iterations;
       fire_relax(m_state, m_list, elastic, parameters, m_fire,
@@ -161,10 +161,7 @@ bool Simulation::advance_relax(const ProgressHook& hook) {
   }
   measure_relaxed_packing();
   if (m_phase == Phase::done) return true;
-  // A static scene ends here: without stop.prepare, or after its second relaxation (the one
-  // that follows the preparation flow: the only relaxation with MD steps before it).
-  if (is_static() &&
-      (!m_scene.stop.static_after_preparation || m_steps > 0 || std::llround(m_scene.prep_time / m_scene.dt) == 0)) {
+  if (relaxation_ends_run()) {
     finish(StopReason::relaxed);
     return true;
   }
@@ -172,6 +169,11 @@ bool Simulation::advance_relax(const ProgressHook& hook) {
   // where a prepared checkpoint is taken.
   start_phase(Phase::prepare);
   return true;
+}
+
+bool Simulation::relaxation_ends_run() const {
+  return is_static() &&
+         (!m_scene.stop.static_after_preparation || m_steps > 0 || std::llround(m_scene.prep_time / m_scene.dt) == 0);
 }
 
 // Velocities zeroed, the plate and virial pressures of the relaxed packing (O'Hern's Pi(phi)

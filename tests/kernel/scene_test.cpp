@@ -154,6 +154,37 @@ TEST(Scene, TheStaticRuleIsARelaxationAtZeroForce) {
       "stop.rel_tol: ");
 }
 
+// stop.max_iterations (static only): FIRE's cap on the relaxation that ends the run. Left out,
+// or given as the default, the canonical text (and so the job identity) is the one stored
+// scenes have always had; another value is another computation of the same family.
+TEST(Scene, TheStaticRulesIterationCapKeepsTheIdentityOfScenesWithoutIt) {
+  const Scene relaxed = parse_scene_text(R"({"phi0": 0.85, "H": 12, "L": 20, "f": 0, "stop": {"rule": "static"}})");
+  // The canonical text a static scene had before the field existed (a stored job's).
+  EXPECT_EQ(
+      canonical_text(relaxed),
+      R"({"H":12.0,"L":20,"dt":0.05,"eta":1.0,"f":0.0,"max_time":100000.0,"phi0":0.85,"physics_version":2,)"
+      R"("prep_force":0.004166666666666667,"prep_time":120.0,"seed":1,"size_ratio":1.4,"stop":{"rule":"static"}})");
+  EXPECT_EQ(relaxed.stop.max_iterations, k_default_fire_max_iterations);
+  const Scene as_default = parse_scene_text(
+      R"({"phi0": 0.85, "H": 12, "L": 20, "f": 0, "stop": {"rule": "static", "max_iterations": 200000}})");
+  EXPECT_EQ(canonical_text(as_default), canonical_text(relaxed));
+  const Scene longer = parse_scene_text(
+      R"({"phi0": 0.85, "H": 12, "L": 20, "f": 0, "stop": {"rule": "static", "max_iterations": 2e6}})");
+  EXPECT_EQ(longer.stop.max_iterations, 2'000'000);
+  EXPECT_EQ(canonical_json(longer).at("stop").at("max_iterations"), 2'000'000);
+  EXPECT_NE(scene_hash(longer), scene_hash(relaxed));
+  EXPECT_EQ(family_hash(longer), family_hash(relaxed));
+  EXPECT_EQ(canonical_text(parse_scene(canonical_json(longer))), canonical_text(longer));
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 12, "f": 0, "stop": {"rule": "static", "max_iterations": 99}})"),
+            "stop.max_iterations: stop.max_iterations must be an integer in [100, 1000000000], got 99");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 12, "f": 0, "stop": {"rule": "static", "max_iterations": 1500.5}})")
+                .substr(0, 21),
+            "stop.max_iterations: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 12, "f": 1e-4, "stop": {"rule": "steady", "max_iterations": 1000}})")
+                .substr(0, 21),
+            "stop.max_iterations: ");
+}
+
 // The scene that once aborted a worker with std::bad_alloc (43,014 disks, a 3 GB cell grid) is
 // refused by validation with the field named; the paper's channels are far inside the limit.
 TEST(Scene, MemoryBeyondTheLimitIsRefusedWithTheFieldNamed) {

@@ -182,6 +182,36 @@ TEST(StaticPacking, AfterPreparationRelaxesTheFlowedPacking) {
                CheckpointError);
 }
 
+// stop.max_iterations caps the relaxation that ends a static run: reached, the run ends with
+// relaxed.converged false after at most the cap in the last growth stage (a tenth in each of the
+// four before). With stop.prepare the first relaxation is the family's, capped as every other
+// scene's, so the prepared state is shared.
+TEST(StaticPacking, TheIterationCapEndsAnUnconvergedRelaxation) {
+  const std::string family = R"("phi0": 0.86, "H": 20, "L": 20, "f": 0, "seed": 1)";
+  const nlohmann::json full = run_to_end("{" + family + R"(, "stop": {"rule": "static"}})");
+  ASSERT_TRUE(full.at("relaxed").at("converged").get<bool>());
+  const nlohmann::json capped = run_to_end("{" + family + R"(, "stop": {"rule": "static", "max_iterations": 200}})");
+  EXPECT_EQ(capped.at("status"), "static");
+  EXPECT_FALSE(capped.at("relaxed").at("converged").get<bool>());
+  EXPECT_LE(capped.at("relaxed").at("iterations").get<std::int64_t>(), 4 * 20 + 200);
+  EXPECT_GT(capped.at("relaxed").at("max_force").get<double>(), 1e-9);
+  const nlohmann::json ample = run_to_end("{" + family + R"(, "stop": {"rule": "static", "max_iterations": 1000000}})");
+  EXPECT_EQ(ample.at("relaxed"), full.at("relaxed"));
+
+  const std::string prepared = "{" + family + R"(, "prep_time": 50, "stop": {"rule": "static", "prepare": true)";
+  const nlohmann::json prepared_full = run_to_end(prepared + "}}");
+  Simulation preparer(testing::scene_from("{" + family + R"(, "prep_time": 50})"));
+  ASSERT_TRUE(preparer.run_until_prepared());
+  Simulation resumed =
+      Simulation::from_prepared(testing::scene_from(prepared + R"(, "max_iterations": 100}})"), preparer.checkpoint());
+  EXPECT_TRUE(resumed.run());
+  const nlohmann::json prepared_capped = resumed.result();
+  EXPECT_FALSE(prepared_capped.at("relaxed").at("converged").get<bool>());
+  EXPECT_EQ(prepared_capped.at("steps"), prepared_full.at("steps"));
+  EXPECT_LT(prepared_capped.at("relaxed").at("iterations").get<std::int64_t>(),
+            prepared_full.at("relaxed").at("iterations").get<std::int64_t>());
+}
+
 TEST(JammedPacking, FlowedThenStoppedBelowCriticalForceJams) {
   const nlohmann::json r = run_to_end(R"({"phi0": 0.88, "H": 10, "L": 20, "f": 1e-5, "seed": 2})");
   EXPECT_EQ(r.at("status"), "jammed");

@@ -31,6 +31,9 @@ class SceneError : public std::invalid_argument {
 // again (docs/analysis.md, "phi_c from the static pressure").
 enum class StopRuleKind { steady, fixed, classify, static_packing };
 
+// FIRE iterations of a relaxation's last growth stage before it stops unconverged.
+inline constexpr std::int64_t k_default_fire_max_iterations = 200000;
+
 struct StopRule {
   StopRuleKind rule = StopRuleKind::steady;
   double rel_tol = 0.02;  // steady and classify: relative standard error of <Q> to reach
@@ -49,6 +52,11 @@ struct StopRule {
   // placement and the final FIRE relaxation (stop.prepare true). false (the default, left out
   // of the canonical scene): the packing is the relaxed placement, and no dynamics run at all.
   bool static_after_preparation = false;
+  // static: the FIRE iterations at which the relaxation that ends the run stops unconverged
+  // (relaxed.converged false): the cap of its last growth stage; the earlier stages of a
+  // placement's relaxation get a tenth of it. The default (left out of the canonical scene) is
+  // the cap every other relaxation keeps; at phi0 = 0.838, H = 200 it is too few.
+  std::int64_t max_iterations = k_default_fire_max_iterations;
 };
 
 // Limits the validator enforces, exposed so error messages, schema and docs agree.
@@ -73,6 +81,8 @@ struct SceneLimits {
   // at dt = 0.05 blows up. Half of that is allowed.
   static constexpr double dt_eta_max = 0.5;
   static constexpr double time_max = 1e9;
+  static constexpr std::int64_t fire_iterations_min = 100;  // stop.max_iterations
+  static constexpr std::int64_t fire_iterations_max = 1'000'000'000;
   static constexpr int threads_max = 256;
   static constexpr std::int64_t max_particles = 20'000'000;
 };

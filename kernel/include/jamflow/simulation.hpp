@@ -133,6 +133,9 @@ class Simulation {
   bool advance_dynamics(const ProgressHook& hook);
   void measure_relaxed_packing();
   bool is_static() const { return m_scene.stop.rule == StopRuleKind::static_packing; }
+  // A static scene ends with the relaxation in progress: without stop.prepare, or the second
+  // one (after the preparation flow: the only relaxation with MD steps before it).
+  bool relaxation_ends_run() const;
   static Simulation restore_checked(const Scene& scene, const std::vector<unsigned char>& bytes, bool family_only);
   bool m_stop_when_prepared = false;
   void take_sample(double virial);
