@@ -43,6 +43,8 @@ function(jamflow_step_kernels path)
   target_compile_definitions(jamflow_step_kernels_${path} PRIVATE
     JAMFLOW_STEP_KERNELS=${path}_kernels JAMFLOW_STEP_KERNELS_PATH="${path}")
   target_link_libraries(jamflow_step_kernels_${path} PRIVATE OpenMP::OpenMP_CXX)
+  # contact_law.hpp only: the law the paths inline (step_kernels.hpp says why nothing else).
+  target_include_directories(jamflow_step_kernels_${path} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(jamflow_kernel PRIVATE jamflow_step_kernels_${path})
   string(TOUPPER ${path} _path_upper)
   target_compile_definitions(jamflow_kernel PRIVATE JAMFLOW_STEP_KERNELS_${_path_upper})

@@ -5,6 +5,8 @@
 
 #include <math.h>
 
+#include "jamflow/contact_law.hpp"
+
 #if defined(__AVX2__) || defined(__AVX512F__)
 // GCC 12 warns that the AVX-512 intrinsics' own undefined pass-through operand may be used
 // uninitialised (GCC bug 105593, fixed in GCC 13); the warning is about the header, not this code.
@@ -33,6 +35,9 @@ constexpr double k_plate_radius = 0.5;           // k_plate_diameter / 2
 // The 8 lanes of a slot chunk as one vector (GCC/Clang vector extension: one AVX-512 register,
 // or two or four narrower ones, whatever the target has).
 using Lanes = double __attribute__((vector_size(k_lanes * sizeof(double))));
+// Half of them (one AVX2 register). The contact law is instantiated on these plain vector types
+// rather than on __m512d / __m256d, whose alias attributes a template argument would drop.
+using HalfLanes = double __attribute__((vector_size(k_lanes / 2 * sizeof(double))));
 
 inline std::size_t smaller(std::size_t a, std::size_t b) { return a < b ? a : b; }
 
@@ -126,7 +131,8 @@ inline void add_slot_records(const double* pair_forces, const std::uint32_t* slo
 __attribute__((always_inline)) inline void pair_block(const double* records, const std::uint32_t* i_index,
                                                       const std::uint32_t* j_index, const double* pair_contact,
                                                       std::size_t begin, __mmask8 lanes_valid, __m512d length,
-                                                      __m512d k, __m512d eta, double* pair_forces, __m512d& largest) {
+                                                      const BasicLinearSpringDashpot<Lanes>& law, double* pair_forces,
+                                                      __m512d& largest) {
   __m512d xi, zi, vxi, vzi, xj, zj, vxj, vzj;
   load_records(records, i_index, xi, zi, vxi, vzi);
   load_records(records, j_index, xj, zj, vxj, vzj);
@@ -152,9 +158,7 @@ __attribute__((always_inline)) inline void pair_block(const double* records, con
   const __m512d nz = _mm512_mul_pd(dz, inv_r);
   const __m512d normal_velocity =
       _mm512_fmadd_pd(_mm512_sub_pd(vxi, vxj), nx, _mm512_mul_pd(_mm512_sub_pd(vzi, vzj), nz));
-  // -(k (r - c) + eta v_n)
-  const __m512d magnitude =
-      _mm512_sub_pd(zero, _mm512_fmadd_pd(k, _mm512_sub_pd(r, contact), _mm512_mul_pd(eta, normal_velocity)));
+  const __m512d magnitude = law.normal_force(r - contact, normal_velocity);
   // Stored as (fx, fz) records: lanes 0-3 then 4-7 interleaved.
   const __m512d force_x = _mm512_maskz_mul_pd(touching, magnitude, nx);
   const __m512d force_z = _mm512_maskz_mul_pd(touching, magnitude, nz);
@@ -172,14 +176,12 @@ double pair_blocks(const double* records, const std::uint32_t* first, const std:
                    const double* pair_contact, std::size_t pairs, std::size_t block_begin, std::size_t block_end,
                    double L, double k, double eta, double* pair_forces) {
   const __m512d length = _mm512_set1_pd(L);
-  const __m512d spring = _mm512_set1_pd(k);
-  const __m512d damping = _mm512_set1_pd(eta);
+  const BasicLinearSpringDashpot<Lanes> law{_mm512_set1_pd(k), _mm512_set1_pd(eta)};
   __m512d largest = _mm512_setzero_pd();
   std::size_t b = block_begin;
   for (; b < block_end && (b + 1) * k_lanes <= pairs; ++b) {
     const std::size_t begin = b * k_lanes;
-    pair_block(records, first + begin, second + begin, pair_contact, begin, 0xFF, length, spring, damping, pair_forces,
-               largest);
+    pair_block(records, first + begin, second + begin, pair_contact, begin, 0xFF, length, law, pair_forces, largest);
   }
   if (b < block_end) {  // the last, partial block
     const std::size_t begin = b * k_lanes;
@@ -189,8 +191,8 @@ double pair_blocks(const double* records, const std::uint32_t* first, const std:
       i_index[l] = l < valid ? first[begin + l] : 0;
       j_index[l] = l < valid ? second[begin + l] : 0;
     }
-    pair_block(records, i_index, j_index, pair_contact, begin, static_cast<__mmask8>((1u << valid) - 1u), length,
-               spring, damping, pair_forces, largest);
+    pair_block(records, i_index, j_index, pair_contact, begin, static_cast<__mmask8>((1u << valid) - 1u), length, law,
+               pair_forces, largest);
   }
   double lanes[k_lanes];
   _mm512_storeu_pd(lanes, largest);
@@ -246,8 +248,9 @@ inline void add_slot_records(const double* pair_forces, const std::uint32_t* slo
 // pair_block for 4 pairs from `begin`; `valid` has all bits set in the lanes to store.
 __attribute__((always_inline)) inline void pair_block(const double* records, const std::uint32_t* i_index,
                                                       const std::uint32_t* j_index, const double* pair_contact,
-                                                      std::size_t begin, __m256i valid, __m256d length, __m256d k,
-                                                      __m256d eta, double* pair_forces, __m256d& largest) {
+                                                      std::size_t begin, __m256i valid, __m256d length,
+                                                      const BasicLinearSpringDashpot<HalfLanes>& law,
+                                                      double* pair_forces, __m256d& largest) {
   __m256d xi, zi, vxi, vzi, xj, zj, vxj, vzj;
   load_records(records, i_index, xi, zi, vxi, vzi);
   load_records(records, j_index, xj, zj, vxj, vzj);
@@ -273,8 +276,7 @@ __attribute__((always_inline)) inline void pair_block(const double* records, con
   const __m256d nz = _mm256_mul_pd(dz, inv_r);
   const __m256d normal_velocity =
       _mm256_fmadd_pd(_mm256_sub_pd(vxi, vxj), nx, _mm256_mul_pd(_mm256_sub_pd(vzi, vzj), nz));
-  const __m256d magnitude =
-      _mm256_sub_pd(zero, _mm256_fmadd_pd(k, _mm256_sub_pd(r, contact), _mm256_mul_pd(eta, normal_velocity)));
+  const __m256d magnitude = law.normal_force(r - contact, normal_velocity);
   const __m256d force_x = _mm256_and_pd(touching, _mm256_mul_pd(magnitude, nx));
   const __m256d force_z = _mm256_and_pd(touching, _mm256_mul_pd(magnitude, nz));
   const __m256d x0z0x2z2 = _mm256_unpacklo_pd(force_x, force_z);
@@ -291,14 +293,13 @@ double pair_blocks(const double* records, const std::uint32_t* first, const std:
                    const double* pair_contact, std::size_t pairs, std::size_t block_begin, std::size_t block_end,
                    double L, double k, double eta, double* pair_forces) {
   const __m256d length = _mm256_set1_pd(L);
-  const __m256d spring = _mm256_set1_pd(k);
-  const __m256d damping = _mm256_set1_pd(eta);
+  const BasicLinearSpringDashpot<HalfLanes> law{_mm256_set1_pd(k), _mm256_set1_pd(eta)};
   __m256d largest = _mm256_setzero_pd();
   const std::size_t end = smaller(block_end * k_lanes, pairs);
   std::size_t begin = block_begin * k_lanes;
   for (; begin + 4 <= end; begin += 4)
-    pair_block(records, first + begin, second + begin, pair_contact, begin, _mm256_set1_epi64x(-1), length, spring,
-               damping, pair_forces, largest);
+    pair_block(records, first + begin, second + begin, pair_contact, begin, _mm256_set1_epi64x(-1), length, law,
+               pair_forces, largest);
   if (begin < end) {  // the last, partial quarter
     const std::size_t valid = end - begin;
     std::uint32_t i_index[4], j_index[4];
@@ -309,8 +310,7 @@ double pair_blocks(const double* records, const std::uint32_t* first, const std:
       mask[l] = l < valid ? -1 : 0;
     }
     pair_block(records, i_index, j_index, pair_contact, begin,
-               _mm256_loadu_si256(reinterpret_cast<const __m256i*>(mask)), length, spring, damping, pair_forces,
-               largest);
+               _mm256_loadu_si256(reinterpret_cast<const __m256i*>(mask)), length, law, pair_forces, largest);
   }
   double lanes[4];
   _mm256_storeu_pd(lanes, largest);
@@ -351,6 +351,7 @@ template <bool kick> ForceMaxima contact_forces(const ForceArrays& a) {
 #endif
   const double k = a.k;
   const double eta = a.eta;
+  const LinearSpringDashpot law{k, eta};
   const double body_force = a.body_force;
   const int threads = a.threads;
   // The force of pair p on its first disk goes to record p; record `pairs` stays 0.
@@ -405,7 +406,7 @@ template <bool kick> ForceMaxima contact_forces(const ForceArrays& a) {
       const double nx = dx * inv_r;
       const double nz = dz * inv_r;
       const double normal_velocity = (vx[i] - vx[j]) * nx + (vz[i] - vz[j]) * nz;
-      const double magnitude = -(k * (r - contact) + eta * normal_velocity);
+      const double magnitude = law.normal_force(r - contact, normal_velocity);
       const double force_x = touching ? magnitude * nx : 0.0;
       const double force_z = touching ? magnitude * nz : 0.0;
       pair_forces[2 * p] = force_x;
@@ -457,8 +458,8 @@ template <bool kick> ForceMaxima contact_forces(const ForceArrays& a) {
             const double r = sqrt(rsq);
             const double nx = dx / r;
             const double nz = dz / r;
-            const double normal_velocity = vx[i] * nx + vz[i] * nz;                 // plates never move
-            const double magnitude = -(k * (r - contact) + eta * normal_velocity);  // LinearSpringDashpot
+            const double normal_velocity = vx[i] * nx + vz[i] * nz;  // plates never move
+            const double magnitude = law.normal_force(r - contact, normal_velocity);
             const double force_x = magnitude * nx;
             const double force_z = magnitude * nz;
             fx[i] += force_x;

@@ -30,7 +30,7 @@ void brute_force(const State& state, const LinearSpringDashpot& law, double f, s
     const double r = std::sqrt(dx * dx + dz * dz);
     if (r >= d) return std::pair{0.0, 0.0};
     const double nx = dx / r, nz = dz / r;
-    const double magnitude = -(law.k * (r - d) + law.eta * (dvx * nx + dvz * nz));
+    const double magnitude = law.normal_force(r - d, dvx * nx + dvz * nz);
     fx[i] += magnitude * nx;
     fz[i] += magnitude * nz;
     return std::pair{magnitude * nx, magnitude * nz};
