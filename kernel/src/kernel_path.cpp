@@ -6,6 +6,10 @@
 #include <cstdlib>
 #include <stdexcept>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <cpuid.h>
+#endif
+
 #include "step_kernels.hpp"
 
 namespace jamflow {
@@ -30,6 +34,15 @@ const step_kernels::Kernels* compiled_kernels(KernelPath path) {
   }
 }
 
+#if defined(__x86_64__) || defined(__i386__)
+// MOVBE (part of x86-64-v3) from CPUID leaf 1, ECX bit 22: clang before 15 has no "movbe" for
+// __builtin_cpu_supports.
+bool cpu_has_movbe() {
+  unsigned int eax = 0, ebx = 0, ecx = 0, edx = 0;
+  return __get_cpuid(1, &eax, &ebx, &ecx, &edx) != 0 && (ecx & bit_MOVBE) != 0;
+}
+#endif
+
 bool cpu_runs(KernelPath path) {
 #if defined(__x86_64__) || defined(__i386__)
   __builtin_cpu_init();
@@ -38,7 +51,7 @@ bool cpu_runs(KernelPath path) {
     case KernelPath::native: return true;  // native: built for this machine, assumed run here
     case KernelPath::avx2:
       return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi") &&
-             __builtin_cpu_supports("bmi2") && __builtin_cpu_supports("movbe");
+             __builtin_cpu_supports("bmi2") && cpu_has_movbe();
     case KernelPath::avx512:
       return cpu_runs(KernelPath::avx2) && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
              __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512dq") &&

@@ -226,7 +226,7 @@ inline void add_slot_records(const double* pair_forces, const std::uint32_t* slo
   __builtin_memcpy(z_lanes, &sum_z, sizeof(z_lanes));
   const __m256i sign_bit = _mm256_set1_epi64x(static_cast<long long>(0x8000000000000000ull));
   for (std::uint32_t s = 0; s < width; ++s, slots += k_lanes) {
-    for (int half = 0; half < 2; ++half) {
+    for (std::size_t half = 0; half < 2; ++half) {
       const std::uint32_t* quarter = slots + 4 * half;
       const auto record = [&](int l) {
         return _mm_load_pd(pair_forces + 2 * static_cast<std::size_t>(quarter[l] & ~k_second));
