@@ -11,6 +11,10 @@ add_library(jamflow_kernel STATIC
   src/stop_rules.cpp
   src/checkpoint.cpp
   src/simulation.cpp
+  src/relaxation_phase.cpp
+  src/flow_phases.cpp
+  src/result_document.cpp
+  src/checkpoint_fields.cpp
   src/provenance.cpp
   src/export.cpp
   src/kernel_path.cpp
