@@ -2,6 +2,12 @@
 add_library(jamflow_kernel STATIC
   src/hash.cpp
   src/scene.cpp
+  src/scene_fields.cpp
+  src/stop_rule_table.cpp
+  src/stop_rule_steady.cpp
+  src/stop_rule_fixed.cpp
+  src/stop_rule_classify.cpp
+  src/stop_rule_static.cpp
   src/state.cpp
   src/neighbor_list.cpp
   src/forces.cpp

@@ -119,7 +119,9 @@ int run_command(int argc, char** argv) {
   out["wall_seconds"] = wall;
   out["dt"] = scene.dt;
   out["skin"] = scene.neighbor_skin;
-  out["rel_tol"] = scene.stop.rel_tol;
+  // The steady test's tolerance; null for a rule that does not judge the window (fixed, static).
+  const WindowTolerances* tolerances = scene.stop->window_tolerances();
+  out["rel_tol"] = tolerances != nullptr ? nlohmann::json(tolerances->rel_tol) : nlohmann::json(nullptr);
   out["prep_time"] = scene.prep_time;
   std::cout << out.dump() << "\n";
   return 0;

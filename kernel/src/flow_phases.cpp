@@ -135,12 +135,13 @@ void Simulation::take_sample(double virial) {
     }
     // At f = 0 any flow is a transient that dies out (slowly: a loose packing loses momentum
     // only to the plates), so only the jammed rule or max_time ends such a run.
-    if (m_scene.stop.rule != StopRuleKind::fixed && m_scene.f > 0.0) {
+    const WindowTolerances* tolerances = m_scene.stop->window_tolerances();
+    if (tolerances != nullptr && m_scene.f > 0.0) {
       std::vector<double> flux(m_samples.size());
       std::transform(m_samples.begin(), m_samples.end(), flux.begin(), [](const Sample& s) { return s.flux; });
       const std::size_t begin = window_begin();
       const SeriesStatistics window = block_statistics(flux, begin, flux.size());
-      if (is_steady(window, m_scene.stop.rel_tol) && window_force_balance(begin) < m_scene.stop.balance_tol) {
+      if (is_steady(window, tolerances->rel_tol) && window_force_balance(begin) < tolerances->balance_tol) {
         finish(StopReason::steady);
         return;
       }
@@ -152,14 +153,12 @@ void Simulation::take_sample(double virial) {
         const double interval = static_cast<double>(m_sample_every * m_sample_span) * m_scene.dt;
         m_classified_side = classify_against_threshold(window, static_cast<double>(begin) * interval,
                                                        static_cast<double>(flux.size()) * interval, m_scene.max_time,
-                                                       flux_threshold(m_scene.H), m_scene.stop.rel_tol);
+                                                       flux_threshold(m_scene.H), tolerances->rel_tol);
         if (m_classified_side != ThresholdSide::undecided) {
           m_classified_time = production_time;
           m_classified_particle_steps = m_particle_steps;
           // stop_on "below": an "above" verdict is only recorded; the steady rule ends the run.
-          const bool ends_run = m_scene.stop.rule == StopRuleKind::classify &&
-                                (!m_scene.stop.stop_on_below_only || m_classified_side == ThresholdSide::below);
-          if (ends_run) {
+          if (m_scene.stop->stops_on_side(m_classified_side)) {
             finish(StopReason::classified);
             return;
           }
@@ -167,7 +166,7 @@ void Simulation::take_sample(double virial) {
       }
     }
   }
-  if (m_scene.stop.rule == StopRuleKind::fixed && production_time >= m_scene.stop.time - 0.5 * m_scene.dt) {
+  if (production_time >= m_scene.stop->production_time_limit() - 0.5 * m_scene.dt) {
     finish(StopReason::fixed_time);
   } else if (production_time >= m_scene.max_time - 0.5 * m_scene.dt) {
     finish(StopReason::max_time);

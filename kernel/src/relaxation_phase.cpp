@@ -36,7 +36,8 @@ bool Simulation::advance_relax(const ProgressHook& hook) {
     const bool last_stage = m_growth_stage == k_growth_stages - 1;
     const FireParameters parameters{
         .dt_start = m_scene.dt, .dt_max = 5.0 * m_scene.dt, .force_tolerance = last_stage ? 1e-9 : 1e-5};
-    const std::int64_t stage_cap = relaxation_ends_run() ? m_scene.stop.max_iterations : k_default_fire_max_iterations;
+    const std::int64_t stage_cap =
+        relaxation_ends_run() ? m_scene.stop->relaxation_cap() : k_default_fire_max_iterations;
     const std::int64_t cap = last_stage ? stage_cap : stage_cap / 10;
     while (!m_fire.converged && m_fire.iterations < cap) {
       const std::int64_t before = m_fire.iterations;
@@ -67,8 +68,8 @@ bool Simulation::advance_relax(const ProgressHook& hook) {
 }
 
 bool Simulation::relaxation_ends_run() const {
-  return is_static() &&
-         (!m_scene.stop.static_after_preparation || m_steps > 0 || std::llround(m_scene.prep_time / m_scene.dt) == 0);
+  return is_static() && (!m_scene.stop->relaxes_after_preparation() || m_steps > 0 ||
+                         std::llround(m_scene.prep_time / m_scene.dt) == 0);
 }
 
 // Velocities zeroed, the plate and virial pressures of the relaxed packing (O'Hern's Pi(phi)

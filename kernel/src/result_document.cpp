@@ -80,8 +80,9 @@ nlohmann::json Simulation::result() const {
     status = "static";
   } else if (m_stop_reason == StopReason::classified) {
     status = m_classified_side == ThresholdSide::above ? "flowing" : "below_threshold";
-  } else if (m_stop_reason == StopReason::max_time && m_scene.stop.rule != StopRuleKind::fixed &&
-             is_drifting(flux_statistics, m_scene.stop.rel_tol)) {
+  } else if (const WindowTolerances* tolerances = m_scene.stop->window_tolerances();
+             m_stop_reason == StopReason::max_time && tolerances != nullptr &&
+             is_drifting(flux_statistics, tolerances->rel_tol)) {
     status = "unsettled";
   } else {
     status = std::abs(Q) > flux_threshold(H) ? "flowing" : "below_threshold";

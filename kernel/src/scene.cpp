@@ -11,152 +11,21 @@
 
 #include "jamflow/hash.hpp"
 #include "jamflow/memory_estimate.hpp"
+#include "scene_fields.hpp"
 
 namespace jamflow {
 
 namespace {
 
 using nlohmann::json;
-
-// The shortest decimal that reads back to the same double.
-std::string format_number(double value) {
-  for (int precision = 1; precision < 17; ++precision) {
-    std::ostringstream out;
-    out.precision(precision);
-    out << value;
-    // strtod, not std::stod: stod throws on a subnormal such as 4.9e-324 (ERANGE).
-    if (std::strtod(out.str().c_str(), nullptr) == value) return out.str();
-  }
-  std::ostringstream out;
-  out.precision(17);
-  out << value;
-  return out.str();
-}
-
-// Bytes outside ASCII written as \xNN, so the text is valid UTF-8 whatever it quotes.
-std::string ascii_only(const std::string& text) {
-  static constexpr char k_hex[] = "0123456789abcdef";
-  std::string out;
-  for (const char c : text) {
-    const auto byte = static_cast<unsigned char>(c);
-    if (byte < 0x80) {
-      out += c;
-    } else {
-      out += "\\x";
-      out += k_hex[byte >> 4];
-      out += k_hex[byte & 0xf];
-    }
-  }
-  return out;
-}
-
-// -0 read as 0: the one double value with two spellings (f = -0.0 is the scene f = 0).
-double canonical_number(double x) { return x == 0.0 ? 0.0 : x; }
-
-[[noreturn]] void refuse(const std::string& field, const std::string& message) { throw SceneError(field, message); }
-
-double read_number(const json& doc, const std::string& key, const std::string& field) {
-  const json& value = doc.at(key);
-  if (!value.is_number()) refuse(field, field + " must be a number, got " + std::string(value.type_name()));
-  const double x = value.get<double>();
-  if (!std::isfinite(x)) refuse(field, field + " must be finite");
-  return canonical_number(x);
-}
-
-// Reads a number that must lie in [lo, hi] (or (lo, hi] when lo_open).
-double read_in_range(const json& doc, const std::string& key, const std::string& field, double lo, double hi,
-                     bool lo_open) {
-  const double x = read_number(doc, key, field);
-  const bool below = lo_open ? !(x > lo) : !(x >= lo);
-  if (below || !(x <= hi)) {
-    refuse(field, field + " must be in " + (lo_open ? "(" : "[") + format_number(lo) + ", " + format_number(hi) +
-                      "], got " + format_number(x));
-  }
-  return x;
-}
-
-std::int64_t read_integer(const json& doc, const std::string& key, const std::string& field, std::int64_t lo,
-                          std::int64_t hi) {
-  const json& value = doc.at(key);
-  if (!value.is_number()) refuse(field, field + " must be an integer, got " + std::string(value.type_name()));
-  if (value.is_number_float()) {
-    const double x = value.get<double>();
-    if (!std::isfinite(x) || x != std::floor(x) || std::abs(x) > 9.0e15) {
-      refuse(field, field + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                        format_number(x));
-    }
-  }
-  if (value.is_number_unsigned() && value.get<std::uint64_t>() > static_cast<std::uint64_t>(hi)) {
-    refuse(field, field + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-  }
-  const auto n = value.is_number_float() ? static_cast<std::int64_t>(value.get<double>()) : value.get<std::int64_t>();
-  if (n < lo || n > hi) {
-    refuse(field, field + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                      std::to_string(n));
-  }
-  return n;
-}
-
-void refuse_unknown_keys(const json& doc, const std::set<std::string>& allowed, const std::string& prefix) {
-  for (const auto& item : doc.items()) {
-    if (!allowed.contains(item.key())) {
-      std::string list;
-      for (const auto& key : allowed) list += (list.empty() ? "" : ", ") + key;
-      refuse(prefix + item.key(), "unknown field '" + prefix + item.key() + "' (allowed: " + list + ")");
-    }
-  }
-}
-
-StopRule parse_stop(const json& doc) {
-  if (!doc.is_object()) refuse("stop", "stop must be an object like {\"rule\": \"steady\", \"rel_tol\": 0.02}");
-  if (!doc.contains("rule")) {
-    refuse("stop.rule", "stop.rule is required: \"steady\", \"fixed\", \"classify\" or \"static\"");
-  }
-  const json& rule = doc.at("rule");
-  if (!rule.is_string()) refuse("stop.rule", "stop.rule must be \"steady\", \"fixed\", \"classify\" or \"static\"");
-  StopRule stop;
-  if (rule.get<std::string>() == "steady" || rule.get<std::string>() == "classify") {
-    stop.rule = rule.get<std::string>() == "steady" ? StopRuleKind::steady : StopRuleKind::classify;
-    std::set<std::string> allowed = {"rule", "rel_tol", "balance_tol"};
-    if (stop.rule == StopRuleKind::classify) allowed.insert("stop_on");
-    refuse_unknown_keys(doc, allowed, "stop.");
-    if (doc.contains("rel_tol")) stop.rel_tol = read_in_range(doc, "rel_tol", "stop.rel_tol", 1e-4, 0.5, false);
-    if (doc.contains("balance_tol")) {
-      stop.balance_tol = read_in_range(doc, "balance_tol", "stop.balance_tol", 1e-4, 0.5, false);
-    }
-    if (doc.contains("stop_on")) {
-      const json& sides = doc.at("stop_on");
-      if (!sides.is_string() || (sides != "either" && sides != "below")) {
-        refuse("stop.stop_on", "stop.stop_on must be \"either\" (the default: a settled \"above\" or \"below\" ends "
-                               "the run) or \"below\" (only a settled \"below\" does)");
-      }
-      stop.stop_on_below_only = sides == "below";
-    }
-  } else if (rule.get<std::string>() == "fixed") {
-    refuse_unknown_keys(doc, {"rule", "time"}, "stop.");
-    stop.rule = StopRuleKind::fixed;
-    if (!doc.contains("time")) refuse("stop.time", "stop.time is required for the fixed rule, in (0, 1e9]");
-    stop.time = read_in_range(doc, "time", "stop.time", 0.0, SceneLimits::time_max, true);
-  } else if (rule.get<std::string>() == "static") {
-    refuse_unknown_keys(doc, {"rule", "prepare", "max_iterations"}, "stop.");
-    stop.rule = StopRuleKind::static_packing;
-    if (doc.contains("max_iterations")) {
-      stop.max_iterations = read_integer(doc, "max_iterations", "stop.max_iterations", SceneLimits::fire_iterations_min,
-                                         SceneLimits::fire_iterations_max);
-    }
-    if (doc.contains("prepare")) {
-      if (!doc.at("prepare").is_boolean()) {
-        refuse("stop.prepare", "stop.prepare must be true (run the preparation flow before the final FIRE "
-                               "relaxation) or false (the default: relax the placement only)");
-      }
-      stop.static_after_preparation = doc.at("prepare").get<bool>();
-    }
-  } else {
-    refuse("stop.rule", "stop.rule must be \"steady\", \"fixed\", \"classify\" or \"static\", got \"" +
-                            ascii_only(rule.get<std::string>()) + "\"");
-  }
-  return stop;
-}
+using scene_fields::ascii_only;
+using scene_fields::canonical_number;
+using scene_fields::format_number;
+using scene_fields::read_in_range;
+using scene_fields::read_integer;
+using scene_fields::read_number;
+using scene_fields::refuse;
+using scene_fields::refuse_unknown_keys;
 
 }  // namespace
 
@@ -231,10 +100,11 @@ Scene parse_scene(const json& doc) {
   scene.prep_time = 10.0 * scene.H;
   if (doc.contains("prep_time"))
     scene.prep_time = read_in_range(doc, "prep_time", "prep_time", 0.0, SceneLimits::time_max, false);
-  if (doc.contains("stop")) scene.stop = parse_stop(doc.at("stop"));
-  if (scene.stop.rule == StopRuleKind::static_packing && scene.f != 0.0) {
-    refuse("stop.rule", "stop.rule \"static\" relaxes a packing at rest and needs f = 0, got f = " +
-                            format_number(scene.f) + " (a forced run needs \"steady\", \"fixed\" or \"classify\")");
+  if (doc.contains("stop")) scene.stop = parse_stop_rule(doc.at("stop"));
+  if (!scene.stop->has_production() && scene.f != 0.0) {
+    refuse("stop.rule", std::string("stop.rule \"") + scene.stop->name() +
+                            "\" relaxes a packing at rest and needs f = 0, got f = " + format_number(scene.f) +
+                            " (a forced run needs a rule with production: \"steady\", \"fixed\" or \"classify\")");
   }
   if (doc.contains("max_time"))
     scene.max_time = read_in_range(doc, "max_time", "max_time", 0.0, SceneLimits::time_max, true);
@@ -270,23 +140,7 @@ Scene parse_scene_text(const std::string& text) {
 json canonical_json(const Scene& scene) {
   // nlohmann::json's default object is a std::map: keys come out sorted; doubles are written
   // in the shortest form that reads back to the same value.
-  const char* rule = scene.stop.rule == StopRuleKind::steady           ? "steady"
-                     : scene.stop.rule == StopRuleKind::classify       ? "classify"
-                     : scene.stop.rule == StopRuleKind::static_packing ? "static"
-                                                                       : "fixed";
-  json stop = {{"rule", rule}};
-  if (scene.stop.rule == StopRuleKind::static_packing) {
-    // Written only when set: {"rule": "static"} is the relaxed placement.
-    if (scene.stop.static_after_preparation) stop["prepare"] = true;
-    if (scene.stop.max_iterations != k_default_fire_max_iterations) stop["max_iterations"] = scene.stop.max_iterations;
-  } else if (scene.stop.rule != StopRuleKind::fixed) {
-    stop["rel_tol"] = canonical_number(scene.stop.rel_tol);
-    stop["balance_tol"] = canonical_number(scene.stop.balance_tol);
-    // Written only when not the default, so the identity of every earlier classify scene stays.
-    if (scene.stop.stop_on_below_only) stop["stop_on"] = "below";
-  } else {
-    stop["time"] = canonical_number(scene.stop.time);
-  }
+  const json stop = scene.stop->canonical_json();
   return json{{"phi0", canonical_number(scene.phi0)},
               {"H", canonical_number(scene.H)},
               {"f", canonical_number(scene.f)},

@@ -53,7 +53,7 @@ const char* stop_reason_name(StopReason reason) {
 }
 
 bool shares_preparation(const Scene& scene) {
-  return scene.stop.rule != StopRuleKind::static_packing || scene.stop.static_after_preparation;
+  return scene.stop->has_production() || scene.stop->relaxes_after_preparation();
 }
 
 Simulation::Simulation(const Scene& scene)

@@ -97,8 +97,9 @@ TEST(Scene, HashIsXxh3With128Bits) {
 TEST(Scene, TheClassifyRuleIsItsOwnComputationInTheSameFamily) {
   const Scene steady = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4})");
   const Scene classify = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4, "stop": {"rule": "classify"}})");
-  EXPECT_EQ(classify.stop.rule, StopRuleKind::classify);
-  EXPECT_EQ(classify.stop.rel_tol, 0.02);  // the steady rule's, its fallback
+  EXPECT_STREQ(classify.stop->name(), "classify");
+  ASSERT_NE(classify.stop->window_tolerances(), nullptr);
+  EXPECT_EQ(classify.stop->window_tolerances()->rel_tol, 0.02);  // the steady rule's, its fallback
   EXPECT_NE(scene_hash(steady), scene_hash(classify));
   EXPECT_EQ(family_hash(steady), family_hash(classify));  // shares the prepared state
   EXPECT_EQ(canonical_json(classify).at("stop").at("rule"), "classify");
@@ -131,9 +132,10 @@ TEST(Scene, TheStaticRuleIsARelaxationAtZeroForce) {
   const Scene relaxed = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static"}})");
   const Scene prepared =
       parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "static", "prepare": true}})");
-  EXPECT_EQ(relaxed.stop.rule, StopRuleKind::static_packing);
-  EXPECT_FALSE(relaxed.stop.static_after_preparation);
-  EXPECT_TRUE(prepared.stop.static_after_preparation);
+  EXPECT_STREQ(relaxed.stop->name(), "static");
+  EXPECT_FALSE(relaxed.stop->has_production());
+  EXPECT_FALSE(relaxed.stop->relaxes_after_preparation());
+  EXPECT_TRUE(prepared.stop->relaxes_after_preparation());
   EXPECT_EQ(canonical_json(relaxed).at("stop"), nlohmann::json({{"rule", "static"}}));
   EXPECT_EQ(canonical_json(prepared).at("stop").at("prepare"), true);
   EXPECT_EQ(
@@ -164,13 +166,13 @@ TEST(Scene, TheStaticRulesIterationCapKeepsTheIdentityOfScenesWithoutIt) {
       canonical_text(relaxed),
       R"({"H":12.0,"L":20,"dt":0.05,"eta":1.0,"f":0.0,"max_time":100000.0,"phi0":0.85,"physics_version":2,)"
       R"("prep_force":0.004166666666666667,"prep_time":120.0,"seed":1,"size_ratio":1.4,"stop":{"rule":"static"}})");
-  EXPECT_EQ(relaxed.stop.max_iterations, k_default_fire_max_iterations);
+  EXPECT_EQ(relaxed.stop->relaxation_cap(), k_default_fire_max_iterations);
   const Scene as_default = parse_scene_text(
       R"({"phi0": 0.85, "H": 12, "L": 20, "f": 0, "stop": {"rule": "static", "max_iterations": 200000}})");
   EXPECT_EQ(canonical_text(as_default), canonical_text(relaxed));
   const Scene longer = parse_scene_text(
       R"({"phi0": 0.85, "H": 12, "L": 20, "f": 0, "stop": {"rule": "static", "max_iterations": 2e6}})");
-  EXPECT_EQ(longer.stop.max_iterations, 2'000'000);
+  EXPECT_EQ(longer.stop->relaxation_cap(), 2'000'000);
   EXPECT_EQ(canonical_json(longer).at("stop").at("max_iterations"), 2'000'000);
   EXPECT_NE(scene_hash(longer), scene_hash(relaxed));
   EXPECT_EQ(family_hash(longer), family_hash(relaxed));

@@ -269,8 +269,12 @@ void expect_within_limits(const Scene& scene, const std::string& text) {
   EXPECT_TRUE(scene.dt > 0.0 && scene.dt <= SceneLimits::dt_max) << text;
   EXPECT_TRUE(scene.dt * scene.eta <= SceneLimits::dt_eta_max) << text;
   EXPECT_TRUE(scene.eta >= 0.0 && scene.eta <= SceneLimits::eta_max) << text;
-  for (const double x : {scene.prep_force, scene.prep_time, scene.max_time, scene.stop.rel_tol, scene.stop.time}) {
+  for (const double x : {scene.prep_force, scene.prep_time, scene.max_time}) {
     EXPECT_TRUE(std::isfinite(x) && x >= 0.0) << text;
+  }
+  // The stop rule's numbers (rel_tol, balance_tol, time, max_iterations), as its canonical form has them.
+  for (const auto& item : scene.stop->canonical_json().items()) {
+    if (item.value().is_number()) EXPECT_TRUE(std::isfinite(item.value().get<double>()) && item.value() > 0) << text;
   }
   const std::int64_t n = particle_count(scene);
   EXPECT_TRUE(n >= 2 && n <= SceneLimits::max_particles) << text;

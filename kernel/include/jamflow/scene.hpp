@@ -2,12 +2,14 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "jamflow/physics_version.hpp"
+#include "jamflow/stop_rule.hpp"
 
 namespace jamflow {
 
@@ -23,41 +25,8 @@ class SceneError : public std::invalid_argument {
   std::string m_field;
 };
 
-// classify: the steady rule, and an earlier stop as soon as the side of Q_th = 1e-4 H^2 on
-// which the steady Q lies is statistically settled (stop_rules.hpp); for f_c searches.
-// static (f = 0 only): no production at all. The run is the relaxation of the placement (FIRE,
-// O'Hern's static protocol) and its result is the pressure Pi of that relaxed packing; with
-// stop.prepare the preparation flow runs first and the packing it leaves is FIRE-relaxed
-// again (docs/analysis.md, "phi_c from the static pressure").
-enum class StopRuleKind { steady, fixed, classify, static_packing };
-
-// FIRE iterations of a relaxation's last growth stage before it stops unconverged.
-inline constexpr std::int64_t k_default_fire_max_iterations = 200000;
-
-struct StopRule {
-  StopRuleKind rule = StopRuleKind::steady;
-  double rel_tol = 0.02;  // steady and classify: relative standard error of <Q> to reach
-  // steady and classify: the window's x-momentum balance |<F_plates,x> + M f| / (M f) to reach. 1e-2 by
-  // default: a window whose plates do not yet carry the body force to 1% is not steady
-  // (docs/accuracy.md, "Force balance of the steady rule").
-  double balance_tol = 0.01;
-  double time = 0.0;  // fixed: production time to run
-  // classify: the settled sides that end the run. false: either ("above" or "below"); true:
-  // only "below" (stop.stop_on "below"): an "above" verdict is recorded (the result's
-  // classification) and the run goes on to the steady rule, as a steady-rule run of the same
-  // scene would. The f_c search asks for it on the force whose answer ends its bisection, so
-  // that an "above" there is a full-rule answer at once (docs/analysis.md).
-  bool stop_on_below_only = false;
-  // static: run the preparation flow (prep_force for prep_time) between the relaxation of the
-  // placement and the final FIRE relaxation (stop.prepare true). false (the default, left out
-  // of the canonical scene): the packing is the relaxed placement, and no dynamics run at all.
-  bool static_after_preparation = false;
-  // static: the FIRE iterations at which the relaxation that ends the run stops unconverged
-  // (relaxed.converged false): the cap of its last growth stage; the earlier stages of a
-  // placement's relaxation get a tenth of it. The default (left out of the canonical scene) is
-  // the cap every other relaxation keeps; at phi0 = 0.838, H = 200 it is too few.
-  std::int64_t max_iterations = k_default_fire_max_iterations;
-};
+// The stop rules (steady, fixed, classify, static) are objects of stop_rule.hpp, one file each
+// (stop_rule_<name>.cpp), found by name in stop_rule_table.cpp.
 
 // Limits the validator enforces, exposed so error messages, schema and docs agree.
 struct SceneLimits {
@@ -81,7 +50,7 @@ struct SceneLimits {
   // at dt = 0.05 blows up. Half of that is allowed.
   static constexpr double dt_eta_max = 0.5;
   static constexpr double time_max = 1e9;
-  static constexpr std::int64_t fire_iterations_min = 100;  // stop.max_iterations
+  static constexpr std::int64_t fire_iterations_min = 100;  // stop.max_iterations (static)
   static constexpr std::int64_t fire_iterations_max = 1'000'000'000;
   static constexpr int threads_max = 256;
   static constexpr std::int64_t max_particles = 20'000'000;
@@ -108,11 +77,11 @@ struct Scene {
   double eta = 1.0;
   double dt = 0.05;
   std::uint64_t seed = 1;
-  double prep_force = 0.0;  // default 0.05 / H, filled in by parse_scene
-  double prep_time = 0.0;   // default 10 H, filled in by parse_scene
-  StopRule stop;
-  double max_time = 1e5;  // cap on the production time (after the switch to f)
-  int threads = 1;        // does not change results, so not part of the scene's identity
+  double prep_force = 0.0;                                     // default 0.05 / H, filled in by parse_scene
+  double prep_time = 0.0;                                      // default 10 H, filled in by parse_scene
+  std::shared_ptr<const StopRule> stop = default_stop_rule();  // never null
+  double max_time = 1e5;                                       // cap on the production time (after the switch to f)
+  int threads = 1;  // does not change results, so not part of the scene's identity
   // Verlet-list skin, in d0. Not a scene field: parse_scene always leaves 0.3, and it is not
   // part of the identity. Any skin > 0 lists every touching pair (the list is rebuilt before
   // displacements relative to a row's common motion could reach skin/2), so it changes only

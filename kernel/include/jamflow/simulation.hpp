@@ -132,7 +132,7 @@ class Simulation {
   bool advance_relax(const ProgressHook& hook);
   bool advance_dynamics(const ProgressHook& hook);
   void measure_relaxed_packing();
-  bool is_static() const { return m_scene.stop.rule == StopRuleKind::static_packing; }
+  bool is_static() const { return !m_scene.stop->has_production(); }
   // A static scene ends with the relaxation in progress: without stop.prepare, or the second
   // one (after the preparation flow: the only relaxation with MD steps before it).
   bool relaxation_ends_run() const;
