@@ -273,7 +273,8 @@ void expect_within_limits(const Scene& scene, const std::string& text) {
     EXPECT_TRUE(std::isfinite(x) && x >= 0.0) << text;
   }
   // The stop rule's numbers (rel_tol, balance_tol, time, max_iterations), as its canonical form has them.
-  for (const auto& item : scene.stop->canonical_json().items()) {
+  const nlohmann::json stop = scene.stop->canonical_json();
+  for (const auto& item : stop.items()) {
     if (item.value().is_number()) EXPECT_TRUE(std::isfinite(item.value().get<double>()) && item.value() > 0) << text;
   }
   const std::int64_t n = particle_count(scene);
