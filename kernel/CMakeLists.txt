@@ -2,6 +2,12 @@
 add_library(jamflow_kernel STATIC
   src/hash.cpp
   src/scene.cpp
+  src/scene_fields.cpp
+  src/stop_rule_table.cpp
+  src/stop_rule_steady.cpp
+  src/stop_rule_fixed.cpp
+  src/stop_rule_classify.cpp
+  src/stop_rule_static.cpp
   src/state.cpp
   src/neighbor_list.cpp
   src/forces.cpp
@@ -11,6 +17,10 @@ add_library(jamflow_kernel STATIC
   src/stop_rules.cpp
   src/checkpoint.cpp
   src/simulation.cpp
+  src/relaxation_phase.cpp
+  src/flow_phases.cpp
+  src/result_document.cpp
+  src/checkpoint_fields.cpp
   src/provenance.cpp
   src/export.cpp
   src/kernel_path.cpp
@@ -43,6 +53,8 @@ function(jamflow_step_kernels path)
   target_compile_definitions(jamflow_step_kernels_${path} PRIVATE
     JAMFLOW_STEP_KERNELS=${path}_kernels JAMFLOW_STEP_KERNELS_PATH="${path}")
   target_link_libraries(jamflow_step_kernels_${path} PRIVATE OpenMP::OpenMP_CXX)
+  # contact_law.hpp only: the law the paths inline (step_kernels.hpp says why nothing else).
+  target_include_directories(jamflow_step_kernels_${path} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(jamflow_kernel PRIVATE jamflow_step_kernels_${path})
   string(TOUPPER ${path} _path_upper)
   target_compile_definitions(jamflow_kernel PRIVATE JAMFLOW_STEP_KERNELS_${_path_upper})
