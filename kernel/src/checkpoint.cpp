@@ -1,14 +1,7 @@
-// Checkpoint framing and atomic file writes.
+// Checkpoint framing: the header, the payload and its checksum.
 #include "jamflow/checkpoint.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <cerrno>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
-#include <utility>
 
 #include "jamflow/hash.hpp"
 #include "jamflow/physics_version.hpp"
@@ -28,25 +21,6 @@ template <class T> T load(const std::vector<unsigned char>& bytes, std::size_t o
   return value;
 }
 
-// Owns a file descriptor.
-class FileDescriptor {
- public:
-  explicit FileDescriptor(int fd) : m_fd(fd) {}
-  ~FileDescriptor() {
-    if (m_fd >= 0) ::close(m_fd);
-  }
-  FileDescriptor(const FileDescriptor&) = delete;
-  FileDescriptor& operator=(const FileDescriptor&) = delete;
-  int get() const { return m_fd; }
-  int release() { return std::exchange(m_fd, -1); }
-
- private:
-  int m_fd;
-};
-
-[[noreturn]] void io_failure(const std::string& what, const std::string& path) {
-  throw CheckpointError(what + " '" + path + "': " + std::strerror(errno));
-}
 }  // namespace
 
 std::vector<unsigned char> CheckpointWriter::finish() const {
@@ -117,43 +91,6 @@ void CheckpointReader::take(void* out, std::size_t size) {
   if (size > m_payload_end - m_offset) throw CheckpointError("checkpoint payload ends early");
   if (size > 0) std::memcpy(out, m_bytes.data() + m_offset, size);
   m_offset += size;
-}
-
-void write_file_atomically(const std::string& path, const std::vector<unsigned char>& bytes) {
-  const std::filesystem::path target(path);
-  const std::filesystem::path folder = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
-  const std::string temporary = path + ".tmp." + std::to_string(::getpid());
-  {
-    FileDescriptor fd(::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
-    if (fd.get() < 0) io_failure("cannot create", temporary);
-    std::size_t written = 0;
-    while (written < bytes.size()) {
-      const ssize_t n = ::write(fd.get(), bytes.data() + written, bytes.size() - written);
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0) {
-        ::unlink(temporary.c_str());
-        io_failure("cannot write", temporary);
-      }
-      written += static_cast<std::size_t>(n);
-    }
-    if (::fsync(fd.get()) != 0) {
-      ::unlink(temporary.c_str());
-      io_failure("cannot fsync", temporary);
-    }
-    if (::close(fd.release()) != 0) io_failure("cannot close", temporary);
-  }
-  if (::rename(temporary.c_str(), path.c_str()) != 0) {
-    ::unlink(temporary.c_str());
-    io_failure("cannot rename onto", path);
-  }
-  FileDescriptor dir(::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
-  if (dir.get() >= 0) ::fsync(dir.get());
-}
-
-std::vector<unsigned char> read_file_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw CheckpointError("cannot open '" + path + "'");
-  return std::vector<unsigned char>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
 }  // namespace jamflow

@@ -130,19 +130,6 @@ TEST(Checkpoint, AnotherPhysicsVersionIsRefusedByName) {
   }
 }
 
-TEST(Checkpoint, FileRoundTripIsAtomic) {
-  const auto folder = std::filesystem::temp_directory_path() / ("jamflow-ckpt-" + std::to_string(::getpid()));
-  std::filesystem::create_directories(folder);
-  const std::string path = (folder / "state.ckpt").string();
-  const std::vector<unsigned char> bytes = {1, 2, 3, 4, 5};
-  write_file_atomically(path, bytes);
-  EXPECT_EQ(read_file_bytes(path), bytes);
-  for (const auto& entry : std::filesystem::directory_iterator(folder)) {
-    EXPECT_EQ(entry.path().filename(), "state.ckpt") << "no temporary left behind";
-  }
-  std::filesystem::remove_all(folder);
-}
-
 TEST(SharedPreparation, PreparedStateGivesTheSameResultAsFromScratch) {
   const Scene first = testing::scene_from(k_scene);
   Simulation preparer(first);

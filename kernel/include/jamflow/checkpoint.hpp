@@ -1,4 +1,4 @@
-// The checkpoint format: a framed, versioned, checksummed byte stream, and atomic file I/O.
+// The checkpoint format: a framed, versioned, checksummed byte stream.
 //
 // Layout: 8-byte magic "JFCKPT01", u32 format version (3; 2 had an unbounded sample series), u32 physics version (the
 // k_physics_version of the build that wrote it), u64 payload size, the payload, and the XXH3-64
@@ -74,10 +74,5 @@ class CheckpointReader {
   std::size_t m_offset = 0;
   std::size_t m_payload_end = 0;
 };
-
-// Writes `bytes` to `path` atomically: a temporary file beside it, fsync, rename, fsync of
-// the folder. A crash leaves either the old file or the new one, never a torn one.
-void write_file_atomically(const std::string& path, const std::vector<unsigned char>& bytes);
-std::vector<unsigned char> read_file_bytes(const std::string& path);
 
 }  // namespace jamflow
