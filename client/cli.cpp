@@ -179,10 +179,17 @@ Report pressure_report(const nlohmann::json& answer) {
   }
   const std::vector<std::string> fit_columns = {"H",
                                                 "ok",
+                                                "model",
                                                 "B",
                                                 "B_err",
+                                                "B_interval95_low",
+                                                "B_interval95_high",
+                                                "C",
                                                 "phi_c",
                                                 "phi_c_err",
+                                                "phi_c_interval95_low",
+                                                "phi_c_interval95_high",
+                                                "levels_used",
                                                 "points_used",
                                                 "range_min",
                                                 "range_max",
@@ -194,7 +201,8 @@ Report pressure_report(const nlohmann::json& answer) {
                                                 "reason"};
   Table fit_table = records_table(fits, fit_columns);
   fit_table.title =
-      "pressure fit P = B (phi0 - phi_c), points with P > 1e-5; threshold rule phi_c: smallest phi0 with P > 1e-5";
+      "pressure fit P = B (phi0 - phi_c) + C (phi0 - phi_c)^2 (B: the slope at phi_c; the API's rule_fit), levels "
+      "where every point has P > 1e-5, 95 % intervals; threshold rule phi_c: smallest phi0 with P > 1e-5";
   // phi_c(H) = phi_c_inf - c/H over the per-H fits, as notes.
   if (answer.contains("finite_size") && answer["finite_size"].is_object()) {
     nlohmann::json finite = answer["finite_size"];

@@ -164,15 +164,17 @@ Plot fc_plot(const nlohmann::json& fc) {
 
 Plot pressure_plot(const nlohmann::json& pressure, std::optional<double> phi_c) {
   // Each H against its own fit's phi_c (channels jam at their own phi_c: the finite-size shift),
-  // with its own line P = B (phi0 - phi_c); a given phi_c, or the combined fit (else the combined
-  // threshold rule) for an H without a fit, puts every H on one axis.
+  // with its own fitted curve P = B x + C x^2 (x = phi0 - phi_c; C = 0 for the line model); a given
+  // phi_c, or the combined fit (else the combined threshold rule) for an H without a fit, puts
+  // every H on one axis.
   const bool given = phi_c.has_value();
-  std::optional<double> combined_B, combined_phi_c = phi_c;
+  std::optional<double> combined_B, combined_C, combined_phi_c = phi_c;
   if (pressure.contains("combined") && pressure["combined"].is_object()) {
     const auto& combined = pressure["combined"];
     const auto fit = combined.value("fit", nlohmann::json::object());
     if (fit.is_object() && fit.value("ok", false)) {
       combined_B = find_number(fit, "B");
+      combined_C = find_number(fit, "C");
       if (!combined_phi_c) combined_phi_c = find_number(fit, "phi_c");
     }
     if (!combined_phi_c) combined_phi_c = find_number(combined.value("threshold", nlohmann::json::object()), "phi_c");
@@ -184,17 +186,22 @@ Plot pressure_plot(const nlohmann::json& pressure, std::optional<double> phi_c) 
     plot.title += " (φc of each H's fit)";
   }
   Grouper groups;
-  std::vector<std::pair<std::string, std::pair<double, double>>> lines;  // label, (B, phi_c)
+  struct FitCurve {
+    std::string label;
+    double B, C, phi_c;
+  };
+  std::vector<FitCurve> curves;
   const nlohmann::json series = pressure.value("series", nlohmann::json::array());
   for (const auto& s : series.is_array() ? series : nlohmann::json::array()) {
     if (!s.is_object()) continue;
     const auto H = find_number(s, "H");
     const std::string label = H ? h_label(*H) : "all H";
-    std::optional<double> x0 = combined_phi_c, B = combined_B;
+    std::optional<double> x0 = combined_phi_c, B = combined_B, C = combined_C;
     const auto fit = s.value("fit", nlohmann::json::object());
     if (!given && fit.is_object() && fit.value("ok", false)) {
       x0 = find_number(fit, "phi_c");
       B = find_number(fit, "B");
+      C = find_number(fit, "C");
     }
     if (!x0) continue;
     for (const auto& p : s.value("points", nlohmann::json::array())) {
@@ -202,17 +209,17 @@ Plot pressure_plot(const nlohmann::json& pressure, std::optional<double> phi_c) 
       const auto P = find_number(p, "P");
       if (phi0 && P) groups.add(label, *phi0 - *x0, *P);
     }
-    if (B && (!given || lines.empty())) lines.push_back({given ? std::string("all H") : label, {*B, *x0}});
+    if (B && (!given || curves.empty())) curves.push_back({given ? std::string("all H") : label, *B, C.value_or(0.0), *x0});
   }
   plot.series = groups.sorted(false);
   const auto [lo, hi] = x_extent(plot.series);
-  for (const auto& [label, fit] : lines) {
-    std::vector<std::pair<double, double>> line;
-    for (const double x : log_space(lo, hi, 20)) line.emplace_back(x, fit.first * x);
-    if (!line.empty()) {
-      plot.series.push_back(dashed_curve("P = B (φ0 − φc), " + label + ": B = " + format_number(fit.first, 3) +
-                                             ", φc = " + format_number(fit.second, 4),
-                                         line));
+  for (const auto& fit : curves) {
+    std::vector<std::pair<double, double>> curve;
+    for (const double x : log_space(lo, hi, 20)) curve.emplace_back(x, fit.B * x + fit.C * x * x);
+    if (!curve.empty()) {
+      plot.series.push_back(dashed_curve("P = B x + C x², " + fit.label + ": B = " + format_number(fit.B, 3) +
+                                             ", C = " + format_number(fit.C, 3) + ", φc = " + format_number(fit.phi_c, 4),
+                                         curve));
     }
   }
   return plot;

@@ -2,6 +2,7 @@
 find_package(Eigen3 REQUIRED NO_MODULE)
 add_library(jamflow_analysis STATIC
   src/threshold.cpp
+  src/student_t.cpp
   src/pressure_fit.cpp
   src/collapse.cpp
   src/fc_search.cpp

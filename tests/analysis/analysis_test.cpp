@@ -1,5 +1,6 @@
 // Unit tests of the analysis on synthetic data whose phi_c, B, f_c and collapse are known.
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <random>
 #include <tuple>
@@ -105,6 +106,77 @@ TEST(Pressure, TooFewPointsIsNotOk) {
   const auto fit = ja::fit_pressure({{0.85, 0.003, 0}, {0.80, 0.0, 0}});
   EXPECT_FALSE(fit.ok);
   EXPECT_NE(fit.reason.find("at least 2"), std::string::npos);
+}
+
+// Pi = B x + C x^2 (x = phi0 - phi_c): exact data give B, C and phi_c back with no error; a
+// level where one seed has not jammed stays out (the finite-size rounding); the line's phi_c
+// sits high on convex data, which is why the quadratic is the rule.
+TEST(Pressure, QuadraticFitIsTheSlopeAtPhiC) {
+  constexpr double k_C = 2.0, k_true_phi_c = 0.832;
+  std::vector<ja::PressurePoint> points;
+  for (double phi0 : {0.80, 0.82, 0.835, 0.84, 0.85, 0.86, 0.87, 0.88}) {
+    const double x = phi0 - k_true_phi_c;
+    for (int seed = 0; seed < 3; ++seed) points.push_back({phi0, x > 0 ? k_B * x + k_C * x * x : 1e-8, 0.0});
+  }
+  points.push_back({0.83, 1e-4, 0.0});  // one seed of phi0 = 0.83 jammed, two not: the level stays out
+  points.push_back({0.83, 1e-8, 0.0});
+  points.push_back({0.83, 1e-8, 0.0});
+  const auto fit = ja::fit_pressure(points);
+  ASSERT_TRUE(fit.ok) << fit.reason;
+  EXPECT_EQ(fit.model, "quadratic");
+  EXPECT_EQ(fit.levels_used, 6);
+  EXPECT_EQ(fit.points_used, 18);
+  EXPECT_NEAR(fit.range_min, 0.835, 1e-12);
+  EXPECT_NEAR(fit.B, k_B, 1e-9);
+  EXPECT_NEAR(fit.C, k_C, 1e-7);
+  EXPECT_NEAR(fit.phi_c, k_true_phi_c, 1e-10);
+  EXPECT_LT(fit.phi_c_err, 1e-9);
+  EXPECT_LE(fit.phi_c_low, fit.phi_c);
+  EXPECT_GE(fit.phi_c_high, fit.phi_c);
+
+  // A straight line through the same levels: a steeper B and a phi_c above the truth.
+  const auto line = ja::fit_pressure({{0.85, k_B * 0.018 + k_C * 0.018 * 0.018, 0}, {0.88, k_B * 0.048 + k_C * 0.048 * 0.048, 0}});
+  ASSERT_TRUE(line.ok);
+  EXPECT_EQ(line.model, "line");
+  EXPECT_FALSE(line.model_reason.empty());
+  EXPECT_GT(line.B, k_B + 0.1);
+  EXPECT_GT(line.phi_c, k_true_phi_c + 0.003);
+}
+
+// The intervals hold the truth at their stated 95 % over many noisy sweeps: 8 levels x 3 seeds
+// of Pi = 0.4 x + 2 x^2 with normal noise of 2e-4 (about the seed scatter of L = 50 static
+// runs near phi_c); phi_c by Fieller's interval, B by the delta method's.
+TEST(Pressure, QuadraticFitIntervalsHoldTheTruth) {
+  constexpr double k_C = 2.0, k_true_phi_c = 0.832, k_sigma = 2e-4;
+  std::mt19937 rng(31);
+  std::normal_distribution<double> noise(0.0, k_sigma);
+  const int draws = 2000;
+  int phi_c_held = 0, B_held = 0, bounded = 0;
+  double width = 0.0;
+  for (int k = 0; k < draws; ++k) {
+    std::vector<ja::PressurePoint> points;
+    for (double phi0 : {0.836, 0.84, 0.845, 0.85, 0.855, 0.86, 0.87, 0.88}) {
+      const double x = phi0 - k_true_phi_c;
+      for (int seed = 0; seed < 3; ++seed) points.push_back({phi0, k_B * x + k_C * x * x + noise(rng), 0.0});
+    }
+    const auto fit = ja::fit_pressure(points);
+    ASSERT_TRUE(fit.ok) << fit.reason;
+    ASSERT_EQ(fit.model, "quadratic");
+    ASSERT_EQ(fit.dof, 21);
+    if (fit.phi_c_low <= k_true_phi_c && k_true_phi_c <= fit.phi_c_high) ++phi_c_held;
+    if (fit.B_low <= k_B && k_B <= fit.B_high) ++B_held;
+    if (fit.phi_c_interval_bounded) ++bounded;
+    width += (fit.phi_c_high - fit.phi_c_low) / draws;
+  }
+  // 95 % of 2000: 1900, binomial standard deviation 9.7.
+  EXPECT_GT(phi_c_held, 1870);
+  EXPECT_LT(phi_c_held, 1930);
+  EXPECT_GT(B_held, 1850);
+  EXPECT_LT(B_held, 1950);
+  EXPECT_EQ(bounded, draws);
+  EXPECT_GT(width, 1e-4);
+  EXPECT_LT(width, 3e-3);
+  std::printf("phi_c held %d, B held %d of %d; mean phi_c interval width %.5f\n", phi_c_held, B_held, draws, width);
 }
 
 // phi_c(H) = phi_c_inf - c/H by weighted least squares: exact on the line, and on noisy

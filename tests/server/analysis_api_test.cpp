@@ -197,6 +197,8 @@ TEST_F(ServerFixture, PressureIsTheStaticPressureAndNamesMovingRuns) {
 
   const json answer = get_json("/v1/sweeps/" + std::to_string(static_id) + "/pressure");
   EXPECT_EQ(answer.at("source"), "static");
+  EXPECT_EQ(answer.at("rule_fit"), ja::k_pressure_fit_rule);
+  EXPECT_NE(answer.at("rule_fit").get<std::string>().find("slope at phi_c"), std::string::npos);
   ASSERT_EQ(answer.at("series").size(), 3u);
   for (const auto& series : answer.at("series")) {
     const double H = series.at("H");
@@ -205,6 +207,16 @@ TEST_F(ServerFixture, PressureIsTheStaticPressureAndNamesMovingRuns) {
     ASSERT_TRUE(fit.at("ok").get<bool>()) << fit.dump();
     EXPECT_GT(fit.at("phi_c_err").get<double>(), 0.0);
     EXPECT_NEAR(fit.at("phi_c").get<double>(), phi_c_of(H), 4 * fit.at("phi_c_err").get<double>() + 2e-4);
+    // The slope-at-phi_c fit (analysis::k_pressure_fit_rule): the seeds' mean Pi is the line
+    // B (phi0 - phi_c(H)), so both 95 % intervals hold the truth and C is small.
+    EXPECT_EQ(fit.at("model"), "quadratic");
+    EXPECT_LE(fit.at("phi_c_interval95").at("low").get<double>(), phi_c_of(H)) << fit.dump();
+    EXPECT_GE(fit.at("phi_c_interval95").at("high").get<double>(), phi_c_of(H)) << fit.dump();
+    EXPECT_TRUE(fit.at("phi_c_interval95").at("bounded").get<bool>());
+    EXPECT_LE(fit.at("B_interval95").at("low").get<double>(), k_B) << fit.dump();
+    EXPECT_GE(fit.at("B_interval95").at("high").get<double>(), k_B) << fit.dump();
+    EXPECT_LT(std::abs(fit.at("C").get<double>()), 4 * fit.at("C_err").get<double>() + 1e-6);
+    EXPECT_GT(fit.at("range").at("min").get<double>(), phi_c_of(H));
     EXPECT_EQ(series.at("threshold").at("state"), "bracketed");
     EXPECT_TRUE(answer.at("moving").empty());
   }

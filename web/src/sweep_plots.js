@@ -54,9 +54,9 @@ export function pressureFigure(id, pressure) {
     colourIndex: k,
     points: s.points.map((p) => [p.phi0, p.P, ...errorBand(p.P, p.P_err)]),
   }));
-  // One fit line per H, in its points' colour, over the phi0 range it was fitted on (from phi_c):
-  // each channel jams at its own phi_c (the finite-size shift), so a single line through all H
-  // would pass through none of them.
+  // One fitted curve P = B x + C x² (x = φ0 − φc; C = 0 for the line model) per H, in its points'
+  // colour, from φc over the φ0 range it was fitted on: each channel jams at its own φc (the
+  // finite-size shift), so a single curve through all H would pass through none of them.
   const vlines = [];
   const source = pressure.source === 'arrested' ? 'arrested f = 0 runs' : 'static Π (FIRE-relaxed packing)';
   let caption = `f = 0 points, P from the ${source}; φ0 is the realised packing fraction.`;
@@ -64,13 +64,19 @@ export function pressureFigure(id, pressure) {
     const fit = s.fit;
     if (!fit?.ok) return;
     const hi = fit.range?.max ?? fit.phi_c;
+    const C = fit.C ?? 0;
+    const curve = Array.from({ length: 17 }, (_, i) => {
+      const x = ((hi - fit.phi_c) * i) / 16;
+      return [fit.phi_c + x, fit.B * x + C * x * x];
+    });
     series.push({
       label: `fit ${hLabel(s.H)}: φc = ${num(fit.phi_c, 4)} ± ${num(fit.phi_c_err, 2)}`,
       style: 'dashed',
       colourIndex: k,
-      points: [[fit.phi_c, 0], [hi, fit.B * (hi - fit.phi_c)]],
+      points: curve,
     });
-    caption += ` ${hLabel(s.H)}: fit φc = ${num(fit.phi_c, 4)} ± ${num(fit.phi_c_err, 2)}, B = ${num(fit.B, 3)}` +
+    const interval = fit.phi_c_interval95 ? ` (95 %: ${num(fit.phi_c_interval95.low, 4)} to ${num(fit.phi_c_interval95.high, 4)})` : '';
+    caption += ` ${hLabel(s.H)}: fit φc = ${num(fit.phi_c, 4)} ± ${num(fit.phi_c_err, 2)}${interval}, B = ${num(fit.B, 3)} (slope at φc)` +
       (s.threshold?.phi_c != null ? `, threshold rule φc = ${num(s.threshold.phi_c, 4)}.` : '.');
   });
   const finite = pressure.finite_size;

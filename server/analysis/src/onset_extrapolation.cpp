@@ -1,24 +1,12 @@
 // Onset extrapolation: a weighted line through sqrt(Q) of settled runs well above Q_th.
 #include "jamflow/analysis/onset_extrapolation.hpp"
+#include "jamflow/analysis/student_t.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <iterator>
 
 namespace jamflow::analysis {
-
-namespace {
-
-// Two-sided 95 % quantile of Student's t with `dof` degrees of freedom; the normal one for 0
-// (two points: the interval then rests on Q_err alone).
-double t_quantile_95(int dof) {
-  static constexpr double k_table[] = {1.960, 12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228};
-  if (dof < 0) return k_table[0];
-  if (dof <= 10) return k_table[dof];
-  return 1.960 + 2.4 / static_cast<double>(dof);  // within 0.01 of the exact quantile beyond 10
-}
-
-}  // namespace
 
 OnsetExtrapolation extrapolate_onset(double H, const std::vector<FluxPoint>& settled) {
   const double Q_th = flux_threshold(H);  // throws for H <= 0

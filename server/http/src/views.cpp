@@ -81,26 +81,27 @@ std::vector<ja::FluxPoint> to_flux(const std::vector<const sweep::JobPoint*>& se
 }
 
 json fit_json(const ja::PressureFit& fit) {
-  if (!fit.ok) {
-    return {{"ok", false},
-            {"reason", fit.reason},
-            {"B", nullptr},
-            {"B_err", nullptr},
-            {"phi_c", nullptr},
-            {"phi_c_err", nullptr},
-            {"residual_rms", nullptr},
-            {"points_used", fit.points_used},
-            {"range", nullptr}};
-  }
-  return {{"ok", true},
-          {"reason", ""},
-          {"B", fit.B},
-          {"B_err", fit.B_err},
-          {"phi_c", fit.phi_c},
-          {"phi_c_err", fit.phi_c_err},
-          {"residual_rms", fit.residual_rms},
+  const auto when_ok = [&](double value) { return fit.ok ? json(value) : json(nullptr); };
+  return {{"ok", fit.ok},
+          {"reason", fit.reason},
+          {"model", fit.model.empty() ? json(nullptr) : json(fit.model)},
+          {"model_reason", fit.model_reason},
+          {"B", when_ok(fit.B)},
+          {"B_err", when_ok(fit.B_err)},
+          {"B_interval95", fit.ok ? json({{"low", fit.B_low}, {"high", fit.B_high}}) : json(nullptr)},
+          {"C", when_ok(fit.C)},
+          {"C_err", when_ok(fit.C_err)},
+          {"phi_c", when_ok(fit.phi_c)},
+          {"phi_c_err", when_ok(fit.phi_c_err)},
+          {"phi_c_interval95", fit.ok ? json({{"low", fit.phi_c_low},
+                                              {"high", fit.phi_c_high},
+                                              {"bounded", fit.phi_c_interval_bounded}})
+                                      : json(nullptr)},
+          {"residual_rms", when_ok(fit.residual_rms)},
           {"points_used", fit.points_used},
-          {"range", {{"min", fit.range_min}, {"max", fit.range_max}}}};
+          {"levels_used", fit.levels_used},
+          {"dof", fit.ok ? json(fit.dof) : json(nullptr)},
+          {"range", fit.ok ? json({{"min", fit.range_min}, {"max", fit.range_max}}) : json(nullptr)}};
 }
 
 json threshold_json(const ja::Crossing& c) {
@@ -298,7 +299,7 @@ json pressure_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& po
                               : "P is the plate pressure of the dynamic f = 0 runs that arrested (the jammed rule "
                                 "fired); runs still moving at their end are listed in moving and left out"},
           {"P_threshold", ja::k_pressure_threshold},
-          {"rule_fit", "least squares of P = B (phi0 - phi_c) over f = 0 points with P > 1e-5 in [fit_min, fit_max]"},
+          {"rule_fit", ja::k_pressure_fit_rule},
           {"rule_threshold", "phi_c is the smallest phi0 with P > P_th = 1e-5"},
           {"series", series},
           {"moving", moving},

@@ -1,4 +1,5 @@
-// Least-squares fit of the jammed-state pressure, P = B (phi0 - phi_c), and the threshold phi_c.
+// Least-squares fit of the jammed-state pressure Pi(phi0) (B and phi_c), the threshold phi_c and
+// the finite-size fit of phi_c(H).
 // Part of jamflow_analysis (see analysis.hpp for units and the paper's equations).
 #pragma once
 
@@ -10,7 +11,7 @@
 
 namespace jamflow::analysis {
 
-// ---- pressure: P = B (phi0 - phi_c) ----
+// ---- pressure: Pi = B (phi0 - phi_c) + C (phi0 - phi_c)^2 ----
 
 struct PressurePoint {
   double phi0 = 0.0;
@@ -18,19 +19,42 @@ struct PressurePoint {
   double P_err = 0.0;  // 0 when unknown
 };
 
-// Ordinary least squares of P = a + b phi0 over the points with P > P_th (the jammed side, where
-// Eq. Lim:Pi applies) and phi0 in [fit_min, fit_max] when given; B = b, phi_c = -a/b.
-// Uncertainties are one standard error from the residual variance s^2 (X^T X)^-1 with
-// s^2 = RSS/(n - 2); phi_c_err propagates the full covariance of (a, b). With exactly 2 points
-// the line is exact and the errors are 0. ok is false (reason says why) with fewer than 2
-// points in range or B <= 0.
+// The fit's rule, as the API states it (written here once).
+inline constexpr const char* k_pressure_fit_rule =
+    "a phi0 level enters when every point there has P > P_th = 1e-5 (partly jammed levels are the finite-size "
+    "rounding, not Lim:Pi) and phi0 is in [fit_min, fit_max]; with 3 or more levels and 4 or more points, least "
+    "squares of P = B (phi0 - phi_c) + C (phi0 - phi_c)^2 with phi_c free (model quadratic: B is the slope at "
+    "phi_c, the limit Eq. Lim:Pi states; Pi is convex above phi_c), otherwise of P = B (phi0 - phi_c) (model "
+    "line); errors are one standard error from s^2 (X^T X)^-1, s^2 = RSS/dof; phi_c's 95 % interval is Fieller's "
+    "(the phi where the fitted P is 0 within t_0.975,dof of its standard error), B's the delta method's "
+    "B -+ t_0.975,dof B_err";
+
+// Least squares of Pi(phi0) on the jammed side by k_pressure_fit_rule. In x = phi0 - phi_c the
+// model is Pi = B x + C x^2 (paper, Eq. Lim:Pi is its limit x -> 0+: the convexity of Pi above
+// phi_c is measured in docs/records/pressure-B-2026-12-25, where a straight line over
+// phi0 - phi_c up to 0.065 gives B 0.48-0.55 against a slope at phi_c of 0.39-0.41). It is
+// solved as the polynomial P = a + b u + c u^2 in u = phi0 - mean(phi0): phi_c is its root
+// with positive slope, u_c = -2a/(b + sqrt(b^2 - 4ac)), B = sqrt(b^2 - 4ac) the slope there,
+// C = c. With the covariance V = s^2 (X^T X)^-1 of (a, b, c) and g(u) = (1, u, u^2):
+// phi_c_err = sqrt(g^T V g)/B at u_c and B_err = sqrt(grad^T V grad) with
+// grad = (-2c, b, -2a)/B (the delta method); the 95 % interval of phi_c is the connected set
+// of phi around phi_c where p(u)^2 <= t^2 g^T V g (Fieller's: exact for normal errors, as
+// "p(u) = 0" is linear in (a, b, c)). With dof = 0 the curve is exact and every error is 0.
+// The line (model "line") is the same with c = 0. ok is false (reason says why) with fewer
+// than 2 entering levels or a slope that is not positive.
 struct PressureFit {
   bool ok = false;
   std::string reason;
-  double B = 0.0, B_err = 0.0;
-  double phi_c = 0.0, phi_c_err = 0.0;
+  std::string model;         // "quadratic" or "line"
+  std::string model_reason;  // why the line was fitted, when it was
+  double B = 0.0, B_err = 0.0, B_low = 0.0, B_high = 0.0;
+  double C = 0.0, C_err = 0.0;  // 0 for the line
+  double phi_c = 0.0, phi_c_err = 0.0, phi_c_low = 0.0, phi_c_high = 0.0;
+  bool phi_c_interval_bounded = true;  // false when Fieller's set reaches 0.5 away (phi_c_low/high are then that)
   double residual_rms = 0.0;
   int points_used = 0;
+  int levels_used = 0;
+  int dof = 0;
   double range_min = 0.0, range_max = 0.0;  // phi0 range of the points used
   double P_min = k_pressure_threshold;      // points need P > P_min
 };
