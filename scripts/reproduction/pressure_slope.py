@@ -13,7 +13,8 @@ Rules, fixed before the fits were run:
     and the virial pressure (Appendix A's formula) instead of the plate pressure;
   - intervals: 95 % residual bootstrap (400 redraws of the fit's residuals onto the fitted curve).
 Standard library only. Usage: pressure_slope.py points.csv [more.csv ...] > table.txt
-(scripts/reproduction/report.py imports slope_at_phi_c for the page's B row.)
+The page (report.py) reads B and phi_c from the API (server/analysis pressure_fit, the same quadratic
+rule with Fieller and delta-method intervals); this script stays the record's tool for the variants.
 """
 import csv
 import collections

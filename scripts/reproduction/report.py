@@ -2,8 +2,9 @@
 """Writes the reproduction page (docs/reproduction.md, or var/reproduction-quick.md): ONE table of
 the paper's claims with jamflow's number, its interval and a verdict, from the answers pipeline.py
 fetched into the record folder. The verdict rules (RULES below) are fixed in this file before the
-run's data exist; the page prints them. What this script computes itself (the slope of Pi at
-phi_c, mu_s, the f_c H ratios, the cost extrapolation) is named as its own on the page.
+run's data exist; the page prints them. phi_c and B are the API's (`/pressure`'s fit, the rule
+of server/analysis pressure_fit, quoted in its rule_fit); what this script computes itself (mu_s,
+the f_c H ratios, the cost extrapolation) is named as its own on the page.
 
 Usage: report.py --out RECORD_DIR --plots PLOT_DIR --page FILE --set NAME --command TEXT
 """
@@ -15,10 +16,11 @@ import os
 import statistics
 import time
 
-import pressure_slope  # scripts/reproduction/pressure_slope.py, beside this script
-
 RHO_S = 4 / math.pi
 PAPER = {"phi_c": 0.843, "phi_c_H": {200: 0.8425, 300: 0.8430, 400: 0.8430}, "B": 0.4}
+# The slope of a straight line through Pi over phi0 - phi_c up to 0.065 (docs/records/pressure-B-2026-12-25):
+# an interval of B that also holds it does not tell the paper's 0.4 from the line's answer.
+B_STRAIGHT_LINE = 0.5
 SLIP_RANGE = 2.0  # slip is judged over the flowing runs with f/f_c <= 2 (issue 31, 3(b))
 # f_c measured elsewhere with the same estimator and the same scene (L = 50), used for a (phi0, H) whose
 # own search in this run has no interval yet; the page marks such rows.
@@ -29,13 +31,15 @@ RULES = [
     ("phi_c", "reproduced when the paper's 0.843 lies inside the 95 % interval of phi_c_inf, the "
               "API's weighted fit of phi_c(H) = phi_c_inf - c/H over the per-H fits of the static Pi."),
     ("phi_c at H = 200", "the paper's 0.8425 against this run's H = 200 static sweep (L = 100): reproduced "
-                         "when 0.8425 lies within phi_c(200) -+ 1.96 s.e. of its linear fit; the 1/H law of "
+                         "when 0.8425 lies inside the 95 % interval of the API's phi_c(200); the 1/H law of "
                          "the row above predicts phi_c_inf - c/200, shown beside it."),
-    ("B", "Lim:Pi is a limit: B is the slope of Pi at phi_c, from the quadratic Pi = B x + C x^2 "
-          "(x = phi0 - phi_c, phi_c free) over the phi0 levels where every seed is jammed, 95 % residual "
-          "bootstrap (pressure_slope.py). Reproduced when 0.4 lies inside the interval at every H, "
-          "undecided where an interval also holds the linear fit's B (the data then do not tell 0.4 from it). "
-          "(This rule was chosen after the L = 100 record of 2026-12-25 had been fitted; the run here is new data.)"),
+    ("B", "Lim:Pi is a limit: B is the slope of Pi at phi_c, the API's fit Pi = B x + C x^2 "
+          "(x = phi0 - phi_c, phi_c free) over the phi0 levels where every seed is jammed, with its 95 % "
+          "interval (`/pressure`, rule_fit). Reproduced when 0.4 lies inside the interval at every H, "
+          "undecided where an interval also holds 0.5 (a straight line's B over a wide phi0 range, "
+          "docs/records/pressure-B-2026-12-25: the data then do not tell 0.4 from it). "
+          "(This rule was chosen after the L = 100 record of 2026-12-25 had been fitted and rewritten for the "
+          "API's fit before this run's pressure answers were read; the run here is new data.)"),
     ("Eq:fc, one mu_s", "mu_s = f_c rho_s phi0 H / (2 Pi) per (phi0, H), its interval from f_c's 95 % "
                         "interval (Pi's seed error is below 2 %). Reproduced when all intervals share a value."),
     ("f_c H collapse", "R = f_c H / (phi0 - phi_c) per (phi0, H); interval from f_c's and phi_c's 95 % "
@@ -109,8 +113,10 @@ class Run:
         self.finite = (self.pressure or {}).get("finite_size") or {}
         self.phi_c_large_H = {}  # the per-H fits of the set's other pressure sweeps (H beyond the main one's)
         self.large_H_threshold, self.large_H_relaxed = {}, {}
+        self.pressure_large_H = []  # those sweeps' series, for the pressure table
         for entry in self.by_role.get("pressure", [])[1:]:
             other = load(out, f"{slug(entry)}.pressure.json") or {}
+            self.pressure_large_H += other.get("series", [])
             for s in other.get("series", []):
                 self.large_H_threshold[s["H"]] = s["threshold"]
                 if s["fit"].get("ok"):
@@ -139,12 +145,8 @@ class Run:
         return None
 
     def slopes(self):
-        """pressure_slope.slope_at_phi_c per H over the pressure sweep's points."""
-        out = {}
-        for s in (self.pressure or {}).get("series", []):
-            pts = [(p["phi0"], p["P"]) for p in s["points"] if p["P"] is not None]
-            out[s["H"]] = pressure_slope.slope_at_phi_c(pts)
-        return out
+        """The API's B per H (the slope of Pi at phi_c) with its 95 % interval: {H: fit}."""
+        return {H: fit for H, fit in self.phi_c_H.items() if fit.get("B_interval95")}
 
     def derived(self, row):
         """mu_s (Eq:fc) and R = f_c H/(phi0 - phi_c) with phi_c(H) and with phi_c_inf, added to an f_c row."""
@@ -155,13 +157,15 @@ class Run:
         H = row["H"]
         k = RHO_S * phi_real * H / (2 * P)
         row.update(mu_s=row["f_c"] * k, mu_low=row["low"] * k, mu_high=row["high"] * k, Pi=P, phi_real=phi_real)
-        fit = self.phi_c_H.get(H)
-        for key, phi_c, err in (("R_H", fit and fit["phi_c"], fit and fit.get("phi_c_err")),
-                                ("R_inf", self.finite.get("phi_c_inf"), self.finite.get("phi_c_inf_err"))):
-            if phi_c is None or err is None or phi_real - phi_c - 1.96 * err <= 0:
+        fit = self.phi_c_H.get(H) or {}
+        band = fit.get("phi_c_interval95") or {}
+        inf = self.finite.get("interval95") or {}
+        for key, phi_c, low, high in (("R_H", fit.get("phi_c"), band.get("low"), band.get("high")),
+                                      ("R_inf", self.finite.get("phi_c_inf"), inf.get("low"), inf.get("high"))):
+            if phi_c is None or low is None or high is None or phi_real - high <= 0:
                 continue
-            d = phi_real - phi_c
-            row[key] = (row["f_c"] * H / d, row["low"] * H / (d + 1.96 * err), row["high"] * H / (d - 1.96 * err))
+            row[key] = (row["f_c"] * H / (phi_real - phi_c), row["low"] * H / (phi_real - low),
+                        row["high"] * H / (phi_real - high))
         return row
 
     def fc_rows(self):
@@ -223,7 +227,7 @@ def claims(run, fc_rows, slopes, slips, thresholds, collapses):
         err = math.hypot(f["phi_c_inf_err"], f["c_err"] / 200)
         big = run.phi_c_large_H.get(200.0)
         if big:
-            lo2, hi2 = big["phi_c"] - 1.96 * big["phi_c_err"], big["phi_c"] + 1.96 * big["phi_c_err"]
+            lo2, hi2 = big["phi_c_interval95"]["low"], big["phi_c_interval95"]["high"]
             rows.append(["phi_c(H) = 0.8425 at H = 200 (0.8430 at 300, 400)", "0.8425",
                          f"phi_c(200) = {big['phi_c']:.4f} (95 %: {lo2:.4f}–{hi2:.4f}), L = 100; the 1/H law predicted "
                          f"{pred:.4f} ± {err:.4f}", "reproduced" if lo2 <= 0.8425 <= hi2 else "not reproduced",
@@ -249,11 +253,12 @@ def claims(run, fc_rows, slopes, slips, thresholds, collapses):
         rows.append(["phi_c = 0.843 (Appendix A)", "0.843", "no finite-size fit: " + str(f.get("reason")), "not measured", "no"])
     good = {h: s for h, s in slopes.items() if s}
     if good:
-        ok = all(s["B_low"] <= PAPER["B"] <= s["B_high"] for s in good.values())
-        undecided = any(s["B_low"] <= s["B_linear"] <= s["B_high"] for s in good.values())
+        band = {h: (s["B_interval95"]["low"], s["B_interval95"]["high"]) for h, s in good.items()}
+        ok = all(lo <= PAPER["B"] <= hi for lo, hi in band.values())
+        undecided = any(lo <= B_STRAIGHT_LINE <= hi for lo, hi in band.values())
         rows.append(["Pi = B (phi0 - phi_c), B = 0.4 (Lim:Pi, Fig. Pi)", "0.4",
-                     "slope at phi_c " + "; ".join(f"H {h:g}: {s['B']:.2f} ({s['B_low']:.2f}–{s['B_high']:.2f})" for h, s in sorted(good.items()))
-                     + "; linear fit over all phi0 " + ", ".join(f"{s['B_linear']:.2f}" for _, s in sorted(good.items())),
+                     "slope at phi_c " + "; ".join(f"H {h:g}: {s['B']:.2f} ({band[h][0]:.2f}–{band[h][1]:.2f}, "
+                                                   f"{s['model']}, C = {s['C']:.2g})" for h, s in sorted(good.items())),
                      ("undecided" if undecided else "reproduced") if ok else "not reproduced", "no"])
     with_mu = [r for r in fc_rows if r.get("mu_s")]
     if with_mu:
@@ -367,17 +372,20 @@ def main():
     w("- Q_th: docs/records/fc-threshold-2026-12-25 made the same check with the 2026-12-19 one-seed "
       "brackets.\n")
     w("## Behind the rows\n")
-    w("**Pressure** (static Pi, `/pressure`): per H the API's linear fit and this page's slope at phi_c.\n")
+    w("**Pressure** (static Pi, `/pressure`): per H the API's fit, " + str((run.pressure or {}).get("rule_fit", "")) + ".\n")
     rows = []
-    for s in (run.pressure or {}).get("series", []):
-        fit, sl = s["fit"], slopes.get(s["H"])
-        rows.append([fmt(s["H"]), f"{fit['phi_c']:.4f} ± {fit['phi_c_err']:.4f}" if fit.get("ok") else "–",
-                     f"{fit['B']:.3f} ± {fit['B_err']:.3f}" if fit.get("ok") else "–",
-                     f"{sl['B']:.3f} ({sl['B_low']:.3f}–{sl['B_high']:.3f})" if sl else "–",
-                     f"{sl['phi_c']:.4f}" if sl else "–", s["threshold"].get("state"),
+    for s in (run.pressure or {}).get("series", []) + (run.pressure_large_H or []):
+        fit = s["fit"]
+        ok = fit.get("ok")
+        rows.append([fmt(s["H"]), fit.get("model") or "–",
+                     f"{fit['phi_c']:.4f} ({fit['phi_c_interval95']['low']:.4f}–{fit['phi_c_interval95']['high']:.4f})" if ok else "–",
+                     f"{fit['B']:.3f} ({fit['B_interval95']['low']:.3f}–{fit['B_interval95']['high']:.3f})" if ok else "–",
+                     f"{fit['C']:.2f} ± {fit['C_err']:.2f}" if ok else fit.get("reason", "–"),
+                     f"{fit.get('levels_used')}/{fit.get('points_used')}",
+                     s["threshold"].get("state") + (f" ({fmt(s['threshold'].get('phi0_below'), 4)}–{fmt(s['threshold'].get('phi0_above'), 4)})"
+                                                    if s["threshold"].get("state") == "bracketed" else ""),
                      len({p["seed"] for p in s["points"]})])
-    w(table(["H", "phi_c (linear fit)", "B (linear fit)", "B = slope at phi_c (quadratic)", "phi_c (quadratic)",
-             "P > 1e-5 rule", "seeds"], rows))
+    w(table(["H", "model", "phi_c (95 %)", "B = slope at phi_c (95 %)", "C", "levels/points", "P > 1e-5 rule", "seeds"], rows))
     w("")
     w("**f_c** (f50 searches): mu_s from Eq:fc with the static Pi of the same (phi0, H); R = f_c H/(phi0 - phi_c).\n")
     w(table(["sweep", "phi0", "H", "state", "f_c (95 %)", "runs/seeds", "w", "mu_s (95 %)", "R, phi_c(H)", "R, phi_c_inf",
@@ -446,7 +454,7 @@ def main():
         w("\nThe claims marked \"needs H >= 200\" are decided by such runs: phi_c(200-400) needs only static "
           "pressure jobs (minutes each); the no-slip claim needs flowing runs at f/f_c <= 2 at H = 400.\n")
     w("## Plots\n")
-    captions = {"pressure": "static Pi against phi0 per H with the API's linear fits",
+    captions = {"pressure": "static Pi against phi0 per H with the API's fitted curves",
                 "profile": "u(z) of the grid's runs (the slip rows above)", "collapse": "the Q collapse"}
     for plot in (load(args.out, "plots.json") or {"plots": []})["plots"]:
         if plot["ok"] and os.path.exists(os.path.join(args.plots, plot["file"])):

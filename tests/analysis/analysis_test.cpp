@@ -143,6 +143,22 @@ TEST(Pressure, QuadraticFitIsTheSlopeAtPhiC) {
   EXPECT_GT(line.phi_c, k_true_phi_c + 0.003);
 }
 
+// A quadratic without a root of positive slope (here a convex curve whose minimum lies above
+// P_th, as channels of several H pooled can give) falls back to the line, and says so.
+TEST(Pressure, QuadraticWithoutARootFallsBackToTheLine) {
+  std::vector<ja::PressurePoint> points;
+  for (double phi0 : {0.84, 0.85, 0.86, 0.87, 0.88}) points.push_back({phi0, 1e-3 + 5.0 * (phi0 - 0.845) * (phi0 - 0.845), 0});
+  const auto fit = ja::fit_pressure(points);
+  ASSERT_TRUE(fit.ok) << fit.reason;
+  EXPECT_EQ(fit.model, "line");
+  EXPECT_NE(fit.model_reason.find("no root with a positive slope"), std::string::npos) << fit.model_reason;
+  EXPECT_EQ(fit.C, 0.0);
+  EXPECT_EQ(fit.dof, 3);
+  EXPECT_GT(fit.B, 0.0);
+  EXPECT_LT(fit.phi_c_low, fit.phi_c);
+  EXPECT_GT(fit.phi_c_high, fit.phi_c);
+}
+
 // The intervals hold the truth at their stated 95 % over many noisy sweeps: 8 levels x 3 seeds
 // of Pi = 0.4 x + 2 x^2 with normal noise of 2e-4 (about the seed scatter of L = 50 static
 // runs near phi_c); phi_c by Fieller's interval, B by the delta method's.

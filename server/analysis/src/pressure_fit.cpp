@@ -70,20 +70,12 @@ std::optional<double> fieller_end(const Eigen::VectorXd& theta, const Eigen::Mat
   return std::nullopt;
 }
 
-}  // namespace
-
-PressureFit fit_pressure(const std::vector<PressurePoint>& points, const PressureFitOptions& options) {
+// The least squares of one model (quadratic or line) over the entering points.
+PressureFit fit_model(const std::vector<PressurePoint>& used, int levels, bool quadratic) {
   PressureFit fit;
-  const std::vector<PressurePoint> used = entering_points(points, options, fit.P_min, fit.levels_used);
+  fit.levels_used = levels;
   fit.points_used = static_cast<int>(used.size());
-  if (fit.levels_used < 2) {
-    fit.reason = "the fit needs at least 2 phi0 levels where every point has P > 1e-5 in the fit range, got " +
-                 std::to_string(fit.levels_used) + " (" + std::to_string(used.size()) + " points)";
-    return fit;
-  }
-  const bool quadratic = fit.levels_used >= 3 && used.size() >= 4;
   fit.model = quadratic ? "quadratic" : "line";
-  if (!quadratic) fit.model_reason = "fewer than 3 entering phi0 levels or 4 points: the line";
   const auto n = static_cast<Eigen::Index>(used.size());
   const Eigen::Index terms = quadratic ? 3 : 2;
   double mean = 0.0;
@@ -139,6 +131,31 @@ PressureFit fit_pressure(const std::vector<PressurePoint>& points, const Pressur
     fit.phi_c_high = mean + high.value_or(u_c + k_reach);
   }
   return fit;
+}
+
+}  // namespace
+
+PressureFit fit_pressure(const std::vector<PressurePoint>& points, const PressureFitOptions& options) {
+  int levels = 0;
+  const std::vector<PressurePoint> used = entering_points(points, options, k_pressure_threshold, levels);
+  if (levels < 2) {
+    PressureFit fit;
+    fit.levels_used = levels;
+    fit.points_used = static_cast<int>(used.size());
+    fit.reason = "the fit needs at least 2 phi0 levels where every point has P > 1e-5 in the fit range, got " +
+                 std::to_string(levels) + " (" + std::to_string(used.size()) + " points)";
+    return fit;
+  }
+  if (levels >= 3 && used.size() >= 4) {
+    PressureFit quadratic = fit_model(used, levels, true);
+    if (quadratic.ok) return quadratic;
+    PressureFit line = fit_model(used, levels, false);
+    line.model_reason = quadratic.reason + ": the line";
+    return line;
+  }
+  PressureFit line = fit_model(used, levels, false);
+  line.model_reason = "fewer than 3 entering phi0 levels or 4 points: the line";
+  return line;
 }
 
 Crossing threshold_phi_c(const std::vector<PressurePoint>& points) {

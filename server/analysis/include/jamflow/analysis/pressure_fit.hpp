@@ -24,8 +24,8 @@ inline constexpr const char* k_pressure_fit_rule =
     "a phi0 level enters when every point there has P > P_th = 1e-5 (partly jammed levels are the finite-size "
     "rounding, not Lim:Pi) and phi0 is in [fit_min, fit_max]; with 3 or more levels and 4 or more points, least "
     "squares of P = B (phi0 - phi_c) + C (phi0 - phi_c)^2 with phi_c free (model quadratic: B is the slope at "
-    "phi_c, the limit Eq. Lim:Pi states; Pi is convex above phi_c), otherwise of P = B (phi0 - phi_c) (model "
-    "line); errors are one standard error from s^2 (X^T X)^-1, s^2 = RSS/dof; phi_c's 95 % interval is Fieller's "
+    "phi_c, the limit Eq. Lim:Pi states; Pi is convex above phi_c), otherwise, or when that curve has no root "
+    "with a positive slope, of P = B (phi0 - phi_c) (model line); errors are one standard error from s^2 (X^T X)^-1, s^2 = RSS/dof; phi_c's 95 % interval is Fieller's "
     "(the phi where the fitted P is 0 within t_0.975,dof of its standard error), B's the delta method's "
     "B -+ t_0.975,dof B_err";
 
@@ -40,8 +40,10 @@ inline constexpr const char* k_pressure_fit_rule =
 // grad = (-2c, b, -2a)/B (the delta method); the 95 % interval of phi_c is the connected set
 // of phi around phi_c where p(u)^2 <= t^2 g^T V g (Fieller's: exact for normal errors, as
 // "p(u) = 0" is linear in (a, b, c)). With dof = 0 the curve is exact and every error is 0.
-// The line (model "line") is the same with c = 0. ok is false (reason says why) with fewer
-// than 2 entering levels or a slope that is not positive.
+// The line (model "line", model_reason says why) is the same with c = 0; it is fitted with
+// fewer than 3 levels or 4 points, and when the quadratic has no root with a positive slope
+// (e.g. channels of several H pooled). ok is false (reason says why) with fewer than 2
+// entering levels or a line whose slope is not positive.
 struct PressureFit {
   bool ok = false;
   std::string reason;
