@@ -131,6 +131,16 @@ class Run:
             for s in search.get("series", []):
                 self.series.append((entry, s, search))
 
+    def sizes(self):
+        """'L = 50, H = 25, 50, 100 (L = 100 at H = 200)': the set's sizes from its requests."""
+        by_L = {}
+        for entry in self.index:
+            L = (entry["request"].get("defaults") or {}).get("L", 200)
+            by_L.setdefault(L, set()).update(entry["request"]["H"])
+        parts = [f"L = {fmt(L)}, H = {', '.join(fmt(h) for h in sorted(Hs))}" for L, Hs in
+                 sorted(by_L.items(), key=lambda item: -len(item[1]))]
+        return parts[0] + (f" ({'; '.join(parts[1:])})" if len(parts) > 1 else "")
+
     def Pi(self, phi0, H):
         """Mean static Pi over seeds at (phi0 requested, H), its standard error, and the realised phi0."""
         for s in (self.pressure or {}).get("series", []):
@@ -191,6 +201,13 @@ class Run:
             ratio = p["f"] / r["f_c"] if r else None
             rows.append(dict(p, f_over_fc=ratio, fc_final=bool(r) and r["state"] in FINISHED))
         return sorted(rows, key=lambda p: (p["H"], p["phi0"], p["f"]))
+
+
+def phi_c_band(fit):
+    """phi_c with the API's 95 % interval, marked where Fieller's set has no bound within 0.5."""
+    band = fit["phi_c_interval95"]
+    text = f"{fit['phi_c']:.4f} ({band['low']:.4f}–{band['high']:.4f})"
+    return text if band.get("bounded", True) else text + ", not bounded: the levels do not pin phi_c"
 
 
 def reference_fc():
@@ -348,7 +365,7 @@ def main():
       f"answers in `{out_rel}/` (one JSON file per endpoint and sweep). Every number is the API's, through "
       "jamflow's own server and workers, or computed from those answers by `scripts/reproduction/report.py` "
       "where a row says so. The paper (Otsuki, Hayashi, Yoshii) works at L = 200, H = 200-400; this run at "
-      "L = 50, H = 25, 50, 100. f_c is f_50 with its 95 % interval over fresh seeds (docs/analysis.md, "
+      f"{run.sizes()}. f_c is f_50 with its 95 % interval over fresh seeds (docs/analysis.md, "
       "\"f_c as a measurement\"); Pi is the static FIRE-relaxed pressure (`/pressure` source=static).\n")
 
     w("## The paper's claims\n")
@@ -378,7 +395,7 @@ def main():
         fit = s["fit"]
         ok = fit.get("ok")
         rows.append([fmt(s["H"]), fit.get("model") or "–",
-                     f"{fit['phi_c']:.4f} ({fit['phi_c_interval95']['low']:.4f}–{fit['phi_c_interval95']['high']:.4f})" if ok else "–",
+                     phi_c_band(fit) if ok else "–",
                      f"{fit['B']:.3f} ({fit['B_interval95']['low']:.3f}–{fit['B_interval95']['high']:.3f})" if ok else "–",
                      f"{fit['C']:.2f} ± {fit['C_err']:.2f}" if ok else fit.get("reason", "–"),
                      f"{fit.get('levels_used')}/{fit.get('points_used')}",

@@ -23,3 +23,11 @@ if(Python3_Interpreter_FOUND)
                    ${PROJECT_SOURCE_DIR}/scripts/reproduction)
   set_tests_properties(Analysis.ReproductionScripts PROPERTIES LABELS "unit;physics")
 endif()
+# The quick reproduction end to end: scripts/reproduce --quick in a fresh store in this build
+# folder, real server and workers (about 1-2 minutes on 2 cores; label slow).
+if(Python3_Interpreter_FOUND AND TARGET jamflow-server)
+  add_test(NAME Analysis.ReproduceQuick
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/reproduce_quick_test.py ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_BINARY_DIR})
+  set_tests_properties(Analysis.ReproduceQuick PROPERTIES LABELS slow TIMEOUT 1800 RUN_SERIAL TRUE)
+endif()
