@@ -202,6 +202,7 @@ TEST(Pressure, FiniteSizeFitRecoversTheInfiniteChannel) {
   constexpr double k_c = 0.83;
   const std::vector<double> Hs{25, 50, 100};
   std::vector<ja::ChannelPhiC> exact;
+  exact.reserve(Hs.size());
   for (double H : Hs) exact.push_back({H, k_phi_c - k_c / H, 1e-3});
   const auto line = ja::fit_finite_size(exact);
   ASSERT_TRUE(line.ok) << line.reason;
@@ -315,6 +316,7 @@ TEST(Collapse, PerHPhiCUndoesAFiniteSizeShift) {
   EXPECT_DOUBLE_EQ(ja::CriticalFraction(0.81, phi_c_of_H).at(75.0), 0.81);  // an H without its own
 
   std::vector<ja::FluxSeriesInput> flux;
+  flux.reserve(phi_c_of_H.size());
   for (const auto& [H, phi_c] : phi_c_of_H) flux.push_back({phi_c + 0.005, H, {{1e-3, 10.0, 0.0}}, std::nullopt});
   const auto scaled = ja::flux_collapse(flux, ja::CriticalFraction(0.81, phi_c_of_H));
   ASSERT_EQ(scaled.rows.size(), 3u);  // with 0.81 for all, phi0 = 0.805 (H = 25) would be dropped
