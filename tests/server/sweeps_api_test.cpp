@@ -212,8 +212,8 @@ TEST_F(ServerFixture, BodiesOverOneMebibyteAre413ChunkedOrNot) {
   res = client().Post(
       "/v1/sweeps",
       [&](std::size_t, httplib::DataSink& sink) {
-        const std::string chunk(64 * 1024, ' ');
-        if (sent < 3 * (1u << 20)) {
+        const std::string chunk(std::size_t{64} * 1024, ' ');
+        if (sent < std::size_t{3} << 20) {
           sent += chunk.size();
           return sink.write(chunk.data(), chunk.size());
         }
@@ -279,10 +279,10 @@ TEST_F(ServerFixture, TokenGuardsMutatingRequests) {
   ASSERT_EQ(res->status, 201) << res->body;
   const auto id = json::parse(res->body).at("id").get<std::int64_t>();
   EXPECT_EQ(get_json("/v1/sweeps/" + std::to_string(id)).at("id"), id);  // reads need no token
-  res = c.Delete(("/v1/sweeps/" + std::to_string(id)).c_str());
+  res = c.Delete("/v1/sweeps/" + std::to_string(id));
   EXPECT_EQ(res->status, 401);
   EXPECT_EQ(store().metrics().jobs.queued, 12);
-  res = c.Delete(("/v1/sweeps/" + std::to_string(id)).c_str(), {{"Authorization", "Bearer s3cret-token"}});
+  res = c.Delete("/v1/sweeps/" + std::to_string(id), {{"Authorization", "Bearer s3cret-token"}});
   EXPECT_EQ(res->status, 200);
 }
 
@@ -404,7 +404,7 @@ TEST_F(ServerFixture, SweepJobsShowsFailedReasonsResultsAndFiltersByState) {
   EXPECT_TRUE(get_json(base + "?state=cancelled").at("jobs").empty());
 
   // The cancel shows too: the queued jobs become cancelled.
-  ASSERT_EQ(client().Delete(("/v1/sweeps/" + std::to_string(id)).c_str())->status, 200);
+  ASSERT_EQ(client().Delete("/v1/sweeps/" + std::to_string(id))->status, 200);
   EXPECT_EQ(get_json(base + "?state=cancelled").at("jobs").size(), 9u);
   EXPECT_TRUE(get_json(base + "?state=queued").at("jobs").empty());
 }
@@ -426,7 +426,7 @@ TEST_F(ServerFixture, SweepJobsRefusesBadStatesAndUnknownSweeps) {
     EXPECT_NE(doc.at("error").get<std::string>().find("no "), std::string::npos) << doc.dump();
   }
   EXPECT_EQ(get_json("/v1/sweeps/999/jobs?state=bogus", 404).at("field"), "id");  // the sweep first
-  auto res = client().Post(base.c_str(), "{}", "application/json");
+  auto res = client().Post(base, "{}", "application/json");
   EXPECT_EQ(res->status, 405);
   EXPECT_EQ(res->get_header_value("Allow"), "GET");
   EXPECT_EQ(store().metrics().jobs.queued, 12);  // refused requests change nothing
@@ -436,12 +436,12 @@ TEST_F(ServerFixture, CancelKeepsJobsSharedWithLiveSweeps) {
   start();
   const auto a = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {1e-5, 2e-5}}});
   const auto b = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {2e-5, 3e-5}}});
-  auto res = client().Delete(("/v1/sweeps/" + std::to_string(a)).c_str());
+  auto res = client().Delete("/v1/sweeps/" + std::to_string(a));
   ASSERT_EQ(res->status, 200);
   auto doc = json::parse(res->body);
   EXPECT_EQ(doc.at("cancelled"), 1);
   EXPECT_EQ(doc.at("kept"), 1);
-  res = client().Delete(("/v1/sweeps/" + std::to_string(a)).c_str());
+  res = client().Delete("/v1/sweeps/" + std::to_string(a));
   EXPECT_EQ(res->status, 200);
   EXPECT_EQ(json::parse(res->body).at("cancelled"), 0);
   const auto sweep_b = get_json("/v1/sweeps/" + std::to_string(b));
@@ -601,7 +601,7 @@ TEST_F(ServerFixture, CancelKeptCountsOnlyJobsAnotherSweepStillNeeds) {
   start();
   const auto done = post_sweep({{"phi0", {0.85}}, {"H", {100}}, {"f", {1e-5, 2e-5}}});
   work_all();
-  auto res = client().Delete(("/v1/sweeps/" + std::to_string(done)).c_str());
+  auto res = client().Delete("/v1/sweeps/" + std::to_string(done));
   ASSERT_TRUE(res);
   auto doc = json::parse(res->body);
   EXPECT_EQ(doc.at("kept"), 0) << doc.dump();
