@@ -209,7 +209,8 @@ Plot pressure_plot(const nlohmann::json& pressure, std::optional<double> phi_c) 
       const auto P = find_number(p, "P");
       if (phi0 && P) groups.add(label, *phi0 - *x0, *P);
     }
-    if (B && (!given || curves.empty())) curves.push_back({given ? std::string("all H") : label, *B, C.value_or(0.0), *x0});
+    if (B && (!given || curves.empty()))
+      curves.push_back({given ? std::string("all H") : label, *B, C.value_or(0.0), *x0});
   }
   plot.series = groups.sorted(false);
   const auto [lo, hi] = x_extent(plot.series);
@@ -218,7 +219,8 @@ Plot pressure_plot(const nlohmann::json& pressure, std::optional<double> phi_c) 
     for (const double x : log_space(lo, hi, 20)) curve.emplace_back(x, fit.B * x + fit.C * x * x);
     if (!curve.empty()) {
       plot.series.push_back(dashed_curve("P = B x + C x², " + fit.label + ": B = " + format_number(fit.B, 3) +
-                                             ", C = " + format_number(fit.C, 3) + ", φc = " + format_number(fit.phi_c, 4),
+                                             ", C = " + format_number(fit.C, 3) +
+                                             ", φc = " + format_number(fit.phi_c, 4),
                                          curve));
     }
   }

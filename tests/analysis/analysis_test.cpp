@@ -135,7 +135,8 @@ TEST(Pressure, QuadraticFitIsTheSlopeAtPhiC) {
   EXPECT_GE(fit.phi_c_high, fit.phi_c);
 
   // A straight line through the same levels: a steeper B and a phi_c above the truth.
-  const auto line = ja::fit_pressure({{0.85, k_B * 0.018 + k_C * 0.018 * 0.018, 0}, {0.88, k_B * 0.048 + k_C * 0.048 * 0.048, 0}});
+  const auto line =
+      ja::fit_pressure({{0.85, k_B * 0.018 + k_C * 0.018 * 0.018, 0}, {0.88, k_B * 0.048 + k_C * 0.048 * 0.048, 0}});
   ASSERT_TRUE(line.ok);
   EXPECT_EQ(line.model, "line");
   EXPECT_FALSE(line.model_reason.empty());
@@ -147,7 +148,8 @@ TEST(Pressure, QuadraticFitIsTheSlopeAtPhiC) {
 // P_th, as channels of several H pooled can give) falls back to the line, and says so.
 TEST(Pressure, QuadraticWithoutARootFallsBackToTheLine) {
   std::vector<ja::PressurePoint> points;
-  for (double phi0 : {0.84, 0.85, 0.86, 0.87, 0.88}) points.push_back({phi0, 1e-3 + 5.0 * (phi0 - 0.845) * (phi0 - 0.845), 0});
+  for (double phi0 : {0.84, 0.85, 0.86, 0.87, 0.88})
+    points.push_back({phi0, 1e-3 + 5.0 * (phi0 - 0.845) * (phi0 - 0.845), 0});
   const auto fit = ja::fit_pressure(points);
   ASSERT_TRUE(fit.ok) << fit.reason;
   EXPECT_EQ(fit.model, "line");

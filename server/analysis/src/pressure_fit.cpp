@@ -98,9 +98,9 @@ PressureFit fit_model(const std::vector<PressurePoint>& used, int levels, bool q
   const double a = theta(0), b = theta(1), c = quadratic ? theta(2) : 0.0;
   const double discriminant = b * b - 4.0 * a * c;
   if (!(discriminant > 0.0) || !(b + std::sqrt(discriminant) > 0.0)) {
-    fit.reason = quadratic ? "the fitted quadratic has no root with a positive slope: pressure does not grow with phi0"
-                           : "the fitted slope B is not positive (" + std::to_string(b) +
-                                 "): pressure does not grow with phi0";
+    fit.reason =
+        quadratic ? "the fitted quadratic has no root with a positive slope: pressure does not grow with phi0"
+                  : "the fitted slope B is not positive (" + std::to_string(b) + "): pressure does not grow with phi0";
     return fit;
   }
   fit.ok = true;

@@ -92,10 +92,9 @@ json fit_json(const ja::PressureFit& fit) {
           {"C_err", when_ok(fit.C_err)},
           {"phi_c", when_ok(fit.phi_c)},
           {"phi_c_err", when_ok(fit.phi_c_err)},
-          {"phi_c_interval95", fit.ok ? json({{"low", fit.phi_c_low},
-                                              {"high", fit.phi_c_high},
-                                              {"bounded", fit.phi_c_interval_bounded}})
-                                      : json(nullptr)},
+          {"phi_c_interval95",
+           fit.ok ? json({{"low", fit.phi_c_low}, {"high", fit.phi_c_high}, {"bounded", fit.phi_c_interval_bounded}})
+                  : json(nullptr)},
           {"residual_rms", when_ok(fit.residual_rms)},
           {"points_used", fit.points_used},
           {"levels_used", fit.levels_used},

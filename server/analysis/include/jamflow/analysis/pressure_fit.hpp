@@ -25,7 +25,8 @@ inline constexpr const char* k_pressure_fit_rule =
     "rounding, not Lim:Pi) and phi0 is in [fit_min, fit_max]; with 3 or more levels and 4 or more points, least "
     "squares of P = B (phi0 - phi_c) + C (phi0 - phi_c)^2 with phi_c free (model quadratic: B is the slope at "
     "phi_c, the limit Eq. Lim:Pi states; Pi is convex above phi_c), otherwise, or when that curve has no root "
-    "with a positive slope, of P = B (phi0 - phi_c) (model line); errors are one standard error from s^2 (X^T X)^-1, s^2 = RSS/dof; phi_c's 95 % interval is Fieller's "
+    "with a positive slope, of P = B (phi0 - phi_c) (model line); errors are one standard error from s^2 (X^T X)^-1, "
+    "s^2 = RSS/dof; phi_c's 95 % interval is Fieller's "
     "(the phi where the fitted P is 0 within t_0.975,dof of its standard error), B's the delta method's "
     "B -+ t_0.975,dof B_err";
 
