@@ -1,8 +1,11 @@
-# Analysis tests (label unit): synthetic data with known phi_c, B, f_c and collapse.
+# Analysis tests (label unit), one file per module: synthetic data with known phi_c, B, f_c and
+# collapse (paper_model.hpp is the model they draw it from).
 if(TARGET jamflow_analysis)
-  add_executable(analysis_test analysis_test.cpp)
-  target_link_libraries(analysis_test PRIVATE jamflow_analysis GTest::gtest_main)
-  gtest_discover_tests(analysis_test TEST_PREFIX "Analysis." PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+  foreach(name threshold_test pressure_fit_test collapse_test)
+    add_executable(${name} ${name}.cpp)
+    target_link_libraries(${name} PRIVATE jamflow_analysis GTest::gtest_main)
+    gtest_discover_tests(${name} TEST_PREFIX "Analysis." PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+  endforeach()
   add_executable(continuum_model_test continuum_model_test.cpp)
   target_link_libraries(continuum_model_test PRIVATE jamflow_analysis GTest::gtest_main)
   gtest_discover_tests(continuum_model_test TEST_PREFIX "Analysis." PROPERTIES LABELS "unit;physics" DISCOVERY_TIMEOUT 60)

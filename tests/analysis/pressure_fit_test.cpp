@@ -1,70 +1,18 @@
-// Unit tests of the analysis on synthetic data whose phi_c, B, f_c and collapse are known.
+// pressure_fit on synthetic Pi(phi0) whose phi_c and B are known: the line, the slope at phi_c
+// with its intervals, and the finite-size fit phi_c(H) = phi_c_inf - c/H.
 #include <cmath>
 #include <cstdio>
-#include <map>
 #include <random>
-#include <tuple>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "jamflow/analysis/analysis.hpp"
+#include "paper_model.hpp"
 
 namespace ja = jamflow::analysis;
-
-namespace {
-
-// The paper's model with round numbers: Pi = B (phi0 - phi_c), f_c = 2 mu_s Pi/(rho_s phi0 H),
-// and Q = H^2 sqrt(dphi) alpha (beta x - 1)^2 above f_c with x = f H/dphi, beta = 1/x_c.
-constexpr double k_B = 0.4, k_phi_c = 0.843, k_mu_s = 0.1;
-
-double model_fc(double phi0, double H) { return ja::continuum_fc(k_mu_s, k_B * (phi0 - k_phi_c), phi0, H); }
-
-double model_Q(double phi0, double H, double f) {
-  const double dphi = phi0 - k_phi_c;
-  const double fc = model_fc(phi0, H);
-  if (f <= fc) return 0.0;
-  const double xc = fc * H / dphi;
-  const double beta = 1.0 / xc, alpha = 0.05;
-  const double x = f * H / dphi;
-  return H * H * std::sqrt(dphi) * alpha * (beta * x - 1.0) * (beta * x - 1.0);
-}
-
-}  // namespace
-
-TEST(Threshold, FluxThresholdIsOneE4HSquared) {
-  EXPECT_DOUBLE_EQ(ja::flux_threshold(400.0), 16.0);
-  EXPECT_THROW(ja::flux_threshold(0.0), std::invalid_argument);
-}
-
-TEST(Threshold, CriticalForceBracketsTheCrossing) {
-  const double H = 300.0;  // Q_th = 9
-  std::vector<ja::FluxPoint> points{{3e-6, 20.0, 1.0}, {1e-6, 0.0, 0.0}, {2e-6, 8.9, 0.5}, {2.5e-6, 9.5, 0.5}};
-  const auto c = ja::critical_force(H, points);
-  EXPECT_EQ(c.state, "bracketed");
-  EXPECT_DOUBLE_EQ(*c.crossing, 2.5e-6);
-  EXPECT_DOUBLE_EQ(*c.below, 2e-6);
-  EXPECT_DOUBLE_EQ(*c.above, 2.5e-6);
-  EXPECT_DOUBLE_EQ(c.threshold, 9.0);
-}
-
-TEST(Threshold, CriticalForceStates) {
-  EXPECT_EQ(ja::critical_force(100.0, {}).state, "empty");
-  const auto below = ja::critical_force(100.0, {{1e-6, 0.0, 0.0}, {2e-6, 0.5, 0.0}});
-  EXPECT_EQ(below.state, "all_below");
-  EXPECT_FALSE(below.crossing);
-  EXPECT_DOUBLE_EQ(*below.below, 2e-6);
-  const auto above = ja::critical_force(100.0, {{1e-6, 5.0, 0.0}, {2e-6, 9.0, 0.0}});
-  EXPECT_EQ(above.state, "all_above");
-  EXPECT_DOUBLE_EQ(*above.crossing, 1e-6);
-  EXPECT_FALSE(above.below);
-}
-
-TEST(Threshold, SameForceFromAnotherSeedDoesNotBracket) {
-  const auto c = ja::critical_force(100.0, {{1e-6, 0.0, 0.0}, {2e-6, 0.1, 0.0}, {2e-6, 5.0, 0.0}});
-  EXPECT_EQ(c.state, "bracketed");
-  EXPECT_DOUBLE_EQ(*c.crossing, 2e-6);
-  EXPECT_DOUBLE_EQ(*c.below, 1e-6);
-}
+using jamflow::analysis::test_model::k_B;
+using jamflow::analysis::test_model::k_phi_c;
 
 TEST(Pressure, FitRecoversBAndPhiC) {
   std::vector<ja::PressurePoint> points;
@@ -252,106 +200,4 @@ TEST(Pressure, FiniteSizeFitRecoversTheInfiniteChannel) {
   const auto unweighted = ja::fit_finite_size({{25, 0.81, 0.0}, {50, 0.82, 1e-3}});
   EXPECT_FALSE(unweighted.ok);
   EXPECT_NE(unweighted.reason.find("no positive phi_c error"), std::string::npos);
-}
-
-TEST(Collapse, QualityIsZeroForPerfectPowerLawsAndGrowsWithScatter) {
-  std::vector<ja::Series> good, bad;
-  for (int s = 0; s < 3; ++s) {
-    ja::Series g, b;
-    for (int i = 0; i < 10; ++i) {
-      const double x = std::pow(10.0, 0.1 * i + 0.05 * s);
-      g.points.push_back({x, 3.0 * x * x});
-      b.points.push_back({x, 3.0 * x * x * (1.0 + 0.2 * s)});
-    }
-    good.push_back(g);
-    bad.push_back(b);
-  }
-  const auto q_good = ja::collapse_quality(good);
-  ASSERT_TRUE(q_good.rms_log_scatter);
-  EXPECT_NEAR(*q_good.rms_log_scatter, 0.0, 1e-12);
-  EXPECT_GT(q_good.comparisons, 10);
-  const auto q_bad = ja::collapse_quality(bad);
-  EXPECT_GT(*q_bad.rms_log_scatter, 0.1);
-  EXPECT_FALSE(ja::collapse_quality({good[0]}).rms_log_scatter);
-}
-
-TEST(Collapse, FcCollapseRecoversSlopeAndMuS) {
-  std::vector<ja::FcInput> inputs;
-  for (double H : {200.0, 300.0, 400.0}) {
-    for (double phi0 : {0.845, 0.85, 0.86, 0.87}) {
-      inputs.push_back({phi0, H, model_fc(phi0, H), k_B * (phi0 - k_phi_c)});
-    }
-  }
-  const auto c = ja::fc_collapse(inputs, k_phi_c, k_B);
-  ASSERT_EQ(c.rows.size(), 12u);
-  EXPECT_DOUBLE_EQ(c.rows.front().H, 200.0);
-  // f_c H = 2 mu_s B dphi/(rho_s phi0): the slope is 2 mu_s B/(rho_s phi0) to within phi0's spread.
-  const double slope = 2.0 * k_mu_s * k_B / (ja::k_rho_s * 0.855);
-  EXPECT_NEAR(*c.slope, slope, 0.02 * slope);
-  EXPECT_LT(*c.slope_rms_log, 0.02);
-  ASSERT_TRUE(c.quality.rms_log_scatter);
-  EXPECT_LT(*c.quality.rms_log_scatter, 1e-9);  // f_c H does not depend on H at all
-  EXPECT_NEAR(*c.mu_s_mean, k_mu_s, 1e-12);
-  EXPECT_NEAR(*c.mu_s_std, 0.0, 1e-12);
-  // F uses phi_c where the data have phi0: mu_s from the slope is off by O(dphi/phi_c).
-  EXPECT_NEAR(*c.mu_s_from_slope, k_mu_s, 0.05 * k_mu_s);
-}
-
-// A finite-size shift: each H jams at its own phi_c(H). Scaled with one phi_c the f_c curves of
-// different H separate; scaled with each H's own they fall on one line again.
-TEST(Collapse, PerHPhiCUndoesAFiniteSizeShift) {
-  const std::map<double, double> phi_c_of_H = {{25.0, 0.80}, {50.0, 0.82}, {100.0, 0.83}};
-  std::vector<ja::FcInput> inputs;
-  for (const auto& [H, phi_c] : phi_c_of_H) {
-    for (double dphi : {0.01, 0.02, 0.03, 0.04}) {
-      const double phi0 = phi_c + dphi;
-      // Eq:fc with Pi = B (phi0 - phi_c(H)).
-      inputs.push_back({phi0, H, 2.0 * k_mu_s * k_B * dphi / (ja::k_rho_s * phi0 * H), k_B * dphi});
-    }
-  }
-  const auto common = ja::fc_collapse(inputs, 0.81, k_B);
-  const auto per_H = ja::fc_collapse(inputs, ja::CriticalFraction(0.81, phi_c_of_H), k_B);
-  ASSERT_TRUE(common.quality.rms_log_scatter && per_H.quality.rms_log_scatter);
-  EXPECT_GT(*common.quality.rms_log_scatter, 0.3);
-  EXPECT_LT(*per_H.quality.rms_log_scatter, 0.05);  // what is left: phi0 in the denominator of Eq:fc
-  for (const auto& row : per_H.rows) EXPECT_NEAR(row.dphi, row.phi0 - phi_c_of_H.at(row.H), 1e-15);
-  EXPECT_DOUBLE_EQ(ja::CriticalFraction(0.81, phi_c_of_H).at(75.0), 0.81);  // an H without its own
-
-  std::vector<ja::FluxSeriesInput> flux;
-  flux.reserve(phi_c_of_H.size());
-  for (const auto& [H, phi_c] : phi_c_of_H) flux.push_back({phi_c + 0.005, H, {{1e-3, 10.0, 0.0}}, std::nullopt});
-  const auto scaled = ja::flux_collapse(flux, ja::CriticalFraction(0.81, phi_c_of_H));
-  ASSERT_EQ(scaled.rows.size(), 3u);  // with 0.81 for all, phi0 = 0.805 (H = 25) would be dropped
-  for (const auto& row : scaled.rows) EXPECT_NEAR(row.x, row.f * row.H / 0.005, 1e-9);
-}
-
-TEST(Collapse, FluxCollapseRecoversAlphaBeta) {
-  std::vector<ja::FluxSeriesInput> inputs;
-  for (double H : {300.0, 400.0}) {
-    for (double phi0 : {0.85, 0.86}) {
-      ja::FluxSeriesInput in{phi0, H, {}, model_fc(phi0, H)};
-      for (double ratio = 0.8; ratio <= 2.01; ratio += 0.1) {
-        const double f = ratio * *in.f_c;
-        in.points.push_back({f, model_Q(phi0, H, f), 0.0});
-      }
-      inputs.push_back(in);
-    }
-  }
-  const auto c = ja::flux_collapse(inputs, k_phi_c, 1.0);
-  EXPECT_FALSE(c.rows.empty());
-  ASSERT_TRUE(c.onset.ok) << c.onset.reason;
-  // x_c = f_c H/dphi = 2 mu_s B/(rho_s phi0) differs slightly between phi0: beta ~ 1/x_c.
-  const double beta = ja::k_rho_s * 0.855 / (2.0 * k_mu_s * k_B);
-  EXPECT_NEAR(c.onset.beta, beta, 0.03 * beta);
-  EXPECT_NEAR(c.onset.alpha, 0.05, 0.01);
-  // Same phi0, different H collapse exactly; different phi0 only to within 1/phi0.
-  ASSERT_TRUE(c.quality.rms_log_scatter);
-  EXPECT_LT(*c.quality.rms_log_scatter, 0.2);
-  EXPECT_GT(c.quality.comparisons, 0);
-}
-
-TEST(Collapse, FluxCollapseSkipsUnjammableSeries) {
-  const auto c = ja::flux_collapse({{0.84, 300.0, {{1e-5, 100.0, 0.0}}, std::nullopt}}, k_phi_c);
-  EXPECT_TRUE(c.rows.empty());
-  EXPECT_FALSE(c.onset.ok);
 }
