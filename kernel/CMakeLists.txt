@@ -1,13 +1,22 @@
 # The DEM kernel: depends on no other project code (see ARCHITECTURE.md).
+# Stop rules: each src/stop_rule_<name>.cpp defines jamflow::stop_rules::parse_<name>, and the
+# table (stop_rule_table.cpp) lists every such file through the generated stop_rule_names.inc,
+# so that a new rule is its own file and its test (CONFIGURE_DEPENDS re-globs at build time).
+file(GLOB jamflow_stop_rule_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/stop_rule_*.cpp)
+list(FILTER jamflow_stop_rule_sources EXCLUDE REGEX "/stop_rule_table\\.cpp$")
+set(jamflow_stop_rule_rows "")
+foreach(source IN LISTS jamflow_stop_rule_sources)
+  get_filename_component(stem ${source} NAME_WE)
+  string(REGEX REPLACE "^stop_rule_" "" rule ${stem})
+  string(APPEND jamflow_stop_rule_rows "JAMFLOW_STOP_RULE(${rule})\n")
+endforeach()
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/stop_rule_names.inc CONTENT "${jamflow_stop_rule_rows}")
 add_library(jamflow_kernel STATIC
   src/hash.cpp
   src/scene.cpp
   src/scene_fields.cpp
   src/stop_rule_table.cpp
-  src/stop_rule_steady.cpp
-  src/stop_rule_fixed.cpp
-  src/stop_rule_classify.cpp
-  src/stop_rule_static.cpp
+  ${jamflow_stop_rule_sources}
   src/state.cpp
   src/neighbor_list.cpp
   src/forces.cpp
@@ -38,7 +47,8 @@ add_custom_target(jamflow_git_provenance
 add_dependencies(jamflow_kernel jamflow_git_provenance)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
-target_include_directories(jamflow_kernel PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(jamflow_kernel PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                           PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)  # stop_rule_names.inc
 target_link_libraries(jamflow_kernel PUBLIC nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX PRIVATE PkgConfig::XXHASH)
 set_source_files_properties(src/provenance.cpp PROPERTIES COMPILE_DEFINITIONS
   "JAMFLOW_VERSION=\"${PROJECT_VERSION}\";JAMFLOW_COMPILER_FLAGS=\"${JAMFLOW_COMPILER_FLAGS}\";JAMFLOW_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")

@@ -1,6 +1,6 @@
-// The parse functions of the stop rules, one per stop_rule_<name>.cpp, that the table
-// (stop_rule_table.cpp) names; and the steady test's tolerances, which steady and classify
-// both read. Internal to the kernel.
+// The steady test's tolerances, which the steady and classify rules both read, and the parse
+// function every stop_rule_<name>.cpp defines (parse_<name>: the table, stop_rule_table.cpp,
+// declares and lists them from the file names). Internal to the kernel.
 #pragma once
 
 #include <memory>
@@ -12,11 +12,6 @@
 #include "jamflow/stop_rule.hpp"
 
 namespace jamflow::stop_rules {
-
-std::shared_ptr<const StopRule> parse_steady(const nlohmann::json& doc);
-std::shared_ptr<const StopRule> parse_fixed(const nlohmann::json& doc);
-std::shared_ptr<const StopRule> parse_classify(const nlohmann::json& doc);
-std::shared_ptr<const StopRule> parse_static(const nlohmann::json& doc);
 
 // stop.rel_tol and stop.balance_tol, each in [1e-4, 0.5] (defaults WindowTolerances{}), after
 // refusing keys outside "rule", those two and `more_keys`.

@@ -1,4 +1,6 @@
-// The table of stop rules, found by name: the one place a new rule is listed.
+// The table of stop rules, found by name. Its rows are the kernel's stop_rule_<name>.cpp files:
+// kernel/CMakeLists.txt writes one JAMFLOW_STOP_RULE(<name>) line per file, in name order, into
+// the generated stop_rule_names.inc, and each file defines stop_rules::parse_<name>.
 #include "jamflow/stop_rule.hpp"
 
 #include "scene_fields.hpp"
@@ -6,19 +8,24 @@
 
 namespace jamflow {
 
+namespace stop_rules {
+#define JAMFLOW_STOP_RULE(name) std::shared_ptr<const StopRule> parse_##name(const nlohmann::json& doc);
+#include "stop_rule_names.inc"
+#undef JAMFLOW_STOP_RULE
+}  // namespace stop_rules
+
 const std::vector<StopRuleEntry>& stop_rule_table() {
   static const std::vector<StopRuleEntry> table = {
-      {"steady", stop_rules::parse_steady},
-      {"fixed", stop_rules::parse_fixed},
-      {"classify", stop_rules::parse_classify},
-      {"static", stop_rules::parse_static},
+#define JAMFLOW_STOP_RULE(name) {#name, stop_rules::parse_##name},
+#include "stop_rule_names.inc"
+#undef JAMFLOW_STOP_RULE
   };
   return table;
 }
 
 namespace {
 
-// "steady", "fixed", "classify" or "static": the table's names for messages.
+// "classify", "fixed", "static" or "steady": the table's names for messages.
 std::string rule_names() {
   const auto& table = stop_rule_table();
   std::string names;

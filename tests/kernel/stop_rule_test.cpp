@@ -62,9 +62,9 @@ TEST(StopRule, TheTableFindsEachRuleByItsName) {
   }
   EXPECT_EQ(names, (std::set<std::string>{"steady", "fixed", "classify", "static"}));
   EXPECT_EQ(refusal(R"({"rule": "soon"})"),
-            R"(stop.rule: stop.rule must be "steady", "fixed", "classify" or "static", got "soon")");
+            R"(stop.rule: stop.rule must be "classify", "fixed", "static" or "steady", got "soon")");
   EXPECT_EQ(refusal(R"({"time": 5})"),
-            R"(stop.rule: stop.rule is required: "steady", "fixed", "classify" or "static")");
+            R"(stop.rule: stop.rule is required: "classify", "fixed", "static" or "steady")");
   EXPECT_EQ(refusal(R"({"rule": 3})").substr(0, 11), "stop.rule: ");
   EXPECT_EQ(refusal(R"([1])").substr(0, 6), "stop: ");
   // Each rule refuses the others' parameters, with the field named.

@@ -1,8 +1,8 @@
 // A stop rule as an object the protocol asks: what it samples, when it says stop, which stop
 // reason it ends with, and how its parameters are parsed and printed. Every rule is found by
-// its name (stop.rule) in one table (stop_rule_table.cpp); adding one is a file of its own
-// (a StopRule and its parse function, e.g. stop_rule_fixed.cpp), a row in that table, and its
-// test.
+// its name (stop.rule) in one table (stop_rule_table.cpp), whose rows are the kernel's
+// stop_rule_<name>.cpp files; adding one is a file of its own (a StopRule and its parse_<name>,
+// e.g. stop_rule_fixed.cpp) and its test.
 #pragma once
 
 #include <cstdint>
