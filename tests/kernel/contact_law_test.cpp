@@ -11,6 +11,7 @@
 
 #include "jamflow/forces.hpp"
 #include "jamflow/kernel_path.hpp"
+#include "kernel_path_fixture.hpp"
 #include "test_scenes.hpp"
 
 namespace jamflow {
@@ -48,17 +49,7 @@ ScalarForce scalar_law(const LinearSpringDashpot& law, double dx, double dz, dou
   return {magnitude * nx, magnitude * nz, 16.0 * k_epsilon * scale};
 }
 
-class ContactLawOnPath : public ::testing::TestWithParam<KernelPath> {
- protected:
-  void SetUp() override {
-    m_previous = kernel_path();
-    set_kernel_path(GetParam());
-  }
-  void TearDown() override { set_kernel_path(m_previous); }
-
- private:
-  KernelPath m_previous = KernelPath::generic;
-};
+class ContactLawOnPath : public jamflow::testing::OnKernelPath {};
 
 TEST_P(ContactLawOnPath, EveryPairAndPlateContactIsTheScalarLaw) {
   std::mt19937_64 rng(20261225);
@@ -126,8 +117,8 @@ TEST_P(ContactLawOnPath, EveryPairAndPlateContactIsTheScalarLaw) {
   EXPECT_GT(deepest, 0.2);
 }
 
-INSTANTIATE_TEST_SUITE_P(EverySupportedPath, ContactLawOnPath, ::testing::ValuesIn(supported_kernel_paths()),
-                         [](const ::testing::TestParamInfo<KernelPath>& info) { return kernel_path_name(info.param); });
+INSTANTIATE_TEST_SUITE_P(EverySupportedPath, ContactLawOnPath, jamflow::testing::every_supported_path(),
+                         jamflow::testing::path_test_name);
 
 }  // namespace
 }  // namespace jamflow

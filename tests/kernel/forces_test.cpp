@@ -15,6 +15,7 @@
 
 #include "jamflow/integrator.hpp"
 #include "jamflow/kernel_path.hpp"
+#include "kernel_path_fixture.hpp"
 #include "test_scenes.hpp"
 
 namespace jamflow {
@@ -66,20 +67,7 @@ State random_dense_state(std::uint64_t seed, double L, double H, std::size_t n) 
   return state;
 }
 
-// Runs a test once per step-kernel path this CPU runs, with that path in use.
-class ForcesOnPath : public ::testing::TestWithParam<KernelPath> {
- protected:
-  void SetUp() override {
-    m_previous = kernel_path();
-    set_kernel_path(GetParam());
-  }
-  void TearDown() override { set_kernel_path(m_previous); }
-
- private:
-  KernelPath m_previous = KernelPath::generic;
-};
-
-std::string path_test_name(const ::testing::TestParamInfo<KernelPath>& info) { return kernel_path_name(info.param); }
+class ForcesOnPath : public jamflow::testing::OnKernelPath {};
 
 TEST_P(ForcesOnPath, NeighbourListEqualsBruteForceWithWrapAndPlates) {
   for (std::uint64_t seed : {1, 2, 3}) {
@@ -362,8 +350,8 @@ TEST_P(ForcesOnPath, AgreesWithTheBaselinePathAtRoundOff) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(EverySupportedPath, ForcesOnPath, ::testing::ValuesIn(supported_kernel_paths()),
-                         path_test_name);
+INSTANTIATE_TEST_SUITE_P(EverySupportedPath, ForcesOnPath, jamflow::testing::every_supported_path(),
+                         jamflow::testing::path_test_name);
 
 TEST(KernelPath, BestSupportedPathIsUsedAndUnknownPathsAreRefusedByName) {
   const std::vector<KernelPath> supported = supported_kernel_paths();
