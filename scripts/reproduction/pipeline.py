@@ -242,13 +242,35 @@ def profiles(args, index):
     write_json(os.path.join(args.out, "profiles.json"), {"profiles": found})
 
 
+def side_at(sample, Q_th, factor):
+    """A run's side of factor x Q_th: True (above), False (below) or None (its Q does not say).
+    Below Q_th is below 4 Q_th; a jammed run is below every threshold. Against Q_th/4 a run above
+    Q_th stays above, and a run below Q_th whose Q lies between Q_th/4 and Q_th is above when the
+    full steady rule settled that Q and says nothing when the classify rule stopped it. Against
+    4 Q_th a run above Q_th is above when its Q exceeds 4 Q_th: the settled Q, or for a classified
+    run the mean Q over its production window at the classify stop (that rule stops on the side of
+    Q_th, so this Q is the best the run has, not a steady one)."""
+    above = sample["side"] == "above"
+    Q = 0.0 if sample.get("status") == "jammed" else (sample.get("Q") or 0.0)
+    threshold = factor * Q_th
+    if factor < 1:
+        if above or Q <= threshold:
+            return above
+        return None if sample.get("classified") else True
+    return above and Q > threshold
+
+
+THRESHOLD_FACTORS = (("Q_th/4", 0.25), ("4 Q_th", 4.0))
+
+
 def thresholds(args, index):
-    """The paper's claim that f_c does not change at a smaller Q_th: each search's runs refitted by
-    bench/f50_estimate (the /fc estimator) with their side of Q_th and of Q_th/4. A run's side of
-    Q_th/4: above when it flows above Q_th; below when it jammed or its steady Q is below Q_th/4;
-    otherwise (a classified or settled run between Q_th/4 and Q_th, whose Q the classify rule did
-    not settle against Q_th/4) it is counted as above when its Q > Q_th/4 and its stop was the full
-    steady rule, and left out (and counted) when the classify rule stopped it."""
+    """The paper's claim that f_c does not change at a smaller Q_th, and the same check at a larger
+    one: each search's runs refitted by bench/f50_estimate (the /fc estimator) with their side of
+    Q_th, of Q_th/4 and of 4 Q_th. A run's side of the other thresholds: below Q_th is below
+    4 Q_th and a jammed run is below all; against Q_th/4 a run above Q_th stays above, and one
+    below Q_th with its Q between Q_th/4 and Q_th is above when the full steady rule settled that
+    Q, left out (and counted) when the classify rule stopped it; against 4 Q_th a run above Q_th is
+    above when its Q exceeds 4 Q_th (for a classified run, its mean Q at the classify stop)."""
     estimator = os.path.join(args.build, "bench", "f50_estimate")
     rows = []
     for entry in index:
@@ -257,28 +279,29 @@ def thresholds(args, index):
         fc = load_json(os.path.join(args.out, f"{slug(entry)}.fc.json"))
         for series in (fc.get("search") or {}).get("series", []):
             Q_th = 1e-4 * series["H"] ** 2
-            at_th, at_quarter, left_out, changed = [], [], 0, 0
+            runs = {"Q_th": []}
+            row = {"sweep": entry["name"], "phi0": series["phi0"], "H": series["H"], "api": {
+                k: series.get(k) for k in ("f_c", "ci_low", "ci_high", "w", "runs", "state")},
+                "changed_side": {}, "left_out": {}}
+            for name, _ in THRESHOLD_FACTORS:
+                runs[name], row["changed_side"][name], row["left_out"][name] = [], 0, 0
             for sample in series.get("samples", []):
                 if sample.get("side") is None:
                     continue
                 above = sample["side"] == "above"
-                at_th.append((sample["f"], sample["seed"], above))
-                Q = 0.0 if sample.get("status") == "jammed" else (sample.get("Q") or 0.0)
-                if above or Q <= Q_th / 4:
-                    at_quarter.append((sample["f"], sample["seed"], above))
-                elif not sample.get("classified"):
-                    at_quarter.append((sample["f"], sample["seed"], True))
-                    changed += 1
-                else:
-                    left_out += 1
-            row = {"sweep": entry["name"], "phi0": series["phi0"], "H": series["H"], "api": {
-                k: series.get(k) for k in ("f_c", "ci_low", "ci_high", "w", "runs", "state")}, "left_out_at_quarter": left_out,
-                "changed_side": changed}
-            for name, runs in (("Q_th", at_th), ("Q_th/4", at_quarter)):
-                if not runs or not os.path.exists(estimator):
+                runs["Q_th"].append((sample["f"], sample["seed"], above))
+                for name, factor in THRESHOLD_FACTORS:
+                    side = side_at(sample, Q_th, factor)
+                    if side is None:
+                        row["left_out"][name] += 1
+                        continue
+                    runs[name].append((sample["f"], sample["seed"], side))
+                    row["changed_side"][name] += side != above
+            for name, sides in runs.items():
+                if not sides or not os.path.exists(estimator):
                     row[name] = None
                     continue
-                text = "".join(f"{f!r} {seed} {1 if flows else 0}\n" for f, seed, flows in runs)
+                text = "".join(f"{f!r} {seed} {1 if flows else 0}\n" for f, seed, flows in sides)
                 out = subprocess.run([estimator], input=text, capture_output=True, text=True)
                 row[name] = json.loads(out.stdout) if out.returncode == 0 else {"error": out.stderr.strip()}
             rows.append(row)

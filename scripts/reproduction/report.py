@@ -425,12 +425,19 @@ def main():
               fmt(p["H"] * (p["f_over_fc"] - 1) / 2) if p.get("f_over_fc") else "–", p["job_id"]] for p in slips]))
     w("")
     if thresholds:
-        w("**Q_th/4** (`thresholds.json`): " + thresholds["rule"] + "\n")
-        w(table(["sweep", "phi0", "H", "f_50 at Q_th (95 %)", "f_50 at Q_th/4 (95 %)", "runs changing side", "left out"],
-                [[t["sweep"], fmt(t["phi0"]), fmt(t["H"]),
-                  f"{fmt(t['Q_th']['f_c'])} ({interval(t['Q_th']['ci_low'], t['Q_th']['ci_high'])})" if (t.get("Q_th") or {}).get("ok") else "–",
-                  f"{fmt(t['Q_th/4']['f_c'])} ({interval(t['Q_th/4']['ci_low'], t['Q_th/4']['ci_high'])})" if (t.get("Q_th/4") or {}).get("ok") else "–",
-                  t["changed_side"], t["left_out_at_quarter"]] for t in thresholds["series"]]))
+        w("**Q_th/4 and 4 Q_th** (`thresholds.json`): " + thresholds["rule"] + "\n")
+
+        def refit(t, name):
+            fit = t.get(name) or {}
+            return f"{fmt(fit['f_c'])} ({interval(fit['ci_low'], fit['ci_high'])})" if fit.get("ok") else "–"
+
+        def counts(t, name):
+            return f"{t['changed_side'][name]} / {t['left_out'][name]}"
+
+        w(table(["sweep", "phi0", "H", "f_50 at Q_th (95 %)", "f_50 at Q_th/4 (95 %)", "changed / left out",
+                 "f_50 at 4 Q_th (95 %)", "changed / left out"],
+                [[t["sweep"], fmt(t["phi0"]), fmt(t["H"]), refit(t, "Q_th"), refit(t, "Q_th/4"), counts(t, "Q_th/4"),
+                  refit(t, "4 Q_th"), counts(t, "4 Q_th")] for t in thresholds["series"]]))
         w("")
 
     w("## What ran, what it cost, and what H >= 200 would cost\n")
