@@ -31,7 +31,8 @@ void install_analysis_routes(RouteTable& routes, ApiContext& context) {
                const auto points = sweep::load_points(context.store, group);
                json search = nullptr;
                if (auto request = sweep::stored_fc_search(group.request)) {
-                 search = search::search_report(*request, points, group.root.cancelled_at.has_value());
+                 search = search::search_report(*request, points, group.root.cancelled_at.has_value(),
+                                                context.store.computed_particle_steps(group.root.id));
                }
                write_json(res, 200, fc_json(group.root.id, points, std::move(search)));
              }));

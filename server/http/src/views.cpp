@@ -47,7 +47,7 @@ flux_series(const std::vector<sweep::JobPoint>& points, bool include_unstable) {
   std::map<std::pair<double, double>, std::vector<const sweep::JobPoint*>> out;
   for (const auto& p : points) {
     if (p.f <= 0.0 || !p.has_result) continue;
-    if (!include_unstable && (p.status == "unstable" || p.state != store::JobState::done)) continue;
+    if (!include_unstable && !p.answered()) continue;
     out[{p.phi0, p.H}].push_back(&p);
   }
   for (auto& [key, series] : out) {

@@ -14,7 +14,7 @@
 
 namespace jamflow::http {
 
-// `sweep::computed_steps`: JobStore::computed_particle_steps of the group (each family's preparation
+// `computed_steps`: JobStore::computed_particle_steps of the group (each family's preparation
 // once), its particle_steps_done and the base of its ETA.
 nlohmann::json sweep_json(const sweep::SweepGroup& group, double now, std::int64_t computed_steps);
 nlohmann::json flux_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points);

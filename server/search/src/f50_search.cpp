@@ -61,9 +61,7 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
   F50SearchState out;
   out.request = request;
   const auto by_series = points_by_series(points);
-  const sweep::ComputedSteps steps = computed_steps(points);
-  out.jobs_used = steps.jobs;
-  out.particle_steps_used = steps.particle_steps;
+  out.jobs_used = static_cast<std::int64_t>(points.size());
   for (const auto& [key, jobs] : by_series) {
     // A run and the runs it supersedes at the same force and seed (a bisection record's
     // classified run and its full-rule confirmation: one trajectory) answer once.

@@ -704,17 +704,20 @@ std::string group_members(bool one) {
 }
 
 // The particle-steps computed by each group's done jobs, each job once per group, each family's
-// preparation once per group (JobStore::computed_particle_steps), as (root, steps) rows.
+// preparation once per group (JobStore::computed_particle_steps), as (root, steps) rows. A
+// family's preparation is the families row's (the worker that prepared it says), else what its
+// jobs' results say they started from (result.preparation_particle_steps).
 std::string computed_steps_query(bool one) {
   return group_members(one) +
-         ", done AS (SELECT DISTINCT m.root, j.id, j.family_hash, COALESCE(j.particle_steps, 0) AS steps"
+         ", done AS (SELECT DISTINCT m.root, j.id, j.family_hash, COALESCE(j.particle_steps, 0) AS steps,"
+         " COALESCE(f.preparation_particle_steps, CASE WHEN json_valid(r.result_json) THEN"
+         " json_extract(r.result_json, '$.preparation_particle_steps') END, 0) AS prep"
          " FROM member m JOIN sweep_jobs sj ON sj.sweep_id = m.sweep_id JOIN jobs j ON j.id = sj.job_id"
+         " LEFT JOIN families f ON f.family_hash = j.family_hash LEFT JOIN results r ON r.job_id = j.id"
          " WHERE j.state = 'done'),"
-         " own AS (SELECT d.root, SUM(MAX(d.steps - COALESCE(f.preparation_particle_steps, 0), 0)) AS steps"
-         " FROM done d LEFT JOIN families f ON f.family_hash = d.family_hash GROUP BY d.root),"
-         " prep AS (SELECT x.root, SUM(f.preparation_particle_steps) AS steps"
-         " FROM (SELECT DISTINCT root, family_hash FROM done) x JOIN families f ON f.family_hash = x.family_hash"
-         " GROUP BY x.root)"
+         " own AS (SELECT root, SUM(MAX(steps - prep, 0)) AS steps FROM done GROUP BY root),"
+         " prep AS (SELECT root, SUM(prep) AS steps"
+         " FROM (SELECT root, family_hash, MAX(prep) AS prep FROM done GROUP BY root, family_hash) GROUP BY root)"
          " SELECT r.id, COALESCE(own.steps, 0) + COALESCE(prep.steps, 0) FROM root r"
          " LEFT JOIN own ON own.root = r.id LEFT JOIN prep ON prep.root = r.id";
 }

@@ -105,8 +105,6 @@ JobPoint to_point(const store::JobInfo& job) {
   p.P = number_or(result, "plate_pressure", 0.0);
   p.P_err = number_or(result, "plate_pressure_err", 0.0);
   p.production_time = number_or(result, "production_time", std::nan(""));
-  p.particle_steps = static_cast<std::int64_t>(number_or(result, "particle_steps", 0.0));
-  p.preparation_particle_steps = static_cast<std::int64_t>(number_or(result, "preparation_particle_steps", 0.0));
   if (result.contains("relaxed") && result.at("relaxed").is_object()) {
     const auto& relaxed = result.at("relaxed");
     if (relaxed.contains("plate_pressure") && relaxed.at("plate_pressure").is_number()) {
@@ -210,19 +208,6 @@ std::map<std::pair<double, double>, std::vector<const JobPoint*>>
 points_by_series(const std::vector<JobPoint>& points) {
   std::map<std::pair<double, double>, std::vector<const JobPoint*>> out;
   for (const auto& p : points) out[{p.phi0, p.H}].push_back(&p);
-  return out;
-}
-
-ComputedSteps computed_steps(const std::vector<JobPoint>& points) {
-  ComputedSteps out;
-  std::map<std::string, std::int64_t> preparation_of_family;
-  for (const auto& p : points) {
-    ++out.jobs;
-    out.particle_steps += p.particle_steps - p.preparation_particle_steps;
-    if (p.preparation_particle_steps > 0) preparation_of_family[p.family_hash] = p.preparation_particle_steps;
-  }
-  for (const auto& [family, steps] : preparation_of_family) out.preparation_particle_steps += steps;
-  out.particle_steps += out.preparation_particle_steps;
   return out;
 }
 

@@ -25,7 +25,7 @@ PressureSelection select_pressure(const std::vector<JobPoint>& points, PressureS
   std::map<std::string, const JobPoint*> relaxed;   // by family: the job whose Pi counts
   std::map<std::string, const JobPoint*> arrested;  // by family: its arrested dynamic run
   for (const auto& p : points) {
-    if (p.f != 0.0 || !p.has_result || p.state != store::JobState::done || p.status == "unstable") continue;
+    if (p.f != 0.0 || !p.answered()) continue;
     const bool is_static = p.stop_rule == "static";
     if (!is_static && !ended_at_the_switch(p.f, p.production_time)) {
       if (p.status == "jammed") {

@@ -46,7 +46,8 @@ struct F50SearchState {
   FcSearchRequest request;
   std::vector<F50Series> series;
   std::int64_t jobs_used = 0;
-  std::int64_t particle_steps_used = 0;  // each job's own steps after the switch, each family's preparation once
+  // JobStore::computed_particle_steps of the group, filled by search_report (0 from evaluate_f50_search)
+  std::int64_t particle_steps_used = 0;
 };
 
 // Pure: every series of an f50 search from its jobs; `free_workers` runs are shared out among

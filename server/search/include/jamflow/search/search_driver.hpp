@@ -26,9 +26,10 @@ namespace jamflow::search {
 nlohmann::json classify_stop(const nlohmann::json& defaults);
 
 // /fc's "search" object of an fc_search (or a stored bisection record) from its jobs, as the driver would see
-// it with no free worker.
+// it with no free worker; particle_steps_used is the store's count of the group
+// (JobStore::computed_particle_steps: the one rule, which /v1/sweeps shows too).
 nlohmann::json search_report(const sweep::FcSearchRequest& request, const std::vector<sweep::JobPoint>& points,
-                             bool cancelled);
+                             bool cancelled, std::int64_t particle_steps_used);
 
 // One thread that, every poll interval, advances every live fc_search sweep by one step.
 class FcSearchDriver {

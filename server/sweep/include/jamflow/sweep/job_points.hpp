@@ -43,10 +43,6 @@ struct JobPoint {
   double P = 0.0, P_err = 0.0;            // plate_pressure of the production run
   double production_time = std::nan("");  // the result's; NaN when it does not say
   std::optional<double> Pi;               // relaxed.plate_pressure: Pi(phi0) of the family
-  std::int64_t particle_steps = 0;
-  // The part of particle_steps before the switch (the family's preparation, shared by the jobs
-  // of the family: family_hash); 0 when the result does not say.
-  std::int64_t preparation_particle_steps = 0;
   std::string family_hash;
   std::string last_error;
   bool pending() const { return state == store::JobState::queued || state == store::JobState::running; }
@@ -82,14 +78,6 @@ std::vector<JobPoint> load_points(store::JobStore& store, const SweepGroup& grou
 JobPoint to_point(const store::JobInfo& job);
 // The points of each (phi0, H), in the order of `points`.
 std::map<std::pair<double, double>, std::vector<const JobPoint*>> points_by_series(const std::vector<JobPoint>& points);
-// What a search's jobs computed: each job's particle-steps after the switch, plus each family's
-// preparation once (every job's result counts the preparation it started from).
-struct ComputedSteps {
-  std::int64_t jobs = 0;
-  std::int64_t particle_steps = 0;  // the preparations included
-  std::int64_t preparation_particle_steps = 0;
-};
-ComputedSteps computed_steps(const std::vector<JobPoint>& points);
 // The finished points of one series that do not answer at their force (and seed), because
 // another run there does: a full-rule run's answer comes before a classified one's, and of
 // several full-rule runs (an unsettled run and its extension, a stored bisection search's: the
