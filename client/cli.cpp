@@ -241,7 +241,8 @@ struct Verbs {
   // Where /collapse takes phi_c and which other sweeps join its tables (docs/api.md).
   std::string pressure_sweep;
   std::string with_sweeps;
-  bool phi_c_per_H = false;
+  bool phi_c_per_H = false;     // explicit; each H's own phi_c is the server's default
+  bool phi_c_combined = false;  // ?phi_c_per_H=false: the combined fit's phi_c for every H
   std::optional<double> fit_min;
   std::string pressure_source;  // pressure: ?source= (empty: the server's default, static)
   std::optional<double> fit_max;
@@ -278,7 +279,11 @@ struct Verbs {
 void add_collapse_source_options(CLI::App* verb, Verbs& v) {
   verb->add_option("--pressure-sweep", v.pressure_sweep, "collapse: take phi_c and B from this sweep's pressure fit");
   verb->add_option("--with", v.with_sweeps, "collapse: other sweeps whose points join the tables: 7,8");
-  verb->add_flag("--phi-c-per-H", v.phi_c_per_H, "collapse: scale each H with its own pressure fit's phi_c");
+  auto* per_H = verb->add_flag("--phi-c-per-H", v.phi_c_per_H,
+                               "collapse: scale each H with its own pressure fit's phi_c (the default)");
+  verb->add_flag("--phi-c-combined", v.phi_c_combined,
+                 "collapse: scale every H with the combined pressure fit's phi_c (no one channel's)")
+      ->excludes(per_H);
 }
 
 // The f_c search brackets from f_est = 2 mu_s Pi(phi0)/(rho_s phi0 H), which is exactly the
@@ -494,6 +499,7 @@ std::vector<std::pair<std::string, std::string>> collapse_query(const Verbs& v, 
   if (!v.pressure_sweep.empty()) query.emplace_back("pressure_sweep", checked_id(v.pressure_sweep));
   if (!v.with_sweeps.empty()) query.emplace_back("with", v.with_sweeps);
   if (v.phi_c_per_H) query.emplace_back("phi_c_per_H", "true");
+  if (v.phi_c_combined) query.emplace_back("phi_c_per_H", "false");
   return query;
 }
 

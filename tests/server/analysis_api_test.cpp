@@ -115,7 +115,7 @@ TEST_F(ServerFixture, CollapseTakesPhiCFromAnotherSweepCombinedOrPerH) {
   const std::string path = "/v1/sweeps/" + std::to_string(force_id) + "/collapse";
   EXPECT_EQ(get_json(path, 409).at("field"), "phi_c");  // no f = 0 points of its own
 
-  const auto combined = get_json(path + "?pressure_sweep=" + std::to_string(pressure_id));
+  const auto combined = get_json(path + "?pressure_sweep=" + std::to_string(pressure_id) + "&phi_c_per_H=false");
   EXPECT_EQ(combined.at("phi_c_source"), "pressure_fit");
   EXPECT_EQ(combined.at("pressure_sweep"), pressure_id);
   EXPECT_NEAR(combined.at("phi_c").get<double>(), k_phi_c, 1e-3);
@@ -123,8 +123,13 @@ TEST_F(ServerFixture, CollapseTakesPhiCFromAnotherSweepCombinedOrPerH) {
   EXPECT_TRUE(combined.at("phi_c_per_H").is_null());
   EXPECT_EQ(combined.at("fc_scaling").at("rows").size(), 4u);
 
-  const auto per_H = get_json(path + "?pressure_sweep=" + std::to_string(pressure_id) + "&phi_c_per_H=true");
+  // Per H is the default: each channel with its own phi_c(H).
+  const auto per_H = get_json(path + "?pressure_sweep=" + std::to_string(pressure_id));
   ASSERT_EQ(per_H.at("phi_c_per_H").size(), 2u);
+  EXPECT_EQ(per_H, get_json(path + "?pressure_sweep=" + std::to_string(pressure_id) + "&phi_c_per_H=true"));
+  EXPECT_TRUE(get_json(path + "?pressure_sweep=" + std::to_string(pressure_id) + "&phi_c=0.84")
+                  .at("phi_c_per_H")
+                  .is_null());  // a phi_c given scales every H
   for (const auto& entry : per_H.at("phi_c_per_H")) EXPECT_NEAR(entry.at("phi_c").get<double>(), k_phi_c, 1e-3);
   for (const auto& row : per_H.at("fc_scaling").at("rows")) {
     const double H = row.at("H");

@@ -116,6 +116,14 @@ export function fcFigure(id, fc) {
 const qualityText = (q) => (q?.rms_log_scatter == null ? 'collapse quality: no two curves overlap yet'
   : `collapse quality: rms log scatter ${num(q.rms_log_scatter, 3)} over ${q.comparisons} comparisons (0 is a perfect collapse)`);
 
+// The phi_c a collapse scaled with: each H's own fit (the server's default), or one for every H.
+function phiCText(collapse) {
+  if (collapse.phi_c_per_H?.length) {
+    return `φc per H: ${collapse.phi_c_per_H.map((e) => `${hLabel(e.H)} ${num(e.phi_c, 4)}`).join(', ')}`;
+  }
+  return `φc = ${num(collapse.phi_c, 4)} (${collapse.phi_c_source})`;
+}
+
 export function fcCollapseFigure(id, collapse, query) {
   const t = collapse.fc_scaling;
   const byH = new Map();
@@ -132,7 +140,7 @@ export function fcCollapseFigure(id, collapse, query) {
   }
   const mu = t.mu_s?.mean != null ? ` μ_s = ${num(t.mu_s.mean, 3)} ± ${num(t.mu_s.std, 2)}.` : '';
   return {
-    id: 'fc-collapse', title: `f_c collapse (Eq. scaling_fc), φc = ${num(collapse.phi_c, 4)} (${collapse.phi_c_source})`,
+    id: 'fc-collapse', title: `f_c collapse (Eq. scaling_fc), ${phiCText(collapse)}`,
     xLabel: 'φ0 − φc', yLabel: 'f_c H [k d0²/m0]', xLog: true, yLog: true, columns: ['phi0_minus_phi_c', 'fc_H'],
     series, csvName: `sweep-${id}-fc-collapse`, caption: `${qualityText(t.quality)}.${mu}`,
     sources: [{ href: `/v1/sweeps/${id}/collapse${query}`, label: 'JSON /collapse' }],
@@ -167,7 +175,7 @@ export function fluxCollapseFigure(id, collapse, query, colourOf) {
     }
   }
   return {
-    id: 'flux-collapse', title: `Flux collapse (Eq. scaling), φc = ${num(collapse.phi_c, 4)} (${collapse.phi_c_source})`,
+    id: 'flux-collapse', title: `Flux collapse (Eq. scaling), ${phiCText(collapse)}`,
     xLabel: 'x = f H / (φ0 − φc)', yLabel: 'y = Q / (H² √(φ0 − φc))', xLog: true, yLog: true, columns: ['x', 'y'],
     series, csvName: `sweep-${id}-flux-collapse`,
     caption: `${qualityText(t.quality)}.${onset?.ok ? '' : ` Onset fit: ${onset?.reason || 'not fitted'}.`}`,

@@ -49,7 +49,10 @@ void install_analysis_routes(RouteTable& routes, ApiContext& context) {
                const auto group = context.group_or_404(req.matches[1]);
                PhiCSource phi_c;
                phi_c.query = query_number(req, "phi_c", 0.0, SceneLimits::phi0_max);
-               phi_c.per_H = query_flag(req, "phi_c_per_H");
+               // Each H with its own phi_c unless the query gives one or asks for the combined fit
+               // (phi_c_per_H=false): channels jam at their own phi_c(H), and the combined fit over
+               // several H is no one channel's (docs/analysis.md, "pressure").
+               phi_c.per_H = req.has_param("phi_c_per_H") ? query_flag(req, "phi_c_per_H") : !phi_c.query.has_value();
                phi_c.source = query_pressure_source(req);
                const double eps_max = query_number(req, "eps_max", 0.0, 100.0).value_or(1.0);
                std::vector<sweep::JobPoint> pressure;

@@ -27,7 +27,8 @@ nlohmann::json pressure_json(std::int64_t sweep_id, const std::vector<sweep::Job
                              std::optional<double> fit_max);
 // Where the collapse takes phi_c from when the query gives none: the f = 0 points of
 // `pressure_points` (this sweep's own, or another sweep's: ?pressure_sweep=), their combined fit,
-// or with `per_H` each H's own fit (H without one fall back to the combined phi_c).
+// or with `per_H` (the route's default when the query gives no phi_c) each H's own fit (H
+// without one fall back to the combined phi_c).
 struct PhiCSource {
   std::optional<double> query;
   const std::vector<sweep::JobPoint>* pressure_points = nullptr;  // null: the sweep's own points
