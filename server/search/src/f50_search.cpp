@@ -156,7 +156,7 @@ F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::ve
   return out;
 }
 
-nlohmann::json f50_search_json(const F50SearchState& state) {
+nlohmann::json f50_search_json(const F50SearchState& state, std::int64_t particle_steps_used) {
   nlohmann::json series = nlohmann::json::array();
   for (const auto& s : state.series) {
     nlohmann::json samples = nlohmann::json::array();
@@ -191,7 +191,7 @@ nlohmann::json f50_search_json(const F50SearchState& state) {
             {"last", state.request.seed_pool.back()}}},
           {"series", series},
           {"jobs_used", state.jobs_used},
-          {"particle_steps_used", state.particle_steps_used}};
+          {"particle_steps_used", particle_steps_used}};
 }
 
 }  // namespace jamflow::search

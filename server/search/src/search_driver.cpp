@@ -41,9 +41,7 @@ nlohmann::json classify_stop(const nlohmann::json& defaults) {
 
 nlohmann::json search_report(const sweep::FcSearchRequest& request, const std::vector<sweep::JobPoint>& points,
                              bool cancelled, std::int64_t particle_steps_used) {
-  F50SearchState state = evaluate_f50_search(request, points, cancelled, 0);
-  state.particle_steps_used = particle_steps_used;
-  return f50_search_json(state);
+  return f50_search_json(evaluate_f50_search(request, points, cancelled, 0), particle_steps_used);
 }
 
 FcSearchDriver::FcSearchDriver(store::JobStore& store, std::chrono::milliseconds poll) : m_store(store), m_poll(poll) {

@@ -46,8 +46,6 @@ struct F50SearchState {
   FcSearchRequest request;
   std::vector<F50Series> series;
   std::int64_t jobs_used = 0;
-  // JobStore::computed_particle_steps of the group, filled by search_report (0 from evaluate_f50_search)
-  std::int64_t particle_steps_used = 0;
 };
 
 // Pure: every series of an f50 search from its jobs; `free_workers` runs are shared out among
@@ -55,7 +53,8 @@ struct F50SearchState {
 // series are "stopped" at once: their runs give the estimate, and no round is placed.
 F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::vector<JobPoint>& points, bool cancelled,
                                    std::int64_t free_workers);
-nlohmann::json f50_search_json(const F50SearchState& state);
+// particle_steps_used: JobStore::computed_particle_steps of the search's group (the store's rule).
+nlohmann::json f50_search_json(const F50SearchState& state, std::int64_t particle_steps_used);
 // f_c, ci_low, ci_high, w, half_width, bounded, runs, seeds, flowing, reason of an estimate.
 nlohmann::json f50_estimate_json(const analysis::F50Estimate& estimate);
 // The estimate over a grid sweep's runs of one series (forces x seeds), so that a grid and a
