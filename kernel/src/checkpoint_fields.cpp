@@ -48,13 +48,11 @@ template <class Io> void Simulation::visit_fields(Io& io) {
     io.field(s.flux);
     io.field(s.plate_pressure);
     io.field(s.plate_force_x);
-    io.field(s.virial_pressure);
   }
   io.field(m_sample_span);
   io.field(m_pending.flux);
   io.field(m_pending.plate_pressure);
   io.field(m_pending.plate_force_x);
-  io.field(m_pending.virial_pressure);
   io.field(m_pending_count);
   std::uint64_t chunk_count = m_chunks.size();
   io.field(chunk_count);
@@ -67,7 +65,9 @@ template <class Io> void Simulation::visit_fields(Io& io) {
     io.field(sums.kinetic_zz);
     io.field(sums.contact_xz);
     io.field(sums.contact_zz);
+    io.field(sums.virial);
     io.field(sums.samples);
+    io.field(sums.profile_samples);
   };
   for (ProfileSums& chunk : m_chunks) profile(chunk);
   profile(m_current_chunk);

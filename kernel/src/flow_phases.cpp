@@ -38,9 +38,10 @@ bool Simulation::advance_dynamics(const ProgressHook& hook) {
       continue;
     }
     const bool sample_step = (m_phase_steps + 1) % m_sample_every == 0;
+    const bool profile_step = sample_step && m_phase == Phase::produce && is_profile_sample();
     PlateTally tally;
     double virial = 0.0;
-    if (sample_step && m_phase == Phase::produce) {
+    if (profile_step) {
       StressObserver observer{&m_state, &m_binning, &m_current_chunk};
       tally = velocity_verlet_step(m_state, m_list, m_law, body_force(), dt, observer);
       virial = observer.virial;
@@ -67,7 +68,7 @@ bool Simulation::advance_dynamics(const ProgressHook& hook) {
     wall_mark = SimulationClock::now();
     check_stability(m_max_overlap_since_sample);
     if (m_phase == Phase::done) return true;
-    if (m_phase == Phase::produce) take_sample(virial);
+    if (m_phase == Phase::produce) take_sample(profile_step, virial);
     m_plate_sum = PlateTally{};
     m_plate_sum_steps = 0;
     m_max_overlap_since_sample = 0.0;
@@ -98,21 +99,30 @@ void Simulation::check_stability(double max_overlap_fraction) {
   }
 }
 
-void Simulation::take_sample(double virial) {
+bool Simulation::is_profile_sample() const {
+  const std::int64_t sample_number = (m_phase_steps + 1) / m_sample_every;  // 1 for the first
+  return (sample_number - 1) % m_scene.profile_every == 0;
+}
+
+void Simulation::take_sample(bool profile, double virial) {
   const double L = m_state.channel.L;
   const double steps = static_cast<double>(m_plate_sum_steps);
   PlateTally mean;
   mean.top_fz = m_plate_sum.top_fz / steps;
   mean.bottom_fz = m_plate_sum.bottom_fz / steps;
-  const Sample sample{mass_flux(m_state), plate_pressure(mean, L), (m_plate_sum.top_fx + m_plate_sum.bottom_fx) / steps,
-                      virial_pressure(virial, L, m_state.channel.H)};
+  const Sample sample{mass_flux(m_state), plate_pressure(mean, L),
+                      (m_plate_sum.top_fx + m_plate_sum.bottom_fx) / steps};
   if (!std::isfinite(sample.flux)) {
     fail("mass_flux", sample.flux, 0.0);
     return;
   }
   store_sample(sample);
   m_latest_flux = sample.flux;
-  m_binning.add_particles(m_state, m_current_chunk);
+  if (profile) {
+    m_binning.add_particles(m_state, m_current_chunk);
+    m_current_chunk.virial += virial;
+    ++m_current_chunk.profile_samples;
+  }
   ++m_current_chunk.samples;
 
   const double production_time = static_cast<double>(m_phase_steps) * m_scene.dt;
@@ -177,12 +187,10 @@ void Simulation::store_sample(const Sample& sample) {
   m_pending.flux += sample.flux;
   m_pending.plate_pressure += sample.plate_pressure;
   m_pending.plate_force_x += sample.plate_force_x;
-  m_pending.virial_pressure += sample.virial_pressure;
   if (++m_pending_count < m_sample_span) return;
   const double span = static_cast<double>(m_sample_span);
-  m_samples.push_back({m_pending.flux / span, m_pending.plate_pressure / span, m_pending.plate_force_x / span,
-                       m_pending.virial_pressure / span});
-  m_pending = Sample{0.0, 0.0, 0.0, 0.0};
+  m_samples.push_back({m_pending.flux / span, m_pending.plate_pressure / span, m_pending.plate_force_x / span});
+  m_pending = Sample{0.0, 0.0, 0.0};
   m_pending_count = 0;
   if (m_samples.size() < k_max_stored_samples) return;
   // Full: average neighbouring pairs in place (equal weights: both hold m_sample_span samples).
@@ -191,7 +199,7 @@ void Simulation::store_sample(const Sample& sample) {
     const Sample& a = m_samples[2 * k];
     const Sample& b = m_samples[2 * k + 1];
     m_samples[k] = {0.5 * (a.flux + b.flux), 0.5 * (a.plate_pressure + b.plate_pressure),
-                    0.5 * (a.plate_force_x + b.plate_force_x), 0.5 * (a.virial_pressure + b.virial_pressure)};
+                    0.5 * (a.plate_force_x + b.plate_force_x)};
   }
   m_samples.resize(half);
   m_sample_span *= 2;

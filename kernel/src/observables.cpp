@@ -38,7 +38,9 @@ void ProfileSums::resize(std::size_t bins) {
   for (auto* column : {&mass, &momentum_x, &area, &kinetic_xz, &kinetic_zz, &contact_xz, &contact_zz}) {
     column->assign(bins, 0.0);
   }
+  virial = 0.0;
   samples = 0;
+  profile_samples = 0;
 }
 
 void ProfileSums::add(const ProfileSums& other) {
@@ -52,11 +54,13 @@ void ProfileSums::add(const ProfileSums& other) {
   add_column(kinetic_zz, other.kinetic_zz);
   add_column(contact_xz, other.contact_xz);
   add_column(contact_zz, other.contact_zz);
+  virial += other.virial;
   samples += other.samples;
+  profile_samples += other.profile_samples;
 }
 
 std::size_t ProfileBinning::bin_of(double z) const {
-  const double position = (z - m_low) / m_width;
+  const double position = (z - m_low) * m_per_width;
   if (!(position > 0.0)) return 0;
   return std::min(m_bins - 1, static_cast<std::size_t>(position));
 }
@@ -71,29 +75,42 @@ double disk_area_below(double t, double r) {
 }  // namespace
 
 void ProfileBinning::add_particles(const State& state, ProfileSums& sums) const {
+  // Plain pointers: the sums' stores cannot then be taken to change the state's columns.
+  const double* z = state.z.data();
+  const double* vx = state.vx.data();
+  const double* vz = state.vz.data();
+  const double* mass = state.mass.data();
+  const double* radius = state.radius.data();
+  double* mass_sum = sums.mass.data();
+  double* momentum_sum = sums.momentum_x.data();
+  double* kinetic_xz_sum = sums.kinetic_xz.data();
+  double* kinetic_zz_sum = sums.kinetic_zz.data();
+  double* area_sum = sums.area.data();
   for (std::size_t i = 0; i < state.size(); ++i) {
-    const std::size_t bin = bin_of(state.z[i]);
-    sums.mass[bin] += state.mass[i];
-    sums.momentum_x[bin] += state.mass[i] * state.vx[i];
-    sums.kinetic_xz[bin] += state.mass[i] * state.vx[i] * state.vz[i];
-    sums.kinetic_zz[bin] += state.mass[i] * state.vz[i] * state.vz[i];
+    const double zi = z[i];
+    const double m = mass[i];
+    const std::size_t bin = bin_of(zi);
+    mass_sum[bin] += m;
+    momentum_sum[bin] += m * vx[i];
+    kinetic_xz_sum[bin] += m * vx[i] * vz[i];
+    kinetic_zz_sum[bin] += m * vz[i] * vz[i];
     // The area inside bin b is A(t_b+1) - A(t_b), t_b the bin's lower edge relative to the
     // centre: each edge's A once, shared by the two bins it separates.
-    const double r = state.radius[i];
-    const std::size_t first = bin_of(state.z[i] - r);
-    const std::size_t last = bin_of(state.z[i] + r);
-    double below = disk_area_below(m_low + static_cast<double>(first) * m_width - state.z[i], r);
+    const double r = radius[i];
+    const std::size_t first = bin_of(zi - r);
+    const std::size_t last = bin_of(zi + r);
+    double below = disk_area_below(m_low + static_cast<double>(first) * m_width - zi, r);
     for (std::size_t b = first; b <= last; ++b) {
-      const double above = disk_area_below(m_low + static_cast<double>(b + 1) * m_width - state.z[i], r);
-      sums.area[b] += above - below;
+      const double above = disk_area_below(m_low + static_cast<double>(b + 1) * m_width - zi, r);
+      area_sum[b] += above - below;
       below = above;
     }
   }
 }
 
 void ProfileBinning::add_contact(double z_from, double z_to, double pi_xz, double pi_zz, ProfileSums& sums) const {
-  const double lo = std::min(z_from, z_to);
-  const double hi = std::max(z_from, z_to);
+  const double lo = z_from < z_to ? z_from : z_to;
+  const double hi = z_from < z_to ? z_to : z_from;
   const double span = hi - lo;
   const std::size_t first = bin_of(lo);
   const std::size_t last = bin_of(hi);

@@ -51,11 +51,10 @@ nlohmann::json Simulation::result() const {
                   {"max_force", finite_or_null(m_fire.max_force)},
                   {"iterations", m_relax_iterations}};
   const std::size_t begin = m_samples.empty() ? 0 : std::min(window_begin(), m_samples.size() - 1);
-  std::vector<double> flux, pressure, virial;
+  std::vector<double> flux, pressure;
   for (std::size_t s = begin; s < m_samples.size(); ++s) {
     flux.push_back(m_samples[s].flux);
     pressure.push_back(m_samples[s].plate_pressure);
-    virial.push_back(m_samples[s].virial_pressure);
   }
   auto mean_of = [](const std::vector<double>& v) {
     double sum = 0.0;
@@ -66,6 +65,13 @@ nlohmann::json Simulation::result() const {
   const SeriesStatistics pressure_statistics = block_statistics(pressure, 0, pressure.size());
   const double Q = mean_of(flux);
   const double force_balance = window_force_balance(begin);
+  // z-profiles and the virial over the same window: its profile chunks plus the one in progress.
+  ProfileSums window;
+  window.resize(m_binning.bins());
+  for (std::size_t c = m_chunks.size() / 2; c < m_chunks.size(); ++c) window.add(m_chunks[c]);
+  window.add(m_current_chunk);
+  const double virial_mean =
+      window.profile_samples > 0 ? window.virial / static_cast<double>(window.profile_samples) : std::nan("");
 
   // What the run is (docs/analysis.md, "What a run is"): jammed only when the jammed rule fired;
   // a run that settled (steady, fixed time, classified, or max_time without drift) is flowing
@@ -105,7 +111,7 @@ nlohmann::json Simulation::result() const {
   out["Q_threshold"] = flux_threshold(H);
   out["plate_pressure"] = finite_or_null(mean_of(pressure));
   out["plate_pressure_err"] = finite_or_null(pressure_statistics.standard_error);
-  out["virial_pressure"] = finite_or_null(mean_of(virial));
+  out["virial_pressure"] = finite_or_null(virial_pressure(virial_mean, L, H));
   out["force_balance"] = finite_or_null(force_balance);
   if (m_stop_reason == StopReason::relaxed) {
     // No production: the packing is at rest (FIRE's velocities are zeroed), so Q is 0 and the
@@ -118,12 +124,7 @@ nlohmann::json Simulation::result() const {
   }
   out["relaxed"] = relaxed;
 
-  // z-profiles over the same window (the profile chunks of the window plus the one in progress).
-  ProfileSums window;
-  window.resize(m_binning.bins());
-  for (std::size_t c = m_chunks.size() / 2; c < m_chunks.size(); ++c) window.add(m_chunks[c]);
-  window.add(m_current_chunk);
-  const double samples = static_cast<double>(std::max<std::int64_t>(1, window.samples));
+  const double samples = static_cast<double>(std::max<std::int64_t>(1, window.profile_samples));
   const double bin_area = L * m_binning.width();
   json z, u, phi, sxz, sxz_contact, sxz_kinetic, szz, szz_contact, szz_kinetic;
   for (std::size_t b = 0; b < m_binning.bins(); ++b) {
@@ -159,7 +160,8 @@ nlohmann::json Simulation::result() const {
   out["window"] = {{"start_time",
                     static_cast<double>(begin * static_cast<std::size_t>(m_sample_span * m_sample_every)) * m_scene.dt},
                    {"end_time", production_time},
-                   {"samples", flux.size() * static_cast<std::size_t>(m_sample_span)}};
+                   {"samples", flux.size() * static_cast<std::size_t>(m_sample_span)},
+                   {"profile_samples", window.profile_samples}};
   out["flux_trace"] = flux_trace_json();
   out["particle_steps"] = m_particle_steps;
   // The steps up to the switch to f: the family's preparation, which jobs of a family share (a

@@ -33,7 +33,7 @@ Scene parse_scene(const json& doc) {
   if (!doc.is_object()) refuse("", "a scene must be a JSON object");
   refuse_unknown_keys(doc,
                       {"phi0", "H", "f", "L", "size_ratio", "eta", "dt", "seed", "prep_force", "prep_time", "stop",
-                       "max_time", "threads", "accuracy", "physics_version"},
+                       "max_time", "threads", "accuracy", "physics_version", "profile_every"},
                       "");
   for (const char* required : {"phi0", "H", "f"}) {
     if (!doc.contains(required)) refuse(required, std::string(required) + " is required");
@@ -110,6 +110,14 @@ Scene parse_scene(const json& doc) {
     scene.max_time = read_in_range(doc, "max_time", "max_time", 0.0, SceneLimits::time_max, true);
   if (doc.contains("threads"))
     scene.threads = static_cast<int>(read_integer(doc, "threads", "threads", 1, SceneLimits::threads_max));
+  if (doc.contains("profile_every")) {
+    const std::int64_t every = read_integer(doc, "profile_every", "profile_every", 1, 16);
+    if ((every & (every - 1)) != 0) {
+      refuse("profile_every", "profile_every must be 1, 2, 4, 8 or 16 (samples between two profile samples), got " +
+                                  std::to_string(every));
+    }
+    scene.profile_every = static_cast<int>(every);
+  }
 
   const std::int64_t n = particle_count(scene);
   if (n < 2) {
@@ -141,19 +149,21 @@ json canonical_json(const Scene& scene) {
   // nlohmann::json's default object is a std::map: keys come out sorted; doubles are written
   // in the shortest form that reads back to the same value.
   const json stop = scene.stop->canonical_json();
-  return json{{"phi0", canonical_number(scene.phi0)},
-              {"H", canonical_number(scene.H)},
-              {"f", canonical_number(scene.f)},
-              {"L", scene.L},
-              {"size_ratio", canonical_number(scene.size_ratio)},
-              {"eta", canonical_number(scene.eta)},
-              {"dt", canonical_number(scene.dt)},
-              {"seed", scene.seed},
-              {"prep_force", canonical_number(scene.prep_force)},
-              {"prep_time", canonical_number(scene.prep_time)},
-              {"stop", stop},
-              {"max_time", canonical_number(scene.max_time)},
-              {"physics_version", scene.physics_version}};
+  json out{{"phi0", canonical_number(scene.phi0)},
+           {"H", canonical_number(scene.H)},
+           {"f", canonical_number(scene.f)},
+           {"L", scene.L},
+           {"size_ratio", canonical_number(scene.size_ratio)},
+           {"eta", canonical_number(scene.eta)},
+           {"dt", canonical_number(scene.dt)},
+           {"seed", scene.seed},
+           {"prep_force", canonical_number(scene.prep_force)},
+           {"prep_time", canonical_number(scene.prep_time)},
+           {"stop", stop},
+           {"max_time", canonical_number(scene.max_time)},
+           {"physics_version", scene.physics_version}};
+  if (scene.profile_every != k_default_profile_every) out["profile_every"] = scene.profile_every;
+  return out;
 }
 
 std::string canonical_text(const Scene& scene) { return canonical_json(scene).dump(); }
@@ -165,6 +175,7 @@ std::string family_text(const Scene& scene) {
   family.erase("f");
   family.erase("stop");
   family.erase("max_time");
+  family.erase("profile_every");  // production only: the preparation takes no profiles
   return family.dump();
 }
 

@@ -99,23 +99,24 @@ Scene jammed_scene() {
 }
 
 // Pinned with k_physics_version = 1 (commit f05c1d8's kernel); unchanged by 2 (these runs
-// store fewer samples than the series cap).
+// store fewer samples than the series cap); 3 re-pinned the virial pressure only (sampled with
+// the profiles, every 4th sample): every other value is version 1's.
 TEST(PhysicsGuard, FlowingReferenceSceneMatchesThisPhysicsVersion) {
-  ASSERT_EQ(k_physics_version, 2) << "a bump must re-pin these values";
-  expect_pinned(flowing_scene(), {0.063030836047372363, 0.57135629528433829, 0.065379937692348095, 0.061010856490893925,
+  ASSERT_EQ(k_physics_version, 3) << "a bump must re-pin these values";
+  expect_pinned(flowing_scene(), {0.063030836047372363, 0.57135629528433829, 0.065379937692348095, 0.060669390649735346,
                                   0.50293815664319175, 4.2325801762577031, 92, 600});
 }
 
 TEST(PhysicsGuard, SteadyRuleReferenceSceneMatchesThisPhysicsVersion) {
-  ASSERT_EQ(k_physics_version, 2) << "a bump must re-pin these values";
-  expect_pinned(steady_scene(), {0.070137580176564351, 1.0384806819171051, 0.067182891497686317, 0.062040760388145211,
+  ASSERT_EQ(k_physics_version, 3) << "a bump must re-pin these values";
+  expect_pinned(steady_scene(), {0.070137580176564351, 1.0384806819171051, 0.067182891497686317, 0.062180604098337318,
                                  0.0051864362100416291, 2.0456224717322771, 50, 7880});
 }
 
 TEST(PhysicsGuard, JammedReferenceSceneMatchesThisPhysicsVersion) {
-  ASSERT_EQ(k_physics_version, 2) << "a bump must re-pin these values";
+  ASSERT_EQ(k_physics_version, 3) << "a bump must re-pin these values";
   expect_pinned(jammed_scene(), {0.089126877773568425, -6.4811054133610721e-05, 0.089124441603739155,
-                                 0.10283694156292754, std::nan(""), 2.3248826815185528, 54, 4420});
+                                 0.10283667568281155, std::nan(""), 2.3248826815185528, 54, 4420});
 }
 
 // The tolerance absorbs round-off: another skin reorders every pair sum and the rebuilds.

@@ -46,6 +46,9 @@ TEST(Scene, RefusesWithTheFieldNamed) {
   EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "stop": {"rule": "fixed"}})").substr(0, 11),
             "stop.time: ");
   EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "threads": 0})").substr(0, 9), "threads: ");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "profile_every": 3})"),
+            "profile_every: profile_every must be 1, 2, 4, 8 or 16 (samples between two profile samples), got 3");
+  EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "profile_every": 32})").substr(0, 15), "profile_every: ");
   EXPECT_EQ(refused_field(R"({"phi0": 0.85, "H": 20, "f": 0, "seed": -3})").substr(0, 6), "seed: ");
   EXPECT_EQ(refused_field(R"([1, 2])").substr(0, 2), ": ");
   EXPECT_EQ(refused_field(R"({"phi0": 0.85,)").substr(0, 2), ": ");
@@ -59,6 +62,21 @@ TEST(Scene, IdentityIgnoresKeyOrderAndThreadsButNotPhysics) {
   EXPECT_NE(scene_hash(a), scene_hash(c));
   EXPECT_EQ(scene_hash(a).size(), 32u);
   EXPECT_EQ(canonical_text(parse_scene(canonical_json(a))), canonical_text(a));
+}
+
+// profile_every changes what a result reports, not the preparation: another scene of the same
+// family; the default stays out of the canonical form.
+TEST(Scene, TheProfileCadenceIsPartOfTheSceneButNotOfTheFamily) {
+  const Scene by_default = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4})");
+  const Scene as_default = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4, "profile_every": 4})");
+  const Scene every = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 1e-4, "profile_every": 1})");
+  EXPECT_EQ(by_default.profile_every, k_default_profile_every);
+  EXPECT_EQ(canonical_text(as_default), canonical_text(by_default));
+  EXPECT_EQ(canonical_json(by_default).count("profile_every"), 0u);
+  EXPECT_EQ(canonical_json(every).at("profile_every"), 1);
+  EXPECT_NE(scene_hash(every), scene_hash(by_default));
+  EXPECT_EQ(family_hash(every), family_hash(by_default));
+  EXPECT_EQ(canonical_text(parse_scene(canonical_json(every))), canonical_text(every));
 }
 
 TEST(Scene, IdentityIncludesThePhysicsVersion) {
@@ -164,7 +182,7 @@ TEST(Scene, TheStaticRulesIterationCapKeepsTheIdentityOfScenesWithoutIt) {
   // The canonical text a static scene had before the field existed (a stored job's).
   EXPECT_EQ(
       canonical_text(relaxed),
-      R"({"H":12.0,"L":20,"dt":0.05,"eta":1.0,"f":0.0,"max_time":100000.0,"phi0":0.85,"physics_version":2,)"
+      R"({"H":12.0,"L":20,"dt":0.05,"eta":1.0,"f":0.0,"max_time":100000.0,"phi0":0.85,"physics_version":3,)"
       R"("prep_force":0.004166666666666667,"prep_time":120.0,"seed":1,"size_ratio":1.4,"stop":{"rule":"static"}})");
   EXPECT_EQ(relaxed.stop->relaxation_cap(), k_default_fire_max_iterations);
   const Scene as_default = parse_scene_text(

@@ -17,7 +17,8 @@ nlohmann::json load_schema(const std::string& name) {
 
 TEST(Schema, SceneSchemaListsExactlyTheValidatorsFields) {
   const nlohmann::json schema = load_schema("scene.schema.json");
-  const Scene scene = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0})");
+  // profile_every not at its default, so that the canonical form holds it.
+  const Scene scene = parse_scene_text(R"({"phi0": 0.85, "H": 20, "f": 0, "profile_every": 1})");
   nlohmann::json canonical = canonical_json(scene);
   canonical["threads"] = scene.threads;
   for (const auto& item : canonical.items()) {

@@ -28,7 +28,7 @@ class SteadyFlow : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     s_result = run_to_end(R"({"phi0": 0.85, "H": 20, "L": 20, "f": 1e-3, "seed": 3,
-                               "stop": {"rule": "fixed", "time": 4000}})");
+                               "stop": {"rule": "fixed", "time": 4000}, "profile_every": 1})");
   }
   static inline nlohmann::json s_result;
 };
@@ -94,6 +94,40 @@ TEST_F(SteadyFlow, ProfilesAreSymmetricAboutTheMidplane) {
   // A plug in the middle, slower layers at the plates (the plug may slip on the plates).
   EXPECT_LT(u.front(), u[u.size() / 2]);
   EXPECT_LT(u.back(), u[u.size() / 2]);
+}
+
+// Scene::profile_every thins the profile and virial samples only: the trajectory, Q, the plate
+// pressure and the stop are the same bit for bit; the window's profile samples are every
+// profile_every-th of its samples; the slowly varying u and phi stay close (the stresses' own
+// cost is measured in docs/records/profile-cadence-2026-12-25, not asserted here).
+TEST(ProfileCadence, ThinsTheProfileSamplesAndNothingElse) {
+  const std::string scene = R"({"phi0": 0.85, "H": 20, "L": 20, "f": 1e-3, "seed": 5, "stop": {"rule": "steady"})";
+  const nlohmann::json every = run_to_end(scene + R"(, "profile_every": 1})");
+  const nlohmann::json fourth = run_to_end(scene + "}");
+  const nlohmann::json sixteenth = run_to_end(scene + R"(, "profile_every": 16})");
+  EXPECT_EQ(fourth.at("scene").count("profile_every"), 0u);  // the default stays out of the canonical form
+  for (const nlohmann::json* thinned : {&fourth, &sixteenth}) {
+    for (const char* key : {"Q", "Q_err", "plate_pressure", "force_balance", "steps", "stop_reason", "status"}) {
+      EXPECT_EQ(thinned->at(key), every.at(key)) << key;
+    }
+    EXPECT_NE(thinned->at("virial_pressure"), every.at("virial_pressure"));
+    EXPECT_NEAR(thinned->at("virial_pressure").get<double>(), every.at("virial_pressure").get<double>(),
+                0.05 * every.at("virial_pressure").get<double>());
+  }
+  const auto samples = every.at("window").at("profile_samples").get<std::int64_t>();
+  EXPECT_GT(samples, 16);
+  EXPECT_EQ(samples, every.at("window").at("samples").get<std::int64_t>());
+  EXPECT_EQ(fourth.at("window").at("profile_samples").get<std::int64_t>(), (samples + 3) / 4);
+  EXPECT_EQ(sixteenth.at("window").at("profile_samples").get<std::int64_t>(), (samples + 15) / 16);
+  const auto u = column(every, "velocity_profile", "u");
+  const auto u4 = column(fourth, "velocity_profile", "u");
+  const auto phi = column(every, "packing_profile", "phi");
+  const auto phi4 = column(fourth, "packing_profile", "phi");
+  const double u_max = *std::max_element(u.begin(), u.end());
+  for (std::size_t b = 0; b < u.size(); ++b) {
+    EXPECT_NEAR(u4[b], u[b], 0.02 * u_max) << "bin " << b;
+    EXPECT_NEAR(phi4[b], phi[b], 0.01) << "bin " << b;
+  }
 }
 
 TEST(JammedPacking, PressuresAgreeAndVanishBelowJamming) {

@@ -28,10 +28,16 @@ double plate_pressure(const PlateTally& tally, double L);
 // m v_x v_z), compression positive; the reported sigma_xz = -Pi_xz is the paper's sigma(z),
 // which obeys d sigma / dz = -rho_s phi f (Eq:x); the reported sigma_zz = Pi_zz is the paper's
 // normal stress p(z), uniform in z in a steady state (Eq:z).
+//
+// A chunk of the production spans `samples` raw samples (one per unit of simulated time); the
+// profiles and the virial are summed over `profile_samples` of them (every
+// Scene::profile_every-th), the divisor of their window means.
 struct ProfileSums {
   std::vector<double> mass, momentum_x, area;
   std::vector<double> kinetic_xz, kinetic_zz, contact_xz, contact_zz;
+  double virial = 0.0;  // sum over the profile samples of StressObserver::virial
   std::int64_t samples = 0;
+  std::int64_t profile_samples = 0;
 
   void resize(std::size_t bins);
   void add(const ProfileSums& other);
@@ -40,7 +46,8 @@ struct ProfileSums {
 
 class ProfileBinning {
  public:
-  ProfileBinning(double H, std::size_t bins) : m_low(-0.5 * H), m_width(H / static_cast<double>(bins)), m_bins(bins) {}
+  ProfileBinning(double H, std::size_t bins)
+      : m_low(-0.5 * H), m_width(H / static_cast<double>(bins)), m_per_width(1.0 / m_width), m_bins(bins) {}
   std::size_t bins() const { return m_bins; }
   double width() const { return m_width; }
   double centre(std::size_t bin) const { return m_low + (static_cast<double>(bin) + 0.5) * m_width; }
@@ -52,7 +59,7 @@ class ProfileBinning {
   void add_contact(double z_from, double z_to, double pi_xz, double pi_zz, ProfileSums& sums) const;
 
  private:
-  double m_low, m_width;
+  double m_low, m_width, m_per_width;
   std::size_t m_bins;
 };
 

@@ -16,10 +16,15 @@
 //              Q_err than under 1. Shorter runs give results bit-identical to version 1.
 //              The steady rule's force balance closes to stop.balance_tol (default 1e-2)
 //              instead of rel_tol (default 2e-2): steady runs may stop later.
+//          3 = the z-profiles and the virial pressure are sampled on every 4th sample of
+//              production by default (Scene::profile_every), not on every one. Trajectories,
+//              stop decisions and every other number of a result are bit-identical to
+//              version 2; the profiles and virial_pressure are means over a quarter of the
+//              samples (profile_every 1 gives version 2's to round-off).
 #pragma once
 
 namespace jamflow {
 
-inline constexpr int k_physics_version = 2;
+inline constexpr int k_physics_version = 3;
 
 }  // namespace jamflow

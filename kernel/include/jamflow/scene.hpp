@@ -68,6 +68,11 @@ struct AccuracyPreset {
 };
 inline constexpr AccuracyPreset k_accuracy_presets[] = {{"paper", 0.05}, {"fast", 0.1}};
 
+inline constexpr int k_default_profile_every = 4;
+// Powers of two up to the shortest profile chunk (16 samples), so every chunk holds the same
+// number of profile samples.
+inline constexpr int k_profile_cadences[] = {1, 2, 4, 8, 16};
+
 struct Scene {
   double phi0 = 0.0;
   double H = 0.0;
@@ -81,6 +86,15 @@ struct Scene {
   double prep_time = 0.0;                                      // default 10 H, filled in by parse_scene
   std::shared_ptr<const StopRule> stop = default_stop_rule();  // never null
   double max_time = 1e5;                                       // cap on the production time (after the switch to f)
+  // The z-profiles (velocity, packing, Irving-Kirkwood stress) and the virial pressure are
+  // sampled on every profile_every-th sample of production (the 1st, then every profile_every
+  // samples), Q and the plate forces on every one (one per unit of time). The stop rules read
+  // only the latter, so the trajectory and every other number do not depend on it. What it
+  // costs (docs/records/profile-cadence-2026-12-25): near f_c nothing in u and phi and at most
+  // 9 % more error in the stress profiles at 4; in a fast flow (f = 25 f_c) the contact
+  // stresses' samples are independent and their error grows as sqrt(profile_every). One of
+  // k_profile_cadences; in the canonical form only when not k_default_profile_every.
+  int profile_every = k_default_profile_every;
   int threads = 1;  // does not change results, so not part of the scene's identity
   // Verlet-list skin, in d0. Not a scene field: parse_scene always leaves 0.3, and it is not
   // part of the identity. Any skin > 0 lists every touching pair (the list is rebuilt before

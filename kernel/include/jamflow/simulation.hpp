@@ -125,7 +125,7 @@ class Simulation {
 
  private:
   struct Sample {
-    double flux, plate_pressure, plate_force_x, virial_pressure;
+    double flux, plate_pressure, plate_force_x;
   };
   void start_phase(Phase phase);
   void apply_growth_stage();
@@ -138,7 +138,11 @@ class Simulation {
   bool relaxation_ends_run() const;
   static Simulation restore_checked(const Scene& scene, const std::vector<unsigned char>& bytes, bool family_only);
   bool m_stop_when_prepared = false;
-  void take_sample(double virial);
+  // Whether the production step that ends at m_phase_steps + 1 takes a profile sample
+  // (Scene::profile_every).
+  bool is_profile_sample() const;
+  // With profile, the step's StressObserver::virial (the contacts were binned by the observer).
+  void take_sample(bool profile, double virial);
   nlohmann::json flux_trace_json() const;
   void store_sample(const Sample& sample);
   void check_stability(double max_overlap_fraction);
@@ -175,7 +179,7 @@ class Simulation {
   // Production averages: per-sample scalars, and z-profiles summed in chunks (see window_begin).
   std::vector<Sample> m_samples;  // each the mean of m_sample_span raw samples
   std::int64_t m_sample_span = 1;
-  Sample m_pending{0.0, 0.0, 0.0, 0.0};  // sums of the raw samples not yet stored
+  Sample m_pending{0.0, 0.0, 0.0};  // sums of the raw samples not yet stored
   std::int64_t m_pending_count = 0;
   double m_latest_flux = std::nan("");  // the latest raw sample's Q, for progress() (not checkpointed)
   std::vector<ProfileSums> m_chunks;
