@@ -551,9 +551,10 @@ int analysis_verb(Verbs& v, const std::string& endpoint, std::ostream& out) {
       table.title = "f_c search per (phi0, H): f_50 over fresh seeds with its 95 % interval";
     }
   } else if (endpoint == "collapse") {
-    report =
-        make_report(answer, {"phi0", "phi0_requested", "H", "f", "Q", "phi0_minus_phi_c", "fc_H", "mu_s", "x", "y"},
-                    {"fc_scaling.rows", "flux_scaling.rows"});
+    report = make_report(answer,
+                         {"phi0", "phi0_requested", "H", "f", "Q", "phi0_minus_phi_c", "f_c", "f_c_ci_low",
+                          "f_c_ci_high", "f_c_rule", "fc_H", "mu_s", "x", "y"},
+                         {"fc_scaling.rows", "flux_scaling.rows"});
     for (auto& table : report.tables) {
       if (table.title == "fc_scaling.rows") table.title = "f_c scaling (Eq:scaling_fc): f_c H = F(phi0 - phi_c)";
       if (table.title == "flux_scaling.rows") {

@@ -141,3 +141,51 @@ TEST(F50Search, WithoutPiItWaitsOrFailsAndSaysWhy) {
   EXPECT_EQ(below.state, "failed");
   EXPECT_NE(below.series.front().reason.find("below jamming"), std::string::npos) << below.series.front().reason;
 }
+
+// The f_c that /collapse reads (series_critical_force): f_50 from a grid of forces x fresh seeds,
+// the bracket from one seed's forces (its runs are one sample: no interval), else none.
+TEST(SeriesCriticalForce, AGridOfFreshSeedsGivesF50AndOneSeedItsBracket) {
+  const double f50 = 4e-5, w = 0.1;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<JobPoint> grid;
+  std::vector<ja::FluxPoint> grid_flux;
+  for (int k = 0; k < 6; ++k) {
+    const double f = f50 * std::exp(0.08 * (k - 2.5));
+    for (int s = 0; s < 8; ++s) {
+      const bool flows = u(rng) < 1.0 / (1.0 + std::exp(-(std::log(f) - std::log(f50)) / w));
+      grid.push_back(classified_run(10 + 8 * k + s, f, static_cast<std::uint64_t>(500 + 8 * k + s), flows));
+      grid_flux.push_back({f, grid.back().Q, 0.0});
+    }
+  }
+  std::vector<const JobPoint*> grid_series;
+  for (const auto& p : grid) grid_series.push_back(&p);
+  const auto from_grid = js::series_critical_force(ja::critical_force(k_H, grid_flux), js::grid_f50(k_H, grid_series));
+  ASSERT_EQ(from_grid.rule, "f50");
+  ASSERT_TRUE(from_grid.f_c && from_grid.ci_low && from_grid.ci_high);
+  EXPECT_LT(*from_grid.ci_low, f50);
+  EXPECT_GT(*from_grid.ci_high, f50);
+  EXPECT_LT(*from_grid.ci_low, *from_grid.f_c);
+  EXPECT_GT(*from_grid.ci_high, *from_grid.f_c);
+
+  // One seed over the same forces: below at the two smallest, above from the third on.
+  std::vector<JobPoint> one_seed;
+  std::vector<ja::FluxPoint> one_seed_flux;
+  for (int k = 0; k < 6; ++k) {
+    one_seed.push_back(classified_run(100 + k, f50 * std::exp(0.08 * (k - 2.5)), 77, k >= 2));
+    one_seed_flux.push_back({one_seed.back().f, one_seed.back().Q, 0.0});
+  }
+  std::vector<const JobPoint*> one_seed_series;
+  for (const auto& p : one_seed) one_seed_series.push_back(&p);
+  const auto bracket = ja::critical_force(k_H, one_seed_flux);
+  const auto from_one_seed = js::series_critical_force(bracket, js::grid_f50(k_H, one_seed_series));
+  EXPECT_EQ(from_one_seed.rule, "bracket");
+  ASSERT_TRUE(from_one_seed.f_c);
+  EXPECT_DOUBLE_EQ(*from_one_seed.f_c, one_seed[2].f);
+  EXPECT_FALSE(from_one_seed.ci_low || from_one_seed.ci_high);
+
+  // All above: no bracket; with no estimate either, no f_c.
+  const auto none = js::series_critical_force(ja::critical_force(k_H, {{f50, 1.0, 0.0}}), ja::F50Estimate{});
+  EXPECT_EQ(none.rule, "none");
+  EXPECT_FALSE(none.f_c);
+}

@@ -75,6 +75,10 @@ TEST_F(ServerFixture, AnalysisEndpointsReproduceTheSyntheticMaterial) {
     const double fc = model_fc(phi0, H);
     EXPECT_GE(row.at("fc_H").get<double>(), H * fc * (1.0 + eps_th) * (1 - 1e-9));
     EXPECT_LE(row.at("fc_H").get<double>(), H * fc * (1.0 + eps_th + 0.1) * (1 + 1e-9));
+    // A one-seed grid is one sample: its f_c is the bracket's, with no interval.
+    EXPECT_EQ(row.at("f_c_rule"), "bracket");
+    EXPECT_DOUBLE_EQ(row.at("f_c").get<double>() * H, row.at("fc_H").get<double>());
+    EXPECT_TRUE(row.at("f_c_ci_low").is_null());
   }
   // f_c H does not depend on H in the model: the f_c collapse is good to the force grid's 10 %.
   ASSERT_FALSE(fct.at("quality").at("rms_log_scatter").is_null());
@@ -340,4 +344,36 @@ TEST_F(ServerFixture, AJammedRunCountsBelowWhateverItsWindowMean) {
   EXPECT_EQ(fc.at("state"), "bracketed");
   EXPECT_DOUBLE_EQ(fc.at("f_low").get<double>(), 1.2 * f_c);
   EXPECT_DOUBLE_EQ(fc.at("f_c").get<double>(), 1.5 * f_c);
+}
+
+TEST_F(ServerFixture, AGridOverFreshSeedsGivesTheCollapseItsF50) {
+  // Each seed's own threshold force lies a few per cent from the model's: a band over seeds.
+  start();
+  const double H = 100.0, f_c = model_fc(0.85, H);
+  std::vector<double> forces;
+  for (int k = 0; k < 6; ++k) forces.push_back(f_c * std::exp(0.06 * (k - 2.5)));
+  const auto id = post_sweep({{"phi0", {0.85}}, {"H", {H}}, {"f", forces}, {"seeds", {1, 2, 3, 4, 5, 6}}});
+  const auto worker = store().register_worker("test", ::getpid());
+  while (auto lease = store().claim(worker, 60.0)) {
+    const json scene = json::parse(lease->scene_json);
+    json result = synthetic_result(scene);
+    const double seed_fc = f_c * std::exp(0.05 * (scene.at("seed").get<double>() - 3.5));
+    const bool flows = scene.at("f").get<double>() > seed_fc;
+    result["status"] = flows ? "flowing" : "jammed";
+    result["stop_reason"] = flows ? "steady" : "jammed";
+    result["Q"] = flows ? 3.0 * ja::flux_threshold(H) : 0.0;
+    store().complete(lease->job_id, lease->token, result.dump());
+  }
+  const auto fc = get_json("/v1/sweeps/" + std::to_string(id) + "/fc").at("series").at(0);
+  const auto& critical = fc.at("critical_force");
+  ASSERT_EQ(critical.at("rule"), "f50") << fc.dump();
+  EXPECT_DOUBLE_EQ(critical.at("f_c").get<double>(), fc.at("f50").at("f_c").get<double>());
+  EXPECT_LT(critical.at("ci_low").get<double>(), f_c);
+  EXPECT_GT(critical.at("ci_high").get<double>(), f_c);
+  const auto collapse = get_json("/v1/sweeps/" + std::to_string(id) + "/collapse?phi_c=0.843");
+  const auto& row = collapse.at("fc_scaling").at("rows").at(0);
+  EXPECT_EQ(row.at("f_c_rule"), "f50");
+  EXPECT_DOUBLE_EQ(row.at("f_c").get<double>(), critical.at("f_c").get<double>());
+  EXPECT_DOUBLE_EQ(row.at("f_c_ci_low").get<double>(), critical.at("ci_low").get<double>());
+  EXPECT_NEAR(row.at("fc_H").get<double>(), H * critical.at("f_c").get<double>(), 1e-12);
 }

@@ -201,6 +201,7 @@ json fc_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points, 
   json series = json::array();
   for (const auto& [key, list] : flux_series(points, false)) {
     const auto c = ja::critical_force(key.second, to_flux(list));
+    const auto f50 = search::grid_f50(key.second, answering(list));
     // A bracket end resting on a run that hit max_time while Q still drifted is not settled.
     series.push_back({{"phi0", key.first},
                       {"H", key.second},
@@ -211,13 +212,16 @@ json fc_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& points, 
                       {"f_high", opt(c.above)},
                       {"unsettled", sweep::unsettled_bracket_ends(answering(list), c.below, c.above)},
                       {"points", list.size()},
-                      {"f50", search::f50_estimate_json(search::grid_f50(key.second, answering(list)))}});
+                      {"f50", search::f50_estimate_json(f50)},
+                      {"critical_force", search::series_critical_force_json(search::series_critical_force(c, f50))}});
   }
   return {{"sweep_id", sweep_id},
           {"rule", "f_c is the smallest f at which Q > Q_th = 1e-4 (H/d0)^2 Q0; f_low is the largest f below f_c "
                    "with Q <= Q_th and f_high = f_c; unstable points are left out; unsettled lists the bracket ends "
                    "that rest on a run stopped by max_time while Q still drifted; f50 is the same series under the "
-                   "estimator of an f50 search (the search's rule), its prior a factor 3 beyond the forces run"},
+                   "estimator of an f50 search (the search's rule), its prior a factor 3 beyond the forces run; "
+                   "critical_force is the f_c that /collapse reads"},
+          {"rule_critical_force", search::k_series_fc_rule},
           {"series", series},
           {"search", std::move(search)}};
 }
@@ -346,17 +350,18 @@ json collapse_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& po
   // The tables use the realised phi0 of each series (equal for all its jobs: N depends on phi0,
   // L, H and size_ratio only) and name the requested one too.
   std::map<std::pair<double, double>, double> requested;
+  std::map<std::pair<double, double>, search::SeriesCriticalForce> critical_of;
   for (const auto& [key, list] : flux_series(points, false)) {
-    const auto flux = to_flux(list);
-    const auto c = ja::critical_force(key.second, flux);
+    const auto critical = search::series_critical_force(ja::critical_force(key.second, to_flux(list)),
+                                                        search::grid_f50(key.second, answering(list)));
     const double phi0 = list.front()->phi0_realised;
     requested[{phi0, key.second}] = key.first;
-    std::optional<double> f_c;
-    if (c.state == "bracketed") {
-      f_c = c.crossing;
+    critical_of[{phi0, key.second}] = critical;
+    const std::optional<double> f_c = critical.f_c;
+    if (f_c) {
       std::optional<double> pi;
       if (auto it = Pi.find(key); it != Pi.end()) pi = it->second;
-      fc_inputs.push_back({phi0, key.second, *c.crossing, pi});
+      fc_inputs.push_back({phi0, key.second, *f_c, pi});
     }
     // Classified runs (stop_reason classified) tell a side of Q_th, not a Q: they bracket f_c
     // but stay out of the flux collapse and its onset fit.
@@ -375,9 +380,14 @@ json collapse_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& po
 
   json fc_rows = json::array();
   for (const auto& r : fc.rows) {
+    const search::SeriesCriticalForce& critical = critical_of.at({r.phi0, r.H});
     fc_rows.push_back({{"phi0", r.phi0},
                        {"phi0_requested", requested_of(r.phi0, r.H)},
                        {"H", r.H},
+                       {"f_c", opt(critical.f_c)},
+                       {"f_c_rule", critical.rule},
+                       {"f_c_ci_low", opt(critical.ci_low)},
+                       {"f_c_ci_high", opt(critical.ci_high)},
                        {"phi0_minus_phi_c", r.dphi},
                        {"fc_H", r.fcH},
                        {"mu_s", opt(r.mu_s)}});
@@ -412,6 +422,7 @@ json collapse_json(std::int64_t sweep_id, const std::vector<sweep::JobPoint>& po
       {"rho_s", ja::k_rho_s},
       {"fc_scaling",
        {{"equation", "Eq:scaling_fc"},
+        {"rule_f_c", search::k_series_fc_rule},
         {"rows", fc_rows},
         {"F_slope", opt(fc.slope)},
         {"F_slope_err", opt(fc.slope_err)},

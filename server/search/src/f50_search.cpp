@@ -56,6 +56,20 @@ analysis::F50Estimate grid_f50(double H, const std::vector<const JobPoint*>& ser
   return analysis::estimate_f50(runs, analysis::prior_of_runs(runs));
 }
 
+SeriesCriticalForce series_critical_force(const analysis::Crossing& bracket, const analysis::F50Estimate& f50) {
+  if (f50.ok && f50.bounded && f50.seeds >= k_min_f50_seeds) return {"f50", f50.f_c, f50.ci_low, f50.ci_high};
+  if (bracket.state == "bracketed") return {"bracket", bracket.crossing, std::nullopt, std::nullopt};
+  return {"none", std::nullopt, std::nullopt, std::nullopt};
+}
+
+nlohmann::json series_critical_force_json(const SeriesCriticalForce& critical) {
+  auto number = [](const std::optional<double>& x) { return x ? nlohmann::json(*x) : nlohmann::json(nullptr); };
+  return {{"rule", critical.rule},
+          {"f_c", number(critical.f_c)},
+          {"ci_low", number(critical.ci_low)},
+          {"ci_high", number(critical.ci_high)}};
+}
+
 F50SearchState evaluate_f50_search(const FcSearchRequest& request, const std::vector<JobPoint>& points, bool cancelled,
                                    std::int64_t free_workers) {
   F50SearchState out;

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "jamflow/analysis/f50_estimate.hpp"
+#include "jamflow/analysis/threshold.hpp"
 #include "jamflow/search/f50_design.hpp"
 #include "jamflow/sweep/job_points.hpp"
 #include "jamflow/sweep/sweep_request.hpp"
@@ -60,6 +61,21 @@ nlohmann::json f50_estimate_json(const analysis::F50Estimate& estimate);
 // The estimate over a grid sweep's runs of one series (forces x seeds), so that a grid and a
 // search give comparable f_c: the same estimator, its prior a factor 3 beyond the forces run.
 analysis::F50Estimate grid_f50(double H, const std::vector<const JobPoint*>& series);
+
+// A series' f_c as every analysis that reads one takes it (/collapse's f_c rows and the onset
+// window of its flux fit, /fc's critical_force): its f_50 where the runs are independent
+// samples enough to have one, else the bracket of the paper's threshold rule.
+struct SeriesCriticalForce {
+  std::string rule;                            // "f50", "bracket" or "none" (k_series_fc_rule says when)
+  std::optional<double> f_c, ci_low, ci_high;  // the interval only under "f50"
+};
+inline constexpr int k_min_f50_seeds = 2;
+inline constexpr const char* k_series_fc_rule =
+    "f50: the series' f_50 and its 95 % interval (the f50 rule) where its runs cover at least 2 fresh seeds and the "
+    "interval is bounded; bracket: otherwise the smallest f at which Q > Q_th, when a run at a smaller f is at or "
+    "below Q_th (one seed's trajectory: one draw of a random variable, with no interval); none: neither";
+SeriesCriticalForce series_critical_force(const analysis::Crossing& bracket, const analysis::F50Estimate& f50);
+nlohmann::json series_critical_force_json(const SeriesCriticalForce& critical);
 
 // The f50 rule, as /fc states it.
 inline constexpr const char* k_f50_rule =
