@@ -4,6 +4,7 @@
 #include "step_kernels.hpp"
 
 #include <math.h>
+#include <omp.h>
 
 #include "jamflow/contact_law.hpp"
 
@@ -40,6 +41,21 @@ using Lanes = double __attribute__((vector_size(k_lanes * sizeof(double))));
 using HalfLanes = double __attribute__((vector_size(k_lanes / 2 * sizeof(double))));
 
 inline std::size_t smaller(std::size_t a, std::size_t b) { return a < b ? a : b; }
+
+// Runs `pass` (whose loops are orphaned `omp for` constructs) on a team of `threads`, or, for
+// one thread, on the calling thread outside any parallel region. libgomp makes a team even for
+// `if (false)` and every barrier of a team ends in a futex wake, a system call (4 per step,
+// about 10 % of a one-thread step of (100, 100) on a KVM guest); an orphaned loop outside a
+// region has no team, so its barrier returns at once. The loops and their arithmetic are the
+// same either way.
+template <class Pass> inline void on_threads(int threads, Pass&& pass) {
+  if (threads > 1) {
+#pragma omp parallel num_threads(threads)
+    pass();
+  } else {
+    pass();
+  }
+}
 
 #if !defined(__AVX512F__) && !defined(__AVX2__)
 // Adds to the lanes the pair forces their slots name (see VerletList): record slot & ~k_second,
@@ -323,7 +339,13 @@ double pair_blocks(const double* records, const std::uint32_t* first, const std:
 // The force loop; with kick, also the second velocity-Verlet half-step v += dt F / 2m of every
 // disk as soon as its force is complete (the disks near a plate after their plate contacts,
 // which see the half-step velocities), with second_half's arithmetic.
-template <bool kick> ForceMaxima contact_forces(const ForceArrays& a) {
+// One thread's part of the force loop (its loops are orphaned `omp for` constructs: see
+// on_threads). Each thread keeps its own maxima and takes them into `maxima` at the end (exact:
+// a maximum does not depend on the order), so no loop needs a reduction clause, which an
+// orphaned loop may only put on a variable shared in the region.
+template <bool kick> void force_pass(const ForceArrays& a, ForceMaxima& maxima) {
+  double max_overlap_fraction = 0.0;    // this thread's largest (c - r) / r over its pairs
+  double plate_overlap_fraction = 0.0;  // and (c - r) / c over its plate contacts
   const std::size_t n = a.n;
   const double* x = a.x;
   const double* z = a.z;
@@ -353,141 +375,151 @@ template <bool kick> ForceMaxima contact_forces(const ForceArrays& a) {
   const double eta = a.eta;
   const LinearSpringDashpot law{k, eta};
   const double body_force = a.body_force;
-  const int threads = a.threads;
   // The force of pair p on its first disk goes to record p; record `pairs` stays 0.
   double* pair_forces = a.pair_force_records;
-  double max_overlap_fraction = 0.0;
-  double plate_overlap_fraction = 0.0;
   const std::uint32_t* near = a.near_plates;
   const double half_height = a.half_height;
   double* received_x_of = a.plate_received_x;
   double* received_z_of = a.plate_received_z;
   std::uint8_t* is_top_of = a.plate_is_top;
 
-#pragma omp parallel num_threads(threads) if (threads > 1)
-  {
 #if defined(__AVX512F__) || defined(__AVX2__)
-    // Each pair once (the half list), 8 pairs at a time (two blocks of 4 on AVX2), its inputs
-    // read as one 32-byte record per disk, packed here, instead of eight gathers.
-    double* records = a.disk_records;
-    if (!a.records_packed) {
+  // Each pair once (the half list), 8 pairs at a time (two blocks of 4 on AVX2), its inputs
+  // read as one 32-byte record per disk, packed here, instead of eight gathers.
+  double* records = a.disk_records;
+  if (!a.records_packed) {
 #pragma omp for schedule(static)
-      for (std::size_t i = 0; i < n; ++i) {
-        records[4 * i + 0] = x[i];
-        records[4 * i + 1] = z[i];
-        records[4 * i + 2] = vx[i];
-        records[4 * i + 3] = vz[i];
-      }
+    for (std::size_t i = 0; i < n; ++i) {
+      records[4 * i + 0] = x[i];
+      records[4 * i + 1] = z[i];
+      records[4 * i + 2] = vx[i];
+      records[4 * i + 3] = vz[i];
     }
-    // One range of blocks per thread (the pair forces do not depend on how they are split).
-    const std::size_t blocks = (pairs + lanes - 1) / lanes;
-    const std::size_t parts = static_cast<std::size_t>(threads > 1 ? threads : 1);
-#pragma omp for schedule(static) reduction(max : max_overlap_fraction)
-    for (std::size_t part = 0; part < parts; ++part) {
-      const double g = pair_blocks(records, first, second, pair_contact, pairs, blocks * part / parts,
-                                   blocks * (part + 1) / parts, L, k, eta, pair_forces);
-      max_overlap_fraction = max_overlap_fraction > g ? max_overlap_fraction : g;
-    }
+  }
+  // One range of blocks per thread (the pair forces do not depend on how they are split).
+  const std::size_t blocks = (pairs + lanes - 1) / lanes;
+  const std::size_t parts = static_cast<std::size_t>(a.threads > 1 ? a.threads : 1);
+#pragma omp for schedule(static)
+  for (std::size_t part = 0; part < parts; ++part) {
+    const double g = pair_blocks(records, first, second, pair_contact, pairs, blocks * part / parts,
+                                 blocks * (part + 1) / parts, L, k, eta, pair_forces);
+    max_overlap_fraction = max_overlap_fraction > g ? max_overlap_fraction : g;
+  }
 #else
-    // Each pair once (the half list), vectorised: no dependence between pairs, and pairs that
-    // do not touch give exactly 0 through selects, not branches.
-#pragma omp for simd schedule(simd : static) reduction(max : max_overlap_fraction)
-    for (std::size_t p = 0; p < pairs; ++p) {
-      const std::uint32_t i = first[p];
-      const std::uint32_t j = second[p];
-      double dx = x[i] - x[j];
-      dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
-      const double dz = z[i] - z[j];
-      const double rsq = dx * dx + dz * dz;
-      const double contact = pair_contact[p];
-      const bool touching = rsq < contact * contact && rsq > 0.0;
-      const double r = sqrt(touching ? rsq : contact * contact);
-      const double inv_r = 1.0 / r;
-      const double nx = dx * inv_r;
-      const double nz = dz * inv_r;
-      const double normal_velocity = (vx[i] - vx[j]) * nx + (vz[i] - vz[j]) * nz;
-      const double magnitude = law.normal_force(r - contact, normal_velocity);
-      const double force_x = touching ? magnitude * nx : 0.0;
-      const double force_z = touching ? magnitude * nz : 0.0;
-      pair_forces[2 * p] = force_x;
-      pair_forces[2 * p + 1] = force_z;
-      const double overlap_per_distance = touching ? (contact - r) * inv_r : 0.0;
-      max_overlap_fraction = max_overlap_fraction > overlap_per_distance ? max_overlap_fraction : overlap_per_distance;
-    }
+  // Each pair once (the half list), vectorised: no dependence between pairs, and pairs that
+  // do not touch give exactly 0 through selects, not branches.
+  // This thread's range of pairs (the forces do not depend on the split).
+  const auto thread = static_cast<std::size_t>(omp_get_thread_num());
+  const auto team = static_cast<std::size_t>(omp_get_num_threads());
+#pragma omp simd reduction(max : max_overlap_fraction)
+  for (std::size_t p = pairs * thread / team; p < pairs * (thread + 1) / team; ++p) {
+    const std::uint32_t i = first[p];
+    const std::uint32_t j = second[p];
+    double dx = x[i] - x[j];
+    dx = dx > half_L ? dx - L : (dx < -half_L ? dx + L : dx);
+    const double dz = z[i] - z[j];
+    const double rsq = dx * dx + dz * dz;
+    const double contact = pair_contact[p];
+    const bool touching = rsq < contact * contact && rsq > 0.0;
+    const double r = sqrt(touching ? rsq : contact * contact);
+    const double inv_r = 1.0 / r;
+    const double nx = dx * inv_r;
+    const double nz = dz * inv_r;
+    const double normal_velocity = (vx[i] - vx[j]) * nx + (vz[i] - vz[j]) * nz;
+    const double magnitude = law.normal_force(r - contact, normal_velocity);
+    const double force_x = touching ? magnitude * nx : 0.0;
+    const double force_z = touching ? magnitude * nz : 0.0;
+    pair_forces[2 * p] = force_x;
+    pair_forces[2 * p + 1] = force_z;
+    const double overlap_per_distance = touching ? (contact - r) * inv_r : 0.0;
+    max_overlap_fraction = max_overlap_fraction > overlap_per_distance ? max_overlap_fraction : overlap_per_distance;
+  }
+#pragma omp barrier
 #endif
-    // Each chunk of 8 disks sums the body force and then its slots in order, 8 lanes at a
-    // time, so no thread writes another's disks and the sums do not depend on the thread count.
-    // Then the chunk's disks near a plate add their plate contacts in lattice order (then
-    // their kick) and record what they received, which the caller's tallies sum in list
-    // order, so the tallies do not depend on the thread count either.
-#pragma omp for schedule(static) reduction(max : plate_overlap_fraction)
-    for (std::size_t c = 0; c < chunks; ++c) {
-      const std::size_t base = c * lanes;
-      const std::size_t valid = smaller(lanes, n - base);
-      Lanes sum_x{}, sum_z{};
-      for (std::size_t l = 0; l < valid; ++l) sum_x[l] = mass[base + l] * body_force;
-      add_slot_records(pair_forces, slot_pair + chunk_offset[c], chunk_width[c], sum_x, sum_z);
+  // Each chunk of 8 disks sums the body force and then its slots in order, 8 lanes at a
+  // time, so no thread writes another's disks and the sums do not depend on the thread count.
+  // Then the chunk's disks near a plate add their plate contacts in lattice order (then
+  // their kick) and record what they received, which the caller's tallies sum in list
+  // order, so the tallies do not depend on the thread count either.
+#pragma omp for schedule(static)
+  for (std::size_t c = 0; c < chunks; ++c) {
+    const std::size_t base = c * lanes;
+    const std::size_t valid = smaller(lanes, n - base);
+    Lanes sum_x{}, sum_z{};
+    for (std::size_t l = 0; l < valid; ++l) sum_x[l] = mass[base + l] * body_force;
+    add_slot_records(pair_forces, slot_pair + chunk_offset[c], chunk_width[c], sum_x, sum_z);
+    for (std::size_t l = 0; l < valid; ++l) {
+      fx[base + l] = sum_x[l];
+      fz[base + l] = sum_z[l];
+    }
+    if constexpr (kick) {
+      // The chunk's disks near a plate are kicked after their plate contacts, below.
+      std::uint32_t near_lanes = 0;
+      for (std::size_t e = near_begin[c]; e < near_begin[c + 1]; ++e) near_lanes |= 1u << (near[e] - base);
       for (std::size_t l = 0; l < valid; ++l) {
-        fx[base + l] = sum_x[l];
-        fz[base + l] = sum_z[l];
+        if ((near_lanes >> l) & 1u) continue;
+        vx[base + l] += half_dt * fx[base + l] * inv_mass[base + l];
+        vz[base + l] += half_dt * fz[base + l] * inv_mass[base + l];
       }
+    }
+    for (std::size_t e = near_begin[c]; e < near_begin[c + 1]; ++e) {
+      const std::uint32_t i = near[e];
+      const double xi = x[i];
+      const double contact = radius[i] + k_plate_radius;
+      const bool top = z[i] > 0.0;
+      const double dz = top ? z[i] - half_height : z[i] + half_height;
+      double received_x = 0.0, received_z = 0.0;
+      if (fabs(dz) < contact) {
+        const long first_plate = static_cast<long>(ceil(xi - contact));
+        const long last_plate = static_cast<long>(floor(xi + contact));
+        for (long plate = first_plate; plate <= last_plate; ++plate) {
+          const double dx = xi - static_cast<double>(plate);
+          const double rsq = dx * dx + dz * dz;
+          if (!(rsq < contact * contact && rsq > 0.0)) continue;
+          const double r = sqrt(rsq);
+          const double nx = dx / r;
+          const double nz = dz / r;
+          const double normal_velocity = vx[i] * nx + vz[i] * nz;  // plates never move
+          const double magnitude = law.normal_force(r - contact, normal_velocity);
+          const double force_x = magnitude * nx;
+          const double force_z = magnitude * nz;
+          fx[i] += force_x;
+          fz[i] += force_z;
+          received_x += force_x;
+          received_z += force_z;
+          const double fraction = (contact - r) / contact;
+          plate_overlap_fraction = plate_overlap_fraction > fraction ? plate_overlap_fraction : fraction;
+        }
+      }
+      received_x_of[e] = received_x;
+      received_z_of[e] = received_z;
+      is_top_of[e] = top;
       if constexpr (kick) {
-        // The chunk's disks near a plate are kicked after their plate contacts, below.
-        std::uint32_t near_lanes = 0;
-        for (std::size_t e = near_begin[c]; e < near_begin[c + 1]; ++e) near_lanes |= 1u << (near[e] - base);
-        for (std::size_t l = 0; l < valid; ++l) {
-          if ((near_lanes >> l) & 1u) continue;
-          vx[base + l] += half_dt * fx[base + l] * inv_mass[base + l];
-          vz[base + l] += half_dt * fz[base + l] * inv_mass[base + l];
-        }
-      }
-      for (std::size_t e = near_begin[c]; e < near_begin[c + 1]; ++e) {
-        const std::uint32_t i = near[e];
-        const double xi = x[i];
-        const double contact = radius[i] + k_plate_radius;
-        const bool top = z[i] > 0.0;
-        const double dz = top ? z[i] - half_height : z[i] + half_height;
-        double received_x = 0.0, received_z = 0.0;
-        if (fabs(dz) < contact) {
-          const long first_plate = static_cast<long>(ceil(xi - contact));
-          const long last_plate = static_cast<long>(floor(xi + contact));
-          for (long plate = first_plate; plate <= last_plate; ++plate) {
-            const double dx = xi - static_cast<double>(plate);
-            const double rsq = dx * dx + dz * dz;
-            if (!(rsq < contact * contact && rsq > 0.0)) continue;
-            const double r = sqrt(rsq);
-            const double nx = dx / r;
-            const double nz = dz / r;
-            const double normal_velocity = vx[i] * nx + vz[i] * nz;  // plates never move
-            const double magnitude = law.normal_force(r - contact, normal_velocity);
-            const double force_x = magnitude * nx;
-            const double force_z = magnitude * nz;
-            fx[i] += force_x;
-            fz[i] += force_z;
-            received_x += force_x;
-            received_z += force_z;
-            const double fraction = (contact - r) / contact;
-            plate_overlap_fraction = plate_overlap_fraction > fraction ? plate_overlap_fraction : fraction;
-          }
-        }
-        received_x_of[e] = received_x;
-        received_z_of[e] = received_z;
-        is_top_of[e] = top;
-        if constexpr (kick) {
-          vx[i] += half_dt * fx[i] * inv_mass[i];
-          vz[i] += half_dt * fz[i] * inv_mass[i];
-        }
+        vx[i] += half_dt * fx[i] * inv_mass[i];
+        vz[i] += half_dt * fz[i] * inv_mass[i];
       }
     }
   }
-  return ForceMaxima{max_overlap_fraction, plate_overlap_fraction};
+#pragma omp critical(jamflow_force_maxima)
+  {
+    // As the loops take a maximum: a NaN (a blown-up contact) wins, so the caller sees it.
+    const double pair = maxima.pair_overlap_per_distance, plate = maxima.plate_overlap_fraction;
+    maxima.pair_overlap_per_distance = pair > max_overlap_fraction ? pair : max_overlap_fraction;
+    maxima.plate_overlap_fraction = plate > plate_overlap_fraction ? plate : plate_overlap_fraction;
+  }
+}
+
+template <bool kick> ForceMaxima contact_forces(const ForceArrays& a) {
+  ForceMaxima maxima;
+  on_threads(a.threads, [&] { force_pass<kick>(a, maxima); });
+  return maxima;
 }
 
 ForceMaxima forces(const ForceArrays& arrays, bool kick) {
   return kick ? contact_forces<true>(arrays) : contact_forces<false>(arrays);
 }
 
-void first_half(const HalfStepArrays& a) {
+void first_half_pass(const HalfStepArrays& a) {
   const std::size_t n = a.n;
   const double dt = a.dt;
   const double half_dt = 0.5 * dt;
@@ -498,7 +530,7 @@ void first_half(const HalfStepArrays& a) {
   const double* fx = a.fx;
   const double* fz = a.fz;
   const double* inv_mass = a.inv_mass;
-#pragma omp parallel for simd num_threads(a.threads) if (a.threads > 1) schedule(static)
+#pragma omp for simd schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     vx[i] += half_dt * fx[i] * inv_mass[i];
     vz[i] += half_dt * fz[i] * inv_mass[i];
@@ -507,9 +539,13 @@ void first_half(const HalfStepArrays& a) {
   }
 }
 
+void first_half(const HalfStepArrays& a) {
+  on_threads(a.threads, [&] { first_half_pass(a); });
+}
+
 // The first half-step of rows of cells with their displacement extremes; with records, also
 // each disk's (x, z, vx, vz) record for the force pass that follows (the record paths only).
-template <bool records> void first_half_rows(const HalfStepArrays& a, const RowArrays& rows) {
+template <bool records> void first_half_rows_pass(const HalfStepArrays& a, const RowArrays& rows) {
   const double dt = a.dt;
   const double half_dt = 0.5 * dt;
   double* x = a.x;
@@ -526,7 +562,7 @@ template <bool records> void first_half_rows(const HalfStepArrays& a, const RowA
   RowExtremes* out = rows.out;
   const std::size_t row_count = rows.rows;
   // Minima and maxima are exact in any order, so threads cannot change them.
-#pragma omp parallel for num_threads(a.threads) if (a.threads > 1) schedule(static)
+#pragma omp for schedule(static)
   for (std::size_t r = 0; r < row_count; ++r) {
     const std::size_t begin = row_start[r];
     const std::size_t end = row_start[r + 1];
@@ -561,6 +597,10 @@ template <bool records> void first_half_rows(const HalfStepArrays& a, const RowA
   }
 }
 
+template <bool records> void first_half_rows(const HalfStepArrays& a, const RowArrays& rows) {
+  on_threads(a.threads, [&] { first_half_rows_pass<records>(a, rows); });
+}
+
 void first_half_with_rows(const HalfStepArrays& a, const RowArrays& rows) {
 #if defined(__AVX512F__) || defined(__AVX2__)
   if (a.disk_records != nullptr) {
@@ -571,7 +611,7 @@ void first_half_with_rows(const HalfStepArrays& a, const RowArrays& rows) {
   first_half_rows<false>(a, rows);
 }
 
-void second_half(const HalfStepArrays& a) {
+void second_half_pass(const HalfStepArrays& a) {
   const std::size_t n = a.n;
   const double half_dt = 0.5 * a.dt;
   double* vx = a.vx;
@@ -579,11 +619,15 @@ void second_half(const HalfStepArrays& a) {
   const double* fx = a.fx;
   const double* fz = a.fz;
   const double* inv_mass = a.inv_mass;
-#pragma omp parallel for simd num_threads(a.threads) if (a.threads > 1) schedule(static)
+#pragma omp for simd schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     vx[i] += half_dt * fx[i] * inv_mass[i];
     vz[i] += half_dt * fz[i] * inv_mass[i];
   }
+}
+
+void second_half(const HalfStepArrays& a) {
+  on_threads(a.threads, [&] { second_half_pass(a); });
 }
 
 }  // namespace

@@ -170,9 +170,12 @@ TEST_F(WorkerTest, KillNineMidJobResumesFromCheckpointBitIdentical) {
 // (two kernel threads) and hands it back when the sibling claims a job; the results are those of
 // one-thread standalone runs, bit for bit.
 TEST_F(WorkerTest, ARunningJobBorrowsTheIdleSiblingsCoreAndHandsItBack) {
-  // Half the long job: still running when the second is claimed, short on two threads of a
-  // loaded host (a second thread on 24 disks only adds barrier waits).
-  const std::string first_scene = tiny_scene(0.01, 21, long_stop_time() / 2.0);
+  // Sized for two threads, on which it runs from the start: 300000 steps. A second thread on
+  // 24 disks only adds barrier waits, 3 us a step on a quiet host and up to 200 us on a loaded
+  // one, so this lasts about 1 s to 60 s: long enough to be caught running, short enough to end
+  // within the wait below. The one-thread rate (long_stop_time) is 30 to 100 times faster here,
+  // so a length from it could not end in time.
+  const std::string first_scene = tiny_scene(0.01, 21, 15000.0);
   const std::string second_scene = tiny_scene(0.01, 22, 200.0);
   std::unique_ptr<Process> first_reference = start_reference(first_scene, "first");
   std::unique_ptr<Process> second_reference = start_reference(second_scene, "second");
