@@ -3,6 +3,6 @@
 #include "worker_cli.hpp"
 
 int main(int argc, char** argv) {
-  jamflow::worker::use_passive_openmp_wait_unless_set(argv);
+  jamflow::worker::use_short_openmp_spin_unless_set(argv);
   return jamflow::worker::run(argc, argv);
 }

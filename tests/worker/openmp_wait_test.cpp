@@ -1,6 +1,7 @@
-// jamflow-worker's OpenMP wait policy (worker/openmp_wait_default.hpp): passive unless the user set
-// one, read by libgomp itself (OMP_DISPLAY_ENV=VERBOSE prints the spin count it uses: 0 for passive,
-// 300000 for its own default, 3e10 for active), and a run through the re-exec gives the same result.
+// jamflow-worker's OpenMP wait policy (worker/openmp_wait_default.hpp): a spin of 300 unless the
+// user set a policy, read by libgomp itself (OMP_DISPLAY_ENV=VERBOSE prints the spin count it uses:
+// 0 for passive, 300000 for its own default, 3e10 for active), and a run through the re-exec gives
+// the same result.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -46,10 +47,10 @@ std::string spin_count(const std::string& text) {
   return text.substr(from, text.find('\'', from) - from);
 }
 
-TEST(OpenMpWait, IsPassiveWhenTheUserSetsNone) {
+TEST(OpenMpWait, SpinsBrieflyWhenTheUserSetsNone) {
   const Output output = run_worker("", "--help");
   EXPECT_EQ(output.exit_code, 0) << output.text;
-  EXPECT_EQ(spin_count(output.text), "0") << output.text;
+  EXPECT_EQ(spin_count(output.text), "300") << output.text;
 }
 
 TEST(OpenMpWait, KeepsThePolicyOrSpinCountTheUserSet) {

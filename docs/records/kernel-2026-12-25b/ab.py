@@ -2,8 +2,9 @@
 """A/B of two kernel_driver binaries, alternating, best of ROUNDS per (size, threads, policy)."""
 import json, os, subprocess, sys
 old, new, rounds = sys.argv[1], sys.argv[2], int(sys.argv[3])
-states = {"100x100": ("/work/main/build/vs-lammps/state-100x100.data", 0.05 / 100, 1500),
-          "200x400": ("/work/main/build/vs-lammps/state-200x400.data", 0.05 / 400, 300)}
+# Run from the repository root: the states are bench/vs-lammps's.
+states = {"100x100": ("build/vs-lammps/state-100x100.data", 0.05 / 100, 1500),
+          "200x400": ("build/vs-lammps/state-200x400.data", 0.05 / 400, 300)}
 for size, (data, f, steps) in states.items():
     for threads, policy in ((1, None), (2, "PASSIVE"), (2, None)):
         env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
