@@ -88,12 +88,18 @@ void Simulation::check_stability(double max_overlap_fraction) {
     fail("step_displacement", displacement, StabilityLimits::max_step_displacement);
     return;
   }
+  // The largest |z| and whether any z is NaN, each exact in any order (the loop vectorises).
   const double half_height = m_state.channel.half_height();
-  double worst_escape = -half_height;
+  const double* z = m_state.z.data();
+  double largest_abs_z = 0.0;
+  int not_a_number = 0;
+#pragma omp simd reduction(max : largest_abs_z) reduction(| : not_a_number)
   for (std::size_t i = 0; i < m_state.size(); ++i) {
-    const double escape = std::abs(m_state.z[i]) - half_height;
-    if (!(escape <= worst_escape)) worst_escape = escape;
+    const double abs_z = std::abs(z[i]);
+    largest_abs_z = abs_z > largest_abs_z ? abs_z : largest_abs_z;
+    not_a_number |= static_cast<int>(abs_z != abs_z);
   }
+  const double worst_escape = not_a_number != 0 ? std::nan("") : largest_abs_z - half_height;
   if (!(worst_escape < StabilityLimits::max_plate_escape)) {
     fail("plate_escape", worst_escape, StabilityLimits::max_plate_escape);
   }

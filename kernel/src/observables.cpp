@@ -21,12 +21,19 @@ double kinetic_energy(const State& state) {
 }
 
 double max_speed(const State& state) {
+  // The maximum and whether any |v|^2 is NaN, each exact in any order, so the loop vectorises
+  // (a NaN speed is returned as NaN, which the stability check fails on).
+  const double* vx = state.vx.data();
+  const double* vz = state.vz.data();
   double max_sq = 0.0;
+  int not_a_number = 0;
+#pragma omp simd reduction(max : max_sq) reduction(| : not_a_number)
   for (std::size_t i = 0; i < state.size(); ++i) {
-    const double sq = state.vx[i] * state.vx[i] + state.vz[i] * state.vz[i];
-    max_sq = (sq > max_sq || std::isnan(sq)) ? sq : max_sq;
+    const double sq = vx[i] * vx[i] + vz[i] * vz[i];
+    max_sq = sq > max_sq ? sq : max_sq;
+    not_a_number |= static_cast<int>(sq != sq);
   }
-  return std::sqrt(max_sq);
+  return not_a_number != 0 ? std::nan("") : std::sqrt(max_sq);
 }
 
 double plate_pressure(const PlateTally& tally, double L) {
