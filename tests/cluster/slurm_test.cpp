@@ -155,8 +155,10 @@ TEST_F(SlurmTest, AnArrayOfThreePilotsDrainsASweepEachJobDoneExactlyOnce) {
 
 TEST_F(SlurmTest, AScancelledPilotReleasesItsJobAndAnotherPilotResumesItFromItsCheckpoint) {
   JobStore store = JobStore::open(db());
-  // About 20 s of simulation on this 2-core host: long enough to be caught mid-run.
-  const std::string scene = tiny_scene(0.01, 7, 40000.0);
+  // About 10 s of simulation on this host as loaded now, and never under 40000 units (20 s here
+  // before the kernel ran one thread without a team, 0.6 s after): long enough to be caught
+  // mid-run.
+  const std::string scene = tiny_scene(0.01, 7, store::testing::stop_time_lasting(10.0, 40000.0));
   const auto sweep = store.submit_sweep({"scancel", "{}", 0, 3, {scene, tiny_scene(0.002, 7)}});
   m_sweep = sweep.sweep_id;
   const std::int64_t long_job = sweep.job_ids[0];
