@@ -234,7 +234,10 @@ TEST_F(LeaseTest, ResultsFinishedWhileTheServerIsDownArriveWhenItIsBack) {
   ASSERT_TRUE(start_server()) << read_text(server_log());
   JobStore store = JobStore::open(db());
   std::vector<std::string> scenes;
-  for (int i = 0; i < 4; ++i) scenes.push_back(tiny_scene(0.002 * (i + 1), 3, 4000.0));
+  // Flowing runs of their own families, about 2 s each: a run still computes when the server
+  // dies (a run that jams, or a fixed length on a fast host, could end in 10 ms, before it).
+  const double stop_time = store::testing::stop_time_lasting(2.0, 4000.0);
+  for (int i = 0; i < 4; ++i) scenes.push_back(tiny_scene(0.01, 3 + i, stop_time));
   const auto sweep = store.submit_sweep({"outage", "{}", 0, 3, scenes});
   auto worker = start_worker("w", 2, {"--idle-exit", "--lease-seconds", "20"});
   // Killed once a run is computing (a job starts only while the server answers: it fetches its
