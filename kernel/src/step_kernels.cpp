@@ -336,9 +336,6 @@ double pair_blocks(const double* records, const std::uint32_t* first, const std:
 }
 #endif
 
-// The force loop; with kick, also the second velocity-Verlet half-step v += dt F / 2m of every
-// disk as soon as its force is complete (the disks near a plate after their plate contacts,
-// which see the half-step velocities), with second_half's arithmetic.
 // One thread's part of the force loop (its loops are orphaned `omp for` constructs: see
 // on_threads). Each thread keeps its own maxima and takes them into `maxima` at the end (exact:
 // a maximum does not depend on the order), so no loop needs a reduction clause, which an
@@ -509,6 +506,9 @@ template <bool kick> void force_pass(const ForceArrays& a, ForceMaxima& maxima) 
   }
 }
 
+// The force loop; with kick, also the second velocity-Verlet half-step v += dt F / 2m of every
+// disk as soon as its force is complete (the disks near a plate after their plate contacts,
+// which see the half-step velocities), with second_half's arithmetic.
 template <bool kick> ForceMaxima contact_forces(const ForceArrays& a) {
   ForceMaxima maxima;
   on_threads(a.threads, [&] { force_pass<kick>(a, maxima); });
